@@ -69,6 +69,7 @@ def lazy(
     seed: int = 0,
     cancel: threading.Event | None = None,
     on_event: EventCallback | None = None,
-    feasibility: Any | None = None,  # a planner.feasibility.Feasibility to start from (Φ), else empty
+    feasibility: Any
+    | None = None,  # a planner.feasibility.Feasibility to start from (Φ), else empty
 ) -> LazyResult:
     raise NotImplementedError("filled in by the LAZY core work")

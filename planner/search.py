@@ -120,9 +120,13 @@ def beam_search(
         fringe = []
         for _, _, node in beam:
             if should_stop is not None and should_stop():
-                return SearchResult(None, "stopped", expansions, generated, time.perf_counter() - start)
+                return SearchResult(
+                    None, "stopped", expansions, generated, time.perf_counter() - start
+                )
             if is_goal(node):
-                return SearchResult(node, "solved", expansions, generated, time.perf_counter() - start)
+                return SearchResult(
+                    node, "solved", expansions, generated, time.perf_counter() - start
+                )
             key = state_key(node)
             if key in closed:
                 continue

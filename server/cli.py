@@ -14,7 +14,9 @@ COMMANDS = ["plan", "solve", "generate", "validate", "serve", "submit", "runs"]
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="lazytamp", description="LAZY task and motion planning workbench")
+    parser = argparse.ArgumentParser(
+        prog="lazytamp", description="LAZY task and motion planning workbench"
+    )
     sub = parser.add_subparsers(dest="command", required=True)
     for name in COMMANDS:
         try:

@@ -1,0 +1,100 @@
+"""Computation graphs (CG) and CG keys.
+
+Paper, Section "Lazy Stream Instantiation in Skeleton Search" (the CG: a directed
+acyclic hypergraph whose roots are objects of I, whose hyper-edges are stream
+instances and whose inner and leaf nodes are sampled objects) and Section
+"Computation Graph Keys" (two objects share a key iff, barring a renaming of
+variables, they have identical computation graphs).
+
+A CG key is built structurally, which *is* the canonical renaming: an initial
+object's key is its name; a sampled object's key is
+``stream(key(input_1),...,key(input_k))[i]`` for the i-th output of the stream
+instance that produced it.  So "a grasp of b1" is ``grasp(b1)[0]`` in every
+skeleton, whatever the optimistic object is called there, and the key is the same
+in every run.  A stream instance's key is ``stream(key(inputs)...)``; Φ counts
+attempts and successes per stream-instance key.
+
+CONTRACT FILE: ``StreamInstance``, ``ComputationGraph`` and the key functions
+are shared by skeleton search, refinement, Φ and the server.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+
+OPTIMISTIC_PREFIX = "#"
+
+
+def is_optimistic(obj: str) -> bool:
+    """Optimistic (not yet sampled) objects are named ``#o<k>``; initial objects never start with '#'."""
+    return obj.startswith(OPTIMISTIC_PREFIX)
+
+
+@dataclass(frozen=True)
+class StreamInstance:
+    """One hyper-edge of a CG: a stream applied to input objects, producing optimistic output objects."""
+
+    stream: str
+    inputs: tuple[str, ...]  # initial object names or optimistic objects ("#o3")
+    outputs: tuple[str, ...]  # optimistic objects it produces (empty for a test)
+    key: str  # CG key of this instance: stream(key(input)...)
+
+    def __str__(self) -> str:
+        outs = f" -> {', '.join(self.outputs)}" if self.outputs else ""
+        return f"{self.stream}({', '.join(self.inputs)}){outs}"
+
+
+def instance_key(stream: str, input_keys: Iterable[str]) -> str:
+    return f"{stream}({','.join(input_keys)})"
+
+
+def output_key(instance_key_: str, index: int) -> str:
+    return f"{instance_key_}[{index}]"
+
+
+@dataclass
+class ComputationGraph:
+    """The CG of a skeleton: stream instances in a topological (CG) order, and each object's key.
+
+    ``producer[o]`` is the instance that produces optimistic object ``o``.  Graphs are
+    extended, never mutated in place, when a child node adds an action's streams, so
+    a node can share its parent's instances (``extend`` returns a new graph).
+    """
+
+    instances: tuple[StreamInstance, ...] = ()
+    keys: Mapping[str, str] = field(default_factory=dict)  # optimistic object -> CG key
+    producer: Mapping[str, StreamInstance] = field(default_factory=dict)
+
+    def key_of(self, obj: str) -> str:
+        """CG key of an object: its name if initial, else the structural key of its producer's output."""
+        return self.keys.get(obj, obj) if is_optimistic(obj) else obj
+
+    def make_instance(
+        self, stream: str, inputs: tuple[str, ...], outputs: tuple[str, ...]
+    ) -> StreamInstance:
+        return StreamInstance(
+            stream, inputs, outputs, instance_key(stream, (self.key_of(i) for i in inputs))
+        )
+
+    def extend(self, new: Iterable[StreamInstance]) -> ComputationGraph:
+        instances = list(self.instances)
+        keys = dict(self.keys)
+        producer = dict(self.producer)
+        for inst in new:
+            for i in inst.inputs:
+                if is_optimistic(i) and i not in producer:
+                    raise ValueError(
+                        f"stream instance {inst} uses {i} before any instance produces it"
+                    )
+            instances.append(inst)
+            for idx, o in enumerate(inst.outputs):
+                keys[o] = output_key(inst.key, idx)
+                producer[o] = inst
+        return ComputationGraph(tuple(instances), keys, producer)
+
+    def to_json(self) -> list[dict[str, object]]:
+        return [
+            {"stream": s.stream, "inputs": list(s.inputs), "outputs": list(s.outputs), "key": s.key}
+            for s in self.instances
+        ]
