@@ -23,7 +23,6 @@ Conventions
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Union
 
 OBJECT_TYPE = "object"
 
@@ -137,7 +136,7 @@ class Forall:
     loc: Location | None = field(default=None, compare=False, hash=False, repr=False)
 
 
-Condition = Union[Atom, Not, And, Or, Imply, Exists, Forall]
+Condition = Atom | Not | And | Or | Imply | Exists | Forall
 TRUE = And(())
 
 
@@ -159,7 +158,7 @@ class FunctionTerm:
     loc: Location | None = field(default=None, compare=False, hash=False, repr=False)
 
 
-NumericExpr = Union[NumericConstant, FunctionTerm]
+NumericExpr = NumericConstant | FunctionTerm
 
 
 # ---------------------------------------------------------------------------
