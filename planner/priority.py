@@ -1,0 +1,172 @@
+"""Priority functions for the skeleton search routines (lower is better; ``math.inf`` prunes).
+
+Paper, Section "Skeleton Search Routines and their Priority Functions".
+
+LAZY priorities (Section "Incorporating Feedback")
+--------------------------------------------------
+* ``LazyAStarPriority``: A*, f(n) = g(n) + h(n) with g(n) = Σ c(a_i | s_i) along the
+  node's skeleton and c(a|s) = 1 / φ(a|s) (Section "Feedback in A* Priority"); h is
+  ``SkeletonSpace.heuristic`` (h_add on the optimistic problem by default).  Before any
+  feedback every φ is 1, so the costs are unit costs.
+* ``LevinTSPriority``: LevinTS, f(n) = d0(n) / π̄(n) (Eq. levints) with
+  π̄(n) = Π π̄(a_i | s_i, G) (Eq. levin) and
+  π̄(a|s, G) = π(a|s, G) φ(a|s) / Σ_a' π(a'|s, G) φ(a'|s) over the node's children
+  (Section "Feedback in LevinTS Priority").  Computed in log space:
+  log f = log d0 - Σ log π̄.
+
+Both cache per node (g, log π̄, and π̄ per expanded parent) and are told to forget
+their caches after feedback (``invalidate``): the search tree itself is kept, only
+the priorities change.  ``feedback=False`` keeps Φ out of the priority (c = 1, π̄ = π),
+for the ablation.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+from planner.feasibility import Feasibility, phi
+from planner.policy import Policy, UniformPolicy
+
+# ---------------------------------------------------------------------------
+# LAZY priorities
+
+
+class LazyAStarPriority:
+    """f(n) = g(n) + h(n), g = Σ 1/φ(a|s) over the skeleton (unit costs without feedback)."""
+
+    def __init__(
+        self,
+        space: Any,
+        table: Feasibility,
+        *,
+        feedback: bool = True,
+        heuristic: Callable[[Any], float] | None = None,
+    ) -> None:
+        self.space = space
+        self.table = table
+        self.feedback = feedback
+        self.heuristic = heuristic if heuristic is not None else space.heuristic
+        self._g: dict[int, float] = {}
+
+    def cost(self, node: Any) -> float:
+        """c(a|s) = 1/φ(a|s) of the action leading to ``node``."""
+        if not self.feedback or node.action is None:
+            return 1.0 if node.action is not None else 0.0
+        return 1.0 / phi(node.action, self.table)
+
+    def g(self, node: Any) -> float:
+        cache = self._g
+        path = []
+        n = node
+        while n is not None and n.node_id not in cache:
+            path.append(n)
+            n = n.parent
+        total = cache[n.node_id] if n is not None else 0.0
+        for m in reversed(path):
+            if m.parent is not None:
+                total += self.cost(m)
+            cache[m.node_id] = total
+        return total
+
+    def __call__(self, node: Any) -> float:
+        h = self.heuristic(node)
+        if h == math.inf:
+            return math.inf
+        return self.g(node) + h
+
+    def invalidate(self) -> None:
+        """Forget the cached g values (called after Φ changed)."""
+        self._g.clear()
+
+
+class LevinTSPriority:
+    """log f(n) = log d0(n) - log π̄(n), π̄(a|s) ∝ π(a|s) φ(a|s) over the parent's children."""
+
+    def __init__(
+        self,
+        space: Any,
+        table: Feasibility,
+        policy: Policy | None = None,
+        *,
+        feedback: bool = True,
+    ) -> None:
+        self.space = space
+        self.table = table
+        self.policy = policy if policy is not None else UniformPolicy()
+        self.feedback = feedback
+        self._log_pi: dict[int, float] = {}  # node_id -> log π̄(n)
+        self._conditional: dict[int, dict[int, float]] = {}  # parent id -> child id -> π̄(a|s)
+
+    def conditional(self, parent: Any) -> dict[int, float]:
+        """π̄(a|s, G) for every child of ``parent``, by child node id; sums to 1 (or all 0)."""
+        cached = self._conditional.get(parent.node_id)
+        if cached is not None:
+            return cached
+        children = list(self.space.children(parent))
+        probs = list(self.policy.probabilities(parent, children))
+        if len(probs) != len(children):
+            raise ValueError(
+                f"policy gave {len(probs)} probabilities for {len(children)} children"
+            )
+        if self.feedback:
+            weights = [p * phi(c.action, self.table) for p, c in zip(probs, children, strict=True)]
+        else:
+            weights = probs
+        z = math.fsum(weights)
+        if z > 0.0:
+            out = {c.node_id: w / z for c, w in zip(children, weights, strict=True)}
+        else:
+            out = {c.node_id: 0.0 for c in children}
+        self._conditional[parent.node_id] = out
+        return out
+
+    def log_pi(self, node: Any) -> float:
+        """log π̄(n) = Σ log π̄(a_i | s_i, G) (Eq. levin in log space); -inf when some factor is 0."""
+        cache = self._log_pi
+        path = []
+        n = node
+        while n is not None and n.node_id not in cache:
+            path.append(n)
+            n = n.parent
+        total = cache[n.node_id] if n is not None else 0.0
+        for m in reversed(path):
+            if m.parent is not None:
+                p = self.conditional(m.parent).get(m.node_id, 0.0)
+                total = total + math.log(p) if p > 0.0 else -math.inf
+            cache[m.node_id] = total
+        return total
+
+    def __call__(self, node: Any) -> float:
+        d0 = node.depth
+        if d0 == 0:
+            return -math.inf  # log 0: the root comes first
+        lp = self.log_pi(node)
+        if lp == -math.inf:
+            return math.inf
+        return math.log(d0) - lp
+
+    def invalidate(self) -> None:
+        """Forget π̄ and the per-node products (called after Φ changed)."""
+        self._log_pi.clear()
+        self._conditional.clear()
+
+
+LAZY_PRIORITIES = ("astar", "levints")
+
+
+def make_lazy_priority(
+    name: str,
+    space: Any,
+    table: Feasibility,
+    *,
+    feedback: bool = True,
+    policy: Policy | None = None,
+) -> LazyAStarPriority | LevinTSPriority:
+    """The LAZY priority registered under ``name`` ("astar" or "levints")."""
+    if name == "astar":
+        return LazyAStarPriority(space, table, feedback=feedback)
+    if name == "levints":
+        return LevinTSPriority(space, table, policy, feedback=feedback)
+    raise ValueError(f"unknown LAZY priority {name!r}; choose one of {', '.join(LAZY_PRIORITIES)}")
