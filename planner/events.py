@@ -100,3 +100,24 @@ class Emitter:
     def emit(self, event: Event) -> None:
         if self._callback is not None:
             self._callback(event)
+
+
+def to_jsonable(value: Any) -> Any:
+    """A JSON-safe rendering of a concrete value (numpy arrays and scalars become lists / numbers)."""
+    if value is None or isinstance(value, (bool, int, str)):
+        return value
+    if isinstance(value, float):
+        return (
+            value if value == value and value not in (float("inf"), float("-inf")) else str(value)
+        )
+    if isinstance(value, (list, tuple)):
+        return [to_jsonable(v) for v in value]
+    if isinstance(value, dict):
+        return {str(k): to_jsonable(v) for k, v in value.items()}
+    tolist = getattr(value, "tolist", None)
+    if tolist is not None:
+        return to_jsonable(tolist())
+    to_json = getattr(value, "to_json", None)
+    if to_json is not None:
+        return to_jsonable(to_json())
+    return repr(value)

@@ -1,18 +1,52 @@
 """Algorithm 1 of the paper ("Lazy Bi-Level Search"): search -> refine -> feedback.
 
+    def LAZY(n0, G, search, f)
+      Φ = ∅                                  # feasibility statistics
+      while not timed out
+        π := search(n0, G, f)                # an action skeleton achieving G
+        if π = null: break
+        x := refine(π, N_max, Φ)             # maintains fail/success counts in Φ
+        if x ≠ null: return π(x)
+        use Φ to update f                    # feedback
+
+One ``SkeletonSpace`` (the search tree) lives for the whole run: its children are
+memoised, so each iteration reruns the search routine (best-first or Beam_W,
+planner.search) from the root over the cached tree and only the priorities
+(planner.priority), recomputed from the updated Φ, differ.  Refinement is
+planner.refine; Φ is planner.feasibility.
+
 CONTRACT FILE: the dataclasses and the signature of ``lazy`` below are the
-interface other parts (server, domains, CLI) build against.  The LAZY-core work
-fills in the body; fields may be added, not removed or renamed.
+interface other parts (server, domains, CLI) build against; fields may be added,
+not removed or renamed.
 """
 
 from __future__ import annotations
 
+import math
+import random
 import threading
+import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-from planner.events import EventCallback
+from planner.cg import is_optimistic
+from planner.events import (
+    Emitter,
+    EventCallback,
+    NodeExpanded,
+    RefinementFailed,
+    RefinementStarted,
+    SkeletonFound,
+    Solved,
+)
+from planner.feasibility import InMemoryFeasibility
+from planner.policy import get_policy
+from planner.priority import make_lazy_priority
 from planner.problem import PDDLStreamProblem
+from planner.refine import refine_detailed
+from planner.samplers import SamplerPool
+from planner.search import SearchResult, beam_search, best_first_search
 
 LazyStatus = Literal["solved", "no_skeleton", "deadline", "cancelled", "max_skeletons"]
 
@@ -61,6 +95,48 @@ class LazyResult:
         return self.status == "solved"
 
 
+class ExpansionRelay:
+    """The ``on_expand`` hook handed to the search space; forwards to a callback set later."""
+
+    __slots__ = ("callback",)
+
+    def __init__(self) -> None:
+        self.callback: Callable[[Any, list[Any]], None] | None = None
+
+    def __call__(self, node: Any, children: list[Any]) -> None:
+        if self.callback is not None:
+            self.callback(node, children)
+
+
+def _finite(value: float) -> float | None:
+    """A JSON-safe priority: None where it is not finite (LevinTS's root has log f = log 0)."""
+    v = float(value)
+    return v if math.isfinite(v) else None
+
+
+def check_stream_map(problem: PDDLStreamProblem) -> None:
+    """Every declared stream has a sampler (a ValueError naming the missing ones otherwise)."""
+    missing = [s.name for s in problem.streams.streams if s.name not in problem.stream_map]
+    if missing:
+        raise ValueError(
+            f"stream map of {problem.name!r} has no sampler for stream(s): {', '.join(missing)}"
+        )
+
+
+def bind_plan(
+    skeleton: list[Any], bindings: dict[str, Any], problem: PDDLStreamProblem
+) -> list[BoundAction]:
+    """The skeleton with every parameter bound to a concrete value."""
+    plan = []
+    for a in skeleton:
+        values = {
+            p: (bindings[x] if is_optimistic(x) else problem.value(x))
+            for p, x in zip(a.parameters, a.args, strict=True)
+        }
+        plan.append(BoundAction(a.name, tuple(a.args), values))
+    return plan
+
+
 def lazy(
     problem: PDDLStreamProblem,
     config: LazyConfig = LazyConfig(),
@@ -72,4 +148,166 @@ def lazy(
     feasibility: Any
     | None = None,  # a planner.feasibility.Feasibility to start from (Φ), else empty
 ) -> LazyResult:
-    raise NotImplementedError("filled in by the LAZY core work")
+    """Algorithm 1 on ``problem``; see the module docstring."""
+    from planner.skeleton import SkeletonSpace  # the LAZY search space (lazy stream instantiation)
+
+    check_stream_map(problem)
+    relay = ExpansionRelay() if on_event is not None else None
+    space = SkeletonSpace(problem, heuristic=config.heuristic, on_expand=relay)
+    return lazy_on_space(
+        space,
+        problem,
+        config,
+        time_limit=time_limit,
+        seed=seed,
+        cancel=cancel,
+        on_event=on_event,
+        feasibility=feasibility,
+        relay=relay,
+    )
+
+
+def lazy_on_space(
+    space: Any,
+    problem: PDDLStreamProblem,
+    config: LazyConfig,
+    *,
+    time_limit: float = 60.0,
+    seed: int = 0,
+    cancel: threading.Event | None = None,
+    on_event: EventCallback | None = None,
+    feasibility: Any | None = None,
+    relay: ExpansionRelay | None = None,
+) -> LazyResult:
+    """Algorithm 1 over a given search space (a SkeletonSpace, or any space with its interface:
+    nodes with node_id, parent, action, depth, skeleton(); children memoised; expansions and
+    generated counters).  ``relay`` is the space's on_expand hook, for node_expanded events."""
+    start = time.perf_counter()
+    deadline = start + time_limit
+    table = feasibility if feasibility is not None else InMemoryFeasibility()
+    em = Emitter(on_event)
+    rng = random.Random(seed)
+    pool = SamplerPool(problem.stream_map)
+    stats = LazyStats()
+    policy = get_policy(config.policy, problem) if config.priority == "levints" else None
+    priority = make_lazy_priority(
+        config.priority, space, table, feedback=config.feedback, policy=policy
+    )
+    if config.search == "beam":
+        width = config.beam_width
+
+        def search(should_stop: Callable[[], bool]) -> SearchResult:
+            return beam_search(space, priority, width, should_stop=should_stop)
+    elif config.search == "bfs":
+
+        def search(should_stop: Callable[[], bool]) -> SearchResult:
+            return best_first_search(space, priority, should_stop=should_stop)
+    else:
+        raise ValueError(f"unknown search routine {config.search!r}; choose bfs or beam")
+
+    if relay is not None and em.active:
+
+        def on_expand(node: Any, children: list[Any]) -> None:
+            em.emit(
+                NodeExpanded(
+                    node_id=node.node_id,
+                    parent_id=None if node.parent is None else node.parent.node_id,
+                    action=None if node.action is None else str(node.action),
+                    depth=node.depth,
+                    priority=_finite(priority(node)),
+                    children=len(children),
+                )
+            )
+
+        relay.callback = on_expand
+
+    def should_stop() -> bool:
+        return (cancel is not None and cancel.is_set()) or time.perf_counter() >= deadline
+
+    def finish(status: LazyStatus, plan: list[BoundAction] | None, message: str) -> LazyResult:
+        if relay is not None:
+            relay.callback = None
+        stats.expansions = int(getattr(space, "expansions", 0))
+        stats.generated = int(getattr(space, "generated", 0))
+        stats.total_seconds = time.perf_counter() - start
+        return LazyResult(status, plan, stats, message)
+
+    def stopped(where: str) -> LazyResult:
+        if cancel is not None and cancel.is_set():
+            return finish("cancelled", None, f"cancelled during {where}")
+        return finish(
+            "deadline",
+            None,
+            f"time limit of {time_limit:g} s reached during {where} "
+            f"after {stats.skeletons} skeleton(s)",
+        )
+
+    last_failure = ""
+    while True:
+        if should_stop():
+            return stopped("search")
+        res = search(should_stop)
+        stats.search_seconds += res.seconds
+        if res.status == "stopped":
+            return stopped("search")
+        if res.node is None:
+            return finish(
+                "no_skeleton",
+                None,
+                f"no (further) action skeleton: the search space is exhausted after "
+                f"{stats.skeletons} skeleton(s){last_failure}",
+            )
+        node = res.node
+        skeleton = node.skeleton()
+        skeleton_id = stats.skeletons
+        stats.skeletons += 1
+        if em.active:
+            em.emit(
+                SkeletonFound(
+                    skeleton_id=skeleton_id,
+                    node_id=node.node_id,
+                    actions=[str(a) for a in skeleton],
+                    cg=node.cg.to_json(),
+                )
+            )
+            em.emit(RefinementStarted(skeleton_id=skeleton_id))
+        t0 = time.perf_counter()
+        rr = refine_detailed(
+            skeleton,
+            config.n_max,
+            table,
+            problem,
+            pool=pool,
+            rng=rng,
+            should_stop=should_stop,
+            emitter=em,
+            skeleton_id=skeleton_id,
+        )
+        stats.refine_seconds += time.perf_counter() - t0
+        stats.stream_evaluations += rr.evaluations
+        if rr.stopped:
+            return stopped("refinement")
+        if rr.bindings is not None:
+            plan = bind_plan(skeleton, rr.bindings, problem)
+            if em.active:
+                em.emit(Solved(skeleton_id=skeleton_id, actions=[str(a) for a in skeleton]))
+            return finish(
+                "solved",
+                plan,
+                f"solved with skeleton {skeleton_id + 1} of {len(skeleton)} action(s)",
+            )
+        failed = rr.failed_index if rr.failed_index is not None else 0
+        failed_action = str(skeleton[failed]) if skeleton else ""
+        last_failure = f"; the last refinement failed at action {failed} {failed_action}"
+        if em.active:
+            em.emit(
+                RefinementFailed(skeleton_id=skeleton_id, action_index=failed, action=failed_action)
+            )
+        if config.max_skeletons is not None and stats.skeletons >= config.max_skeletons:
+            return finish(
+                "max_skeletons",
+                None,
+                f"refinement failed for all {stats.skeletons} skeleton(s) allowed{last_failure}",
+            )
+        if config.feedback:
+            priority.invalidate()  # Φ changed: recompute priorities over the kept tree

@@ -107,9 +107,7 @@ class LevinTSPriority:
         children = list(self.space.children(parent))
         probs = list(self.policy.probabilities(parent, children))
         if len(probs) != len(children):
-            raise ValueError(
-                f"policy gave {len(probs)} probabilities for {len(children)} children"
-            )
+            raise ValueError(f"policy gave {len(probs)} probabilities for {len(children)} children")
         if self.feedback:
             weights = [p * phi(c.action, self.table) for p, c in zip(probs, children, strict=True)]
         else:

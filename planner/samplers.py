@@ -108,3 +108,76 @@ def from_test(fn: Callable[..., bool]) -> Sampler:
 
 
 StreamMap = dict[str, Sampler]
+
+
+# ---------------------------------------------------------------------------
+# One sampler instance per (stream, concrete inputs), kept across refinements
+
+
+def freeze_value(value: Any) -> Any:
+    """A hashable stand-in for a concrete value, equal for equal values.
+
+    Hashable values stand for themselves; numpy arrays by dtype, shape and bytes;
+    lists / tuples / dicts element-wise.  Anything else falls back to its identity
+    (the pool keeps the value alive, so the id is not reused).
+    """
+    try:
+        hash(value)
+        return value
+    except TypeError:
+        pass
+    if isinstance(value, (list, tuple)):
+        return (type(value).__name__, tuple(freeze_value(v) for v in value))
+    if isinstance(value, dict):
+        return ("dict", tuple(sorted((repr(k), freeze_value(v)) for k, v in value.items())))
+    tobytes = getattr(value, "tobytes", None)
+    if tobytes is not None and hasattr(value, "shape") and hasattr(value, "dtype"):
+        return ("ndarray", str(value.dtype), tuple(value.shape), tobytes())
+    return ("id", id(value))
+
+
+class PooledInstance:
+    """A sampler instance whose extra outputs (a list generator may yield several tuples at
+    once) are buffered, so that each ``next()`` hands out one output tuple: one evaluation."""
+
+    __slots__ = ("instance", "_buffer")
+
+    def __init__(self, instance: SamplerInstance) -> None:
+        self.instance = instance
+        self._buffer: list[tuple[Any, ...]] = []
+
+    def next(self) -> Outcome:
+        if self._buffer:
+            return Outcome([self._buffer.pop(0)])
+        outcome = self.instance.next()
+        if len(outcome.outputs) > 1 and self.instance.sampler.kind == "list_gen":
+            self._buffer.extend(outcome.outputs[1:])
+            return Outcome(outcome.outputs[:1], outcome.error, outcome.exhausted)
+        return outcome
+
+
+class SamplerPool:
+    """The sampler instances of one planning run, one per (stream name, concrete inputs).
+
+    Refinement draws from the same instance whenever it meets the same stream on the
+    same concrete inputs again (in a later pass, or for another skeleton), so that
+    generators go on producing new samples (sampling with replacement) instead of
+    restarting from their first one.
+    """
+
+    def __init__(self, stream_map: StreamMap) -> None:
+        self.stream_map = stream_map
+        self._instances: dict[tuple[str, Any], PooledInstance] = {}
+
+    def get(self, stream: str, inputs: tuple[Any, ...]) -> PooledInstance:
+        key = (stream, freeze_value(inputs))
+        inst = self._instances.get(key)
+        if inst is None:
+            sampler = self.stream_map.get(stream)
+            if sampler is None:
+                raise KeyError(f"no sampler for stream {stream!r} in the stream map")
+            inst = self._instances[key] = PooledInstance(sampler.instance(inputs))
+        return inst
+
+    def __len__(self) -> int:
+        return len(self._instances)

@@ -1,0 +1,154 @@
+"""Skeleton refinement (the inner search): Algorithm "Skeleton Refinement" of the paper.
+
+Paper, Section "Skeleton Refinement (Inner Search)":
+
+    def refine(π, N_max, Φ)
+      for d := 0 to N_max
+        x := ∅
+        for a ∈ π
+          for σ ∈ a.streams
+            ō = next(σ);  Φ[σ].attempts++
+            if ō = null: break            # stream failed
+            Φ[σ].success++;  x := x ∪ {ō}
+          if all streams successful: record x as partial grounding of a
+          elif any partial grounding x' of a exists: x := x'
+          else break                      # dead end
+      return x if all actions grounded else null
+
+Here: ``n_max`` passes; within a pass the stream instances of each action are
+evaluated in CG order on *concrete* inputs (an initial object's value from
+``problem.value``; an optimistic object's value sampled earlier in this pass or
+taken from the reused partial grounding).  Φ is updated on every attempt under the
+instance's CG key.  Sampler instances come from a ``SamplerPool`` that the caller
+keeps across refinements (one instance per stream and concrete inputs: samples with
+replacement).  A sampler that raises is a failed evaluation.  ``should_stop`` (deadline,
+cancel) is checked between evaluations.  When several partial groundings of an action
+were recorded, the one reused is drawn uniformly with the seeded ``rng``.
+"""
+
+from __future__ import annotations
+
+import random
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from planner.cg import is_optimistic
+from planner.events import Emitter, FeasibilityUpdated, StreamEvaluated, to_jsonable
+from planner.feasibility import Feasibility
+from planner.problem import PDDLStreamProblem
+from planner.samplers import SamplerPool
+
+
+@dataclass
+class RefinementResult:
+    bindings: dict[str, Any] | None  # optimistic object -> concrete value; None on failure
+    failed_index: int | None  # deepest action index where a pass hit a dead end
+    evaluations: int  # stream evaluations performed
+    passes: int  # passes started
+    stopped: bool = False  # interrupted by should_stop (deadline / cancel)
+
+    @property
+    def success(self) -> bool:
+        return self.bindings is not None
+
+
+def refine_detailed(
+    skeleton: Sequence[Any],
+    n_max: int,
+    table: Feasibility,
+    problem: PDDLStreamProblem,
+    *,
+    pool: SamplerPool | None = None,
+    rng: random.Random | None = None,
+    should_stop: Callable[[], bool] | None = None,
+    emitter: Emitter | None = None,
+    skeleton_id: int = 0,
+) -> RefinementResult:
+    """Algorithm "Skeleton Refinement" on a list of GroundActions; see the module docstring."""
+    if n_max < 1:
+        raise ValueError(f"n_max must be at least 1, got {n_max}")
+    pool = pool if pool is not None else SamplerPool(problem.stream_map)
+    rng = rng if rng is not None else random.Random(0)
+    em = emitter if emitter is not None and emitter.active else None
+    value = problem.value
+    record = table.record
+    partial: list[list[dict[str, Any]]] = [[] for _ in skeleton]
+    deepest: int | None = None
+    evaluations = 0
+    for d in range(n_max):
+        groundings: dict[str, Any] = {}
+        grounded_all = True
+        for i, action in enumerate(skeleton):
+            ok = True
+            for inst in action.streams:
+                if should_stop is not None and should_stop():
+                    return RefinementResult(None, deepest, evaluations, d + 1, stopped=True)
+                try:
+                    inputs = tuple(
+                        groundings[x] if is_optimistic(x) else value(x) for x in inst.inputs
+                    )
+                except KeyError as exc:
+                    raise ValueError(
+                        f"stream instance {inst} of action {action} uses {exc.args[0]} before "
+                        "any earlier instance in CG order produces it"
+                    ) from None
+                outcome = pool.get(inst.stream, inputs).next()
+                evaluations += 1
+                error = outcome.error
+                out: tuple[Any, ...] | None = None
+                if outcome.outputs:
+                    out = outcome.outputs[0]
+                    if len(out) != len(inst.outputs):
+                        error = (
+                            f"stream {inst.stream} returned {len(out)} values, "
+                            f"expected {len(inst.outputs)}"
+                        )
+                        out = None
+                record(inst.key, out is not None)
+                if em is not None:
+                    em.emit(
+                        StreamEvaluated(
+                            skeleton_id=skeleton_id,
+                            stream=inst.stream,
+                            cg_key=inst.key,
+                            inputs=[to_jsonable(v) for v in inputs],
+                            outputs=None if out is None else [to_jsonable(v) for v in out],
+                            error=error,
+                        )
+                    )
+                    em.emit(
+                        FeasibilityUpdated(
+                            cg_key=inst.key,
+                            attempts=table.attempts(inst.key),
+                            successes=table.successes(inst.key),
+                        )
+                    )
+                if out is None:
+                    ok = False
+                    break  # stream failed
+                for obj, v in zip(inst.outputs, out, strict=True):
+                    groundings[obj] = v
+            if ok:
+                partial[i].append(dict(groundings))  # partial grounding of action i
+            elif partial[i]:
+                groundings = dict(partial[i][rng.randrange(len(partial[i]))])
+            else:
+                deepest = i if deepest is None else max(deepest, i)
+                grounded_all = False
+                break  # dead end: back to the first action
+        if grounded_all:
+            return RefinementResult(groundings, deepest, evaluations, d + 1)
+    return RefinementResult(None, deepest, evaluations, n_max)
+
+
+def refine(
+    skeleton: Sequence[Any],
+    n_max: int,
+    table: Feasibility,
+    problem: PDDLStreamProblem,
+    **kwargs: Any,
+) -> dict[str, Any] | None:
+    """The binding of every optimistic object of the skeleton, or None (Algorithm "Skeleton
+    Refinement"); keyword arguments as for ``refine_detailed``."""
+    return refine_detailed(skeleton, n_max, table, problem, **kwargs).bindings

@@ -1,0 +1,51 @@
+"""Φ and φ(a|s) (paper, Section "Incorporating Feedback")."""
+
+from __future__ import annotations
+
+import pytest
+from lazy_fake_space import FakeGroundAction
+
+from planner.cg import ComputationGraph
+from planner.feasibility import Feasibility, InMemoryFeasibility, phi, stream_feasibility
+
+
+def _action(*stream_inputs: tuple[str, tuple[str, ...]]) -> FakeGroundAction:
+    cg = ComputationGraph()
+    insts = []
+    k = 0
+    for stream, ins in stream_inputs:
+        inst = cg.make_instance(stream, ins, (f"#o{k}",))
+        k += 1
+        cg = cg.extend([inst])
+        insts.append(inst)
+    return FakeGroundAction("a", (), (), tuple(insts))
+
+
+def test_in_memory_table_counts_and_protocol():
+    t = InMemoryFeasibility()
+    assert isinstance(t, Feasibility)
+    assert t.attempts("grasp(b1)") == 0 and t.successes("grasp(b1)") == 0
+    t.record("grasp(b1)", True)
+    t.record("grasp(b1)", False)
+    t.record("grasp(b1)", False)
+    t.record("ik(b1)", True)
+    assert (t.attempts("grasp(b1)"), t.successes("grasp(b1)")) == (3, 1)
+    assert sorted(t.items()) == [("grasp(b1)", 3, 1), ("ik(b1)", 1, 1)]
+    assert stream_feasibility("grasp(b1)", t) == pytest.approx(2 / 4)
+
+
+def test_phi_is_min_over_streams_of_laplace_ratio():
+    a = _action(("grasp", ("b1",)), ("place", ("b1", "red")))
+    g_key, p_key = (s.key for s in a.streams)
+    assert (g_key, p_key) == ("grasp(b1)", "place(b1,red)")
+    t = InMemoryFeasibility({g_key: (4, 3), p_key: (9, 0)})
+    assert phi(a, t) == pytest.approx(min(4 / 5, 1 / 10))
+    # never evaluated -> optimistic 1; no streams -> 1
+    assert phi(a, InMemoryFeasibility()) == 1.0
+    assert phi(FakeGroundAction("move", ("x",), ("?x",), ()), t) == 1.0
+    assert phi(None, t) == 1.0
+
+
+def test_bad_counts_are_refused():
+    with pytest.raises(ValueError, match="successes <= attempts"):
+        InMemoryFeasibility({"k": (1, 2)})

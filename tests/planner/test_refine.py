@@ -1,0 +1,179 @@
+"""Algorithm "Skeleton Refinement": CG order, Φ on every attempt, partial groundings on dead ends."""
+
+from __future__ import annotations
+
+import random
+
+import pytest
+from lazy_fake_space import FakeGroundAction
+
+from planner.cg import ComputationGraph
+from planner.events import Emitter
+from planner.feasibility import InMemoryFeasibility
+from planner.pddl.model import And, Domain, StreamFile
+from planner.problem import PDDLStreamProblem
+from planner.refine import refine, refine_detailed
+from planner.samplers import SamplerPool, from_fn, from_gen_fn, from_test
+
+
+def _problem(stream_map, values=None):
+    domain = Domain("d", frozenset(), {"object": None}, {}, {}, {}, ())
+    return PDDLStreamProblem(
+        domain, StreamFile("s", ()), stream_map, frozenset(), And(()), values or {}
+    )
+
+
+def _skeleton(spec):
+    """spec: list of (action, [(stream, inputs, n_out)]); '$k.j' = output j of the k-th instance
+    of the whole skeleton so far."""
+    cg = ComputationGraph()
+    all_insts = []
+    out = []
+    k = 0
+    for name, streams in spec:
+        insts = []
+        for stream, inputs, n_out in streams:
+            ins = []
+            for x in inputs:
+                if x.startswith("$"):
+                    i, j = x[1:].split(".")
+                    ins.append(all_insts[int(i)].outputs[int(j)])
+                else:
+                    ins.append(x)
+            outs = tuple(f"#o{k + n}" for n in range(n_out))
+            k += n_out
+            inst = cg.make_instance(stream, tuple(ins), outs)
+            cg = cg.extend([inst])
+            insts.append(inst)
+            all_insts.append(inst)
+        args = tuple(o for i in insts for o in i.outputs)
+        out.append(
+            FakeGroundAction(name, args, tuple(f"?p{n}" for n in range(len(args))), tuple(insts))
+        )
+    return out
+
+
+def test_backtracks_to_recorded_partial_grounding_on_dead_end():
+    # a0: g() -> x   (1, 2, 3, ...)
+    # a1: h(x) -> y  succeeds only for x == 1
+    # a2: k(y) -> z  fails on its first call for a given y, succeeds on the second
+    def g():
+        n = 0
+        while True:
+            n += 1
+            yield (n,)
+
+    def h(x):
+        while True:
+            yield (f"h{x}",) if x == 1 else None
+
+    def k(y):
+        yield None
+        while True:
+            yield (f"k{y}",)
+
+    problem = _problem({"g": from_gen_fn(g), "h": from_gen_fn(h), "k": from_gen_fn(k)})
+    sk = _skeleton(
+        [("a0", [("g", (), 1)]), ("a1", [("h", ("$0.0",), 1)]), ("a2", [("k", ("$1.0",), 1)])]
+    )
+    table = InMemoryFeasibility()
+    events = []
+    res = refine_detailed(sk, 5, table, problem, emitter=Emitter(events.append))
+    # pass 1: x=1, y=h1, k(h1) fails and a2 has no partial grounding -> dead end at index 2
+    # pass 2: x=2, h(2) fails -> reuse a1's partial grounding {x: 1, y: h1}; k(h1) now succeeds
+    assert res.success and res.passes == 2
+    assert res.bindings == {"#o0": 1, "#o1": "h1", "#o2": "kh1"}
+    assert res.failed_index == 2
+    assert table.attempts("g()") == 2 and table.successes("g()") == 2
+    assert (table.attempts("h(g()[0])"), table.successes("h(g()[0])")) == (2, 1)
+    assert (table.attempts("k(h(g()[0])[0])"), table.successes("k(h(g()[0])[0])")) == (2, 1)
+    evaluated = [(e.stream, e.inputs, e.outputs) for e in events if e.kind == "stream_evaluated"]
+    assert evaluated == [
+        ("g", [], [1]),
+        ("h", [1], ["h1"]),
+        ("k", ["h1"], None),
+        ("g", [], [2]),
+        ("h", [2], None),
+        ("k", ["h1"], ["kh1"]),
+    ]
+    assert [e.kind for e in events].count("feasibility_updated") == 6
+
+
+def test_dead_end_without_partial_grounding_returns_none_and_deepest_action():
+    problem = _problem(
+        {
+            "g": from_fn(lambda: (7,)),
+            "ok": from_test(lambda x: x == 7),
+            "never": from_test(lambda x: False),
+        },
+        values={"b1": (0.5, 0.25)},
+    )
+    sk = _skeleton(
+        [
+            ("pick", [("g", (), 1), ("ok", ("$0.0",), 0)]),
+            ("place", [("never", ("b1",), 0)]),
+        ]
+    )
+    table = InMemoryFeasibility()
+    res = refine_detailed(sk, 4, table, problem)
+    assert res.bindings is None and res.failed_index == 1 and res.passes == 4
+    assert refine(sk, 4, InMemoryFeasibility(), problem) is None
+    # every attempt counted (the test stream is deterministic but still an attempt each pass)
+    assert table.attempts("never(b1)") == 4 and table.successes("never(b1)") == 0
+    assert table.attempts("g()") == 4
+
+
+def test_initial_objects_enter_as_values_and_sampler_errors_are_failed_evaluations():
+    seen = []
+
+    def boom(p):
+        seen.append(p)
+        raise RuntimeError("no IK")
+
+    problem = _problem({"ik": from_fn(boom)}, values={"p1": (1.0, 2.0)})
+    sk = _skeleton([("move", [("ik", ("p1",), 1)])])
+    events = []
+    table = InMemoryFeasibility()
+    res = refine_detailed(sk, 2, table, problem, emitter=Emitter(events.append), skeleton_id=3)
+    assert res.bindings is None
+    assert seen == [(1.0, 2.0)] * 2  # a raising sampler is retried on the next pass
+    ev = [e for e in events if e.kind == "stream_evaluated"]
+    assert ev[0].error == "RuntimeError: no IK" and ev[0].outputs is None
+    assert ev[0].skeleton_id == 3 and ev[0].inputs == [[1.0, 2.0]] and ev[0].cg_key == "ik(p1)"
+    assert table.attempts("ik(p1)") == 2
+
+
+def test_wrong_output_arity_is_a_failure_and_stop_is_honoured():
+    problem = _problem({"g": from_fn(lambda: (1, 2))})
+    sk = _skeleton([("a", [("g", (), 1)])])
+    events = []
+    assert (
+        refine_detailed(
+            sk, 1, InMemoryFeasibility(), problem, emitter=Emitter(events.append)
+        ).bindings
+        is None
+    )
+    assert "returned 2 values, expected 1" in events[0].error
+    res = refine_detailed(sk, 3, InMemoryFeasibility(), problem, should_stop=lambda: True)
+    assert res.stopped and res.evaluations == 0
+
+
+def test_pool_keeps_generators_across_refinements_and_rng_picks_partial():
+    calls = []
+
+    def g():
+        n = 0
+        while True:
+            n += 1
+            calls.append(n)
+            yield (n,)
+
+    problem = _problem({"g": from_gen_fn(g), "bad": from_test(lambda x: False)})
+    sk = _skeleton([("a", [("g", (), 1)])])
+    pool = SamplerPool(problem.stream_map)
+    table = InMemoryFeasibility()
+    r1 = refine(sk, 1, table, problem, pool=pool, rng=random.Random(0))
+    r2 = refine(sk, 1, table, problem, pool=pool, rng=random.Random(0))
+    assert (r1, r2) == ({"#o0": 1}, {"#o0": 2})  # same instance: new samples, not a restart
+    with pytest.raises(ValueError, match="n_max"):
+        refine(sk, 0, table, problem)
