@@ -52,9 +52,21 @@ class PDDLError(Exception):
 # Declarations
 
 
+def type_members(type_name: str) -> tuple[str, ...]:
+    """The member types of a type reference: ``"(either a b)"`` -> ``("a", "b")``, ``"a"`` -> ``("a",)``.
+
+    The parser writes a parameter typed ``(either a b)`` with the type string
+    ``"(either a b)"`` (members in source order, no duplicates).
+    """
+    if type_name.startswith("(either "):
+        return tuple(type_name[len("(either ") : -1].split())
+    return (type_name,)
+
+
 @dataclass(frozen=True)
 class Parameter:
-    """A typed variable ``?x - type`` (type ``object`` when untyped)."""
+    """A typed variable ``?x - type`` (type ``object`` when untyped; ``"(either a b)"`` for unions,
+    see ``type_members``)."""
 
     name: str
     type: str = OBJECT_TYPE
@@ -212,6 +224,26 @@ class Domain:
             if a.name == name:
                 return a
         raise KeyError(name)
+
+    def is_subtype(self, sub: str, sup: str) -> bool:
+        """Whether type ``sub`` is ``sup`` or below it; ``sup`` may be ``(either a b ...)``."""
+        targets = type_members(sup)
+        t: str | None = sub
+        while t is not None:
+            if t in targets:
+                return True
+            t = self.types.get(t)
+        return False
+
+    def objects_of_type(self, objects: dict[str, str], type_name: str) -> list[str]:
+        """Domain constants and ``objects`` (name -> type) whose type is below ``type_name``."""
+        out = [c for c, t in self.constants.items() if self.is_subtype(t, type_name)]
+        out.extend(
+            o
+            for o, t in objects.items()
+            if o not in self.constants and self.is_subtype(t, type_name)
+        )
+        return out
 
     @property
     def derived_predicates(self) -> frozenset[str]:
