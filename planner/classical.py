@@ -1,0 +1,193 @@
+"""Classical planning: the grounded task as a search space for the appendix's routines.
+
+Paper, Section "Skeleton Search Routines and their Priority Functions" and the
+appendix listings "Best-first search" / "Beam Search": ``ClassicalSpace`` is the
+``SearchSpace`` (root n0, children C(n), goal test, state key) of a grounded PDDL
+task (``planner.grounding``), with T from ``planner.successors``.  ``plan`` grounds
+a domain and problem, builds a priority (``planner.priority``) on a heuristic
+(``planner.heuristics``, cached per state) and runs ``best_first_search`` or
+``beam_search`` (``planner.search``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Literal
+
+from planner.grounding import GroundTask, ground
+from planner.heuristics import make_state_heuristic
+from planner.pddl.model import Domain, Problem
+from planner.priority import make_priority
+from planner.search import beam_search, best_first_search
+from planner.state import State
+from planner.successors import CompiledOperator, Successors
+
+
+class Node:
+    """A search node: state, parent, the operator that led here, path cost g, depth."""
+
+    __slots__ = ("state", "parent", "op", "g", "depth")
+
+    def __init__(
+        self,
+        state: State,
+        parent: Node | None,
+        op: CompiledOperator | None,
+        g: float,
+        depth: int,
+    ) -> None:
+        self.state = state
+        self.parent = parent
+        self.op = op
+        self.g = g
+        self.depth = depth
+
+    def path(self) -> list[CompiledOperator]:
+        ops: list[CompiledOperator] = []
+        n: Node | None = self
+        while n is not None and n.op is not None:
+            ops.append(n.op)
+            n = n.parent
+        ops.reverse()
+        return ops
+
+
+class ClassicalSpace:
+    """The ``SearchSpace`` of a grounded task; ``state_key`` is the (bitset) state itself."""
+
+    def __init__(self, task: GroundTask) -> None:
+        self.task = task
+        self.successors = Successors(task)
+
+    def root(self) -> Node:
+        return Node(self.successors.initial_state, None, None, 0.0, 0)
+
+    def children(self, node: Node) -> list[Node]:
+        state, g, depth = node.state, node.g, node.depth + 1
+        apply = self.successors.apply
+        return [
+            Node(apply(state, o), node, o, g + o.cost, depth)
+            for o in self.successors.generator.applicable(state)
+        ]
+
+    def is_goal(self, node: Node) -> bool:
+        return self.successors.is_goal(node.state)
+
+    @staticmethod
+    def state_key(node: Node) -> State:
+        return node.state
+
+
+def cached_state_heuristic(h: Callable[[State], float]) -> Callable[[Node], float]:
+    """h on nodes, evaluated once per state."""
+    cache: dict[State, float] = {}
+    get = cache.get
+
+    def hn(node: Node) -> float:
+        s = node.state
+        v = get(s)
+        if v is None:
+            v = cache[s] = h(s)
+        return v
+
+    return hn
+
+
+Status = Literal["solved", "exhausted", "time-limit"]
+
+
+@dataclass
+class ClassicalResult:
+    plan: list[str] | None
+    status: Status
+    expansions: int
+    generated: int
+    seconds: float  # search time
+    cost: float | None = None
+    ground_seconds: float = 0.0
+    num_operators: int = 0
+    num_facts: int = 0
+    extra: dict = field(default_factory=dict)
+
+
+def search_task(
+    task: GroundTask,
+    *,
+    search: str = "bfs",
+    beam_width: int = 1,
+    priority: str = "gbfs",
+    heuristic: str = "hadd",
+    weight: float = 2.0,
+    time_limit: float | None = None,
+) -> ClassicalResult:
+    """Search a grounded task (see ``plan``)."""
+    space = ClassicalSpace(task)
+    h = cached_state_heuristic(make_state_heuristic(heuristic, task))
+    f = make_priority(priority, h, weight=weight)
+    should_stop = None
+    if time_limit is not None:
+        deadline = time.perf_counter() + time_limit
+        counter = [0]
+
+        def should_stop() -> bool:
+            counter[0] += 1
+            if counter[0] & 63:
+                return False
+            return time.perf_counter() > deadline
+
+    if search == "bfs":
+        result = best_first_search(space, f, should_stop=should_stop)
+    elif search == "beam":
+        result = beam_search(space, f, beam_width, should_stop=should_stop)
+    else:
+        raise ValueError(f"unknown search {search!r}; choose bfs or beam")
+    status: Status = {"solved": "solved", "exhausted": "exhausted", "stopped": "time-limit"}[
+        result.status
+    ]
+    plan_names = cost = None
+    if result.node is not None:
+        path = result.node.path()
+        plan_names = [o.name for o in path]
+        cost = math.fsum(o.cost for o in path)
+    return ClassicalResult(
+        plan_names,
+        status,
+        result.expansions,
+        result.generated,
+        result.seconds,
+        cost,
+        task.seconds,
+        len(task.operators),
+        task.num_facts,
+    )
+
+
+def plan(
+    domain: Domain,
+    problem: Problem,
+    search: str = "bfs",
+    beam_width: int = 1,
+    priority: str = "gbfs",
+    heuristic: str = "hadd",
+    time_limit: float | None = None,
+    *,
+    weight: float = 2.0,
+) -> ClassicalResult:
+    """Ground ``problem`` and search it; ``plan`` is the IPC action list or None."""
+    start = time.perf_counter()
+    task = ground(domain, problem)
+    remaining = None
+    if time_limit is not None:
+        remaining = max(0.0, time_limit - (time.perf_counter() - start))
+    return search_task(
+        task,
+        search=search,
+        beam_width=beam_width,
+        priority=priority,
+        heuristic=heuristic,
+        weight=weight,
+        time_limit=remaining,
+    )

@@ -1,0 +1,765 @@
+"""Grounding: a lifted PDDL domain and problem into a grounded (propositional) task.
+
+Paper, Section "Background: PDDL and PDDLStream": the logical states are sets of
+ground facts and the transition function T applies ground actions.  This module
+instantiates the lifted ``ActionSchema`` / ``Axiom`` model of ``planner.pddl.model``
+into ``GroundOperator`` and ``GroundAxiom`` objects over integer fact ids.
+
+Method (as in Fast Downward's translator and pyperplan, but over the lifted
+model rather than the full cross-product):
+
+1. **Normalisation.**  Every condition (preconditions, effect conditions, axiom
+   bodies, the goal) is put into negation normal form and then disjunctive normal
+   form: ``imply`` becomes ``or``; ``exists`` variables become extra free variables
+   of the rule (for preconditions: extra parameters of the ground operator, which is
+   still named after the schema's own parameters); ``forall`` over the finite,
+   typed object set expands into a conjunction.  One ground operator is made per
+   disjunct (same action name).  Conditional effects with a disjunctive condition
+   become one conditional effect per disjunct.
+2. **Relaxed reachability.**  A Datalog fixpoint over the positive literals only
+   (negative literals are ignored: an over-approximation), evaluated semi-naively:
+   each newly reached fact triggers the rules whose body mentions its predicate,
+   joined against the facts reached so far.  Action instances are facts of
+   auxiliary predicates, so effects and axioms only fire for reachable actions.
+3. **Instantiation.**  Every reachable action instance becomes a ground operator;
+   static predicates (in no effect, not derived) are evaluated away, equality is
+   decided on the binding, negative literals on facts that are never reached are
+   dropped (always true), and ``(increase (total-cost) X)`` gives the cost.
+
+Costs follow Fast Downward: when the problem has a ``:metric``, the schema's cost
+(0 when it has none); otherwise every operator costs 1.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from collections import defaultdict
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+
+from planner.pddl.model import (
+    OBJECT_TYPE,
+    ActionSchema,
+    And,
+    Atom,
+    Condition,
+    Domain,
+    Exists,
+    Forall,
+    FunctionTerm,
+    Imply,
+    Not,
+    NumericConstant,
+    Or,
+    Parameter,
+    PDDLError,
+    Problem,
+)
+
+GOAL_PREDICATE = "__goal"
+FALSE_PREDICATE = "__false"
+MAX_DNF_SIZE = 20000
+
+# ---------------------------------------------------------------------------
+# The grounded task
+
+
+@dataclass(frozen=True)
+class ConditionalEffect:
+    """``(when cond effect)`` grounded: fires when ``cond`` holds and ``cond_neg`` is false."""
+
+    cond: tuple[int, ...]
+    cond_neg: tuple[int, ...]
+    add: tuple[int, ...]
+    delete: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class GroundOperator:
+    """A ground action: positive / negative preconditions, effects, cost (paper: a ∈ A)."""
+
+    name: str  # IPC form: "(action arg ...)"
+    action: str
+    args: tuple[str, ...]
+    pre: tuple[int, ...]
+    pre_neg: tuple[int, ...]
+    add: tuple[int, ...]
+    delete: tuple[int, ...]
+    cond_effects: tuple[ConditionalEffect, ...] = ()
+    cost: float = 1.0
+
+
+@dataclass(frozen=True)
+class GroundAxiom:
+    """A ground derived-predicate rule ``head <- pos ∧ ¬neg`` in stratum ``stratum``."""
+
+    head: int
+    pos: tuple[int, ...]
+    neg: tuple[int, ...]
+    stratum: int
+
+
+@dataclass
+class GroundTask:
+    """The propositional task: fact ids, initial state, goal, operators, axioms."""
+
+    name: str
+    facts: list[Atom]  # fact id -> ground atom
+    fact_index: dict[Atom, int]
+    init: frozenset[int]  # basic (non-derived) facts true initially
+    goal: tuple[int, ...]
+    goal_neg: tuple[int, ...]
+    operators: list[GroundOperator]
+    axioms: list[GroundAxiom] = field(default_factory=list)
+    derived: frozenset[int] = frozenset()  # ids of derived facts
+    num_strata: int = 0
+    static_facts: frozenset[Atom] = frozenset()
+    use_costs: bool = False
+    seconds: float = 0.0  # time spent grounding
+
+    @property
+    def num_facts(self) -> int:
+        return len(self.facts)
+
+    def fact_name(self, fact: int) -> str:
+        return str(self.facts[fact])
+
+
+# ---------------------------------------------------------------------------
+# Normalisation into DNF
+
+Lit = tuple[bool, str, tuple[str, ...]]  # (positive, predicate, args)
+Conj = tuple[tuple[Parameter, ...], tuple[Lit, ...]]  # (extra variables, literals)
+
+
+def _is_var(term: str) -> bool:
+    return term.startswith("?")
+
+
+def _subst_condition(c: Condition, sub: dict[str, str]) -> Condition:
+    if isinstance(c, Atom):
+        return Atom(c.predicate, tuple(sub.get(a, a) for a in c.args), c.loc)
+    if isinstance(c, Not):
+        return Not(_subst_condition(c.part, sub), c.loc)
+    if isinstance(c, And):
+        return And(tuple(_subst_condition(p, sub) for p in c.parts), c.loc)
+    if isinstance(c, Or):
+        return Or(tuple(_subst_condition(p, sub) for p in c.parts), c.loc)
+    if isinstance(c, Imply):
+        return Imply(
+            _subst_condition(c.antecedent, sub), _subst_condition(c.consequent, sub), c.loc
+        )
+    if isinstance(c, Exists | Forall):
+        inner = {k: v for k, v in sub.items() if k not in {p.name for p in c.parameters}}
+        return type(c)(c.parameters, _subst_condition(c.body, inner), c.loc)
+    raise TypeError(f"not a condition: {c!r}")
+
+
+class _Normaliser:
+    """Turns conditions into DNF over a fixed, typed object universe."""
+
+    def __init__(self, universe: _Universe) -> None:
+        self.universe = universe
+        self.counter = 0
+
+    def fresh(self, p: Parameter) -> Parameter:
+        self.counter += 1
+        return Parameter(f"{p.name}#{self.counter}", p.type, p.loc)
+
+    def objects(self, type_name: str) -> tuple[str, ...]:
+        return self.universe.objects(type_name)
+
+    def dnf(self, c: Condition, negated: bool = False) -> list[Conj]:
+        out = self._dnf(c, negated)
+        return [d for d in (_simplify(conj) for conj in out) if d is not None]
+
+    def _product(self, parts: list[list[Conj]], loc) -> list[Conj]:
+        result: list[Conj] = [((), ())]
+        for part in parts:
+            if len(result) * len(part) > MAX_DNF_SIZE:
+                raise PDDLError(
+                    f"condition too large after normalisation (more than {MAX_DNF_SIZE} "
+                    "disjuncts from disjunctions / quantifiers)",
+                    loc,
+                )
+            result = [(p1 + p2, l1 + l2) for p1, l1 in result for p2, l2 in part]
+            result = [d for d in (_simplify(conj) for conj in result) if d is not None]
+        return result
+
+    def _dnf(self, c: Condition, negated: bool) -> list[Conj]:
+        if isinstance(c, Atom):
+            if c.predicate == "=" and not any(map(_is_var, c.args)):
+                holds = c.args[0] == c.args[1]
+                return [((), ())] if holds != negated else []
+            return [((), ((not negated, c.predicate, c.args),))]
+        if isinstance(c, Not):
+            return self._dnf(c.part, not negated)
+        if isinstance(c, And | Or):
+            conjunctive = isinstance(c, And) != negated
+            parts = [self._dnf(p, negated) for p in c.parts]
+            if conjunctive:
+                return self._product(parts, c.loc)
+            return [d for part in parts for d in part]
+        if isinstance(c, Imply):
+            if not negated:  # ¬a ∨ b
+                return self._dnf(c.antecedent, True) + self._dnf(c.consequent, False)
+            return self._product(
+                [self._dnf(c.antecedent, False), self._dnf(c.consequent, True)], c.loc
+            )
+        if isinstance(c, Exists | Forall):
+            existential = isinstance(c, Exists) != negated
+            if existential:
+                fresh = [self.fresh(p) for p in c.parameters]
+                body = _subst_condition(
+                    c.body, {p.name: f.name for p, f in zip(c.parameters, fresh, strict=True)}
+                )
+                return [(tuple(fresh) + ps, ls) for ps, ls in self._dnf(body, negated)]
+            domains = [self.objects(p.type) for p in c.parameters]
+            parts = []
+            for combo in itertools.product(*domains):
+                sub = {p.name: o for p, o in zip(c.parameters, combo, strict=True)}
+                parts.append(self._dnf(_subst_condition(c.body, sub), negated))
+            return self._product(parts, c.loc)
+        raise TypeError(f"not a condition: {c!r}")
+
+
+def _simplify(conj: Conj) -> Conj | None:
+    """Drop duplicate literals; None when the conjunction is contradictory."""
+    params, lits = conj
+    seen: dict[tuple[str, tuple[str, ...]], bool] = {}
+    out: list[Lit] = []
+    for lit in lits:
+        key = (lit[1], lit[2])
+        if key in seen:
+            if seen[key] != lit[0]:
+                return None
+            continue
+        seen[key] = lit[0]
+        out.append(lit)
+    return params, tuple(out)
+
+
+# ---------------------------------------------------------------------------
+# Relaxed reachability (semi-naive Datalog over positive literals)
+
+
+@dataclass
+class _Rule:
+    variables: dict[str, str]  # var -> type
+    body: list[tuple[str, tuple[str, ...]]]  # positive atoms
+    eqs: list[tuple[str, str]]
+    neqs: list[tuple[str, str]]
+    head: tuple[str, tuple[str, ...]]
+
+
+class _Facts:
+    """Reached facts with per-(predicate, position, value) indexes, for joins."""
+
+    def __init__(self) -> None:
+        self.by_pred: dict[str, list[tuple[str, ...]]] = defaultdict(list)
+        self.index: dict[tuple[str, int, str], list[tuple[str, ...]]] = defaultdict(list)
+
+    def add(self, pred: str, args: tuple[str, ...]) -> None:
+        self.by_pred[pred].append(args)
+        for i, a in enumerate(args):
+            self.index[(pred, i, a)].append(args)
+
+
+class _Joiner:
+    def __init__(self, universe: _Universe) -> None:
+        self.universe = universe
+
+    def _ok_type(self, var_type: str, obj: str) -> bool:
+        if var_type == OBJECT_TYPE:
+            return True
+        return obj in self.universe.members(var_type)
+
+    @staticmethod
+    def _constraints_ok(rule: _Rule, b: dict[str, str]) -> bool:
+        for x, y in rule.eqs:
+            x = b.get(x, x) if _is_var(x) else x
+            y = b.get(y, y) if _is_var(y) else y
+            if not _is_var(x) and not _is_var(y) and x != y:
+                return False
+        for x, y in rule.neqs:
+            x = b.get(x, x) if _is_var(x) else x
+            y = b.get(y, y) if _is_var(y) else y
+            if not _is_var(x) and not _is_var(y) and x == y:
+                return False
+        return True
+
+    def unify(
+        self, rule: _Rule, args: tuple[str, ...], values: tuple[str, ...], b: dict[str, str]
+    ) -> dict[str, str] | None:
+        if len(args) != len(values):
+            return None
+        nb = None
+        for a, v in zip(args, values, strict=True):
+            if _is_var(a):
+                cur = b.get(a) if nb is None else nb.get(a)
+                if cur is None:
+                    if not self._ok_type(rule.variables.get(a, OBJECT_TYPE), v):
+                        return None
+                    if nb is None:
+                        nb = dict(b)
+                    nb[a] = v
+                elif cur != v:
+                    return None
+            elif a != v:
+                return None
+        return dict(b) if nb is None else nb
+
+    def join(
+        self,
+        rule: _Rule,
+        atoms: list[tuple[str, tuple[str, ...]]],
+        b: dict[str, str],
+        facts: _Facts,
+    ) -> Iterator[dict[str, str]]:
+        if not atoms:
+            unbound = [v for v in rule.variables if v not in b]
+            domains = [self.universe.objects(rule.variables[v]) for v in unbound]
+            for combo in itertools.product(*domains):
+                nb = dict(b)
+                nb.update(zip(unbound, combo, strict=True))
+                if self._constraints_ok(rule, nb):
+                    yield nb
+            return
+        # choose the atom with the smallest candidate list
+        best_i, best_cands = 0, None
+        for i, (pred, args) in enumerate(atoms):
+            cands = facts.by_pred.get(pred, ())
+            for pos, a in enumerate(args):
+                val = b.get(a) if _is_var(a) else a
+                if val is not None:
+                    lst = facts.index.get((pred, pos, val), ())
+                    if len(lst) < len(cands):
+                        cands = lst
+            if best_cands is None or len(cands) < len(best_cands):
+                best_i, best_cands = i, cands
+            if not cands:
+                return
+        pred, args = atoms[best_i]
+        rest = atoms[:best_i] + atoms[best_i + 1 :]
+        for values in list(best_cands):
+            nb = self.unify(rule, args, values, b)
+            if nb is None or not self._constraints_ok(rule, nb):
+                continue
+            yield from self.join(rule, rest, nb, facts)
+
+
+def _reachability(
+    rules: list[_Rule], init: set[tuple[str, tuple[str, ...]]], joiner: _Joiner
+) -> _Facts:
+    facts = _Facts()
+    seen: set[tuple[str, tuple[str, ...]]] = set()
+    queue: list[tuple[str, tuple[str, ...]]] = []
+
+    def emit(rule: _Rule, b: dict[str, str]) -> None:
+        pred, args = rule.head
+        fact = (pred, tuple(b.get(a, a) if _is_var(a) else a for a in args))
+        if fact not in seen:
+            seen.add(fact)
+            queue.append(fact)
+
+    for fact in sorted(init):
+        if fact not in seen:
+            seen.add(fact)
+            queue.append(fact)
+    triggers: dict[str, list[tuple[_Rule, int]]] = defaultdict(list)
+    for rule in rules:
+        if not rule.body:
+            for b in joiner.join(rule, [], {}, facts):
+                emit(rule, b)
+        for i, (pred, _) in enumerate(rule.body):
+            triggers[pred].append((rule, i))
+    head = 0
+    while head < len(queue):
+        pred, values = queue[head]
+        head += 1
+        facts.add(pred, values)
+        for rule, i in triggers.get(pred, ()):
+            b = joiner.unify(rule, rule.body[i][1], values, {})
+            if b is None or not joiner._constraints_ok(rule, b):
+                continue
+            rest = rule.body[:i] + rule.body[i + 1 :]
+            for full in joiner.join(rule, rest, b, facts):
+                emit(rule, full)
+    return facts
+
+
+# ---------------------------------------------------------------------------
+# Grounding proper
+
+
+@dataclass
+class _EffectItem:
+    variables: dict[str, str]  # effect-level variables (forall + condition's exists)
+    cond: tuple[Lit, ...]
+    atom: Atom
+    negated: bool
+
+
+@dataclass
+class _Variant:
+    schema: ActionSchema
+    variables: dict[str, str]
+    lits: tuple[Lit, ...]
+    effects: list[_EffectItem]
+    pred: str  # auxiliary predicate of its instances
+
+
+def type_closure(domain: Domain, problem: Problem) -> dict[str, tuple[str, ...]]:
+    """Objects (problem objects and domain constants) of each type, subtypes included."""
+    objects = dict(domain.constants)
+    objects.update(problem.objects)
+    parents = dict(domain.types)
+    result: dict[str, list[str]] = defaultdict(list)
+    for obj, typ in objects.items():
+        for t in _type_names(typ):
+            seen = set()
+            while t is not None and t not in seen:
+                seen.add(t)
+                result[t].append(obj)
+                t = parents.get(t, OBJECT_TYPE if t != OBJECT_TYPE else None)
+    all_objects = tuple(objects)
+    out = {t: tuple(dict.fromkeys(v)) for t, v in result.items()}
+    out[OBJECT_TYPE] = all_objects
+    return out
+
+
+def _type_names(typ: str) -> list[str]:
+    """A type or an ``(either t1 t2)`` union, in whichever spelling the model uses."""
+    t = typ.strip()
+    if t.startswith("(either") and t.endswith(")"):
+        return t[len("(either") : -1].split()
+    if t.startswith("either ") or t.startswith("either:"):
+        return t[len("either") :].replace(":", " ").split()
+    return [t]
+
+
+class _Universe:
+    """The finite typed object universe of one problem (``either`` unions included)."""
+
+    def __init__(self, objects_of_type: dict[str, tuple[str, ...]]) -> None:
+        self._objects = dict(objects_of_type)
+        self._members: dict[str, frozenset[str]] = {}
+
+    def objects(self, typ: str) -> tuple[str, ...]:
+        objs = self._objects.get(typ)
+        if objs is None:
+            names = _type_names(typ)
+            objs = tuple(dict.fromkeys(o for n in names for o in self._objects.get(n, ())))
+            self._objects[typ] = objs
+        return objs
+
+    def members(self, typ: str) -> frozenset[str]:
+        m = self._members.get(typ)
+        if m is None:
+            m = self._members[typ] = frozenset(self.objects(typ))
+        return m
+
+
+def _stratify(domain: Domain) -> dict[str, int]:
+    """Stratum of each derived predicate (negation only on strictly lower strata)."""
+    derived = domain.derived_predicates
+    deps: list[tuple[str, str, bool, object]] = []  # (head, body pred, negative, loc)
+
+    def collect(head: str, c: Condition, negated: bool, loc) -> None:
+        if isinstance(c, Atom):
+            if c.predicate in derived:
+                deps.append((head, c.predicate, negated, c.loc or loc))
+        elif isinstance(c, Not):
+            collect(head, c.part, not negated, loc)
+        elif isinstance(c, And | Or):
+            for p in c.parts:
+                collect(head, p, negated, loc)
+        elif isinstance(c, Imply):
+            collect(head, c.antecedent, not negated, loc)
+            collect(head, c.consequent, negated, loc)
+        elif isinstance(c, Exists):
+            collect(head, c.body, negated, loc)
+        elif isinstance(c, Forall):
+            # ∀x φ is ¬∃x ¬φ: both polarities meet the body; an expanded forall keeps the
+            # body's own polarity, which is what the DNF uses
+            collect(head, c.body, negated, loc)
+
+    for ax in domain.axioms:
+        collect(ax.predicate, ax.condition, False, ax.loc)
+    stratum = {p: 0 for p in derived}
+    limit = len(derived) + 1
+    changed = True
+    while changed:
+        changed = False
+        for head, body, negative, loc in deps:
+            need = stratum[body] + (1 if negative else 0)
+            if stratum[head] < need:
+                stratum[head] = need
+                changed = True
+                if need > limit:
+                    raise PDDLError(
+                        f"derived predicates are not stratifiable: '{head}' depends negatively "
+                        f"on itself through '{body}'",
+                        loc,
+                    )
+    return stratum
+
+
+def ground(domain: Domain, problem: Problem) -> GroundTask:
+    """Ground ``problem`` over ``domain`` with relaxed-reachability pruning."""
+    start = time.perf_counter()
+    universe = _Universe(type_closure(domain, problem))
+    norm = _Normaliser(universe)
+    joiner = _Joiner(universe)
+
+    derived = domain.derived_predicates
+    strata = _stratify(domain)
+    fluent = set(domain.fluent_predicates) | set(derived) | {GOAL_PREDICATE}
+    init_atoms = {(a.predicate, a.args) for a in problem.init}
+    use_costs = problem.metric is not None
+
+    rules: list[_Rule] = []
+    variants: list[_Variant] = []
+
+    def split(lits: tuple[Lit, ...]):
+        pos = [(p, a) for positive, p, a in lits if positive and p != "="]
+        eqs = [(a[0], a[1]) for positive, p, a in lits if positive and p == "="]
+        neqs = [(a[0], a[1]) for positive, p, a in lits if not positive and p == "="]
+        return pos, eqs, neqs
+
+    for schema in domain.actions:
+        base = {p.name: p.type for p in schema.parameters}
+        for params, lits in norm.dnf(schema.precondition):
+            variables = dict(base)
+            variables.update({p.name: p.type for p in params})
+            pred = f"__action{len(variants)}"
+            pos, eqs, neqs = split(lits)
+            head = (pred, tuple(variables))
+            rules.append(_Rule(variables, pos, eqs, neqs, head))
+            effects: list[_EffectItem] = []
+            for eff in schema.effects:
+                ren = {p.name: norm.fresh(p) for p in eff.parameters}
+                sub = {k: v.name for k, v in ren.items()}
+                atom = Atom(eff.atom.predicate, tuple(sub.get(a, a) for a in eff.atom.args))
+                cond = _subst_condition(eff.condition, sub)
+                for cparams, clits in norm.dnf(cond):
+                    evars = {v.name: v.type for v in ren.values()}
+                    evars.update({p.name: p.type for p in cparams})
+                    effects.append(_EffectItem(evars, clits, atom, eff.negated))
+                    if not eff.negated:
+                        allvars = dict(variables)
+                        allvars.update(evars)
+                        cpos, ceqs, cneqs = split(clits)
+                        rules.append(
+                            _Rule(
+                                allvars,
+                                [head, *cpos],
+                                ceqs,
+                                cneqs,
+                                (atom.predicate, atom.args),
+                            )
+                        )
+            variants.append(_Variant(schema, variables, lits, effects, pred))
+
+    axiom_rules: list[tuple[_Rule, tuple[Lit, ...], int]] = []
+    for ax in domain.axioms:
+        base = {p.name: p.type for p in ax.parameters}
+        for params, lits in norm.dnf(ax.condition):
+            variables = dict(base)
+            variables.update({p.name: p.type for p in params})
+            pos, eqs, neqs = split(lits)
+            rule = _Rule(variables, pos, eqs, neqs, (ax.predicate, tuple(base)))
+            rules.append(rule)
+            axiom_rules.append((rule, lits, strata[ax.predicate]))
+
+    goal_dnf = norm.dnf(problem.goal)
+    simple_goal = (
+        len(goal_dnf) == 1
+        and not goal_dnf[0][0]
+        and not any(_is_var(a) for _, _, args in goal_dnf[0][1] for a in args)
+    )
+    goal_stratum = max(strata.values(), default=-1) + 1
+    if not simple_goal:
+        for params, lits in goal_dnf:
+            variables = {p.name: p.type for p in params}
+            pos, eqs, neqs = split(lits)
+            rule = _Rule(variables, pos, eqs, neqs, (GOAL_PREDICATE, ()))
+            rules.append(rule)
+            axiom_rules.append((rule, lits, goal_stratum))
+
+    facts = _reachability(rules, init_atoms, joiner)
+
+    # ---- fact ids
+    fact_list: list[Atom] = []
+    fact_index: dict[Atom, int] = {}
+
+    def fact_id(pred: str, args: tuple[str, ...]) -> int:
+        atom = Atom(pred, args)
+        fid = fact_index.get(atom)
+        if fid is None:
+            fid = fact_index[atom] = len(fact_list)
+            fact_list.append(atom)
+        return fid
+
+    reached: set[tuple[str, tuple[str, ...]]] = set()
+    for pred, lst in facts.by_pred.items():
+        if pred.startswith("__action"):
+            continue
+        for args in lst:
+            reached.add((pred, args))
+            if pred in fluent:
+                fact_id(pred, args)
+
+    def ground_lits(lits: tuple[Lit, ...], b: dict[str, str]):
+        """-> (pos ids, neg ids) or None when statically false."""
+        pos: list[int] = []
+        neg: list[int] = []
+        for positive, pred, args in lits:
+            gargs = tuple(b.get(a, a) for a in args)
+            if pred == "=":
+                if (gargs[0] == gargs[1]) != positive:
+                    return None
+                continue
+            if pred not in fluent:
+                if ((pred, gargs) in init_atoms) != positive:
+                    return None
+                continue
+            key = (pred, gargs)
+            if positive:
+                if key not in reached:
+                    return None
+                pos.append(fact_id(pred, gargs))
+            elif key in reached:
+                neg.append(fact_id(pred, gargs))
+        return tuple(dict.fromkeys(pos)), tuple(dict.fromkeys(neg))
+
+    def eval_cost(schema: ActionSchema, b: dict[str, str]) -> float:
+        if not use_costs:
+            return 1.0
+        c = schema.cost
+        if c is None:
+            return 0.0
+        if isinstance(c, NumericConstant):
+            return float(c.value)
+        if isinstance(c, FunctionTerm):
+            key = (c.name, tuple(b.get(a, a) for a in c.args))
+            if key not in problem.init_numeric:
+                raise PDDLError(
+                    f"action '{schema.name}': no value for ({' '.join((c.name, *key[1]))}) "
+                    "in the problem's :init",
+                    c.loc or schema.loc,
+                )
+            return float(problem.init_numeric[key])
+        raise PDDLError(f"unsupported cost expression {c!r}", schema.loc)
+
+    operators: list[GroundOperator] = []
+    seen_ops: set[tuple] = set()
+    for var in variants:
+        names = list(var.variables)
+        schema_params = [p.name for p in var.schema.parameters]
+        for values in facts.by_pred.get(var.pred, ()):
+            b = dict(zip(names, values, strict=True))
+            pre = ground_lits(var.lits, b)
+            if pre is None:
+                continue
+            adds: list[int] = []
+            dels: list[int] = []
+            conds: list[ConditionalEffect] = []
+            for eff in var.effects:
+                erule = _Rule({**var.variables, **eff.variables}, [], [], [], ("", ()))
+                cpos, ceqs, cneqs = split(eff.cond)
+                erule.eqs, erule.neqs = ceqs, cneqs
+                for eb in joiner.join(erule, cpos, b, facts):
+                    cond = ground_lits(eff.cond, eb)
+                    if cond is None:
+                        continue
+                    gargs = tuple(eb.get(a, a) for a in eff.atom.args)
+                    key = (eff.atom.predicate, gargs)
+                    if eff.negated and key not in reached:
+                        continue  # deleting a fact that is never true
+                    fid = fact_id(*key)
+                    cpos_ids = tuple(f for f in cond[0] if f not in pre[0])
+                    cneg_ids = tuple(f for f in cond[1] if f not in pre[1])
+                    if set(cpos_ids) & set(pre[1]) or set(cneg_ids) & set(pre[0]):
+                        continue  # condition contradicts the precondition
+                    if not cpos_ids and not cneg_ids:
+                        (dels if eff.negated else adds).append(fid)
+                    elif eff.negated:
+                        conds.append(ConditionalEffect(cpos_ids, cneg_ids, (), (fid,)))
+                    else:
+                        conds.append(ConditionalEffect(cpos_ids, cneg_ids, (fid,), ()))
+            add_t = tuple(dict.fromkeys(adds))
+            del_t = tuple(f for f in dict.fromkeys(dels) if f not in add_t)
+            args = tuple(b[p] for p in schema_params)
+            name = f"({' '.join((var.schema.name, *args))})"
+            key = (name, pre, add_t, del_t, tuple(conds))
+            if key in seen_ops:
+                continue
+            seen_ops.add(key)
+            operators.append(
+                GroundOperator(
+                    name,
+                    var.schema.name,
+                    args,
+                    pre[0],
+                    pre[1],
+                    add_t,
+                    del_t,
+                    tuple(conds),
+                    eval_cost(var.schema, b),
+                )
+            )
+
+    axioms: list[GroundAxiom] = []
+    seen_ax: set[tuple] = set()
+    for rule, lits, stratum in axiom_rules:
+        for b in joiner.join(rule, rule.body, {}, facts):
+            body = ground_lits(lits, b)
+            if body is None:
+                continue
+            pred, hargs = rule.head
+            head = fact_id(pred, tuple(b.get(a, a) for a in hargs))
+            key = (head, body)
+            if key in seen_ax:
+                continue
+            seen_ax.add(key)
+            axioms.append(GroundAxiom(head, body[0], body[1], stratum))
+
+    # ---- goal
+    if simple_goal:
+        g = ground_lits(goal_dnf[0][1], {})
+        if g is None:
+            goal, goal_neg = (fact_id(FALSE_PREDICATE, ()),), ()
+        else:
+            goal, goal_neg = g
+    elif (GOAL_PREDICATE, ()) in reached:
+        goal, goal_neg = (fact_id(GOAL_PREDICATE, ()),), ()
+    else:
+        goal, goal_neg = (fact_id(FALSE_PREDICATE, ()),), ()
+
+    derived_ids = frozenset(
+        i
+        for i, a in enumerate(fact_list)
+        if a.predicate in derived or a.predicate == GOAL_PREDICATE
+    )
+    init = frozenset(
+        fact_index[a] for a in problem.init if a in fact_index and fact_index[a] not in derived_ids
+    )
+    static = frozenset(a for a in problem.init if a.predicate not in fluent)
+    num_strata = (max((ax.stratum for ax in axioms), default=-1) + 1) if axioms else 0
+    return GroundTask(
+        name=problem.name,
+        facts=fact_list,
+        fact_index=fact_index,
+        init=init,
+        goal=tuple(goal),
+        goal_neg=tuple(goal_neg),
+        operators=operators,
+        axioms=axioms,
+        derived=derived_ids,
+        num_strata=num_strata,
+        static_facts=static,
+        use_costs=use_costs,
+        seconds=time.perf_counter() - start,
+    )

@@ -1,0 +1,409 @@
+"""Domain-agnostic heuristics on the delete relaxation: h_add, h_max, h_ff, goal-count.
+
+Paper, Section "Skeleton Search Routines and their Priority Functions": LAZY's A*
+priority uses h_add (Bonet and Geffner) computed on the optimistic problem; the
+classical planner uses the same code on the grounded task.  The interface is a
+plain ``RelaxedTask`` (facts, operators with precondition / add lists and cost,
+goal), so any front end can build one:
+
+* derived predicates enter as zero-cost operators (body -> head),
+* negative preconditions are ignored,
+* each conditional effect becomes its own relaxed operator (precondition plus
+  effect condition -> effect); ``origin`` ties it to its ground operator so that
+  h_ff counts the operator's cost once.
+
+h_add / h_max are a generalised Dijkstra over facts (per-operator counters of
+unreached preconditions, a binary heap, stop once every goal fact is settled);
+h_ff extracts a relaxed plan from h_add's best supporters and sums the costs of
+its distinct operators.  The kernels are numba-compiled (nopython, cache=True) over
+flat CSR arrays; ``warm_up()`` compiles them once (it runs at import, so compile
+time never sits inside a timed search).  Dead ends give ``math.inf``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from planner.state import State, num_bytes
+
+MODE_ADD, MODE_MAX, MODE_FF = 0, 1, 2
+
+
+@dataclass
+class RelaxedOperator:
+    pre: tuple[int, ...]
+    add: tuple[int, ...]
+    cost: float = 1.0
+    origin: int = -1  # the ground operator it came from (-1: itself)
+
+
+@dataclass
+class RelaxedTask:
+    num_facts: int
+    operators: list[RelaxedOperator]
+    goal: tuple[int, ...]
+
+
+# ---------------------------------------------------------------------------
+# numba kernels
+
+
+@numba.njit(cache=True)
+def _heap_push(hk, hv, size, key, val):
+    i = size
+    hk[i] = key
+    hv[i] = val
+    while i > 0:
+        p = (i - 1) >> 1
+        if hk[p] <= hk[i]:
+            break
+        hk[p], hk[i] = hk[i], hk[p]
+        hv[p], hv[i] = hv[i], hv[p]
+        i = p
+    return size + 1
+
+
+@numba.njit(cache=True)
+def _heap_pop(hk, hv, size):
+    key = hk[0]
+    val = hv[0]
+    size -= 1
+    hk[0] = hk[size]
+    hv[0] = hv[size]
+    i = 0
+    while True:
+        left = 2 * i + 1
+        if left >= size:
+            break
+        c = left
+        if left + 1 < size and hk[left + 1] < hk[left]:
+            c = left + 1
+        if hk[i] <= hk[c]:
+            break
+        hk[c], hk[i] = hk[i], hk[c]
+        hv[c], hv[i] = hv[i], hv[c]
+        i = c
+    return key, val, size
+
+
+@numba.njit(cache=True)
+def _relaxed(
+    packed,  # uint8[:] state bits, little-endian
+    n_facts,
+    op_npre,  # int32[n_ops]
+    op_add_start,  # int32[n_ops + 1]
+    op_add,  # int32[:]
+    op_cost,  # float64[n_ops]
+    op_origin,  # int32[n_ops]
+    fact_ops_start,  # int32[n_facts + 1]
+    fact_ops,  # int32[:] operators having the fact as precondition
+    op_pre_start,  # int32[n_ops + 1]
+    op_pre,  # int32[:]
+    free_ops,  # int32[:] operators without precondition
+    goal,  # int32[:]
+    mode,
+):
+    n_ops = op_npre.shape[0]
+    inf = np.inf
+    cost = np.full(n_facts, inf)
+    done = np.zeros(n_facts, np.uint8)
+    best = np.full(n_facts, -1, np.int32)
+    unsat = op_npre.copy()
+    acc = np.zeros(n_ops)
+    cap = op_add.shape[0] + n_facts + 1
+    hk = np.empty(cap)
+    hv = np.empty(cap, np.int32)
+    size = 0
+    is_goal = np.zeros(n_facts, np.uint8)
+    remaining = 0
+    for g in goal:
+        if is_goal[g] == 0:
+            is_goal[g] = 1
+            remaining += 1
+    for f in range(n_facts):
+        if (packed[f >> 3] >> (f & 7)) & 1:
+            cost[f] = 0.0
+            size = _heap_push(hk, hv, size, 0.0, f)
+    for o in free_ops:
+        v = op_cost[o]
+        for k in range(op_add_start[o], op_add_start[o + 1]):
+            a = op_add[k]
+            if v < cost[a]:
+                cost[a] = v
+                best[a] = o
+                size = _heap_push(hk, hv, size, v, a)
+    while size > 0 and remaining > 0:
+        c, f, size = _heap_pop(hk, hv, size)
+        if done[f] or c > cost[f]:
+            continue
+        done[f] = 1
+        if is_goal[f]:
+            remaining -= 1
+            if remaining == 0:
+                break
+        for k in range(fact_ops_start[f], fact_ops_start[f + 1]):
+            o = fact_ops[k]
+            if mode == MODE_MAX:
+                if c > acc[o]:
+                    acc[o] = c
+            else:
+                acc[o] += c
+            unsat[o] -= 1
+            if unsat[o] == 0:
+                v = acc[o] + op_cost[o]
+                for j in range(op_add_start[o], op_add_start[o + 1]):
+                    a = op_add[j]
+                    if v < cost[a]:
+                        cost[a] = v
+                        best[a] = o
+                        size = _heap_push(hk, hv, size, v, a)
+    if remaining > 0:
+        return inf
+    h = 0.0
+    if mode == MODE_ADD:
+        for g in goal:  # goal ids are distinct (CompiledRelaxedTask sorts and dedupes them)
+            h += cost[g]
+        return h
+    if mode == MODE_MAX:
+        for g in goal:
+            if cost[g] > h:
+                h = cost[g]
+        return h
+    # h_ff: relaxed plan from best supporters
+    marked_fact = np.zeros(n_facts, np.uint8)
+    marked_origin = np.zeros(n_ops, np.uint8)
+    stack = np.empty(n_facts + 1, np.int32)
+    top = 0
+    for g in goal:
+        if marked_fact[g] == 0:
+            marked_fact[g] = 1
+            stack[top] = g
+            top += 1
+    while top > 0:
+        top -= 1
+        f = stack[top]
+        o = best[f]
+        if o < 0:
+            continue  # true in the state
+        r = op_origin[o]
+        if marked_origin[r] == 0:
+            marked_origin[r] = 1
+            h += op_cost[o]
+        for k in range(op_pre_start[o], op_pre_start[o + 1]):
+            p = op_pre[k]
+            if marked_fact[p] == 0:
+                marked_fact[p] = 1
+                stack[top] = p
+                top += 1
+    return h
+
+
+@numba.njit(cache=True)
+def _pack_ids(ids, nbytes):
+    out = np.zeros(nbytes, np.uint8)
+    for f in ids:
+        out[f >> 3] |= np.uint8(1 << (f & 7))
+    return out
+
+
+# ---------------------------------------------------------------------------
+# Compiled relaxed task
+
+
+class CompiledRelaxedTask:
+    """A ``RelaxedTask`` as flat CSR arrays for the numba kernels."""
+
+    def __init__(self, task: RelaxedTask) -> None:
+        n = task.num_facts
+        ops = [
+            RelaxedOperator(
+                tuple(dict.fromkeys(o.pre)), tuple(dict.fromkeys(o.add)), o.cost, o.origin
+            )
+            for o in task.operators
+        ]
+        self.num_facts = n
+        self.nbytes = num_bytes(n)
+        self.op_npre = np.array([len(o.pre) for o in ops], dtype=np.int32)
+        self.op_pre_start = np.zeros(len(ops) + 1, dtype=np.int32)
+        self.op_pre_start[1:] = np.cumsum(self.op_npre)
+        self.op_pre = np.array([f for o in ops for f in o.pre], dtype=np.int32)
+        self.op_add_start = np.zeros(len(ops) + 1, dtype=np.int32)
+        self.op_add_start[1:] = np.cumsum([len(o.add) for o in ops])
+        self.op_add = np.array([f for o in ops for f in o.add], dtype=np.int32)
+        self.op_cost = np.array([float(o.cost) for o in ops], dtype=np.float64)
+        if np.any(self.op_cost < 0):
+            raise ValueError("relaxed operators must have non-negative costs")
+        origins: dict[int, int] = {}
+        self.op_origin = np.array(
+            [
+                origins.setdefault(o.origin if o.origin >= 0 else -1 - i, len(origins))
+                for i, o in enumerate(ops)
+            ],
+            dtype=np.int32,
+        )
+        by_fact: list[list[int]] = [[] for _ in range(n)]
+        for i, o in enumerate(ops):
+            for f in o.pre:
+                by_fact[f].append(i)
+        self.fact_ops_start = np.zeros(n + 1, dtype=np.int32)
+        self.fact_ops_start[1:] = np.cumsum([len(x) for x in by_fact])
+        self.fact_ops = np.array([i for x in by_fact for i in x], dtype=np.int32)
+        self.free_ops = np.array([i for i, o in enumerate(ops) if not o.pre], dtype=np.int32)
+        self.goal = np.array(sorted(set(task.goal)), dtype=np.int32)
+
+    def evaluate_packed(self, packed: np.ndarray, mode: int) -> float:
+        return _relaxed(
+            packed,
+            self.num_facts,
+            self.op_npre,
+            self.op_add_start,
+            self.op_add,
+            self.op_cost,
+            self.op_origin,
+            self.fact_ops_start,
+            self.fact_ops,
+            self.op_pre_start,
+            self.op_pre,
+            self.free_ops,
+            self.goal,
+            mode,
+        )
+
+    def kernel(self, mode: int) -> Callable[[np.ndarray], float]:
+        """A fast closure ``packed bits -> h`` (arguments bound once)."""
+        args = (
+            self.num_facts,
+            self.op_npre,
+            self.op_add_start,
+            self.op_add,
+            self.op_cost,
+            self.op_origin,
+            self.fact_ops_start,
+            self.fact_ops,
+            self.op_pre_start,
+            self.op_pre,
+            self.free_ops,
+            self.goal,
+            mode,
+        )
+        relaxed = _relaxed
+
+        def h(packed: np.ndarray) -> float:
+            return relaxed(packed, *args)
+
+        return h
+
+
+def _goal_count(goal: Sequence[int]) -> Callable[[Iterable[int]], float]:
+    goals = frozenset(goal)
+
+    def h(facts: Iterable[int]) -> float:
+        return float(len(goals.difference(facts)))
+
+    return h
+
+
+HEURISTICS = {"hadd": MODE_ADD, "hmax": MODE_MAX, "hff": MODE_FF, "goalcount": None}
+ALIASES = {
+    "h_add": "hadd",
+    "h_max": "hmax",
+    "h_ff": "hff",
+    "ff": "hff",
+    "add": "hadd",
+    "max": "hmax",
+    "goal-count": "goalcount",
+    "goal_count": "goalcount",
+}
+
+
+def heuristic_names() -> list[str]:
+    return list(HEURISTICS)
+
+
+def _resolve(name: str) -> str:
+    key = ALIASES.get(name.lower(), name.lower())
+    if key not in HEURISTICS:
+        raise ValueError(f"unknown heuristic '{name}' (known: {', '.join(HEURISTICS)})")
+    return key
+
+
+def make_heuristic(name: str, task: RelaxedTask) -> Callable[[Iterable[int]], float]:
+    """The heuristic ``name`` (hadd, hmax, hff, goalcount) on ``task``.
+
+    The callable takes the ids of the facts true in a state and returns the
+    estimate, ``math.inf`` on a (relaxed) dead end.
+    """
+    key = _resolve(name)
+    if key == "goalcount":
+        return _goal_count(task.goal)
+    compiled = CompiledRelaxedTask(task)
+    kernel = compiled.kernel(HEURISTICS[key])
+    nbytes = compiled.nbytes
+
+    def h(facts: Iterable[int]) -> float:
+        ids = np.fromiter(facts, dtype=np.int32)
+        return float(kernel(_pack_ids(ids, nbytes)))
+
+    return h
+
+
+# ---------------------------------------------------------------------------
+# Classical entry point on bitset states
+
+
+def relaxed_task_of(task) -> RelaxedTask:
+    """The delete relaxation of a ``planner.grounding.GroundTask``."""
+    ops: list[RelaxedOperator] = []
+    for i, op in enumerate(task.operators):
+        if op.add or not op.cond_effects:
+            ops.append(RelaxedOperator(op.pre, op.add, op.cost, i))
+        for ce in op.cond_effects:
+            if ce.add:
+                ops.append(RelaxedOperator(op.pre + ce.cond, ce.add, op.cost, i))
+    for ax in task.axioms:
+        ops.append(RelaxedOperator(ax.pos, (ax.head,), 0.0))
+    return RelaxedTask(task.num_facts, ops, task.goal)
+
+
+def make_state_heuristic(name: str, task) -> Callable[[State], float]:
+    """Heuristic ``name`` on the bitset states of a ground task (``planner.state``)."""
+    key = _resolve(name)
+    if key == "goalcount":
+        gmask = 0
+        for f in task.goal:
+            gmask |= 1 << f
+        nmask = 0
+        for f in task.goal_neg:
+            nmask |= 1 << f
+
+        def goal_count(state: State) -> float:
+            return float((gmask & ~state).bit_count() + (nmask & state).bit_count())
+
+        return goal_count
+    compiled = CompiledRelaxedTask(relaxed_task_of(task))
+    kernel = compiled.kernel(HEURISTICS[key])
+    nbytes = compiled.nbytes
+    frombuffer, uint8 = np.frombuffer, np.uint8
+
+    def h(state: State) -> float:
+        return kernel(frombuffer(state.to_bytes(nbytes, "little"), dtype=uint8))
+
+    return h
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) the kernels for every mode."""
+    tiny = RelaxedTask(2, [RelaxedOperator((0,), (1,), 1.0), RelaxedOperator((), (0,), 1.0)], (1,))
+    compiled = CompiledRelaxedTask(tiny)
+    writable = _pack_ids(np.array([0], dtype=np.int32), compiled.nbytes)
+    readonly = np.frombuffer(b"\x01", dtype=np.uint8)  # what bitset states give
+    for mode in (MODE_ADD, MODE_MAX, MODE_FF):
+        compiled.kernel(mode)(writable)
+        compiled.kernel(mode)(readonly)
+
+
+warm_up()

@@ -1,0 +1,106 @@
+"""``lazytamp plan DOMAIN PROBLEM``: classical planning on a PDDL domain and problem.
+
+Prints the plan in IPC format (one ``(action arg ...)`` per line), then one line of
+statistics; ``--json OUT`` writes the same as JSON.  Exit codes: 0 solved, 1 no
+plan (search exhausted or time limit, said which), 2 bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+HELP = "classical planning on a PDDL domain and problem (IPC plan output)"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("domain", help="PDDL domain file")
+    parser.add_argument("problem", help="PDDL problem file")
+    parser.add_argument("--search", choices=["bfs", "beam"], default="bfs")
+    parser.add_argument("--beam-width", type=int, default=1, metavar="W")
+    parser.add_argument("--priority", choices=["astar", "gbfs", "wastar"], default="gbfs")
+    parser.add_argument("--weight", type=float, default=2.0, help="w of wastar (g + w h)")
+    parser.add_argument("--heuristic", choices=["hadd", "hmax", "hff", "goalcount"], default="hadd")
+    parser.add_argument("--time-limit", type=float, default=None, metavar="S")
+    parser.add_argument("--json", default=None, metavar="OUT", help="also write the result as JSON")
+
+
+def _error(message: str) -> int:
+    print(f"lazytamp plan: {message}", file=sys.stderr)
+    return 2
+
+
+def run(args: argparse.Namespace) -> int:
+    from planner.classical import search_task
+    from planner.grounding import ground
+    from planner.pddl import PDDLError, load_domain, load_problem
+
+    if args.beam_width < 1:
+        return _error(f"--beam-width must be at least 1, got {args.beam_width}")
+    if args.time_limit is not None and args.time_limit <= 0:
+        return _error(f"--time-limit must be positive, got {args.time_limit}")
+    for path in (args.domain, args.problem):
+        if not Path(path).is_file():
+            return _error(f"no such file: {path}")
+    start = time.perf_counter()
+    try:
+        domain = load_domain(args.domain)
+        problem = load_problem(args.problem, domain)
+        parsed = time.perf_counter()
+        task = ground(domain, problem)
+    except PDDLError as exc:
+        return _error(str(exc))
+    except (OSError, UnicodeDecodeError) as exc:
+        return _error(f"cannot read input: {exc}")
+    grounded = time.perf_counter()
+    limit = None
+    if args.time_limit is not None:
+        limit = max(0.0, args.time_limit - (grounded - start))
+    result = search_task(
+        task,
+        search=args.search,
+        beam_width=args.beam_width,
+        priority=args.priority,
+        heuristic=args.heuristic,
+        weight=args.weight,
+        time_limit=limit,
+    )
+    if result.plan is not None:
+        for step in result.plan:
+            print(step)
+    stats = {
+        "status": result.status,
+        "plan": result.plan,
+        "plan_length": None if result.plan is None else len(result.plan),
+        "cost": result.cost,
+        "expansions": result.expansions,
+        "generated": result.generated,
+        "seconds": round(result.seconds, 6),
+        "parse_seconds": round(parsed - start, 6),
+        "ground_seconds": round(grounded - parsed, 6),
+        "facts": task.num_facts,
+        "operators": len(task.operators),
+        "search": args.search,
+        "beam_width": args.beam_width,
+        "priority": args.priority,
+        "heuristic": args.heuristic,
+    }
+    line = (
+        f"; status {result.status}, expansions {result.expansions}, "
+        f"generated {result.generated}, seconds {result.seconds:.3f}"
+    )
+    if result.plan is not None:
+        line += f", length {len(result.plan)}, cost {result.cost:g}"
+    print(line)
+    if result.plan is None:
+        reason = "time limit reached" if result.status == "time-limit" else "search space exhausted"
+        print(f"lazytamp plan: no plan found ({reason})", file=sys.stderr)
+    if args.json:
+        try:
+            Path(args.json).write_text(json.dumps(stats, indent=2) + "\n")
+        except OSError as exc:
+            return _error(f"cannot write {args.json}: {exc}")
+    return 0 if result.plan is not None else 1
