@@ -37,7 +37,11 @@ REACH_LIMIT: float = (
     0.7  # horizontal distance from the arm base beyond which placements are rejected
 )
 
-NOMINAL_CONF: tuple[float, ...] = (0.0, 0.55, 0.0, -1.45, 0.0, 1.58, 0.0)
+NOMINAL_CONF: tuple[float, ...] = (0.0, 0.55, 0.0, -1.45, 0.0, 1.58, 0.0)  # IK rest posture
+# The arm's default start configuration: the Panda's "ready" pose, hand above the floor between
+# the tables.  (NOMINAL_CONF itself puts the fingers 8 cm into the red table, so it is the IK rest
+# posture only, not a valid start.)
+START_CONF: tuple[float, ...] = (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785)
 JOINT_LOWER: tuple[float, ...] = (-2.9671, -1.8326, -2.9671, -3.1416, -2.9671, -0.0873, -2.9671)
 JOINT_UPPER: tuple[float, ...] = (2.9671, 1.8326, 2.9671, 0.0, 2.9671, 3.8223, 2.9671)
 

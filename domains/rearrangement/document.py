@@ -25,7 +25,7 @@ from domains.rearrangement.constants import (
     BLOCKER_SIZE,
     JOINT_LOWER,
     JOINT_UPPER,
-    NOMINAL_CONF,
+    START_CONF,
     TABLE_CENTERS,
     TABLE_NAMES,
     TABLE_SIZE,
@@ -158,7 +158,7 @@ class Block(BaseModel):
 class Arm(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    conf: tuple[float, float, float, float, float, float, float] = NOMINAL_CONF  # type: ignore[assignment]
+    conf: tuple[float, float, float, float, float, float, float] = START_CONF  # type: ignore[assignment]
 
     @field_validator("conf")
     @classmethod

@@ -1,0 +1,82 @@
+"""``lazytamp validate PROBLEM.json PLAN.json``: replay a plan in a fresh simulator world.
+
+Exit 0: the plan is valid; 1: invalid (the first violation is printed); 2: bad input (unreadable
+or malformed files, a field named in the message, or a domain without a replay validator).
+The validator of domain ``D`` is ``domains.D.validator.validate(doc, plan)`` (issue 4, deliverable 6).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+HELP = "replay a plan on a problem in a fresh simulator and report the first violation"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("problem", type=Path, help="problem document (JSON)")
+    parser.add_argument(
+        "plan", type=Path, help="plan document (JSON), e.g. from `lazytamp solve --json`"
+    )
+
+
+def read_json(path: Path) -> Any:
+    """Parse a JSON file; ``ValueError`` naming file:line:col on bad input."""
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path}:{exc.lineno}:{exc.colno}: invalid JSON: {exc.msg}") from None
+
+
+def run(args: argparse.Namespace) -> int:
+    from domains.registry import DOMAINS
+
+    try:
+        prob_data = read_json(args.problem)
+        plan_data = read_json(args.plan)
+        if not isinstance(prob_data, dict):
+            raise ValueError(f"{args.problem}: a problem document is a JSON object")
+        domain = prob_data.get("domain")
+        if not isinstance(domain, str) or domain not in DOMAINS:
+            raise ValueError(
+                f"{args.problem}: domain: {domain!r} is not an installed domain "
+                f"({', '.join(sorted(DOMAINS))})"
+            )
+        if domain != "rearrangement":
+            try:
+                module = importlib.import_module(f"domains.{domain}.validator")
+            except ModuleNotFoundError:
+                raise ValueError(f"domain {domain!r} has no replay validator") from None
+            doc = module.load_problem(prob_data)  # type: ignore[attr-defined]
+            plan = module.load_plan(plan_data)  # type: ignore[attr-defined]
+            result = module.validate(doc, plan)
+        else:
+            from domains.rearrangement.document import DocumentError, load_problem
+            from domains.rearrangement.plan_format import PlanFormatError, load_plan
+            from domains.rearrangement.validator import validate
+
+            try:
+                doc, _ = load_problem(prob_data)
+            except DocumentError as exc:
+                raise ValueError(f"{args.problem}: {exc}") from None
+            try:
+                plan = load_plan(plan_data)
+            except PlanFormatError as exc:
+                raise ValueError(f"{args.plan}: {exc}") from None
+            result = validate(doc, plan)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    if result.valid:
+        print(f"valid: {len(plan.actions)} actions, {result.checks} configurations checked")
+        return 0
+    print(f"invalid: {result.violation}")
+    return 1
