@@ -806,7 +806,9 @@ class _DomainParser(_Reader):
                 head,
             )
         if "total-cost" not in self.functions:
-            raise self.error("function 'total-cost' is not declared in :functions", target)
+            # PDDLStream's domains use (total-cost) without declaring it (Fast Downward
+            # accepts that); declare it implicitly.
+            self.functions["total-cost"] = FunctionDecl("total-cost", (), self.loc(target))
         if cost:
             raise self.error(f"more than one '(increase (total-cost) ...)' in {what}", head)
         value = items[2]
