@@ -1,0 +1,214 @@
+"""h = h_add (or h_max, h_ff, goal-count) on the optimistic problem.
+
+Paper, Section "Skeleton Search Routines and their Priority Functions": LAZY's A*
+priority is g + h with a domain-agnostic heuristic (h_add, Bonet and Geffner) on the
+*optimistic* problem, in which every stream may produce a new object.  Construction
+(once per problem):
+
+* **Optimistic placeholders.**  A stream instance over any objects (initial or
+  placeholders) certifies its facts with each output set to the placeholder
+  ``#<stream>(<inputs>)[<i>]`` where placeholder inputs are written ``*``, e.g.
+  ``#sample-pose(b1,blue)[0]`` or ``#ik(b1,*,*)[0]``: finitely many, and precise about
+  the initial objects (a pose on ``blue`` never supports ``On(b1, red)``).  The closure of ``problem.init`` under all streams is
+  computed once: stream domains are never fluent, so these facts are true in every
+  state and are dropped from the relaxed operators' preconditions (they are
+  optimistically true).  Unlike "drop every stream-certified atom", this keeps the
+  stream domains (a block is placed only where ``sample-pose`` applies), which makes
+  derived predicates such as ``On`` over ``Supported`` exact in the relaxation.
+* **Relaxed operators**, grounded by reachability (a fixpoint over the reached facts,
+  never the cross product): one per action binding (cost 1) and conditional effect,
+  one zero-cost operator per derived-predicate binding (body -> head); negative
+  preconditions and universal preconditions (the collision tests) are ignored.
+* A node's state maps to relaxed facts by replacing each optimistic object with the
+  placeholder of the stream output that created it (``SkeletonSpace.object_origin``).
+
+The relaxed task is handed to ``planner.heuristics.make_heuristic``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from itertools import product
+
+from planner.heuristics import RelaxedOperator, RelaxedTask, make_heuristic
+from planner.lifted import (
+    CNode,
+    compile_condition,
+    conjunction_node,
+    positive_disjuncts,
+    solve,
+    substitute,
+)
+from planner.pddl.model import TRUE
+from planner.problem import PDDLStreamProblem
+
+Fact = tuple[str, tuple[str, ...]]
+
+
+def placeholder(stream: str, inputs: Iterable[str], index: int) -> str:
+    """The placeholder of output ``index`` of ``stream(inputs)`` in the relaxed problem.
+
+    Initial objects are kept by name, optimistic inputs (names starting with ``#``) become
+    ``*``, so the set of placeholders is finite whatever the nesting of streams.
+    """
+    return f"#{stream}({','.join('*' if i[:1] == '#' else i for i in inputs)})[{index}]"
+
+
+class OptimisticHeuristic:
+    """A heuristic on the optimistic relaxed problem of one PDDLStream problem."""
+
+    def __init__(self, problem: PDDLStreamProblem, name: str = "hadd") -> None:
+        self.name = name
+        domain = problem.domain
+        fluent = domain.fluent_predicates
+        derived = domain.derived_predicates
+        self.dynamic = fluent | derived
+
+        reached: dict[str, set[tuple[str, ...]]] = {}
+        objects: dict[str, None] = {}
+        for atom in sorted(problem.init, key=str):
+            reached.setdefault(atom.predicate, set()).add(atom.args)
+            for a in atom.args:
+                objects.setdefault(a, None)
+        for c in domain.constants:
+            objects.setdefault(c, None)
+        universe = tuple(objects)  # placeholders are bound by the stream facts, never enumerated
+        self.universe = universe
+
+        # 1. Stream closure: optimistic certified facts over objects and placeholders.
+        self._stream_closure(problem, reached, universe)
+        static = {p: frozenset(rows) for p, rows in reached.items() if p not in self.dynamic}
+
+        # 2. Rules: (cost, head-producing adds, precondition conjunction).
+        rules: list[tuple[float, CNode, list[tuple[str, tuple[str, ...]]], tuple[str, ...]]] = []
+        for act in domain.actions:
+            params = tuple(p.name for p in act.parameters)
+            pre = compile_condition(act.precondition)
+            for disj in positive_disjuncts(pre):
+                plain = [
+                    (e.atom.predicate, e.atom.args)
+                    for e in act.effects
+                    if not e.negated and e.condition == _TRUE and not e.parameters
+                ]
+                if plain:
+                    rules.append((1.0, conjunction_node(disj), plain, params))
+                for e in act.effects:
+                    if e.negated or (e.condition == _TRUE and not e.parameters):
+                        continue
+                    eparams = tuple(p.name for p in e.parameters)
+                    for cdisj in positive_disjuncts(compile_condition(e.condition)):
+                        rules.append(
+                            (
+                                1.0,
+                                conjunction_node(disj + cdisj),
+                                [(e.atom.predicate, e.atom.args)],
+                                params + eparams,
+                            )
+                        )
+        for ax in domain.axioms:
+            head = tuple(p.name for p in ax.parameters)
+            for disj in positive_disjuncts(compile_condition(ax.condition)):
+                rules.append((0.0, conjunction_node(disj), [(ax.predicate, head)], head))
+
+        # 3. Goal: a zero-cost rule towards the artificial fact ("@goal", ()).
+        goal_node = compile_condition(problem.goal)
+        for disj in positive_disjuncts(goal_node):
+            rules.append((0.0, conjunction_node(disj), [("@goal", ())], ()))
+
+        # 4. Reachability grounding (fixpoint over the reached facts).
+        fact_ids: dict[Fact, int] = {}
+
+        def fid(f: Fact) -> int:
+            i = fact_ids.get(f)
+            if i is None:
+                i = fact_ids[f] = len(fact_ids)
+            return i
+
+        seen_ops: set[tuple[int, tuple[str | None, ...]]] = set()
+        ops: list[RelaxedOperator] = []
+        changed = True
+        while changed:
+            changed = False
+            for ri, (cost, node, adds, _vars) in enumerate(rules):
+                for b in list(solve(node, {}, reached, universe)):
+                    free = sorted({t for _, a in adds for t in a if t[:1] == "?" and t not in b})
+                    for vals in product(universe, repeat=len(free)) if free else [()]:
+                        nb = dict(b)
+                        nb.update(zip(free, vals, strict=True))
+                        sig = (ri, tuple(nb.get(v) for v in sorted(nb)))
+                        if sig in seen_ops:
+                            continue
+                        seen_ops.add(sig)
+                        pre_ids = []
+                        for p, a in _atoms(node):
+                            if p in self.dynamic:
+                                pre_ids.append(fid((p, substitute(a, nb))))
+                        add_ids = []
+                        for p, a in adds:
+                            g = substitute(a, nb)
+                            add_ids.append(fid((p, g)))
+                            rows = reached.setdefault(p, set())
+                            if g not in rows:
+                                rows.add(g)
+                                changed = True
+                        ops.append(
+                            RelaxedOperator(tuple(sorted(set(pre_ids))), tuple(add_ids), cost)
+                        )
+        goal_id = fid(("@goal", ()))
+        self.fact_ids = fact_ids
+        self.static = static
+        self.task = RelaxedTask(len(fact_ids), ops, (goal_id,))
+        self._h = make_heuristic(name, self.task) if ops else None
+
+    @staticmethod
+    def _stream_closure(
+        problem: PDDLStreamProblem,
+        reached: dict[str, set[tuple[str, ...]]],
+        universe: tuple[str, ...],
+    ) -> None:
+        streams = problem.streams.streams
+        compiled = [
+            (s, conjunction_node([(a.predicate, a.args) for a in s.domain])) for s in streams
+        ]
+        changed = True
+        while changed:
+            changed = False
+            for s, node in compiled:
+                for b in list(solve(node, {}, reached, universe)):
+                    free = [v for v in s.inputs if v not in b]
+                    for vals in product(universe, repeat=len(free)) if free else [()]:
+                        nb = dict(b)
+                        nb.update(zip(free, vals, strict=True))
+                        ins = [nb[v] for v in s.inputs]
+                        for i, o in enumerate(s.outputs):
+                            nb[o] = placeholder(s.name, ins, i)
+                        for c in s.certified:
+                            g = substitute(c.args, nb)
+                            rows = reached.setdefault(c.predicate, set())
+                            if g not in rows:
+                                rows.add(g)
+                                changed = True
+
+    def evaluate(self, facts: Iterable[Fact]) -> float:
+        """h of a state given as fluent facts over initial objects and placeholders."""
+        ids = self.fact_ids
+        state = []
+        for f in facts:
+            i = ids.get(f)
+            if i is not None:
+                state.append(i)
+        if self._h is None:
+            return math.inf
+        return self._h(state)
+
+
+_TRUE = TRUE  # the model's trivial condition (an empty And)
+
+
+def _atoms(node: CNode) -> list[tuple[str, tuple[str, ...]]]:
+    if node[0] == "atom":
+        return [(node[1], node[2])]
+    if node[0] == "and":
+        return [(p[1], p[2]) for p in node[1] if p[0] == "atom"]
+    return []

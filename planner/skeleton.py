@@ -1,0 +1,674 @@
+"""The LAZY skeleton search space: successor function T with lazy stream instantiation.
+
+Paper, Section "Lazy Bi-Level Search" (Algorithm 1 searches one tree of action
+skeletons) and Section "Lazy Stream Instantiation in Skeleton Search": a node is an
+action skeleton from the initial state; expanding it grounds every action schema on
+the objects bound by the node's facts, gives fresh *optimistic* objects to the
+parameters that only stream-certified preconditions constrain, and asks the stream
+planner (``planner.streams``) which stream instances would certify those
+preconditions.  An action with no stream plan is not a child.  Each node keeps the
+computation graph (CG) of its skeleton; ``GroundAction.streams`` is ``a.streams``.
+
+Expansion of a node, per action schema (everything precompiled per schema):
+
+1. join the positive fluent / static-initial / derived precondition atoms against
+   the node's fact base (state, ``problem.init``, facts certified in the CG, derived
+   facts): this binds every parameter they mention;
+2. check the other conditions whose variables are bound (equality, negation,
+   disjunction, quantifiers, derived predicates);
+3. collect the stream-certified atoms as goals, including the consequents of
+   universal preconditions ``(forall (?o ?p) (imply (and (AtPose ?o ?p) ...) (CFree ?q ?o ?p)))``
+   expanded over the matching facts of the state (one test per other object);
+4. stream-plan them; name the plan's outputs ``#o<k>`` (a per-space counter, so names
+   are deterministic), check the conditions that mention the fresh objects, and apply
+   the effects (conditional effects evaluated in the parent's facts).
+
+Children are memoised: the tree persists across the iterations of Algorithm 1 and a
+node is expanded at most once (``expansions`` counts real expansions).  The state
+key replaces optimistic objects by their CG keys, so two skeletons that reach the
+same facts over structurally identical objects share a closed-list entry.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Hashable, Iterator
+from dataclasses import dataclass
+from itertools import product
+
+from planner.cg import ComputationGraph, StreamInstance, instance_key, is_optimistic, output_key
+from planner.lifted import (
+    CNode,
+    DerivedEvaluator,
+    compile_condition,
+    holds,
+    node_vars,
+    solve,
+    substitute,
+)
+from planner.optimistic import OptimisticHeuristic, placeholder
+from planner.pddl.model import (
+    And,
+    Atom,
+    Condition,
+    Exists,
+    Forall,
+    Imply,
+    Not,
+    Or,
+)
+from planner.problem import PDDLStreamProblem
+from planner.streams import GoalAtom, StreamPlanner
+
+Fact = tuple[str, tuple[str, ...]]  # (predicate, args)
+
+
+@dataclass(frozen=True)
+class GroundAction:
+    """An action of a skeleton: every parameter bound to an initial or an optimistic object."""
+
+    name: str
+    args: tuple[str, ...]
+    parameters: tuple[str, ...]
+    streams: tuple[StreamInstance, ...]  # a.streams: the instances this action introduced, CG order
+
+    def __str__(self) -> str:
+        return f"({' '.join((self.name, *self.args))})"
+
+    def binding(self) -> dict[str, str]:
+        return dict(zip(self.parameters, self.args, strict=True))
+
+
+class SkeletonNode:
+    """A node of the skeleton search tree (an action skeleton from the initial state)."""
+
+    __slots__ = (
+        "node_id",
+        "parent",
+        "action",
+        "depth",
+        "facts",
+        "new_certified",
+        "_cg",
+        "_cert",
+        "_kb",
+        "_children",
+        "_key",
+        "_goal",
+        "_state",
+        "_universe",
+    )
+
+    def __init__(
+        self,
+        node_id: int,
+        parent: SkeletonNode | None,
+        action: GroundAction | None,
+        facts: frozenset[Fact],
+        new_certified: tuple[Fact, ...] = (),
+        cg: ComputationGraph | None = None,
+    ) -> None:
+        self.node_id = node_id
+        self.parent = parent
+        self.action = action
+        self.depth = 0 if parent is None else parent.depth + 1
+        self.facts = facts  # fluent facts as (predicate, args)
+        self.new_certified = new_certified  # facts certified by action.streams
+        self._cg = cg
+        self._cert: dict[str, frozenset[tuple[str, ...]]] | None = None
+        self._kb: dict[str, set[tuple[str, ...]] | frozenset[tuple[str, ...]]] | None = None
+        self._children: list[SkeletonNode] | None = None
+        self._key: Hashable | None = None
+        self._goal: bool | None = None
+        self._state: frozenset[Atom] | None = None
+        self._universe: tuple[str, ...] | None = None
+
+    @property
+    def state(self) -> frozenset[Atom]:
+        """Fluent facts (args may be optimistic objects)."""
+        if self._state is None:
+            self._state = frozenset(Atom(p, a) for p, a in self.facts)
+        return self._state
+
+    @property
+    def cg(self) -> ComputationGraph:
+        """All stream instances of the skeleton so far (built on first use, then kept)."""
+        if self._cg is None:
+            assert self.parent is not None and self.action is not None
+            self._cg = self.parent.cg.extend(self.action.streams)
+        return self._cg
+
+    def skeleton(self) -> list[GroundAction]:
+        out: list[GroundAction] = []
+        n: SkeletonNode | None = self
+        while n is not None and n.action is not None:
+            out.append(n.action)
+            n = n.parent
+        out.reverse()
+        return out
+
+    @property
+    def expanded(self) -> bool:
+        return self._children is not None
+
+    def __repr__(self) -> str:
+        act = str(self.action) if self.action else "root"
+        return f"SkeletonNode({self.node_id}, depth={self.depth}, {act})"
+
+
+@dataclass
+class _Forall:
+    variables: tuple[str, ...]
+    antecedent: CNode
+    consequents: tuple[GoalAtom, ...]
+
+
+@dataclass
+class _Effect:
+    negated: bool
+    predicate: str
+    args: tuple[str, ...]
+    condition: CNode | None  # None: unconditional
+    parameters: tuple[str, ...]
+
+
+@dataclass
+class _CompiledAction:
+    name: str
+    parameters: tuple[str, ...]
+    join: CNode
+    unconstrained: tuple[str, ...]  # parameters in no positive atom: range over the universe
+    stream_params: tuple[str, ...]  # parameters only stream-certified atoms mention
+    early: tuple[CNode, ...]
+    late: tuple[CNode, ...]
+    stream_atoms: tuple[GoalAtom, ...]
+    foralls: tuple[_Forall, ...]
+    effects: tuple[_Effect, ...]
+    needs_after_kb: bool
+
+
+class SkeletonSpace:
+    """LAZY's search space (a ``planner.search.SearchSpace[SkeletonNode]``)."""
+
+    def __init__(
+        self,
+        problem: PDDLStreamProblem,
+        heuristic: str = "hadd",
+        on_expand: Callable[[SkeletonNode, list[SkeletonNode]], None] | None = None,
+    ) -> None:
+        self.problem = problem
+        self.on_expand = on_expand
+        domain = problem.domain
+        self.certified_predicates = problem.streams.certified_predicates
+        self.fluent_predicates = domain.fluent_predicates
+        self.derived_predicates = domain.derived_predicates
+        clash = self.certified_predicates & self.fluent_predicates
+        if clash:
+            raise ValueError(
+                f"stream-certified predicates must not be fluent: {', '.join(sorted(clash))}"
+            )
+        self.planner = StreamPlanner(problem.streams.streams)
+        self.derived = DerivedEvaluator(domain.axioms)
+
+        init_fluent: set[Fact] = set()
+        base: dict[str, set[tuple[str, ...]]] = {}
+        objects: dict[str, None] = {}
+        for atom in sorted(problem.init, key=str):
+            for a in atom.args:
+                objects.setdefault(a, None)
+            if atom.predicate in self.fluent_predicates:
+                init_fluent.add((atom.predicate, atom.args))
+            elif atom.predicate in self.derived_predicates:
+                raise ValueError(f"initial fact {atom} is on a derived predicate")
+            else:
+                base.setdefault(atom.predicate, set()).add(atom.args)
+        for c in domain.constants:
+            objects.setdefault(c, None)
+        for c in _constants(problem.goal):
+            objects.setdefault(c, None)
+        self.objects: tuple[str, ...] = tuple(objects)
+        self._base = {p: frozenset(s) for p, s in base.items()}
+        self._init_cert = {p: s for p, s in self._base.items() if p in self.certified_predicates}
+        self.goal = compile_condition(problem.goal)
+        self.actions = tuple(self._compile(a) for a in domain.actions)
+
+        # Optimistic objects: name -> CG key, and -> optimistic placeholder of the relaxed problem.
+        self.object_keys: dict[str, str] = {}
+        self.object_origin: dict[str, str] = {}
+        self._next_object = 0
+        self._next_node = 0
+        self.expansions = 0
+        self.generated = 0
+        self._h_cache: dict[Hashable, float] = {}
+
+        self.heuristic_name = heuristic
+        self._heuristic = None
+        if heuristic != "zero":
+            self._heuristic = OptimisticHeuristic(problem, heuristic)
+
+        self._root = SkeletonNode(
+            self._new_node_id(), None, None, frozenset(init_fluent), (), ComputationGraph()
+        )
+
+    # ------------------------------------------------------------------ compile
+
+    def _compile(self, schema) -> _CompiledAction:  # noqa: ANN001 - ActionSchema
+        certified = self.certified_predicates
+        params = tuple(p.name for p in schema.parameters)
+        join_atoms: list[CNode] = []
+        stream_atoms: list[GoalAtom] = []
+        foralls: list[tuple[tuple[str, ...], Condition, tuple[GoalAtom, ...]]] = []
+        others: list[Condition] = []
+        for part in _conjuncts(schema.precondition):
+            if isinstance(part, Atom):
+                if part.predicate in certified:
+                    stream_atoms.append((part.predicate, part.args))
+                elif part.predicate == "=":
+                    others.append(part)
+                else:
+                    join_atoms.append(("atom", part.predicate, part.args))
+                continue
+            pattern = _stream_forall(part, certified)
+            if pattern is not None:
+                foralls.append(pattern)
+                continue
+            bad = _predicates(part) & certified
+            if bad:
+                raise ValueError(
+                    f"action {schema.name}: stream-certified predicate(s) {', '.join(sorted(bad))} "
+                    "may appear only as positive preconditions or as consequents of "
+                    "(forall (...) (imply (and ...) (certified ...)))"
+                )
+            others.append(part)
+        bound: set[str] = set()
+        for a in join_atoms:
+            bound.update(t for t in a[2] if t[:1] == "?")
+        in_stream: set[str] = set()
+        for _, args in stream_atoms:
+            in_stream.update(t for t in args if t[:1] == "?")
+        for variables, _ante, cons in foralls:
+            for _, args in cons:
+                in_stream.update(t for t in args if t[:1] == "?" and t not in variables)
+        stream_params = tuple(p for p in params if p in in_stream and p not in bound)
+        unconstrained = tuple(p for p in params if p not in bound and p not in in_stream)
+        sp = set(stream_params)
+        early: list[CNode] = []
+        late: list[CNode] = []
+        for cond in others:
+            node = compile_condition(cond)
+            (late if node_vars(node) & sp else early).append(node)
+        cforalls: list[_Forall] = []
+        for variables, ante, cons in foralls:
+            ante_node = compile_condition(ante)
+            if node_vars(ante_node) & sp:
+                raise ValueError(
+                    f"action {schema.name}: the antecedent of a universal precondition mentions "
+                    f"stream-only parameter(s) {', '.join(sorted(node_vars(ante_node) & sp))}"
+                )
+            cforalls.append(_Forall(variables, ante_node, cons))
+        effects: list[_Effect] = []
+        needs_after = bool(late)
+        for e in schema.effects:
+            cond = compile_condition(e.condition)
+            trivial = cond == ("true",)
+            if not trivial or e.parameters:
+                needs_after = True
+            effects.append(
+                _Effect(
+                    e.negated,
+                    e.atom.predicate,
+                    e.atom.args,
+                    None if trivial else cond,
+                    tuple(p.name for p in e.parameters),
+                )
+            )
+        join = compile_condition(And(tuple(Atom(a[1], a[2]) for a in join_atoms)))
+        return _CompiledAction(
+            schema.name,
+            params,
+            join,
+            unconstrained,
+            stream_params,
+            tuple(early),
+            tuple(late),
+            tuple(stream_atoms),
+            tuple(cforalls),
+            tuple(effects),
+            needs_after,
+        )
+
+    # ------------------------------------------------------------- SearchSpace
+
+    def root(self) -> SkeletonNode:
+        return self._root
+
+    def children(self, node: SkeletonNode) -> list[SkeletonNode]:
+        """The node's children, computed once (memoised: the tree persists across iterations)."""
+        if node._children is None:
+            kids = self._expand(node)
+            node._children = kids
+            node._kb = None  # no longer needed: children carry their own facts
+            self.expansions += 1
+            self.generated += len(kids)
+            if self.on_expand is not None:
+                self.on_expand(node, kids)
+        return node._children
+
+    def is_goal(self, node: SkeletonNode) -> bool:
+        if node._goal is None:
+            node._goal = holds(self.goal, {}, self._kb(node), self._universe_of(node))
+        return node._goal
+
+    def state_key(self, node: SkeletonNode) -> Hashable:
+        """Fluent facts with optimistic objects replaced by their CG keys (canonical across skeletons)."""
+        if node._key is None:
+            keys = self.object_keys
+            node._key = frozenset(
+                (p, tuple(keys.get(a, a) for a in args)) for p, args in node.facts
+            )
+        return node._key
+
+    def heuristic(self, node: SkeletonNode) -> float:
+        """h on the optimistic problem (``planner.optimistic``), memoised per state key."""
+        if self._heuristic is None:
+            return 0.0
+        key = self.state_key(node)
+        h = self._h_cache.get(key)
+        if h is None:
+            origin = self.object_origin
+            h = self._heuristic.evaluate(
+                (p, tuple(origin.get(a, a) for a in args)) for p, args in node.facts
+            )
+            self._h_cache[key] = h
+        return h
+
+    def key_of(self, obj: str) -> str:
+        """CG key of any object of this space (initial objects are their own key)."""
+        return self.object_keys.get(obj, obj)
+
+    # ---------------------------------------------------------------- internals
+
+    def _new_node_id(self) -> int:
+        i = self._next_node
+        self._next_node += 1
+        return i
+
+    def _cert(self, node: SkeletonNode) -> dict[str, frozenset[tuple[str, ...]]]:
+        """Stream-certified facts at the node: problem.init's plus those certified in its CG."""
+        if node._cert is None:
+            if node.parent is None:
+                cert = dict(self._init_cert)
+            else:
+                cert = dict(self._cert(node.parent))
+                grouped: dict[str, list[tuple[str, ...]]] = {}
+                for p, a in node.new_certified:
+                    grouped.setdefault(p, []).append(a)
+                for p, rows in grouped.items():
+                    old = cert.get(p, frozenset())
+                    cert[p] = old.union(rows)
+            node._cert = cert
+        return node._cert
+
+    def _kb(self, node: SkeletonNode) -> dict:
+        if node._kb is None:
+            kb: dict = dict(self._base)
+            kb.update(self._cert(node))
+            fluent: dict[str, set[tuple[str, ...]]] = {}
+            for p, a in node.facts:
+                fluent.setdefault(p, set()).add(a)
+            kb.update(fluent)
+            if self.derived.strata:
+                for p in self.derived_predicates:
+                    kb[p] = set()
+                self.derived.evaluate(kb, self._universe_of(node))
+            node._kb = kb
+        return node._kb
+
+    def _universe_of(self, node: SkeletonNode) -> tuple[str, ...]:
+        if node._universe is None:
+            extra: dict[str, None] = {}
+            n: SkeletonNode | None = node
+            while n is not None and n.action is not None:
+                for inst in n.action.streams:
+                    for o in inst.outputs:
+                        extra[o] = None
+                n = n.parent
+            node._universe = self.objects + tuple(sorted(extra))
+        return node._universe
+
+    def _expand(self, node: SkeletonNode) -> list[SkeletonNode]:
+        kb = self._kb(node)
+        universe = self._universe_of(node)
+        keys = self.object_keys
+        children: list[SkeletonNode] = []
+        seen: set[Hashable] = set()
+        for ac in self.actions:
+            for binding in self._bindings(ac, kb, universe):
+                goals: list[GoalAtom] = [(p, substitute(a, binding)) for p, a in ac.stream_atoms]
+                for fa in ac.foralls:
+                    inner = {k: v for k, v in binding.items() if k not in fa.variables}
+                    for fb in solve(fa.antecedent, inner, kb, universe):
+                        for p, a in fa.consequents:
+                            goals.append((p, substitute(a, fb)))
+                if goals:
+                    plans = self.planner.plan(goals, ac.stream_params, kb, universe)
+                    if not plans:
+                        continue
+                else:
+                    plans = None
+                for plan in plans or (None,):
+                    child = self._make_child(node, ac, binding, plan, kb, universe, keys, seen)
+                    if child is not None:
+                        children.append(child)
+        return children
+
+    def _bindings(self, ac: _CompiledAction, kb: dict, universe: tuple[str, ...]) -> Iterator[dict]:
+        seen: set[tuple[str | None, ...]] = set()
+        params = ac.parameters
+        for b in solve(ac.join, {}, kb, universe):
+            variants: Iterator[dict]
+            if ac.unconstrained:
+                free = [p for p in ac.unconstrained if p not in b]
+
+                def _variants(b: dict = b, free: list[str] = free) -> Iterator[dict]:
+                    for vals in product(universe, repeat=len(free)):
+                        nb = dict(b)
+                        nb.update(zip(free, vals, strict=True))
+                        yield nb
+
+                variants = _variants()
+            else:
+                variants = iter((b,))
+            for nb in variants:
+                sig = tuple(nb.get(p) for p in params)
+                if sig in seen:
+                    continue
+                seen.add(sig)
+                ok = True
+                for cond in ac.early:
+                    if not holds(cond, nb, kb, universe):
+                        ok = False
+                        break
+                if ok:
+                    yield nb
+
+    def _make_child(
+        self,
+        node: SkeletonNode,
+        ac: _CompiledAction,
+        binding: dict,
+        plan,  # noqa: ANN001 - StreamPlan | None
+        kb: dict,
+        universe: tuple[str, ...],
+        keys: dict[str, str],
+        seen: set[Hashable],
+    ) -> SkeletonNode | None:
+        instances = plan.instances if plan is not None else ()
+        # Structural CG keys of the plan's outputs, before any name is given.
+        local: dict[str, str] = {}
+
+        def key(t: str) -> str:
+            if t[:1] == "?":
+                return local[t]
+            return keys.get(t, t)
+
+        inst_keys: list[str] = []
+        for inst in instances:
+            ik = instance_key(inst.stream.name, (key(t) for t in inst.inputs))
+            inst_keys.append(ik)
+            for idx, o in enumerate(inst.outputs):
+                local[o] = output_key(ik, idx)
+        for p in ac.stream_params:
+            if p not in local:
+                return None  # a stream-only parameter no instance produces
+        sig = (
+            ac.name,
+            tuple(key(binding[p]) if p in binding else local[p] for p in ac.parameters),
+            tuple(sorted(inst_keys)),
+        )
+        if sig in seen:
+            return None
+        # Name the fresh objects (deterministic counter), in CG order.
+        names: dict[str, str] = {}
+        for inst in instances:
+            for o in inst.outputs:
+                names[o] = f"#o{self._next_object}"
+                self._next_object += 1
+
+        def name(t: str) -> str:
+            return names[t] if t[:1] == "?" else t
+
+        full = dict(binding)
+        for p in ac.stream_params:
+            full[p] = names[p]
+        new_instances: list[StreamInstance] = []
+        new_cert: list[Fact] = []
+        for inst, ik in zip(instances, inst_keys, strict=True):
+            outs = tuple(names[o] for o in inst.outputs)
+            new_instances.append(
+                StreamInstance(inst.stream.name, tuple(name(t) for t in inst.inputs), outs, ik)
+            )
+            for p, a in inst.certified:
+                new_cert.append((p, tuple(name(t) for t in a)))
+        after = kb
+        if ac.needs_after_kb and new_cert:
+            after = dict(kb)
+            for p, _a in new_cert:
+                s = after.get(p)
+                after[p] = set(s) if s is not None else set()
+            for p, a in new_cert:
+                after[p].add(a)
+        if ac.late:
+            child_universe = universe + tuple(names.values())
+            for cond in ac.late:
+                if not holds(cond, full, after, child_universe):
+                    # names were consumed; give them back so numbering stays dense
+                    self._next_object -= len(names)
+                    return None
+        seen.add(sig)
+        for o, nm in names.items():
+            keys[nm] = local[o]
+        for inst in new_instances:
+            for idx, o in enumerate(inst.outputs):
+                self.object_origin[o] = placeholder(inst.stream, inst.inputs, idx)
+        facts = self._apply(node, ac, full, after, universe + tuple(names.values()))
+        action = GroundAction(
+            ac.name,
+            tuple(full[p] for p in ac.parameters),
+            ac.parameters,
+            tuple(new_instances),
+        )
+        return SkeletonNode(self._new_node_id(), node, action, facts, tuple(new_cert))
+
+    def _apply(
+        self,
+        node: SkeletonNode,
+        ac: _CompiledAction,
+        binding: dict,
+        kb: dict,
+        universe: tuple[str, ...],
+    ) -> frozenset[Fact]:
+        adds: list[Fact] = []
+        dels: list[Fact] = []
+        for e in ac.effects:
+            target = dels if e.negated else adds
+            if e.condition is None and not e.parameters:
+                target.append((e.predicate, substitute(e.args, binding)))
+                continue
+            inner = {k: v for k, v in binding.items() if k not in e.parameters}
+            cond = e.condition if e.condition is not None else ("true",)
+            for b in solve(cond, inner, kb, universe):
+                free = [p for p in e.parameters if p not in b]
+                if free:
+                    for vals in product(universe, repeat=len(free)):
+                        nb = dict(b)
+                        nb.update(zip(free, vals, strict=True))
+                        target.append((e.predicate, substitute(e.args, nb)))
+                else:
+                    target.append((e.predicate, substitute(e.args, b)))
+        facts = set(node.facts)
+        facts.difference_update(dels)
+        facts.update(adds)
+        return frozenset(facts)
+
+
+def _conjuncts(cond: Condition) -> Iterator[Condition]:
+    if isinstance(cond, And):
+        for p in cond.parts:
+            yield from _conjuncts(p)
+    else:
+        yield cond
+
+
+def _stream_forall(
+    cond: Condition, certified: frozenset[str]
+) -> tuple[tuple[str, ...], Condition, tuple[GoalAtom, ...]] | None:
+    """Recognise ``(forall (vars) (imply ANTECEDENT (and CERTIFIED-ATOMS...)))``."""
+    if not isinstance(cond, Forall) or not isinstance(cond.body, Imply):
+        return None
+    cons = list(_conjuncts(cond.body.consequent))
+    if not cons or not all(isinstance(c, Atom) and c.predicate in certified for c in cons):
+        return None
+    if _predicates(cond.body.antecedent) & certified:
+        return None
+    return (
+        tuple(p.name for p in cond.parameters),
+        cond.body.antecedent,
+        tuple((c.predicate, c.args) for c in cons),  # type: ignore[union-attr]
+    )
+
+
+def _predicates(cond: Condition) -> set[str]:
+    if isinstance(cond, Atom):
+        return {cond.predicate}
+    if isinstance(cond, Not):
+        return _predicates(cond.part)
+    if isinstance(cond, (And, Or)):
+        out: set[str] = set()
+        for p in cond.parts:
+            out |= _predicates(p)
+        return out
+    if isinstance(cond, Imply):
+        return _predicates(cond.antecedent) | _predicates(cond.consequent)
+    if isinstance(cond, (Exists, Forall)):
+        return _predicates(cond.body)
+    return set()
+
+
+def _constants(cond: Condition) -> Iterator[str]:
+    if isinstance(cond, Atom):
+        for a in cond.args:
+            if a[:1] != "?":
+                yield a
+    elif isinstance(cond, Not):
+        yield from _constants(cond.part)
+    elif isinstance(cond, (And, Or)):
+        for p in cond.parts:
+            yield from _constants(p)
+    elif isinstance(cond, Imply):
+        yield from _constants(cond.antecedent)
+        yield from _constants(cond.consequent)
+    elif isinstance(cond, (Exists, Forall)):
+        yield from _constants(cond.body)
+
+
+__all__ = ["GroundAction", "SkeletonNode", "SkeletonSpace", "is_optimistic"]
