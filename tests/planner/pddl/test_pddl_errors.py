@@ -159,6 +159,34 @@ DOMAIN_CASES = [
         31,
     ),
     (
+        "trailing-after-name",
+        "(define (domain d extra))",
+        "expected ')' after the domain name, found 'extra'",
+        1,
+        19,
+    ),
+    (
+        "derived-extra",
+        "(define (domain d) (:predicates (p) (q) (r))\n  (:derived (p) (q) (r)))",
+        "expected ')' after the condition of derived predicate 'p', found '('",
+        2,
+        21,
+    ),
+    (
+        "not-two-args",
+        "(define (domain d) (:predicates (p) (q))\n (:action a :precondition (not (p) (q))))",
+        "'not' takes exactly one condition, found 2",
+        2,
+        28,
+    ),
+    (
+        "after-define",
+        "(define (domain d) (:predicates (p)))\n(:action a :effect (p))",
+        "unexpected '(' after the end of the domain definition",
+        2,
+        1,
+    ),
+    (
         "type-cycle",
         "(define (domain d) (:types a - b b - a))",
         "cyclic type hierarchy through 'a'",
@@ -398,3 +426,21 @@ def test_missing_file_is_pddl_error(tmp_path) -> None:
 
     with pytest.raises(PDDLError, match="cannot read"):
         load_domain(tmp_path / "nope.pddl")
+
+
+def test_load_functions_name_the_file(tmp_path) -> None:
+    from planner.pddl import load_domain, load_problem, load_streams
+
+    (tmp_path / "d.pddl").write_text(DOMAIN)
+    (tmp_path / "p.pddl").write_text(PROBLEM.replace("(clear a)", "(clear z)"))
+    (tmp_path / "s.pddl").write_text("(define (stream s)\n (:stream g :outputs (?x ?x)))")
+    domain = load_domain(tmp_path / "d.pddl")
+    assert domain.source == str(tmp_path / "d.pddl")
+    with pytest.raises(PDDLError) as info:
+        load_problem(tmp_path / "p.pddl", domain)
+    assert str(info.value).startswith(
+        f"{tmp_path / 'p.pddl'}:4:26: problem refers to unknown object 'z'"
+    )
+    with pytest.raises(PDDLError) as info:
+        load_streams(tmp_path / "s.pddl")
+    assert str(info.value) == f"{tmp_path / 's.pddl'}:2:26: duplicate output ?x in stream 'g'"
