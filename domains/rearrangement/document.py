@@ -58,24 +58,38 @@ def _finite(values: Sequence[float], what: str) -> None:
             raise ValueError(f"{what} must be finite numbers, got {list(values)}")
 
 
+def _length(values: Sequence[float], n: int, what: str) -> None:
+    if len(values) != n:
+        raise ValueError(f"expected {what} ({n} numbers), got {len(values)}: {list(values)}")
+
+
 class Table(BaseModel):
     """A table: a box top of ``size`` (x, y in its own frame) and ``thickness``, top face at ``top_z``."""
 
     model_config = ConfigDict(extra="forbid")
 
     name: TableName
-    center: tuple[float, float] | None = None  # default: REFERENCE.md centre of this table
+    center: tuple[float, ...] | None = None  # default: REFERENCE.md centre of this table
     yaw: float | None = None  # default: 0 for red/blue, pi/2 for green/purple
-    size: tuple[float, float] = TABLE_SIZE
+    size: tuple[float, ...] = TABLE_SIZE
     thickness: float = Field(TABLE_THICKNESS, gt=0)
     top_z: float = Field(TABLE_TOP_Z, gt=0)
 
     @field_validator("size")
     @classmethod
-    def _positive_size(cls, v: tuple[float, float]) -> tuple[float, float]:
+    def _positive_size(cls, v: tuple[float, ...]) -> tuple[float, ...]:
+        _length(v, 2, "[x, y] extent of the top")
         _finite(v, "size")
         if min(v) <= 0:
             raise ValueError(f"table size must be positive, got {list(v)}")
+        return v
+
+    @field_validator("center")
+    @classmethod
+    def _center(cls, v: tuple[float, ...] | None) -> tuple[float, ...] | None:
+        if v is not None:
+            _length(v, 2, "[x, y]")
+            _finite(v, "center")
         return v
 
     @model_validator(mode="after")
@@ -114,8 +128,8 @@ class Block(BaseModel):
 
     name: str = Field(min_length=1)
     kind: Literal["block", "blocker"] = "block"
-    size: tuple[float, float, float] | None = None  # default by kind: 0.045 cube / 0.045x0.045x0.10
-    pose: tuple[float, float, float, float]
+    size: tuple[float, ...] | None = None  # default by kind: 0.045 cube / 0.045x0.045x0.10
+    pose: tuple[float, ...] = Field(description="[x, y, z, yaw]: centre and turn about z")
     color: str | None = None
     home: TableName | None = None
 
@@ -130,17 +144,25 @@ class Block(BaseModel):
 
     @field_validator("pose")
     @classmethod
-    def _pose(cls, v: tuple[float, float, float, float]) -> tuple[float, float, float, float]:
+    def _pose(cls, v: tuple[float, ...]) -> tuple[float, ...]:
+        _length(v, 4, "[x, y, z, yaw]")
         _finite(v, "pose")
+        return v
+
+    @field_validator("size")
+    @classmethod
+    def _size(cls, v: tuple[float, ...] | None) -> tuple[float, ...] | None:
+        if v is not None:
+            _length(v, 3, "[sx, sy, sz]")
+            _finite(v, "size")
+            if min(v) <= 0:
+                raise ValueError(f"size must be positive, got {list(v)}")
         return v
 
     @model_validator(mode="after")
     def _default_size(self) -> Block:
         if self.size is None:
             self.size = BLOCK_SIZE if self.kind == "block" else BLOCKER_SIZE
-        _finite(self.size, "size")
-        if min(self.size) <= 0:
-            raise ValueError(f"size must be positive, got {list(self.size)}")
         return self
 
     @property
@@ -158,11 +180,12 @@ class Block(BaseModel):
 class Arm(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    conf: tuple[float, float, float, float, float, float, float] = START_CONF  # type: ignore[assignment]
+    conf: tuple[float, ...] = START_CONF
 
     @field_validator("conf")
     @classmethod
     def _limits(cls, v: tuple[float, ...]) -> tuple[float, ...]:
+        _length(v, 7, "7 joint values in radians")
         _finite(v, "conf")
         for j, (q, lo, hi) in enumerate(zip(v, JOINT_LOWER, JOINT_UPPER, strict=True)):
             if q < lo - JOINT_TOL or q > hi + JOINT_TOL:

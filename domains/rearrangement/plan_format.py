@@ -19,8 +19,8 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-Pose7 = tuple[float, float, float, float, float, float, float]
-Conf = tuple[float, float, float, float, float, float, float]
+Pose7 = tuple[float, ...]  # [x, y, z, qx, qy, qz, qw]
+Conf = tuple[float, ...]  # 7 joint values in radians
 
 ACTION_NAMES = ("pick", "place", "stack", "unstack")
 
@@ -37,6 +37,8 @@ class Segment(BaseModel):
     @classmethod
     def _finite(cls, v: list[Conf]) -> list[Conf]:
         for i, q in enumerate(v):
+            if len(q) != 7:
+                raise ValueError(f"waypoint {i} has {len(q)} values; a Panda conf has 7 joints")
             if not all(math.isfinite(x) for x in q):
                 raise ValueError(f"waypoint {i} has a non-finite value: {list(q)}")
         return v
@@ -55,6 +57,8 @@ class PlanAction(BaseModel):
     @field_validator("pose", "grasp")
     @classmethod
     def _unit_quaternion(cls, v: Pose7) -> Pose7:
+        if len(v) != 7:
+            raise ValueError(f"expected [x, y, z, qx, qy, qz, qw] (7 numbers), got {len(v)}")
         if not all(math.isfinite(x) for x in v):
             raise ValueError(f"non-finite value in {list(v)}")
         n = math.sqrt(sum(x * x for x in v[3:]))
