@@ -1,0 +1,95 @@
+"""Φ backed by SQLite: the feasibility database of the paper's Section "Incorporating Feedback".
+
+Φ counts, per CG key of a stream instance (planner/cg.py), how often it was attempted and how
+often it succeeded; φ(a|s) = min over a's streams of (N_success + 1) / (N_attempts + 1)
+(planner/feasibility.py).  ``SQLiteFeasibility`` implements the planner's ``Feasibility``
+protocol (attempts, successes, record, items) over an in-memory table -- ``record`` is on the
+planner's hot path -- and moves rows to and from SQLite:
+
+- per run: ``take_dirty()`` gives the rows changed since the last call, which the scheduler
+  writes to ``phi_run`` as the run goes (``flush`` does the same on a connection);
+- per scene: ``load(conn, scene_key)`` starts a run from the scene's aggregate (opt-in:
+  ``warm_start`` in the solver configuration); ``delta()`` is what this run itself added, merged
+  into ``phi_scene`` when the run ends, so a later run on the same scene can start from it.
+"""
+
+from __future__ import annotations
+
+import sqlite3
+from collections.abc import Iterable, Iterator
+
+from db import queries
+
+
+class SQLiteFeasibility:
+    """Attempts / successes per CG key, starting from ``base`` rows (key, attempts, successes)."""
+
+    def __init__(self, base: Iterable[tuple[str, int, int]] = ()) -> None:
+        self._attempts: dict[str, int] = {}
+        self._successes: dict[str, int] = {}
+        for key, attempts, successes in base:
+            self._attempts[key] = int(attempts)
+            self._successes[key] = int(successes)
+        self._base = {k: (self._attempts[k], self._successes[k]) for k in self._attempts}
+        self._dirty: set[str] = set()
+
+    # -- the planner's Feasibility protocol
+    def attempts(self, key: str) -> int:
+        return self._attempts.get(key, 0)
+
+    def successes(self, key: str) -> int:
+        return self._successes.get(key, 0)
+
+    def record(self, key: str, success: bool) -> None:
+        self._attempts[key] = self._attempts.get(key, 0) + 1
+        if success:
+            self._successes[key] = self._successes.get(key, 0) + 1
+        else:
+            self._successes.setdefault(key, 0)
+        self._dirty.add(key)
+
+    def items(self) -> Iterator[tuple[str, int, int]]:
+        for key, attempts in self._attempts.items():
+            yield key, attempts, self._successes.get(key, 0)
+
+    def phi(self, key: str) -> float:
+        """(N_success + 1) / (N_attempts + 1) of one stream-instance key."""
+        return (self.successes(key) + 1) / (self.attempts(key) + 1)
+
+    def __len__(self) -> int:
+        return len(self._attempts)
+
+    # -- persistence
+    def take_dirty(self) -> list[tuple[str, int, int]]:
+        """Rows (key, attempts, successes) changed since the last call."""
+        rows = [(k, self._attempts[k], self._successes.get(k, 0)) for k in sorted(self._dirty)]
+        self._dirty.clear()
+        return rows
+
+    def delta(self) -> list[tuple[str, int, int]]:
+        """What this run recorded on top of its starting rows."""
+        out = []
+        for key, attempts, successes in self.items():
+            a0, s0 = self._base.get(key, (0, 0))
+            if attempts - a0 or successes - s0:
+                out.append((key, attempts - a0, successes - s0))
+        return out
+
+    @classmethod
+    def load(cls, conn: sqlite3.Connection, scene_key: str) -> SQLiteFeasibility:
+        """Start from a scene's aggregated Φ."""
+        return cls(queries.phi_scene_rows(conn, scene_key))
+
+    @classmethod
+    def load_run(cls, conn: sqlite3.Connection, run_id: int) -> SQLiteFeasibility:
+        """A finished (or running) run's Φ as stored."""
+        return cls(queries.phi_run_rows(conn, run_id))
+
+    def flush(self, conn: sqlite3.Connection, run_id: int) -> int:
+        """Write the changed rows to ``phi_run`` (caller holds the transaction); returns the count."""
+        rows = self.take_dirty()
+        queries.upsert_phi_run(conn, run_id, rows)
+        return len(rows)
+
+    def merge_into_scene(self, conn: sqlite3.Connection, scene_key: str) -> None:
+        queries.merge_phi_scene(conn, scene_key, self.delta())

@@ -1,0 +1,586 @@
+"""The workbench's queries: plain functions over a ``sqlite3.Connection`` (no ORM).
+
+Functions that write expect to be called inside a transaction (``Database.write()``);
+they never commit themselves, so a caller can group several into one atomic step (for
+instance a run's last events, its result and the merge of its Φ into the scene's).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import sqlite3
+import statistics
+import time
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+from db.schema import TERMINAL_STATUSES
+
+# ---------------------------------------------------------------- helpers
+
+
+def finite(value: Any) -> Any:
+    """JSON-safe copy: non-finite floats become None (JSON has no Infinity), tuples lists."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {str(k): finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [finite(v) for v in value]
+    return value
+
+
+def dumps(value: Any) -> str:
+    return json.dumps(finite(value), separators=(",", ":"), default=str)
+
+
+def _loads(text: str | None) -> Any:
+    return None if text is None else json.loads(text)
+
+
+def scene_key(domain: str, scene: dict[str, Any]) -> str:
+    """Identity of a scene for the per-scene Φ: a hash of the domain and the canonical scene JSON."""
+    canonical = json.dumps([domain, scene], sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(canonical.encode()).hexdigest()[:32]
+
+
+# ---------------------------------------------------------------- problems
+
+_PROBLEM_SUMMARY = "id, name, domain, family, split, seed, scene_key, created"
+
+
+def insert_problem(conn: sqlite3.Connection, document: dict[str, Any]) -> int:
+    """Store a validated problem document; returns its id."""
+    cur = conn.execute(
+        "INSERT INTO problems (name, domain, family, split, seed, scene_key, document, created)"
+        " VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+        (
+            document.get("name", "problem"),
+            document["domain"],
+            document.get("family"),
+            document.get("split"),
+            document.get("seed"),
+            scene_key(document["domain"], document.get("scene", {})),
+            dumps(document),
+            time.time(),
+        ),
+    )
+    return int(cur.lastrowid)
+
+
+def list_problems(
+    conn: sqlite3.Connection,
+    *,
+    family: str | None = None,
+    split: str | None = None,
+    domain: str | None = None,
+    limit: int = 100,
+    offset: int = 0,
+) -> tuple[list[dict[str, Any]], int]:
+    where, params = _where(family=family, split=split, domain=domain)
+    total = conn.execute(f"SELECT count(*) FROM problems{where}", params).fetchone()[0]
+    rows = conn.execute(
+        f"SELECT {_PROBLEM_SUMMARY} FROM problems{where} ORDER BY id LIMIT ? OFFSET ?",
+        [*params, limit, offset],
+    ).fetchall()
+    return [dict(r) for r in rows], int(total)
+
+
+def get_problem(conn: sqlite3.Connection, problem_id: int) -> dict[str, Any] | None:
+    row = conn.execute(
+        f"SELECT {_PROBLEM_SUMMARY}, document FROM problems WHERE id = ?", (problem_id,)
+    ).fetchone()
+    if row is None:
+        return None
+    out = dict(row)
+    out["document"] = json.loads(out["document"])
+    return out
+
+
+def existing_problem_ids(conn: sqlite3.Connection, ids: Iterable[int]) -> set[int]:
+    ids = list(set(ids))
+    found: set[int] = set()
+    for i in range(0, len(ids), 500):
+        chunk = ids[i : i + 500]
+        marks = ",".join("?" * len(chunk))
+        found.update(
+            r[0] for r in conn.execute(f"SELECT id FROM problems WHERE id IN ({marks})", chunk)
+        )
+    return found
+
+
+def active_runs_of_problem(conn: sqlite3.Connection, problem_id: int) -> int:
+    return int(
+        conn.execute(
+            "SELECT count(*) FROM runs WHERE problem_id = ? AND status IN ('queued', 'running')",
+            (problem_id,),
+        ).fetchone()[0]
+    )
+
+
+def delete_problem(conn: sqlite3.Connection, problem_id: int) -> bool:
+    """Delete a problem and (by cascade) its finished runs, their events, trees and Φ rows."""
+    return conn.execute("DELETE FROM problems WHERE id = ?", (problem_id,)).rowcount > 0
+
+
+# ---------------------------------------------------------------- batches and runs
+
+
+def create_batch(
+    conn: sqlite3.Connection,
+    runs: Sequence[tuple[int, dict[str, Any], int]],
+    time_limit: float,
+) -> tuple[int, list[int]]:
+    """One batch of queued runs, each (problem id, solver configuration, seed)."""
+    now = time.time()
+    batch_id = int(
+        conn.execute(
+            "INSERT INTO batches (created, time_limit, size) VALUES (?, ?, ?)",
+            (now, time_limit, len(runs)),
+        ).lastrowid
+    )
+    ids = []
+    for problem_id, config, seed in runs:
+        cur = conn.execute(
+            "INSERT INTO runs (batch_id, problem_id, config, seed, time_limit, status, created)"
+            " VALUES (?, ?, ?, ?, ?, 'queued', ?)",
+            (batch_id, problem_id, dumps(config), seed, time_limit, now),
+        )
+        ids.append(int(cur.lastrowid))
+    return batch_id, ids
+
+
+_RUN_COLUMNS = (
+    "id, batch_id, problem_id, config, seed, time_limit, status, result_status, message,"
+    " created, started, finished, planner_seconds, wall_seconds, stats, attempts,"
+    " interruptions, cancel_requested"
+)
+
+
+def _run_dict(row: sqlite3.Row) -> dict[str, Any]:
+    out = dict(row)
+    for name in ("config", "stats", "plan"):
+        if name in out:
+            out[name] = _loads(out[name])
+    out["cancel_requested"] = bool(out.get("cancel_requested"))
+    return out
+
+
+def list_runs(
+    conn: sqlite3.Connection,
+    *,
+    status: str | None = None,
+    batch: int | None = None,
+    problem: int | None = None,
+    limit: int = 100,
+    offset: int = 0,
+) -> tuple[list[dict[str, Any]], int]:
+    where, params = _where(status=status, batch_id=batch, problem_id=problem)
+    total = conn.execute(f"SELECT count(*) FROM runs{where}", params).fetchone()[0]
+    rows = conn.execute(
+        f"SELECT {_RUN_COLUMNS} FROM runs{where} ORDER BY id LIMIT ? OFFSET ?",
+        [*params, limit, offset],
+    ).fetchall()
+    return [_run_dict(r) for r in rows], int(total)
+
+
+def get_run(conn: sqlite3.Connection, run_id: int) -> dict[str, Any] | None:
+    row = conn.execute(f"SELECT {_RUN_COLUMNS}, plan FROM runs WHERE id = ?", (run_id,)).fetchone()
+    return None if row is None else _run_dict(row)
+
+
+def run_status(conn: sqlite3.Connection, run_id: int) -> str | None:
+    row = conn.execute("SELECT status FROM runs WHERE id = ?", (run_id,)).fetchone()
+    return None if row is None else str(row[0])
+
+
+def claim_next_run(conn: sqlite3.Connection) -> dict[str, Any] | None:
+    """Take the oldest queued run: mark it running and clear what an earlier attempt left.
+
+    Returns the run with its problem's document and scene key, or None when the queue is empty.
+    """
+    row = conn.execute(
+        "SELECT r.id, r.config, r.seed, r.time_limit, p.document, p.scene_key"
+        " FROM runs r JOIN problems p ON p.id = r.problem_id"
+        " WHERE r.status = 'queued' ORDER BY r.id LIMIT 1"
+    ).fetchone()
+    if row is None:
+        return None
+    run_id = int(row["id"])
+    for table in ("events", "nodes", "phi_run"):
+        conn.execute(f"DELETE FROM {table} WHERE run_id = ?", (run_id,))
+    conn.execute(
+        "UPDATE runs SET status = 'running', started = ?, finished = NULL, attempts = attempts + 1,"
+        " result_status = NULL, message = NULL WHERE id = ?",
+        (time.time(), run_id),
+    )
+    return {
+        "id": run_id,
+        "config": json.loads(row["config"]),
+        "seed": int(row["seed"]),
+        "time_limit": float(row["time_limit"]),
+        "document": json.loads(row["document"]),
+        "scene_key": row["scene_key"],
+    }
+
+
+def request_cancel(conn: sqlite3.Connection, run_id: int) -> str | None:
+    """Cancel a run: a queued run is cancelled at once; a running one is flagged for its worker.
+
+    Returns the run's status after the call (None for an unknown run).
+    """
+    status = run_status(conn, run_id)
+    if status == "queued":
+        conn.execute(
+            "UPDATE runs SET status = 'cancelled', cancel_requested = 1, finished = ?,"
+            " message = 'cancelled before it started' WHERE id = ?",
+            (time.time(), run_id),
+        )
+        return "cancelled"
+    if status == "running":
+        conn.execute("UPDATE runs SET cancel_requested = 1 WHERE id = ?", (run_id,))
+    return status
+
+
+def finish_run(
+    conn: sqlite3.Connection,
+    run_id: int,
+    *,
+    status: str,
+    message: str,
+    result_status: str | None = None,
+    planner_seconds: float | None = None,
+    stats: dict[str, Any] | None = None,
+    plan: Any = None,
+) -> bool:
+    """Record a run's end; only a running run can finish (returns False otherwise)."""
+    now = time.time()
+    cur = conn.execute(
+        "UPDATE runs SET status = ?, message = ?, result_status = ?, planner_seconds = ?,"
+        " stats = ?, plan = ?, finished = ?, wall_seconds = ? - started"
+        " WHERE id = ? AND status = 'running'",
+        (
+            status,
+            message,
+            result_status,
+            planner_seconds,
+            None if stats is None else dumps(stats),
+            None if plan is None else dumps(plan),
+            now,
+            now,
+            run_id,
+        ),
+    )
+    return cur.rowcount > 0
+
+
+def recover_interrupted(conn: sqlite3.Connection, max_requeues: int) -> tuple[list[int], list[int]]:
+    """Runs left ``running`` by a killed server become ``interrupted``; those interrupted fewer
+    than ``max_requeues`` times are queued again.  Returns (requeued ids, interrupted ids)."""
+    rows = conn.execute(
+        "SELECT id, interruptions, cancel_requested FROM runs WHERE status = 'running'"
+    ).fetchall()
+    requeued, interrupted = [], []
+    now = time.time()
+    for row in rows:
+        if row["cancel_requested"]:
+            conn.execute(
+                "UPDATE runs SET status = 'cancelled', finished = ?,"
+                " message = 'cancelled (the server stopped while it was running)' WHERE id = ?",
+                (now, row["id"]),
+            )
+            continue
+        n = int(row["interruptions"]) + 1
+        if n <= max_requeues:
+            conn.execute(
+                "UPDATE runs SET status = 'queued', interruptions = ?, message = ? WHERE id = ?",
+                (n, f"interrupted by a server stop ({n}x); queued again", row["id"]),
+            )
+            requeued.append(int(row["id"]))
+        else:
+            conn.execute(
+                "UPDATE runs SET status = 'interrupted', interruptions = ?, finished = ?,"
+                " message = ? WHERE id = ?",
+                (n, now, f"interrupted by a server stop ({n}x); not queued again", row["id"]),
+            )
+            interrupted.append(int(row["id"]))
+    return requeued, interrupted
+
+
+def batch_summary(conn: sqlite3.Connection, batch_id: int) -> dict[str, Any] | None:
+    batch = conn.execute("SELECT * FROM batches WHERE id = ?", (batch_id,)).fetchone()
+    if batch is None:
+        return None
+    counts = {
+        r[0]: r[1]
+        for r in conn.execute(
+            "SELECT status, count(*) FROM runs WHERE batch_id = ? GROUP BY status", (batch_id,)
+        )
+    }
+    times = [
+        (r[0], r[1])
+        for r in conn.execute(
+            "SELECT status, planner_seconds FROM runs WHERE batch_id = ?"
+            " AND status IN ('solved', 'failed') AND planner_seconds IS NOT NULL",
+            (batch_id,),
+        )
+    ]
+    total = sum(counts.values())
+    done = sum(counts.get(s, 0) for s in TERMINAL_STATUSES)
+    solved_times = [t for s, t in times if s == "solved"]
+    return {
+        "id": batch_id,
+        "created": batch["created"],
+        "time_limit": batch["time_limit"],
+        "total": total,
+        "done": done,
+        "finished": done == total,
+        "counts": {s: counts.get(s, 0) for s in ("queued", "running", *TERMINAL_STATUSES)},
+        "solved_share": (counts.get("solved", 0) / total) if total else 0.0,
+        "median_seconds": statistics.median([t for _, t in times]) if times else None,
+        "median_solved_seconds": statistics.median(solved_times) if solved_times else None,
+    }
+
+
+# ---------------------------------------------------------------- events and the search tree
+
+
+def insert_events(
+    conn: sqlite3.Connection, run_id: int, first_seq: int, events: Sequence[dict[str, Any]]
+) -> list[tuple[int, str, str]]:
+    """Store a batch of planner events (``Event.to_dict()``) with sequence numbers from
+    ``first_seq``, and apply them to the run's search tree.  Returns (seq, kind, JSON) per event."""
+    stored = []
+    for i, event in enumerate(events):
+        stored.append((first_seq + i, str(event.get("kind", "event")), dumps(event)))
+    conn.executemany(
+        "INSERT INTO events (run_id, seq, kind, t, payload) VALUES (?, ?, ?, ?, ?)",
+        [
+            (run_id, s, k, float(e.get("t") or 0.0), p)
+            for (s, k, p), e in zip(stored, events, strict=True)
+        ],
+    )
+    apply_tree_events(conn, run_id, events)
+    return stored
+
+
+def apply_tree_events(
+    conn: sqlite3.Connection, run_id: int, events: Iterable[dict[str, Any]]
+) -> None:
+    """Search-tree nodes from node_expanded / skeleton_found / refinement_failed / solved events.
+
+    A node is ``expanded`` when first seen; ``skeleton`` when its action sequence is a found
+    skeleton; ``failed`` when that skeleton's refinement failed; ``refined`` when it was refined
+    into the solution.  Re-expansions (LAZY reruns the search over the kept tree) update the
+    priority with the latest value, computed from the updated Φ.
+    """
+    skeleton_node: dict[int, int] = {}
+    for e in events:
+        kind = e.get("kind")
+        if kind == "node_expanded":
+            conn.execute(
+                "INSERT INTO nodes (run_id, node_id, parent_id, action, depth, priority, children,"
+                " status) VALUES (?, ?, ?, ?, ?, ?, ?, 'expanded')"
+                " ON CONFLICT (run_id, node_id) DO UPDATE SET priority = excluded.priority,"
+                " children = excluded.children, parent_id = excluded.parent_id,"
+                " action = excluded.action, depth = excluded.depth",
+                (
+                    run_id,
+                    e["node_id"],
+                    e.get("parent_id"),
+                    e.get("action"),
+                    e.get("depth", 0),
+                    e.get("priority"),
+                    e.get("children"),
+                ),
+            )
+        elif kind == "skeleton_found":
+            actions = e.get("actions") or []
+            skeleton_node[e["skeleton_id"]] = e["node_id"]
+            conn.execute(
+                "INSERT INTO nodes (run_id, node_id, parent_id, action, depth, status, skeleton_id)"
+                " VALUES (?, ?, NULL, ?, ?, 'skeleton', ?)"
+                " ON CONFLICT (run_id, node_id) DO UPDATE SET status = 'skeleton',"
+                " skeleton_id = excluded.skeleton_id",
+                (
+                    run_id,
+                    e["node_id"],
+                    actions[-1] if actions else None,
+                    len(actions),
+                    e["skeleton_id"],
+                ),
+            )
+        elif kind in ("refinement_failed", "solved"):
+            status = "failed" if kind == "refinement_failed" else "refined"
+            sid = e.get("skeleton_id")
+            if sid in skeleton_node:
+                conn.execute(
+                    "UPDATE nodes SET status = ? WHERE run_id = ? AND node_id = ?",
+                    (status, run_id, skeleton_node[sid]),
+                )
+            else:
+                conn.execute(
+                    "UPDATE nodes SET status = ? WHERE run_id = ? AND skeleton_id = ?",
+                    (status, run_id, sid),
+                )
+
+
+def events_since(
+    conn: sqlite3.Connection, run_id: int, since: int = 0, limit: int = 1000
+) -> list[tuple[int, str, str]]:
+    """Stored events with seq >= since, oldest first: (seq, kind, JSON payload)."""
+    return [
+        (int(r[0]), str(r[1]), str(r[2]))
+        for r in conn.execute(
+            "SELECT seq, kind, payload FROM events WHERE run_id = ? AND seq >= ?"
+            " ORDER BY seq LIMIT ?",
+            (run_id, since, limit),
+        )
+    ]
+
+
+def count_events(conn: sqlite3.Connection, run_id: int) -> int:
+    return int(
+        conn.execute("SELECT count(*) FROM events WHERE run_id = ?", (run_id,)).fetchone()[0]
+    )
+
+
+_NODE_COLUMNS = "node_id, parent_id, action, depth, priority, children, status, skeleton_id"
+
+
+def tree_nodes(
+    conn: sqlite3.Connection, run_id: int, *, limit: int = 1000, offset: int = 0
+) -> tuple[list[dict[str, Any]], int]:
+    total = conn.execute("SELECT count(*) FROM nodes WHERE run_id = ?", (run_id,)).fetchone()[0]
+    rows = conn.execute(
+        f"SELECT {_NODE_COLUMNS} FROM nodes WHERE run_id = ? ORDER BY node_id LIMIT ? OFFSET ?",
+        (run_id, limit, offset),
+    ).fetchall()
+    return [dict(r) for r in rows], int(total)
+
+
+def nested_tree(
+    conn: sqlite3.Connection, run_id: int, max_depth: int, max_nodes: int = 5000
+) -> list[dict[str, Any]]:
+    """The tree as nested nodes (``children_nodes``) from the roots down to ``max_depth``.
+
+    Roots are nodes without a known parent.  At most ``max_nodes`` nodes are returned; a node
+    whose children were cut off by either bound has ``truncated: true``.
+    """
+    rows = [
+        dict(r)
+        for r in conn.execute(
+            f"SELECT {_NODE_COLUMNS} FROM nodes WHERE run_id = ? AND depth <= ? ORDER BY node_id",
+            (run_id, max_depth + 1),
+        )
+    ]
+    by_parent: dict[int | None, list[dict[str, Any]]] = {}
+    ids = {r["node_id"] for r in rows}
+    for r in rows:
+        parent = r["parent_id"] if r["parent_id"] in ids else None
+        by_parent.setdefault(parent, []).append(r)
+    budget = [max_nodes]
+
+    def build(node: dict[str, Any], level: int) -> dict[str, Any]:
+        budget[0] -= 1
+        kids = by_parent.get(node["node_id"], [])
+        out = dict(node)
+        if level >= max_depth or budget[0] <= 0:
+            out["children_nodes"] = []
+            out["truncated"] = bool(kids)
+            return out
+        children = []
+        for k in kids:
+            if budget[0] <= 0:
+                break
+            children.append(build(k, level + 1))
+        out["children_nodes"] = children
+        out["truncated"] = len(children) < len(kids)
+        return out
+
+    roots = []
+    for r in by_parent.get(None, []):
+        if budget[0] <= 0:
+            break
+        if r["depth"] <= max_depth:
+            roots.append(build(r, r["depth"]))
+    return roots
+
+
+# ---------------------------------------------------------------- Φ (paper, "Incorporating Feedback")
+
+
+def upsert_phi_run(
+    conn: sqlite3.Connection, run_id: int, rows: Iterable[tuple[str, int, int]]
+) -> None:
+    conn.executemany(
+        "INSERT INTO phi_run (run_id, key, attempts, successes) VALUES (?, ?, ?, ?)"
+        " ON CONFLICT (run_id, key) DO UPDATE SET attempts = excluded.attempts,"
+        " successes = excluded.successes",
+        [(run_id, k, a, s) for k, a, s in rows],
+    )
+
+
+def phi_run_rows(conn: sqlite3.Connection, run_id: int) -> list[tuple[str, int, int]]:
+    return [
+        (str(r[0]), int(r[1]), int(r[2]))
+        for r in conn.execute(
+            "SELECT key, attempts, successes FROM phi_run WHERE run_id = ? ORDER BY key",
+            (run_id,),
+        )
+    ]
+
+
+def merge_phi_scene(
+    conn: sqlite3.Connection, scene: str, deltas: Iterable[tuple[str, int, int]]
+) -> None:
+    """Add a run's own attempts / successes (not those it started from) to its scene's Φ."""
+    conn.executemany(
+        "INSERT INTO phi_scene (scene_key, key, attempts, successes) VALUES (?, ?, ?, ?)"
+        " ON CONFLICT (scene_key, key) DO UPDATE SET attempts = attempts + excluded.attempts,"
+        " successes = successes + excluded.successes",
+        [(scene, k, a, s) for k, a, s in deltas if a or s],
+    )
+
+
+def phi_scene_rows(conn: sqlite3.Connection, scene: str) -> list[tuple[str, int, int]]:
+    return [
+        (str(r[0]), int(r[1]), int(r[2]))
+        for r in conn.execute(
+            "SELECT key, attempts, successes FROM phi_scene WHERE scene_key = ? ORDER BY key",
+            (scene,),
+        )
+    ]
+
+
+# ---------------------------------------------------------------- trained models (later issues)
+
+
+def add_model(
+    conn: sqlite3.Connection, name: str, kind: str, path: str, metadata: dict[str, Any]
+) -> int:
+    cur = conn.execute(
+        "INSERT INTO models (name, kind, path, metadata, created) VALUES (?, ?, ?, ?, ?)",
+        (name, kind, path, dumps(metadata), time.time()),
+    )
+    return int(cur.lastrowid)
+
+
+def list_models(conn: sqlite3.Connection, kind: str | None = None) -> list[dict[str, Any]]:
+    where, params = _where(kind=kind)
+    rows = conn.execute(f"SELECT * FROM models{where} ORDER BY id", params).fetchall()
+    return [{**dict(r), "metadata": json.loads(r["metadata"])} for r in rows]
+
+
+# ---------------------------------------------------------------- internal
+
+
+def _where(**filters: Any) -> tuple[str, list[Any]]:
+    clauses, params = [], []
+    for column, value in filters.items():
+        if value is not None:
+            clauses.append(f"{column} = ?")
+            params.append(value)
+    return (" WHERE " + " AND ".join(clauses) if clauses else ""), params

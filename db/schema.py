@@ -1,0 +1,168 @@
+"""The SQLite schema of the workbench and its migrations (DESIGN.md, "Runs"; issue 5, item 1).
+
+Tables: problems (the JSON document, family, split, seed), batches, runs (problem, solver
+configuration, seed, time limit, status, timings, statistics, plan), nodes (the LAZY search
+tree of a run: the paper's tree over action skeletons, Section "Lazy Bi-Level Search"),
+events (the planner's typed events, planner/events.py), the feasibility database Φ of
+Section "Incorporating Feedback" (attempts / successes per CG key, per run and aggregated
+per scene), and trained models (metadata + file path).
+
+Migrations are a list of SQL scripts; ``PRAGMA user_version`` is the number applied.  Each
+runs in one transaction together with the version bump, so a crash never leaves a
+half-migrated file.
+"""
+
+from __future__ import annotations
+
+import sqlite3
+
+RUN_STATUSES = ("queued", "running", "solved", "failed", "cancelled", "interrupted")
+TERMINAL_STATUSES = ("solved", "failed", "cancelled", "interrupted")
+NODE_STATUSES = ("expanded", "skeleton", "refined", "failed")
+
+_V1 = """
+CREATE TABLE problems (
+    id        INTEGER PRIMARY KEY,
+    name      TEXT NOT NULL,
+    domain    TEXT NOT NULL,
+    family    TEXT,
+    split     TEXT,
+    seed      INTEGER,
+    scene_key TEXT NOT NULL,
+    document  TEXT NOT NULL,
+    created   REAL NOT NULL
+);
+CREATE INDEX problems_family ON problems (family, split, id);
+
+CREATE TABLE batches (
+    id         INTEGER PRIMARY KEY,
+    created    REAL NOT NULL,
+    time_limit REAL NOT NULL,
+    size       INTEGER NOT NULL
+);
+
+CREATE TABLE runs (
+    id               INTEGER PRIMARY KEY,
+    batch_id         INTEGER REFERENCES batches (id) ON DELETE SET NULL,
+    problem_id       INTEGER NOT NULL REFERENCES problems (id) ON DELETE CASCADE,
+    config           TEXT NOT NULL,
+    seed             INTEGER NOT NULL,
+    time_limit       REAL NOT NULL,
+    status           TEXT NOT NULL CHECK (status IN
+                       ('queued', 'running', 'solved', 'failed', 'cancelled', 'interrupted')),
+    result_status    TEXT,
+    message          TEXT,
+    created          REAL NOT NULL,
+    started          REAL,
+    finished         REAL,
+    planner_seconds  REAL,
+    wall_seconds     REAL,
+    stats            TEXT,
+    plan             TEXT,
+    attempts         INTEGER NOT NULL DEFAULT 0,
+    interruptions    INTEGER NOT NULL DEFAULT 0,
+    cancel_requested INTEGER NOT NULL DEFAULT 0
+);
+CREATE INDEX runs_status ON runs (status, id);
+CREATE INDEX runs_batch ON runs (batch_id, id);
+CREATE INDEX runs_problem ON runs (problem_id, id);
+
+CREATE TABLE nodes (
+    run_id      INTEGER NOT NULL REFERENCES runs (id) ON DELETE CASCADE,
+    node_id     INTEGER NOT NULL,
+    parent_id   INTEGER,
+    action      TEXT,
+    depth       INTEGER NOT NULL,
+    priority    REAL,
+    children    INTEGER,
+    status      TEXT NOT NULL CHECK (status IN ('expanded', 'skeleton', 'refined', 'failed')),
+    skeleton_id INTEGER,
+    PRIMARY KEY (run_id, node_id)
+) WITHOUT ROWID;
+CREATE INDEX nodes_parent ON nodes (run_id, parent_id);
+
+CREATE TABLE events (
+    run_id  INTEGER NOT NULL REFERENCES runs (id) ON DELETE CASCADE,
+    seq     INTEGER NOT NULL,
+    kind    TEXT NOT NULL,
+    t       REAL NOT NULL,
+    payload TEXT NOT NULL,
+    PRIMARY KEY (run_id, seq)
+) WITHOUT ROWID;
+
+CREATE TABLE phi_run (
+    run_id    INTEGER NOT NULL REFERENCES runs (id) ON DELETE CASCADE,
+    key       TEXT NOT NULL,
+    attempts  INTEGER NOT NULL CHECK (attempts >= 0),
+    successes INTEGER NOT NULL CHECK (successes >= 0 AND successes <= attempts),
+    PRIMARY KEY (run_id, key)
+) WITHOUT ROWID;
+
+CREATE TABLE phi_scene (
+    scene_key TEXT NOT NULL,
+    key       TEXT NOT NULL,
+    attempts  INTEGER NOT NULL CHECK (attempts >= 0),
+    successes INTEGER NOT NULL CHECK (successes >= 0 AND successes <= attempts),
+    PRIMARY KEY (scene_key, key)
+) WITHOUT ROWID;
+
+CREATE TABLE models (
+    id       INTEGER PRIMARY KEY,
+    name     TEXT NOT NULL,
+    kind     TEXT NOT NULL,
+    path     TEXT NOT NULL,
+    metadata TEXT NOT NULL,
+    created  REAL NOT NULL
+);
+"""
+
+MIGRATIONS: list[str] = [_V1]
+SCHEMA_VERSION = len(MIGRATIONS)
+
+
+class SchemaError(RuntimeError):
+    pass
+
+
+def user_version(conn: sqlite3.Connection) -> int:
+    return int(conn.execute("PRAGMA user_version").fetchone()[0])
+
+
+def migrate(conn: sqlite3.Connection) -> int:
+    """Apply the pending migrations, each in its own transaction; return the new version.
+
+    ``conn`` must be in autocommit mode (``isolation_level=None``), as from ``db.connect``.
+    """
+    version = user_version(conn)
+    if version > SCHEMA_VERSION:
+        raise SchemaError(
+            f"database schema version {version} is newer than this lazytamp ({SCHEMA_VERSION})"
+        )
+    for index in range(version, SCHEMA_VERSION):
+        conn.execute("BEGIN IMMEDIATE")
+        try:
+            # Re-read under the write lock: another process may have migrated meanwhile.
+            if user_version(conn) != index:
+                conn.execute("ROLLBACK")
+                continue
+            for statement in _split(MIGRATIONS[index]):
+                conn.execute(statement)
+            conn.execute(f"PRAGMA user_version = {index + 1}")
+            conn.execute("COMMIT")
+        except BaseException:
+            conn.execute("ROLLBACK")
+            raise
+    return user_version(conn)
+
+
+def _split(script: str) -> list[str]:
+    """Statements of a script, cut at each ';' that completes a statement."""
+    statements, start = [], 0
+    for i, ch in enumerate(script):
+        if ch == ";" and sqlite3.complete_statement(script[start : i + 1]):
+            statements.append(script[start : i + 1].strip())
+            start = i + 1
+    rest = script[start:].strip()
+    if rest:
+        statements.append(rest)
+    return [s for s in statements if s]

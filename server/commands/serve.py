@@ -1,0 +1,95 @@
+"""``lazytamp serve``: the REST API, the run scheduler and its worker processes in one command.
+
+The browser workbench (viser) is a later issue; ``--headless`` is accepted now, and without it
+the server says so in one log line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import sys
+from pathlib import Path
+
+HELP = "run the REST server (API, run queue, worker processes; OpenAPI at /docs)"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
+    parser.add_argument("--port", type=int, default=8000, help="port (default 8000)")
+    parser.add_argument(
+        "--db", type=Path, default=Path("lazytamp.db"), help="SQLite file (default ./lazytamp.db)"
+    )
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=os.cpu_count() or 1,
+        help="worker processes running LAZY at once (default: CPU count)",
+    )
+    parser.add_argument("--headless", action="store_true", help="no browser workbench / viser")
+    parser.add_argument(
+        "--runs-per-process",
+        type=int,
+        default=1,
+        help="runs a worker process does before it is replaced (default 1: a fresh process per run)",
+    )
+    parser.add_argument(
+        "--max-requeues",
+        type=int,
+        default=1,
+        help="times a run interrupted by a server stop is queued again (default 1)",
+    )
+    parser.add_argument(
+        "--log-level", default="info", choices=["debug", "info", "warning", "error"]
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    import uvicorn
+
+    from server.app import create_app
+    from server.config import ServerConfig
+
+    logging.basicConfig(
+        level=args.log_level.upper(), format="%(asctime)s %(levelname)s %(name)s: %(message)s"
+    )
+    log = logging.getLogger("lazytamp.serve")
+    try:
+        config = ServerConfig(
+            db_path=args.db,
+            host=args.host,
+            port=args.port,
+            workers=args.workers,
+            headless=args.headless,
+            runs_per_process=args.runs_per_process,
+            max_requeues=args.max_requeues,
+        )
+    except ValueError as exc:
+        print(f"lazytamp serve: {exc}", file=sys.stderr)
+        return 2
+    if args.db.parent and not args.db.parent.exists():
+        print(f"lazytamp serve: --db: folder {args.db.parent} does not exist", file=sys.stderr)
+        return 2
+    if not config.headless:
+        log.info("the browser workbench is not built yet: serving the REST API only (/docs)")
+    if config.host not in ("127.0.0.1", "localhost", "::1") and not config.token:
+        log.warning(
+            "binding %s without LAZYTAMP_TOKEN: anyone who can reach it may submit runs",
+            config.host,
+        )
+    log.info(
+        "database %s, %d worker(s), http://%s:%d/docs",
+        config.db_path.resolve(),
+        config.workers,
+        config.host,
+        config.port,
+    )
+    try:
+        uvicorn.run(
+            create_app(config), host=config.host, port=config.port, log_level=args.log_level
+        )
+    except OSError as exc:
+        print(f"lazytamp serve: {exc}", file=sys.stderr)
+        return 1
+    return 0

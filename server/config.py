@@ -1,0 +1,47 @@
+"""Settings of ``lazytamp serve``: database file, workers, limits, security (issue 5).
+
+Defaults are safe for a laptop: bind 127.0.0.1, one worker process per CPU, bounded request
+bodies and batches.  ``LAZYTAMP_TOKEN`` (environment) turns on Bearer authentication for every
+non-GET request.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+
+def _default_token() -> str | None:
+    return os.environ.get("LAZYTAMP_TOKEN") or None
+
+
+@dataclass
+class ServerConfig:
+    db_path: Path = Path("lazytamp.db")
+    host: str = "127.0.0.1"
+    port: int = 8000
+    workers: int = field(default_factory=lambda: os.cpu_count() or 1)
+    token: str | None = field(default_factory=_default_token)
+    headless: bool = False
+    # bounds on what a client may send
+    max_body_bytes: int = 4 * 1024 * 1024
+    max_batch_runs: int = 2000
+    max_generate: int = 1000
+    max_page: int = 1000
+    max_time_limit: float = 3600.0
+    # scheduling
+    max_requeues: int = 1  # times a run interrupted by a server stop is queued again
+    runs_per_process: int = 1  # a worker process exits after this many runs (1: fresh per run)
+    cancel_grace: float = 0.7  # s after a cancel before the worker process is killed
+    deadline_grace: float = 5.0  # s past a run's time limit before its worker is killed
+    event_flush_interval: float = 0.02  # s: longest an event waits in the worker's batch
+    event_batch_size: int = 500
+    poll_interval: float = 0.25  # s between queue polls when nothing wakes the scheduler
+
+    def __post_init__(self) -> None:
+        self.db_path = Path(self.db_path)
+        if self.workers < 1:
+            raise ValueError(f"workers must be >= 1, got {self.workers}")
+        if self.runs_per_process < 1:
+            raise ValueError(f"runs_per_process must be >= 1, got {self.runs_per_process}")

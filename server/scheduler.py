@@ -1,0 +1,358 @@
+"""The run scheduler: a queue in SQLite and a pool of worker processes (DESIGN.md, "Runs").
+
+A run is (problem, solver configuration, seed, time limit).  Runs wait in the ``runs`` table
+with status ``queued``; the dispatch thread claims the oldest one in a transaction (it becomes
+``running``) and hands it to an idle worker process (server/worker.py, started with
+multiprocessing ``spawn``).  At most ``workers`` runs execute at once; with the default
+``runs_per_process = 1`` every run gets a fresh process, and up to ``workers`` spare processes
+are started ahead of time so their start-up overlaps running runs.
+
+One reader thread per worker process receives its messages in order: event batches are
+stored (events, search-tree nodes, the run's Φ rows) in one transaction each and then
+published to live subscribers (server/sse.py); the final message stores the result and merges
+the run's own Φ counts into its scene's Φ in one transaction.  When a worker process dies
+without a result its run is marked ``failed`` with the reason (exit code or signal), or
+``cancelled`` when a cancel killed it.  A run past its time limit plus a grace period has its
+worker killed.  On start, runs left ``running`` by a killed server become ``interrupted`` and
+are queued again (``max_requeues`` times).
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+import signal
+import threading
+import time
+from dataclasses import dataclass, field
+from multiprocessing.connection import Connection
+from typing import Any
+
+from db import queries
+from db.connection import Database
+from server.config import ServerConfig
+from server.sse import EventHub
+from server.worker import worker_main
+
+log = logging.getLogger("lazytamp.scheduler")
+
+_CTX = multiprocessing.get_context("spawn")
+
+
+@dataclass(eq=False)
+class WorkerProc:
+    process: Any
+    conn: Connection
+    started: float = field(default_factory=time.monotonic)
+    ready: bool = False
+    run_id: int | None = None
+    scene_key: str | None = None
+    run_started: float = 0.0
+    deadline: float = float("inf")
+    runs_done: int = 0
+    kill_reason: str | None = None  # why the scheduler killed it
+    kill_status: str = "failed"
+    fatal: str | None = None
+    send_lock: threading.Lock = field(default_factory=threading.Lock)
+
+    def send(self, message: tuple[Any, ...]) -> bool:
+        try:
+            with self.send_lock:
+                self.conn.send(message)
+            return True
+        except (OSError, ValueError, BrokenPipeError):
+            return False
+
+    def kill(self, reason: str, status: str = "failed") -> None:
+        if self.kill_reason is None:
+            self.kill_reason = reason
+            self.kill_status = status
+        try:
+            self.process.kill()
+        except (OSError, ValueError, AttributeError):
+            pass
+
+
+class Scheduler:
+    def __init__(self, db: Database, hub: EventHub, config: ServerConfig) -> None:
+        self.db = db
+        self.hub = hub
+        self.config = config
+        self._lock = threading.RLock()
+        self._wake = threading.Event()
+        self._stopping = threading.Event()
+        self._procs: list[WorkerProc] = []
+        self._next_seq: dict[int, int] = {}
+        self._thread: threading.Thread | None = None
+        self._spawn_backoff_until = 0.0
+        self.recovered: tuple[list[int], list[int]] = ([], [])
+        self._settings = {
+            "runs_per_process": config.runs_per_process,
+            "event_flush_interval": config.event_flush_interval,
+            "event_batch_size": config.event_batch_size,
+        }
+
+    # ------------------------------------------------------------------ lifecycle
+    def start(self) -> None:
+        with self.db.write() as conn:
+            self.recovered = queries.recover_interrupted(conn, self.config.max_requeues)
+        requeued, interrupted = self.recovered
+        if requeued or interrupted:
+            log.warning(
+                "runs interrupted by a server stop: %d queued again, %d left interrupted",
+                len(requeued),
+                len(interrupted),
+            )
+        self._thread = threading.Thread(target=self._dispatch_loop, name="dispatch", daemon=True)
+        self._thread.start()
+
+    def stop(self, timeout: float = 5.0) -> None:
+        """Stop dispatching, stop the workers; runs still running are queued again next start."""
+        self._stopping.set()
+        self._wake.set()
+        if self._thread is not None:
+            self._thread.join(timeout)
+        with self._lock:
+            procs = list(self._procs)
+        for p in procs:
+            p.send(("exit",))
+        deadline = time.monotonic() + min(timeout, 1.0)
+        for p in procs:
+            p.process.join(max(0.0, deadline - time.monotonic()))
+            if p.process.is_alive():
+                p.process.kill()
+                p.process.join(1.0)
+        with self.db.write() as conn:
+            queries.recover_interrupted(conn, self.config.max_requeues)
+
+    def wake(self) -> None:
+        self._wake.set()
+
+    # ------------------------------------------------------------------ API entry points
+    def cancel(self, run_id: int) -> str | None:
+        """Cancel a run; returns its status now (``cancelled`` at once when it was queued)."""
+        with self.db.write() as conn:
+            status = queries.request_cancel(conn, run_id)
+        if status == "cancelled":
+            self.hub.end(run_id, "cancelled")
+        elif status == "running":
+            with self._lock:
+                proc = next((p for p in self._procs if p.run_id == run_id), None)
+            if proc is not None:
+                proc.send(("cancel", run_id))
+                timer = threading.Timer(
+                    self.config.cancel_grace,
+                    self._kill_if_running,
+                    (proc, run_id, "cancelled (worker stopped by the scheduler)", "cancelled"),
+                )
+                timer.daemon = True
+                timer.start()
+        return status
+
+    def busy(self) -> int:
+        with self._lock:
+            return sum(1 for p in self._procs if p.run_id is not None)
+
+    def status(self) -> dict[str, Any]:
+        with self._lock:
+            return {
+                "workers": self.config.workers,
+                "processes": len(self._procs),
+                "busy": sum(1 for p in self._procs if p.run_id is not None),
+                "ready": sum(1 for p in self._procs if p.ready and p.run_id is None),
+                "subscribers": self.hub.subscriber_count(),
+            }
+
+    # ------------------------------------------------------------------ dispatch
+    def _dispatch_loop(self) -> None:
+        while not self._stopping.is_set():
+            try:
+                self._tick()
+            except Exception:  # keep dispatching; a failed tick is retried
+                log.exception("scheduler tick failed")
+            self._wake.wait(self.config.poll_interval)
+            self._wake.clear()
+
+    def _tick(self) -> None:
+        now = time.monotonic()
+        with self._lock:
+            for p in self._procs:
+                if p.run_id is not None and now > p.deadline:
+                    p.kill(
+                        f"exceeded its time limit by more than {self.config.deadline_grace:g} s;"
+                        " worker killed"
+                    )
+            self._spawn_spares(now)
+            while not self._stopping.is_set():
+                busy = sum(1 for p in self._procs if p.run_id is not None)
+                if busy >= self.config.workers:
+                    break
+                idle = [p for p in self._procs if p.run_id is None and p.kill_reason is None]
+                idle = [p for p in idle if p.process.is_alive() and p.fatal is None]
+                if not idle:
+                    break
+                idle.sort(key=lambda p: (not p.ready, p.started))
+                if not self._assign(idle[0]):
+                    break
+            self._spawn_spares(now)
+
+    def _spawn_spares(self, now: float) -> None:
+        if now < self._spawn_backoff_until:
+            return
+        busy = sum(1 for p in self._procs if p.run_id is not None)
+        idle = sum(1 for p in self._procs if p.run_id is None and p.kill_reason is None)
+        if self.config.runs_per_process == 1:
+            target = self.config.workers
+        else:
+            target = max(0, self.config.workers - busy)
+        for _ in range(target - idle):
+            self._spawn()
+
+    def _spawn(self) -> None:
+        parent, child = _CTX.Pipe(duplex=True)
+        process = _CTX.Process(
+            target=worker_main, args=(child, self._settings), name="lazytamp-worker", daemon=True
+        )
+        process.start()
+        child.close()
+        proc = WorkerProc(process=process, conn=parent)
+        self._procs.append(proc)
+        threading.Thread(
+            target=self._reader, args=(proc,), name=f"reader-{process.pid}", daemon=True
+        ).start()
+
+    def _assign(self, proc: WorkerProc) -> bool:
+        with self.db.write() as conn:
+            run = queries.claim_next_run(conn)
+            if run is None:
+                return False
+            if run["config"].get("warm_start"):
+                run["phi_base"] = queries.phi_scene_rows(conn, run["scene_key"])
+        run_id = run["id"]
+        proc.run_id = run_id
+        proc.scene_key = run["scene_key"]
+        proc.run_started = time.monotonic()
+        proc.deadline = proc.run_started + run["time_limit"] + self.config.deadline_grace
+        self._next_seq[run_id] = 0
+        if not proc.send(("run", run)):
+            proc.kill("the worker process could not be reached")
+        return True
+
+    def _kill_if_running(self, proc: WorkerProc, run_id: int, reason: str, status: str) -> None:
+        with self._lock:
+            if proc.run_id == run_id:
+                proc.kill(reason, status)
+
+    # ------------------------------------------------------------------ per-worker reader
+    def _reader(self, proc: WorkerProc) -> None:
+        while True:
+            try:
+                message = proc.conn.recv()
+            except (EOFError, OSError):
+                break
+            except Exception as exc:  # an unpicklable message: treat as a crash
+                proc.kill(f"bad message from the worker: {type(exc).__name__}: {exc}")
+                break
+            try:
+                self._handle(proc, message)
+            except Exception:
+                log.exception("handling a worker message failed")
+        proc.process.join(5.0)
+        self._worker_gone(proc)
+
+    def _handle(self, proc: WorkerProc, message: tuple[Any, ...]) -> None:
+        kind = message[0]
+        if kind == "events":
+            self._ingest(message[1], message[2])
+        elif kind == "done":
+            self._finish(proc, message[1], message[2])
+        elif kind == "ready":
+            proc.ready = True
+        elif kind == "fatal":
+            proc.fatal = str(message[1])
+            log.error("worker failed to start: %s", proc.fatal)
+            self._spawn_backoff_until = time.monotonic() + 2.0
+
+    def _ingest(self, run_id: int, events: list[dict[str, Any]]) -> None:
+        if not events:
+            return
+        seq = self._next_seq.get(run_id, 0)
+        phi: dict[str, tuple[int, int]] = {}
+        for e in events:
+            if e.get("kind") == "feasibility_updated":
+                phi[str(e["cg_key"])] = (int(e["attempts"]), int(e["successes"]))
+        with self.db.write() as conn:
+            stored = queries.insert_events(conn, run_id, seq, events)
+            if phi:
+                queries.upsert_phi_run(conn, run_id, [(k, a, s) for k, (a, s) in phi.items()])
+        self._next_seq[run_id] = seq + len(events)
+        self.hub.publish(run_id, stored)
+
+    def _finish(self, proc: WorkerProc, run_id: int, out: dict[str, Any]) -> None:
+        status = out["status"]
+        with self.db.write() as conn:
+            row = conn.execute(
+                "SELECT cancel_requested FROM runs WHERE id = ?", (run_id,)
+            ).fetchone()
+            if row is not None and row[0] and status != "solved":
+                status = "cancelled"
+            queries.upsert_phi_run(conn, run_id, [tuple(r) for r in out.get("phi", ())])
+            if proc.scene_key is not None:
+                queries.merge_phi_scene(conn, proc.scene_key, [tuple(r) for r in out["phi_delta"]])
+            queries.finish_run(
+                conn,
+                run_id,
+                status=status,
+                message=out.get("message", ""),
+                result_status=out.get("result_status"),
+                planner_seconds=out.get("planner_seconds"),
+                stats=out.get("stats"),
+                plan=out.get("plan"),
+            )
+        if out.get("traceback"):
+            log.warning("run %d failed in its worker:\n%s", run_id, out["traceback"])
+        self._next_seq.pop(run_id, None)
+        with self._lock:
+            proc.run_id = None
+            proc.deadline = float("inf")
+            proc.runs_done += 1
+        self.hub.end(run_id, status)
+        self._wake.set()
+
+    def _worker_gone(self, proc: WorkerProc) -> None:
+        with self._lock:
+            if proc in self._procs:
+                self._procs.remove(proc)
+            run_id = proc.run_id
+            proc.run_id = None
+        try:
+            proc.conn.close()
+        except OSError:
+            pass
+        if run_id is not None and not self._stopping.is_set():
+            code = proc.process.exitcode
+            if proc.kill_reason is not None:
+                reason, status = proc.kill_reason, proc.kill_status
+            elif proc.fatal is not None:
+                reason, status = proc.fatal, "failed"
+            elif code is not None and code < 0:
+                try:
+                    name = signal.Signals(-code).name
+                except ValueError:
+                    name = str(-code)
+                reason, status = f"worker process killed by signal {name}", "failed"
+            else:
+                reason, status = (
+                    f"worker process exited with code {code} before finishing",
+                    "failed",
+                )
+            with self.db.write() as conn:
+                row = conn.execute(
+                    "SELECT cancel_requested FROM runs WHERE id = ?", (run_id,)
+                ).fetchone()
+                if row is not None and row[0]:
+                    status = "cancelled"
+                queries.finish_run(conn, run_id, status=status, message=reason)
+            self._next_seq.pop(run_id, None)
+            self.hub.end(run_id, status)
+        self._wake.set()

@@ -1,0 +1,220 @@
+"""A worker process: runs LAZY (planner/lazy.py, Algorithm 1) on one queued run at a time.
+
+Started by the scheduler with multiprocessing's ``spawn`` method, so each worker is a fresh
+interpreter with its own pybullet client (pybullet clients cannot be shared across threads or
+forked processes).  By default a worker does exactly one run and exits
+(``ServerConfig.runs_per_process``); the scheduler starts the next worker ahead of time so
+that its start-up overlaps the current run.
+
+The worker talks to the server process over one duplex pipe:
+
+    server -> worker   ("run", spec)  ("cancel", run_id)  ("exit",)
+    worker -> server   ("ready", pid)  ("events", run_id, [event dicts])  ("done", run_id, result)
+
+Events are batched: the planner's callback only appends the event object to a list; a flusher
+thread converts and sends a batch at most ``event_flush_interval`` seconds after its first
+event (or when it reaches ``event_batch_size``).  The server stores each batch in one
+transaction and relays it to live subscribers.  The worker dies with the server (Linux
+``PR_SET_PDEATHSIG`` plus end-of-file on the pipe), so a killed server leaves no orphans
+writing results nobody will read.
+"""
+
+from __future__ import annotations
+
+import collections
+import ctypes
+import dataclasses
+import os
+import queue
+import signal
+import sys
+import threading
+import time
+import traceback
+from multiprocessing.connection import Connection
+from typing import Any
+
+from db.feasibility import SQLiteFeasibility
+
+
+def _die_with_parent() -> None:
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL("libc.so.6", use_errno=True)
+            libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+        except OSError:
+            pass
+
+
+class EventBatcher:
+    """The planner's event callback in a worker: batches events and ships them to the server."""
+
+    def __init__(self, send: Any, run_id: int, interval: float, max_batch: int) -> None:
+        self._send = send
+        self._run_id = run_id
+        self._interval = interval
+        self._max_batch = max_batch
+        self._buf: collections.deque[Any] = collections.deque()  # append / popleft: thread-safe
+        self._lock = threading.Lock()
+        self._wake = threading.Event()
+        self._closed = False
+        self.sent = 0
+        self._thread = threading.Thread(target=self._loop, name="event-flusher", daemon=True)
+        self._thread.start()
+
+    def __call__(self, event: Any) -> None:
+        buf = self._buf
+        buf.append(event)
+        n = len(buf)
+        if n == 1 or n >= self._max_batch:
+            self._wake.set()
+
+    def _loop(self) -> None:
+        while True:
+            self._wake.wait()
+            self._wake.clear()
+            if self._closed:
+                return
+            deadline = time.monotonic() + self._interval
+            while len(self._buf) < self._max_batch and not self._closed:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    break
+                time.sleep(min(left, 0.005))
+            self.flush()
+
+    def flush(self) -> None:
+        with self._lock:
+            buf = self._buf
+            n = len(buf)
+            if not n:
+                return
+            batch = [buf.popleft().to_dict() for _ in range(n)]
+            self._send(("events", self._run_id, batch))
+            self.sent += n
+
+    def close(self) -> None:
+        self._closed = True
+        self._wake.set()
+        self._thread.join(timeout=5)
+        self.flush()
+
+
+class _Worker:
+    def __init__(self, conn: Connection, settings: dict[str, Any]) -> None:
+        self.conn = conn
+        self.settings = settings
+        self.send_lock = threading.Lock()
+        self.runs: queue.Queue[dict[str, Any] | None] = queue.Queue()
+        self.current: tuple[int, threading.Event] | None = None
+
+    def send(self, message: tuple[Any, ...]) -> None:
+        with self.send_lock:
+            self.conn.send(message)
+
+    def control(self) -> None:
+        """Reads the server's messages; exits the process when the server is gone."""
+        while True:
+            try:
+                message = self.conn.recv()
+            except (EOFError, OSError):
+                os._exit(3)
+            if message[0] == "run":
+                self.runs.put(message[1])
+            elif message[0] == "cancel":
+                current = self.current
+                if current is not None and current[0] == message[1]:
+                    current[1].set()
+            elif message[0] == "exit":
+                current = self.current
+                if current is not None:
+                    current[1].set()
+                self.runs.put(None)
+
+    def run_one(self, spec: dict[str, Any], solve_document: Any) -> None:
+        from server.models import SolverConfig
+
+        run_id = int(spec["id"])
+        cancel = threading.Event()
+        self.current = (run_id, cancel)
+        config = SolverConfig.model_validate(spec["config"])
+        table = SQLiteFeasibility(spec.get("phi_base") or ())
+        batcher = None
+        if config.record_events:
+            batcher = EventBatcher(
+                self.send,
+                run_id,
+                float(self.settings.get("event_flush_interval", 0.02)),
+                int(self.settings.get("event_batch_size", 500)),
+            )
+        out: dict[str, Any]
+        t0 = time.perf_counter()
+        try:
+            result, solution = solve_document(
+                spec["document"],
+                config.lazy_config(),
+                seed=int(spec["seed"]),
+                time_limit=float(spec["time_limit"]),
+                cancel=cancel,
+                on_event=batcher,
+                feasibility=table,
+            )
+            planner_seconds = time.perf_counter() - t0
+            status = {"solved": "solved", "cancelled": "cancelled"}.get(result.status, "failed")
+            message = result.message or {
+                "solved": "solved",
+                "cancelled": "cancelled",
+                "deadline": "time limit reached",
+                "no_skeleton": "search exhausted: no skeleton left",
+                "max_skeletons": "skeleton limit reached",
+            }.get(result.status, result.status)
+            if cancel.is_set() and status != "solved":
+                status = "cancelled"
+            out = {
+                "status": status,
+                "result_status": result.status,
+                "message": message,
+                "planner_seconds": planner_seconds,
+                "stats": dataclasses.asdict(result.stats),
+                "plan": solution,
+            }
+        except (
+            Exception
+        ) as exc:  # a bad document or a domain error: the run fails, the worker lives
+            out = {
+                "status": "failed",
+                "result_status": "error",
+                "message": f"{type(exc).__name__}: {exc}",
+                "planner_seconds": time.perf_counter() - t0,
+                "stats": None,
+                "plan": None,
+                "traceback": traceback.format_exc(limit=20),
+            }
+        finally:
+            if batcher is not None:
+                batcher.close()
+        out["phi"] = list(table.items())
+        out["phi_delta"] = table.delta()
+        out["events_sent"] = batcher.sent if batcher is not None else 0
+        self.current = None
+        self.send(("done", run_id, out))
+
+
+def worker_main(conn: Connection, settings: dict[str, Any]) -> None:
+    """Entry point of a worker process (multiprocessing target)."""
+    _die_with_parent()
+    worker = _Worker(conn, settings)
+    threading.Thread(target=worker.control, name="control", daemon=True).start()
+    try:
+        from domains.solve import solve_document
+    except Exception as exc:
+        worker.send(("fatal", f"cannot import the planner: {type(exc).__name__}: {exc}"))
+        return
+    worker.send(("ready", os.getpid()))
+    for _ in range(max(1, int(settings.get("runs_per_process", 1)))):
+        spec = worker.runs.get()
+        if spec is None:
+            break
+        worker.run_one(spec, solve_document)
+    with worker.send_lock:
+        conn.close()

@@ -1,0 +1,56 @@
+"""db.feasibility.SQLiteFeasibility: the planner's Φ protocol, per-run rows, per-scene warm start."""
+
+from __future__ import annotations
+
+from db import Database
+from db import queries as q
+from db.feasibility import SQLiteFeasibility
+from planner.feasibility import Feasibility, InMemoryFeasibility, phi_of_streams
+
+
+def test_implements_the_protocol_like_the_in_memory_table():
+    a, b = SQLiteFeasibility(), InMemoryFeasibility()
+    assert isinstance(a, Feasibility)
+    for key, ok in [("k1", True), ("k1", False), ("k2", False), ("k1", False)]:
+        a.record(key, ok)
+        b.record(key, ok)
+    assert sorted(a.items()) == sorted(b.items())
+    assert a.attempts("k1") == 3 and a.successes("k1") == 1 and a.attempts("zz") == 0
+    assert a.phi("k1") == (1 + 1) / (3 + 1)
+
+
+def test_dirty_rows_and_delta_over_a_warm_start():
+    t = SQLiteFeasibility([("k1", 4, 1)])
+    assert t.take_dirty() == []
+    t.record("k1", True)
+    t.record("k2", False)
+    assert t.take_dirty() == [("k1", 5, 2), ("k2", 1, 0)]
+    assert t.take_dirty() == []
+    assert sorted(t.delta()) == [("k1", 1, 1), ("k2", 1, 0)]
+
+
+def test_roundtrip_through_sqlite(tmp_path):
+    db = Database(tmp_path / "f.db")
+    with db.write() as conn:
+        pid = q.insert_problem(conn, {"domain": "d", "scene": {}, "goal": []})
+        _, (run,) = q.create_batch(conn, [(pid, {}, 0)], 1.0)
+    t = SQLiteFeasibility.load(db.read(), "scene")
+    assert len(t) == 0
+    t.record("grasp(b1)", False)
+    t.record("grasp(b1)", True)
+    with db.write() as conn:
+        assert t.flush(conn, run) == 1
+        t.merge_into_scene(conn, "scene")
+    warm = SQLiteFeasibility.load(db.read(), "scene")
+    assert list(warm.items()) == [("grasp(b1)", 2, 1)]
+    assert list(SQLiteFeasibility.load_run(db.read(), run).items()) == [("grasp(b1)", 2, 1)]
+
+    class Inst:  # phi over a CG's stream instances, as the planner computes it
+        key = "grasp(b1)"
+
+    assert phi_of_streams([Inst()], warm) == 2 / 3
+    warm.record("grasp(b1)", False)
+    with db.write() as conn:
+        warm.merge_into_scene(conn, "scene")  # only this run's own attempt is added
+    assert q.phi_scene_rows(db.read(), "scene") == [("grasp(b1)", 3, 1)]
+    db.close()

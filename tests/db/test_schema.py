@@ -1,0 +1,71 @@
+"""Schema, migrations (PRAGMA user_version), WAL and foreign keys."""
+
+from __future__ import annotations
+
+import sqlite3
+
+import pytest
+
+from db import SCHEMA_VERSION, Database, connect, migrate
+from db.schema import SchemaError, user_version
+
+
+def test_fresh_file_is_migrated_with_wal_and_foreign_keys(tmp_path):
+    db = Database(tmp_path / "x.db")
+    conn = db.read()
+    assert user_version(conn) == SCHEMA_VERSION
+    assert conn.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+    assert conn.execute("PRAGMA foreign_keys").fetchone()[0] == 1
+    tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+    assert {
+        "problems",
+        "runs",
+        "batches",
+        "nodes",
+        "events",
+        "phi_run",
+        "phi_scene",
+        "models",
+    } <= tables
+    assert db.integrity_check() == "ok"
+    db.close()
+
+
+def test_migrate_is_idempotent_and_reopens(tmp_path):
+    path = tmp_path / "x.db"
+    Database(path).close()
+    conn = connect(path)
+    assert migrate(conn) == SCHEMA_VERSION
+    assert migrate(conn) == SCHEMA_VERSION
+    conn.close()
+
+
+def test_newer_schema_is_refused(tmp_path):
+    conn = connect(tmp_path / "x.db")
+    conn.execute(f"PRAGMA user_version = {SCHEMA_VERSION + 5}")
+    with pytest.raises(SchemaError, match="newer"):
+        migrate(conn)
+
+
+def test_failed_migration_rolls_back(tmp_path, monkeypatch):
+    import db.schema as schema
+
+    monkeypatch.setattr(schema, "MIGRATIONS", ["CREATE TABLE a (x); CREATE TABLE a (y);"])
+    monkeypatch.setattr(schema, "SCHEMA_VERSION", 1)
+    conn = connect(tmp_path / "x.db")
+    with pytest.raises(sqlite3.OperationalError):
+        schema.migrate(conn)
+    assert user_version(conn) == 0
+    names = [r[0] for r in conn.execute("SELECT name FROM sqlite_master")]
+    assert "a" not in names
+
+
+def test_foreign_keys_enforced(tmp_path):
+    db = Database(tmp_path / "x.db")
+    with pytest.raises(sqlite3.IntegrityError):
+        with db.write() as conn:
+            conn.execute(
+                "INSERT INTO runs (problem_id, config, seed, time_limit, status, created)"
+                " VALUES (999, '{}', 0, 1, 'queued', 0)"
+            )
+    assert db.read().execute("SELECT count(*) FROM runs").fetchone()[0] == 0
