@@ -204,6 +204,21 @@ class _Reader:
             out.append((key, node))
         return out
 
+    def headed(self, node: Node | None, expected: str, at: int) -> tuple[SList, Sym]:
+        """``node`` must be a list starting with a symbol; else 'expected EXPECTED, found ...'
+        (``at`` is the offset to blame when ``node`` is missing)."""
+        if isinstance(node, SList) and node.items and isinstance(node.items[0], Sym):
+            return node, node.items[0]
+        if node is None:
+            bad, pos = None, at
+        elif isinstance(node, Sym):
+            bad, pos = node, node.pos
+        elif not node.items:
+            bad, pos = None, node.end
+        else:
+            bad, pos = node.items[0], node.items[0].pos
+        raise self.error(f"expected {expected}, found {_describe(bad)}", pos)
+
     def name(self, node: Node | None, what: str, at: int = 0) -> Sym:
         if not isinstance(node, Sym):
             raise self.error(
@@ -452,10 +467,7 @@ class _DomainParser(_Reader):
     def parse_predicates(self, node: SList) -> None:
         for decl in node.items[1:]:
             if not isinstance(decl, SList) or not decl.items:
-                raise self.error(
-                    f"expected a predicate declaration '(name ?x ...)', found {_describe(decl if isinstance(decl, Sym) else None)}",
-                    decl,
-                )
+                self.headed(decl, "a predicate declaration '(name ?x ...)'", node.end)
             name = self.name(decl.items[0], "a predicate name")
             if name.text in _CONNECTIVES or name.text == "=":
                 raise self.error(f"'{name.text}' cannot be declared as a predicate", name)
@@ -473,10 +485,7 @@ class _DomainParser(_Reader):
         while i < len(items):
             decl = items[i]
             if not isinstance(decl, SList) or not decl.items:
-                raise self.error(
-                    f"expected a function declaration '(name ?x ...)', found {_describe(decl if isinstance(decl, Sym) else None)}",
-                    decl,
-                )
+                self.headed(decl, "a function declaration '(name ?x ...)'", node.end)
             name = self.name(decl.items[0], "a function name")
             if name.text in self.functions:
                 raise self.error(f"duplicate function '{name.text}'", name)
@@ -551,10 +560,7 @@ class _DomainParser(_Reader):
             raise self.error("expected '(predicate ?x ...)' after ':derived', found ')'", node.end)
         head = items[1]
         if not isinstance(head, SList) or not head.items:
-            raise self.error(
-                f"expected '(predicate ?x ...)' after ':derived', found {_describe(head if isinstance(head, Sym) else None)}",
-                head,
-            )
+            self.headed(head, "'(predicate ?x ...)' after ':derived'", node.end)
         pname = self.name(head.items[0], "a derived predicate name")
         decl = self.predicates.get(pname.text)
         holder = SList(head.pos)
@@ -739,15 +745,7 @@ class _DomainParser(_Reader):
                     f"'not' takes exactly one atom, found {len(items) - 1} in {what}", head
                 )
             target = items[1]
-            if (
-                not isinstance(target, SList)
-                or not target.items
-                or not isinstance(target.items[0], Sym)
-            ):
-                raise self.error(
-                    f"expected an atom after 'not' in an effect of {what}, found {_describe(target if isinstance(target, Sym) else (target.items[0] if target.items else None))}",
-                    target,
-                )
+            target, _ = self.headed(target, f"an atom after 'not' in an effect of {what}", node.end)
             negated = True
         thead = target.items[0]
         assert isinstance(thead, Sym)
@@ -975,13 +973,7 @@ class _ProblemParser(_DomainParser):
         what = ":init"
         known_preds = self.domain is not None
         for fact in node.items[1:]:
-            if not isinstance(fact, SList) or not fact.items or not isinstance(fact.items[0], Sym):
-                bad = fact.items[0] if isinstance(fact, SList) and fact.items else fact
-                raise self.error(
-                    f"expected a ground fact '(predicate obj ...)' in :init, found {_describe(bad if isinstance(bad, Sym) or isinstance(fact, SList) and fact.items else (fact if isinstance(fact, Sym) else None))}",
-                    bad if isinstance(bad, (Sym, SList)) else fact.end,
-                )
-            head = fact.items[0]
+            fact, head = self.headed(fact, "a ground fact '(predicate obj ...)' in :init", node.end)
             kw = head.text
             if kw == "=":
                 self.numeric_init(fact, numeric)
@@ -1158,13 +1150,7 @@ class _StreamParser(_Reader):
         return (self.fact(node, what, allowed, check_fluent),)
 
     def fact(self, node: Node, what: str, allowed: dict[str, str], check_fluent: bool) -> Atom:
-        if not isinstance(node, SList) or not node.items or not isinstance(node.items[0], Sym):
-            bad = node.items[0] if isinstance(node, SList) and node.items else node
-            raise self.error(
-                f"expected a fact '(predicate ?x ...)' in {what}, found {_describe(bad if isinstance(bad, Sym) else (None if isinstance(node, SList) and not node.items else bad))}",
-                bad if not (isinstance(node, SList) and not node.items) else node.end,
-            )
-        head = node.items[0]
+        node, head = self.headed(node, f"a fact '(predicate ?x ...)' in {what}", 0)
         pred = head.text
         if pred in _CONNECTIVES or pred.startswith(("?", ":")) or pred == "=":
             raise self.error(
@@ -1268,10 +1254,7 @@ class _StreamParser(_Reader):
         items = node.items
         head = items[1] if len(items) > 1 else None
         if not isinstance(head, SList) or not head.items:
-            raise self.error(
-                f"expected '(NAME ?x ...)' after ':{kind}', found {_describe(head if isinstance(head, Sym) else None)}",
-                head if head is not None else node.end,
-            )
+            self.headed(head, f"'(NAME ?x ...)' after ':{kind}'", node.end)
         fname = self.name(head.items[0], f"a {kind} name")
         what = f"{kind} '{fname.text}'"
         params: dict[str, str] = {}
