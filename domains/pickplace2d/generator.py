@@ -1,0 +1,102 @@
+"""Seeded generator of 2-D pick-and-place problems of growing size (family "growing").
+
+Problem i of ``count`` has 1 + i * max_blocks // count blocks (1 .. max_blocks), standing in a
+"start" region; the goals put 1 .. 3 of them into the regions "red" and "blue".  In about half
+of the problems one goal block is obstructed: a taller block stands next to it, closer than a
+finger's thickness, so no grasp of the goal block is collision-free until the obstructing
+block has been moved away (the skeleton must pick and place it first).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from domains.pickplace2d.scene import Scene, pose_free
+from domains.registry import ProblemDocument
+
+FAMILIES = ("growing",)
+START = (0.0, 2.4)
+TARGETS = {"red": (3.0, 4.0), "blue": (4.5, 5.5)}
+GRIPPER = {"x": 2.7, "z": 1.0, "opening": 0.25, "finger": 0.03, "x_min": -0.5, "x_max": 6.0}
+
+
+def _scene_blocks(rng: np.random.Generator, n: int, obstruct: bool) -> list[dict]:
+    blocks: list[dict] = []
+    for i in range(n):
+        w = float(rng.uniform(0.1, 0.2))
+        h = float(rng.uniform(0.1, 0.3))
+        for _ in range(1000):
+            x = float(rng.uniform(START[0] + w / 2, START[1] - w / 2))
+            if all(pose_free(w, x, b["width"], b["x"]) and abs(x - b["x"]) > 0.35 for b in blocks):
+                break
+        else:
+            raise RuntimeError("could not place the blocks")  # pragma: no cover - START is wide
+        blocks.append(
+            {"name": f"b{i + 1}", "x": round(x, 4), "width": round(w, 4), "height": round(h, 4)}
+        )
+    if obstruct:
+        target = blocks[0]
+        # a taller block next to the goal block, closer than a finger (0.03): no grasp of the
+        # goal block clears it, while about 29% of its own grasps clear the goal block
+        w = 0.12
+        x = target["x"] + target["width"] / 2 + 0.01 + w / 2
+        if x + w / 2 > START[1]:
+            x = target["x"] - target["width"] / 2 - 0.01 - w / 2
+        blocks.append(
+            {
+                "name": f"b{n + 1}",
+                "x": round(x, 4),
+                "width": w,
+                "height": round(1.6 * target["height"], 4),
+            }
+        )
+    return blocks
+
+
+def generate(
+    family: str, split: str, count: int, seed: int, max_blocks: int = 4
+) -> list[ProblemDocument]:
+    if family not in FAMILIES:
+        raise ValueError(f"unknown family {family!r} for pickplace2d; known: {', '.join(FAMILIES)}")
+    if split not in ("train", "test"):
+        raise ValueError(f"split must be 'train' or 'test', got {split!r}")
+    if count < 1:
+        raise ValueError(f"count must be at least 1, got {count}")
+    docs = []
+    for i in range(count):
+        rng = np.random.default_rng([seed, i, 0 if split == "train" else 1])
+        n = 1 + i * max_blocks // count
+        for _ in range(100):
+            obstruct = bool(rng.random() < 0.5)
+            blocks = _scene_blocks(rng, n, obstruct)
+            scene = {
+                "regions": [{"name": "start", "lo": START[0], "hi": START[1]}]
+                + [{"name": k, "lo": lo, "hi": hi} for k, (lo, hi) in TARGETS.items()],
+                "blocks": blocks,
+                "gripper": GRIPPER,
+                "travel_height": 1.0,
+            }
+            try:
+                Scene.model_validate(scene)
+                break
+            except ValueError:  # the obstructing block left the start region: draw again
+                continue
+        k = int(rng.integers(1, min(n, 3) + 1))
+        goal_blocks = (
+            [0] + [int(j) for j in rng.choice(np.arange(1, n), size=k - 1, replace=False)]
+            if n > 1
+            else [0]
+        )
+        goal = [["on", blocks[j]["name"], str(rng.choice(list(TARGETS)))] for j in goal_blocks]
+        docs.append(
+            ProblemDocument(
+                domain="pickplace2d",
+                name=f"pickplace2d-{family}-{split}-{seed}-{i}",
+                family=family,
+                split=split,  # type: ignore[arg-type]
+                seed=seed,
+                scene=scene,
+                goal=goal,
+            )
+        )
+    return docs
