@@ -79,7 +79,11 @@ def read(source: Source) -> list[Node]:
     top: list[Node] = []
     items = top
     stack: list[tuple[list[Node], SList]] = []
-    for m in _TOKEN_RE.finditer(source.text):
+    text = source.text
+    lowered = text.lower()
+    if len(lowered) != len(text):  # a few non-ASCII letters change length: lower per token
+        lowered = None
+    for m in _TOKEN_RE.finditer(text if lowered is None else lowered):
         tok = m.group()
         c = tok[0]
         if c == "(":
@@ -95,7 +99,7 @@ def read(source: Source) -> list[Node]:
             items, node = stack.pop()
             node.end = m.start()
         elif c != ";":
-            items.append(Sym(tok.lower(), m.start()))
+            items.append(Sym(tok if lowered is not None else tok.lower(), m.start()))
     if stack:
         # Report the innermost unclosed '('; when an inner list lost its ')', the
         # outermost list swallows the rest of the file, so point at a list that starts

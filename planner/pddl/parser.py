@@ -972,7 +972,26 @@ class _ProblemParser(_DomainParser):
     def parse_init(self, node: SList, init: set, numeric: dict) -> None:
         what = ":init"
         known_preds = self.domain is not None
+        preds = self.predicates
+        objects = self.constants
+        derived = self.derived
+        loc = self.src.loc
         for fact in node.items[1:]:
+            # Fast path for the common case: a declared, non-derived predicate over known
+            # objects with the right arity.  Anything else takes the checked path below.
+            if known_preds and type(fact) is SList:
+                fitems = fact.items
+                if fitems and type(fitems[0]) is Sym:
+                    decl = preds.get(fitems[0].text)
+                    if (
+                        decl is not None
+                        and decl.arity == len(fitems) - 1
+                        and decl.name not in derived
+                    ):
+                        args = [a.text for a in fitems[1:] if type(a) is Sym and a.text in objects]
+                        if len(args) == decl.arity:
+                            init.add(Atom(decl.name, tuple(args), loc(fact.pos)))
+                            continue
             fact, head = self.headed(fact, "a ground fact '(predicate obj ...)' in :init", node.end)
             kw = head.text
             if kw == "=":
