@@ -34,6 +34,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from pathlib import Path
+from typing import TypeVar
 
 from planner.pddl.lexer import Node, SList, Source, Sym, read
 from planner.pddl.model import (
@@ -65,6 +66,8 @@ from planner.pddl.model import (
     StreamPredicate,
     StreamSchema,
 )
+
+_T = TypeVar("_T")
 
 __all__ = [
     "SUPPORTED_REQUIREMENTS",
@@ -1332,19 +1335,26 @@ def allowed_text(allowed: dict[str, str]) -> str:
 # Public API
 
 
+def _guard(parse: Callable[[], _T], file: str) -> _T:
+    try:
+        return parse()
+    except RecursionError:
+        raise PDDLError("expressions are nested too deeply", Location(file, 1, 1)) from None
+
+
 def parse_domain(text: str, file: str = "<string>") -> Domain:
     """Parse and validate a PDDL domain."""
-    return _DomainParser(text, file).parse()
+    return _guard(lambda: _DomainParser(text, file).parse(), file)
 
 
 def parse_problem(text: str, file: str = "<string>", domain: Domain | None = None) -> Problem:
     """Parse a PDDL problem; with ``domain``, validate it against that domain."""
-    return _ProblemParser(text, file, domain).parse_problem()
+    return _guard(lambda: _ProblemParser(text, file, domain).parse_problem(), file)
 
 
 def parse_streams(text: str, file: str = "<string>", domain: Domain | None = None) -> StreamFile:
     """Parse PDDLStream stream declarations; with ``domain``, validate them against it."""
-    return _StreamParser(text, file, domain).parse()
+    return _guard(lambda: _StreamParser(text, file, domain).parse(), file)
 
 
 def _read(path: str | Path) -> tuple[str, str]:

@@ -63,3 +63,11 @@ def test_implicit_total_cost_as_pddlstream_writes_it() -> None:
         " (:action a :parameters (?x ?y) :effect (increase (total-cost) (dist ?x ?y))))"
     )
     assert "total-cost" in d.functions and d.functions["total-cost"].parameters == ()
+
+
+def test_deep_nesting_is_a_pddl_error() -> None:
+    deep = "(not " * 5000 + "(p)" + ")" * 5000
+    text = f"(define (domain d) (:predicates (p)) (:action a :precondition {deep}))"
+    with pytest.raises(PDDLError, match="nested too deeply") as info:
+        parse_domain(text, "deep.pddl")
+    assert str(info.value.location) == "deep.pddl:1:1"
