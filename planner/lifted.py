@@ -373,18 +373,23 @@ class DerivedEvaluator:
         return strata
 
     def evaluate(
-        self, facts: MutableMapping[str, set[tuple[str, ...]]], universe: Collection[str]
+        self,
+        facts: MutableMapping[str, dict[tuple[str, ...], None]],
+        universe: Collection[str],
     ) -> None:
-        """Add the derived facts to ``facts`` (a mutable base of sets) in place."""
+        """Add the derived facts to ``facts`` (predicate -> {args: None}) in place.
+
+        Dicts rather than sets keep the iteration order, hence results, run-independent.
+        """
         for stratum in self.strata:
             for pred, _, _ in stratum:
-                facts.setdefault(pred, set())
+                facts.setdefault(pred, {})
             changed = True
             while changed:
                 changed = False
                 for pred, head, body in stratum:
                     target = facts[pred]
-                    new = []
+                    new: list[tuple[str, ...]] = []
                     for b in solve(body, {}, facts, universe):
                         h = tuple(b.get(v, v) if is_var(v) else v for v in head)
                         if any(is_var(t) for t in h):
@@ -398,7 +403,7 @@ class DerivedEvaluator:
                         elif h not in target:
                             new.append(h)
                     if new:
-                        target.update(new)
+                        target.update(dict.fromkeys(new))
                         changed = True
 
 

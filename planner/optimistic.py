@@ -65,10 +65,10 @@ class OptimisticHeuristic:
         derived = domain.derived_predicates
         self.dynamic = fluent | derived
 
-        reached: dict[str, set[tuple[str, ...]]] = {}
+        reached: dict[str, dict[tuple[str, ...], None]] = {}  # dicts: run-independent order
         objects: dict[str, None] = {}
         for atom in sorted(problem.init, key=str):
-            reached.setdefault(atom.predicate, set()).add(atom.args)
+            reached.setdefault(atom.predicate, {})[atom.args] = None
             for a in atom.args:
                 objects.setdefault(a, None)
         for c in domain.constants:
@@ -148,9 +148,9 @@ class OptimisticHeuristic:
                         for p, a in adds:
                             g = substitute(a, nb)
                             add_ids.append(fid((p, g)))
-                            rows = reached.setdefault(p, set())
+                            rows = reached.setdefault(p, {})
                             if g not in rows:
-                                rows.add(g)
+                                rows[g] = None
                                 changed = True
                         ops.append(
                             RelaxedOperator(tuple(sorted(set(pre_ids))), tuple(add_ids), cost)
@@ -164,7 +164,7 @@ class OptimisticHeuristic:
     @staticmethod
     def _stream_closure(
         problem: PDDLStreamProblem,
-        reached: dict[str, set[tuple[str, ...]]],
+        reached: dict[str, dict[tuple[str, ...], None]],
         universe: tuple[str, ...],
     ) -> None:
         streams = problem.streams.streams
@@ -185,9 +185,9 @@ class OptimisticHeuristic:
                             nb[o] = placeholder(s.name, ins, i)
                         for c in s.certified:
                             g = substitute(c.args, nb)
-                            rows = reached.setdefault(c.predicate, set())
+                            rows = reached.setdefault(c.predicate, {})
                             if g not in rows:
-                                rows.add(g)
+                                rows[g] = None
                                 changed = True
 
     def evaluate(self, facts: Iterable[Fact]) -> float:

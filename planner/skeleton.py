@@ -114,8 +114,8 @@ class SkeletonNode:
         self.facts = facts  # fluent facts as (predicate, args)
         self.new_certified = new_certified  # facts certified by action.streams
         self._cg = cg
-        self._cert: dict[str, frozenset[tuple[str, ...]]] | None = None
-        self._kb: dict[str, set[tuple[str, ...]] | frozenset[tuple[str, ...]]] | None = None
+        self._cert: dict[str, dict[tuple[str, ...], None]] | None = None
+        self._kb: dict[str, dict[tuple[str, ...], None]] | None = None
         self._children: list[SkeletonNode] | None = None
         self._key: Hashable | None = None
         self._goal: bool | None = None
@@ -209,8 +209,10 @@ class SkeletonSpace:
         self.planner = StreamPlanner(problem.streams.streams)
         self.derived = DerivedEvaluator(domain.axioms)
 
+        # Fact bases map predicate -> {args: None}: dicts, not sets, so that iteration (and
+        # with it child order and optimistic names) is the same in every run.
         init_fluent: set[Fact] = set()
-        base: dict[str, set[tuple[str, ...]]] = {}
+        base: dict[str, dict[tuple[str, ...], None]] = {}
         objects: dict[str, None] = {}
         for atom in sorted(problem.init, key=str):
             for a in atom.args:
@@ -220,13 +222,13 @@ class SkeletonSpace:
             elif atom.predicate in self.derived_predicates:
                 raise ValueError(f"initial fact {atom} is on a derived predicate")
             else:
-                base.setdefault(atom.predicate, set()).add(atom.args)
+                base.setdefault(atom.predicate, {})[atom.args] = None
         for c in domain.constants:
             objects.setdefault(c, None)
         for c in _constants(problem.goal):
             objects.setdefault(c, None)
         self.objects: tuple[str, ...] = tuple(objects)
-        self._base = {p: frozenset(s) for p, s in base.items()}
+        self._base = base
         self._init_cert = {p: s for p, s in self._base.items() if p in self.certified_predicates}
         self.goal = compile_condition(problem.goal)
         self.actions = tuple(self._compile(a) for a in domain.actions)
@@ -392,7 +394,7 @@ class SkeletonSpace:
         self._next_node += 1
         return i
 
-    def _cert(self, node: SkeletonNode) -> dict[str, frozenset[tuple[str, ...]]]:
+    def _cert(self, node: SkeletonNode) -> dict[str, dict[tuple[str, ...], None]]:
         """Stream-certified facts at the node: problem.init's plus those certified in its CG."""
         if node._cert is None:
             if node.parent is None:
@@ -403,8 +405,9 @@ class SkeletonSpace:
                 for p, a in node.new_certified:
                     grouped.setdefault(p, []).append(a)
                 for p, rows in grouped.items():
-                    old = cert.get(p, frozenset())
-                    cert[p] = old.union(rows)
+                    new = dict(cert.get(p, ()))
+                    new.update(dict.fromkeys(rows))
+                    cert[p] = new
             node._cert = cert
         return node._cert
 
@@ -412,13 +415,13 @@ class SkeletonSpace:
         if node._kb is None:
             kb: dict = dict(self._base)
             kb.update(self._cert(node))
-            fluent: dict[str, set[tuple[str, ...]]] = {}
-            for p, a in node.facts:
-                fluent.setdefault(p, set()).add(a)
+            fluent: dict[str, dict[tuple[str, ...], None]] = {}
+            for p, a in sorted(node.facts):
+                fluent.setdefault(p, {})[a] = None
             kb.update(fluent)
             if self.derived.strata:
                 for p in self.derived_predicates:
-                    kb[p] = set()
+                    kb[p] = {}
                 self.derived.evaluate(kb, self._universe_of(node))
             node._kb = kb
         return node._kb
@@ -553,10 +556,9 @@ class SkeletonSpace:
         if ac.needs_after_kb and new_cert:
             after = dict(kb)
             for p, _a in new_cert:
-                s = after.get(p)
-                after[p] = set(s) if s is not None else set()
+                after[p] = dict(after.get(p, ()))
             for p, a in new_cert:
-                after[p].add(a)
+                after[p][a] = None
         if ac.late:
             child_universe = universe + tuple(names.values())
             for cond in ac.late:

@@ -1,0 +1,85 @@
+"""CG keys (paper, Section "Computation Graph Keys") on real skeletons of the pick-place domain."""
+
+from __future__ import annotations
+
+import pytest
+from pickplace_problem import make_problem
+
+from planner.cg import ComputationGraph, instance_key, is_optimistic, output_key
+from planner.skeleton import SkeletonSpace
+
+
+def _child(space: SkeletonSpace, node, text: str):
+    for c in space.children(node):
+        if str(c.action) == text or str(c.action).startswith(text):
+            return c
+    raise AssertionError(f"no child {text!r} among {[str(c.action) for c in space.children(node)]}")
+
+
+def _grasp_key(node) -> str:
+    (grasp,) = [s for s in node.action.streams if s.stream == "sample-grasp"]
+    return grasp.key
+
+
+def test_same_grasp_in_two_skeletons_shares_a_key():
+    space = SkeletonSpace(make_problem(2), heuristic="zero")
+    root = space.root()
+    a = _child(space, root, "(pick b1")  # skeleton 1: pick b1
+    b = _child(space, _child(space, root, "(unlock b2)"), "(pick b1")  # skeleton 2: unlock, pick b1
+    assert a.action.args[2] != b.action.args[2]  # different optimistic objects ...
+    assert _grasp_key(a) == _grasp_key(b) == "sample-grasp(b1)"  # ... one instance key
+    assert a.cg.key_of(a.action.args[2]) == b.cg.key_of(b.action.args[2]) == "sample-grasp(b1)[0]"
+    # The conf: ik of b1 at its initial pose with that grasp, in both skeletons.
+    assert a.cg.key_of(a.action.args[3]) == b.cg.key_of(b.action.args[3])
+
+
+def test_different_objects_or_structure_give_different_keys():
+    space = SkeletonSpace(make_problem(2, locked=()), heuristic="zero")
+    root = space.root()
+    p1 = _child(space, root, "(pick b1")
+    p2 = _child(space, root, "(pick b2")
+    assert _grasp_key(p1) != _grasp_key(p2)
+    assert p2.cg.key_of(p2.action.args[2]) == "sample-grasp(b2)[0]"
+    # ik from the initial pose vs ik from a sampled pose: different stream structure.
+    pick_conf = p1.cg.key_of(p1.action.args[3])
+    place = _child(space, p1, "(place b1")
+    place_conf = place.cg.key_of(place.action.args[3])
+    assert pick_conf != place_conf
+    assert pick_conf == "ik(b1,p1,sample-grasp(b1)[0])[0]"
+
+
+def test_keys_are_stable_literal_strings():
+    space = SkeletonSpace(make_problem(2), heuristic="zero")
+    pick = _child(space, space.root(), "(pick b1")
+    place = [c for c in space.children(pick) if c.action.args[-1] == "blue"][0]
+    assert [s.key for s in place.action.streams] == [
+        "sample-pose(b1,blue)",
+        "ik(b1,sample-pose(b1,blue)[0],sample-grasp(b1)[0])",
+        "test-cfree(ik(b1,sample-pose(b1,blue)[0],sample-grasp(b1)[0])[0],b2,p2)",
+    ]
+    assert place.cg.key_of(place.action.args[3]) == (
+        "ik(b1,sample-pose(b1,blue)[0],sample-grasp(b1)[0])[0]"
+    )
+    # The node's CG holds the whole skeleton's instances in CG order.
+    assert [s.stream for s in place.cg.instances] == [
+        "sample-grasp",
+        "ik",
+        "test-cfree",
+        "sample-pose",
+        "ik",
+        "test-cfree",
+    ]
+
+
+def test_computation_graph_extend_and_errors():
+    cg = ComputationGraph()
+    g = cg.make_instance("grasp", ("b1",), ("#o0",))
+    assert g.key == instance_key("grasp", ["b1"]) == "grasp(b1)"
+    cg1 = cg.extend([g])
+    assert cg1.key_of("#o0") == output_key("grasp(b1)", 0) == "grasp(b1)[0]"
+    assert cg.instances == ()  # extend does not mutate
+    ik = cg1.make_instance("ik", ("b1", "#o0"), ("#o1",))
+    assert ik.key == "ik(b1,grasp(b1)[0])"
+    assert is_optimistic("#o1") and not is_optimistic("b1")
+    with pytest.raises(ValueError, match="#o9"):
+        cg1.extend([cg1.make_instance("ik", ("b1", "#o9"), ("#o2",))])

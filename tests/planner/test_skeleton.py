@@ -1,0 +1,116 @@
+"""The LAZY search space (planner.skeleton): memoisation, goal test, state keys, determinism."""
+
+from __future__ import annotations
+
+from pickplace_problem import atom, make_problem
+
+from planner.pddl.model import And, Not
+from planner.search import beam_search, best_first_search
+from planner.skeleton import GroundAction, SkeletonSpace
+
+
+def _astar(space: SkeletonSpace):
+    return lambda n: (n.depth + space.heuristic(n), n.node_id)
+
+
+def _path(space, texts):
+    node = space.root()
+    for t in texts:
+        node = next(c for c in space.children(node) if str(c.action).startswith(t))
+    return node
+
+
+def test_second_search_expands_no_node_twice():
+    expanded: list[int] = []
+    space = SkeletonSpace(
+        make_problem(3, locked=(), goal=And((atom("on", "b1", "blue"), atom("on", "b2", "blue")))),
+        on_expand=lambda node, kids: expanded.append(node.node_id),
+    )
+    first = best_first_search(space, _astar(space))
+    assert first.status == "solved"
+    n1, g1 = space.expansions, space.generated
+    assert n1 == len(expanded) == len(set(expanded)) > 0
+    second = best_first_search(space, _astar(space))
+    assert second.node is first.node  # the same tree, the same goal node
+    assert space.expansions == n1 and space.generated == g1  # nothing recomputed
+    assert len(expanded) == n1
+    third = beam_search(space, _astar(space), 2)
+    assert third.status == "solved"
+    assert len(expanded) == len(set(expanded)) == space.expansions
+    root = space.root()
+    assert space.children(root) is space.children(root)
+
+
+def test_skeleton_and_ground_action():
+    space = SkeletonSpace(make_problem(2))
+    result = best_first_search(space, _astar(space))
+    assert result.status == "solved"
+    skel = result.node.skeleton()
+    assert [str(a) for a in skel] == ["(pick b1 p1 #o0 #o1)", "(place b1 #o2 #o0 #o3 blue)"]
+    assert all(isinstance(a, GroundAction) for a in skel)
+    assert skel[1].binding() == {"?b": "b1", "?p": "#o2", "?g": "#o0", "?q": "#o3", "?r": "blue"}
+    assert result.node.depth == 2 and result.node.parent.action is skel[0]
+    # The goal node's CG is the union of a.streams along the skeleton, in order.
+    assert result.node.cg.instances == skel[0].streams + skel[1].streams
+
+
+def test_node_ids_and_names_are_deterministic():
+    def run() -> list[tuple[int, str, tuple[str, ...]]]:
+        space = SkeletonSpace(make_problem(3))
+        best_first_search(space, _astar(space))
+        out = []
+        stack = [space.root()]
+        while stack:
+            n = stack.pop()
+            out.append(
+                (
+                    n.node_id,
+                    str(n.action),
+                    tuple(s.key for s in n.action.streams) if n.action else (),
+                )
+            )
+            if n.expanded:
+                stack.extend(space.children(n))
+        return sorted(out)
+
+    a, b = run(), run()
+    assert a == b
+    ids = [x[0] for x in a]
+    assert ids == list(range(len(ids)))  # 0 for the root, then creation order without gaps
+
+
+def test_goal_test_with_derived_predicates_and_negation():
+    goal = And((atom("on", "b1", "red"), Not(atom("locked", "b2"))))
+    space = SkeletonSpace(make_problem(2, goal=goal), heuristic="zero")
+    root = space.root()
+    assert not space.is_goal(root)  # On(b1, red) holds (derived), but b2 is locked
+    unlock = _path(space, ["(unlock b2)"])
+    assert space.is_goal(unlock)
+    pick = _path(space, ["(unlock b2)", "(pick b1"])
+    assert not space.is_goal(pick)  # b1 in hand: On(b1, red) no longer derived
+    back = next(c for c in space.children(pick) if c.action.args[-1] == "red")
+    assert space.is_goal(back)  # placed at a sampled pose on red: Supported comes from the CG
+
+
+def test_state_key_replaces_optimistic_objects_by_cg_keys():
+    space = SkeletonSpace(make_problem(2), heuristic="zero")
+    a = _path(space, ["(unlock b2)", "(sweep blue)", "(pick b1"])
+    b = _path(space, ["(sweep blue)", "(unlock b2)", "(pick b1"])
+    assert a is not b and a.facts != b.facts  # different optimistic grasps ...
+    assert space.state_key(a) == space.state_key(b)  # ... with the same CG key
+    assert space.state_key(a) == frozenset(
+        {("holding", ("b1", "sample-grasp(b1)[0]")), ("atpose", ("b2", "p2")), ("swept", ("blue",))}
+    )
+    c = _path(space, ["(unlock b2)", "(pick b2"])
+    assert space.state_key(c) != space.state_key(a)
+    # Placing b1 on blue or red: different keys (the sampled pose's CG differs).
+    p = _path(space, ["(pick b1"])
+    keys = {space.state_key(k) for k in space.children(p) if k.action.name == "place"}
+    assert len(keys) == 2
+
+
+def test_children_that_differ_only_by_fresh_names_are_generated_once():
+    space = SkeletonSpace(make_problem(2), heuristic="zero")
+    pick = _path(space, ["(pick b1"])
+    places = [c for c in space.children(pick) if c.action.name == "place"]
+    assert sorted(c.action.args[-1] for c in places) == ["blue", "red"]
