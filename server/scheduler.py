@@ -157,7 +157,9 @@ class Scheduler:
         with self._lock:
             return {
                 "workers": self.config.workers,
-                "processes": len(self._procs),
+                "processes": [
+                    {"pid": p.process.pid, "run": p.run_id, "ready": p.ready} for p in self._procs
+                ],
                 "busy": sum(1 for p in self._procs if p.run_id is not None),
                 "ready": sum(1 for p in self._procs if p.ready and p.run_id is None),
                 "subscribers": self.hub.subscriber_count(),

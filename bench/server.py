@@ -1,0 +1,246 @@
+"""Benchmark of the REST server, its run scheduler and the event path (issue 5).
+
+On 40 small seeded problems (pickplace2d, family "growing"), against a real ``lazytamp serve``
+process on a free 127.0.0.1 port:
+
+- runs per minute with 1 and with 2 worker processes (POST /runs of the whole batch until
+  GET /batches/{id} says finished; every run in a fresh spawned process, the default);
+- the planner's time per run with the database listener (events batched to the server, stored
+  in SQLite, relayed live) vs with no listener (``record_events: false``): the same problems
+  and seeds, side by side in one batch on a 1-worker server, so both see the same machine
+  load; overhead = sum(with) / sum(without) - 1  (target <= 10 %);
+- latency from an event's creation (``event.t``, in the worker) to its arrival at an SSE
+  client, over every event created after the client subscribed (target median <= 100 ms).
+
+    .venv/bin/python bench/server.py [--problems 40] [--time-limit 10] [--json out.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import os
+import signal
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from contextlib import closing, contextmanager
+from pathlib import Path
+from typing import Any
+
+import httpx
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _free_port() -> int:
+    with closing(socket.socket()) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@contextmanager
+def serve(db: Path, workers: int, runs_per_process: int = 1):
+    port = _free_port()
+    env = {k: v for k, v in os.environ.items() if k != "LAZYTAMP_TOKEN"}
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "server.cli",
+            "serve",
+            "--headless",
+            "--db",
+            str(db),
+            "--port",
+            str(port),
+            "--workers",
+            str(workers),
+            "--runs-per-process",
+            str(runs_per_process),
+            "--log-level",
+            "warning",
+        ],
+        cwd=REPO,
+        env=env,
+    )
+    url = f"http://127.0.0.1:{port}"
+    try:
+        for _ in range(600):
+            try:
+                if httpx.get(url + "/health", timeout=1).status_code == 200:
+                    break
+            except httpx.HTTPError:
+                time.sleep(0.1)
+        else:
+            raise RuntimeError("server did not start")
+        yield url
+    finally:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+
+
+def wait_batch(c: httpx.Client, batch: int, timeout: float) -> dict[str, Any]:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        s = c.get(f"/batches/{batch}").json()
+        if s["finished"]:
+            return s
+        time.sleep(0.05)
+    raise RuntimeError(f"batch {batch} did not finish in {timeout} s")
+
+
+def batch_runs(c: httpx.Client, batch: int) -> list[dict[str, Any]]:
+    return c.get("/runs", params={"batch": batch, "limit": 1000}).json()["runs"]
+
+
+async def _follow(url: str, run_ids: list[int], latencies: list[float], counts: dict) -> None:
+    async with httpx.AsyncClient(base_url=url, timeout=None) as ac:
+
+        async def one(run_id: int) -> None:
+            async with ac.stream("GET", f"/runs/{run_id}/events") as r:
+                subscribed = time.time()
+                kind = None
+                async for line in r.aiter_lines():
+                    if line.startswith("event: "):
+                        kind = line[7:]
+                    elif line.startswith("data: ") and kind != "end":
+                        now = time.time()
+                        t = json.loads(line[6:]).get("t")
+                        counts["events"] += 1
+                        if t is not None and t > subscribed:
+                            latencies.append(now - t)
+                    elif line.startswith("data: "):
+                        return
+
+        await asyncio.gather(*(one(i) for i in run_ids))
+
+
+def measure(
+    url: str, problems: list[int], configs: list[dict], time_limit: float, follow: bool = False
+) -> dict[str, Any]:
+    with httpx.Client(base_url=url, timeout=60) as c:
+        t0 = time.perf_counter()
+        reply = c.post(
+            "/runs",
+            json={"problems": problems, "configs": configs, "seeds": [0], "time_limit": time_limit},
+        ).json()
+        latencies: list[float] = []
+        counts = {"events": 0}
+        if follow:
+            asyncio.run(_follow(url, reply["runs"], latencies, counts))
+        summary = wait_batch(
+            c, reply["batch"], timeout=len(problems) * len(configs) * (time_limit + 30)
+        )
+        elapsed = time.perf_counter() - t0
+        return {
+            "summary": summary,
+            "elapsed": elapsed,
+            "runs": batch_runs(c, reply["batch"]),
+            "latencies": latencies,
+            "events": counts["events"],
+        }
+
+
+def make_problems(url: str, n: int, seed: int) -> list[int]:
+    with httpx.Client(base_url=url, timeout=120) as c:
+        r = c.post(
+            "/problems/generate",
+            json={
+                "family": "growing",
+                "split": "test",
+                "count": n,
+                "seed": seed,
+                "domain": "pickplace2d",
+            },
+        )
+        r.raise_for_status()
+        return r.json()["ids"]
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--problems", type=int, default=40)
+    ap.add_argument("--time-limit", type=float, default=10.0)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--json", type=Path)
+    args = ap.parse_args(argv)
+    out: dict[str, Any] = {
+        "problems": args.problems,
+        "time_limit": args.time_limit,
+        "cpus": os.cpu_count(),
+        "runs_per_min": {},
+    }
+    with tempfile.TemporaryDirectory() as tmp:
+        for workers in (1, 2):
+            with serve(Path(tmp) / f"w{workers}.db", workers) as url:
+                ids = make_problems(url, args.problems, args.seed)
+                m = measure(url, ids, [{}], args.time_limit, follow=(workers == 1))
+                rpm = len(ids) / m["elapsed"] * 60
+                out["runs_per_min"][str(workers)] = round(rpm, 1)
+                solved = m["summary"]["counts"]["solved"]
+                print(
+                    f"{workers} worker(s): {len(ids)} runs in {m['elapsed']:.1f} s ="
+                    f" {rpm:.1f} runs/min; solved {solved}/{len(ids)}"
+                )
+                out.setdefault("solved", {})[str(workers)] = solved
+                if workers == 1:
+                    lat = sorted(m["latencies"])
+                    if lat:
+                        out["sse_latency_ms_median"] = round(1000 * statistics.median(lat), 2)
+                        out["sse_latency_ms_p90"] = round(1000 * lat[int(0.9 * (len(lat) - 1))], 2)
+                    out["sse_events_live"] = len(lat)
+                    out["sse_events_total"] = m["events"]
+                    print(
+                        f"SSE: {len(lat)} live events of {m['events']}; latency median"
+                        f" {out.get('sse_latency_ms_median')} ms, p90 {out.get('sse_latency_ms_p90')} ms"
+                    )
+                    # persistence overhead: same problems, with and without the listener
+                    m2 = measure(url, ids, [{}, {"record_events": False}], args.time_limit)
+                    by = {True: {}, False: {}}
+                    for r in m2["runs"]:
+                        by[bool(r["config"]["record_events"])][r["problem_id"]] = r
+                    both = [
+                        p
+                        for p in ids
+                        if p in by[True]
+                        and p in by[False]
+                        and by[True][p]["status"] == by[False][p]["status"] == "solved"
+                    ]
+                    t_on = sum(by[True][p]["planner_seconds"] for p in both)
+                    t_off = sum(by[False][p]["planner_seconds"] for p in both)
+                    overhead = t_on / t_off - 1 if t_off > 0 else None
+                    out["persistence_overhead"] = None if overhead is None else round(overhead, 4)
+                    out["planner_seconds_per_run"] = {
+                        "listener": round(t_on / max(1, len(both)), 4),
+                        "none": round(t_off / max(1, len(both)), 4),
+                        "runs": len(both),
+                    }
+                    print(
+                        f"planner time per solved run: listener {t_on / max(1, len(both)):.4f} s,"
+                        f" none {t_off / max(1, len(both)):.4f} s over {len(both)} problems:"
+                        f" overhead {100 * overhead:.1f} %"
+                        if overhead is not None
+                        else "no run solved both ways: overhead not measured"
+                    )
+        with serve(Path(tmp) / "reuse.db", 2, runs_per_process=1000) as url:
+            ids = make_problems(url, args.problems, args.seed)
+            m = measure(url, ids, [{}], args.time_limit)
+            rpm = len(ids) / m["elapsed"] * 60
+            out["runs_per_min_reused_processes"] = {"2": round(rpm, 1)}
+            print(f"2 workers, processes reused (--runs-per-process 1000): {rpm:.1f} runs/min")
+    print(json.dumps(out))
+    if args.json:
+        args.json.write_text(json.dumps(out, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,133 @@
+"""Live servers for the REST tests: a real uvicorn on a free 127.0.0.1 port, stopped afterwards."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import httpx
+import pytest
+import uvicorn
+
+from server.app import create_app
+from server.config import ServerConfig
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def free_socket() -> socket.socket:
+    sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    sock.bind(("127.0.0.1", 0))
+    return sock
+
+
+def free_port() -> int:
+    with contextlib.closing(free_socket()) as s:
+        return s.getsockname()[1]
+
+
+@contextlib.contextmanager
+def live_server(config: ServerConfig) -> Iterator[str]:
+    """uvicorn in a thread (PITFALLS.md: wait for ``server.started``); yields the base URL."""
+    sock = free_socket()
+    port = sock.getsockname()[1]
+    server = uvicorn.Server(uvicorn.Config(create_app(config), log_level="warning", lifespan="on"))
+    thread = threading.Thread(target=server.run, kwargs={"sockets": [sock]}, daemon=True)
+    thread.start()
+    deadline = time.monotonic() + 30
+    while not server.started:
+        if not thread.is_alive() or time.monotonic() > deadline:
+            raise RuntimeError("the test server did not start")
+        time.sleep(0.02)
+    try:
+        yield f"http://127.0.0.1:{port}"
+    finally:
+        server.should_exit = True
+        thread.join(30)
+        sock.close()
+
+
+@contextlib.contextmanager
+def server_process(db: Path, port: int, *extra: str) -> Iterator[subprocess.Popen]:
+    """``lazytamp serve`` as its own process (for kill -9); yields the process once it answers."""
+    env = dict(os.environ)
+    env.pop("LAZYTAMP_TOKEN", None)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "server.cli",
+            "serve",
+            "--headless",
+            "--db",
+            str(db),
+            "--port",
+            str(port),
+            "--log-level",
+            "warning",
+            *extra,
+        ],
+        cwd=REPO,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+    )
+    try:
+        wait_healthy(f"http://127.0.0.1:{port}", proc)
+        yield proc
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.wait(20)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(5)
+
+
+def wait_healthy(url: str, proc: subprocess.Popen | None = None, timeout: float = 60) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if proc is not None and proc.poll() is not None:
+            out = proc.stdout.read().decode() if proc.stdout else ""
+            raise RuntimeError(f"server exited with {proc.returncode}:\n{out}")
+        try:
+            if httpx.get(url + "/health", timeout=2).status_code == 200:
+                return
+        except httpx.HTTPError:
+            pass
+        time.sleep(0.1)
+    raise RuntimeError(f"server at {url} did not become healthy")
+
+
+def wait_runs(client: httpx.Client, ids: list[int], timeout: float = 60) -> list[dict]:
+    """Poll until every run in ``ids`` has a final status; returns them."""
+    terminal = {"solved", "failed", "cancelled", "interrupted"}
+    deadline = time.monotonic() + timeout
+    while True:
+        runs = [client.get(f"/runs/{i}").json() for i in ids]
+        if all(r["status"] in terminal for r in runs):
+            return runs
+        if time.monotonic() > deadline:
+            raise AssertionError(f"runs not finished: {[(r['id'], r['status']) for r in runs]}")
+        time.sleep(0.1)
+
+
+@pytest.fixture
+def make_config(tmp_path):
+    def make(**kw) -> ServerConfig:
+        kw.setdefault("db_path", tmp_path / "lazytamp.db")
+        kw.setdefault("workers", 2)
+        kw.setdefault("token", None)
+        return ServerConfig(**kw)
+
+    return make
