@@ -632,7 +632,7 @@ def ground(domain: Domain, problem: Problem) -> GroundTask:
                 pos.append(fact_id(pred, gargs))
             elif key in reached:
                 neg.append(fact_id(pred, gargs))
-        return tuple(dict.fromkeys(pos)), tuple(dict.fromkeys(neg))
+        return tuple(sorted(set(pos))), tuple(sorted(set(neg)))
 
     def eval_cost(schema: ActionSchema, b: dict[str, str]) -> float:
         if not use_costs:
@@ -665,7 +665,7 @@ def ground(domain: Domain, problem: Problem) -> GroundTask:
                 continue
             adds: list[int] = []
             dels: list[int] = []
-            conds: list[ConditionalEffect] = []
+            conds: dict[tuple, tuple[list[int], list[int]]] = {}
             for eff in var.effects:
                 erule = _Rule({**var.variables, **eff.variables}, [], [], [], ("", ()))
                 cpos, ceqs, cneqs = split(eff.cond)
@@ -685,15 +685,24 @@ def ground(domain: Domain, problem: Problem) -> GroundTask:
                         continue  # condition contradicts the precondition
                     if not cpos_ids and not cneg_ids:
                         (dels if eff.negated else adds).append(fid)
-                    elif eff.negated:
-                        conds.append(ConditionalEffect(cpos_ids, cneg_ids, (), (fid,)))
                     else:
-                        conds.append(ConditionalEffect(cpos_ids, cneg_ids, (fid,), ()))
+                        slot = conds.setdefault((cpos_ids, cneg_ids), ([], []))
+                        slot[1 if eff.negated else 0].append(fid)
             add_t = tuple(dict.fromkeys(adds))
             del_t = tuple(f for f in dict.fromkeys(dels) if f not in add_t)
+            cond_t = tuple(
+                ConditionalEffect(
+                    c,
+                    n,
+                    tuple(f for f in dict.fromkeys(ca) if f not in add_t),
+                    tuple(dict.fromkeys(cd)),
+                )
+                for (c, n), (ca, cd) in conds.items()
+            )
+            cond_t = tuple(ce for ce in cond_t if ce.add or ce.delete)
             args = tuple(b[p] for p in schema_params)
             name = f"({' '.join((var.schema.name, *args))})"
-            key = (name, pre, add_t, del_t, tuple(conds))
+            key = (name, pre, add_t, del_t, cond_t)
             if key in seen_ops:
                 continue
             seen_ops.add(key)
@@ -706,7 +715,7 @@ def ground(domain: Domain, problem: Problem) -> GroundTask:
                     pre[1],
                     add_t,
                     del_t,
-                    tuple(conds),
+                    cond_t,
                     eval_cost(var.schema, b),
                 )
             )
