@@ -6,15 +6,17 @@ priority is g + h with a domain-agnostic heuristic (h_add, Bonet and Geffner) on
 (once per problem):
 
 * **Optimistic placeholders.**  A stream instance over any objects (initial or
-  placeholders) certifies its facts with each output set to the placeholder
-  ``#<stream>(<inputs>)[<i>]`` where placeholder inputs are written ``*``, e.g.
-  ``#sample-pose(b1,blue)[0]`` or ``#ik(b1,*,*)[0]``: finitely many, and precise about
-  the initial objects (a pose on ``blue`` never supports ``On(b1, red)``).  The closure of ``problem.init`` under all streams is
-  computed once: stream domains are never fluent, so these facts are true in every
-  state and are dropped from the relaxed operators' preconditions (they are
-  optimistically true).  Unlike "drop every stream-certified atom", this keeps the
-  stream domains (a block is placed only where ``sample-pose`` applies), which makes
-  derived predicates such as ``On`` over ``Supported`` exact in the relaxation.
+  placeholders) certifies its facts with each output set to a placeholder object:
+  ``#<stream>()[<i>]``, one per stream output, or, for the streams whose facts feed
+  derived predicates or the goal, ``#<stream>(<inputs>)[<i>]`` with the initial-object
+  inputs kept and placeholder inputs written ``*`` (``#sample-pose(b1,blue)[0]``), so that a
+  pose sampled on ``blue`` never supports ``On(b1, red)``.  Both sets are finite; the coarse
+  form keeps the relaxed task small where per-input placeholders would multiply (confs
+  and trajectories joined with ``AtConf``).  The closure of ``problem.init`` under the
+  streams whose facts some operator needs is computed once: stream domains are never
+  fluent, so these facts are true in every state and are dropped from the relaxed
+  operators' preconditions (they are optimistically true).  Test streams that only
+  certify universal preconditions are never grounded.
 * **Relaxed operators**, grounded by reachability (a fixpoint over the reached facts,
   never the cross product): one per action binding (cost 1) and conditional effect,
   one zero-cost operator per derived-predicate binding (body -> head); negative
@@ -76,10 +78,6 @@ class OptimisticHeuristic:
         universe = tuple(objects)  # placeholders are bound by the stream facts, never enumerated
         self.universe = universe
 
-        # 1. Stream closure: optimistic certified facts over objects and placeholders.
-        self._stream_closure(problem, reached, universe)
-        static = {p: frozenset(rows) for p, rows in reached.items() if p not in self.dynamic}
-
         # 2. Rules: (cost, head-producing adds, precondition conjunction).
         rules: list[tuple[float, CNode, list[tuple[str, tuple[str, ...]]], tuple[str, ...]]] = []
         for act in domain.actions:
@@ -115,6 +113,39 @@ class OptimisticHeuristic:
         goal_node = compile_condition(problem.goal)
         for disj in positive_disjuncts(goal_node):
             rules.append((0.0, conjunction_node(disj), [("@goal", ())], ()))
+
+        # Predicates whose (optimistic) facts the relaxed operators need, and the streams
+        # that must be closed over to provide them (transitively through stream domains).
+        needed: set[str] = set()
+        for _, node, _, _ in rules:
+            needed.update(p for p, _ in _atoms(node))
+        axiom_preds: set[str] = set()
+        for ax in domain.axioms:
+            for disj in positive_disjuncts(compile_condition(ax.condition)):
+                axiom_preds.update(p for p, _ in disj)
+        for disj in positive_disjuncts(goal_node):
+            axiom_preds.update(p for p, _ in disj)
+        streams = list(problem.streams.streams)
+        used: list = []
+        changed = True
+        while changed:
+            changed = False
+            for st in streams:
+                if st in used or not any(c.predicate in needed for c in st.certified):
+                    continue
+                used.append(st)
+                needed.update(a.predicate for a in st.domain)
+                changed = True
+        used.sort(key=streams.index)
+        # A stream keeps its initial-object inputs in its placeholders only when its facts
+        # feed derived predicates or the goal (e.g. a pose sampled in a region, for On).
+        self.keep_inputs = {
+            st.name: any(c.predicate in axiom_preds for c in st.certified) for st in streams
+        }
+
+        # 1. Stream closure: optimistic certified facts over objects and placeholders.
+        self._stream_closure(used, reached, universe)
+        static = {p: frozenset(rows) for p, rows in reached.items() if p not in self.dynamic}
 
         # 4. Reachability grounding (fixpoint over the reached facts).
         fact_ids: dict[Fact, int] = {}
@@ -161,13 +192,16 @@ class OptimisticHeuristic:
         self.task = RelaxedTask(len(fact_ids), ops, (goal_id,))
         self._h = make_heuristic(name, self.task) if ops else None
 
-    @staticmethod
+    def placeholder(self, stream: str, inputs: Iterable[str], index: int) -> str:
+        """The placeholder of output ``index`` of ``stream(inputs)`` in this relaxed problem."""
+        return placeholder(stream, inputs if self.keep_inputs.get(stream, False) else (), index)
+
     def _stream_closure(
-        problem: PDDLStreamProblem,
+        self,
+        streams: list,
         reached: dict[str, dict[tuple[str, ...], None]],
         universe: tuple[str, ...],
     ) -> None:
-        streams = problem.streams.streams
         compiled = [
             (s, conjunction_node([(a.predicate, a.args) for a in s.domain])) for s in streams
         ]
@@ -182,7 +216,7 @@ class OptimisticHeuristic:
                         nb.update(zip(free, vals, strict=True))
                         ins = [nb[v] for v in s.inputs]
                         for i, o in enumerate(s.outputs):
-                            nb[o] = placeholder(s.name, ins, i)
+                            nb[o] = self.placeholder(s.name, ins, i)
                         for c in s.certified:
                             g = substitute(c.args, nb)
                             rows = reached.setdefault(c.predicate, {})

@@ -45,7 +45,7 @@ from planner.lifted import (
     solve,
     substitute,
 )
-from planner.optimistic import OptimisticHeuristic, placeholder
+from planner.optimistic import OptimisticHeuristic
 from planner.pddl.model import (
     And,
     Atom,
@@ -569,9 +569,11 @@ class SkeletonSpace:
         seen.add(sig)
         for o, nm in names.items():
             keys[nm] = local[o]
-        for inst in new_instances:
-            for idx, o in enumerate(inst.outputs):
-                self.object_origin[o] = placeholder(inst.stream, inst.inputs, idx)
+        if self._heuristic is not None:
+            ph = self._heuristic.placeholder
+            for inst in new_instances:
+                for idx, o in enumerate(inst.outputs):
+                    self.object_origin[o] = ph(inst.stream, inst.inputs, idx)
         facts = self._apply(node, ac, full, after, universe + tuple(names.values()))
         action = GroundAction(
             ac.name,

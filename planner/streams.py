@@ -28,6 +28,7 @@ domains, there is no branching at all and a plan costs one pass over the goals.
 
 from __future__ import annotations
 
+import heapq
 from collections.abc import Collection, Iterator, Mapping
 from dataclasses import dataclass
 from itertools import product
@@ -38,14 +39,27 @@ from planner.pddl.model import StreamSchema
 GoalAtom = tuple[str, tuple[str, ...]]  # (predicate, args): args are objects or plan variables
 
 
-@dataclass(frozen=True)
 class PlannedInstance:
     """A stream instance of a stream plan: inputs are objects or plan variables; outputs plan variables."""
 
-    stream: StreamSchema
-    inputs: tuple[str, ...]
-    outputs: tuple[str, ...]
-    certified: tuple[GoalAtom, ...]  # the instance's certified facts, in plan terms
+    __slots__ = ("stream", "inputs", "outputs", "certified", "domain")
+
+    def __init__(
+        self,
+        stream: StreamSchema,
+        inputs: tuple[str, ...],
+        outputs: tuple[str, ...],
+        certified: tuple[GoalAtom, ...],  # the instance's certified facts, in plan terms
+        domain: tuple[GoalAtom, ...] = (),  # its domain facts, in plan terms
+    ) -> None:
+        self.stream = stream
+        self.inputs = inputs
+        self.outputs = outputs
+        self.certified = certified
+        self.domain = domain
+
+    def __repr__(self) -> str:
+        return f"PlannedInstance({self.stream.name}{self.inputs} -> {self.outputs})"
 
 
 @dataclass(frozen=True)
@@ -53,18 +67,32 @@ class StreamPlan:
     instances: tuple[PlannedInstance, ...]  # in CG (topological) order
 
 
+Template = tuple[int | str, ...]  # per argument: an index into inputs + outputs, or a constant
+
+
 class _Achiever:
-    __slots__ = ("stream", "cert_args", "inputs", "outputs", "domain", "certified", "unbound")
+    """A stream as an achiever of one of its certified atoms, precompiled to index templates."""
+
+    __slots__ = ("stream", "cert_map", "n_in", "n_out", "domain", "certified", "unbound")
 
     def __init__(self, stream: StreamSchema, cert_index: int) -> None:
         self.stream = stream
-        self.cert_args = stream.certified[cert_index].args
-        self.inputs = stream.inputs
-        self.outputs = stream.outputs
-        self.domain = tuple((a.predicate, a.args) for a in stream.domain)
-        self.certified = tuple((a.predicate, a.args) for a in stream.certified)
-        in_cert = set(self.cert_args)
-        self.unbound = tuple(v for v in stream.inputs if v not in in_cert)
+        variables = {v: i for i, v in enumerate(stream.inputs + stream.outputs)}
+
+        def template(args: tuple[str, ...]) -> Template:
+            return tuple(variables.get(a, a) if is_var(a) else a for a in args)
+
+        self.cert_map = template(stream.certified[cert_index].args)
+        self.n_in = len(stream.inputs)
+        self.n_out = len(stream.outputs)
+        self.domain = tuple((a.predicate, template(a.args)) for a in stream.domain)
+        self.certified = tuple((a.predicate, template(a.args)) for a in stream.certified)
+        in_cert = {k for k in self.cert_map if isinstance(k, int)}
+        self.unbound = tuple(i for i in range(self.n_in) if i not in in_cert)
+
+
+def _fill(tpl: Template, vec: list[str]) -> tuple[str, ...]:
+    return tuple([vec[x] if x.__class__ is int else x for x in tpl])  # type: ignore[index]
 
 
 class StreamPlanner:
@@ -130,7 +158,7 @@ class _Search:
         self.fresh = 0
 
     def run(self, goals: list[GoalAtom]) -> Iterator[list[PlannedInstance]]:
-        yield from self._step(goals, 0, [], set(), set(), set())
+        yield from self._step(list(goals), 0, [], set(), set(), set())
 
     def _step(
         self,
@@ -141,52 +169,37 @@ class _Search:
         certified: set[GoalAtom],
         keys: set[tuple[str, tuple[str, ...]]],
     ) -> Iterator[list[PlannedInstance]]:
+        """Close the agenda from ``pos`` on; the containers are owned (mutated) by this call."""
         facts = self.facts
         while pos < len(agenda):
             goal = agenda[pos]
+            pos += 1
             if goal in certified:
-                pos += 1
                 continue
             pred, args = goal
-            has_var = False
             for t in args:
                 if t[:1] == "?":
-                    has_var = True
                     break
-            if not has_var:
+            else:
                 rows = facts.get(pred)
                 if rows and args in rows:
-                    pos += 1
                     continue
-            options = list(self._achieve(goal, produced, keys))
+            options = self._achieve(goal, produced, keys)
             if not options:
                 return
-            if len(options) == 1:
-                inst = options[0]
-                instances = instances + [inst]
-                produced = produced | set(inst.outputs)
-                certified = certified | set(inst.certified)
-                keys = keys | {(inst.stream.name, inst.inputs)}
-                agenda = agenda + [
-                    (p, _sub(a, inst)) for p, a in _domain_of(inst) if (p, _sub(a, inst)) != goal
-                ]
-                pos += 1
-                continue
-            for inst in options:
-                yield from self._step(
-                    agenda
-                    + [
-                        (p, _sub(a, inst))
-                        for p, a in _domain_of(inst)
-                        if (p, _sub(a, inst)) != goal
-                    ],
-                    pos + 1,
-                    instances + [inst],
-                    produced | set(inst.outputs),
-                    certified | set(inst.certified),
-                    keys | {(inst.stream.name, inst.inputs)},
-                )
-            return
+            if len(options) > 1:
+                for inst in options:
+                    a2, i2, p2, c2, k2 = (
+                        list(agenda),
+                        list(instances),
+                        set(produced),
+                        set(certified),
+                        set(keys),
+                    )
+                    _add(inst, goal, a2, i2, p2, c2, k2)
+                    yield from self._step(a2, pos, i2, p2, c2, k2)
+                return
+            _add(options[0], goal, agenda, instances, produced, certified, keys)
         # Every plan variable used must be produced by an instance of the plan.
         for inst in instances:
             for t in inst.inputs:
@@ -196,91 +209,112 @@ class _Search:
 
     def _achieve(
         self, goal: GoalAtom, produced: set[str], keys: set[tuple[str, tuple[str, ...]]]
-    ) -> Iterator[PlannedInstance]:
+    ) -> list[PlannedInstance]:
         pred, args = goal
+        out: list[PlannedInstance] = []
+        plan_vars = self.plan_vars
         for ach in self.achievers.get(pred, ()):
-            sub: dict[str, str] = {}
+            n_in = ach.n_in
+            vec: list[str | None] = [None] * (n_in + ach.n_out)
             ok = True
-            for sv, t in zip(ach.cert_args, args, strict=True):
-                if is_var(sv):
-                    old = sub.get(sv)
+            for k, t in zip(ach.cert_map, args, strict=True):
+                if k.__class__ is int:
+                    old = vec[k]  # type: ignore[index]
                     if old is None:
-                        sub[sv] = t
+                        vec[k] = t  # type: ignore[index]
                     elif old != t:
                         ok = False
                         break
-                elif sv != t:
+                elif k != t:
                     ok = False
                     break
             if not ok:
                 continue
-            outs: list[str] = []
-            for o in ach.outputs:
-                t = sub.get(o)
+            for j in range(n_in, n_in + ach.n_out):
+                t = vec[j]
                 if t is None:
                     self.fresh += 1
-                    t = f"?#{self.fresh}"
-                    sub[o] = t
-                elif not (t[:1] == "?" and t in self.plan_vars and t not in produced):
+                    vec[j] = f"?#{self.fresh}"
+                elif not (t[:1] == "?" and t in plan_vars and t not in produced):
                     ok = False  # an output must be a fresh object
                     break
-                if t in outs:
-                    ok = False
-                    break
-                outs.append(t)
             if not ok:
                 continue
-            for i in ach.inputs:
-                t = sub.get(i)
-                if t is not None and t in outs:
-                    ok = False  # an instance cannot consume its own output
-                    break
-            if not ok:
-                continue
-            for s in self._bind_unbound(ach, sub):
-                inputs = tuple(s[i] for i in ach.inputs)
-                if (ach.stream.name, inputs) in keys:
+            if ach.n_out:
+                outs = vec[n_in:]
+                if len(set(outs)) != len(outs) or any(vec[i] in outs for i in range(n_in)):
+                    continue  # two outputs unified, or an instance consuming its own output
+            for full in self._bind_unbound(ach, vec):
+                inputs = tuple(full[:n_in])
+                name = ach.stream.name
+                if (name, inputs) in keys:
                     continue
-                self.plan_vars.update(outs)
-                yield PlannedInstance(
-                    ach.stream,
-                    inputs,
-                    tuple(outs),
-                    tuple((p, tuple(s.get(a, a) for a in aa)) for p, aa in ach.certified),
+                outputs = tuple(full[n_in:])
+                plan_vars.update(outputs)
+                out.append(
+                    PlannedInstance(
+                        ach.stream,
+                        inputs,
+                        outputs,
+                        tuple([(p, _fill(t, full)) for p, t in ach.certified]),
+                        tuple([(p, _fill(t, full)) for p, t in ach.domain]),
+                    )
                 )
+        return out
 
-    def _bind_unbound(self, ach: _Achiever, sub: dict[str, str]) -> Iterator[dict[str, str]]:
+    def _bind_unbound(self, ach: _Achiever, vec: list) -> Iterator[list[str]]:
         """Inputs absent from the unified certified atom are bound by the domain facts at hand."""
-        missing = [v for v in ach.unbound if v not in sub]
+        missing = [i for i in ach.unbound if vec[i] is None]
         if not missing:
-            yield sub
+            yield vec
             return
         from planner.lifted import conjunction_node, solve
 
-        atoms = [(p, a) for p, a in ach.domain if any(v in missing for v in a)]
-        node = conjunction_node([(p, tuple(sub.get(x, x) for x in a)) for p, a in atoms])
+        names = {i: f"?in{i}" for i in missing}
+        atoms = []
+        for p, tpl in ach.domain:
+            if any(x in names for x in tpl if x.__class__ is int):
+                atoms.append(
+                    (
+                        p,
+                        tuple(
+                            (names[x] if x in names else vec[x]) if x.__class__ is int else x
+                            for x in tpl
+                        ),
+                    )
+                )
         seen: set[tuple[str, ...]] = set()
-        for b in solve(node, {}, self.facts, self.universe):
-            rest = [v for v in missing if v not in b]
+        for b in solve(conjunction_node(atoms), {}, self.facts, self.universe):
+            rest = [i for i in missing if names[i] not in b]
             for vals in product(tuple(self.universe), repeat=len(rest)) if rest else [()]:
-                full = dict(sub)
-                full.update({v: b[v] for v in missing if v in b})
-                full.update(zip(rest, vals, strict=True))
-                sig = tuple(full[v] for v in missing)
+                full = list(vec)
+                for i in missing:
+                    if names[i] in b:
+                        full[i] = b[names[i]]
+                for i, v in zip(rest, vals, strict=True):
+                    full[i] = v
+                sig = tuple(full[i] for i in missing)
                 if sig not in seen:
                     seen.add(sig)
                     yield full
 
 
-def _domain_of(inst: PlannedInstance) -> tuple[GoalAtom, ...]:
-    return tuple((a.predicate, a.args) for a in inst.stream.domain)
-
-
-def _sub(args: tuple[str, ...], inst: PlannedInstance) -> tuple[str, ...]:
-    s = inst.stream
-    m = dict(zip(s.inputs, inst.inputs, strict=True))
-    m.update(zip(s.outputs, inst.outputs, strict=True))
-    return tuple(m.get(a, a) for a in args)
+def _add(
+    inst: PlannedInstance,
+    goal: GoalAtom,
+    agenda: list[GoalAtom],
+    instances: list[PlannedInstance],
+    produced: set[str],
+    certified: set[GoalAtom],
+    keys: set[tuple[str, tuple[str, ...]]],
+) -> None:
+    instances.append(inst)
+    produced.update(inst.outputs)
+    certified.update(inst.certified)
+    keys.add((inst.stream.name, inst.inputs))
+    for g in inst.domain:
+        if g != goal and g not in certified:
+            agenda.append(g)
 
 
 def _cg_order(
@@ -296,32 +330,33 @@ def _cg_order(
     for i, inst in enumerate(instances):
         for c in inst.certified:
             certifier.setdefault(c, i)
-    deps: list[set[int]] = [set() for _ in range(n)]
+    indegree = [0] * n
+    users: list[list[int]] = [[] for _ in range(n)]
     for i, inst in enumerate(instances):
+        deps: set[int] = set()
         for t in inst.inputs:
             j = producer.get(t)
             if j is not None and j != i:
-                deps[i].add(j)
-        for p, a in _domain_of(inst):
-            g = (p, _sub(a, inst))
-            rows = facts.get(p)
+                deps.add(j)
+        for g in inst.domain:
+            j = certifier.get(g)
+            if j is None or j == i:
+                continue
+            rows = facts.get(g[0])
             if rows and g[1] in rows:
                 continue
-            j = certifier.get(g)
-            if j is not None and j != i:
-                deps[i].add(j)
+            deps.add(j)
+        indegree[i] = len(deps)
+        for j in deps:
+            users[j].append(i)
+    ready = [i for i in range(n) if indegree[i] == 0]
+    heapq.heapify(ready)
     order: list[PlannedInstance] = []
-    done = [False] * n
-    remaining = n
-    while remaining:
-        progressed = False
-        for i in range(n):
-            if not done[i] and all(done[j] for j in deps[i]):
-                done[i] = True
-                order.append(instances[i])
-                remaining -= 1
-                progressed = True
-                break
-        if not progressed:
-            return None
-    return order
+    while ready:
+        i = heapq.heappop(ready)
+        order.append(instances[i])
+        for u in users[i]:
+            indegree[u] -= 1
+            if indegree[u] == 0:
+                heapq.heappush(ready, u)
+    return order if len(order) == n else None

@@ -54,16 +54,30 @@ def test_unreachable_goal_is_a_dead_end_and_zero_heuristic():
 
 def test_relaxed_task_uses_placeholders_and_reachability():
     h = OptimisticHeuristic(make_problem(2), "hadd")
-    pose = placeholder("sample-pose", ("b1", "blue"), 0)
-    assert pose == "#sample-pose(b1,blue)[0]"
     assert placeholder("ik", ("b1", "#o3", "#o1"), 0) == "#ik(b1,*,*)[0]"
+    # sample-pose certifies Supported, which On (derived) reads: its placeholders keep inputs.
+    pose = h.placeholder("sample-pose", ("b1", "blue"), 0)
+    assert pose == "#sample-pose(b1,blue)[0]"
+    assert h.placeholder("sample-pose", ("b1", "#o7"), 0) == "#sample-pose(b1,*)[0]"
+    # Grasps and confs feed no axiom or goal: one placeholder per stream output.
+    grasp = h.placeholder("sample-grasp", ("b1",), 0)
+    assert grasp == "#sample-grasp()[0]"
     assert ("atpose", ("b1", pose)) in h.fact_ids
-    assert ("holding", ("b1", placeholder("sample-grasp", ("b1",), 0))) in h.fact_ids
+    assert ("holding", ("b1", grasp)) in h.fact_ids
     # Reachability grounding: no fact over a pose sampled for b1 but held by b2.
     assert ("atpose", ("b2", pose)) not in h.fact_ids
     assert ("on", ("b2", "blue")) in h.fact_ids
     # Stream facts are optimistically true in every state, not relaxed facts.
     assert not any(f[0] in ("kin", "cfree", "pose") for f in h.fact_ids)
+
+
+def test_state_maps_to_placeholders_through_the_space():
+    space = SkeletonSpace(make_problem(2), heuristic="hadd")
+    pick = _path(space, ["(pick b1"])
+    on_blue = next(c for c in space.children(pick) if c.action.args[-1] == "blue")
+    grasp, pose = pick.action.args[2], on_blue.action.args[1]
+    assert space.object_origin[grasp] == "#sample-grasp()[0]"
+    assert space.object_origin[pose] == "#sample-pose(b1,blue)[0]"
 
 
 @pytest.mark.parametrize("name", ["hadd", "hmax", "hff"])

@@ -1,0 +1,127 @@
+"""Skeleton-search expansion speed: LAZY's successor function with lazy stream instantiation.
+
+Paper, Section "Lazy Stream Instantiation in Skeleton Search".  Builds a problem with N blocks
+on one of two PDDLStream domains and runs best-first search (A*, unit costs, h on the
+optimistic problem) over ``planner.skeleton.SkeletonSpace`` up to a number of expansions,
+reporting expansions and generated children per second, with h_add and with h = 0 side by
+side in the same run (the ratio is the share of time the heuristic costs).
+
+    .venv/bin/python bench/skeleton_expansion.py --domain pickplace --blocks 10 --json out.json
+    .venv/bin/python bench/skeleton_expansion.py --domain rearrangement --blocks 10 --profile
+
+Domains: ``pickplace`` (tests/planner/data/pickplace: grasp / pose / ik streams and a
+collision test per other block) and ``rearrangement`` (domains/rearrangement: the 7-DoF
+domain's PDDL with grasp, ik, placement, motion and per-object trajectory / pose tests).
+Samplers are never called: skeleton search is purely symbolic.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from planner.pddl.model import And, Atom  # noqa: E402
+from planner.pddl.parser import load_domain, load_streams  # noqa: E402
+from planner.problem import PDDLStreamProblem  # noqa: E402
+from planner.search import best_first_search  # noqa: E402
+from planner.skeleton import SkeletonSpace  # noqa: E402
+
+
+def _a(pred: str, *args: str) -> Atom:
+    return Atom(pred, tuple(args))
+
+
+def pickplace_problem(n: int, goal_blocks: int) -> PDDLStreamProblem:
+    data = ROOT / "tests" / "planner" / "data" / "pickplace"
+    domain = load_domain(data / "domain.pddl")
+    streams = load_streams(data / "stream.pddl", domain)
+    init = {_a("handempty")} | {_a("region", r) for r in ("red", "blue", "green")}
+    for i in range(1, n + 1):
+        b, p = f"b{i}", f"p{i}"
+        init |= {_a("block", b), _a("pose", b, p), _a("atpose", b, p)}
+        init.add(_a("supported", b, p, "red"))
+    goal = And(tuple(_a("on", f"b{i}", "blue") for i in range(1, goal_blocks + 1)))
+    return PDDLStreamProblem(domain, streams, {}, frozenset(init), goal, name=f"pickplace-{n}")
+
+
+def rearrangement_problem(n: int, goal_blocks: int) -> PDDLStreamProblem:
+    data = ROOT / "domains" / "rearrangement"
+    domain = load_domain(data / "domain.pddl")
+    streams = load_streams(data / "stream.pddl", domain)
+    tables = ("red", "blue", "green", "purple")
+    init = {_a("handempty"), _a("conf", "q0"), _a("atconf", "q0")}
+    init |= {_a("table", t) for t in tables}
+    for i in range(1, n + 1):
+        b, p, t = f"b{i}", f"p{i}", tables[i % 2]
+        init |= {_a("block", b), _a("pose", b, p), _a("atpose", b, p), _a("clear", b)}
+        init |= {_a("supported", b, p, t), _a("on", b, t)}
+    goal = And(tuple(_a("on", f"b{i}", "green") for i in range(1, goal_blocks + 1)))
+    return PDDLStreamProblem(domain, streams, {}, frozenset(init), goal, name=f"rearr-{n}")
+
+
+def run(problem: PDDLStreamProblem, heuristic: str, cap: int) -> dict[str, float | int | str]:
+    t0 = time.perf_counter()
+    space = SkeletonSpace(problem, heuristic=heuristic)
+    t1 = time.perf_counter()
+    result = best_first_search(
+        space,
+        lambda n: (n.depth + space.heuristic(n), n.node_id),
+        should_stop=lambda: space.expansions >= cap,
+    )
+    t2 = time.perf_counter()
+    dt = t2 - t1
+    return {
+        "heuristic": heuristic,
+        "status": result.status,
+        "plan_length": len(result.node.skeleton()) if result.node else -1,
+        "setup_s": round(t1 - t0, 4),
+        "search_s": round(dt, 4),
+        "expansions": space.expansions,
+        "generated": space.generated,
+        "expansions_per_s": round(space.expansions / dt, 1),
+        "generated_per_s": round(space.generated / dt, 1),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--domain", choices=("pickplace", "rearrangement"), default="pickplace")
+    ap.add_argument("--blocks", type=int, default=10)
+    ap.add_argument("--goal-blocks", type=int, default=None, help="blocks to move (default all)")
+    ap.add_argument("--expansions", type=int, default=500, help="stop after this many")
+    ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--profile", action="store_true", help="pyinstrument profile of the h_add run")
+    args = ap.parse_args(argv)
+    make = pickplace_problem if args.domain == "pickplace" else rearrangement_problem
+    goal_blocks = args.goal_blocks if args.goal_blocks is not None else args.blocks
+    problem = make(args.blocks, goal_blocks)
+    rows = []
+    for h in ("hadd", "zero"):
+        if args.profile and h == "hadd":
+            from pyinstrument import Profiler
+
+            prof = Profiler()
+            prof.start()
+            row = run(problem, h, args.expansions)
+            prof.stop()
+            print(prof.output_text(unicode=False, color=False, show_all=False))
+        else:
+            row = run(problem, h, args.expansions)
+        rows.append(row)
+        print(json.dumps(row))
+    ratio = rows[0]["expansions_per_s"] / rows[1]["expansions_per_s"]
+    summary = {"domain": args.domain, "blocks": args.blocks, "runs": rows, "hadd_over_zero": ratio}
+    print(f"expansions/s with h_add / without heuristic: {ratio:.2f}")
+    if args.json:
+        args.json.write_text(json.dumps(summary, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
