@@ -2,8 +2,8 @@
 
 Problem i of ``count`` has 1 + i * max_blocks // count blocks (1 .. max_blocks), standing in a
 "start" region; the goals put 1 .. 3 of them into the regions "red" and "blue".  In about half
-of the problems one goal block is obstructed: a taller block stands next to it, closer than a
-finger's thickness, so no grasp of the goal block is collision-free until the obstructing
+of the problems with two or more blocks one goal block is obstructed: another, taller block
+stands next to it, closer than a finger's thickness, so no grasp of the goal block is collision-free until the obstructing
 block has been moved away (the skeleton must pick and place it first).
 """
 
@@ -22,7 +22,8 @@ GRIPPER = {"x": 2.7, "z": 1.0, "opening": 0.25, "finger": 0.03, "x_min": -0.5, "
 
 def _scene_blocks(rng: np.random.Generator, n: int, obstruct: bool) -> list[dict]:
     blocks: list[dict] = []
-    for i in range(n):
+    obstruct = obstruct and n >= 2  # the obstructing block is one of the n blocks
+    for i in range(n - 1 if obstruct else n):
         w = float(rng.uniform(0.1, 0.2))
         h = float(rng.uniform(0.1, 0.3))
         for _ in range(1000):
@@ -44,7 +45,7 @@ def _scene_blocks(rng: np.random.Generator, n: int, obstruct: bool) -> list[dict
             x = target["x"] - target["width"] / 2 - 0.01 - w / 2
         blocks.append(
             {
-                "name": f"b{n + 1}",
+                "name": f"b{n}",
                 "x": round(x, 4),
                 "width": w,
                 "height": round(1.6 * target["height"], 4),

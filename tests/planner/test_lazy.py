@@ -51,7 +51,8 @@ def _problem(narrow=_never):
     return PDDLStreamProblem(domain, StreamFile("s", ()), streams, frozenset(), And(()), {"x": 0})
 
 
-def _run(config=LazyConfig(), *, time_limit=2.0, seed=0, cancel=None, events=None, problem=None):
+def _run(config=None, *, time_limit=2.0, seed=0, cancel=None, events=None, problem=None):
+    config = config or LazyConfig()
     relay = ExpansionRelay() if events is not None else None
     space = FakeSpace(GRAPH, "s0", {"goal"}, h={"s0": 1.0, "m": 1.0}, on_expand=relay)
     res = lazy_on_space(

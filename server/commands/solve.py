@@ -1,0 +1,114 @@
+"""``lazytamp solve PROBLEM.json``: solve a problem document with LAZY (Algorithm 1).
+
+Prints the plan (one action per line with its bound values) and one statistics line;
+``--json OUT`` writes status, statistics and the domain's solution document.  Exit codes:
+0 solved, 1 not solved (the reason is printed), 2 bad input (the message names the file
+or the field).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+HELP = "solve a problem document (JSON) with LAZY"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("problem", help="problem document (JSON), e.g. examples/pickplace2d.json")
+    parser.add_argument("--search", choices=["bfs", "beam"], default="bfs")
+    parser.add_argument("--beam-width", type=int, default=1, metavar="W")
+    parser.add_argument("--priority", choices=["astar", "levints"], default="astar")
+    parser.add_argument(
+        "--heuristic", choices=["hadd", "hmax", "hff", "goalcount", "zero"], default="hadd"
+    )
+    parser.add_argument("--n-max", type=int, default=10, metavar="N", help="refinement passes")
+    parser.add_argument("--max-skeletons", type=int, default=None, metavar="K")
+    parser.add_argument("--time-limit", type=float, default=60.0, metavar="S")
+    parser.add_argument("--seed", type=int, default=0, metavar="N")
+    parser.add_argument(
+        "--no-feedback", action="store_true", help="keep Φ out of the priority (ablation)"
+    )
+    parser.add_argument("--json", default=None, metavar="OUT", help="also write the result as JSON")
+
+
+def _error(message: str) -> int:
+    print(f"lazytamp solve: {message}", file=sys.stderr)
+    return 2
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    if isinstance(value, (list, tuple)):
+        return "(" + ", ".join(_fmt(v) for v in value) + ")"
+    return str(value)
+
+
+def run(args: argparse.Namespace) -> int:
+    from domains.solve import DocumentError, solve_document
+    from planner.events import to_jsonable
+    from planner.lazy import LazyConfig
+
+    if args.beam_width < 1:
+        return _error(f"--beam-width must be at least 1, got {args.beam_width}")
+    if args.time_limit <= 0:
+        return _error(f"--time-limit must be positive, got {args.time_limit}")
+    if args.n_max < 1:
+        return _error(f"--n-max must be at least 1, got {args.n_max}")
+    if args.max_skeletons is not None and args.max_skeletons < 1:
+        return _error(f"--max-skeletons must be at least 1, got {args.max_skeletons}")
+    path = Path(args.problem)
+    if not path.is_file():
+        return _error(f"no such file: {path}")
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        return _error(f"{path}:{exc.lineno}:{exc.colno}: invalid JSON: {exc.msg}")
+    except (OSError, UnicodeDecodeError) as exc:
+        return _error(f"{path}: cannot read: {exc}")
+    config = LazyConfig(
+        search=args.search,
+        beam_width=args.beam_width,
+        priority=args.priority,
+        heuristic=args.heuristic,
+        feedback=not args.no_feedback,
+        n_max=args.n_max,
+        max_skeletons=args.max_skeletons,
+    )
+    try:
+        result, solution = solve_document(data, config, seed=args.seed, time_limit=args.time_limit)
+    except DocumentError as exc:
+        return _error(f"{path}: {exc}")
+    s = result.stats
+    if result.plan is not None:
+        for a in result.plan:
+            values = " ".join(  # symbols are already printed as arguments
+                f"{k}={_fmt(v)}" for k, v in a.values.items() if not isinstance(v, str)
+            )
+            print(f"({' '.join((a.name, *a.args))})" + (f"  {values}" if values else ""))
+    else:
+        print(f"not solved ({result.status}): {result.message}")
+    print(
+        f"status={result.status} skeletons={s.skeletons} expansions={s.expansions} "
+        f"generated={s.generated} stream_evaluations={s.stream_evaluations} "
+        f"search={s.search_seconds:.3f}s refine={s.refine_seconds:.3f}s total={s.total_seconds:.3f}s"
+    )
+    if args.json:
+        out = {
+            "status": result.status,
+            "message": result.message,
+            "stats": to_jsonable(vars(s)),
+            "config": to_jsonable(asdict(config)),
+            "seed": args.seed,
+            "solution": solution,
+        }
+        try:
+            Path(args.json).write_text(json.dumps(out, indent=1) + "\n", encoding="utf-8")
+        except OSError as exc:
+            return _error(f"cannot write {args.json}: {exc}")
+    return 0 if result.solved else 1

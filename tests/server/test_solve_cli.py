@@ -1,0 +1,54 @@
+"""``lazytamp solve``: exit codes 0 / 1 / 2, plan and statistics output, --json."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from server.cli import main
+
+ROOT = Path(__file__).resolve().parents[2]
+EXAMPLES = ROOT / "examples"
+
+
+def test_solves_the_example_and_writes_json(tmp_path, capsys):
+    out = tmp_path / "out.json"
+    rc = main(["solve", str(EXAMPLES / "pickplace2d.json"), "--seed", "1", "--json", str(out)])
+    text = capsys.readouterr().out
+    assert rc == 0
+    lines = text.strip().splitlines()
+    assert lines[0].startswith("(pick ") and "?g=" in lines[0]
+    assert lines[-1].startswith("status=solved skeletons=")
+    data = json.loads(out.read_text())
+    assert data["status"] == "solved" and data["seed"] == 1
+    assert data["solution"]["violations"] == []
+    assert len(data["solution"]["plan"]) == len(lines) - 1
+
+
+def test_not_solved_exits_1_and_says_why(capsys):
+    rc = main(["solve", str(EXAMPLES / "bottleneck.json"), "--no-feedback", "--time-limit", "0.3"])
+    out = capsys.readouterr().out
+    assert rc == 1
+    assert "not solved (deadline): time limit of 0.3 s" in out
+
+
+def test_bottleneck_example_with_feedback(capsys):
+    rc = main(["solve", str(EXAMPLES / "bottleneck.json"), "--n-max", "5", "--time-limit", "5"])
+    assert rc == 0 and "(open-lid far)" in capsys.readouterr().out
+
+
+def test_bad_input_exits_2_naming_file_or_field(tmp_path, capsys):
+    bad = json.loads((EXAMPLES / "pickplace2d.json").read_text())
+    bad["scene"]["blocks"][0]["height"] = "tall"
+    p = tmp_path / "bad.json"
+    p.write_text(json.dumps(bad))
+    assert main(["solve", str(p)]) == 2
+    err = capsys.readouterr().err
+    assert f"{p}: scene.blocks.0.height" in err and "Traceback" not in err
+    p.write_text('{"domain": "pickplace2d",\n  oops}')
+    assert main(["solve", str(p)]) == 2
+    assert f"{p}:2:3: invalid JSON" in capsys.readouterr().err
+    assert main(["solve", str(tmp_path / "missing.json")]) == 2
+    assert "no such file" in capsys.readouterr().err
+    assert main(["solve", str(EXAMPLES / "bottleneck.json"), "--beam-width", "0"]) == 2
+    assert "--beam-width" in capsys.readouterr().err
