@@ -55,8 +55,12 @@ def run(args: argparse.Namespace) -> int:
                 module = importlib.import_module(f"domains.{domain}.validator")
             except ModuleNotFoundError:
                 raise ValueError(f"domain {domain!r} has no replay validator") from None
-            doc = module.load_problem(prob_data)  # type: ignore[attr-defined]
-            plan = module.load_plan(plan_data)  # type: ignore[attr-defined]
+            if not all(hasattr(module, f) for f in ("load_problem", "load_plan", "validate")):
+                raise ValueError(
+                    f"domains.{domain}.validator lacks load_problem / load_plan / validate"
+                )
+            doc = module.load_problem(prob_data)
+            plan = module.load_plan(plan_data)
             result = module.validate(doc, plan)
         else:
             from domains.rearrangement.document import DocumentError, load_problem
