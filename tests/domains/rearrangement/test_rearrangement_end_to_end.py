@@ -1,0 +1,32 @@
+"""End to end: a small problem of each family solved by LAZY(A*, h_add), plan accepted by the
+replay validator (issue 4, "Tests")."""
+
+from __future__ import annotations
+
+import pytest
+
+from domains.rearrangement.generators import FAMILIES
+from domains.rearrangement.plan_format import load_plan
+from domains.rearrangement.plugin import PLUGIN
+from domains.rearrangement.validator import validate
+from planner.lazy import LazyConfig, lazy
+
+
+def smallest(family: str):  # noqa: ANN201
+    split = "train" if family != "distractors" else "test"
+    docs = PLUGIN.generate(family, split, 8, 0)
+    return min(docs, key=lambda d: (len(d.scene["blocks"]), len(d.goal)))
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(120)
+@pytest.mark.parametrize("family", FAMILIES)
+def test_family_solved_and_validated(family: str) -> None:
+    doc = smallest(family)
+    problem = PLUGIN.build(doc, seed=0)
+    result = lazy(problem, LazyConfig(priority="astar", heuristic="hadd"), time_limit=20, seed=0)
+    assert result.solved, f"{doc.name}: {result.status} {result.message}"
+    plan = load_plan(PLUGIN.solution_to_json(doc, result))
+    assert len(plan.actions) == len(result.plan or [])
+    verdict = validate(doc, plan)
+    assert verdict.valid, verdict.violation
