@@ -189,11 +189,10 @@ class Scheduler:
                 busy = sum(1 for p in self._procs if p.run_id is not None)
                 if busy >= self.config.workers:
                     break
-                idle = [p for p in self._procs if p.run_id is None and p.kill_reason is None]
-                idle = [p for p in idle if p.process.is_alive() and p.fatal is None]
+                idle = [p for p in self._procs if self._available(p) and p.ready]
                 if not idle:
                     break
-                idle.sort(key=lambda p: (not p.ready, p.started))
+                idle.sort(key=lambda p: p.started)
                 if not self._assign(idle[0]):
                     break
             self._spawn_spares(now)
@@ -202,13 +201,23 @@ class Scheduler:
         if now < self._spawn_backoff_until:
             return
         busy = sum(1 for p in self._procs if p.run_id is not None)
-        idle = sum(1 for p in self._procs if p.run_id is None and p.kill_reason is None)
+        idle = sum(1 for p in self._procs if self._available(p))
         if self.config.runs_per_process == 1:
             target = self.config.workers
         else:
             target = max(0, self.config.workers - busy)
         for _ in range(target - idle):
             self._spawn()
+
+    def _available(self, p: WorkerProc) -> bool:
+        """Idle, alive, and still due more runs (a process does ``runs_per_process`` runs)."""
+        return (
+            p.run_id is None
+            and p.kill_reason is None
+            and p.fatal is None
+            and p.runs_done < self.config.runs_per_process
+            and p.process.is_alive()
+        )
 
     def _spawn(self) -> None:
         parent, child = _CTX.Pipe(duplex=True)
@@ -270,6 +279,7 @@ class Scheduler:
             self._finish(proc, message[1], message[2])
         elif kind == "ready":
             proc.ready = True
+            self._wake.set()
         elif kind == "fatal":
             proc.fatal = str(message[1])
             log.error("worker failed to start: %s", proc.fatal)

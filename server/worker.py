@@ -200,6 +200,21 @@ class _Worker:
         self.send(("done", run_id, out))
 
 
+def _warm_up() -> None:
+    """Import what every run needs before saying ready, so a run's clock measures planning:
+    the skeleton search (which loads the numba kernels of the heuristics) and the installed
+    domains."""
+    import importlib
+
+    from domains.registry import DOMAINS
+
+    for module in ("planner.skeleton", *DOMAINS.values()):
+        try:
+            importlib.import_module(module)
+        except ImportError:
+            pass
+
+
 def worker_main(conn: Connection, settings: dict[str, Any]) -> None:
     """Entry point of a worker process (multiprocessing target)."""
     _die_with_parent()
@@ -207,6 +222,8 @@ def worker_main(conn: Connection, settings: dict[str, Any]) -> None:
     threading.Thread(target=worker.control, name="control", daemon=True).start()
     try:
         from domains.solve import solve_document
+
+        _warm_up()
     except Exception as exc:
         worker.send(("fatal", f"cannot import the planner: {type(exc).__name__}: {exc}"))
         return
