@@ -427,15 +427,13 @@ class SkeletonSpace:
         return node._kb
 
     def _universe_of(self, node: SkeletonNode) -> tuple[str, ...]:
+        """Initial objects and the optimistic objects of the node's CG (for quantifiers)."""
         if node._universe is None:
-            extra: dict[str, None] = {}
-            n: SkeletonNode | None = node
-            while n is not None and n.action is not None:
-                for inst in n.action.streams:
-                    for o in inst.outputs:
-                        extra[o] = None
-                n = n.parent
-            node._universe = self.objects + tuple(sorted(extra))
+            if node.parent is None or node.action is None:
+                node._universe = self.objects
+            else:
+                new = tuple(o for inst in node.action.streams for o in inst.outputs)
+                node._universe = self._universe_of(node.parent) + new
         return node._universe
 
     def _expand(self, node: SkeletonNode) -> list[SkeletonNode]:

@@ -29,9 +29,10 @@ domains, there is no branching at all and a plan costs one pass over the goals.
 from __future__ import annotations
 
 import heapq
-from collections.abc import Collection, Iterator, Mapping
+from collections.abc import Callable, Collection, Iterator, Mapping
 from dataclasses import dataclass
 from itertools import product
+from operator import itemgetter
 
 from planner.lifted import is_var
 from planner.pddl.model import StreamSchema
@@ -73,7 +74,16 @@ Template = tuple[int | str, ...]  # per argument: an index into inputs + outputs
 class _Achiever:
     """A stream as an achiever of one of its certified atoms, precompiled to index templates."""
 
-    __slots__ = ("stream", "cert_map", "n_in", "n_out", "domain", "certified", "unbound")
+    __slots__ = (
+        "stream",
+        "cert_map",
+        "n_in",
+        "n_out",
+        "domain",
+        "certified",
+        "unbound",
+        "domain_templates",
+    )
 
     def __init__(self, stream: StreamSchema, cert_index: int) -> None:
         self.stream = stream
@@ -85,14 +95,23 @@ class _Achiever:
         self.cert_map = template(stream.certified[cert_index].args)
         self.n_in = len(stream.inputs)
         self.n_out = len(stream.outputs)
-        self.domain = tuple((a.predicate, template(a.args)) for a in stream.domain)
-        self.certified = tuple((a.predicate, template(a.args)) for a in stream.certified)
+        self.domain_templates = tuple((a.predicate, template(a.args)) for a in stream.domain)
+        self.domain = tuple((p, _filler(t)) for p, t in self.domain_templates)
+        self.certified = tuple((a.predicate, _filler(template(a.args))) for a in stream.certified)
         in_cert = {k for k in self.cert_map if isinstance(k, int)}
         self.unbound = tuple(i for i in range(self.n_in) if i not in in_cert)
 
 
-def _fill(tpl: Template, vec: list[str]) -> tuple[str, ...]:
-    return tuple([vec[x] if x.__class__ is int else x for x in tpl])  # type: ignore[index]
+def _filler(tpl: Template) -> Callable[[list[str]], tuple[str, ...]]:
+    """A fast function vec -> the template's arguments (itemgetter when all are variables)."""
+    if all(x.__class__ is int for x in tpl):
+        if len(tpl) >= 2:
+            return itemgetter(*tpl)  # type: ignore[return-value]
+        if len(tpl) == 1:
+            i = tpl[0]
+            return lambda vec: (vec[i],)  # type: ignore[index]
+        return lambda vec: ()
+    return lambda vec: tuple([vec[x] if x.__class__ is int else x for x in tpl])  # type: ignore[index]
 
 
 class StreamPlanner:
@@ -256,8 +275,8 @@ class _Search:
                         ach.stream,
                         inputs,
                         outputs,
-                        tuple([(p, _fill(t, full)) for p, t in ach.certified]),
-                        tuple([(p, _fill(t, full)) for p, t in ach.domain]),
+                        tuple([(p, f(full)) for p, f in ach.certified]),
+                        tuple([(p, f(full)) for p, f in ach.domain]),
                     )
                 )
         return out
@@ -272,7 +291,7 @@ class _Search:
 
         names = {i: f"?in{i}" for i in missing}
         atoms = []
-        for p, tpl in ach.domain:
+        for p, tpl in ach.domain_templates:
             if any(x in names for x in tpl if x.__class__ is int):
                 atoms.append(
                     (
