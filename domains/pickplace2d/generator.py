@@ -20,14 +20,24 @@ TARGETS = {"red": (3.0, 4.0), "blue": (4.5, 5.5)}
 GRIPPER = {"x": 2.7, "z": 1.0, "opening": 0.25, "finger": 0.03, "x_min": -0.5, "x_max": 6.0}
 
 
-def _scene_blocks(rng: np.random.Generator, n: int, obstruct: bool) -> list[dict]:
+def layout(n: int) -> tuple[tuple[float, float], dict[str, tuple[float, float]], dict]:
+    """Start region, target regions and gripper for n blocks (the start widens beyond 4 blocks)."""
+    shift = max(0.0, 0.6 * n - START[1])
+    targets = {k: (lo + shift, hi + shift) for k, (lo, hi) in TARGETS.items()}
+    gripper = dict(GRIPPER, x=GRIPPER["x"] + shift, x_max=GRIPPER["x_max"] + shift)
+    return (START[0], START[1] + shift), targets, gripper
+
+
+def _scene_blocks(
+    rng: np.random.Generator, n: int, obstruct: bool, start: tuple[float, float]
+) -> list[dict]:
     blocks: list[dict] = []
     obstruct = obstruct and n >= 2  # the obstructing block is one of the n blocks
     for i in range(n - 1 if obstruct else n):
         w = float(rng.uniform(0.1, 0.2))
         h = float(rng.uniform(0.1, 0.3))
         for _ in range(1000):
-            x = float(rng.uniform(START[0] + w / 2, START[1] - w / 2))
+            x = float(rng.uniform(start[0] + w / 2, start[1] - w / 2))
             if all(pose_free(w, x, b["width"], b["x"]) and abs(x - b["x"]) > 0.35 for b in blocks):
                 break
         else:
@@ -41,7 +51,7 @@ def _scene_blocks(rng: np.random.Generator, n: int, obstruct: bool) -> list[dict
         # goal block clears it, while about 29% of its own grasps clear the goal block
         w = 0.12
         x = target["x"] + target["width"] / 2 + 0.01 + w / 2
-        if x + w / 2 > START[1]:
+        if x + w / 2 > start[1]:
             x = target["x"] - target["width"] / 2 - 0.01 - w / 2
         blocks.append(
             {
@@ -67,14 +77,15 @@ def generate(
     for i in range(count):
         rng = np.random.default_rng([seed, i, 0 if split == "train" else 1])
         n = 1 + i * max_blocks // count
+        start, targets, gripper = layout(n)
         for _ in range(100):
             obstruct = bool(rng.random() < 0.5)
-            blocks = _scene_blocks(rng, n, obstruct)
+            blocks = _scene_blocks(rng, n, obstruct, start)
             scene = {
-                "regions": [{"name": "start", "lo": START[0], "hi": START[1]}]
-                + [{"name": k, "lo": lo, "hi": hi} for k, (lo, hi) in TARGETS.items()],
+                "regions": [{"name": "start", "lo": start[0], "hi": start[1]}]
+                + [{"name": k, "lo": lo, "hi": hi} for k, (lo, hi) in targets.items()],
                 "blocks": blocks,
-                "gripper": GRIPPER,
+                "gripper": gripper,
                 "travel_height": 1.0,
             }
             try:
