@@ -36,6 +36,7 @@ from planner.pddl.model import (
     Imply,
     Not,
     Or,
+    PDDLError,
 )
 
 FactBase = Mapping[str, Collection[tuple[str, ...]]]
@@ -365,7 +366,11 @@ class DerivedEvaluator:
             if not changed:
                 break
         else:
-            raise ValueError("derived predicates are not stratified (negative cycle)")
+            cyc = sorted(p for p in level if level[p] > len(level))
+            raise PDDLError(
+                "derived predicates are not stratified (a cycle through negation): "
+                + ", ".join(cyc or sorted(level))
+            )
         n = max(level.values(), default=-1) + 1
         strata: list[list[tuple[str, tuple[str, ...], CNode]]] = [[] for _ in range(n)]
         for r in rules:

@@ -55,6 +55,7 @@ from planner.pddl.model import (
     Imply,
     Not,
     Or,
+    PDDLError,
 )
 from planner.problem import PDDLStreamProblem
 from planner.streams import GoalAtom, StreamPlanner
@@ -203,8 +204,9 @@ class SkeletonSpace:
         self.derived_predicates = domain.derived_predicates
         clash = self.certified_predicates & self.fluent_predicates
         if clash:
-            raise ValueError(
-                f"stream-certified predicates must not be fluent: {', '.join(sorted(clash))}"
+            raise PDDLError(
+                f"stream-certified predicates must not be fluent: {', '.join(sorted(clash))}",
+                problem.streams.streams[0].loc if problem.streams.streams else None,
             )
         self.planner = StreamPlanner(problem.streams.streams)
         self.derived = DerivedEvaluator(domain.axioms)
@@ -220,7 +222,7 @@ class SkeletonSpace:
             if atom.predicate in self.fluent_predicates:
                 init_fluent.add((atom.predicate, atom.args))
             elif atom.predicate in self.derived_predicates:
-                raise ValueError(f"initial fact {atom} is on a derived predicate")
+                raise PDDLError(f"initial fact {atom} is on a derived predicate", atom.loc)
             else:
                 base.setdefault(atom.predicate, {})[atom.args] = None
         for c in domain.constants:
@@ -275,10 +277,11 @@ class SkeletonSpace:
                 continue
             bad = _predicates(part) & certified
             if bad:
-                raise ValueError(
+                raise PDDLError(
                     f"action {schema.name}: stream-certified predicate(s) {', '.join(sorted(bad))} "
                     "may appear only as positive preconditions or as consequents of "
-                    "(forall (...) (imply (and ...) (certified ...)))"
+                    "(forall (...) (imply (and ...) (certified ...)))",
+                    getattr(part, "loc", None) or schema.loc,
                 )
             others.append(part)
         bound: set[str] = set()
@@ -302,9 +305,10 @@ class SkeletonSpace:
         for variables, ante, cons in foralls:
             ante_node = compile_condition(ante)
             if node_vars(ante_node) & sp:
-                raise ValueError(
+                raise PDDLError(
                     f"action {schema.name}: the antecedent of a universal precondition mentions "
-                    f"stream-only parameter(s) {', '.join(sorted(node_vars(ante_node) & sp))}"
+                    f"stream-only parameter(s) {', '.join(sorted(node_vars(ante_node) & sp))}",
+                    schema.loc,
                 )
             cforalls.append(_Forall(variables, ante_node, cons))
         effects: list[_Effect] = []

@@ -114,3 +114,40 @@ def test_children_that_differ_only_by_fresh_names_are_generated_once():
     pick = _path(space, ["(pick b1"])
     places = [c for c in space.children(pick) if c.action.name == "place"]
     assert sorted(c.action.args[-1] for c in places) == ["blue", "red"]
+
+
+BAD_DOMAIN = """(define (domain bad)
+  (:requirements :strips :negative-preconditions)
+  (:predicates (Block ?b) (Grasp ?b ?g) (Holding ?b ?g) (HandEmpty))
+  (:action pick
+    :parameters (?b ?g)
+    :precondition (and (Block ?b) (HandEmpty)
+                       (not (Grasp ?b ?g)))
+    :effect (and (Holding ?b ?g) (not (HandEmpty)))))
+"""
+BAD_STREAMS = """(define (stream bad)
+  (:stream sample-grasp :inputs (?b) :domain (Block ?b) :outputs (?g) :certified (Grasp ?b ?g)))
+"""
+
+
+def test_unsupported_use_of_a_certified_predicate_is_a_located_error():
+    import pytest
+
+    from planner.pddl.model import PDDLError
+    from planner.pddl.parser import parse_domain, parse_streams
+    from planner.problem import PDDLStreamProblem
+
+    domain = parse_domain(BAD_DOMAIN, "bad.pddl")
+    streams = parse_streams(BAD_STREAMS, "bad-stream.pddl", domain)
+    problem = PDDLStreamProblem(
+        domain,
+        streams,
+        {},
+        frozenset({atom("block", "b1"), atom("handempty")}),
+        atom("holding", "b1", "g"),
+    )
+    with pytest.raises(
+        PDDLError, match=r"action pick: stream-certified predicate\(s\) grasp"
+    ) as err:
+        SkeletonSpace(problem)
+    assert str(err.value).startswith("bad.pddl:7:")
