@@ -4,7 +4,8 @@ Random, Clutter, Stacking, Sorting and Distractors, each with its train and test
 Start positions are Poisson-disc samples (dart throwing with minimum spacing ``MIN_SPACING``,
 a block footprint's diagonal) on each table top, inset so a block of any yaw stays on the top,
 and points farther than ``REACH_LIMIT`` from the arm base (horizontally) are rejected; yaws are
-uniform in [0, 2 pi).  Clutter keeps each block's blockers clustered around it.
+uniform in [0, 2 pi).  Clutter keeps each block's blockers clustered around it.  Start towers
+(Stacking) stand nearer the base (``tower_reach``) so that their top block stays graspable.
 
 Problem ``i`` of ``generate(family, split, count, seed)`` is ``generate_problem(family, split,
 seed + i)``: its document records that seed, and its random stream is
@@ -23,9 +24,11 @@ import numpy as np
 from domains.rearrangement.constants import (
     BLOCK_SIZE,
     BLOCKER_SIZE,
+    GRASP_BACKOFF,
     MIN_SPACING,
     REACH_LIMIT,
     TABLE_NAMES,
+    TABLE_TOP_Z,
 )
 from domains.rearrangement.document import (
     Block,
@@ -41,6 +44,22 @@ Goal = list[list[str]]
 
 # inset of Poisson-disc points from a table's edges: half a footprint diagonal, plus a margin
 EDGE_INSET = BLOCK_SIZE[0] * math.sqrt(2) / 2 + 0.004
+
+
+# A start tower's top block must stay graspable: its pre-grasp point (GRASP_BACKOFF above the
+# block's centre) within TOWER_REACH of the Panda's shoulder joint.  Measured with plain IK to a
+# top grasp: the far reach shrinks from 0.7 m for a single block to about 0.5 m for a tower of 7.
+SHOULDER_Z = 0.333
+TOWER_REACH = 0.64
+
+
+def tower_reach(height: int) -> float:
+    """The largest horizontal distance from the base of a start tower of ``height`` blocks."""
+    if height <= 1:
+        return REACH_LIMIT
+    top = TABLE_TOP_Z + BLOCK_SIZE[2] * (height - 0.5) + GRASP_BACKOFF
+    dz = top - SHOULDER_Z
+    return min(REACH_LIMIT, math.sqrt(max(0.0, TOWER_REACH**2 - dz**2)))
 
 
 class GenerationError(RuntimeError):
@@ -63,8 +82,8 @@ class _Layout:
     def yaw(self) -> float:
         return float(self.rng.uniform(0.0, 2 * math.pi))
 
-    def _valid(self, table: str, x: float, y: float) -> bool:
-        if math.hypot(x, y) > REACH_LIMIT:
+    def _valid(self, table: str, x: float, y: float, reach: float = REACH_LIMIT) -> bool:
+        if math.hypot(x, y) > reach:
             return False
         if not self.tables[table].contains_xy(x, y, EDGE_INSET):
             return False
@@ -76,6 +95,7 @@ class _Layout:
         around: tuple[float, float] | None = None,
         radius: tuple[float, float] = (MIN_SPACING, 1.6 * MIN_SPACING),
         attempts: int = 400,
+        reach: float = REACH_LIMIT,
     ) -> tuple[float, float] | None:
         """A dart-throwing Poisson-disc point on ``table`` (optionally in an annulus ``around``)."""
         t = self.tables[table]
@@ -91,7 +111,7 @@ class _Layout:
                 a = self.rng.uniform(0, 2 * math.pi)
                 x, y = around[0] + r * math.cos(a), around[1] + r * math.sin(a)
             x, y = float(x), float(y)
-            if self._valid(table, x, y):
+            if self._valid(table, x, y, reach):
                 return x, y
         return None
 
@@ -119,13 +139,18 @@ class _Layout:
         return b
 
     def place_flat(
-        self, name: str, kind: str, tables: Sequence[str], **extra: str | None
+        self,
+        name: str,
+        kind: str,
+        tables: Sequence[str],
+        reach: float = REACH_LIMIT,
+        **extra: str | None,
     ) -> tuple[Block, str]:
         """Put an object at a Poisson-disc point of one of ``tables`` (tried in random order)."""
         order = list(tables)
         self.rng.shuffle(order)
         for table in order:
-            xy = self.sample_point(table)
+            xy = self.sample_point(table, reach=reach)
             if xy is not None:
                 return self.put_on_table(name, kind, table, xy, **extra), table
         raise GenerationError(f"no room for {name} on {', '.join(tables)}")
@@ -256,7 +281,8 @@ class StackingFamily(FamilyGenerator):
         start_table = ""
         if tower_start:
             order = [str(b) for b in rng.permutation(names)]
-            bottom, start_table = lay.place_flat(order[0], "block", TABLE_NAMES)
+            reach = tower_reach(n)
+            bottom, start_table = lay.place_flat(order[0], "block", TABLE_NAMES, reach=reach)
             lower = bottom
             for b in order[1:]:
                 lower = lay.put_on_block(b, lower)

@@ -147,6 +147,10 @@ def test_stacking_distribution(split):
         on_tables = sum(s in TABLE_NAMES for s in sup.values())
         if doc.seed % 2 == 0:
             assert on_tables == 1  # one start tower
+            top = max(scene.blocks, key=lambda b: b.pose[2])
+            # its top block's pre-grasp point stays within the arm's reach from the shoulder
+            pre = (top.pose[0], top.pose[1], top.pose[2] + 0.07)
+            assert math.dist(pre, (0.0, 0.0, 0.333)) <= 0.64 + 1e-9 or n == 1, doc.name
         else:
             assert on_tables == n  # flat
         (tower,) = _goal_towers(doc.goal)
