@@ -47,6 +47,7 @@ from planner.problem import PDDLStreamProblem
 from planner.refine import refine_detailed
 from planner.samplers import SamplerPool
 from planner.search import SearchResult, beam_search, best_first_search
+from planner.skeleton import SkeletonSpace
 
 LazyStatus = Literal["solved", "no_skeleton", "deadline", "cancelled", "max_skeletons"]
 
@@ -149,8 +150,6 @@ def lazy(
     | None = None,  # a planner.feasibility.Feasibility to start from (Φ), else empty
 ) -> LazyResult:
     """Algorithm 1 on ``problem``; see the module docstring."""
-    from planner.skeleton import SkeletonSpace  # the LAZY search space (lazy stream instantiation)
-
     check_stream_map(problem)
     relay = ExpansionRelay() if on_event is not None else None
     space = SkeletonSpace(problem, heuristic=config.heuristic, on_expand=relay)

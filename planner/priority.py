@@ -14,6 +14,12 @@ LAZY priorities (Section "Incorporating Feedback")
   (Section "Feedback in LevinTS Priority").  Computed in log space:
   log f = log d0 - Σ log π̄.
 
+Note (a property of the paper's rule, not of this code): π̄ is renormalised over a node's
+children, so an action that is its parent's only child keeps π̄ = 1 however often it
+fails; LevinTS feedback then acts only where the failing action has siblings.  (In the
+bottleneck domain, place-into-the-near-bin is the only child of "holding the block", so
+uniform LevinTS keeps returning that skeleton; A* feedback does not have this limit.)
+
 Both cache per node (g, log π̄, and π̄ per expanded parent) and are told to forget
 their caches after feedback (``invalidate``): the search tree itself is kept, only
 the priorities change.  ``feedback=False`` keeps Φ out of the priority (c = 1, π̄ = π),
