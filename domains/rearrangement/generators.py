@@ -401,12 +401,14 @@ def generate_problem(family: str, split: str, seed: int) -> ProblemDocument:
 
 
 def iter_problems(family: str, split: str, count: int, seed: int) -> Iterator[ProblemDocument]:
-    """Problems ``seed, seed + 1, ..., seed + count - 1`` of ``family`` / ``split``."""
+    """Problems ``seed, seed + 1, ..., seed + count - 1`` of ``family`` / ``split`` (lazily; the
+    arguments are checked at once)."""
     _family(family, split)
     if count < 0:
         raise ValueError(f"count must be >= 0, got {count}")
-    for i in range(count):
-        yield generate_problem(family, split, seed + i)
+    if seed < 0:
+        raise ValueError(f"seed must be >= 0, got {seed}")
+    return (generate_problem(family, split, seed + i) for i in range(count))
 
 
 def generate(family: str, split: str, count: int, seed: int) -> list[ProblemDocument]:
