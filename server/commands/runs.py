@@ -60,12 +60,17 @@ def run(args: argparse.Namespace) -> int:
                 )
             plan = r.get("plan")
             if plan:
-                actions = plan.get("actions", plan) if isinstance(plan, dict) else plan
+                steps = plan
+                if isinstance(plan, dict):
+                    steps = plan.get("plan", plan.get("actions", []))
                 print("  plan")
-                for i, a in enumerate(actions if isinstance(actions, list) else []):
-                    name = a.get("name", a) if isinstance(a, dict) else a
-                    a_args = " ".join(a.get("args", [])) if isinstance(a, dict) else ""
-                    print(f"    {i + 1:3d}. ({name} {a_args})")
+                for i, a in enumerate(steps if isinstance(steps, list) else []):
+                    if isinstance(a, dict):
+                        name = a.get("action", a.get("name", "?"))
+                        text = " ".join([str(name), *map(str, a.get("args", []))])
+                    else:
+                        text = str(a)
+                    print(f"    {i + 1:3d}. ({text})")
             return 0
         reply = client.get(
             "/runs",
