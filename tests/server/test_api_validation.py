@@ -110,3 +110,29 @@ def test_token_required_on_writes(make_config, tmp_path):
             assert r.headers["www-authenticate"] == "Bearer"
         r = c.post("/runs", json={"problems": [1]}, headers={"Authorization": "Bearer s3cret"})
         assert r.status_code == 422  # authenticated; now the unknown problem is the complaint
+
+
+def test_problem_documents_are_data_only_and_checked_by_their_domain(client):
+    from domains.pickplace2d.plugin import PLUGIN
+
+    doc = PLUGIN.generate("growing", "train", 1, 0)[0].model_dump(mode="json")
+    r = client.post("/problems", json={**doc, "streams": {"grasp": "os.system"}})
+    assert r.status_code == 422 and "streams" in r.json()["detail"]
+    bad = {**doc, "scene": {**doc["scene"], "regions": []}}
+    r = client.post("/problems", json=bad)
+    assert r.status_code == 422 and "regions" in r.json()["detail"], r.json()
+    r = client.post("/problems", json={**doc, "goal": [["on", "b1", "green"]]})
+    assert r.status_code == 422 and "goal.0" in r.json()["detail"], r.json()
+
+    r = client.post("/problems", json=doc)
+    assert r.status_code == 201
+    pid = r.json()["id"]
+    got = client.get(f"/problems/{pid}").json()
+    assert got["document"]["scene"] == doc["scene"] and got["family"] == "growing"
+    ids = client.post(
+        "/problems/generate", json={"family": "growing", "split": "test", "count": 3, "seed": 2}
+    ).json()["ids"]
+    page = client.get("/problems", params={"split": "test", "limit": 2, "offset": 1}).json()
+    assert page["total"] == 3 and [p["id"] for p in page["problems"]] == ids[1:]
+    r = client.post("/problems/generate", json={"family": "growing", "split": "validation"})
+    assert r.status_code == 422 and "split" in r.json()["detail"]
