@@ -69,12 +69,14 @@ def run(problem: PDDLStreamProblem, heuristic: str, cap: int) -> dict[str, float
     t0 = time.perf_counter()
     space = SkeletonSpace(problem, heuristic=heuristic)
     t1 = time.perf_counter()
+    c1 = time.process_time()
     result = best_first_search(
         space,
         lambda n: (n.depth + space.heuristic(n), n.node_id),
         should_stop=lambda: space.expansions >= cap,
     )
     t2 = time.perf_counter()
+    cpu = time.process_time() - c1
     dt = t2 - t1
     return {
         "heuristic": heuristic,
@@ -84,8 +86,12 @@ def run(problem: PDDLStreamProblem, heuristic: str, cap: int) -> dict[str, float
         "search_s": round(dt, 4),
         "expansions": space.expansions,
         "generated": space.generated,
+        "cpu_s": round(cpu, 4),
         "expansions_per_s": round(space.expansions / dt, 1),
         "generated_per_s": round(space.generated / dt, 1),
+        # per CPU second: robust when other processes share the cores
+        "expansions_per_cpu_s": round(space.expansions / cpu, 1),
+        "generated_per_cpu_s": round(space.generated / cpu, 1),
     }
 
 
@@ -115,9 +121,9 @@ def main(argv: list[str] | None = None) -> int:
             row = run(problem, h, args.expansions)
         rows.append(row)
         print(json.dumps(row))
-    ratio = rows[0]["expansions_per_s"] / rows[1]["expansions_per_s"]
+    ratio = rows[0]["expansions_per_cpu_s"] / rows[1]["expansions_per_cpu_s"]
     summary = {"domain": args.domain, "blocks": args.blocks, "runs": rows, "hadd_over_zero": ratio}
-    print(f"expansions/s with h_add / without heuristic: {ratio:.2f}")
+    print(f"expansions per CPU second, with h_add / without heuristic: {ratio:.2f}")
     if args.json:
         args.json.write_text(json.dumps(summary, indent=2))
     return 0

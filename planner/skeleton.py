@@ -518,7 +518,10 @@ class SkeletonSpace:
 
         inst_keys: list[str] = []
         for inst in instances:
-            ik = instance_key(inst.stream.name, (key(t) for t in inst.inputs))
+            ik = instance_key(
+                inst.stream.name,
+                [local[t] if t[:1] == "?" else keys.get(t, t) for t in inst.inputs],
+            )
             inst_keys.append(ik)
             for idx, o in enumerate(inst.outputs):
                 local[o] = output_key(ik, idx)

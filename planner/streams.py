@@ -83,6 +83,7 @@ class _Achiever:
         "certified",
         "unbound",
         "domain_templates",
+        "inverse",
     )
 
     def __init__(self, stream: StreamSchema, cert_index: int) -> None:
@@ -100,6 +101,13 @@ class _Achiever:
         self.certified = tuple((a.predicate, _filler(template(a.args))) for a in stream.certified)
         in_cert = {k for k in self.cert_map if isinstance(k, int)}
         self.unbound = tuple(i for i in range(self.n_in) if i not in in_cert)
+        # When the certified atom's arguments are distinct variables, unification is a
+        # permutation: inverse[i] is the goal position giving variable i (-1: not in the atom).
+        ints = [k for k in self.cert_map if isinstance(k, int)]
+        self.inverse: tuple[int, ...] | None = None
+        if len(ints) == len(self.cert_map) == len(set(ints)):
+            pos = {k: j for j, k in enumerate(self.cert_map)}
+            self.inverse = tuple(pos.get(i, -1) for i in range(self.n_in + self.n_out))
 
 
 def _filler(tpl: Template) -> Callable[[list[str]], tuple[str, ...]]:
@@ -234,21 +242,25 @@ class _Search:
         plan_vars = self.plan_vars
         for ach in self.achievers.get(pred, ()):
             n_in = ach.n_in
-            vec: list[str | None] = [None] * (n_in + ach.n_out)
             ok = True
-            for k, t in zip(ach.cert_map, args, strict=True):
-                if k.__class__ is int:
-                    old = vec[k]  # type: ignore[index]
-                    if old is None:
-                        vec[k] = t  # type: ignore[index]
-                    elif old != t:
+            inv = ach.inverse
+            if inv is not None:  # distinct variables only: unification is a permutation
+                vec: list[str | None] = [args[j] if j >= 0 else None for j in inv]
+            else:
+                vec = [None] * (n_in + ach.n_out)
+                for k, t in zip(ach.cert_map, args, strict=True):
+                    if k.__class__ is int:
+                        old = vec[k]  # type: ignore[index]
+                        if old is None:
+                            vec[k] = t  # type: ignore[index]
+                        elif old != t:
+                            ok = False
+                            break
+                    elif k != t:
                         ok = False
                         break
-                elif k != t:
-                    ok = False
-                    break
-            if not ok:
-                continue
+                if not ok:
+                    continue
             for j in range(n_in, n_in + ach.n_out):
                 t = vec[j]
                 if t is None:
