@@ -260,7 +260,10 @@ class _Facts:
         self.by_pred: dict[str, list[tuple[str, ...]]] = defaultdict(list)
         self.index: dict[tuple[str, int, str], list[tuple[str, ...]]] = defaultdict(list)
 
+        self.members: set[tuple[str, tuple[str, ...]]] = set()
+
     def add(self, pred: str, args: tuple[str, ...]) -> None:
+        self.members.add((pred, args))
         self.by_pred[pred].append(args)
         for i, a in enumerate(args):
             self.index[(pred, i, a)].append(args)
@@ -317,6 +320,24 @@ class _Joiner:
         b: dict[str, str],
         facts: _Facts,
     ) -> Iterator[dict[str, str]]:
+        if atoms:
+            # atoms whose arguments are all bound are membership tests
+            open_atoms = []
+            members = facts.members
+            for atom in atoms:
+                pred, args = atom
+                ground_args = []
+                for a in args:
+                    if a[0] == "?":
+                        a = b.get(a)
+                        if a is None:
+                            open_atoms.append(atom)
+                            break
+                    ground_args.append(a)
+                else:
+                    if (pred, tuple(ground_args)) not in members:
+                        return
+            atoms = open_atoms
         if not atoms:
             unbound = [v for v in rule.variables if v not in b]
             domains = [self.universe.objects(rule.variables[v]) for v in unbound]
@@ -342,7 +363,7 @@ class _Joiner:
                 return
         pred, args = atoms[best_i]
         rest = atoms[:best_i] + atoms[best_i + 1 :]
-        for values in list(best_cands):
+        for values in best_cands:  # facts do not change during a join
             nb = self.unify(rule, args, values, b)
             if nb is None or not self._constraints_ok(rule, nb):
                 continue
@@ -594,11 +615,14 @@ def ground(domain: Domain, problem: Problem) -> GroundTask:
     fact_list: list[Atom] = []
     fact_index: dict[Atom, int] = {}
 
+    ids: dict[tuple[str, tuple[str, ...]], int] = {}
+
     def fact_id(pred: str, args: tuple[str, ...]) -> int:
-        atom = Atom(pred, args)
-        fid = fact_index.get(atom)
+        key = (pred, args)
+        fid = ids.get(key)
         if fid is None:
-            fid = fact_index[atom] = len(fact_list)
+            atom = Atom(pred, args)
+            fid = ids[key] = fact_index[atom] = len(fact_list)
             fact_list.append(atom)
         return fid
 
@@ -658,6 +682,12 @@ def ground(domain: Domain, problem: Problem) -> GroundTask:
     for var in variants:
         names = list(var.variables)
         schema_params = [p.name for p in var.schema.parameters]
+        plans = []
+        for eff in var.effects:
+            erule = _Rule({**var.variables, **eff.variables}, [], [], [], ("", ()))
+            cpos, erule.eqs, erule.neqs = split(eff.cond)
+            simple = not eff.variables and not eff.cond
+            plans.append((eff, erule, cpos, simple))
         for values in facts.by_pred.get(var.pred, ()):
             b = dict(zip(names, values, strict=True))
             pre = ground_lits(var.lits, b)
@@ -666,10 +696,15 @@ def ground(domain: Domain, problem: Problem) -> GroundTask:
             adds: list[int] = []
             dels: list[int] = []
             conds: dict[tuple, tuple[list[int], list[int]]] = {}
-            for eff in var.effects:
-                erule = _Rule({**var.variables, **eff.variables}, [], [], [], ("", ()))
-                cpos, ceqs, cneqs = split(eff.cond)
-                erule.eqs, erule.neqs = ceqs, cneqs
+            for eff, erule, cpos, simple in plans:
+                if simple:
+                    key = (eff.atom.predicate, tuple([b.get(a, a) for a in eff.atom.args]))
+                    if eff.negated:
+                        if key in reached:
+                            dels.append(fact_id(*key))
+                    else:
+                        adds.append(fact_id(*key))
+                    continue
                 for eb in joiner.join(erule, cpos, b, facts):
                     cond = ground_lits(eff.cond, eb)
                     if cond is None:
