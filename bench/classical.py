@@ -9,6 +9,10 @@ Also: parse + ground time on the largest task, for both.
 
     .venv/bin/python bench/classical.py [--json PATH] [--cap S] [--tasks blocks/task05 ...]
 
+Also per task: heuristic evaluations per second (pyperplan computes h for every
+successor it generates, we compute it once per new state and skip closed children,
+so the evaluation rate isolates the speed of h_add itself).
+
 Only the search is timed on both sides: grounding, the heuristic's construction
 and numba's first-call compilation happen before (numba's compile time is
 reported separately).  pyperplan is capped per task (``--cap``, default 60 s): a
@@ -110,6 +114,7 @@ def run_pyperplan(dfile: Path, pfile: Path, cap: float) -> dict:
         "expansions": handler.expansions,
         "seconds": seconds,
         "plan_length": None if solution is None else len(solution),
+        "evaluations": calls[0],
         "parse_seconds": t1 - t0,
         "ground_seconds": t2 - t1,
         "operators": len(task.operators),
@@ -138,6 +143,7 @@ def run_ours(dfile: Path, pfile: Path) -> dict:
         "seconds": result.seconds,
         "plan_length": None if result.plan is None else len(result.plan),
         "plan_valid": None if check is None else check.valid,
+        "evaluations": result.extra["evaluations"],
         "parse_seconds": t1 - t0,
         "ground_seconds": t2 - t1,
         "operators": len(task.operators),
@@ -164,7 +170,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     header = (
         f"{'task':18} {'ours exp':>9} {'ours s':>8} {'ours exp/s':>11} "
-        f"{'pp exp':>9} {'pp s':>8} {'pp exp/s':>9} {'ratio':>7} {'len o/p':>8} valid"
+        f"{'pp exp':>9} {'pp s':>8} {'pp exp/s':>9} {'ratio':>7} {'h ratio':>7} {'len o/p':>8} valid"
     )
     print(header)
     for name in args.tasks:
@@ -178,6 +184,9 @@ def main(argv: list[str] | None = None) -> int:
             else None
         )
         ratio = ours_rate / pp_rate if ours_rate and pp_rate else None
+        ours_eval = ours["evaluations"] / ours["seconds"] if ours["seconds"] > 0 else None
+        pp_eval = pp["evaluations"] / pp["seconds"] if pp["seconds"] > 0 else None
+        eval_ratio = ours_eval / pp_eval if ours_eval and pp_eval else None
         row = {
             "task": name,
             "ours": ours,
@@ -185,6 +194,9 @@ def main(argv: list[str] | None = None) -> int:
             "ours_expansions_per_s": ours_rate,
             "pyperplan_expansions_per_s": pp_rate,
             "ratio_expansions_per_s": ratio,
+            "ours_evaluations_per_s": ours_eval,
+            "pyperplan_evaluations_per_s": pp_eval,
+            "ratio_evaluations_per_s": eval_ratio,
         }
         rows.append(row)
 
@@ -194,12 +206,15 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"{name:18} {ours['expansions']:>9} {ours['seconds']:>8.3f} {fmt(ours_rate, '>11.0f')} "
             f"{fmt(pp['expansions'], '>9')} {pp['seconds']:>8.3f} {fmt(pp_rate, '>9.0f')} "
-            f"{fmt(ratio, '>7.1f')} {fmt(ours['plan_length'], '>4')}/{fmt(pp['plan_length'], '<4')}"
+            f"{fmt(ratio, '>7.1f')} {fmt(eval_ratio, '>7.1f')} "
+            f"{fmt(ours['plan_length'], '>4')}/{fmt(pp['plan_length'], '<4')}"
             f" {ours['plan_valid']}",
             flush=True,
         )
     ratios = [r["ratio_expansions_per_s"] for r in rows if r["ratio_expansions_per_s"]]
     median = statistics.median(ratios) if ratios else None
+    eval_ratios = [r["ratio_evaluations_per_s"] for r in rows if r["ratio_evaluations_per_s"]]
+    eval_median = statistics.median(eval_ratios) if eval_ratios else None
     valid = all(r["ours"]["plan_valid"] for r in rows)
 
     # parse + ground on the largest task (by problem file size) of the five domains
@@ -244,7 +259,11 @@ def main(argv: list[str] | None = None) -> int:
     }
     print(
         f"\nmedian speedup (expansions/s, ours / pyperplan) over {len(ratios)} tasks: "
-        f"{median:.1f}x; every plan valid: {valid}"
+        f"{median if median is not None else float('nan'):.1f}x; every plan valid: {valid}"
+    )
+    print(
+        "median speedup (heuristic evaluations/s; pyperplan evaluates every successor, we once "
+        f"per new state): {eval_median if eval_median is not None else float('nan'):.1f}x"
     )
     print(
         f"largest task {name}: ours parse {t1 - t0:.3f} s + ground {t2 - t1:.3f} s "
@@ -254,6 +273,7 @@ def main(argv: list[str] | None = None) -> int:
     out = {
         "tasks": rows,
         "median_speedup_expansions_per_s": median,
+        "median_speedup_evaluations_per_s": eval_median,
         "all_plans_valid": valid,
         "largest_task": largest_row,
         "numba_ready_seconds": jit_seconds,

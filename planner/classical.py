@@ -93,6 +93,7 @@ def cached_state_heuristic(h: Callable[[State], float]) -> Callable[[Node], floa
             v = cache[s] = h(s)
         return v
 
+    hn.cache = cache  # type: ignore[attr-defined]  (its size = heuristic evaluations)
     return hn
 
 
@@ -162,6 +163,7 @@ def search_task(
         task.seconds,
         len(task.operators),
         task.num_facts,
+        {"evaluations": len(h.cache)},  # type: ignore[attr-defined]
     )
 
 
