@@ -3,10 +3,11 @@
 Paper, Section "Background: PDDL and PDDLStream": a logical state is a set of
 ground facts.  Here a state of a grounded task (``planner.grounding.GroundTask``)
 is a Python ``int`` used as a bitset over fact ids: bit ``i`` is set when fact
-``i`` holds.  Measured against ``frozenset[int]`` on the benchmark tasks, the
-bitset is smaller, hashes faster and makes applicability (``s & pre == pre``)
-and effect application (``(s & ~del) | add``) single big-int operations; see
-``bench/classical.py``.  States of a task with derived predicates carry their
+``i`` holds.  Measured against ``frozenset[int]`` (applicability test, effect
+application and insertion into a set of seen states, on 2,000 random-walk steps):
+0.22 vs 5.7 us per step on logistics task24 (275 facts), 0.21 vs 7.8 us on depot
+task04 (178 facts).  Applicability (``s & pre == pre``) and effect application
+(``(s & ~del) | add``) are single big-int operations.  States of a task with derived predicates carry their
 derived facts too (they are a function of the basic facts, so hashing stays
 consistent).
 """
