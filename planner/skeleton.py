@@ -23,6 +23,12 @@ Expansion of a node, per action schema (everything precompiled per schema):
    are deterministic), check the conditions that mention the fresh objects, and apply
    the effects (conditional effects evaluated in the parent's facts).
 
+Limits: parameter types are not checked (a PDDLStreamProblem carries no object types;
+parameters are bound by the atoms they occur in, as PDDLStream domains are written);
+stream-certified predicates may appear only as positive preconditions or as consequents
+of the universal pattern above (anything else is a ``PDDLError`` naming the action);
+action costs are ignored here (LAZY's A* uses c = 1/φ).
+
 Children are memoised: the tree persists across the iterations of Algorithm 1 and a
 node is expanded at most once (``expansions`` counts real expansions).  The state
 key replaces optimistic objects by their CG keys, so two skeletons that reach the

@@ -151,3 +151,43 @@ def test_unsupported_use_of_a_certified_predicate_is_a_located_error():
     ) as err:
         SkeletonSpace(problem)
     assert str(err.value).startswith("bad.pddl:7:")
+
+
+_DETERMINISM_SCRIPT = """
+import sys
+sys.path.insert(0, {here!r})
+from pickplace_problem import atom, make_problem
+from planner.pddl.model import And
+from planner.search import best_first_search
+from planner.skeleton import SkeletonSpace
+goal = And((atom("on", "b1", "blue"), atom("on", "b3", "red"), atom("welded", "b1")))
+space = SkeletonSpace(make_problem(4, weldable=("b1",), goal=goal, extra_regions=("green",)))
+res = best_first_search(space, lambda n: (n.depth + space.heuristic(n), n.node_id))
+print([str(a) for a in res.node.skeleton()])
+print([s.key for a in res.node.skeleton() for s in a.streams])
+print(space.expansions, space.generated, space._next_object)
+"""
+
+
+def test_same_result_under_different_hash_seeds():
+    """Node ids, optimistic names and the skeleton do not depend on str hashing."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    here = str(Path(__file__).resolve().parent)
+    outs = []
+    for seed in ("1", "2"):
+        env = dict(os.environ, PYTHONHASHSEED=seed)
+        proc = subprocess.run(
+            [sys.executable, "-c", _DETERMINISM_SCRIPT.format(here=here)],
+            capture_output=True,
+            text=True,
+            env=env,
+            timeout=120,
+        )
+        assert proc.returncode == 0, proc.stderr
+        outs.append(proc.stdout)
+    assert outs[0] == outs[1]
+    assert "(weld b1" in outs[0]
