@@ -181,3 +181,22 @@ def test_exists_variables_are_extra_parameters_not_in_the_name():
     # (ok ?x) is static: both witnesses a and c give the same ground operator
     assert [o.name for o in task.operators] == ["(finish)"]
     assert task.operators[0].pre == ()
+
+
+def test_either_types_constants_and_subtypes():
+    dom = """
+    (define (domain zoo) (:requirements :strips :typing)
+      (:types animal - object cat dog - animal bird - object)
+      (:constants keeper - object)
+      (:predicates (fed ?x - object) (hungry ?x - object))
+      (:action feed :parameters (?x - (either cat bird))
+         :precondition (and (hungry ?x) (hungry keeper))
+         :effect (and (fed ?x) (not (hungry ?x)))))
+    """
+    prob = """(define (problem z) (:domain zoo) (:objects tom - cat rex - dog tweety - bird)
+      (:init (hungry tom) (hungry rex) (hungry tweety) (hungry keeper))
+      (:goal (and (fed tom) (fed tweety))))"""
+    task = ground(*load(dom, prob))
+    assert sorted(o.name for o in task.operators) == ["(feed tom)", "(feed tweety)"]
+    # the domain constant is an object of the universe; hungry is fluent, so it stays a fact
+    assert "(hungry keeper)" in names(task, task.operators[0].pre)
