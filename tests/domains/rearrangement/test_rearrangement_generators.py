@@ -5,10 +5,8 @@ document module, with pybullet's own box-box contacts)."""
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 from collections import Counter
-from pathlib import Path
+from types import SimpleNamespace
 
 import pybullet as pb
 import pytest
@@ -22,8 +20,8 @@ from domains.rearrangement.constants import (
 )
 from domains.rearrangement.document import check_problem, supports
 from domains.rearrangement.generators import FAMILIES, GENERATORS, generate, generate_problem
+from server.cli import main
 
-REPO = Path(__file__).resolve().parents[3]
 SPLITS = [(f, s) for f in FAMILIES for s in GENERATORS[f].splits]
 
 
@@ -273,15 +271,11 @@ def test_every_generated_scene_is_valid(family, split):
         pb.disconnect(cid)
 
 
-def test_cli_generate(tmp_path):
-    def run(*args: str) -> subprocess.CompletedProcess:
-        return subprocess.run(
-            [sys.executable, "-m", "server.cli", "generate", *args],
-            cwd=REPO,
-            capture_output=True,
-            text=True,
-            timeout=60,
-        )
+def test_cli_generate(tmp_path, capsys):
+    def run(*args: str) -> SimpleNamespace:
+        code = main(["generate", *args])
+        out = capsys.readouterr()
+        return SimpleNamespace(returncode=code, stdout=out.out, stderr=out.err)
 
     out = tmp_path / "probs"
     r = run(

@@ -7,9 +7,7 @@ import copy
 import json
 import math
 import os
-import subprocess
-import sys
-from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pybullet as pb
@@ -27,8 +25,8 @@ from domains.rearrangement.constants import (
 from domains.rearrangement.document import Block, RearrangementScene, make_document
 from domains.rearrangement.plan_format import PlanDocument
 from domains.rearrangement.validator import validate
+from server.cli import main
 
-REPO = Path(__file__).resolve().parents[3]
 DOWN = (1.0, 0.0, 0.0, 0.0)  # grasp-target z axis pointing down (rotation of pi about x)
 GRASP = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]  # block centre at the grasp target, hand pointing down
 
@@ -247,7 +245,7 @@ def test_inconsistent_grasp_rejected(valid_plan):
     assert not res.valid and "grasp inconsistent" in res.violation
 
 
-def test_cli_exit_codes(valid_plan, tmp_path):
+def test_cli_exit_codes(valid_plan, tmp_path, capsys):
     prob = tmp_path / "p.json"
     prob.write_text(_problem().model_dump_json())
     good = tmp_path / "good.json"
@@ -259,14 +257,10 @@ def test_cli_exit_codes(valid_plan, tmp_path):
     malformed = tmp_path / "m.json"
     malformed.write_text('{"actions": [{"name": "fly"}]}')
 
-    def run(*args: str) -> subprocess.CompletedProcess:
-        return subprocess.run(
-            [sys.executable, "-m", "server.cli", "validate", *args],
-            cwd=REPO,
-            capture_output=True,
-            text=True,
-            timeout=60,
-        )
+    def run(*args: str) -> SimpleNamespace:
+        code = main(["validate", *args])
+        out = capsys.readouterr()
+        return SimpleNamespace(returncode=code, stdout=out.out, stderr=out.err)
 
     r = run(str(prob), str(good))
     assert r.returncode == 0, r.stdout + r.stderr
