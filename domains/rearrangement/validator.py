@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import pybullet as pb
@@ -125,7 +125,6 @@ class _State:
     grasp: Pose | None = None  # held block in the grasp-target frame (as it actually is)
     finger: float = FINGER_OPEN
     checks: int = 0
-    placed: dict[str, str] = field(default_factory=dict)
 
 
 class _ReplayWorld:
