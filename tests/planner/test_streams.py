@@ -128,3 +128,16 @@ def test_derived_predicate_gates_children_after_placing():
     place_blue = next(c for c in space.children(pick) if c.action.args[-1] == "blue")
     sweeps = [str(c.action) for c in space.children(place_blue) if c.action.name == "sweep"]
     assert sweeps == ["(sweep red)"]  # b1 left red: red is free, blue is Busy now
+
+
+def test_inputs_absent_from_the_goal_are_bound_by_domain_facts():
+    spot = StreamSchema(
+        "sample-spot",
+        ("?b", "?r"),
+        (Atom("block", ("?b",)), Atom("region", ("?r",))),
+        ("?s",),
+        (Atom("spot", ("?b", "?s")),),
+    )
+    plans = StreamPlanner((spot,)).plan([("spot", ("b1", "?s"))], ("?s",), INIT_CERT)
+    assert sorted(p.instances[0].inputs for p in plans) == [("b1", "blue"), ("b1", "red")]
+    assert StreamPlanner((spot,)).plan([("spot", ("b9", "?s"))], ("?s",), INIT_CERT) == []
