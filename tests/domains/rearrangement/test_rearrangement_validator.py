@@ -87,15 +87,16 @@ def _hand(
 
 
 IN_TABLE: list[float] = []
+PLACE_LOW: list[float] = []
 START = (0.5, 0.15, 0.325 + 0.0225)
 GOAL = (0.0, 0.5, 0.325 + 0.0225)
 
 
-def _problem():
+def _problem(x1: tuple[float, float] = (0.55, -0.2)):
     scene = RearrangementScene(
         blocks=[
             Block(name="b1", pose=(*START, 0.3)),
-            Block(name="x1", kind="blocker", pose=(0.55, -0.2, 0.325 + 0.05, 0.0)),
+            Block(name="x1", kind="blocker", pose=(*x1, 0.325 + 0.05, 0.0)),
         ]
     )
     return make_document(scene, [["on", "b1", "green"]], name="pp")
@@ -117,6 +118,8 @@ def valid_plan() -> dict:
         q_phigh = ik.solve((GOAL[0], GOAL[1], GOAL[2] + high), p_q)
         # a conf whose fingers are 3 cm inside the red table (for the corruption test)
         IN_TABLE[:] = ik.solve((0.45, -0.1, 0.325 - 0.03), DOWN)
+        # the place's grasp conf 2 cm lower: the held block would be pushed into the green table
+        PLACE_LOW[:] = ik.solve((GOAL[0], GOAL[1], GOAL[2] - 0.02), p_q)
     finally:
         ik.close()
     start = list(START_CONF)
@@ -169,8 +172,8 @@ def valid_plan() -> dict:
     return {"domain": "rearrangement", "problem": "pp", "actions": [pick, place], "stats": {}}
 
 
-def _check(plan: dict):
-    return validate(_problem(), PlanDocument.model_validate(plan))
+def _check(plan: dict, **problem):
+    return validate(_problem(**problem), PlanDocument.model_validate(plan))
 
 
 def test_valid_plan_is_accepted(valid_plan):
@@ -273,3 +276,36 @@ def test_cli_exit_codes(valid_plan, tmp_path, capsys):
     (tmp_path / "broken.json").write_text('{"domain": ')
     r = run(str(tmp_path / "broken.json"), str(good))
     assert r.returncode == 2 and "broken.json:1:" in r.stderr, r.stderr
+
+
+def test_held_block_pushed_into_support_rejected(valid_plan):
+    plan = copy.deepcopy(valid_plan)
+    place = plan["actions"][1]
+    q_ppre = place["segments"][1]["path"][0]
+    place["segments"][1]["path"] = _line(q_ppre, PLACE_LOW)
+    place["segments"][2]["path"] = _line(PLACE_LOW, q_ppre)
+    res = _check(plan)
+    assert not res.valid and res.action == 1
+    assert "segment 1 (approach)" in res.violation
+    assert "held block b1 collides with table green" in res.violation, res.violation
+
+
+def test_blocked_grasp_rejected(valid_plan):
+    # a blocker (10 cm tall) right next to b1, on the fingers' axis: the open fingers come down
+    # into it (already before the pre-grasp conf, 7 cm above b1)
+    axis = (math.sin(0.3), -math.cos(0.3))
+    x1 = (START[0] + 0.065 * axis[0], START[1] + 0.065 * axis[1])
+    res = _check(valid_plan, x1=x1)
+    assert not res.valid and res.action == 0
+    assert res.violation.startswith("action 0 (pick b1 red), segment 0 (transit)")
+    assert "finger collides with block x1" in res.violation, res.violation
+    # the same blocker off the fingers' axis does not obstruct this grasp
+    x1 = (START[0] - 0.07 * axis[1], START[1] + 0.07 * axis[0])
+    assert _check(valid_plan, x1=x1).valid
+
+
+def test_pick_from_wrong_support_rejected(valid_plan):
+    plan = copy.deepcopy(valid_plan)
+    plan["actions"][0]["args"] = ["b1", "blue"]
+    res = _check(plan)
+    assert not res.valid and "b1 rests on red, not on blue" in res.violation
