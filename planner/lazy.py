@@ -150,6 +150,7 @@ def lazy(
     | None = None,  # a planner.feasibility.Feasibility to start from (Φ), else empty
 ) -> LazyResult:
     """Algorithm 1 on ``problem``; see the module docstring."""
+    started = time.perf_counter()  # the time limit includes building the search space
     check_stream_map(problem)
     relay = ExpansionRelay() if on_event is not None else None
     space = SkeletonSpace(problem, heuristic=config.heuristic, on_expand=relay)
@@ -163,6 +164,7 @@ def lazy(
         on_event=on_event,
         feasibility=feasibility,
         relay=relay,
+        started=started,
     )
 
 
@@ -177,11 +179,13 @@ def lazy_on_space(
     on_event: EventCallback | None = None,
     feasibility: Any | None = None,
     relay: ExpansionRelay | None = None,
+    started: float | None = None,
 ) -> LazyResult:
     """Algorithm 1 over a given search space (a SkeletonSpace, or any space with its interface:
     nodes with node_id, parent, action, depth, skeleton(); children memoised; expansions and
-    generated counters).  ``relay`` is the space's on_expand hook, for node_expanded events."""
-    start = time.perf_counter()
+    generated counters).  ``relay`` is the space's on_expand hook, for node_expanded events;
+    ``started`` (a ``time.perf_counter()`` value) is when the time limit began to run."""
+    start = time.perf_counter() if started is None else started
     deadline = start + time_limit
     table = feasibility if feasibility is not None else InMemoryFeasibility()
     em = Emitter(on_event)

@@ -26,6 +26,8 @@ def test_feedback_switches_skeleton_and_solves_without_feedback_it_does_not(inde
     skeletons = [e.actions for e in events if e.kind == "skeleton_found"]
     assert len(skeletons) >= 2 and len(skeletons[0]) == 2  # pick, place near: the obvious one
     assert "near" in skeletons[0][1]
+    failed = next(e for e in events if e.kind == "refinement_failed")
+    assert failed.skeleton_id == 0 and failed.action_index == 1 and "near" in failed.action
     assert [a.name for a in res.plan] == ["open-lid", "pick", "place"]
     assert res.plan[-1].values["?r"] == "far"
     assert PLUGIN.check(doc, res) == []
