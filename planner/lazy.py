@@ -297,7 +297,8 @@ def lazy_on_space(
             return finish(
                 "solved",
                 plan,
-                f"solved with skeleton {skeleton_id + 1} of {len(skeleton)} action(s)",
+                f"solved by skeleton #{skeleton_id + 1} ({len(skeleton)} actions) after "
+                f"{stats.stream_evaluations} stream evaluations",
             )
         failed = rr.failed_index if rr.failed_index is not None else 0
         failed_action = str(skeleton[failed]) if skeleton else ""
