@@ -28,7 +28,8 @@ HELD_MARGIN = 0.003  # clearance of a held block from other objects while it tra
 CONTACT_TOL = 1e-4  # a held block may touch (not penetrate) its support at pick / place
 FIXED_RESOLUTION = 0.01  # rad: final verification of a path against the fixed obstacles
 EDGE_RESOLUTION = 0.05  # rad: RRT edges
-OBJECT_RESOLUTION = 0.02  # rad: per-object trajectory tests (with the margins above)
+OBJECT_RESOLUTION = 0.02  # rad: swept boxes of per-object tests (exact checks every 0.01)
+SWEEP_SLACK = 0.02  # m: how far any point of the arm may move in 0.01 rad, added to the boxes
 
 
 @dataclass(frozen=True)
@@ -185,11 +186,20 @@ class CollisionChecker:
         """Whether the swept path stays clear of ``obj`` at ``pose`` (exact checks only where the
         bounding boxes overlap)."""
         olo, ohi = self.object_aabb(obj, pose)
-        m = max(arm_margin, held_margin, 0.0)
+        # the boxes are taken at ``resolution``; the exact checks also cover the midpoints, so
+        # the arm is checked every resolution / 2 rad near the object (the validator's 0.01)
+        m = max(arm_margin, held_margin, 0.0) + SWEEP_SLACK
         overlap = np.all(swept.lo <= ohi + m, axis=1) & np.all(swept.hi >= olo - m, axis=1)
+        confs = swept.confs
+        n = len(confs)
+        done: set[int] = set()
         for i in np.nonzero(overlap)[0]:
-            if self.object_collision(
-                swept.confs[i], obj, pose, swept.held, arm_margin, held_margin
-            ):
+            if self.object_collision(confs[i], obj, pose, swept.held, arm_margin, held_margin):
                 return False
+            for j in (i - 1, i):
+                if 0 <= j < n - 1 and j not in done:
+                    done.add(j)
+                    mid = (confs[j] + confs[j + 1]) / 2
+                    if self.object_collision(mid, obj, pose, swept.held, arm_margin, held_margin):
+                        return False
         return True

@@ -30,13 +30,32 @@ CRUISE_Z = 0.66  # grasp-target height when travelling (above towers and held bl
 RETRACT = 0.3  # horizontal distance from the base of the pulled-in crossing (attempt 1)
 
 
+def _cache(checker: CollisionChecker, name: str) -> dict:
+    cache = checker.__dict__.get(name)
+    if cache is None:
+        cache = checker.__dict__[name] = {}
+    return cache
+
+
 def _edge_free(
     checker: CollisionChecker, q1: np.ndarray, q2: np.ndarray, held: Held | None, res: float
 ) -> bool:
+    """Whether the straight joint-space line q1 -> q2 is free of the fixed obstacles (checked at
+    ``res``; results at the fine resolution are cached, lifted paths share their end edges)."""
+    key = None
+    if res <= FIXED_RESOLUTION:
+        key = (np.asarray(q1, dtype=float).tobytes(), np.asarray(q2, dtype=float).tobytes(), held)
+        hit = _cache(checker, "_edge_cache").get(key)
+        if hit is not None:
+            return hit
+    ok = True
     for q in interpolate(q1, q2, res)[1:]:
         if checker.fixed_collision(q, held):
-            return False
-    return True
+            ok = False
+            break
+    if key is not None:
+        _cache(checker, "_edge_cache")[key] = ok
+    return ok
 
 
 def rrt_connect(
@@ -135,6 +154,18 @@ def lift(
     as IK reaches up to ``cruise_z`` (0.05 m steps down); with ``radius``, also pulled in towards
     the base to that horizontal distance.  IK seeded from ``q``; None when nothing above is
     reachable."""
+    key = (np.asarray(q, dtype=float).tobytes(), cruise_z, radius)
+    cache = _cache(checker, "_lift_cache")
+    if key in cache:
+        hit = cache[key]
+        return None if hit is None else hit.copy()
+    cache[key] = out = _lift(checker, q, cruise_z, radius)
+    return None if out is None else out.copy()
+
+
+def _lift(
+    checker: CollisionChecker, q: np.ndarray, cruise_z: float, radius: float | None
+) -> np.ndarray | None:
     w = checker.world
     w.set_conf(q)
     ee = w.ee_pose()
@@ -147,7 +178,7 @@ def lift(
         return np.asarray(q, dtype=float)
     z = cruise_z
     while z > ee.pos[2] + 0.02:
-        sol = ik_attempt(w, Pose((x, y, z), ee.quat), q)
+        sol = ik_attempt(w, Pose((x, y, z), ee.quat), q, rounds=2)
         if sol is not None:
             return sol
         z -= 0.05
