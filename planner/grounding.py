@@ -665,6 +665,12 @@ def ground(domain: Domain, problem: Problem) -> GroundTask:
         if c is None:
             return 0.0
         if isinstance(c, NumericConstant):
+            if c.value < 0:
+                raise PDDLError(
+                    f"action '{schema.name}': negative cost {c.value:g}; "
+                    "action costs must be non-negative",
+                    schema.loc,
+                )
             return float(c.value)
         if isinstance(c, FunctionTerm):
             key = (c.name, tuple(b.get(a, a) for a in c.args))
@@ -674,7 +680,14 @@ def ground(domain: Domain, problem: Problem) -> GroundTask:
                     "in the problem's :init",
                     c.loc or schema.loc,
                 )
-            return float(problem.init_numeric[key])
+            value = float(problem.init_numeric[key])
+            if value < 0:
+                raise PDDLError(
+                    f"action '{schema.name}': negative cost {value:g} of "
+                    f"({' '.join((c.name, *key[1]))}); action costs must be non-negative",
+                    c.loc or schema.loc,
+                )
+            return value
         raise PDDLError(f"unsupported cost expression {c!r}", schema.loc)
 
     operators: list[GroundOperator] = []

@@ -200,3 +200,12 @@ def test_either_types_constants_and_subtypes():
     assert sorted(o.name for o in task.operators) == ["(feed tom)", "(feed tweety)"]
     # the domain constant is an object of the universe; hungry is fluent, so it stays a fact
     assert "(hungry keeper)" in names(task, task.operators[0].pre)
+
+
+def test_missing_and_negative_action_costs_are_errors():
+    missing = ROADS_PROBLEM.replace("(= (len y t) 3)", "")
+    with pytest.raises(PDDLError, match=r"no value for \(len y t\)"):
+        ground(*load(ROADS_DOMAIN, missing))
+    negative = ROADS_PROBLEM.replace("(= (len y t) 3)", "(= (len y t) -3)")
+    with pytest.raises(PDDLError, match="negative cost"):
+        ground(*load(ROADS_DOMAIN, negative))
