@@ -60,11 +60,12 @@ def densify(path: Sequence[np.ndarray], resolution: float) -> np.ndarray:
 
 @dataclass
 class SweptPath:
-    """A densified path with the axis-aligned box around the arm (and held block) at each conf."""
+    """A densified path with the axis-aligned boxes of every arm link (and the held block) at each
+    conf."""
 
     confs: np.ndarray
     held: Held | None
-    lo: np.ndarray = field(repr=False)  # (n, 3)
+    lo: np.ndarray = field(repr=False)  # (n, links, 3)
     hi: np.ndarray = field(repr=False)
 
 
@@ -150,12 +151,13 @@ class CollisionChecker:
         return False
 
     def sweep(self, path: Sequence[np.ndarray], held: Held | None, resolution: float) -> SweptPath:
-        """Densify ``path`` and record the bounding box of the arm (+ held block) at every conf."""
+        """Densify ``path`` and record the bounding box of each link (+ held block) at every conf."""
         w = self.world
         c = w.client
         confs = densify(path, resolution)
-        lo = np.empty((len(confs), 3))
-        hi = np.empty((len(confs), 3))
+        k = len(self._links) + (1 if held is not None else 0)
+        lo = np.empty((len(confs), k, 3))
+        hi = np.empty((len(confs), k, 3))
         hb = w.blocks[held.block].body if held is not None else None
         for i, q in enumerate(confs):
             w.set_conf(q)
@@ -164,8 +166,8 @@ class CollisionChecker:
                 self._place_held(held)  # type: ignore[arg-type]
                 boxes.append(pb.getAABB(hb, -1, physicsClientId=c))
             arr = np.array(boxes)  # (k, 2, 3)
-            lo[i] = arr[:, 0].min(axis=0)
-            hi[i] = arr[:, 1].max(axis=0)
+            lo[i] = arr[:, 0]
+            hi[i] = arr[:, 1]
         return SweptPath(confs, held, lo, hi)
 
     def object_aabb(self, obj: str, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
@@ -189,7 +191,9 @@ class CollisionChecker:
         # the boxes are taken at ``resolution``; the exact checks also cover the midpoints, so
         # the arm is checked every resolution / 2 rad near the object (the validator's 0.01)
         m = max(arm_margin, held_margin, 0.0) + SWEEP_SLACK
-        overlap = np.all(swept.lo <= ohi + m, axis=1) & np.all(swept.hi >= olo - m, axis=1)
+        overlap = np.any(
+            np.all(swept.lo <= ohi + m, axis=2) & np.all(swept.hi >= olo - m, axis=2), axis=1
+        )
         confs = swept.confs
         n = len(confs)
         done: set[int] = set()
