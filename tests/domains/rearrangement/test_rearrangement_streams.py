@@ -158,3 +158,16 @@ def test_cfree_pose(open_scene: RearrangementStreams) -> None:
     a = Pose.from_xyz_yaw(0.5, 0.0, CUBE_Z, 0.0)
     assert not s.test_cfree_pose("b1", a, "k1", Pose.from_xyz_yaw(0.52, 0.0, BLOCKER_Z, 0.3))
     assert s.test_cfree_pose("b1", a, "k1", Pose.from_xyz_yaw(0.6, 0.0, BLOCKER_Z, 0.0))
+
+
+def test_samplers_are_deterministic_per_seed() -> None:
+    def run(seed: int) -> list[tuple[float, ...]]:
+        s = RearrangementStreams(World(scene([("b1", "block", 0.55, 0.0)])), seed=seed)
+        p = s.world.get_pose("b1")
+        g = next(s.sample_grasp("b1"))[0]
+        place = next(s.sample_table_place("b1", "blue"))[0]
+        pre, q = first(s.inverse_kinematics("b1", p, g))
+        return [(float(g.k),), place.pos, pre.q, q.q]
+
+    assert run(3) == run(3)
+    assert run(3) != run(4)
