@@ -36,6 +36,18 @@ def read_json(path: Path) -> Any:
         raise ValueError(f"{path}:{exc.lineno}:{exc.colno}: invalid JSON: {exc.msg}") from None
 
 
+def unwrap_solution(data: Any, path: Path) -> Any:
+    """Accept the output of ``lazytamp solve --json`` (status, stats, ..., solution) as well as a
+    bare plan document."""
+    if isinstance(data, dict) and "solution" in data and "actions" not in data:
+        if data["solution"] is None:
+            raise ValueError(
+                f"{path}: solution: the result holds no plan (status {data.get('status')!r})"
+            )
+        return data["solution"]
+    return data
+
+
 def run(args: argparse.Namespace) -> int:
     from domains.registry import DOMAINS
 
@@ -44,6 +56,7 @@ def run(args: argparse.Namespace) -> int:
         plan_data = read_json(args.plan)
         if not isinstance(prob_data, dict):
             raise ValueError(f"{args.problem}: a problem document is a JSON object")
+        plan_data = unwrap_solution(plan_data, args.plan)
         domain = prob_data.get("domain")
         if not isinstance(domain, str) or domain not in DOMAINS:
             raise ValueError(

@@ -267,6 +267,13 @@ def test_cli_exit_codes(valid_plan, tmp_path, capsys):
 
     r = run(str(prob), str(good))
     assert r.returncode == 0, r.stdout + r.stderr
+    # the output of `lazytamp solve --json` carries the plan as its "solution"
+    wrapped = tmp_path / "solved.json"
+    wrapped.write_text(json.dumps({"status": "solved", "stats": {}, "solution": valid_plan}))
+    assert run(str(prob), str(wrapped)).returncode == 0
+    wrapped.write_text(json.dumps({"status": "deadline", "solution": None}))
+    r = run(str(prob), str(wrapped))
+    assert r.returncode == 2 and "holds no plan" in r.stderr, r.stderr
     r = run(str(prob), str(badf))
     assert r.returncode == 1 and "not satisfied" in r.stdout + r.stderr
     r = run(str(prob), str(malformed))
