@@ -1,7 +1,8 @@
 """``lazytamp solve PROBLEM.json``: solve a problem document with LAZY (Algorithm 1).
 
 Prints the plan (one action per line with its bound values) and one statistics line;
-``--json OUT`` writes status, statistics and the domain's solution document.  Exit codes:
+``--json OUT`` writes the domain's solution document (the input of ``lazytamp validate``)
+with status, statistics, configuration and seed under ``stats``.  Exit codes:
 0 solved, 1 not solved (the reason is printed), 2 bad input (the message names the file
 or the field).
 """
@@ -33,7 +34,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--no-feedback", action="store_true", help="keep Φ out of the priority (ablation)"
     )
-    parser.add_argument("--json", default=None, metavar="OUT", help="also write the result as JSON")
+    parser.add_argument(
+        "--json",
+        default=None,
+        metavar="OUT",
+        help="write the solution document (what `lazytamp validate` reads) with status and "
+        "statistics under 'stats'; when unsolved, the status, message and statistics",
+    )
+    parser.add_argument(
+        "--values", action="store_true", help="also print the bound values of each action"
+    )
 
 
 def _error(message: str) -> int:
@@ -87,9 +97,11 @@ def run(args: argparse.Namespace) -> int:
     s = result.stats
     if result.plan is not None:
         for a in result.plan:
-            values = " ".join(  # symbols are already printed as arguments
-                f"{k}={_fmt(v)}" for k, v in a.values.items() if not isinstance(v, str)
-            )
+            values = ""
+            if args.values:  # symbols are already printed as arguments
+                values = " ".join(
+                    f"{k}={_fmt(v)}" for k, v in a.values.items() if not isinstance(v, str)
+                )
             print(f"({' '.join((a.name, *a.args))})" + (f"  {values}" if values else ""))
     else:
         print(f"not solved ({result.status}): {result.message}")
@@ -99,14 +111,18 @@ def run(args: argparse.Namespace) -> int:
         f"search={s.search_seconds:.3f}s refine={s.refine_seconds:.3f}s total={s.total_seconds:.3f}s"
     )
     if args.json:
-        out = {
+        run_info = {
             "status": result.status,
             "message": result.message,
-            "stats": to_jsonable(vars(s)),
+            **to_jsonable(vars(s)),
             "config": to_jsonable(asdict(config)),
             "seed": args.seed,
-            "solution": solution,
         }
+        if solution is not None:
+            out = dict(solution)
+            out["stats"] = {**(out.get("stats") or {}), **run_info}
+        else:
+            out = {"status": result.status, "message": result.message, "stats": run_info}
         try:
             Path(args.json).write_text(json.dumps(out, indent=1) + "\n", encoding="utf-8")
         except OSError as exc:

@@ -13,16 +13,21 @@ EXAMPLES = ROOT / "examples"
 
 def test_solves_the_example_and_writes_json(tmp_path, capsys):
     out = tmp_path / "out.json"
-    rc = main(["solve", str(EXAMPLES / "pickplace2d.json"), "--seed", "1", "--json", str(out)])
+    args = ["solve", str(EXAMPLES / "pickplace2d.json"), "--seed", "1", "--json", str(out)]
+    rc = main([*args, "--values"])
     text = capsys.readouterr().out
     assert rc == 0
     lines = text.strip().splitlines()
     assert lines[0].startswith("(pick ") and "?g=" in lines[0]
     assert lines[-1].startswith("status=solved skeletons=")
     data = json.loads(out.read_text())
-    assert data["status"] == "solved" and data["seed"] == 1
-    assert data["solution"]["violations"] == []
-    assert len(data["solution"]["plan"]) == len(lines) - 1
+    assert data["stats"]["status"] == "solved" and data["stats"]["seed"] == 1
+    assert data["violations"] == []
+    assert len(data["plan"]) == len(lines) - 1
+    # without --values only the actions are printed
+    assert main(args) == 0
+    plain = capsys.readouterr().out.strip().splitlines()
+    assert [ln.split("  ")[0] for ln in lines[:-1]] == plain[:-1]
 
 
 def test_not_solved_exits_1_and_says_why(capsys):
