@@ -43,6 +43,15 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+def _die_with_parent() -> None:
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6").prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except OSError:
+        pass
+
+
 @contextmanager
 def serve(db: Path, workers: int, runs_per_process: int = 1):
     port = _free_port()
@@ -67,6 +76,7 @@ def serve(db: Path, workers: int, runs_per_process: int = 1):
         ],
         cwd=REPO,
         env=env,
+        preexec_fn=_die_with_parent,
     )
     url = f"http://127.0.0.1:{port}"
     try:
@@ -147,6 +157,43 @@ def measure(
             "latencies": latencies,
             "events": counts["events"],
         }
+
+
+def listener_decomposition(n: int, seed: int, time_limit: float, reps: int = 2) -> dict[str, Any]:
+    """In this process, the same solves side by side: no listener; a listener that only keeps
+    the events (the planner's own cost of building them); the worker's EventBatcher with the
+    pickling the pipe does.  Separates the planner's event construction from the persistence
+    path proper."""
+    import pickle
+
+    from domains.pickplace2d.plugin import PLUGIN
+    from domains.solve import solve_document
+    from planner.lazy import LazyConfig
+    from server.worker import EventBatcher
+
+    docs = [d.model_dump(mode="json") for d in PLUGIN.generate("growing", "test", n, seed)]
+    solve_document(docs[0], LazyConfig(), seed=0, time_limit=time_limit)  # imports, numba
+    total = {"none": 0.0, "keep": 0.0, "batcher": 0.0}
+    order = ["none", "keep", "batcher"]
+    for rep in range(reps):
+        for d in docs:
+            for mode in order if rep % 2 == 0 else order[::-1]:
+                cb: Any = None
+                if mode == "keep":
+                    cb = [].append
+                elif mode == "batcher":
+                    cb = EventBatcher(lambda m: pickle.dumps(m, 5), 1, 0.02, 500)
+                t = time.perf_counter()
+                solve_document(d, LazyConfig(), seed=0, time_limit=time_limit, on_event=cb)
+                total[mode] += time.perf_counter() - t
+                if mode == "batcher":
+                    cb.close()
+    return {
+        "seconds": {k: round(v, 4) for k, v in total.items()},
+        "event_construction_overhead": round(total["keep"] / total["none"] - 1, 4),
+        "listener_overhead": round(total["batcher"] / total["none"] - 1, 4),
+        "batcher_over_keep": round(total["batcher"] / total["keep"] - 1, 4),
+    }
 
 
 def make_problems(url: str, n: int, seed: int) -> list[int]:
@@ -236,6 +283,14 @@ def main(argv: list[str] | None = None) -> int:
             rpm = len(ids) / m["elapsed"] * 60
             out["runs_per_min_reused_processes"] = {"2": round(rpm, 1)}
             print(f"2 workers, processes reused (--runs-per-process 1000): {rpm:.1f} runs/min")
+    dec = listener_decomposition(args.problems, args.seed, args.time_limit)
+    out["in_process"] = dec
+    print(
+        "in-process, same solves: the planner building events for a listener that only keeps"
+        f" them costs {100 * dec['event_construction_overhead']:.1f} %; the worker's batcher +"
+        f" pickling on top of that {100 * dec['batcher_over_keep']:.1f} %"
+        f" (total {100 * dec['listener_overhead']:.1f} %)"
+    )
     print(json.dumps(out))
     if args.json:
         args.json.write_text(json.dumps(out, indent=2) + "\n")

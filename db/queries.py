@@ -7,6 +7,7 @@ instance a run's last events, its result and the merge of its Φ into the scene'
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import math
@@ -32,8 +33,32 @@ def finite(value: Any) -> Any:
     return value
 
 
+def _default(value: Any) -> Any:
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return dataclasses.asdict(value)
+    if isinstance(value, set | frozenset):
+        return sorted(value, key=str)
+    return str(value)
+
+
 def dumps(value: Any) -> str:
-    return json.dumps(finite(value), separators=(",", ":"), default=str)
+    """Compact JSON; non-finite floats become null (checked only when the fast path shows one)."""
+    text = json.dumps(value, separators=(",", ":"), default=_default)
+    if "Infinity" in text or "NaN" in text:
+        text = json.dumps(finite(json.loads(text)), separators=(",", ":"), allow_nan=False)
+    return text
+
+
+def event_dict(event: Any) -> dict[str, Any]:
+    """A planner event (planner/events.py) as a plain dict: ``to_dict()`` without its deep copy."""
+    if isinstance(event, dict):
+        return event
+    try:
+        d = dict(vars(event))
+    except TypeError:
+        return event.to_dict()
+    d["kind"] = event.kind
+    return d
 
 
 def _loads(text: str | None) -> Any:

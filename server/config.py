@@ -33,7 +33,7 @@ class ServerConfig:
     # scheduling
     max_requeues: int = 1  # times a run interrupted by a server stop is queued again
     runs_per_process: int = 1  # a worker process exits after this many runs (1: fresh per run)
-    cancel_grace: float = 0.7  # s after a cancel before the worker process is killed
+    cancel_grace: float = 0.5  # s after a cancel before the worker process is killed
     deadline_grace: float = 5.0  # s past a run's time limit before its worker is killed
     event_flush_interval: float = 0.02  # s: longest an event waits in the worker's batch
     event_batch_size: int = 500

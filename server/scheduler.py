@@ -180,10 +180,14 @@ class Scheduler:
         with self._lock:
             for p in self._procs:
                 if p.run_id is not None and now > p.deadline:
-                    p.kill(
+                    reason = (
                         f"exceeded its time limit by more than {self.config.deadline_grace:g} s;"
                         " worker killed"
                     )
+                    p.kill(reason)
+                    threading.Thread(
+                        target=self._settle, args=(p, p.run_id, "failed", reason), daemon=True
+                    ).start()
             self._spawn_spares(now)
             while not self._stopping.is_set():
                 busy = sum(1 for p in self._procs if p.run_id is not None)
@@ -251,8 +255,28 @@ class Scheduler:
 
     def _kill_if_running(self, proc: WorkerProc, run_id: int, reason: str, status: str) -> None:
         with self._lock:
-            if proc.run_id == run_id:
-                proc.kill(reason, status)
+            if proc.run_id != run_id:
+                return
+            proc.kill(reason, status)
+        self._settle(proc, run_id, status, reason)
+
+    def _settle(self, proc: WorkerProc, run_id: int, status: str, reason: str) -> None:
+        """Record the end of a run whose worker was killed, without waiting for its pipe to
+        drain (a worker far behind with its events could otherwise delay a cancel)."""
+        with self._lock:
+            if proc.run_id != run_id:
+                return
+            proc.run_id = None
+            proc.deadline = float("inf")
+        with self.db.write() as conn:
+            row = conn.execute(
+                "SELECT cancel_requested FROM runs WHERE id = ?", (run_id,)
+            ).fetchone()
+            if row is not None and row[0]:
+                status = "cancelled"
+            queries.finish_run(conn, run_id, status=status, message=reason)
+        self.hub.end(run_id, status)
+        self._wake.set()
 
     # ------------------------------------------------------------------ per-worker reader
     def _reader(self, proc: WorkerProc) -> None:
@@ -285,9 +309,10 @@ class Scheduler:
             log.error("worker failed to start: %s", proc.fatal)
             self._spawn_backoff_until = time.monotonic() + 2.0
 
-    def _ingest(self, run_id: int, events: list[dict[str, Any]]) -> None:
-        if not events:
+    def _ingest(self, run_id: int, batch: list[Any]) -> None:
+        if not batch:
             return
+        events = [queries.event_dict(e) for e in batch]
         seq = self._next_seq.get(run_id, 0)
         phi: dict[str, tuple[int, int]] = {}
         for e in events:

@@ -9,11 +9,12 @@ that its start-up overlaps the current run.
 The worker talks to the server process over one duplex pipe:
 
     server -> worker   ("run", spec)  ("cancel", run_id)  ("exit",)
-    worker -> server   ("ready", pid)  ("events", run_id, [event dicts])  ("done", run_id, result)
+    worker -> server   ("ready", pid)  ("events", run_id, [events])  ("done", run_id, result)
 
-Events are batched: the planner's callback only appends the event object to a list; a flusher
-thread converts and sends a batch at most ``event_flush_interval`` seconds after its first
-event (or when it reaches ``event_batch_size``).  The server stores each batch in one
+Events are batched: the planner's callback only appends the event object to a queue; a
+flusher thread sends a batch (plain dicts) at most ``event_flush_interval`` seconds after its
+first event (or when it reaches ``event_batch_size``), so the planner's own thread pays almost
+nothing for persistence.  The server stores each batch in one
 transaction and relays it to live subscribers.  The worker dies with the server (Linux
 ``PR_SET_PDEATHSIG`` plus end-of-file on the pipe), so a killed server leaves no orphans
 writing results nobody will read.
@@ -47,26 +48,47 @@ def _die_with_parent() -> None:
 
 
 class EventBatcher:
-    """The planner's event callback in a worker: batches events and ships them to the server."""
+    """The planner's event callback in a worker: batches events and ships them to the server.
 
-    def __init__(self, send: Any, run_id: int, interval: float, max_batch: int) -> None:
+    Memory is bounded: when the server falls more than ``max_pending`` events behind (a planner
+    can emit tens of thousands of events a second when its streams fail at once), further
+    events are counted instead of kept, and the stream carries an ``events_dropped`` event
+    with the counts per kind, so a reader knows what is missing; the run's statistics report
+    the total (``events_dropped``).  The run's Φ is complete regardless: its final table is
+    sent with the result.
+    """
+
+    def __init__(
+        self,
+        send: Any,
+        run_id: int,
+        interval: float,
+        max_batch: int,
+        max_pending: int = 20_000,
+    ) -> None:
         self._send = send
         self._run_id = run_id
         self._interval = interval
         self._max_batch = max_batch
+        self._max_pending = max_pending
         self._buf: collections.deque[Any] = collections.deque()  # append / popleft: thread-safe
         self._lock = threading.Lock()
         self._wake = threading.Event()
         self._closed = False
+        self._dropped: collections.Counter[str] = collections.Counter()
         self.sent = 0
+        self.dropped = 0
         self._thread = threading.Thread(target=self._loop, name="event-flusher", daemon=True)
         self._thread.start()
 
     def __call__(self, event: Any) -> None:
         buf = self._buf
-        buf.append(event)
         n = len(buf)
-        if n == 1 or n >= self._max_batch:
+        if n >= self._max_pending:
+            self._dropped[event.kind] += 1
+            return
+        buf.append(event)
+        if n == 0 or n + 1 >= self._max_batch:
             self._wake.set()
 
     def _loop(self) -> None:
@@ -81,23 +103,44 @@ class EventBatcher:
                 if left <= 0:
                     break
                 time.sleep(min(left, 0.005))
-            self.flush()
+            while self._buf and not self._closed:  # drain a backlog in full batches
+                self.flush()
+                if len(self._buf) < self._max_batch:
+                    break
 
     def flush(self) -> None:
         with self._lock:
             buf = self._buf
-            n = len(buf)
-            if not n:
-                return
-            batch = [buf.popleft().to_dict() for _ in range(n)]
-            self._send(("events", self._run_id, batch))
-            self.sent += n
+            n = min(len(buf), self._max_batch * 4)
+            batch = [_plain(buf.popleft()) for _ in range(n)]
+            if self._dropped:
+                counts = dict(self._dropped)
+                self._dropped.clear()
+                k = sum(counts.values())
+                self.dropped += k
+                batch.append(
+                    {"kind": "events_dropped", "t": time.time(), "count": k, "kinds": counts}
+                )
+            if batch:
+                self._send(("events", self._run_id, batch))
+                self.sent += n
 
     def close(self) -> None:
         self._closed = True
         self._wake.set()
         self._thread.join(timeout=5)
-        self.flush()
+        while self._buf or self._dropped:
+            self.flush()
+
+
+def _plain(event: Any) -> dict[str, Any]:
+    """``Event.to_dict()`` without its deep copy (the fields are plain data already)."""
+    try:
+        d = dict(vars(event))
+    except TypeError:
+        return event.to_dict()
+    d["kind"] = event.kind
+    return d
 
 
 class _Worker:
@@ -196,6 +239,8 @@ class _Worker:
         out["phi"] = list(table.items())
         out["phi_delta"] = table.delta()
         out["events_sent"] = batcher.sent if batcher is not None else 0
+        if batcher is not None and out.get("stats") is not None:
+            out["stats"]["events_dropped"] = batcher.dropped
         self.current = None
         self.send(("done", run_id, out))
 

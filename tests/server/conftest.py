@@ -58,9 +58,12 @@ def live_server(config: ServerConfig) -> Iterator[str]:
 
 @contextlib.contextmanager
 def server_process(db: Path, port: int, *extra: str) -> Iterator[subprocess.Popen]:
-    """``lazytamp serve`` as its own process (for kill -9); yields the process once it answers."""
+    """``lazytamp serve`` as its own process (for kill -9); yields the process once it answers.
+
+    Its output goes to ``<db>.log`` (a pipe nobody reads could fill up and block the server)."""
     env = dict(os.environ)
     env.pop("LAZYTAMP_TOKEN", None)
+    log = open(f"{db}.log", "ab")  # noqa: SIM115 - closed below
     proc = subprocess.Popen(
         [
             sys.executable,
@@ -78,8 +81,9 @@ def server_process(db: Path, port: int, *extra: str) -> Iterator[subprocess.Pope
         ],
         cwd=REPO,
         env=env,
-        stdout=subprocess.PIPE,
+        stdout=log,
         stderr=subprocess.STDOUT,
+        preexec_fn=die_with_parent,
     )
     try:
         wait_healthy(f"http://127.0.0.1:{port}", proc)
@@ -92,14 +96,24 @@ def server_process(db: Path, port: int, *extra: str) -> Iterator[subprocess.Pope
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait(5)
+        log.close()
+
+
+def die_with_parent() -> None:
+    """preexec_fn: the server subprocess dies if the test process does (no stray servers)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6").prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except OSError:
+        pass
 
 
 def wait_healthy(url: str, proc: subprocess.Popen | None = None, timeout: float = 60) -> None:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if proc is not None and proc.poll() is not None:
-            out = proc.stdout.read().decode() if proc.stdout else ""
-            raise RuntimeError(f"server exited with {proc.returncode}:\n{out}")
+            raise RuntimeError(f"server exited with {proc.returncode} before it answered")
         try:
             if httpx.get(url + "/health", timeout=2).status_code == 200:
                 return

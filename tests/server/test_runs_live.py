@@ -157,7 +157,7 @@ def test_cancel_stops_a_running_run_within_a_second(server):
     elapsed = time.monotonic() - t0
     final = c.get(f"/runs/{run}").json()
     assert final["status"] == "cancelled", final
-    assert elapsed < 1.0, elapsed
+    assert elapsed < 1.0, (elapsed, final)
     # a queued run is cancelled at once and never starts
     many = c.post("/runs", json={"problem": pid, "seeds": [1, 2, 3], "time_limit": 60}).json()
     last = many["runs"][-1]

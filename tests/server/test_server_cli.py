@@ -12,7 +12,7 @@ import time
 import pytest
 
 from domains.pickplace2d.plugin import PLUGIN
-from tests.server.conftest import REPO, free_port, wait_healthy
+from tests.server.conftest import REPO, die_with_parent, free_port, wait_healthy
 
 pytestmark = pytest.mark.timeout(180)
 
@@ -40,6 +40,7 @@ def test_serve_submit_runs(tmp_path):
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
+        preexec_fn=die_with_parent,
     )
     try:
         wait_healthy(url, proc)
