@@ -40,7 +40,7 @@ DEFAULT_TASKS = [
     *(f"gripper/task{n}" for n in ("12", "15", "17", "20")),
     *(f"logistics/task{n}" for n in ("20", "22", "24", "27")),
     *(f"miconic/task{n}" for n in ("20", "24", "27", "30")),
-    *(f"depot/task{n}" for n in ("03", "04", "07", "13")),
+    *(f"depot/task{n}" for n in ("02", "03", "07", "13")),
 ]
 
 
