@@ -1,0 +1,55 @@
+"""The worker's event batcher (server/worker.py): order, batching latency, bounded backlog."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+from planner.events import FeasibilityUpdated, NodeExpanded
+from server.worker import EventBatcher
+
+
+def _node(i: int) -> NodeExpanded:
+    return NodeExpanded(node_id=i, parent_id=None, action=None, depth=0, priority=1.0, children=0)
+
+
+def test_events_arrive_in_order_in_batches_within_the_interval():
+    got: list[tuple[float, list[dict]]] = []
+    b = EventBatcher(
+        lambda m: got.append((time.time(), m[2])), run_id=7, interval=0.02, max_batch=100
+    )
+    for i in range(250):
+        b(_node(i))
+    time.sleep(0.1)
+    b(_node(250))
+    time.sleep(0.1)
+    b.close()
+    events = [e for _, batch in got for e in batch]
+    assert [e["node_id"] for e in events] == list(range(251))
+    assert all(e["kind"] == "node_expanded" for e in events)
+    assert max(len(batch) for _, batch in got) <= 400 and len(got) >= 2
+    last_arrival, last_batch = got[-1]
+    assert last_batch[-1]["node_id"] == 250 and last_arrival - last_batch[-1]["t"] < 0.08
+
+
+def test_a_stalled_server_bounds_the_backlog_and_reports_what_was_dropped():
+    gate = threading.Event()
+    got: list[list[dict]] = []
+
+    def send(message):
+        gate.wait()  # the server reads nothing until the gate opens
+        got.append(message[2])
+
+    b = EventBatcher(send, run_id=1, interval=0.001, max_batch=10, max_pending=50)
+    for i in range(500):
+        b(FeasibilityUpdated(cg_key=f"k{i}", attempts=1, successes=0))
+    time.sleep(0.05)
+    gate.set()
+    b.close()
+    events = [e for batch in got for e in batch]
+    dropped = [e for e in events if e["kind"] == "events_dropped"]
+    kept = [e for e in events if e["kind"] == "feasibility_updated"]
+    assert dropped and sum(d["count"] for d in dropped) == b.dropped == 500 - len(kept)
+    assert dropped[0]["kinds"] == {"feasibility_updated": dropped[0]["count"]}
+    assert len(kept) <= 50 + 10 * 4 + 10  # the backlog bound, plus the batch being sent
+    assert [int(e["cg_key"][1:]) for e in kept] == sorted(int(e["cg_key"][1:]) for e in kept)
