@@ -219,6 +219,13 @@ class CompiledRelaxedTask:
 
     def __init__(self, task: RelaxedTask) -> None:
         n = task.num_facts
+        for i, o in enumerate(task.operators):
+            for f in (*o.pre, *o.add):
+                if not 0 <= f < n:
+                    raise ValueError(f"relaxed operator {i}: fact id {f} outside 0..{n - 1}")
+        for f in task.goal:
+            if not 0 <= f < n:
+                raise ValueError(f"goal fact id {f} outside 0..{n - 1}")
         ops = [
             RelaxedOperator(
                 tuple(dict.fromkeys(o.pre)), tuple(dict.fromkeys(o.add)), o.cost, o.origin
@@ -344,8 +351,12 @@ def make_heuristic(name: str, task: RelaxedTask) -> Callable[[Iterable[int]], fl
     kernel = compiled.kernel(HEURISTICS[key])
     nbytes = compiled.nbytes
 
+    n = task.num_facts
+
     def h(facts: Iterable[int]) -> float:
-        ids = np.fromiter(facts, dtype=np.int32)
+        ids = np.fromiter(facts, dtype=np.int64)
+        if ids.size and (ids.min() < 0 or ids.max() >= n):
+            raise ValueError(f"state fact ids must lie in 0..{n - 1}")
         return float(kernel(_pack_ids(ids, nbytes)))
 
     return h
@@ -399,7 +410,7 @@ def warm_up() -> None:
     """Compile (or load from numba's cache) the kernels for every mode."""
     tiny = RelaxedTask(2, [RelaxedOperator((0,), (1,), 1.0), RelaxedOperator((), (0,), 1.0)], (1,))
     compiled = CompiledRelaxedTask(tiny)
-    writable = _pack_ids(np.array([0], dtype=np.int32), compiled.nbytes)
+    writable = _pack_ids(np.array([0], dtype=np.int64), compiled.nbytes)
     readonly = np.frombuffer(b"\x01", dtype=np.uint8)  # what bitset states give
     for mode in (MODE_ADD, MODE_MAX, MODE_FF):
         compiled.kernel(mode)(writable)

@@ -124,3 +124,11 @@ def test_conditional_effects_relax_into_separate_operators():
     # goal facts (at d1 office), (at d2 office), (at-b home): h_add counts
     # put-in (1) + move (1) per object, at-b home holds: 2 + 2 + 0
     assert h(succ.initial_state) == 4
+
+
+def test_fact_ids_out_of_range_are_refused():
+    with pytest.raises(ValueError, match="fact id 9"):
+        make_heuristic("hadd", RelaxedTask(3, [RelaxedOperator((0,), (9,))], (1,)))
+    h = make_heuristic("hadd", TASK)
+    with pytest.raises(ValueError, match="0..5"):
+        h([0, 6])
