@@ -35,6 +35,10 @@ from typing import Any
 import httpx
 
 REPO = Path(__file__).resolve().parents[1]
+# run as a script, this file's folder comes first on sys.path and its name would hide the
+# ``server`` package: look the project's packages up from the repository root instead
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
+sys.path.insert(0, str(REPO))
 
 
 def _free_port() -> int:
@@ -159,7 +163,7 @@ def measure(
         }
 
 
-def listener_decomposition(n: int, seed: int, time_limit: float, reps: int = 2) -> dict[str, Any]:
+def listener_decomposition(n: int, seed: int, time_limit: float, reps: int = 10) -> dict[str, Any]:
     """In this process, the same solves side by side: no listener; a listener that only keeps
     the events (the planner's own cost of building them); the worker's EventBatcher with the
     pickling the pipe does.  Separates the planner's event construction from the persistence

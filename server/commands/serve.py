@@ -87,7 +87,11 @@ def run(args: argparse.Namespace) -> int:
     )
     try:
         uvicorn.run(
-            create_app(config), host=config.host, port=config.port, log_level=args.log_level
+            create_app(config),
+            host=config.host,
+            port=config.port,
+            log_level=args.log_level,
+            timeout_graceful_shutdown=3,  # open event streams must not hold up a Ctrl-C
         )
     except OSError as exc:
         print(f"lazytamp serve: {exc}", file=sys.stderr)
