@@ -275,3 +275,23 @@ def test_delete_problem_refused_while_runs_are_active(server):
     assert c.delete(f"/problems/{pid}").status_code == 200
     assert c.get(f"/problems/{pid}").status_code == 404
     assert c.get(f"/runs/{run}").status_code == 404
+
+
+def test_worker_processes_reused_for_several_runs(make_config, tmp_path):
+    config = make_config(workers=1, runs_per_process=3, db_path=tmp_path / "reuse.db")
+    with live_server(config) as url, httpx.Client(base_url=url, timeout=30) as c:
+        ids = generate(c, 3, seed=21)
+        runs = c.post("/runs", json={"problems": ids, "seeds": [0, 1], "time_limit": 20}).json()
+        pids = set()
+        deadline = time.monotonic() + 90
+        while c.get(f"/batches/{runs['batch']}").json()["done"] < 6:
+            assert time.monotonic() < deadline
+            pids |= {
+                p["pid"]
+                for p in c.get("/health").json()["scheduler"]["processes"]
+                if p["run"] is not None
+            }
+            time.sleep(0.01)
+        done = wait_runs(c, runs["runs"])
+    assert [r["status"] for r in done] == ["solved"] * 6
+    assert 1 <= len(pids) <= 2  # 6 runs, 3 per process: two processes did them all
