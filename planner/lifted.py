@@ -20,7 +20,7 @@ Variables are strings starting with ``?``; every other term is an object.
 
 from __future__ import annotations
 
-from collections.abc import Collection, Iterator, Mapping, MutableMapping
+from collections.abc import Callable, Collection, Iterator, Mapping, MutableMapping
 from itertools import product
 from typing import Any
 
@@ -297,6 +297,223 @@ def holds(node: CNode, binding: Binding, facts: FactBase, universe: Collection[s
     for _ in solve(node, binding, facts, universe):
         return True
     return False
+
+
+# ---------------------------------------------------------------- compiled conjunctions
+#
+# The successor function evaluates the same few conjunctions (an action's positive
+# preconditions, the antecedents of its universal preconditions) at every node.  For
+# conjunctions of positive atoms with (in)equality and negated atoms over bound variables,
+# ``compile_join`` and ``compile_forall_goals`` generate straight-line Python (nested loops in
+# the order ``solve`` uses, atoms matched through per-fact-base hash indexes on their bound
+# arguments instead of scans).  Indexes keep the fact base's row order, so the bindings come
+# out in exactly the order ``solve`` gives them.  Anything else compiles to None (callers then
+# use ``solve``).
+
+_EMPTY: tuple[()] = ()
+
+
+def fact_index(
+    cache: dict, facts: FactBase, pred: str, positions: tuple[int, ...]
+) -> dict[object, list[tuple[str, ...]]]:
+    """Rows of ``pred`` grouped by their values at ``positions`` (row order kept), cached in
+    ``cache`` (one cache per fact base)."""
+    key = (pred, positions)
+    d = cache.get(key)
+    if d is None:
+        d = {}
+        rows = facts.get(pred) or _EMPTY
+        if len(positions) == 1:
+            i = positions[0]
+            for r in rows:
+                lst = d.get(r[i])
+                if lst is None:
+                    d[r[i]] = [r]
+                else:
+                    lst.append(r)
+        else:
+            for r in rows:
+                k = tuple([r[i] for i in positions])
+                lst = d.get(k)
+                if lst is None:
+                    d[k] = [r]
+                else:
+                    lst.append(r)
+        cache[key] = d
+    return d
+
+
+class _CodeGen:
+    def __init__(self, outer: dict[str, str]) -> None:
+        self.env: dict[str, str] = dict(outer)  # variable -> Python expression
+        self.pre: list[str] = []  # lines before the loops
+        self.lines: list[str] = []
+        self.depth = 1
+        self.rows: dict[str, str] = {}
+        self.n = 0
+
+    def emit(self, line: str) -> None:
+        self.lines.append("    " * self.depth + line)
+
+    def nest(self, line: str) -> None:
+        self.emit(line)
+        self.depth += 1
+
+    def rows_of(self, pred: str) -> str:
+        name = self.rows.get(pred)
+        if name is None:
+            name = self.rows[pred] = f"R{len(self.rows)}"
+            self.pre.append(f"    {name} = kb.get({pred!r}) or EMPTY")
+        return name
+
+    def term(self, t: str) -> str | None:
+        if not is_var(t):
+            return repr(t)
+        return self.env.get(t)
+
+    def part(self, node: CNode) -> bool:
+        kind = node[0]
+        if kind == "true":
+            return True
+        if kind in ("atom", "natom") and node[1] == "=":
+            a, b = self.term(node[2][0]), self.term(node[2][1])
+            if a is None or b is None:
+                return False
+            self.nest(f"if {a} {'==' if kind == 'atom' else '!='} {b}:")
+            return True
+        if kind == "natom":
+            exprs = [self.term(t) for t in node[2]]
+            if any(e is None for e in exprs):
+                return False
+            self.nest(f"if {_tuple_src(exprs)} not in {self.rows_of(node[1])}:")
+            return True
+        if kind != "atom":
+            return False
+        pred, args = node[1], node[2]
+        rows = self.rows_of(pred)
+        fixed: list[tuple[int, str]] = []
+        free: dict[str, int] = {}
+        repeats: list[tuple[int, int]] = []
+        for i, t in enumerate(args):
+            e = self.term(t)
+            if e is not None:
+                fixed.append((i, e))
+            elif t in free:
+                repeats.append((free[t], i))
+            else:
+                free[t] = i
+        if not free:
+            self.nest(f"if {_tuple_src([e for _, e in fixed])} in {rows}:")
+            return True
+        k = self.n
+        self.n += 1
+        row = f"t{k}"
+        if not fixed:
+            self.nest(f"for {row} in {rows}:")
+        else:
+            positions = tuple(i for i, _ in fixed)
+            idx = f"I{k}"
+            self.pre.append(f"    {idx} = None")
+            self.emit(f"if {idx} is None:")
+            self.emit(f"    {idx} = fact_index(cache, kb, {pred!r}, {positions!r})")
+            key = fixed[0][1] if len(fixed) == 1 else _tuple_src([e for _, e in fixed])
+            self.nest(f"for {row} in {idx}.get({key}, EMPTY):")
+        for v, i in free.items():
+            name = f"v{len(self.env)}"
+            self.emit(f"{name} = {row}[{i}]")
+            self.env[v] = name
+        for i, j in repeats:
+            self.nest(f"if {row}[{i}] == {row}[{j}]:")
+        return True
+
+    def source(self, header: str) -> str:
+        return "\n".join([header, *self.pre, *self.lines, "    return None"]) + "\n"
+
+
+def _tuple_src(exprs: list) -> str:
+    if not exprs:
+        return "()"
+    return "(" + ", ".join(exprs) + ",)"
+
+
+def _conj_parts(node: CNode) -> tuple[CNode, ...]:
+    return node[1] if node[0] == "and" else (node,)
+
+
+def _build(src: str, name: str) -> Callable[..., Any]:
+    scope: dict[str, Any] = {"EMPTY": _EMPTY, "fact_index": fact_index}
+    exec(compile(src, f"<compiled {name}>", "exec"), scope)  # noqa: S102 - generated above
+    return scope[name]
+
+
+def compile_join(node: CNode) -> Callable[[FactBase, dict], Iterator[Binding]] | None:
+    """``solve(node, {}, facts, universe)`` for a conjunction of positive atoms (and bound
+    (in)equalities / negated atoms), as a generator ``f(facts, cache)``; None if unsupported."""
+    if node[0] == "false":
+        return None
+    gen = _CodeGen({})
+    for part in _conj_parts(node):
+        if not gen.part(part):
+            return None
+    gen.emit("yield {" + ", ".join(f"{v!r}: {e}" for v, e in gen.env.items()) + "}")
+    return _build(gen.source("def join(kb, cache):"), "join")
+
+
+def compile_forall_goals(
+    variables: tuple[str, ...],
+    antecedent: CNode,
+    consequents: tuple[tuple[str, tuple[str, ...]], ...],
+    outer: tuple[str, ...],
+) -> Callable[[Binding, FactBase, dict, list], None] | None:
+    """Append to ``goals`` the consequents of ``(forall variables (imply antecedent (and
+    consequents)))`` for every binding of the antecedent, in ``solve``'s order, as
+    ``f(binding, facts, cache, goals)``.  ``outer`` are the free variables of the antecedent
+    apart from ``variables`` (bound in ``binding``).  None if unsupported."""
+    if antecedent[0] == "false":
+        return None
+    outer_env = {v: f"o{j}" for j, v in enumerate(outer) if v not in variables}
+    gen = _CodeGen(outer_env)
+    for v, e in outer_env.items():
+        gen.pre.append(f"    {e} = b[{v!r}]")
+    for part in _conj_parts(antecedent):
+        if not gen.part(part):
+            return None
+    extra = 0
+    for pred, args in consequents:
+        exprs = []
+        for t in args:
+            e = gen.term(t)
+            if e is None:
+                if t in variables:
+                    e = repr(t)  # a quantified variable the antecedent leaves unbound
+                else:
+                    e = f"u{extra}"
+                    extra += 1
+                    gen.pre.append(f"    {e} = b.get({t!r}, {t!r})")
+            exprs.append(e)
+        gen.emit(f"append(({pred!r}, {_tuple_src(exprs)}))")
+    src = gen.source("def forall_goals(b, kb, cache, goals):")
+    src = src.replace("\n", "\n    append = goals.append\n", 1)
+    return _build(src, "forall_goals")
+
+
+def compile_check(
+    node: CNode, outer: tuple[str, ...]
+) -> Callable[[Binding, FactBase, dict], bool] | None:
+    """``holds(node, binding, facts, universe)`` as ``f(binding, facts, cache)`` for a supported
+    conjunction whose free variables ``outer`` are bound in ``binding``; None if unsupported."""
+    if node[0] == "false":
+        return None
+    outer_env = {v: f"o{j}" for j, v in enumerate(outer)}
+    gen = _CodeGen(outer_env)
+    for v, e in outer_env.items():
+        gen.pre.append(f"    {e} = b[{v!r}]")
+    for part in _conj_parts(node):
+        if not gen.part(part):
+            return None
+    gen.emit("return True")
+    src = gen.source("def check(b, kb, cache):").replace("    return None\n", "    return False\n")
+    return _build(src, "check")
 
 
 def positive_disjuncts(node: CNode) -> list[list[tuple[str, tuple[str, ...]]]]:

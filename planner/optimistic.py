@@ -224,6 +224,12 @@ class OptimisticHeuristic:
                                 rows[g] = None
                                 changed = True
 
+    def evaluate_ids(self, ids: list[int]) -> float:
+        """h of a state given as the ids (``fact_ids``) of its relaxed facts."""
+        if self._h is None:
+            return math.inf
+        return self._h(ids)
+
     def evaluate(self, facts: Iterable[Fact]) -> float:
         """h of a state given as fluent facts over initial objects and placeholders."""
         ids = self.fact_ids

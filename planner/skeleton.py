@@ -45,7 +45,10 @@ from planner.cg import ComputationGraph, StreamInstance, instance_key, is_optimi
 from planner.lifted import (
     CNode,
     DerivedEvaluator,
+    compile_check,
     compile_condition,
+    compile_forall_goals,
+    compile_join,
     holds,
     node_vars,
     solve,
@@ -64,7 +67,7 @@ from planner.pddl.model import (
     PDDLError,
 )
 from planner.problem import PDDLStreamProblem
-from planner.streams import GoalAtom, StreamPlanner
+from planner.streams import GoalAtom, SlotPlan, StreamPlanner, _filler
 
 Fact = tuple[str, tuple[str, ...]]  # (predicate, args)
 
@@ -167,6 +170,7 @@ class _Forall:
     variables: tuple[str, ...]
     antecedent: CNode
     consequents: tuple[GoalAtom, ...]
+    goals_fn: Callable[[dict, dict, dict, list], None] | None = None  # compiled; None: solve
 
 
 @dataclass
@@ -191,6 +195,10 @@ class _CompiledAction:
     foralls: tuple[_Forall, ...]
     effects: tuple[_Effect, ...]
     needs_after_kb: bool
+    join_fn: Callable[[dict, dict], Iterator[dict]] | None = None  # compiled join; None: solve
+    early_fns: tuple[Callable[[dict, dict, dict], bool] | None, ...] = ()
+    goals_fn: Callable[[dict], list[GoalAtom]] | None = None  # the stream atoms, substituted
+    effects_fn: Callable[[dict], tuple[list, list]] | None = None  # None: _apply
 
 
 class SkeletonSpace:
@@ -249,11 +257,16 @@ class SkeletonSpace:
         self.expansions = 0
         self.generated = 0
         self._h_cache: dict[Hashable, float] = {}
+        # fact -> the fact with optimistic objects replaced by CG keys (an object's key never
+        # changes once given, so this is computed once per distinct fact)
+        self._fact_keys = _FactKeys(self.object_keys)
 
         self.heuristic_name = heuristic
         self._heuristic = None
         if heuristic != "zero":
             self._heuristic = OptimisticHeuristic(problem, heuristic)
+            # fact -> id of its relaxed fact (optimistic objects replaced by their placeholders)
+            self._fact_ids = _RelaxedIds(self.object_origin, self._heuristic.fact_ids)
 
         self._root = SkeletonNode(
             self._new_node_id(), None, None, frozenset(init_fluent), (), ComputationGraph()
@@ -316,7 +329,15 @@ class SkeletonSpace:
                     f"stream-only parameter(s) {', '.join(sorted(node_vars(ante_node) & sp))}",
                     schema.loc,
                 )
-            cforalls.append(_Forall(variables, ante_node, cons))
+            outer = tuple(sorted(node_vars(ante_node) - set(variables)))
+            cforalls.append(
+                _Forall(
+                    variables,
+                    ante_node,
+                    cons,
+                    compile_forall_goals(variables, ante_node, cons, outer),
+                )
+            )
         effects: list[_Effect] = []
         needs_after = bool(late)
         for e in schema.effects:
@@ -346,6 +367,10 @@ class SkeletonSpace:
             tuple(cforalls),
             tuple(effects),
             needs_after,
+            compile_join(join),
+            tuple(compile_check(c, tuple(sorted(node_vars(c)))) for c in early),
+            _goals_fn(tuple(stream_atoms)),
+            _effects_fn(tuple(effects)),
         )
 
     # ------------------------------------------------------------- SearchSpace
@@ -373,10 +398,7 @@ class SkeletonSpace:
     def state_key(self, node: SkeletonNode) -> Hashable:
         """Fluent facts with optimistic objects replaced by their CG keys (canonical across skeletons)."""
         if node._key is None:
-            keys = self.object_keys
-            node._key = frozenset(
-                (p, tuple(keys.get(a, a) for a in args)) for p, args in node.facts
-            )
+            node._key = frozenset(map(self._fact_keys.__getitem__, node.facts))
         return node._key
 
     def heuristic(self, node: SkeletonNode) -> float:
@@ -386,9 +408,9 @@ class SkeletonSpace:
         key = self.state_key(node)
         h = self._h_cache.get(key)
         if h is None:
-            origin = self.object_origin
-            h = self._heuristic.evaluate(
-                (p, tuple(origin.get(a, a) for a in args)) for p, args in node.facts
+            ids = self._fact_ids
+            h = self._heuristic.evaluate_ids(
+                [i for i in map(ids.__getitem__, node.facts) if i is not None]
             )
             self._h_cache[key] = h
         return h
@@ -452,30 +474,43 @@ class SkeletonSpace:
         keys = self.object_keys
         children: list[SkeletonNode] = []
         seen: set[Hashable] = set()
+        plan_slots = self.planner.plan_slots
+        cache: dict = {}  # fact indexes of kb for the compiled joins
         for ac in self.actions:
-            for binding in self._bindings(ac, kb, universe):
-                goals: list[GoalAtom] = [(p, substitute(a, binding)) for p, a in ac.stream_atoms]
+            for binding in self._bindings(ac, kb, universe, cache):
+                goals: list[GoalAtom] = ac.goals_fn(binding)  # type: ignore[misc]
                 for fa in ac.foralls:
+                    if fa.goals_fn is not None:
+                        fa.goals_fn(binding, kb, cache, goals)
+                        continue
                     inner = {k: v for k, v in binding.items() if k not in fa.variables}
                     for fb in solve(fa.antecedent, inner, kb, universe):
                         for p, a in fa.consequents:
                             goals.append((p, substitute(a, fb)))
                 if goals:
-                    plans = self.planner.plan(goals, ac.stream_params, kb, universe)
+                    objs, plans = plan_slots(goals, ac.stream_params, kb, universe)
                     if not plans:
                         continue
                 else:
-                    plans = None
-                for plan in plans or (None,):
-                    child = self._make_child(node, ac, binding, plan, kb, universe, keys, seen)
+                    objs, plans = [], _NO_STREAMS
+                okeys = [keys.get(o, o) for o in objs]
+                for plan in plans:
+                    child = self._make_child(
+                        node, ac, binding, plan, objs, okeys, kb, universe, seen
+                    )
                     if child is not None:
                         children.append(child)
         return children
 
-    def _bindings(self, ac: _CompiledAction, kb: dict, universe: tuple[str, ...]) -> Iterator[dict]:
+    def _bindings(
+        self, ac: _CompiledAction, kb: dict, universe: tuple[str, ...], cache: dict
+    ) -> Iterator[dict]:
         seen: set[tuple[str | None, ...]] = set()
         params = ac.parameters
-        for b in solve(ac.join, {}, kb, universe):
+        joined = (
+            ac.join_fn(kb, cache) if ac.join_fn is not None else solve(ac.join, {}, kb, universe)
+        )
+        for b in joined:
             variants: Iterator[dict]
             if ac.unconstrained:
                 free = [p for p in ac.unconstrained if p not in b]
@@ -495,8 +530,8 @@ class SkeletonSpace:
                     continue
                 seen.add(sig)
                 ok = True
-                for cond in ac.early:
-                    if not holds(cond, nb, kb, universe):
+                for cond, fn in zip(ac.early, ac.early_fns, strict=True):
+                    if not (fn(nb, kb, cache) if fn is not None else holds(cond, nb, kb, universe)):
                         ok = False
                         break
                 if ok:
@@ -507,62 +542,52 @@ class SkeletonSpace:
         node: SkeletonNode,
         ac: _CompiledAction,
         binding: dict,
-        plan,  # noqa: ANN001 - StreamPlan | None
+        plan: SlotPlan,
+        objs: list[str],
+        okeys: list[str],
         kb: dict,
         universe: tuple[str, ...],
-        keys: dict[str, str],
         seen: set[Hashable],
     ) -> SkeletonNode | None:
-        instances = plan.instances if plan is not None else ()
-        # Structural CG keys of the plan's outputs, before any name is given.
-        local: dict[str, str] = {}
-
-        def key(t: str) -> str:
-            if t[:1] == "?":
-                return local[t]
-            return keys.get(t, t)
-
+        recipe = plan.recipes.get(ac.name)
+        if recipe is None:
+            recipe = plan.recipes[ac.name] = _recipe(ac, plan)
+        if recipe is _NO_CHILD:
+            return None  # a stream-only parameter no instance produces
+        insts, cert_specs, param_specs, n_out = recipe  # type: ignore[misc]
+        # Structural CG keys of the plan's outputs, before any name is given: kvec holds the
+        # keys of the slot objects, then of the outputs in CG order.
+        kvec = okeys.copy()
         inst_keys: list[str] = []
-        for inst in instances:
-            ik = instance_key(
-                inst.stream.name,
-                [local[t] if t[:1] == "?" else keys.get(t, t) for t in inst.inputs],
-            )
+        for sname, fill, n, _first in insts:
+            ik = instance_key(sname, fill(kvec))
             inst_keys.append(ik)
-            for idx, o in enumerate(inst.outputs):
-                local[o] = output_key(ik, idx)
-        for p in ac.stream_params:
-            if p not in local:
-                return None  # a stream-only parameter no instance produces
+            if n:
+                for idx in range(n):
+                    kvec.append(output_key(ik, idx))
+        keys = self.object_keys
         sig = (
             ac.name,
-            tuple(key(binding[p]) if p in binding else local[p] for p in ac.parameters),
+            tuple([keys.get(binding[p], binding[p]) if i < 0 else kvec[i] for p, i in param_specs]),
             tuple(sorted(inst_keys)),
         )
         if sig in seen:
             return None
         # Name the fresh objects (deterministic counter), in CG order.
-        names: dict[str, str] = {}
-        for inst in instances:
-            for o in inst.outputs:
-                names[o] = f"#o{self._next_object}"
-                self._next_object += 1
-
-        def name(t: str) -> str:
-            return names[t] if t[:1] == "?" else t
-
-        full = dict(binding)
-        for p in ac.stream_params:
-            full[p] = names[p]
-        new_instances: list[StreamInstance] = []
-        new_cert: list[Fact] = []
-        for inst, ik in zip(instances, inst_keys, strict=True):
-            outs = tuple(names[o] for o in inst.outputs)
-            new_instances.append(
-                StreamInstance(inst.stream.name, tuple(name(t) for t in inst.inputs), outs, ik)
-            )
-            for p, a in inst.certified:
-                new_cert.append((p, tuple(name(t) for t in a)))
+        first_name = self._next_object
+        self._next_object += n_out
+        new_names = [f"#o{k}" for k in range(first_name, first_name + n_out)]
+        nvec = objs + new_names if n_out else objs
+        full = binding.copy()
+        for p, i in param_specs:
+            if i >= 0:
+                full[p] = nvec[i]
+        make = _stream_instance
+        new_instances = [
+            make(sname, fill(nvec), tuple(nvec[first : first + n]), ik)
+            for (sname, fill, n, first), ik in zip(insts, inst_keys, strict=True)
+        ]
+        new_cert: list[Fact] = [(pred, fill(nvec)) for pred, fill in cert_specs]
         after = kb
         if ac.needs_after_kb and new_cert:
             after = dict(kb)
@@ -571,26 +596,33 @@ class SkeletonSpace:
             for p, a in new_cert:
                 after[p][a] = None
         if ac.late:
-            child_universe = universe + tuple(names.values())
+            child_universe = universe + tuple(new_names)
             for cond in ac.late:
                 if not holds(cond, full, after, child_universe):
                     # names were consumed; give them back so numbering stays dense
-                    self._next_object -= len(names)
+                    self._next_object -= n_out
                     return None
         seen.add(sig)
-        for o, nm in names.items():
-            keys[nm] = local[o]
-        if self._heuristic is not None:
-            ph = self._heuristic.placeholder
-            for inst in new_instances:
-                for idx, o in enumerate(inst.outputs):
-                    self.object_origin[o] = ph(inst.stream, inst.inputs, idx)
-        facts = self._apply(node, ac, full, after, universe + tuple(names.values()))
-        action = GroundAction(
-            ac.name,
-            tuple(full[p] for p in ac.parameters),
-            ac.parameters,
-            tuple(new_instances),
+        if n_out:
+            base = plan.n_slots
+            for j, nm in enumerate(new_names):
+                keys[nm] = kvec[base + j]
+            if self._heuristic is not None:
+                ph = self._heuristic.placeholder
+                origin = self.object_origin
+                for inst in new_instances:
+                    for idx, o in enumerate(inst.outputs):
+                        origin[o] = ph(inst.stream, inst.inputs, idx)
+        if ac.effects_fn is not None:
+            adds, dels = ac.effects_fn(full)
+            facts = set(node.facts)
+            facts.difference_update(dels)
+            facts.update(adds)
+            facts = frozenset(facts)
+        else:
+            facts = self._apply(node, ac, full, after, universe, new_names)
+        action = _ground_action(
+            ac.name, tuple([full[p] for p in ac.parameters]), ac.parameters, tuple(new_instances)
         )
         return SkeletonNode(self._new_node_id(), node, action, facts, tuple(new_cert))
 
@@ -600,15 +632,19 @@ class SkeletonSpace:
         ac: _CompiledAction,
         binding: dict,
         kb: dict,
-        universe: tuple[str, ...],
+        parent_universe: tuple[str, ...],
+        new_names: list[str],
     ) -> frozenset[Fact]:
         adds: list[Fact] = []
         dels: list[Fact] = []
+        universe: tuple[str, ...] | None = None
         for e in ac.effects:
             target = dels if e.negated else adds
             if e.condition is None and not e.parameters:
                 target.append((e.predicate, substitute(e.args, binding)))
                 continue
+            if universe is None:
+                universe = parent_universe + tuple(new_names)
             inner = {k: v for k, v in binding.items() if k not in e.parameters}
             cond = e.condition if e.condition is not None else ("true",)
             for b in solve(cond, inner, kb, universe):
@@ -624,6 +660,131 @@ class SkeletonSpace:
         facts.difference_update(dels)
         facts.update(adds)
         return frozenset(facts)
+
+
+def _goals_fn(atoms: tuple[GoalAtom, ...]) -> Callable[[dict], list[GoalAtom]]:
+    """``binding -> [(p, substitute(args, binding)) for p, args in atoms]``, generated."""
+    items = []
+    for p, args in atoms:
+        terms = [f"b.get({t!r}, {t!r})" if t[:1] == "?" else repr(t) for t in args]
+        items.append(f"({p!r}, ({', '.join(terms)}{',' if terms else ''}))")
+    scope: dict = {}
+    exec(f"def goals(b):\n    return [{', '.join(items)}]\n", scope)  # noqa: S102 - generated
+    return scope["goals"]
+
+
+class _FactKeys(dict):
+    """Memo fact -> fact over CG keys (``SkeletonSpace.state_key``)."""
+
+    __slots__ = ("keys",)
+
+    def __init__(self, keys: dict[str, str]) -> None:
+        super().__init__()
+        self.keys = keys
+
+    def __missing__(self, fact: Fact) -> Fact:
+        keys = self.keys
+        p, args = fact
+        out = self[fact] = (p, tuple([keys.get(a, a) for a in args]))
+        return out
+
+
+class _RelaxedIds(dict):
+    """Memo fact -> id of the fact over optimistic placeholders in the relaxed task, or None
+    (``SkeletonSpace.heuristic``); an object's placeholder never changes once given."""
+
+    __slots__ = ("origin", "ids")
+
+    def __init__(self, origin: dict[str, str], ids: dict[Fact, int]) -> None:
+        super().__init__()
+        self.origin = origin
+        self.ids = ids
+
+    def __missing__(self, fact: Fact) -> int | None:
+        origin = self.origin
+        p, args = fact
+        out = self[fact] = self.ids.get((p, tuple([origin.get(a, a) for a in args])))
+        return out
+
+
+_NO_STREAMS = (SlotPlan((), 0),)  # the one "plan" of an action without stream-certified goals
+_NO_CHILD = object()  # recipe marker: the plan leaves a stream-only parameter unproduced
+
+
+def _recipe(ac: _CompiledAction, plan: SlotPlan) -> object:
+    """How to build a child of ``ac`` from ``plan``: index templates into the vector of the
+    slot objects followed by the plan's outputs in CG order (compiled once per plan, action)."""
+    index: dict[str, int] = {}
+    n = plan.n_slots
+    insts = []
+    for inst in plan.instances:
+        first = n
+        for o in inst.outputs:
+            index[o] = n
+            n += 1
+        tpl = tuple(t if t.__class__ is int else index[t] for t in inst.inputs)
+        insts.append((inst.stream.name, _filler(tpl), len(inst.outputs), first))
+    cert_specs = []
+    for inst in plan.instances:
+        for pred, args in inst.certified:
+            tpl = tuple(t if t.__class__ is int else index[t] for t in args)
+            cert_specs.append((pred, _filler(tpl)))
+    stream_params = set(ac.stream_params)
+    param_specs = []
+    for p in ac.parameters:
+        if p in stream_params:
+            if p not in index:
+                return _NO_CHILD
+            param_specs.append((p, index[p]))
+        else:
+            param_specs.append((p, -1))
+    return (tuple(insts), tuple(cert_specs), tuple(param_specs), n - plan.n_slots)
+
+
+def _fast_constructor(cls: type, fields: tuple[str, ...]) -> Callable[..., object]:
+    """A constructor for a frozen (non-slotted) dataclass that fills ``__dict__`` directly:
+    frozen ``__init__`` pays one ``object.__setattr__`` call per field, which shows at a dozen
+    stream instances per child.  Falls back to the class itself when that is not possible."""
+    probe_args = tuple(f"x{i}" for i in range(len(fields)))
+    if hasattr(cls, "__slots__") or hasattr(cls, "__post_init__"):
+        return cls
+    src = (
+        f"def make({', '.join(fields)}):\n"
+        "    obj = new(cls)\n"
+        "    d = obj.__dict__\n"
+        + "".join(f"    d[{f!r}] = {f}\n" for f in fields)
+        + "    return obj\n"
+    )
+    scope: dict = {"new": object.__new__, "cls": cls}
+    exec(src, scope)  # noqa: S102 - generated above
+    make = scope["make"]
+    try:
+        ok = make(*probe_args) == cls(*probe_args)
+    except Exception:  # noqa: BLE001 - any surprise: use the real constructor
+        ok = False
+    return make if ok else cls
+
+
+_stream_instance = _fast_constructor(StreamInstance, ("stream", "inputs", "outputs", "key"))
+_ground_action = _fast_constructor(GroundAction, ("name", "args", "parameters", "streams"))
+
+
+def _effects_fn(
+    effects: tuple[_Effect, ...],
+) -> Callable[[dict], tuple[list[Fact], list[Fact]]] | None:
+    """``binding -> (adds, deletes)`` for unconditional effects without parameters, generated;
+    None when some effect is conditional or quantified (``_apply`` handles those)."""
+    adds, dels = [], []
+    for e in effects:
+        if e.condition is not None or e.parameters:
+            return None
+        terms = [f"b.get({t!r}, {t!r})" if t[:1] == "?" else repr(t) for t in e.args]
+        item = f"({e.predicate!r}, ({', '.join(terms)}{',' if terms else ''}))"
+        (dels if e.negated else adds).append(item)
+    scope: dict = {}
+    src = f"def effects(b):\n    return [{', '.join(adds)}], [{', '.join(dels)}]\n"
+    exec(src, scope)  # noqa: S102 - generated above
+    return scope["effects"]
 
 
 def _conjuncts(cond: Condition) -> Iterator[Condition]:

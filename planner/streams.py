@@ -133,6 +133,16 @@ class StreamPlanner:
             for i, c in enumerate(s.certified):
                 self.achievers.setdefault(c.predicate, []).append(_Achiever(s, i))
         self.certified_predicates = frozenset(self.achievers)
+        # Objects written in stream declarations: the planner compares goal terms with them.
+        consts: set[str] = set()
+        for s in self.streams:
+            for a in (*s.domain, *s.certified):
+                consts.update(t for t in a.args if not is_var(t))
+        self.constants = frozenset(consts)
+        self.max_variants = 8  # memo entries (distinct traces) kept per goal pattern
+        self._memo: dict[tuple[object, ...], list[_MemoEntry] | object] = {}
+        self.memo_hits = 0
+        self.memo_misses = 0
 
     def plan(
         self,
@@ -148,14 +158,29 @@ class StreamPlanner:
         the facts certified in the node's CG), by predicate.  ``universe`` is used only for
         stream inputs that appear in neither the goal nor a domain fact (rare).
         """
-        search = _Search(self, facts, universe, set(plan_vars))
+        return self._plan(goals, plan_vars, facts, universe, None)[0]
+
+    def _plan(
+        self,
+        goals: list[GoalAtom],
+        plan_vars: Collection[str],
+        facts: Mapping[str, Collection[tuple[str, ...]]],
+        universe: Collection[str],
+        trace: list[tuple[str, tuple[str, ...], bool]] | None,
+    ) -> tuple[list[StreamPlan], bool]:
+        """``plan``, recording every membership test on ``facts`` in ``trace`` (when given).
+
+        The second value is True when the search also enumerated ``facts`` or ``universe``
+        (inputs bound by domain facts): its result then depends on more than the trace.
+        """
+        search = _Search(self, facts, universe, set(plan_vars), trace)
         out: list[StreamPlan] = []
         seen: set[tuple[tuple[str, tuple[str, ...]], ...]] = set()
         # Most specific goals first: a goal with more arguments pins down more of its
         # achiever's inputs (Kin(o, p, ?g, ?q) before Conf(?q)).
         agenda = sorted(dict.fromkeys(goals), key=lambda g: -len(g[1]))
         for instances in search.run(agenda):
-            ordered = _cg_order(instances, facts)
+            ordered = _cg_order(instances, facts, trace)
             if ordered is None:
                 continue
             sig = tuple(sorted((p.stream.name, p.inputs) for p in ordered))
@@ -165,7 +190,69 @@ class StreamPlanner:
             out.append(StreamPlan(tuple(ordered)))
             if len(out) >= self.max_plans:
                 break
-        return out
+        return out, search.opaque
+
+    def plan_slots(
+        self,
+        goals: list[GoalAtom],
+        plan_vars: tuple[str, ...],
+        facts: Mapping[str, Collection[tuple[str, ...]]],
+        universe: Collection[str] = (),
+    ) -> tuple[list[str], tuple[SlotPlan, ...]]:
+        """``plan`` memoised up to a renaming of objects: returns ``(objects, plans)``.
+
+        The plans are written over *slots*: an int term is ``objects[i]``, a ``?`` term a plan
+        variable (see ``SlotPlan``).  The planner looks at the goals' objects only through
+        their equalities (and equality with the constants of stream declarations) and through
+        membership tests on ``facts``, so the goals are keyed by the action's plan variables and
+        their pattern of objects (each object replaced by the index of its first occurrence;
+        stream constants kept), and each memo entry keeps the membership tests of the run that
+        produced it (the *trace*).  An entry is reused when every test of its trace gives the
+        same answer on the current facts; the planner would then take exactly the same steps.
+        Calls whose search enumerated facts or the universe are never memoised.
+        """
+        consts = self.constants
+        slot: dict[str, int | str] = {}  # object -> slot; plan variables, constants -> themselves
+        get = slot.get
+        objs: list[str] = []
+        key: list[object] = [plan_vars]
+        append = key.append
+        for pred, args in goals:
+            append(pred)
+            for t in args:
+                i = get(t)
+                if i is None:
+                    if t[:1] == "?" or t in consts:
+                        i = slot[t] = t
+                    else:
+                        i = slot[t] = len(objs)
+                        objs.append(t)
+                append(i)
+        k = tuple(key)
+        entries = self._memo.get(k)
+        if entries is not None and entries is not _OPAQUE:
+            for entry in entries:
+                vec = objs + entry.extra if entry.extra else objs
+                for pred, fill, want in entry.trace:
+                    rows = facts.get(pred)
+                    if (bool(rows) and fill(vec) in rows) is not want:
+                        break
+                else:
+                    self.memo_hits += 1
+                    return vec, entry.plans
+        self.memo_misses += 1
+        trace: list[tuple[str, tuple[str, ...], bool]] = []
+        plans, opaque = self._plan(goals, plan_vars, facts, universe, trace)
+        entry, cacheable = _abstract(plans, trace, slot, objs, consts)
+        vec = objs + entry.extra if entry.extra else objs
+        if opaque:
+            self._memo[k] = _OPAQUE
+        elif cacheable and entries is not _OPAQUE:
+            if entries is None:
+                self._memo[k] = [entry]
+            elif len(entries) < self.max_variants:
+                entries.append(entry)
+        return vec, entry.plans
 
 
 class _Search:
@@ -177,12 +264,15 @@ class _Search:
         facts: Mapping[str, Collection[tuple[str, ...]]],
         universe: Collection[str],
         plan_vars: set[str],
+        trace: list[tuple[str, tuple[str, ...], bool]] | None = None,
     ) -> None:
         self.achievers = planner.achievers
         self.facts = facts
         self.universe = universe
         self.plan_vars = plan_vars
         self.fresh = 0
+        self.trace = trace
+        self.opaque = False  # True once facts or the universe were enumerated
 
     def run(self, goals: list[GoalAtom]) -> Iterator[list[PlannedInstance]]:
         yield from self._step(list(goals), 0, [], set(), set(), set())
@@ -209,7 +299,10 @@ class _Search:
                     break
             else:
                 rows = facts.get(pred)
-                if rows and args in rows:
+                hit = bool(rows) and args in rows
+                if self.trace is not None:
+                    self.trace.append((pred, args, hit))
+                if hit:
                     continue
             options = self._achieve(goal, produced, keys)
             if not options:
@@ -299,6 +392,7 @@ class _Search:
         if not missing:
             yield vec
             return
+        self.opaque = True
         from planner.lifted import conjunction_node, solve
 
         names = {i: f"?in{i}" for i in missing}
@@ -349,7 +443,9 @@ def _add(
 
 
 def _cg_order(
-    instances: list[PlannedInstance], facts: Mapping[str, Collection[tuple[str, ...]]]
+    instances: list[PlannedInstance],
+    facts: Mapping[str, Collection[tuple[str, ...]]],
+    trace: list[tuple[str, tuple[str, ...], bool]] | None = None,
 ) -> list[PlannedInstance] | None:
     """Topological (CG) order: producers before consumers, certifiers before the streams whose
     domain facts they certify; ties keep planning order.  None when the plan is cyclic."""
@@ -374,7 +470,10 @@ def _cg_order(
             if j is None or j == i:
                 continue
             rows = facts.get(g[0])
-            if rows and g[1] in rows:
+            hit = bool(rows) and g[1] in rows
+            if trace is not None:
+                trace.append((g[0], g[1], hit))
+            if hit:
                 continue
             deps.add(j)
         indegree[i] = len(deps)
@@ -391,3 +490,109 @@ def _cg_order(
             if indegree[u] == 0:
                 heapq.heappush(ready, u)
     return order if len(order) == n else None
+
+
+class SlotInstance:
+    """A ``PlannedInstance`` over slots: int terms index the objects vector, ``?`` terms are
+    plan variables (every output is one)."""
+
+    __slots__ = ("stream", "inputs", "outputs", "certified")
+
+    def __init__(
+        self,
+        stream: StreamSchema,
+        inputs: tuple[int | str, ...],
+        outputs: tuple[str, ...],
+        certified: tuple[tuple[str, tuple[int | str, ...]], ...],
+    ) -> None:
+        self.stream = stream
+        self.inputs = inputs
+        self.outputs = outputs
+        self.certified = certified
+
+    def __repr__(self) -> str:
+        return f"SlotInstance({self.stream.name}{self.inputs} -> {self.outputs})"
+
+
+class SlotPlan:
+    """A stream plan over slots (see ``StreamPlanner.plan_slots``), in CG order.
+
+    ``recipes`` is free for the caller to keep what it derives from the plan (the skeleton
+    search keeps its per-action child recipe there), as memoised plans are shared.
+    """
+
+    __slots__ = ("instances", "n_slots", "recipes")
+
+    def __init__(self, instances: tuple[SlotInstance, ...], n_slots: int) -> None:
+        self.instances = instances
+        self.n_slots = n_slots  # length of the objects vector the int terms index
+        self.recipes: dict[object, object] = {}
+
+    def __repr__(self) -> str:
+        return f"SlotPlan({list(self.instances)})"
+
+
+class _MemoEntry:
+    __slots__ = ("trace", "extra", "plans")
+
+    def __init__(
+        self,
+        trace: tuple[tuple[str, Callable[[list[str]], tuple[str, ...]], bool], ...],
+        extra: list[str],
+        plans: tuple[SlotPlan, ...],
+    ) -> None:
+        self.trace = trace
+        self.extra = extra  # stream constants the plans or the trace mention beyond the goals
+        self.plans = plans
+
+
+_OPAQUE = object()  # memo marker: this goal pattern's planning enumerates facts
+
+
+def _abstract(
+    plans: list[StreamPlan],
+    trace: list[tuple[str, tuple[str, ...], bool]],
+    slot: dict[str, int | str],
+    objs: list[str],
+    consts: frozenset[str],
+) -> tuple[_MemoEntry, bool]:
+    """Rewrite plans and trace over slots; False when a term is neither a goal object nor a
+    stream constant (the plan then depends on more than the goals' pattern)."""
+    extra: list[str] = []
+    index = {t: i for t, i in slot.items() if i.__class__ is int}
+    cacheable = True
+
+    def term(t: str) -> int | str:
+        nonlocal cacheable
+        if t[:1] == "?":
+            return t
+        i = index.get(t)
+        if i is None:
+            if t not in consts:
+                cacheable = False
+            i = index[t] = len(objs) + len(extra)
+            extra.append(t)
+        return i
+
+    def terms(args: tuple[str, ...]) -> tuple[int | str, ...]:
+        return tuple(term(t) for t in args)
+
+    slot_plans = []
+    for plan in plans:
+        insts = tuple(
+            SlotInstance(
+                p.stream,
+                terms(p.inputs),
+                p.outputs,
+                tuple((q, terms(a)) for q, a in p.certified),
+            )
+            for p in plan.instances
+        )
+        slot_plans.append(insts)
+    slot_trace = []
+    for pred, args, hit in trace:
+        tpl = terms(args)
+        slot_trace.append((pred, _filler(tpl), hit))  # type: ignore[arg-type]
+    n = len(objs) + len(extra)
+    entry = _MemoEntry(tuple(slot_trace), extra, tuple(SlotPlan(i, n) for i in slot_plans))
+    return entry, cacheable
