@@ -57,7 +57,7 @@ def _die_with_parent() -> None:
 
 
 @contextmanager
-def serve(db: Path, workers: int, runs_per_process: int = 1):
+def serve(db: Path, workers: int, runs_per_process: int = 1, start_method: str = "spawn"):
     port = _free_port()
     env = {k: v for k, v in os.environ.items() if k != "LAZYTAMP_TOKEN"}
     proc = subprocess.Popen(
@@ -75,6 +75,8 @@ def serve(db: Path, workers: int, runs_per_process: int = 1):
             str(workers),
             "--runs-per-process",
             str(runs_per_process),
+            "--start-method",
+            start_method,
             "--log-level",
             "warning",
         ],
@@ -281,6 +283,12 @@ def main(argv: list[str] | None = None) -> int:
                         if overhead is not None
                         else "no run solved both ways: overhead not measured"
                     )
+        with serve(Path(tmp) / "forkserver.db", 2, start_method="forkserver") as url:
+            ids = make_problems(url, args.problems, args.seed)
+            m = measure(url, ids, [{}], args.time_limit)
+            rpm = len(ids) / m["elapsed"] * 60
+            out["runs_per_min_forkserver"] = {"2": round(rpm, 1)}
+            print(f"2 workers, a fresh process per run started by a forkserver: {rpm:.1f} runs/min")
         with serve(Path(tmp) / "reuse.db", 2, runs_per_process=1000) as url:
             ids = make_problems(url, args.problems, args.seed)
             m = measure(url, ids, [{}], args.time_limit)

@@ -33,6 +33,9 @@ class ServerConfig:
     # scheduling
     max_requeues: int = 1  # times a run interrupted by a server stop is queued again
     runs_per_process: int = 1  # a worker process exits after this many runs (1: fresh per run)
+    # "spawn": every worker a fresh interpreter; "forkserver": forked from a clean server process
+    # that imported the planner and the domains once (pybullet is connected only inside runs)
+    start_method: str = "spawn"
     cancel_grace: float = 0.5  # s after a cancel before the worker process is killed
     deadline_grace: float = 5.0  # s past a run's time limit before its worker is killed
     event_flush_interval: float = 0.02  # s: longest an event waits in the worker's batch
@@ -43,5 +46,7 @@ class ServerConfig:
         self.db_path = Path(self.db_path)
         if self.workers < 1:
             raise ValueError(f"workers must be >= 1, got {self.workers}")
+        if self.start_method not in ("spawn", "forkserver"):
+            raise ValueError(f"start_method must be spawn or forkserver, got {self.start_method!r}")
         if self.runs_per_process < 1:
             raise ValueError(f"runs_per_process must be >= 1, got {self.runs_per_process}")

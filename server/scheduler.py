@@ -36,7 +36,17 @@ from server.worker import worker_main
 
 log = logging.getLogger("lazytamp.scheduler")
 
-_CTX = multiprocessing.get_context("spawn")
+# Modules a forkserver loads once, so that each forked worker starts with them imported.
+FORKSERVER_PRELOAD = ["server.worker", "domains.solve", "planner.skeleton"]
+
+
+def _context(start_method: str) -> Any:
+    ctx = multiprocessing.get_context(start_method)
+    if start_method == "forkserver":
+        from domains.registry import DOMAINS
+
+        ctx.set_forkserver_preload([*FORKSERVER_PRELOAD, *DOMAINS.values()])
+    return ctx
 
 
 @dataclass(eq=False)
@@ -86,6 +96,7 @@ class Scheduler:
         self._thread: threading.Thread | None = None
         self._spawn_backoff_until = 0.0
         self.recovered: tuple[list[int], list[int]] = ([], [])
+        self._ctx = _context(config.start_method)
         self._settings = {
             "runs_per_process": config.runs_per_process,
             "event_flush_interval": config.event_flush_interval,
@@ -224,8 +235,8 @@ class Scheduler:
         )
 
     def _spawn(self) -> None:
-        parent, child = _CTX.Pipe(duplex=True)
-        process = _CTX.Process(
+        parent, child = self._ctx.Pipe(duplex=True)
+        process = self._ctx.Process(
             target=worker_main, args=(child, self._settings), name="lazytamp-worker", daemon=True
         )
         process.start()

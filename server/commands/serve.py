@@ -35,6 +35,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="runs a worker process does before it is replaced (default 1: a fresh process per run)",
     )
     parser.add_argument(
+        "--start-method",
+        choices=["spawn", "forkserver"],
+        default="spawn",
+        help="how worker processes start (default spawn: a fresh interpreter each; forkserver:"
+        " forked from a process that imported the planner once, much faster to start)",
+    )
+    parser.add_argument(
         "--max-requeues",
         type=int,
         default=1,
@@ -64,6 +71,7 @@ def run(args: argparse.Namespace) -> int:
             headless=args.headless,
             runs_per_process=args.runs_per_process,
             max_requeues=args.max_requeues,
+            start_method=args.start_method,
         )
     except ValueError as exc:
         print(f"lazytamp serve: {exc}", file=sys.stderr)

@@ -28,12 +28,13 @@ def _alive(pid: int) -> bool:
         return False
 
 
-def test_kill_9_then_restart_requeues_interrupted_runs(tmp_path):
+@pytest.mark.parametrize("start_method", ["spawn", "forkserver"])
+def test_kill_9_then_restart_requeues_interrupted_runs(tmp_path, start_method):
     db = tmp_path / "crash.db"
     port = free_port()
     url = f"http://127.0.0.1:{port}"
     with (
-        server_process(db, port, "--workers", "2") as proc,
+        server_process(db, port, "--workers", "2", "--start-method", start_method) as proc,
         httpx.Client(base_url=url, timeout=30) as c,
     ):
         slow = impossible_problem(c)  # runs until its 2 s deadline: surely running at the kill

@@ -295,3 +295,13 @@ def test_worker_processes_reused_for_several_runs(make_config, tmp_path):
         done = wait_runs(c, runs["runs"])
     assert [r["status"] for r in done] == ["solved"] * 6
     assert 1 <= len(pids) <= 2  # 6 runs, 3 per process: two processes did them all
+
+
+def test_forkserver_start_method(make_config, tmp_path):
+    config = make_config(workers=2, start_method="forkserver", db_path=tmp_path / "fs.db")
+    with live_server(config) as url, httpx.Client(base_url=url, timeout=30) as c:
+        ids = generate(c, 4, seed=31)
+        runs = c.post("/runs", json={"problems": ids, "time_limit": 20}).json()["runs"]
+        done = wait_runs(c, runs, timeout=90)
+        assert [r["status"] for r in done] == ["solved"] * 4
+        assert c.get(f"/runs/{runs[0]}/tree").json()["total"] > 0
