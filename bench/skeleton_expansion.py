@@ -8,6 +8,12 @@ side in the same run (the ratio is the share of time the heuristic costs).
 
     .venv/bin/python bench/skeleton_expansion.py --domain pickplace --blocks 10 --json out.json
     .venv/bin/python bench/skeleton_expansion.py --domain rearrangement --blocks 10 --profile
+    .venv/bin/python bench/skeleton_expansion.py --domain rearrangement --blocks 10 --baseline 4bb176f
+
+``--baseline REF`` (a git revision, checked out once as a detached worktree under the system
+temp folder, or the path of a checkout) runs the same measurement with that code in fresh
+processes, alternating with this tree's code ``--repeat`` times, and reports the median
+per-CPU-second rates of both side by side with their ratio (new / baseline).
 
 Domains: ``pickplace`` (tests/planner/data/pickplace: grasp / pose / ik streams and a
 collision test per other block) and ``rearrangement`` (domains/rearrangement: the 7-DoF
@@ -19,7 +25,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import statistics
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -95,6 +104,75 @@ def run(problem: PDDLStreamProblem, heuristic: str, cap: int) -> dict[str, float
     }
 
 
+def _baseline_tree(ref: str) -> Path:
+    path = Path(ref)
+    if (path / "bench" / "skeleton_expansion.py").is_file():
+        return path
+    sha = subprocess.run(
+        ["git", "rev-parse", "--verify", f"{ref}^{{commit}}"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    if sha.returncode != 0:
+        raise SystemExit(f"--baseline: {ref!r} is neither a checkout nor a git revision")
+    tree = Path(tempfile.gettempdir()) / f"lazytamp-bench-{sha.stdout.strip()[:12]}"
+    if not (tree / "bench" / "skeleton_expansion.py").is_file():
+        subprocess.run(
+            ["git", "worktree", "add", "--detach", str(tree), sha.stdout.strip()],
+            cwd=ROOT,
+            check=True,
+            capture_output=True,
+        )
+    return tree
+
+
+def _measure_in(tree: Path, args: argparse.Namespace) -> dict:
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "row.json"
+        cmd = [sys.executable, str(tree / "bench" / "skeleton_expansion.py")]
+        cmd += ["--domain", args.domain, "--blocks", str(args.blocks)]
+        cmd += ["--expansions", str(args.expansions), "--json", str(out)]
+        if args.goal_blocks is not None:
+            cmd += ["--goal-blocks", str(args.goal_blocks)]
+        subprocess.run(cmd, cwd=tree, check=True, capture_output=True)
+        return json.loads(out.read_text())
+
+
+def compare(args: argparse.Namespace) -> dict:
+    """This tree's code against ``args.baseline``'s, alternating fresh processes."""
+    base = _baseline_tree(args.baseline)
+    runs: dict[str, list[dict]] = {"baseline": [], "new": []}
+    for _ in range(args.repeat):
+        runs["baseline"].append(_measure_in(base, args))
+        runs["new"].append(_measure_in(ROOT, args))
+    rows = []
+    metrics = ("expansions_per_cpu_s", "generated_per_cpu_s")
+    for i, h in enumerate(("hadd", "zero")):
+        row: dict[str, object] = {"heuristic": h}
+        for m in metrics:
+            b = statistics.median(r["runs"][i][m] for r in runs["baseline"])
+            n = statistics.median(r["runs"][i][m] for r in runs["new"])
+            row[f"baseline_{m}"] = b
+            row[f"new_{m}"] = n
+            row[f"ratio_{m}"] = round(n / b, 2)
+        same = {
+            (r["runs"][i]["expansions"], r["runs"][i]["generated"], r["runs"][i]["status"])
+            for rs in runs.values()
+            for r in rs
+        }
+        row["same_search"] = len(same) == 1  # identical expansions / generated / status
+        rows.append(row)
+    return {
+        "domain": args.domain,
+        "blocks": args.blocks,
+        "expansions_cap": args.expansions,
+        "baseline": args.baseline,
+        "repeat": args.repeat,
+        "rows": rows,
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--domain", choices=("pickplace", "rearrangement"), default="pickplace")
@@ -103,7 +181,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--expansions", type=int, default=500, help="stop after this many")
     ap.add_argument("--json", type=Path, default=None)
     ap.add_argument("--profile", action="store_true", help="pyinstrument profile of the h_add run")
+    ap.add_argument("--baseline", default=None, help="git revision or checkout to compare with")
+    ap.add_argument("--repeat", type=int, default=3, help="runs of each side with --baseline")
     args = ap.parse_args(argv)
+    if args.baseline is not None:
+        summary = compare(args)
+        for row in summary["rows"]:
+            print(json.dumps(row))
+        if args.json:
+            args.json.write_text(json.dumps(summary, indent=2))
+        return 0
     make = pickplace_problem if args.domain == "pickplace" else rearrangement_problem
     goal_blocks = args.goal_blocks if args.goal_blocks is not None else args.blocks
     problem = make(args.blocks, goal_blocks)

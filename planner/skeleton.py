@@ -67,7 +67,7 @@ from planner.pddl.model import (
     PDDLError,
 )
 from planner.problem import PDDLStreamProblem
-from planner.streams import GoalAtom, SlotPlan, StreamPlanner, _filler
+from planner.streams import GoalAtom, SlotPlan, StreamPlanner
 
 Fact = tuple[str, tuple[str, ...]]  # (predicate, args)
 
@@ -493,7 +493,7 @@ class SkeletonSpace:
                         continue
                 else:
                     objs, plans = [], _NO_STREAMS
-                okeys = [keys.get(o, o) for o in objs]
+                okeys = list(map(keys.get, objs, objs))
                 for plan in plans:
                     child = self._make_child(
                         node, ac, binding, plan, objs, okeys, kb, universe, seen
@@ -505,6 +505,17 @@ class SkeletonSpace:
     def _bindings(
         self, ac: _CompiledAction, kb: dict, universe: tuple[str, ...], cache: dict
     ) -> Iterator[dict]:
+        if ac.join_fn is not None and not ac.unconstrained:
+            # A compiled join binds every parameter its atoms mention, once per combination
+            # of rows, and the rows are determined by the binding: no duplicates to drop.
+            checks = tuple(zip(ac.early, ac.early_fns, strict=True))
+            for b in ac.join_fn(kb, cache):
+                for cond, fn in checks:
+                    if not (fn(b, kb, cache) if fn is not None else holds(cond, b, kb, universe)):
+                        break
+                else:
+                    yield b
+            return
         seen: set[tuple[str | None, ...]] = set()
         params = ac.parameters
         joined = (
@@ -554,40 +565,21 @@ class SkeletonSpace:
             recipe = plan.recipes[ac.name] = _recipe(ac, plan)
         if recipe is _NO_CHILD:
             return None  # a stream-only parameter no instance produces
-        insts, cert_specs, param_specs, n_out = recipe  # type: ignore[misc]
-        # Structural CG keys of the plan's outputs, before any name is given: kvec holds the
-        # keys of the slot objects, then of the outputs in CG order.
-        kvec = okeys.copy()
-        inst_keys: list[str] = []
-        for sname, fill, n, _first in insts:
-            ik = instance_key(sname, fill(kvec))
-            inst_keys.append(ik)
-            if n:
-                for idx in range(n):
-                    kvec.append(output_key(ik, idx))
+        # Structural CG keys of the plan's instances and outputs, before any name is given.
         keys = self.object_keys
-        sig = (
-            ac.name,
-            tuple([keys.get(binding[p], binding[p]) if i < 0 else kvec[i] for p, i in param_specs]),
-            tuple(sorted(inst_keys)),
-        )
+        sig, inst_keys, out_keys = recipe.keys(okeys, binding, keys)  # type: ignore[attr-defined]
         if sig in seen:
             return None
         # Name the fresh objects (deterministic counter), in CG order.
+        n_out = recipe.n_out  # type: ignore[attr-defined]
         first_name = self._next_object
         self._next_object += n_out
         new_names = [f"#o{k}" for k in range(first_name, first_name + n_out)]
         nvec = objs + new_names if n_out else objs
         full = binding.copy()
-        for p, i in param_specs:
-            if i >= 0:
-                full[p] = nvec[i]
-        make = _stream_instance
-        new_instances = [
-            make(sname, fill(nvec), tuple(nvec[first : first + n]), ik)
-            for (sname, fill, n, first), ik in zip(insts, inst_keys, strict=True)
-        ]
-        new_cert: list[Fact] = [(pred, fill(nvec)) for pred, fill in cert_specs]
+        for p, i in recipe.stream_params:  # type: ignore[attr-defined]
+            full[p] = nvec[i]
+        new_instances, new_cert = recipe.build(nvec, inst_keys)  # type: ignore[attr-defined]
         after = kb
         if ac.needs_after_kb and new_cert:
             after = dict(kb)
@@ -604,15 +596,13 @@ class SkeletonSpace:
                     return None
         seen.add(sig)
         if n_out:
-            base = plan.n_slots
-            for j, nm in enumerate(new_names):
-                keys[nm] = kvec[base + j]
+            keys.update(zip(new_names, out_keys, strict=True))
             if self._heuristic is not None:
                 ph = self._heuristic.placeholder
                 origin = self.object_origin
-                for inst in new_instances:
-                    for idx, o in enumerate(inst.outputs):
-                        origin[o] = ph(inst.stream, inst.inputs, idx)
+                for nm, (j, idx) in zip(new_names, recipe.outputs, strict=True):  # type: ignore[attr-defined]
+                    inst = new_instances[j]
+                    origin[nm] = ph(inst.stream, inst.inputs, idx)
         if ac.effects_fn is not None:
             adds, dels = ac.effects_fn(full)
             facts = set(node.facts)
@@ -621,10 +611,10 @@ class SkeletonSpace:
             facts = frozenset(facts)
         else:
             facts = self._apply(node, ac, full, after, universe, new_names)
-        action = _ground_action(
-            ac.name, tuple([full[p] for p in ac.parameters]), ac.parameters, tuple(new_instances)
+        action = GroundAction(
+            ac.name, tuple([full[p] for p in ac.parameters]), ac.parameters, new_instances
         )
-        return SkeletonNode(self._new_node_id(), node, action, facts, tuple(new_cert))
+        return SkeletonNode(self._new_node_id(), node, action, facts, new_cert)
 
     def _apply(
         self,
@@ -711,62 +701,106 @@ _NO_STREAMS = (SlotPlan((), 0),)  # the one "plan" of an action without stream-c
 _NO_CHILD = object()  # recipe marker: the plan leaves a stream-only parameter unproduced
 
 
+class _Recipe:
+    """How to build a child of one action from one slot plan (compiled once per plan, action).
+
+    ``keys(kv, b, objkeys)`` takes the CG keys of the plan's slot objects and the binding and
+    returns ``(sig, instance keys, output keys)``; ``build(nv, iks)`` takes the slot objects
+    followed by the fresh names (CG order) and returns ``(a.streams, certified facts)``.  Both
+    are generated straight-line code over index templates (vector = slots, then outputs).
+    """
+
+    __slots__ = ("keys", "build", "stream_params", "n_out", "outputs")
+
+    def __init__(self, ac: _CompiledAction, plan: SlotPlan) -> None:
+        n_slots = plan.n_slots
+        index: dict[str, int] = {}
+        n = n_slots
+        for inst in plan.instances:
+            for o in inst.outputs:
+                index[o] = n
+                n += 1
+        self.n_out = n - n_slots
+
+        def pos(t: int | str) -> int:
+            return t if t.__class__ is int else index[t]  # type: ignore[return-value]
+
+        def kref(i: int) -> str:  # a key: of a slot object, or of an output computed above
+            return f"kv[{i}]" if i < n_slots else f"o{i - n_slots}"
+
+        def tup(items: list[str]) -> str:
+            return f"({', '.join(items)}{',' if items else ''})"
+
+        stream_params = set(ac.stream_params)
+        params = []
+        self.stream_params: list[tuple[str, int]] = []
+        for p in ac.parameters:
+            if p in stream_params:
+                params.append(kref(index[p]))  # KeyError: no instance produces it
+                self.stream_params.append((p, index[p]))
+            else:
+                params.append(f"objkeys.get(b[{p!r}], b[{p!r}])")
+        k_lines = ["def keys(kv, b, objkeys):"]
+
+        def ikey(name: str, refs: list[str]) -> str:
+            if not _INLINE_KEYS:
+                return f"ik({name!r}, {tup(refs)})"
+            pieces = [repr(name + "(")]
+            for i, r in enumerate(refs):
+                if i:
+                    pieces.append("','")
+                pieces.append(r)
+            pieces.append("')'")
+            return f"J({tup(pieces)})"
+
+        def okey(ref: str, idx: int) -> str:
+            return f"{ref} + {f'[{idx}]'!r}" if _INLINE_KEYS else f"ok({ref}, {idx})"
+
+        b_insts, b_cert = [], []
+        self.outputs: list[tuple[int, int]] = []  # (instance, output index) in CG order
+        out = 0
+        for j, inst in enumerate(plan.instances):
+            ins = [pos(t) for t in inst.inputs]
+            k_lines.append(f"    i{j} = {ikey(inst.stream.name, [kref(i) for i in ins])}")
+            outs = []
+            for idx, _o in enumerate(inst.outputs):
+                k_lines.append(f"    o{out} = {okey(f'i{j}', idx)}")
+                outs.append(f"nv[{n_slots + out}]")
+                self.outputs.append((j, idx))
+                out += 1
+            b_insts.append(
+                f"SI({inst.stream.name!r}, {tup([f'nv[{i}]' for i in ins])}, {tup(outs)}, iks[{j}])"
+            )
+            for pred, args in inst.certified:
+                b_cert.append(f"({pred!r}, {tup([f'nv[{pos(t)}]' for t in args])})")
+        iks = tup([f"i{j}" for j in range(len(plan.instances))])
+        k_lines.append(f"    iks = {iks}")
+        k_lines.append(
+            f"    return ({ac.name!r}, {tup(params)}, tuple(sorted(iks))), iks, "
+            f"{tup([f'o{i}' for i in range(out)])}"
+        )
+        b_src = f"def build(nv, iks):\n    return {tup(b_insts)}, {tup(b_cert)}\n"
+        scope: dict = {"ik": instance_key, "ok": output_key, "SI": StreamInstance, "J": "".join}
+        exec("\n".join(k_lines) + "\n" + b_src, scope)  # noqa: S102 - generated above
+        self.keys = scope["keys"]
+        self.build = scope["build"]
+
+
+# The recipes write CG keys inline when ``planner.cg`` builds them as ``stream(k1,k2)`` and
+# ``key[i]`` (checked here); otherwise they call ``instance_key`` / ``output_key``.
+_INLINE_KEYS = (
+    instance_key("s", ["a", "b"]) == "s(a,b)"
+    and instance_key("s", []) == "s()"
+    and instance_key("s", ["a"]) == "s(a)"
+    and output_key("s(a)", 3) == "s(a)[3]"
+)
+
+
 def _recipe(ac: _CompiledAction, plan: SlotPlan) -> object:
-    """How to build a child of ``ac`` from ``plan``: index templates into the vector of the
-    slot objects followed by the plan's outputs in CG order (compiled once per plan, action)."""
-    index: dict[str, int] = {}
-    n = plan.n_slots
-    insts = []
-    for inst in plan.instances:
-        first = n
-        for o in inst.outputs:
-            index[o] = n
-            n += 1
-        tpl = tuple(t if t.__class__ is int else index[t] for t in inst.inputs)
-        insts.append((inst.stream.name, _filler(tpl), len(inst.outputs), first))
-    cert_specs = []
-    for inst in plan.instances:
-        for pred, args in inst.certified:
-            tpl = tuple(t if t.__class__ is int else index[t] for t in args)
-            cert_specs.append((pred, _filler(tpl)))
-    stream_params = set(ac.stream_params)
-    param_specs = []
-    for p in ac.parameters:
-        if p in stream_params:
-            if p not in index:
-                return _NO_CHILD
-            param_specs.append((p, index[p]))
-        else:
-            param_specs.append((p, -1))
-    return (tuple(insts), tuple(cert_specs), tuple(param_specs), n - plan.n_slots)
-
-
-def _fast_constructor(cls: type, fields: tuple[str, ...]) -> Callable[..., object]:
-    """A constructor for a frozen (non-slotted) dataclass that fills ``__dict__`` directly:
-    frozen ``__init__`` pays one ``object.__setattr__`` call per field, which shows at a dozen
-    stream instances per child.  Falls back to the class itself when that is not possible."""
-    probe_args = tuple(f"x{i}" for i in range(len(fields)))
-    if hasattr(cls, "__slots__") or hasattr(cls, "__post_init__"):
-        return cls
-    src = (
-        f"def make({', '.join(fields)}):\n"
-        "    obj = new(cls)\n"
-        "    d = obj.__dict__\n"
-        + "".join(f"    d[{f!r}] = {f}\n" for f in fields)
-        + "    return obj\n"
-    )
-    scope: dict = {"new": object.__new__, "cls": cls}
-    exec(src, scope)  # noqa: S102 - generated above
-    make = scope["make"]
     try:
-        ok = make(*probe_args) == cls(*probe_args)
-    except Exception:  # noqa: BLE001 - any surprise: use the real constructor
-        ok = False
-    return make if ok else cls
-
-
-_stream_instance = _fast_constructor(StreamInstance, ("stream", "inputs", "outputs", "key"))
-_ground_action = _fast_constructor(GroundAction, ("name", "args", "parameters", "streams"))
+        return _Recipe(ac, plan)
+    except KeyError:
+        return _NO_CHILD  # a stream-only parameter no instance produces
 
 
 def _effects_fn(

@@ -212,32 +212,26 @@ class StreamPlanner:
         Calls whose search enumerated facts or the universe are never memoised.
         """
         consts = self.constants
-        slot: dict[str, int | str] = {}  # object -> slot; plan variables, constants -> themselves
-        get = slot.get
+        terms = [t for _, args in goals for t in args]
+        slot: dict[str, int | str] = dict.fromkeys(terms)  # first-occurrence order
         objs: list[str] = []
-        key: list[object] = [plan_vars]
-        append = key.append
-        for pred, args in goals:
-            append(pred)
-            for t in args:
-                i = get(t)
-                if i is None:
-                    if t[:1] == "?" or t in consts:
-                        i = slot[t] = t
-                    else:
-                        i = slot[t] = len(objs)
-                        objs.append(t)
-                append(i)
-        k = tuple(key)
+        for t in slot:
+            if t[:1] == "?" or t in consts:
+                slot[t] = t  # plan variables and stream constants stand for themselves
+            else:
+                slot[t] = len(objs)
+                objs.append(t)
+        k = (
+            plan_vars,
+            tuple([p for p, _ in goals]),
+            tuple([len(a) for _, a in goals]),
+            tuple(map(slot.__getitem__, terms)),
+        )
         entries = self._memo.get(k)
         if entries is not None and entries is not _OPAQUE:
             for entry in entries:
                 vec = objs + entry.extra if entry.extra else objs
-                for pred, fill, want in entry.trace:
-                    rows = facts.get(pred)
-                    if (bool(rows) and fill(vec) in rows) is not want:
-                        break
-                else:
+                if entry.check(vec, facts):
                     self.memo_hits += 1
                     return vec, entry.plans
         self.memo_misses += 1
@@ -533,17 +527,42 @@ class SlotPlan:
 
 
 class _MemoEntry:
-    __slots__ = ("trace", "extra", "plans")
+    __slots__ = ("check", "extra", "plans")
 
     def __init__(
         self,
-        trace: tuple[tuple[str, Callable[[list[str]], tuple[str, ...]], bool], ...],
+        trace: list[tuple[str, tuple[int | str, ...], bool]],
         extra: list[str],
         plans: tuple[SlotPlan, ...],
     ) -> None:
-        self.trace = trace
+        self.check = _trace_check(trace)
         self.extra = extra  # stream constants the plans or the trace mention beyond the goals
         self.plans = plans
+
+
+def _trace_check(
+    trace: list[tuple[str, tuple[int | str, ...], bool]],
+) -> Callable[[list[str], Mapping[str, Collection[tuple[str, ...]]]], bool]:
+    """``(vec, facts) -> bool``: do all the membership tests of ``trace`` (args: slots of
+    ``vec``, or plan variables) give their recorded answers on ``facts``?  Generated code."""
+    by_pred: dict[str, dict[tuple[tuple[int | str, ...], bool], None]] = {}
+    for pred, args, hit in trace:
+        by_pred.setdefault(pred, {})[(args, hit)] = None  # order does not matter: all must hold
+    lines = ["def check(v, facts):"]
+    for k, (pred, tests) in enumerate(by_pred.items()):
+        lines.append(f"    R{k} = facts.get({pred!r}) or EMPTY")
+        conds = []
+        for args, hit in tests:
+            items = ", ".join(f"v[{i}]" if i.__class__ is int else repr(i) for i in args)
+            tup = f"({items}{',' if args else ''})"
+            conds.append(f"{tup} {'not in' if hit else 'in'} R{k}")
+        for j in range(0, len(conds), 8):
+            lines.append(f"    if {' or '.join(conds[j : j + 8])}:")
+            lines.append("        return False")
+    lines.append("    return True")
+    scope: dict = {"EMPTY": ()}
+    exec("\n".join(lines) + "\n", scope)  # noqa: S102 - generated above
+    return scope["check"]
 
 
 _OPAQUE = object()  # memo marker: this goal pattern's planning enumerates facts
@@ -589,10 +608,7 @@ def _abstract(
             for p in plan.instances
         )
         slot_plans.append(insts)
-    slot_trace = []
-    for pred, args, hit in trace:
-        tpl = terms(args)
-        slot_trace.append((pred, _filler(tpl), hit))  # type: ignore[arg-type]
+    slot_trace = [(pred, terms(args), hit) for pred, args, hit in trace]
     n = len(objs) + len(extra)
-    entry = _MemoEntry(tuple(slot_trace), extra, tuple(SlotPlan(i, n) for i in slot_plans))
+    entry = _MemoEntry(slot_trace, extra, tuple(SlotPlan(i, n) for i in slot_plans))  # type: ignore[arg-type]
     return entry, cacheable
