@@ -13,7 +13,12 @@ side in the same run (the ratio is the share of time the heuristic costs).
 ``--baseline REF`` (a git revision, checked out once as a detached worktree under the system
 temp folder, or the path of a checkout) runs the same measurement with that code in fresh
 processes, alternating with this tree's code ``--repeat`` times, and reports the median
-per-CPU-second rates of both side by side with their ratio (new / baseline).
+per-CPU-second rates of both side by side with their ratio (new / baseline).  With
+``--gc-freeze`` each process calls ``gc.freeze()`` once its modules are imported (what a
+long-running application does so that Python's full collections skip import-time objects);
+both sides are run the same way.  The cyclic garbage collector is a large share of the time:
+every child keeps about one ``StreamInstance`` per stream of its action, and full collections
+walk all of them.
 
 Domains: ``pickplace`` (tests/planner/data/pickplace: grasp / pose / ik streams and a
 collision test per other block) and ``rearrangement`` (domains/rearrangement: the 7-DoF
@@ -24,6 +29,7 @@ Samplers are never called: skeleton search is purely symbolic.
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import statistics
 import subprocess
@@ -135,6 +141,18 @@ def _measure_in(tree: Path, args: argparse.Namespace) -> dict:
         cmd += ["--expansions", str(args.expansions), "--json", str(out)]
         if args.goal_blocks is not None:
             cmd += ["--goal-blocks", str(args.goal_blocks)]
+        if args.gc_freeze:
+            # load the tree's bench (and with it its planner), freeze, then run its main()
+            script = (
+                "import gc, importlib.util, sys\n"
+                "spec = importlib.util.spec_from_file_location('bench_se', sys.argv[1])\n"
+                "m = importlib.util.module_from_spec(spec)\n"
+                "spec.loader.exec_module(m)\n"
+                "gc.collect()\n"
+                "gc.freeze()\n"
+                "sys.exit(m.main(sys.argv[2:]))\n"
+            )
+            cmd = [sys.executable, "-c", script, *cmd[1:]]
         subprocess.run(cmd, cwd=tree, check=True, capture_output=True)
         return json.loads(out.read_text())
 
@@ -169,6 +187,7 @@ def compare(args: argparse.Namespace) -> dict:
         "expansions_cap": args.expansions,
         "baseline": args.baseline,
         "repeat": args.repeat,
+        "gc_freeze": args.gc_freeze,
         "rows": rows,
     }
 
@@ -183,9 +202,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--profile", action="store_true", help="pyinstrument profile of the h_add run")
     ap.add_argument("--baseline", default=None, help="git revision or checkout to compare with")
     ap.add_argument("--repeat", type=int, default=3, help="runs of each side with --baseline")
+    ap.add_argument("--gc-freeze", action="store_true", help="gc.freeze() after the imports")
     args = ap.parse_args(argv)
     if args.baseline is not None:
         summary = compare(args)
+        print(json.dumps({k: v for k, v in summary.items() if k != "rows"}))
         for row in summary["rows"]:
             print(json.dumps(row))
         if args.json:
@@ -194,6 +215,9 @@ def main(argv: list[str] | None = None) -> int:
     make = pickplace_problem if args.domain == "pickplace" else rearrangement_problem
     goal_blocks = args.goal_blocks if args.goal_blocks is not None else args.blocks
     problem = make(args.blocks, goal_blocks)
+    if args.gc_freeze:
+        gc.collect()
+        gc.freeze()
     rows = []
     for h in ("hadd", "zero"):
         if args.profile and h == "hadd":

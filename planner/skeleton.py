@@ -702,18 +702,31 @@ _NO_CHILD = object()  # recipe marker: the plan leaves a stream-only parameter u
 
 
 class _Recipe:
-    """How to build a child of one action from one slot plan (compiled once per plan, action).
+    """How to build a child of one action from one slot plan (built once per plan, action).
 
     ``keys(kv, b, objkeys)`` takes the CG keys of the plan's slot objects and the binding and
     returns ``(sig, instance keys, output keys)``; ``build(nv, iks)`` takes the slot objects
     followed by the fresh names (CG order) and returns ``(a.streams, certified facts)``.  Both
-    are generated straight-line code over index templates (vector = slots, then outputs).
+    work on index templates (vector = slots, then outputs in CG order).  A recipe used
+    ``_COMPILE_AFTER`` times replaces them by generated straight-line code doing the same.
     """
 
-    __slots__ = ("keys", "build", "stream_params", "n_out", "outputs")
+    __slots__ = (
+        "keys",
+        "build",
+        "stream_params",
+        "n_out",
+        "outputs",
+        "uses",
+        "name",
+        "n_slots",
+        "insts",
+        "certs",
+        "params",
+    )
 
     def __init__(self, ac: _CompiledAction, plan: SlotPlan) -> None:
-        n_slots = plan.n_slots
+        n_slots = self.n_slots = plan.n_slots
         index: dict[str, int] = {}
         n = n_slots
         for inst in plan.instances:
@@ -725,22 +738,68 @@ class _Recipe:
         def pos(t: int | str) -> int:
             return t if t.__class__ is int else index[t]  # type: ignore[return-value]
 
+        self.name = ac.name
+        stream_params = set(ac.stream_params)
+        # (parameter, position in the vector; -1: from the binding)
+        self.params = tuple(
+            (p, index[p] if p in stream_params else -1)  # KeyError: no instance produces it
+            for p in ac.parameters
+        )
+        self.stream_params = tuple((p, i) for p, i in self.params if i >= 0)
+        insts = []
+        certs = []
+        self.outputs: list[tuple[int, int]] = []  # (instance, output index) in CG order
+        first = n_slots
+        for j, inst in enumerate(plan.instances):
+            k = len(inst.outputs)
+            insts.append((inst.stream.name, tuple(pos(t) for t in inst.inputs), k, first))
+            self.outputs.extend((j, idx) for idx in range(k))
+            first += k
+            for pred, args in inst.certified:
+                certs.append((pred, tuple(pos(t) for t in args)))
+        self.insts = tuple(insts)
+        self.certs = tuple(certs)
+        self.uses = 0
+        self.keys = self._keys
+        self.build = self._build
+
+    def _keys(
+        self, kv: list[str], b: dict, objkeys: dict[str, str]
+    ) -> tuple[tuple, tuple[str, ...], tuple[str, ...]]:
+        self.uses += 1
+        if self.uses >= _COMPILE_AFTER:
+            self._compile()
+        kv = list(kv)
+        iks = []
+        for name, ins, k, _first in self.insts:
+            ik = instance_key(name, [kv[i] for i in ins])
+            iks.append(ik)
+            for idx in range(k):
+                kv.append(output_key(ik, idx))
+        params = tuple([objkeys.get(b[p], b[p]) if i < 0 else kv[i] for p, i in self.params])
+        iks_t = tuple(iks)
+        return (self.name, params, tuple(sorted(iks_t))), iks_t, tuple(kv[self.n_slots :])
+
+    def _build(
+        self, nv: list[str], iks: tuple[str, ...]
+    ) -> tuple[tuple[StreamInstance, ...], tuple[Fact, ...]]:
+        insts = tuple(
+            [
+                StreamInstance(name, tuple([nv[i] for i in ins]), tuple(nv[first : first + k]), ik)
+                for (name, ins, k, first), ik in zip(self.insts, iks, strict=True)
+            ]
+        )
+        certs = tuple([(pred, tuple([nv[i] for i in args])) for pred, args in self.certs])
+        return insts, certs
+
+    def _compile(self) -> None:
+        n_slots = self.n_slots
+
         def kref(i: int) -> str:  # a key: of a slot object, or of an output computed above
             return f"kv[{i}]" if i < n_slots else f"o{i - n_slots}"
 
         def tup(items: list[str]) -> str:
             return f"({', '.join(items)}{',' if items else ''})"
-
-        stream_params = set(ac.stream_params)
-        params = []
-        self.stream_params: list[tuple[str, int]] = []
-        for p in ac.parameters:
-            if p in stream_params:
-                params.append(kref(index[p]))  # KeyError: no instance produces it
-                self.stream_params.append((p, index[p]))
-            else:
-                params.append(f"objkeys.get(b[{p!r}], b[{p!r}])")
-        k_lines = ["def keys(kv, b, objkeys):"]
 
         def ikey(name: str, refs: list[str]) -> str:
             if not _INLINE_KEYS:
@@ -756,27 +815,22 @@ class _Recipe:
         def okey(ref: str, idx: int) -> str:
             return f"{ref} + {f'[{idx}]'!r}" if _INLINE_KEYS else f"ok({ref}, {idx})"
 
-        b_insts, b_cert = [], []
-        self.outputs: list[tuple[int, int]] = []  # (instance, output index) in CG order
+        k_lines = ["def keys(kv, b, objkeys):"]
+        b_insts = []
         out = 0
-        for j, inst in enumerate(plan.instances):
-            ins = [pos(t) for t in inst.inputs]
-            k_lines.append(f"    i{j} = {ikey(inst.stream.name, [kref(i) for i in ins])}")
-            outs = []
-            for idx, _o in enumerate(inst.outputs):
+        for j, (name, ins, k, first) in enumerate(self.insts):
+            k_lines.append(f"    i{j} = {ikey(name, [kref(i) for i in ins])}")
+            for idx in range(k):
                 k_lines.append(f"    o{out} = {okey(f'i{j}', idx)}")
-                outs.append(f"nv[{n_slots + out}]")
-                self.outputs.append((j, idx))
                 out += 1
-            b_insts.append(
-                f"SI({inst.stream.name!r}, {tup([f'nv[{i}]' for i in ins])}, {tup(outs)}, iks[{j}])"
-            )
-            for pred, args in inst.certified:
-                b_cert.append(f"({pred!r}, {tup([f'nv[{pos(t)}]' for t in args])})")
-        iks = tup([f"i{j}" for j in range(len(plan.instances))])
-        k_lines.append(f"    iks = {iks}")
+            ins_src = tup([f"nv[{i}]" for i in ins])
+            outs_src = tup([f"nv[{i}]" for i in range(first, first + k)])
+            b_insts.append(f"SI({name!r}, {ins_src}, {outs_src}, iks[{j}])")
+        b_cert = [f"({p!r}, {tup([f'nv[{i}]' for i in args])})" for p, args in self.certs]
+        params = [f"objkeys.get(b[{p!r}], b[{p!r}])" if i < 0 else kref(i) for p, i in self.params]
+        k_lines.append(f"    iks = {tup([f'i{j}' for j in range(len(self.insts))])}")
         k_lines.append(
-            f"    return ({ac.name!r}, {tup(params)}, tuple(sorted(iks))), iks, "
+            f"    return ({self.name!r}, {tup(params)}, tuple(sorted(iks))), iks, "
             f"{tup([f'o{i}' for i in range(out)])}"
         )
         b_src = f"def build(nv, iks):\n    return {tup(b_insts)}, {tup(b_cert)}\n"
@@ -784,6 +838,9 @@ class _Recipe:
         exec("\n".join(k_lines) + "\n" + b_src, scope)  # noqa: S102 - generated above
         self.keys = scope["keys"]
         self.build = scope["build"]
+
+
+_COMPILE_AFTER = 16  # uses of a recipe before it is compiled to straight-line code
 
 
 # The recipes write CG keys inline when ``planner.cg`` builds them as ``stream(k1,k2)`` and

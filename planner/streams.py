@@ -527,7 +527,13 @@ class SlotPlan:
 
 
 class _MemoEntry:
-    __slots__ = ("check", "extra", "plans")
+    """One memoised planner run: its plans over slots and the membership tests it made.
+
+    ``check(vec, facts)`` tells whether every test gives its recorded answer on ``facts``;
+    an entry checked ``_COMPILE_AFTER`` times compiles its tests to straight-line code.
+    """
+
+    __slots__ = ("check", "extra", "plans", "trace", "uses")
 
     def __init__(
         self,
@@ -535,21 +541,37 @@ class _MemoEntry:
         extra: list[str],
         plans: tuple[SlotPlan, ...],
     ) -> None:
-        self.check = _trace_check(trace)
+        by_pred: dict[str, dict[tuple[tuple[int | str, ...], bool], None]] = {}
+        for pred, args, hit in trace:
+            by_pred.setdefault(pred, {})[(args, hit)] = None  # order is irrelevant: all must hold
+        self.trace = tuple((pred, tuple(tests)) for pred, tests in by_pred.items())
         self.extra = extra  # stream constants the plans or the trace mention beyond the goals
         self.plans = plans
+        self.uses = 0
+        self.check = self._check
+
+    def _check(self, v: list[str], facts: Mapping[str, Collection[tuple[str, ...]]]) -> bool:
+        self.uses += 1
+        if self.uses >= _COMPILE_AFTER:
+            self.check = _trace_check(self.trace)
+        for pred, tests in self.trace:
+            rows = facts.get(pred) or ()
+            for args, hit in tests:
+                if (tuple([v[i] if i.__class__ is int else i for i in args]) in rows) is not hit:
+                    return False
+        return True
+
+
+_COMPILE_AFTER = 16  # checks of a memo entry before its tests are compiled
 
 
 def _trace_check(
-    trace: list[tuple[str, tuple[int | str, ...], bool]],
+    trace: tuple[tuple[str, tuple[tuple[tuple[int | str, ...], bool], ...]], ...],
 ) -> Callable[[list[str], Mapping[str, Collection[tuple[str, ...]]]], bool]:
-    """``(vec, facts) -> bool``: do all the membership tests of ``trace`` (args: slots of
-    ``vec``, or plan variables) give their recorded answers on ``facts``?  Generated code."""
-    by_pred: dict[str, dict[tuple[tuple[int | str, ...], bool], None]] = {}
-    for pred, args, hit in trace:
-        by_pred.setdefault(pred, {})[(args, hit)] = None  # order does not matter: all must hold
+    """``_MemoEntry._check`` as generated straight-line code (args: slots of ``vec``, or plan
+    variables; tests grouped by predicate)."""
     lines = ["def check(v, facts):"]
-    for k, (pred, tests) in enumerate(by_pred.items()):
+    for k, (pred, tests) in enumerate(trace):
         lines.append(f"    R{k} = facts.get({pred!r}) or EMPTY")
         conds = []
         for args, hit in tests:
