@@ -11,14 +11,18 @@ side in the same run (the ratio is the share of time the heuristic costs).
     .venv/bin/python bench/skeleton_expansion.py --domain rearrangement --blocks 10 --baseline 4bb176f
 
 ``--baseline REF`` (a git revision, checked out once as a detached worktree under the system
-temp folder, or the path of a checkout) runs the same measurement with that code in fresh
+temp folder, or the path of a checkout) runs this same script and problem files with the
+``planner`` package of that checkout (environment variable ``LAZYTAMP_BENCH_CODE``) in fresh
 processes, alternating with this tree's code ``--repeat`` times, and reports the median
-per-CPU-second rates of both side by side with their ratio (new / baseline).  With
-``--gc-freeze`` each process calls ``gc.freeze()`` once its modules are imported (what a
-long-running application does so that Python's full collections skip import-time objects);
-both sides are run the same way.  The cyclic garbage collector is a large share of the time:
-every child keeps about one ``StreamInstance`` per stream of its action, and full collections
-walk all of them.
+per-CPU-second rates of both side by side with their ratio (new / baseline) and whether both
+searched the same tree (same expansions, generated children and status).
+
+Timing starts after ``gc.collect()``, so garbage left by setup (the heuristic's compilation) is
+not collected inside the timed search.  The cyclic garbage collector is still a large share of
+the search time: every child keeps about one ``StreamInstance`` per stream of its action and
+full collections walk all of them, and all import-time objects.  With ``--gc-freeze`` the
+process calls ``gc.freeze()`` after building the problem (what a long-running application does
+so that full collections skip import-time objects); use it on both sides or neither.
 
 Domains: ``pickplace`` (tests/planner/data/pickplace: grasp / pose / ik streams and a
 collision test per other block) and ``rearrangement`` (domains/rearrangement: the 7-DoF
@@ -31,6 +35,7 @@ from __future__ import annotations
 import argparse
 import gc
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -39,13 +44,16 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+CODE = Path(os.environ.get("LAZYTAMP_BENCH_CODE") or ROOT)  # whose planner package to measure
+sys.path.insert(0, str(CODE))
 
 from planner.pddl.model import And, Atom  # noqa: E402
 from planner.pddl.parser import load_domain, load_streams  # noqa: E402
 from planner.problem import PDDLStreamProblem  # noqa: E402
 from planner.search import best_first_search  # noqa: E402
 from planner.skeleton import SkeletonSpace  # noqa: E402
+
+PLANNER = str(Path(sys.modules["planner.skeleton"].__file__).resolve().parents[1])
 
 
 def _a(pred: str, *args: str) -> Atom:
@@ -83,6 +91,8 @@ def rearrangement_problem(n: int, goal_blocks: int) -> PDDLStreamProblem:
 def run(problem: PDDLStreamProblem, heuristic: str, cap: int) -> dict[str, float | int | str]:
     t0 = time.perf_counter()
     space = SkeletonSpace(problem, heuristic=heuristic)
+    t1 = time.perf_counter()
+    gc.collect()  # setup's garbage is not the search's
     t1 = time.perf_counter()
     c1 = time.process_time()
     result = best_first_search(
@@ -134,27 +144,22 @@ def _baseline_tree(ref: str) -> Path:
 
 
 def _measure_in(tree: Path, args: argparse.Namespace) -> dict:
+    """This script in a fresh process, measuring the planner package of ``tree``."""
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "row.json"
-        cmd = [sys.executable, str(tree / "bench" / "skeleton_expansion.py")]
+        cmd = [sys.executable, str(Path(__file__).resolve())]
         cmd += ["--domain", args.domain, "--blocks", str(args.blocks)]
         cmd += ["--expansions", str(args.expansions), "--json", str(out)]
         if args.goal_blocks is not None:
             cmd += ["--goal-blocks", str(args.goal_blocks)]
         if args.gc_freeze:
-            # load the tree's bench (and with it its planner), freeze, then run its main()
-            script = (
-                "import gc, importlib.util, sys\n"
-                "spec = importlib.util.spec_from_file_location('bench_se', sys.argv[1])\n"
-                "m = importlib.util.module_from_spec(spec)\n"
-                "spec.loader.exec_module(m)\n"
-                "gc.collect()\n"
-                "gc.freeze()\n"
-                "sys.exit(m.main(sys.argv[2:]))\n"
-            )
-            cmd = [sys.executable, "-c", script, *cmd[1:]]
-        subprocess.run(cmd, cwd=tree, check=True, capture_output=True)
-        return json.loads(out.read_text())
+            cmd.append("--gc-freeze")
+        env = dict(os.environ, LAZYTAMP_BENCH_CODE=str(tree))
+        subprocess.run(cmd, cwd=ROOT, env=env, check=True, capture_output=True)
+        summary = json.loads(out.read_text())
+        if Path(summary["planner"]) != tree.resolve():
+            raise SystemExit(f"measured {summary['planner']}, expected the planner of {tree}")
+        return summary
 
 
 def compare(args: argparse.Namespace) -> dict:
@@ -233,7 +238,13 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(row)
         print(json.dumps(row))
     ratio = rows[0]["expansions_per_cpu_s"] / rows[1]["expansions_per_cpu_s"]
-    summary = {"domain": args.domain, "blocks": args.blocks, "runs": rows, "hadd_over_zero": ratio}
+    summary = {
+        "domain": args.domain,
+        "blocks": args.blocks,
+        "planner": PLANNER,
+        "runs": rows,
+        "hadd_over_zero": ratio,
+    }
     print(f"expansions per CPU second, with h_add / without heuristic: {ratio:.2f}")
     if args.json:
         args.json.write_text(json.dumps(summary, indent=2))
