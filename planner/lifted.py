@@ -426,8 +426,8 @@ class _CodeGen:
             self.nest(f"if {row}[{i}] == {row}[{j}]:")
         return True
 
-    def source(self, header: str) -> str:
-        return "\n".join([header, *self.pre, *self.lines, "    return None"]) + "\n"
+    def source(self, header: str, tail: str = "return None") -> str:
+        return "\n".join([header, *self.pre, *self.lines, f"    {tail}"]) + "\n"
 
 
 def _tuple_src(exprs: list) -> str:
@@ -512,8 +512,36 @@ def compile_check(
         if not gen.part(part):
             return None
     gen.emit("return True")
-    src = gen.source("def check(b, kb, cache):").replace("    return None\n", "    return False\n")
-    return _build(src, "check")
+    return _build(gen.source("def check(b, kb, cache):", "return False"), "check")
+
+
+def compile_rule(
+    head: tuple[str, ...], body: CNode
+) -> Callable[[FactBase, dict[tuple[str, ...], None]], list[tuple[str, ...]]] | None:
+    """One pass of a derived-predicate rule as ``f(facts, target) -> new heads``: the heads of
+    the body's bindings (in ``solve`` order) not in ``target``.  The body may be an existential
+    over a supported conjunction; None if unsupported or a head variable is left unbound."""
+    parts = body
+    if body[0] == "exists":
+        if set(body[1]) & set(head):
+            return None  # a quantified variable shadowing a head variable
+        parts = body[2]
+    if parts[0] == "false":
+        return None
+    gen = _CodeGen({})
+    gen.pre.append("    cache = {}")
+    gen.pre.append("    new = []")
+    gen.pre.append("    append = new.append")
+    for part in _conj_parts(parts):
+        if not gen.part(part):
+            return None
+    terms = [gen.term(t) for t in head]
+    if any(t is None for t in terms):
+        return None
+    gen.emit(f"h = {_tuple_src(terms)}")
+    gen.emit("if h not in target:")
+    gen.emit("    append(h)")
+    return _build(gen.source("def rule(kb, target):", "return new"), "rule")
 
 
 def positive_disjuncts(node: CNode) -> list[list[tuple[str, tuple[str, ...]]]]:
@@ -562,6 +590,7 @@ class DerivedEvaluator:
             head = tuple(p.name for p in ax.parameters)
             rules.append((ax.predicate, head, compile_condition(ax.condition)))
         self.strata = self._stratify(rules)
+        self._compiled = {r: compile_rule(r[1], r[2]) for r in rules}
 
     def _stratify(
         self, rules: list[tuple[str, tuple[str, ...], CNode]]
@@ -609,9 +638,18 @@ class DerivedEvaluator:
             changed = True
             while changed:
                 changed = False
-                for pred, head, body in stratum:
+                for rule in stratum:
+                    pred, head, body = rule
                     target = facts[pred]
-                    new: list[tuple[str, ...]] = []
+                    fn = self._compiled.get(rule)
+                    if fn is not None:
+                        # same heads in the same first-occurrence order as the loop below
+                        new = fn(facts, target)
+                        if new:
+                            target.update(dict.fromkeys(new))
+                            changed = True
+                        continue
+                    new = []
                     for b in solve(body, {}, facts, universe):
                         h = tuple(b.get(v, v) if is_var(v) else v for v in head)
                         if any(is_var(t) for t in h):

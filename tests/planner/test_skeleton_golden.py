@@ -203,3 +203,18 @@ if __name__ == "__main__":
         print(f"wrote {GOLDEN}")
     else:
         print(json.dumps({k: v["astar_digest"] for k, v in compute().items()}, indent=1))
+
+
+@pytest.mark.parametrize("threshold", [1, 10**9], ids=["always-compiled", "never-compiled"])
+def test_compiled_and_interpreted_recipes_build_the_same_tree(
+    golden: dict, threshold: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Child recipes and memo trace checks switch to generated code after some uses; both
+    forms must give the recorded trees."""
+    import planner.skeleton as skeleton
+    import planner.streams as streams
+
+    monkeypatch.setattr(skeleton, "_COMPILE_AFTER", threshold)
+    monkeypatch.setattr(streams, "_COMPILE_AFTER", threshold)
+    for name in ("alternatives-3", "stacking-4"):
+        assert _breadth_digest(_problems()[name]) == golden[name]["breadth_digest"]

@@ -141,3 +141,70 @@ def test_inputs_absent_from_the_goal_are_bound_by_domain_facts():
     plans = StreamPlanner((spot,)).plan([("spot", ("b1", "?s"))], ("?s",), INIT_CERT)
     assert sorted(p.instances[0].inputs for p in plans) == [("b1", "blue"), ("b1", "red")]
     assert StreamPlanner((spot,)).plan([("spot", ("b9", "?s"))], ("?s",), INIT_CERT) == []
+
+
+def _concrete(objs, plan):
+    """A slot plan written over objects again (plan variables kept)."""
+
+    def term(t):
+        return objs[t] if t.__class__ is int else t
+
+    return [(p.stream.name, tuple(map(term, p.inputs)), p.outputs) for p in plan.instances]
+
+
+def _pick_goals(b, p, others):
+    goals = [("kin", (b, p, "?g", "?q"))]
+    goals += [("cfree", ("?q", o, po)) for o, po in others]
+    return goals
+
+
+def test_memoised_plans_are_the_planners_plans_up_to_renaming():
+    planner = _planner()
+    facts = dict(INIT_CERT, pose={("b1", "p1"), ("b2", "p2"), ("b3", "p3")})
+    facts["block"] = {("b1",), ("b2",), ("b3",)}
+    calls = [
+        ("b1", "p1", [("b2", "p2"), ("b3", "p3")]),
+        ("b2", "p2", [("b1", "p1"), ("b3", "p3")]),  # same pattern: a memo hit
+        ("b3", "p3", [("b1", "p1"), ("b2", "p2")]),
+    ]
+    for b, p, others in calls:
+        goals = _pick_goals(b, p, others)
+        objs, plans = planner.plan_slots(goals, ("?g", "?q"), facts)
+        want = planner.plan(goals, ("?g", "?q"), facts)
+        assert [_concrete(objs, sp) for sp in plans] == [_summary(w) for w in want]
+    assert (planner.memo_misses, planner.memo_hits) == (1, 2)
+
+
+def test_a_memo_entry_is_not_reused_when_a_tested_fact_differs():
+    planner = _planner()
+    facts = dict(INIT_CERT, pose={("b1", "p1"), ("b2", "p2")})
+    objs, plans = planner.plan_slots(_pick_goals("b1", "p1", [("b2", "p2")]), ("?g", "?q"), facts)
+    assert len(plans) == 1
+    # Same pattern of objects, but Pose(b2, p9) is not a fact: the test instance's domain fails.
+    goals = _pick_goals("b1", "p1", [("b2", "p9")])
+    assert planner.plan(goals, ("?g", "?q"), facts) == []
+    objs, plans = planner.plan_slots(goals, ("?g", "?q"), facts)
+    assert plans == () and planner.memo_hits == 0 and planner.memo_misses == 2
+    # both outcomes are now memoised, each under its own trace
+    assert planner.plan_slots(goals, ("?g", "?q"), facts)[1] == ()
+    assert (
+        len(planner.plan_slots(_pick_goals("b2", "p2", [("b1", "p1")]), ("?g", "?q"), facts)[1])
+        == 1
+    )
+    assert planner.memo_hits == 2
+
+
+def test_plans_that_enumerate_facts_are_not_memoised():
+    spot = StreamSchema(
+        "sample-spot",
+        ("?b", "?r"),
+        (Atom("block", ("?b",)), Atom("region", ("?r",))),
+        ("?s",),
+        (Atom("spot", ("?b", "?s")),),
+    )
+    planner = StreamPlanner((spot,))
+    for _ in range(2):
+        objs, plans = planner.plan_slots([("spot", ("b1", "?s"))], ("?s",), INIT_CERT)
+        got = sorted(_concrete(objs, sp)[0][1] for sp in plans)
+        assert got == [("b1", "blue"), ("b1", "red")]
+    assert planner.memo_hits == 0
