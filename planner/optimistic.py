@@ -139,6 +139,7 @@ class OptimisticHeuristic:
         used.sort(key=streams.index)
         # A stream keeps its initial-object inputs in its placeholders only when its facts
         # feed derived predicates or the goal (e.g. a pose sampled in a region, for On).
+        self._coarse: dict[tuple[str, int], str] = {}  # placeholders without inputs
         self.keep_inputs = {
             st.name: any(c.predicate in axiom_preds for c in st.certified) for st in streams
         }
@@ -194,7 +195,13 @@ class OptimisticHeuristic:
 
     def placeholder(self, stream: str, inputs: Iterable[str], index: int) -> str:
         """The placeholder of output ``index`` of ``stream(inputs)`` in this relaxed problem."""
-        return placeholder(stream, inputs if self.keep_inputs.get(stream, False) else (), index)
+        if self.keep_inputs.get(stream, False):
+            return placeholder(stream, inputs, index)
+        key = (stream, index)
+        p = self._coarse.get(key)
+        if p is None:
+            p = self._coarse[key] = placeholder(stream, (), index)
+        return p
 
     def _stream_closure(
         self,
