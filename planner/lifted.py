@@ -13,7 +13,10 @@ relaxed problem (``planner.optimistic``):
   (a join over positive atoms, most-constrained first; negations, ``forall`` and
   unbound negated atoms are decided over a finite universe of objects);
 * ``DerivedEvaluator`` evaluates derived predicates (axioms) per state as a
-  lifted stratified fixpoint.
+  lifted stratified fixpoint;
+* ``compile_join``, ``compile_forall_goals``, ``compile_check`` and ``compile_rule``
+  generate straight-line code for the conjunctions the successor function evaluates at
+  every node, with the same results in the same order as ``solve``.
 
 Variables are strings starting with ``?``; every other term is an object.
 """

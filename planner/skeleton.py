@@ -33,6 +33,16 @@ Children are memoised: the tree persists across the iterations of Algorithm 1 an
 node is expanded at most once (``expansions`` counts real expansions).  The state
 key replaces optimistic objects by their CG keys, so two skeletons that reach the
 same facts over structurally identical objects share a closed-list entry.
+
+Speed (expansion is LAZY's hot path; behaviour is pinned by tests/planner/test_skeleton_golden.py):
+joins, universal-precondition antecedents and bound checks are compiled to straight-line
+code over per-node fact indexes (``planner.lifted.compile_join`` and friends); stream plans
+are memoised up to a renaming of objects (``StreamPlanner.plan_slots``, trace-verified), so
+the conf that changes at every step costs nothing; per (plan, action) a ``_Recipe`` turns
+the slot plan into CG keys, names, ``a.streams`` and certified facts (generated code once it
+is used often); state keys and relaxed fact ids are memoised per fact.  What remains is
+mostly object creation, one ``StreamInstance`` per stream of an action, and the cyclic
+garbage collector walking them (bench/skeleton_expansion.py).
 """
 
 from __future__ import annotations

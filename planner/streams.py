@@ -24,6 +24,11 @@ a simplified partial-order planner.  ``StreamPlanner.plan`` is that planner:
 Alternative achievers are explored depth-first, so the planner returns every
 distinct plan (up to ``max_plans``); with one achiever per predicate, as in the usual
 domains, there is no branching at all and a plan costs one pass over the goals.
+
+``StreamPlanner.plan_slots`` (what the skeleton search calls) memoises ``plan`` up to a
+renaming of objects: the planner sees objects only through their equalities and through
+membership tests on the facts, so its result for goals with the same pattern of objects is
+reused whenever the membership tests of the memoised run (its trace) answer the same.
 """
 
 from __future__ import annotations
