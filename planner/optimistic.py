@@ -30,13 +30,14 @@ The relaxed task is handed to ``planner.heuristics.make_heuristic``.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from itertools import product
 
 from planner.heuristics import RelaxedOperator, RelaxedTask, make_heuristic
 from planner.lifted import (
     CNode,
     compile_condition,
+    compile_join,
     conjunction_node,
     positive_disjuncts,
     solve,
@@ -159,11 +160,12 @@ class OptimisticHeuristic:
 
         seen_ops: set[tuple[int, tuple[str | None, ...]]] = set()
         ops: list[RelaxedOperator] = []
+        joins = [_join(node, universe) for _, node, _, _ in rules]
         changed = True
         while changed:
             changed = False
             for ri, (cost, node, adds, _vars) in enumerate(rules):
-                for b in list(solve(node, {}, reached, universe)):
+                for b in joins[ri](reached):
                     free = sorted({t for _, a in adds for t in a if t[:1] == "?" and t not in b})
                     for vals in product(universe, repeat=len(free)) if free else [()]:
                         nb = dict(b)
@@ -210,13 +212,14 @@ class OptimisticHeuristic:
         universe: tuple[str, ...],
     ) -> None:
         compiled = [
-            (s, conjunction_node([(a.predicate, a.args) for a in s.domain])) for s in streams
+            (s, _join(conjunction_node([(a.predicate, a.args) for a in s.domain]), universe))
+            for s in streams
         ]
         changed = True
         while changed:
             changed = False
-            for s, node in compiled:
-                for b in list(solve(node, {}, reached, universe)):
+            for s, join in compiled:
+                for b in join(reached):
                     free = [v for v in s.inputs if v not in b]
                     for vals in product(universe, repeat=len(free)) if free else [()]:
                         nb = dict(b)
@@ -251,6 +254,15 @@ class OptimisticHeuristic:
 
 
 _TRUE = TRUE  # the model's trivial condition (an empty And)
+
+
+def _join(node: CNode, universe: tuple[str, ...]) -> Callable[[dict], list[dict]]:
+    """``facts -> list(solve(node, {}, facts, universe))``, compiled when possible (the list is
+    taken before the caller adds facts; a fresh index cache per call, as facts grow)."""
+    fn = compile_join(node)
+    if fn is None:
+        return lambda facts: list(solve(node, {}, facts, universe))
+    return lambda facts: list(fn(facts, {}))
 
 
 def _atoms(node: CNode) -> list[tuple[str, tuple[str, ...]]]:
