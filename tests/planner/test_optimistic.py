@@ -87,3 +87,14 @@ def test_heuristic_is_memoised_per_state_key(name):
     b = _path(space, ["(sweep blue)", "(unlock b2)", "(pick b1"])
     assert space.heuristic(a) == space.heuristic(b) == 1.0
     assert len(space._h_cache) == 1
+
+
+def test_compiled_grounding_builds_the_same_relaxed_task(monkeypatch):
+    import planner.optimistic as optimistic
+
+    problem = make_problem(3, weldable=("b1",), goal=And((atom("on", "b1", "blue"),)))
+    compiled = OptimisticHeuristic(problem, "hadd")
+    monkeypatch.setattr(optimistic, "compile_join", lambda node: None)  # solve everywhere
+    generic = OptimisticHeuristic(problem, "hadd")
+    assert compiled.fact_ids == generic.fact_ids
+    assert compiled.task.operators == generic.task.operators
