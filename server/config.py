@@ -40,6 +40,8 @@ class ServerConfig:
     deadline_grace: float = 5.0  # s past a run's time limit before its worker is killed
     event_flush_interval: float = 0.02  # s: longest an event waits in the worker's batch
     event_batch_size: int = 500
+    event_rate: float = 10_000.0  # events/s per run stored and relayed after the burst ...
+    event_burst: float = 20_000.0  # ... of this many; the excess is counted (events_dropped)
     poll_interval: float = 0.25  # s between queue polls when nothing wakes the scheduler
 
     def __post_init__(self) -> None:

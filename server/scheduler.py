@@ -101,6 +101,8 @@ class Scheduler:
             "runs_per_process": config.runs_per_process,
             "event_flush_interval": config.event_flush_interval,
             "event_batch_size": config.event_batch_size,
+            "event_rate": config.event_rate,
+            "event_burst": config.event_burst,
         }
 
     # ------------------------------------------------------------------ lifecycle
@@ -141,23 +143,26 @@ class Scheduler:
 
     # ------------------------------------------------------------------ API entry points
     def cancel(self, run_id: int) -> str | None:
-        """Cancel a run; returns its status now (``cancelled`` at once when it was queued)."""
+        """Cancel a run; returns its status now (``cancelled`` at once when it was queued).
+
+        A running run's worker is told first (before the database write, which may wait behind
+        event batches being stored), and killed if it has not finished ``cancel_grace`` later.
+        """
+        with self._lock:
+            proc = next((p for p in self._procs if p.run_id == run_id), None)
+        if proc is not None:
+            proc.send(("cancel", run_id))
+            timer = threading.Timer(
+                self.config.cancel_grace,
+                self._kill_if_running,
+                (proc, run_id, "cancelled (worker stopped by the scheduler)", "cancelled"),
+            )
+            timer.daemon = True
+            timer.start()
         with self.db.write() as conn:
             status = queries.request_cancel(conn, run_id)
         if status == "cancelled":
             self.hub.end(run_id, "cancelled")
-        elif status == "running":
-            with self._lock:
-                proc = next((p for p in self._procs if p.run_id == run_id), None)
-            if proc is not None:
-                proc.send(("cancel", run_id))
-                timer = threading.Timer(
-                    self.config.cancel_grace,
-                    self._kill_if_running,
-                    (proc, run_id, "cancelled (worker stopped by the scheduler)", "cancelled"),
-                )
-                timer.daemon = True
-                timer.start()
         return status
 
     def busy(self) -> int:

@@ -50,12 +50,25 @@ def _die_with_parent() -> None:
 class EventBatcher:
     """The planner's event callback in a worker: batches events and ships them to the server.
 
-    Memory is bounded: when the server falls more than ``max_pending`` events behind (a planner
-    can emit tens of thousands of events a second when its streams fail at once), further
-    events are counted instead of kept, and the stream carries an ``events_dropped`` event
-    with the counts per kind, so a reader knows what is missing; the run's statistics report
-    the total (``events_dropped``).  The run's Φ is complete regardless: its final table is
-    sent with the result.
+    The planner's thread only appends each event to the current batch (under an uncontended
+    lock) and, when the batch is ``max_batch`` long or its first event ``interval`` seconds
+    old, hands the whole batch to a sender thread through a queue; the sender converts it to
+    plain dicts and writes it to the pipe.  The sender also hands over a batch whose age passed
+    ``interval`` while the planner emitted nothing more (a long stream evaluation), so no event
+    waits much longer than ``interval``.  Per event the planner pays one append; per batch, one
+    queue put -- no polling, no wake-ups per event.
+
+    The rate is bounded too: a token bucket lets ``burst`` events through at once and
+    ``rate`` events a second after that (a small run's few thousand events pass untouched;
+    a run whose streams fail in microseconds is thinned out), so one flooding run cannot
+    saturate the server that stores and relays every run's events.
+
+    Memory is bounded: when more than ``max_pending`` events wait for the pipe (a planner can
+    emit tens of thousands of events a second when its streams fail at once and the server
+    cannot store them as fast), further events are counted instead of kept, and the stream
+    carries an ``events_dropped`` event with the counts per kind, so a reader knows what is
+    missing; the run's statistics report the total (``events_dropped``).  The run's Φ is
+    complete regardless: its final table is sent with the result.
     """
 
     def __init__(
@@ -65,72 +78,99 @@ class EventBatcher:
         interval: float,
         max_batch: int,
         max_pending: int = 20_000,
+        rate: float = 10_000.0,
+        burst: float = 20_000.0,
     ) -> None:
         self._send = send
         self._run_id = run_id
         self._interval = interval
         self._max_batch = max_batch
         self._max_pending = max_pending
-        self._buf: collections.deque[Any] = collections.deque()  # append / popleft: thread-safe
+        self._buf: list[Any] = []
+        self._first = 0.0
+        self._pending = 0  # events handed over, not yet written to the pipe
         self._lock = threading.Lock()
-        self._wake = threading.Event()
-        self._closed = False
+        self._out: queue.SimpleQueue[list[Any] | None] = queue.SimpleQueue()
         self._dropped: collections.Counter[str] = collections.Counter()
+        self._rate = rate
+        self._burst = burst
+        self._tokens = burst
+        self._refilled = time.monotonic()
         self.sent = 0
         self.dropped = 0
-        self._thread = threading.Thread(target=self._loop, name="event-flusher", daemon=True)
+        self._thread = threading.Thread(target=self._loop, name="event-sender", daemon=True)
         self._thread.start()
 
     def __call__(self, event: Any) -> None:
-        buf = self._buf
-        n = len(buf)
-        if n >= self._max_pending:
-            self._dropped[event.kind] += 1
-            return
-        buf.append(event)
-        if n == 0 or n + 1 >= self._max_batch:
-            self._wake.set()
+        now = time.monotonic()
+        with self._lock:
+            tokens = self._tokens
+            if tokens < 1.0:
+                tokens = min(self._burst, tokens + (now - self._refilled) * self._rate)
+                self._refilled = now
+                self._tokens = tokens
+            if tokens < 1.0 or self._pending + len(self._buf) >= self._max_pending:
+                self._dropped[event.kind] += 1
+                return
+            self._tokens = tokens - 1.0
+            buf = self._buf
+            if not buf:
+                self._first = now
+            buf.append(event)
+            if len(buf) < self._max_batch and now - self._first < self._interval:
+                return
+            self._buf = []
+            self._pending += len(buf)
+        self._out.put(buf)
+
+    def _hand_over_stale(self, force: bool = False) -> None:
+        with self._lock:
+            buf = self._buf
+            if not buf or (not force and time.monotonic() - self._first < self._interval):
+                return
+            self._buf = []
+            self._pending += len(buf)
+        self._out.put(buf)
 
     def _loop(self) -> None:
         while True:
-            self._wake.wait()
-            self._wake.clear()
-            if self._closed:
+            try:
+                batch = self._out.get(timeout=self._interval / 2)
+            except queue.Empty:
+                self._hand_over_stale()
+                continue
+            if batch is None:
                 return
-            deadline = time.monotonic() + self._interval
-            while len(self._buf) < self._max_batch and not self._closed:
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    break
-                time.sleep(min(left, 0.005))
-            while self._buf and not self._closed:  # drain a backlog in full batches
-                self.flush()
-                if len(self._buf) < self._max_batch:
-                    break
+            self._ship(batch)
+
+    def _ship(self, batch: list[Any]) -> None:
+        events = [_plain(e) for e in batch]
+        with self._lock:
+            counts = dict(self._dropped)
+            self._dropped.clear()
+        if counts:
+            k = sum(counts.values())
+            self.dropped += k
+            events.append({"kind": "events_dropped", "t": time.time(), "count": k, "kinds": counts})
+        if events:
+            self._send(("events", self._run_id, events))
+        with self._lock:
+            self._pending -= len(batch)
+        self.sent += len(batch)
 
     def flush(self) -> None:
-        with self._lock:
-            buf = self._buf
-            n = min(len(buf), self._max_batch * 4)
-            batch = [_plain(buf.popleft()) for _ in range(n)]
-            if self._dropped:
-                counts = dict(self._dropped)
-                self._dropped.clear()
-                k = sum(counts.values())
-                self.dropped += k
-                batch.append(
-                    {"kind": "events_dropped", "t": time.time(), "count": k, "kinds": counts}
-                )
-            if batch:
-                self._send(("events", self._run_id, batch))
-                self.sent += n
+        """Hand over the current batch now (it is sent by the sender thread)."""
+        self._hand_over_stale(force=True)
 
     def close(self) -> None:
-        self._closed = True
-        self._wake.set()
-        self._thread.join(timeout=5)
-        while self._buf or self._dropped:
-            self.flush()
+        """Send everything still batched or queued, then stop the sender thread."""
+        self._hand_over_stale(force=True)
+        self._out.put(None)
+        self._thread.join(timeout=30)
+        with self._lock:
+            leftover = bool(self._dropped)
+        if leftover:
+            self._ship([])
 
 
 def _plain(event: Any) -> dict[str, Any]:
@@ -189,6 +229,8 @@ class _Worker:
                 run_id,
                 float(self.settings.get("event_flush_interval", 0.02)),
                 int(self.settings.get("event_batch_size", 500)),
+                rate=float(self.settings.get("event_rate", 10_000.0)),
+                burst=float(self.settings.get("event_burst", 20_000.0)),
             )
         out: dict[str, Any]
         t0 = time.perf_counter()

@@ -53,3 +53,18 @@ def test_a_stalled_server_bounds_the_backlog_and_reports_what_was_dropped():
     assert dropped[0]["kinds"] == {"feasibility_updated": dropped[0]["count"]}
     assert len(kept) <= 50 + 10 * 4 + 10  # the backlog bound, plus the batch being sent
     assert [int(e["cg_key"][1:]) for e in kept] == sorted(int(e["cg_key"][1:]) for e in kept)
+
+
+def test_a_flood_is_thinned_to_the_rate_after_the_burst():
+    got: list[list[dict]] = []
+    b = EventBatcher(
+        lambda m: got.append(m[2]), run_id=1, interval=0.01, max_batch=100, rate=1000.0, burst=200.0
+    )
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 0.2:
+        b(FeasibilityUpdated(cg_key="k", attempts=1, successes=0))
+    b.close()
+    events = [e for batch in got for e in batch]
+    kept = sum(1 for e in events if e["kind"] == "feasibility_updated")
+    assert 200 <= kept <= 200 + 1000 * 0.3  # the burst, then about rate x duration
+    assert sum(e["count"] for e in events if e["kind"] == "events_dropped") == b.dropped > 0
