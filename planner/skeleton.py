@@ -270,6 +270,9 @@ class SkeletonSpace:
         # fact -> the fact with optimistic objects replaced by CG keys (an object's key never
         # changes once given, so this is computed once per distinct fact)
         self._fact_keys = _FactKeys(self.object_keys)
+        # the one "plan" of an action without stream-certified goals (its recipes, per action
+        # name, belong to this space's domain)
+        self._no_streams = (SlotPlan((), 0),)
 
         self.heuristic_name = heuristic
         self._heuristic = None
@@ -502,7 +505,7 @@ class SkeletonSpace:
                     if not plans:
                         continue
                 else:
-                    objs, plans = [], _NO_STREAMS
+                    objs, plans = [], self._no_streams
                 okeys = list(map(keys.get, objs, objs))
                 for plan in plans:
                     child = self._make_child(
@@ -707,7 +710,6 @@ class _RelaxedIds(dict):
         return out
 
 
-_NO_STREAMS = (SlotPlan((), 0),)  # the one "plan" of an action without stream-certified goals
 _NO_CHILD = object()  # recipe marker: the plan leaves a stream-only parameter unproduced
 
 

@@ -191,3 +191,27 @@ def test_same_result_under_different_hash_seeds():
         outs.append(proc.stdout)
     assert outs[0] == outs[1]
     assert "(weld b1" in outs[0]
+
+
+def test_spaces_of_different_domains_share_no_compiled_children():
+    """Actions without streams in two domains with the same action name but different
+    parameters: each space builds its own children (compiled recipes are per space)."""
+    from planner.pddl import parse_domain
+    from planner.pddl.model import StreamFile
+    from planner.problem import PDDLStreamProblem
+
+    def space(params: str, pre: str, init: set) -> SkeletonSpace:
+        domain = parse_domain(
+            f"(define (domain d) (:predicates (p ?x) (q ?x ?y) (done ?x))"
+            f" (:action go :parameters ({params}) :precondition {pre} :effect (done ?a)))"
+        )
+        problem = PDDLStreamProblem(
+            domain, StreamFile("none", ()), {}, frozenset(init), atom("done", "z")
+        )
+        return SkeletonSpace(problem, heuristic="zero")
+
+    one = space("?a", "(p ?a)", {atom("p", "a1")})
+    two = space("?b ?a", "(q ?b ?a)", {atom("q", "b1", "a2"), atom("q", "b2", "a2")})
+    assert [str(c.action) for c in one.children(one.root())] == ["(go a1)"]
+    # (the children differ in ?b only: a recipe of the first domain would merge them)
+    assert [str(c.action) for c in two.children(two.root())] == ["(go b1 a2)", "(go b2 a2)"]
