@@ -306,8 +306,8 @@ def create_app(config: ServerConfig | None = None) -> FastAPI:
             docs = plugin.generate(req.family, req.split, req.count, req.seed)
         except pydantic.ValidationError as exc:
             raise _validation(exc) from None
-        except ValueError as exc:
-            raise BadInput(str(exc)) from None
+        except (ValueError, RuntimeError) as exc:  # e.g. a family that cannot be drawn so
+            raise BadInput(f"cannot generate {req.family!r} problems: {exc}") from None
         stored = [d.model_dump(mode="json") if hasattr(d, "model_dump") else d for d in docs]
         with db().write() as conn:
             ids = [queries.insert_problem(conn, d) for d in stored]
@@ -403,7 +403,7 @@ def create_app(config: ServerConfig | None = None) -> FastAPI:
     def get_tree(
         run_id: int,
         format: str = Query("flat", pattern="^(flat|nested)$"),
-        depth: int = Query(3, ge=0, le=1000),
+        depth: int = Query(3, ge=0, le=200),
         limit: int = page,
         offset: int = Query(0, ge=0),
     ) -> dict[str, Any]:
