@@ -33,9 +33,10 @@ class ServerConfig:
     # scheduling
     max_requeues: int = 1  # times a run interrupted by a server stop is queued again
     runs_per_process: int = 1  # a worker process exits after this many runs (1: fresh per run)
-    # "spawn": every worker a fresh interpreter; "forkserver": forked from a clean server process
-    # that imported the planner and the domains once (pybullet is connected only inside runs)
-    start_method: str = "spawn"
+    # "forkserver" (default): forked from a clean process that imported the planner and the
+    # domains once (pybullet is connected only inside runs; ~25x more runs/min on small
+    # problems); "spawn": every worker a fresh interpreter (about 1.3 s of imports each)
+    start_method: str = "forkserver"
     cancel_grace: float = 0.5  # s after a cancel before the worker process is killed
     deadline_grace: float = 5.0  # s past a run's time limit before its worker is killed
     event_flush_interval: float = 0.02  # s: longest an event waits in the worker's batch

@@ -37,9 +37,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--start-method",
         choices=["spawn", "forkserver"],
-        default="spawn",
-        help="how worker processes start (default spawn: a fresh interpreter each; forkserver:"
-        " forked from a process that imported the planner once, much faster to start)",
+        default="forkserver",
+        help="how worker processes start (default forkserver: forked from a clean process that"
+        " imported the planner once, much faster to start; spawn: a fresh interpreter each)",
     )
     parser.add_argument(
         "--max-requeues",
