@@ -263,8 +263,10 @@ class CompiledRelaxedTask:
         self.goal = np.array(sorted(set(task.goal)), dtype=np.int32)
 
     def evaluate_packed(self, packed: np.ndarray, mode: int) -> float:
-        return _relaxed(
-            packed,
+        return _relaxed(packed, *self._kernel_args(mode))
+
+    def _kernel_args(self, mode: int) -> tuple[object, ...]:
+        return (
             self.num_facts,
             self.op_npre,
             self.op_add_start,
@@ -282,21 +284,7 @@ class CompiledRelaxedTask:
 
     def kernel(self, mode: int) -> Callable[[np.ndarray], float]:
         """A fast closure ``packed bits -> h`` (arguments bound once)."""
-        args = (
-            self.num_facts,
-            self.op_npre,
-            self.op_add_start,
-            self.op_add,
-            self.op_cost,
-            self.op_origin,
-            self.fact_ops_start,
-            self.fact_ops,
-            self.op_pre_start,
-            self.op_pre,
-            self.free_ops,
-            self.goal,
-            mode,
-        )
+        args = self._kernel_args(mode)
         relaxed = _relaxed
 
         def h(packed: np.ndarray) -> float:
