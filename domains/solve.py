@@ -10,6 +10,7 @@ whose message names the field.
 from __future__ import annotations
 
 import threading
+import time
 from typing import Any
 
 from pydantic import ValidationError
@@ -58,6 +59,7 @@ def solve_document(
     feasibility: Any | None = None,
 ) -> tuple[LazyResult, dict[str, Any] | None]:
     """Validate, build and solve one problem document; the result and the solution JSON."""
+    started = time.perf_counter()  # building the problem counts against the time limit
     doc, plugin = load(data)
     problem = plugin.build(doc, seed=seed)
     result = lazy(
@@ -68,6 +70,7 @@ def solve_document(
         cancel=cancel,
         on_event=on_event,
         feasibility=feasibility,
+        started=started,
     )
     solution = plugin.solution_to_json(doc, result) if result.solved else None
     return result, solution

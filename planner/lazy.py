@@ -15,6 +15,14 @@ planner.search) from the root over the cached tree and only the priorities
 (planner.priority), recomputed from the updated Φ, differ.  Refinement is
 planner.refine; Φ is planner.feasibility.
 
+Deadline and cancel flag: the time limit runs from ``started`` (default: the call; a caller
+that builds the problem first passes the moment it began) and covers building the search
+space.  ``should_stop`` is polled between search steps and refinement evaluations, inside
+the construction of the optimistic relaxed task and within each node expansion (once per
+action binding: ``planner.lifted.Interrupted``), and a long sampler can poll it through
+``planner.samplers.stop_requested()``; so a run ends within a fraction of a second of its
+deadline unless one sampler call ignores it.
+
 CONTRACT FILE: the dataclasses and the signature of ``lazy`` below are the
 interface other parts (server, domains, CLI) build against; fields may be added,
 not removed or renamed.
@@ -41,6 +49,7 @@ from planner.events import (
     Solved,
 )
 from planner.feasibility import InMemoryFeasibility
+from planner.lifted import Interrupted
 from planner.policy import get_policy
 from planner.priority import make_lazy_priority
 from planner.problem import PDDLStreamProblem
@@ -148,12 +157,32 @@ def lazy(
     on_event: EventCallback | None = None,
     feasibility: Any
     | None = None,  # a planner.feasibility.Feasibility to start from (Φ), else empty
+    started: float | None = None,  # time.perf_counter() when the time limit began; None: now
 ) -> LazyResult:
     """Algorithm 1 on ``problem``; see the module docstring."""
-    started = time.perf_counter()  # the time limit includes building the search space
+    if started is None:
+        started = time.perf_counter()  # the time limit includes building the search space
     check_stream_map(problem)
     relay = ExpansionRelay() if on_event is not None else None
-    space = SkeletonSpace(problem, heuristic=config.heuristic, on_expand=relay)
+    deadline = started + time_limit
+
+    def should_stop() -> bool:
+        return (cancel is not None and cancel.is_set()) or time.perf_counter() >= deadline
+
+    try:
+        space = SkeletonSpace(
+            problem, heuristic=config.heuristic, on_expand=relay, should_stop=should_stop
+        )
+    except Interrupted:
+        stats = LazyStats(total_seconds=time.perf_counter() - started)
+        if cancel is not None and cancel.is_set():
+            return LazyResult("cancelled", None, stats, "cancelled while building the search space")
+        return LazyResult(
+            "deadline",
+            None,
+            stats,
+            f"time limit of {time_limit:g} s reached while building the search space",
+        )
     return lazy_on_space(
         space,
         problem,
@@ -227,9 +256,16 @@ def lazy_on_space(
     def should_stop() -> bool:
         return (cancel is not None and cancel.is_set()) or time.perf_counter() >= deadline
 
+    # the space polls it within long expansions (SkeletonSpace.should_stop)
+    has_stop = hasattr(space, "should_stop")
+    if has_stop:
+        space.should_stop = should_stop
+
     def finish(status: LazyStatus, plan: list[BoundAction] | None, message: str) -> LazyResult:
         if relay is not None:
             relay.callback = None
+        if has_stop:
+            space.should_stop = None
         stats.expansions = int(getattr(space, "expansions", 0))
         stats.generated = int(getattr(space, "generated", 0))
         stats.total_seconds = time.perf_counter() - start
@@ -249,7 +285,12 @@ def lazy_on_space(
     while True:
         if should_stop():
             return stopped("search")
-        res = search(should_stop)
+        t_search = time.perf_counter()
+        try:
+            res = search(should_stop)
+        except Interrupted:  # within one node expansion
+            stats.search_seconds += time.perf_counter() - t_search
+            return stopped("search")
         stats.search_seconds += res.seconds
         if res.status == "stopped":
             return stopped("search")

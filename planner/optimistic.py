@@ -36,6 +36,7 @@ from itertools import product
 from planner.heuristics import RelaxedOperator, RelaxedTask, make_heuristic
 from planner.lifted import (
     CNode,
+    Interrupted,
     compile_condition,
     compile_join,
     conjunction_node,
@@ -47,6 +48,10 @@ from planner.pddl.model import TRUE
 from planner.problem import PDDLStreamProblem
 
 Fact = tuple[str, tuple[str, ...]]
+
+
+def _never() -> bool:
+    return False
 
 
 def placeholder(stream: str, inputs: Iterable[str], index: int) -> str:
@@ -61,8 +66,16 @@ def placeholder(stream: str, inputs: Iterable[str], index: int) -> str:
 class OptimisticHeuristic:
     """A heuristic on the optimistic relaxed problem of one PDDLStream problem."""
 
-    def __init__(self, problem: PDDLStreamProblem, name: str = "hadd") -> None:
+    def __init__(
+        self,
+        problem: PDDLStreamProblem,
+        name: str = "hadd",
+        should_stop: Callable[[], bool] | None = None,
+    ) -> None:
+        """``should_stop`` (the run's deadline / cancel flag) is polled in the fixpoint loops;
+        when it returns True construction raises ``planner.lifted.Interrupted``."""
         self.name = name
+        stop = should_stop if should_stop is not None else _never
         domain = problem.domain
         fluent = domain.fluent_predicates
         derived = domain.derived_predicates
@@ -146,7 +159,7 @@ class OptimisticHeuristic:
         }
 
         # 1. Stream closure: optimistic certified facts over objects and placeholders.
-        self._stream_closure(used, reached, universe)
+        self._stream_closure(used, reached, universe, stop)
         static = {p: frozenset(rows) for p, rows in reached.items() if p not in self.dynamic}
 
         # 4. Reachability grounding (fixpoint over the reached facts).
@@ -166,6 +179,8 @@ class OptimisticHeuristic:
             changed = False
             for ri, (cost, node, adds, _vars) in enumerate(rules):
                 for b in joins[ri](reached):
+                    if stop():
+                        raise Interrupted("building the optimistic relaxed task")
                     free = sorted({t for _, a in adds for t in a if t[:1] == "?" and t not in b})
                     for vals in product(universe, repeat=len(free)) if free else [()]:
                         nb = dict(b)
@@ -210,6 +225,7 @@ class OptimisticHeuristic:
         streams: list,
         reached: dict[str, dict[tuple[str, ...], None]],
         universe: tuple[str, ...],
+        stop: Callable[[], bool],
     ) -> None:
         compiled = [
             (s, _join(conjunction_node([(a.predicate, a.args) for a in s.domain]), universe))
@@ -220,6 +236,8 @@ class OptimisticHeuristic:
             changed = False
             for s, join in compiled:
                 for b in join(reached):
+                    if stop():
+                        raise Interrupted("building the optimistic stream closure")
                     free = [v for v in s.inputs if v not in b]
                     for vals in product(universe, repeat=len(free)) if free else [()]:
                         nb = dict(b)

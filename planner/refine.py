@@ -22,7 +22,10 @@ taken from the reused partial grounding).  Φ is updated on every attempt under 
 instance's CG key.  Sampler instances come from a ``SamplerPool`` that the caller
 keeps across refinements (one instance per stream and concrete inputs: samples with
 replacement).  A sampler that raises is a failed evaluation.  ``should_stop`` (deadline,
-cancel) is checked between evaluations.  When several partial groundings of an action
+cancel) is checked between evaluations and is what ``planner.samplers.stop_requested()``
+answers during one, so that a long sampler (a motion planner) can give up early; a failed
+evaluation after which ``should_stop`` holds is not recorded in Φ (it was cut short, not
+refuted) and refinement returns ``stopped``.  When several partial groundings of an action
 were recorded, the one reused is drawn uniformly with the seeded ``rng``.
 """
 
@@ -37,7 +40,7 @@ from planner.cg import is_optimistic
 from planner.events import Emitter, FeasibilityUpdated, StreamEvaluated, to_jsonable
 from planner.feasibility import Feasibility
 from planner.problem import PDDLStreamProblem
-from planner.samplers import SamplerPool
+from planner.samplers import SamplerPool, stop_scope
 
 
 @dataclass
@@ -93,8 +96,12 @@ def refine_detailed(
                         f"stream instance {inst} of action {action} uses {exc.args[0]} before "
                         "any earlier instance in CG order produces it"
                     ) from None
-                outcome = pool.get(inst.stream, inputs).next()
+                with stop_scope(should_stop):
+                    outcome = pool.get(inst.stream, inputs).next()
                 evaluations += 1
+                if not outcome.outputs and should_stop is not None and should_stop():
+                    # cut short by the deadline / cancel flag: not a refutation, keep Φ as is
+                    return RefinementResult(None, deepest, evaluations, d + 1, stopped=True)
                 error = outcome.error
                 out: tuple[Any, ...] | None = None
                 if outcome.outputs:

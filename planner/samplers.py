@@ -14,15 +14,46 @@ PDDLStream's names so that a PDDLStream user recognises them:
 Samples are drawn with replacement: each ``next()`` of an instance is one
 evaluation.  A sampler that raises is a failed evaluation whose ``error`` holds the
 message; it never crashes the planner.
+
+**Deadline of a long sampler.**  One evaluation may take long (a motion planner's RRT).  While
+refinement (``planner.refine``) evaluates a stream it makes the run's deadline / cancel flag
+visible through ``stop_requested()``: a sampler that loops for a long time may call it (it is
+cheap, and False outside a planning run) and give up, returning ``None`` / an empty list (a
+failed attempt) when it is True.  LAZY then reports ``deadline`` / ``cancelled`` promptly
+instead of waiting for the sampler.  ``stop_scope(should_stop)`` installs the check
+(a context variable, so threads and the server's workers do not see each other's runs).
 """
 
 from __future__ import annotations
 
+import contextvars
 from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, Literal
 
 SamplerKind = Literal["gen", "list_gen", "fn", "test"]
+
+_STOP: contextvars.ContextVar[Callable[[], bool] | None] = contextvars.ContextVar(
+    "lazytamp_sampler_stop", default=None
+)
+
+
+def stop_requested() -> bool:
+    """True when the planning run that is evaluating this sampler has reached its deadline or
+    was cancelled (see the module docstring); False outside a run.  For long samplers to poll."""
+    check = _STOP.get()
+    return check is not None and check()
+
+
+@contextmanager
+def stop_scope(should_stop: Callable[[], bool] | None) -> Iterator[None]:
+    """Make ``should_stop`` what ``stop_requested()`` asks within the ``with`` block."""
+    token = _STOP.set(should_stop)
+    try:
+        yield
+    finally:
+        _STOP.reset(token)
 
 
 @dataclass(frozen=True)

@@ -29,6 +29,12 @@ stream-certified predicates may appear only as positive preconditions or as cons
 of the universal pattern above (anything else is a ``PDDLError`` naming the action);
 action costs are ignored here (LAZY's A* uses c = 1/φ).
 
+Deadline: ``should_stop`` (given to the constructor or set as the attribute by LAZY) is polled
+while the optimistic relaxed task is built and once per action binding of an expansion; when it
+returns True, ``planner.lifted.Interrupted`` is raised and the node stays unexpanded (its
+partial children are dropped; names already handed out are not reused, so a space interrupted
+once should not be searched again for reproducible results).
+
 Children are memoised: the tree persists across the iterations of Algorithm 1 and a
 node is expanded at most once (``expansions`` counts real expansions).  The state
 key replaces optimistic objects by their CG keys, so two skeletons that reach the
@@ -55,6 +61,7 @@ from planner.cg import ComputationGraph, StreamInstance, instance_key, is_optimi
 from planner.lifted import (
     CNode,
     DerivedEvaluator,
+    Interrupted,
     compile_check,
     compile_condition,
     compile_forall_goals,
@@ -219,9 +226,11 @@ class SkeletonSpace:
         problem: PDDLStreamProblem,
         heuristic: str = "hadd",
         on_expand: Callable[[SkeletonNode, list[SkeletonNode]], None] | None = None,
+        should_stop: Callable[[], bool] | None = None,
     ) -> None:
         self.problem = problem
         self.on_expand = on_expand
+        self.should_stop = should_stop  # deadline / cancel (module docstring); None: never
         domain = problem.domain
         self.certified_predicates = problem.streams.certified_predicates
         self.fluent_predicates = domain.fluent_predicates
@@ -277,7 +286,7 @@ class SkeletonSpace:
         self.heuristic_name = heuristic
         self._heuristic = None
         if heuristic != "zero":
-            self._heuristic = OptimisticHeuristic(problem, heuristic)
+            self._heuristic = OptimisticHeuristic(problem, heuristic, should_stop)
             # fact -> id of its relaxed fact (optimistic objects replaced by their placeholders)
             self._fact_ids = _RelaxedIds(self.object_origin, self._heuristic.fact_ids)
 
@@ -489,8 +498,11 @@ class SkeletonSpace:
         seen: set[Hashable] = set()
         plan_slots = self.planner.plan_slots
         cache: dict = {}  # fact indexes of kb for the compiled joins
+        stop = self.should_stop
         for ac in self.actions:
             for binding in self._bindings(ac, kb, universe, cache):
+                if stop is not None and stop():
+                    raise Interrupted(f"expanding node {node.node_id}")
                 goals: list[GoalAtom] = ac.goals_fn(binding)  # type: ignore[misc]
                 for fa in ac.foralls:
                     if fa.goals_fn is not None:
@@ -522,7 +534,12 @@ class SkeletonSpace:
             # A compiled join binds every parameter its atoms mention, once per combination
             # of rows, and the rows are determined by the binding: no duplicates to drop.
             checks = tuple(zip(ac.early, ac.early_fns, strict=True))
+            stop = self.should_stop
+            rows = 0
             for b in ac.join_fn(kb, cache):
+                rows += 1
+                if not rows & 255 and stop is not None and stop():  # a huge join: the deadline
+                    raise Interrupted("joining the preconditions of " + ac.name)
                 for cond, fn in checks:
                     if not (fn(b, kb, cache) if fn is not None else holds(cond, b, kb, universe)):
                         break
@@ -534,7 +551,10 @@ class SkeletonSpace:
         joined = (
             ac.join_fn(kb, cache) if ac.join_fn is not None else solve(ac.join, {}, kb, universe)
         )
-        for b in joined:
+        stop = self.should_stop
+        for rows, b in enumerate(joined, 1):
+            if not rows & 255 and stop is not None and stop():
+                raise Interrupted("joining the preconditions of " + ac.name)
             variants: Iterator[dict]
             if ac.unconstrained:
                 free = [p for p in ac.unconstrained if p not in b]

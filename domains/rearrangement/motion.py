@@ -25,6 +25,7 @@ from domains.rearrangement.collision import (
 )
 from domains.rearrangement.kinematics import ik_attempt
 from domains.rearrangement.scene import Pose
+from planner.samplers import stop_requested
 
 CRUISE_Z = 0.66  # grasp-target height when travelling (above towers and held blockers)
 RETRACT = 0.3  # horizontal distance from the base of the pulled-in crossing (attempt 1)
@@ -108,6 +109,8 @@ def rrt_connect(
         return out
 
     for it in range(max_iterations):
+        if stop_requested():  # the planning run's deadline / cancel flag (planner.samplers)
+            return None
         a, b = (trees[0], trees[1]) if it % 2 == 0 else (trees[1], trees[0])
         q_rand = rng.uniform(lower, upper)
         status, ia = extend(a, q_rand)
