@@ -3,7 +3,10 @@
 ; to the streams of stream.pddl.  The arm's current configuration is a fluent (atconf ?q0), and each
 ; action's trajectory ?t goes from it to the action's pre-grasp conf, approaches the grasp conf and
 ; retreats, so LAZY can instantiate it lazily.  Per-object tests in universal preconditions check
-; every trajectory and every placement against every other object at its pose at that step.
+; every trajectory and every placement against every other object at its pose at that step:
+; cfreekin covers the approach / retreat at the grasp (its CG key does not depend on the plan's
+; history, so feedback on a blocked grasp carries over to every skeleton), cfreetraj the
+; transit / transfer from the previous conf.
 (define (domain rearrangement)
   (:requirements :strips :equality :negative-preconditions :universal-preconditions
                  :disjunctive-preconditions)
@@ -17,6 +20,7 @@
     (pickmotion ?q0 ?b ?p ?g ?pre ?q ?t)
     (placemotion ?q0 ?b ?p ?g ?pre ?q ?t)
     (cfreetraj ?t ?o ?po)
+    (cfreekin ?b ?p ?g ?pre ?q ?o ?po)
     (cfreepose ?b ?p ?o ?po)
     ; fluent
     (atpose ?b ?p) (atconf ?q) (holding ?b ?g) (handempty) (on ?b ?s) (clear ?b))
@@ -26,6 +30,8 @@
     :precondition (and (block ?b) (table ?s) (atpose ?b ?p) (on ?b ?s) (clear ?b)
                        (handempty) (atconf ?q0)
                        (kin ?b ?p ?g ?pre ?q) (pickmotion ?q0 ?b ?p ?g ?pre ?q ?t)
+                       (forall (?o ?po) (imply (and (atpose ?o ?po) (not (= ?o ?b)))
+                                               (cfreekin ?b ?p ?g ?pre ?q ?o ?po)))
                        (forall (?o ?po) (imply (and (atpose ?o ?po) (not (= ?o ?b)))
                                                (cfreetraj ?t ?o ?po))))
     :effect (and (holding ?b ?g) (atconf ?pre) (not (atconf ?q0))
@@ -37,6 +43,8 @@
                        (handempty) (atconf ?q0)
                        (kin ?b ?p ?g ?pre ?q) (pickmotion ?q0 ?b ?p ?g ?pre ?q ?t)
                        (forall (?o ?po) (imply (and (atpose ?o ?po) (not (= ?o ?b)))
+                                               (cfreekin ?b ?p ?g ?pre ?q ?o ?po)))
+                       (forall (?o ?po) (imply (and (atpose ?o ?po) (not (= ?o ?b)))
                                                (cfreetraj ?t ?o ?po))))
     :effect (and (holding ?b ?g) (atconf ?pre) (not (atconf ?q0)) (clear ?s)
                  (not (atpose ?b ?p)) (not (on ?b ?s)) (not (handempty))))
@@ -46,6 +54,7 @@
     :precondition (and (table ?s) (holding ?b ?g) (atconf ?q0)
                        (supported ?b ?p ?s)
                        (kin ?b ?p ?g ?pre ?q) (placemotion ?q0 ?b ?p ?g ?pre ?q ?t)
+                       (forall (?o ?po) (imply (atpose ?o ?po) (cfreekin ?b ?p ?g ?pre ?q ?o ?po)))
                        (forall (?o ?po) (imply (atpose ?o ?po) (cfreepose ?b ?p ?o ?po)))
                        (forall (?o ?po) (imply (atpose ?o ?po) (cfreetraj ?t ?o ?po))))
     :effect (and (atpose ?b ?p) (on ?b ?s) (handempty) (atconf ?pre)
@@ -57,6 +66,7 @@
                        (atpose ?s ?ps) (clear ?s)
                        (stackable ?b ?p ?s ?ps)
                        (kin ?b ?p ?g ?pre ?q) (placemotion ?q0 ?b ?p ?g ?pre ?q ?t)
+                       (forall (?o ?po) (imply (atpose ?o ?po) (cfreekin ?b ?p ?g ?pre ?q ?o ?po)))
                        (forall (?o ?po) (imply (and (atpose ?o ?po) (not (= ?o ?s)))
                                                (cfreepose ?b ?p ?o ?po)))
                        (forall (?o ?po) (imply (atpose ?o ?po) (cfreetraj ?t ?o ?po))))

@@ -37,11 +37,16 @@
     :domain (and (conf ?q0) (kin ?b ?p ?g ?pre ?q))
     :outputs (?t)
     :certified (and (traj ?t) (placemotion ?q0 ?b ?p ?g ?pre ?q ?t)))
-  ; the trajectory (arm and held block) keeps clear of object ?o at pose ?po
+  ; the transit / transfer part of ?t (arm and held block) keeps clear of object ?o at pose ?po
   (:stream test-cfree-traj
     :inputs (?t ?o ?po)
     :domain (and (traj ?t) (pose ?o ?po))
     :certified (cfreetraj ?t ?o ?po))
+  ; the approach / retreat between ?pre and ?q (empty hand and holding ?b) keeps clear of ?o at ?po
+  (:stream test-cfree-kin
+    :inputs (?b ?p ?g ?pre ?q ?o ?po)
+    :domain (and (kin ?b ?p ?g ?pre ?q) (pose ?o ?po))
+    :certified (cfreekin ?b ?p ?g ?pre ?q ?o ?po))
   ; block ?b at ?p does not overlap object ?o at ?po
   (:stream test-cfree-pose
     :inputs (?b ?p ?o ?po)

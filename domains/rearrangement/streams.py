@@ -13,7 +13,9 @@ declarations of ``stream.pddl``:
 * sample-table-place(b, t) -> p and sample-block-place(b, l, lp) -> p;
 * plan-pick-motion / plan-place-motion -> t: the whole motion of one action (transit or transfer,
   approach, retreat), planned by ``motion.plan_motion`` against the fixed obstacles;
-* test-cfree-traj(t, o, po), test-cfree-pose(b, p, o, po): per-object tests, cached by value.
+* test-cfree-kin(b, p, g, pre, q, o, po), test-cfree-traj(t, o, po), test-cfree-pose(b, p, o, po):
+  per-object tests (approach / retreat at the grasp, transit / transfer, placement), cached by
+  value.
 """
 
 from __future__ import annotations
@@ -139,11 +141,14 @@ class RearrangementStreams:
         self.rng = {n: np.random.default_rng([seed, i]) for i, n in enumerate(names)}
         self._traj_cache: dict[tuple[Any, ...], bool] = {}
         self._pose_cache: dict[tuple[Any, ...], bool] = {}
+        self._kin_cache: dict[tuple[Any, ...], bool] = {}
+        self._kin_sweeps: dict[tuple[Any, ...], tuple[SweptPath, SweptPath]] = {}
         self.counts: dict[str, int] = {
             "ik": 0,
             "motion": 0,
             "rrt": 0,
             "traj_tests": 0,
+            "kin_tests": 0,
             "pose_tests": 0,
         }
 
@@ -284,6 +289,8 @@ class RearrangementStreams:
         return self._motion("place", q0, b, p, g, pre, q)
 
     def test_cfree_traj(self, t: Trajectory, o: str, po: Pose) -> bool:
+        """The transit / transfer segment of ``t`` keeps clear of ``o`` at ``po`` (the approach and
+        retreat are ``test_cfree_kin``'s)."""
         key = (t, o, po)
         hit = self._traj_cache.get(key)
         if hit is not None:
@@ -292,16 +299,44 @@ class RearrangementStreams:
         cc = self.checker
         ok = True
         for seg in t.segments:
-            if seg.holding == o:
+            if seg.holding == o or seg.kind in ("approach", "retreat"):
                 continue
             if seg._swept is None:
                 seg._swept = cc.sweep(seg.path, seg.held, OBJECT_RESOLUTION)
-            # a held block may touch (not penetrate) its support while it is lowered or lifted
-            held_margin = -CONTACT_TOL if seg.kind in ("approach", "retreat") else HELD_MARGIN
-            if not cc.swept_object_free(seg._swept, o, po, ARM_MARGIN, held_margin):
+            if not cc.swept_object_free(seg._swept, o, po, ARM_MARGIN, HELD_MARGIN):
                 ok = False
                 break
         self._traj_cache[key] = ok
+        return ok
+
+    def test_cfree_kin(
+        self, b: str, p: Pose, g: Grasp, pre: Conf, q: Conf, o: str, po: Pose
+    ) -> bool:
+        """The straight approach / retreat between ``pre`` and ``q``, with the empty hand and with
+        ``b`` held, keeps clear of ``o`` at ``po`` (the held block may touch, not penetrate, its
+        support while it is lowered or lifted)."""
+        if o == b:
+            return True
+        key = (b, g, pre, q, o, po)
+        hit = self._kin_cache.get(key)
+        if hit is not None:
+            return hit
+        self.counts["kin_tests"] += 1
+        cc = self.checker
+        skey = (b, g, pre, q)
+        sweeps = self._kin_sweeps.get(skey)
+        if sweeps is None:
+            line = [pre.array, q.array]
+            sweeps = (
+                cc.sweep(line, None, OBJECT_RESOLUTION),
+                cc.sweep(line, Held(b, g.pose), OBJECT_RESOLUTION),
+            )
+            self._kin_sweeps[skey] = sweeps
+        empty, held = sweeps
+        ok = cc.swept_object_free(empty, o, po, ARM_MARGIN, HELD_MARGIN) and cc.swept_object_free(
+            held, o, po, ARM_MARGIN, -CONTACT_TOL
+        )
+        self._kin_cache[key] = ok
         return ok
 
     def test_cfree_pose(self, b: str, p: Pose, o: str, po: Pose) -> bool:
@@ -330,5 +365,6 @@ class RearrangementStreams:
             "plan-pick-motion": from_gen_fn(self.plan_pick_motion),
             "plan-place-motion": from_gen_fn(self.plan_place_motion),
             "test-cfree-traj": from_test(self.test_cfree_traj),
+            "test-cfree-kin": from_test(self.test_cfree_kin),
             "test-cfree-pose": from_test(self.test_cfree_pose),
         }

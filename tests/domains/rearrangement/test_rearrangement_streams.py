@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pybullet as pb
 import pytest
 
 from domains.rearrangement.collision import densify
@@ -102,10 +103,9 @@ def test_blocked_grasp_fails_the_per_object_test() -> None:
         g = top_grasp((0.045,) * 3, k)
         out = first(s.inverse_kinematics("b1", p, g))
         assert out is not None  # the arm alone reaches it
-        traj = first(s.plan_pick_motion(q0, "b1", p, g, *out))
-        assert traj is not None
-        free = [s.test_cfree_traj(traj[0], f"k{i}", poses[i]) for i in range(4)]
-        assert not all(free)
+        # the grasp itself is blocked: the approach / retreat test fails against some blocker
+        kin_free = [s.test_cfree_kin("b1", p, g, *out, f"k{i}", poses[i]) for i in range(4)]
+        assert not all(kin_free)
     # and without the blockers the same kind of pick passes every test
     s2 = RearrangementStreams(
         World(scene([("b1", "block", 0.55, 0.0), ("k0", "blocker", 0.0, 0.55)])), 0
@@ -113,7 +113,15 @@ def test_blocked_grasp_fails_the_per_object_test() -> None:
     g = top_grasp((0.045,) * 3, 0)
     out = first(s2.inverse_kinematics("b1", p, g))
     traj = first(s2.plan_pick_motion(q0, "b1", p, g, *out))
+    assert s2.test_cfree_kin("b1", p, g, *out, "k0", K1)
     assert s2.test_cfree_traj(traj[0], "k0", K1)
+    # a blocker right next to the block, in line with the fingers, blocks that grasp
+    s2.world.set_conf(out[1].q)
+    gt = s2.world.ee_pose()
+    rot = np.array(pb.getMatrixFromQuaternion(gt.quat)).reshape(3, 3)
+    beside = np.array(p.pos) + 0.058 * rot[:, 1]  # the fingers open along the target's y axis
+    near = Pose.from_xyz_yaw(beside[0], beside[1], BLOCKER_Z, 0.0)
+    assert not s2.test_cfree_kin("b1", p, g, *out, "k0", near)
 
 
 def test_pick_trajectory_segments(open_scene: RearrangementStreams) -> None:
