@@ -31,7 +31,7 @@ def is_optimistic(obj: str) -> bool:
     return obj.startswith(OPTIMISTIC_PREFIX)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)  # slots: a search tree holds about one per stream per node
 class StreamInstance:
     """One hyper-edge of a CG: a stream applied to input objects, producing optimistic output objects."""
 

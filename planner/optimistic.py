@@ -173,7 +173,7 @@ class OptimisticHeuristic:
 
         seen_ops: set[tuple[int, tuple[str | None, ...]]] = set()
         ops: list[RelaxedOperator] = []
-        joins = [_join(node, universe) for _, node, _, _ in rules]
+        joins = [_join(node, universe, stop) for _, node, _, _ in rules]
         changed = True
         while changed:
             changed = False
@@ -228,7 +228,10 @@ class OptimisticHeuristic:
         stop: Callable[[], bool],
     ) -> None:
         compiled = [
-            (s, _join(conjunction_node([(a.predicate, a.args) for a in s.domain]), universe))
+            (
+                s,
+                _join(conjunction_node([(a.predicate, a.args) for a in s.domain]), universe, stop),
+            )
             for s in streams
         ]
         changed = True
@@ -274,13 +277,25 @@ class OptimisticHeuristic:
 _TRUE = TRUE  # the model's trivial condition (an empty And)
 
 
-def _join(node: CNode, universe: tuple[str, ...]) -> Callable[[dict], list[dict]]:
+def _join(
+    node: CNode, universe: tuple[str, ...], stop: Callable[[], bool] = _never
+) -> Callable[[dict], list[dict]]:
     """``facts -> list(solve(node, {}, facts, universe))``, compiled when possible (the list is
-    taken before the caller adds facts; a fresh index cache per call, as facts grow)."""
+    taken before the caller adds facts; a fresh index cache per call, as facts grow).  ``stop``
+    is polled every 1024 rows (a join can be huge): ``Interrupted`` when it returns True."""
     fn = compile_join(node)
-    if fn is None:
-        return lambda facts: list(solve(node, {}, facts, universe))
-    return lambda facts: list(fn(facts, {}))
+
+    def rows(facts: dict) -> list[dict]:
+        it = solve(node, {}, facts, universe) if fn is None else fn(facts, {})
+        out: list[dict] = []
+        append = out.append
+        for b in it:
+            append(b)
+            if not len(out) & 1023 and stop():
+                raise Interrupted("joining the relaxed task's preconditions")
+        return out
+
+    return rows
 
 
 def _atoms(node: CNode) -> list[tuple[str, tuple[str, ...]]]:

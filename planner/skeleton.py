@@ -114,7 +114,7 @@ class SkeletonNode:
         "action",
         "depth",
         "facts",
-        "new_certified",
+        "_new_cert",
         "_cg",
         "_cert",
         "_kb",
@@ -139,7 +139,9 @@ class SkeletonNode:
         self.action = action
         self.depth = 0 if parent is None else parent.depth + 1
         self.facts = facts  # fluent facts as (predicate, args)
-        self.new_certified = new_certified  # facts certified by action.streams
+        # facts certified by action.streams: the tuple, or (recipe, names) to rebuild it from
+        # (kept small: most nodes are generated, never expanded; see ``new_certified``)
+        self._new_cert: tuple = new_certified
         self._cg = cg
         self._cert: dict[str, dict[tuple[str, ...], None]] | None = None
         self._kb: dict[str, dict[tuple[str, ...], None]] | None = None
@@ -155,6 +157,19 @@ class SkeletonNode:
         if self._state is None:
             self._state = frozenset(Atom(p, a) for p, a in self.facts)
         return self._state
+
+    @property
+    def new_certified(self) -> tuple[Fact, ...]:
+        """The facts certified by ``action.streams`` (what the CG adds to the node's facts).
+
+        Built on demand from the child's recipe (its ``certs`` template over the slot objects and
+        fresh names), the same tuple the expansion computed: storing it for every generated node
+        cost about a fifth of a large search tree's memory."""
+        nc = self._new_cert
+        if nc and nc[0].__class__ is _Recipe:
+            recipe, nv = nc
+            return tuple([(pred, tuple([nv[i] for i in args])) for pred, args in recipe.certs])
+        return nc
 
     @property
     def cg(self) -> ComputationGraph:
@@ -279,6 +294,8 @@ class SkeletonSpace:
         # fact -> the fact with optimistic objects replaced by CG keys (an object's key never
         # changes once given, so this is computed once per distinct fact)
         self._fact_keys = _FactKeys(self.object_keys)
+        # CG key -> the one string object for it (``_make_child``): ``dict.setdefault(k, k)``
+        self._intern: Callable[[str, str], str] = {}.setdefault
         # the one "plan" of an action without stream-certified goals (its recipes, per action
         # name, belong to this space's domain)
         self._no_streams = (SlotPlan((), 0),)
@@ -603,6 +620,13 @@ class SkeletonSpace:
         sig, inst_keys, out_keys = recipe.keys(okeys, binding, keys)  # type: ignore[attr-defined]
         if sig in seen:
             return None
+        # One string per distinct CG key in the whole tree: keys are structural, so the same
+        # test on the same objects recurs in many nodes (about a third of the instance keys of
+        # a large rearrangement tree are distinct; the copies were its largest memory item).
+        intern = self._intern
+        inst_keys = tuple(map(intern, inst_keys, inst_keys))
+        if out_keys:
+            out_keys = tuple(map(intern, out_keys, out_keys))
         # Name the fresh objects (deterministic counter), in CG order.
         n_out = recipe.n_out  # type: ignore[attr-defined]
         first_name = self._next_object
@@ -635,7 +659,8 @@ class SkeletonSpace:
                 origin = self.object_origin
                 for nm, (j, idx) in zip(new_names, recipe.outputs, strict=True):  # type: ignore[attr-defined]
                     inst = new_instances[j]
-                    origin[nm] = ph(inst.stream, inst.inputs, idx)
+                    pl = ph(inst.stream, inst.inputs, idx)
+                    origin[nm] = intern(pl, pl)  # few distinct placeholders
         if ac.effects_fn is not None:
             adds, dels = ac.effects_fn(full)
             facts = set(node.facts)
@@ -647,7 +672,10 @@ class SkeletonSpace:
         action = GroundAction(
             ac.name, tuple([full[p] for p in ac.parameters]), ac.parameters, new_instances
         )
-        return SkeletonNode(self._new_node_id(), node, action, facts, new_cert)
+        child = SkeletonNode(self._new_node_id(), node, action, facts)
+        if new_cert:
+            child._new_cert = (recipe, nvec)  # rebuilt on demand (SkeletonNode.new_certified)
+        return child
 
     def _apply(
         self,
