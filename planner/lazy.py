@@ -23,6 +23,14 @@ action binding: ``planner.lifted.Interrupted``), and a long sampler can poll it 
 ``planner.samplers.stop_requested()``; so a run ends within a fraction of a second of its
 deadline unless one sampler call ignores it.
 
+Garbage collector: a large search tree holds millions of GC-tracked objects (nodes, actions,
+stream instances, fact sets), and each full collection of CPython's cyclic collector walks all
+of them (over 1 s with 80,000 generated nodes, about a quarter of the run).  So the run calls
+``gc.freeze()`` every few thousand deadline polls (``GCFreezer``): what exists then is left out
+of later collections, which only see what is newer; ``gc.unfreeze()`` when the run ends (also
+on an exception) hands everything back.  Process-wide, so a caller that froze objects itself
+before the run finds them unfrozen afterwards.
+
 CONTRACT FILE: the dataclasses and the signature of ``lazy`` below are the
 interface other parts (server, domains, CLI) build against; fields may be added,
 not removed or renamed.
@@ -30,6 +38,7 @@ not removed or renamed.
 
 from __future__ import annotations
 
+import gc
 import math
 import random
 import threading
@@ -116,6 +125,31 @@ class ExpansionRelay:
     def __call__(self, node: Any, children: list[Any]) -> None:
         if self.callback is not None:
             self.callback(node, children)
+
+
+class GCFreezer:
+    """``gc.freeze()`` every ``every`` ticks while a run lasts, ``gc.unfreeze()`` at its end
+    (module docstring); does nothing while the collector is disabled."""
+
+    __slots__ = ("every", "count", "frozen")
+
+    def __init__(self, every: int = 4096) -> None:
+        self.every = every
+        self.count = 0
+        self.frozen = False
+
+    def tick(self) -> None:
+        self.count += 1
+        if self.count >= self.every:
+            self.count = 0
+            if gc.isenabled():
+                gc.freeze()
+                self.frozen = True
+
+    def release(self) -> None:
+        if self.frozen:
+            gc.unfreeze()
+            self.frozen = False
 
 
 def _finite(value: float) -> float | None:
@@ -253,7 +287,10 @@ def lazy_on_space(
 
         relay.callback = on_expand
 
+    freezer = GCFreezer()
+
     def should_stop() -> bool:
+        freezer.tick()
         return (cancel is not None and cancel.is_set()) or time.perf_counter() >= deadline
 
     # the space polls it within long expansions (SkeletonSpace.should_stop)
@@ -281,78 +318,83 @@ def lazy_on_space(
             f"after {stats.skeletons} skeleton(s)",
         )
 
-    last_failure = ""
-    while True:
-        if should_stop():
-            return stopped("search")
-        t_search = time.perf_counter()
-        try:
-            res = search(should_stop)
-        except Interrupted:  # within one node expansion
-            stats.search_seconds += time.perf_counter() - t_search
-            return stopped("search")
-        stats.search_seconds += res.seconds
-        if res.status == "stopped":
-            return stopped("search")
-        if res.node is None:
-            return finish(
-                "no_skeleton",
-                None,
-                f"no (further) action skeleton: the search space is exhausted after "
-                f"{stats.skeletons} skeleton(s){last_failure}",
-            )
-        node = res.node
-        skeleton = node.skeleton()
-        skeleton_id = stats.skeletons
-        stats.skeletons += 1
-        if em.active:
-            em.emit(
-                SkeletonFound(
-                    skeleton_id=skeleton_id,
-                    node_id=node.node_id,
-                    actions=[str(a) for a in skeleton],
-                    cg=node.cg.to_json(),
+    try:
+        last_failure = ""
+        while True:
+            if should_stop():
+                return stopped("search")
+            t_search = time.perf_counter()
+            try:
+                res = search(should_stop)
+            except Interrupted:  # within one node expansion
+                stats.search_seconds += time.perf_counter() - t_search
+                return stopped("search")
+            stats.search_seconds += res.seconds
+            if res.status == "stopped":
+                return stopped("search")
+            if res.node is None:
+                return finish(
+                    "no_skeleton",
+                    None,
+                    f"no (further) action skeleton: the search space is exhausted after "
+                    f"{stats.skeletons} skeleton(s){last_failure}",
                 )
-            )
-            em.emit(RefinementStarted(skeleton_id=skeleton_id))
-        t0 = time.perf_counter()
-        rr = refine_detailed(
-            skeleton,
-            config.n_max,
-            table,
-            problem,
-            pool=pool,
-            rng=rng,
-            should_stop=should_stop,
-            emitter=em,
-            skeleton_id=skeleton_id,
-        )
-        stats.refine_seconds += time.perf_counter() - t0
-        stats.stream_evaluations += rr.evaluations
-        if rr.stopped:
-            return stopped("refinement")
-        if rr.bindings is not None:
-            plan = bind_plan(skeleton, rr.bindings, problem)
+            node = res.node
+            skeleton = node.skeleton()
+            skeleton_id = stats.skeletons
+            stats.skeletons += 1
             if em.active:
-                em.emit(Solved(skeleton_id=skeleton_id, actions=[str(a) for a in skeleton]))
-            return finish(
-                "solved",
-                plan,
-                f"solved by skeleton #{skeleton_id + 1} ({len(skeleton)} actions) after "
-                f"{stats.stream_evaluations} stream evaluations",
+                em.emit(
+                    SkeletonFound(
+                        skeleton_id=skeleton_id,
+                        node_id=node.node_id,
+                        actions=[str(a) for a in skeleton],
+                        cg=node.cg.to_json(),
+                    )
+                )
+                em.emit(RefinementStarted(skeleton_id=skeleton_id))
+            t0 = time.perf_counter()
+            rr = refine_detailed(
+                skeleton,
+                config.n_max,
+                table,
+                problem,
+                pool=pool,
+                rng=rng,
+                should_stop=should_stop,
+                emitter=em,
+                skeleton_id=skeleton_id,
             )
-        failed = rr.failed_index if rr.failed_index is not None else 0
-        failed_action = str(skeleton[failed]) if skeleton else ""
-        last_failure = f"; the last refinement failed at action {failed} {failed_action}"
-        if em.active:
-            em.emit(
-                RefinementFailed(skeleton_id=skeleton_id, action_index=failed, action=failed_action)
-            )
-        if config.max_skeletons is not None and stats.skeletons >= config.max_skeletons:
-            return finish(
-                "max_skeletons",
-                None,
-                f"refinement failed for all {stats.skeletons} skeleton(s) allowed{last_failure}",
-            )
-        if config.feedback:
-            priority.invalidate()  # Φ changed: recompute priorities over the kept tree
+            stats.refine_seconds += time.perf_counter() - t0
+            stats.stream_evaluations += rr.evaluations
+            if rr.stopped:
+                return stopped("refinement")
+            if rr.bindings is not None:
+                plan = bind_plan(skeleton, rr.bindings, problem)
+                if em.active:
+                    em.emit(Solved(skeleton_id=skeleton_id, actions=[str(a) for a in skeleton]))
+                return finish(
+                    "solved",
+                    plan,
+                    f"solved by skeleton #{skeleton_id + 1} ({len(skeleton)} actions) after "
+                    f"{stats.stream_evaluations} stream evaluations",
+                )
+            failed = rr.failed_index if rr.failed_index is not None else 0
+            failed_action = str(skeleton[failed]) if skeleton else ""
+            last_failure = f"; the last refinement failed at action {failed} {failed_action}"
+            if em.active:
+                em.emit(
+                    RefinementFailed(
+                        skeleton_id=skeleton_id, action_index=failed, action=failed_action
+                    )
+                )
+            if config.max_skeletons is not None and stats.skeletons >= config.max_skeletons:
+                return finish(
+                    "max_skeletons",
+                    None,
+                    f"refinement failed for all {stats.skeletons} skeleton(s) allowed{last_failure}",
+                )
+            if config.feedback:
+                priority.invalidate()  # Φ changed: recompute priorities over the kept tree
+    finally:
+        freezer.release()

@@ -113,7 +113,8 @@ class SkeletonNode:
         "parent",
         "action",
         "depth",
-        "facts",
+        "_facts",
+        "_delta",
         "_new_cert",
         "_cg",
         "_cert",
@@ -138,7 +139,8 @@ class SkeletonNode:
         self.parent = parent
         self.action = action
         self.depth = 0 if parent is None else parent.depth + 1
-        self.facts = facts  # fluent facts as (predicate, args)
+        self._facts: frozenset[Fact] | None = facts  # fluent facts as (predicate, args)
+        self._delta: tuple[tuple[Fact, ...], tuple[Fact, ...]] | None = None  # (adds, deletes)
         # facts certified by action.streams: the tuple, or (recipe, names) to rebuild it from
         # (kept small: most nodes are generated, never expanded; see ``new_certified``)
         self._new_cert: tuple = new_certified
@@ -150,6 +152,20 @@ class SkeletonNode:
         self._goal: bool | None = None
         self._state: frozenset[Atom] | None = None
         self._universe: tuple[str, ...] | None = None
+
+    @property
+    def facts(self) -> frozenset[Fact]:
+        """Fluent facts as (predicate, args).  A generated node whose state key and h are known
+        drops them (``SkeletonSpace.heuristic``) and rebuilds them here from its parent's facts
+        and its action's (adds, deletes) if it is ever expanded: most nodes never are."""
+        f = self._facts
+        if f is None:
+            adds, dels = self._delta  # type: ignore[misc]
+            s = set(self.parent.facts)  # type: ignore[union-attr]
+            s.difference_update(dels)
+            s.update(adds)
+            f = self._facts = frozenset(s)
+        return f
 
     @property
     def state(self) -> frozenset[Atom]:
@@ -230,7 +246,7 @@ class _CompiledAction:
     join_fn: Callable[[dict, dict], Iterator[dict]] | None = None  # compiled join; None: solve
     early_fns: tuple[Callable[[dict, dict, dict], bool] | None, ...] = ()
     goals_fn: Callable[[dict], list[GoalAtom]] | None = None  # the stream atoms, substituted
-    effects_fn: Callable[[dict], tuple[list, list]] | None = None  # None: _apply
+    effects_fn: Callable[[dict], tuple[list, list]] | None = None  # None: _effects
 
 
 class SkeletonSpace:
@@ -452,6 +468,8 @@ class SkeletonSpace:
                 [i for i in map(ids.__getitem__, node.facts) if i is not None]
             )
             self._h_cache[key] = h
+        if node._delta is not None and node._children is None:
+            node._facts = None  # key and h known: rebuilt from the delta if expanded (facts)
         return h
 
     def key_of(self, obj: str) -> str:
@@ -663,29 +681,29 @@ class SkeletonSpace:
                     origin[nm] = intern(pl, pl)  # few distinct placeholders
         if ac.effects_fn is not None:
             adds, dels = ac.effects_fn(full)
-            facts = set(node.facts)
-            facts.difference_update(dels)
-            facts.update(adds)
-            facts = frozenset(facts)
         else:
-            facts = self._apply(node, ac, full, after, universe, new_names)
+            adds, dels = self._effects(ac, full, after, universe, new_names)
+        facts = set(node.facts)
+        facts.difference_update(dels)
+        facts.update(adds)
+        facts = frozenset(facts)
         action = GroundAction(
             ac.name, tuple([full[p] for p in ac.parameters]), ac.parameters, new_instances
         )
         child = SkeletonNode(self._new_node_id(), node, action, facts)
+        child._delta = (tuple(adds), tuple(dels))
         if new_cert:
             child._new_cert = (recipe, nvec)  # rebuilt on demand (SkeletonNode.new_certified)
         return child
 
-    def _apply(
+    def _effects(
         self,
-        node: SkeletonNode,
         ac: _CompiledAction,
         binding: dict,
         kb: dict,
         parent_universe: tuple[str, ...],
         new_names: list[str],
-    ) -> frozenset[Fact]:
+    ) -> tuple[list[Fact], list[Fact]]:
         adds: list[Fact] = []
         dels: list[Fact] = []
         universe: tuple[str, ...] | None = None
@@ -707,10 +725,7 @@ class SkeletonSpace:
                         target.append((e.predicate, substitute(e.args, nb)))
                 else:
                     target.append((e.predicate, substitute(e.args, b)))
-        facts = set(node.facts)
-        facts.difference_update(dels)
-        facts.update(adds)
-        return frozenset(facts)
+        return adds, dels
 
 
 def _goals_fn(atoms: tuple[GoalAtom, ...]) -> Callable[[dict], list[GoalAtom]]:
@@ -924,7 +939,7 @@ def _effects_fn(
     effects: tuple[_Effect, ...],
 ) -> Callable[[dict], tuple[list[Fact], list[Fact]]] | None:
     """``binding -> (adds, deletes)`` for unconditional effects without parameters, generated;
-    None when some effect is conditional or quantified (``_apply`` handles those)."""
+    None when some effect is conditional or quantified (``_effects`` handles those)."""
     adds, dels = [], []
     for e in effects:
         if e.condition is not None or e.parameters:
