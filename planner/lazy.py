@@ -301,8 +301,6 @@ def lazy_on_space(
     def finish(status: LazyStatus, plan: list[BoundAction] | None, message: str) -> LazyResult:
         if relay is not None:
             relay.callback = None
-        if has_stop:
-            space.should_stop = None
         stats.expansions = int(getattr(space, "expansions", 0))
         stats.generated = int(getattr(space, "generated", 0))
         stats.total_seconds = time.perf_counter() - start
@@ -398,3 +396,5 @@ def lazy_on_space(
                 priority.invalidate()  # Φ changed: recompute priorities over the kept tree
     finally:
         freezer.release()
+        if has_stop:
+            space.should_stop = None
