@@ -453,7 +453,9 @@ class SkeletonSpace:
     def state_key(self, node: SkeletonNode) -> Hashable:
         """Fluent facts with optimistic objects replaced by their CG keys (canonical across skeletons)."""
         if node._key is None:
-            node._key = frozenset(map(self._fact_keys.__getitem__, node.facts))
+            # a sorted tuple of the distinct key facts: equal iff the sets are equal, and a
+            # fifth of a frozenset's memory (one is kept per generated node)
+            node._key = tuple(sorted(set(map(self._fact_keys.__getitem__, node.facts))))
         return node._key
 
     def heuristic(self, node: SkeletonNode) -> float:

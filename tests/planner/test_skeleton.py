@@ -98,8 +98,15 @@ def test_state_key_replaces_optimistic_objects_by_cg_keys():
     b = _path(space, ["(sweep blue)", "(unlock b2)", "(pick b1"])
     assert a is not b and a.facts != b.facts  # different optimistic grasps ...
     assert space.state_key(a) == space.state_key(b)  # ... with the same CG key
-    assert space.state_key(a) == frozenset(
-        {("holding", ("b1", "sample-grasp(b1)[0]")), ("atpose", ("b2", "p2")), ("swept", ("blue",))}
+    # the key is the sorted tuple of the distinct key facts (SkeletonSpace.state_key)
+    assert space.state_key(a) == tuple(
+        sorted(
+            {
+                ("holding", ("b1", "sample-grasp(b1)[0]")),
+                ("atpose", ("b2", "p2")),
+                ("swept", ("blue",)),
+            }
+        )
     )
     c = _path(space, ["(unlock b2)", "(pick b2"])
     assert space.state_key(c) != space.state_key(a)

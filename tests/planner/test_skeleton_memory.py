@@ -1,5 +1,6 @@
 """The search tree's memory savings keep its content: certified facts rebuilt on demand equal
-the stream declarations' certified atoms over each instance, and equal CG keys are one string."""
+the stream declarations' certified atoms over each instance, equal CG keys are one string, and the
+state key (a sorted tuple, not a frozenset) holds the distinct key facts."""
 
 from __future__ import annotations
 
@@ -45,3 +46,23 @@ def test_equal_cg_keys_in_different_nodes_are_one_string() -> None:
     assert all(len(set(ids)) == 1 for ids in shared)
     values = list(space.object_keys.values())
     assert len({id(v) for v in values}) == len(set(values))
+
+
+def test_state_key_is_the_sorted_distinct_key_facts() -> None:
+    space = SkeletonSpace(make_problem(3, locked=()))
+    for n in _tree(space, 2):
+        key = space.state_key(n)
+        expected = {space._fact_keys[f] for f in n.facts}
+        assert key == tuple(sorted(expected)) and len(set(key)) == len(key)
+
+
+def test_generated_nodes_drop_their_facts_and_rebuild_the_same() -> None:
+    space = SkeletonSpace(make_problem(3, locked=()))
+    kids = space.children(space.root())
+    before = [c.facts for c in kids]
+    for c in kids:
+        space.state_key(c)
+        space.heuristic(c)
+    assert all(c._facts is None for c in kids)  # dropped once key and h are known
+    assert [c.facts for c in kids] == before  # rebuilt from the parent and the delta
+    assert space.root().facts is not None  # the root (and expanded nodes) keep theirs
