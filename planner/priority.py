@@ -29,10 +29,10 @@ for the ablation.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from typing import Any
 
-from planner.feasibility import Feasibility, phi
+from planner.feasibility import Feasibility, phi, phi_of_streams
 from planner.policy import Policy, UniformPolicy
 
 # ---------------------------------------------------------------------------
@@ -55,12 +55,28 @@ class LazyAStarPriority:
         self.feedback = feedback
         self.heuristic = heuristic if heuristic is not None else space.heuristic
         self._g: dict[int, float] = {}
+        # c(a|s) per node, and which nodes' costs read each stream-instance key: after
+        # feedback only the costs of actions with an updated key are recomputed (an action
+        # of the rearrangement domain has tens of per-object test instances).
+        self._cost: dict[int, float] = {}
+        self._readers: dict[str, list[int]] = {}
 
     def cost(self, node: Any) -> float:
         """c(a|s) = 1/φ(a|s) of the action leading to ``node``."""
         if not self.feedback or node.action is None:
             return 1.0 if node.action is not None else 0.0
-        return 1.0 / phi(node.action, self.table)
+        c = self._cost.get(node.node_id)
+        if c is None:
+            streams = node.action.streams
+            c = self._cost[node.node_id] = 1.0 / phi_of_streams(streams, self.table)
+            readers = self._readers
+            for inst in streams:
+                ids = readers.get(inst.key)
+                if ids is None:
+                    readers[inst.key] = [node.node_id]
+                else:
+                    ids.append(node.node_id)
+        return c
 
     def g(self, node: Any) -> float:
         cache = self._g
@@ -82,9 +98,18 @@ class LazyAStarPriority:
             return math.inf
         return self.g(node) + h
 
-    def invalidate(self) -> None:
-        """Forget the cached g values (called after Φ changed)."""
+    def invalidate(self, changed: Iterable[str] | None = None) -> None:
+        """Forget cached values after Φ changed: the g values, and the action costs that read
+        a key in ``changed`` (all costs when ``changed`` is None)."""
         self._g.clear()
+        if changed is None:
+            self._cost.clear()
+            self._readers.clear()
+            return
+        costs, readers = self._cost, self._readers
+        for key in changed:
+            for node_id in readers.pop(key, ()):
+                costs.pop(node_id, None)
 
 
 class LevinTSPriority:
@@ -151,8 +176,9 @@ class LevinTSPriority:
             return math.inf
         return math.log(d0) - lp
 
-    def invalidate(self) -> None:
-        """Forget π̄ and the per-node products (called after Φ changed)."""
+    def invalidate(self, changed: Iterable[str] | None = None) -> None:
+        """Forget π̄ and the per-node products (called after Φ changed; π̄ renormalises over
+        siblings, so every cached value is dropped whatever ``changed`` names)."""
         self._log_pi.clear()
         self._conditional.clear()
 

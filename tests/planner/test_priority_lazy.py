@@ -52,6 +52,13 @@ def test_astar_unit_costs_then_feedback_costs():
     assert f(a) == pytest.approx(10.0)
     assert f.g(b) == pytest.approx(1.5) and f(b) == pytest.approx(2.5)
     assert f.g(c) == pytest.approx(2.5)  # c's own stream never evaluated: unit cost
+    # told exactly which keys changed, only the costs that read them are recomputed
+    t.record("narrow(x)", True)  # φ(a) = 2/11
+    f.invalidate(["wide(x)"])
+    assert f(a) == pytest.approx(10.0)  # "narrow(x)" not named: a's cost still cached
+    f.invalidate(["narrow(x)"])
+    assert f(a) == pytest.approx(11 / 2)
+    assert f.g(c) == pytest.approx(2.5)
     nofb = LazyAStarPriority(s, t, feedback=False)
     assert nofb(a) == 1.0 and nofb.g(c) == 2.0
     s.h["g1"] = math.inf
