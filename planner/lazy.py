@@ -393,7 +393,9 @@ def lazy_on_space(
                     f"refinement failed for all {stats.skeletons} skeleton(s) allowed{last_failure}",
                 )
             if config.feedback:
-                priority.invalidate()  # Φ changed: recompute priorities over the kept tree
+                # Φ changed, only for this skeleton's stream instances: recompute the
+                # priorities over the kept tree (A* re-reads just the costs with those keys)
+                priority.invalidate({inst.key for a in skeleton for inst in a.streams})
     finally:
         freezer.release()
         if has_stop:
