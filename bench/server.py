@@ -4,7 +4,8 @@ On 40 small seeded problems (pickplace2d, family "growing"), against a real ``la
 process on a free 127.0.0.1 port:
 
 - runs per minute with 1 and with 2 worker processes (POST /runs of the whole batch until
-  GET /batches/{id} says finished; every run in a fresh spawned process, the default);
+  GET /batches/{id} says finished; every run in a fresh process forked by the server's
+  forkserver, the default; 2 workers with --start-method spawn for comparison);
 - the planner's time per run with the database listener (events batched to the server, stored
   in SQLite, relayed live) vs with no listener (``record_events: false``): the same problems
   and seeds, side by side in one batch on a 1-worker server, so both see the same machine
@@ -57,7 +58,7 @@ def _die_with_parent() -> None:
 
 
 @contextmanager
-def serve(db: Path, workers: int, runs_per_process: int = 1, start_method: str = "spawn"):
+def serve(db: Path, workers: int, runs_per_process: int = 1, start_method: str = "forkserver"):
     port = _free_port()
     env = {k: v for k, v in os.environ.items() if k != "LAZYTAMP_TOKEN"}
     proc = subprocess.Popen(
@@ -283,12 +284,14 @@ def main(argv: list[str] | None = None) -> int:
                         if overhead is not None
                         else "no run solved both ways: overhead not measured"
                     )
-        with serve(Path(tmp) / "forkserver.db", 2, start_method="forkserver") as url:
+        with serve(Path(tmp) / "spawn.db", 2, start_method="spawn") as url:
             ids = make_problems(url, args.problems, args.seed)
             m = measure(url, ids, [{}], args.time_limit)
             rpm = len(ids) / m["elapsed"] * 60
-            out["runs_per_min_forkserver"] = {"2": round(rpm, 1)}
-            print(f"2 workers, a fresh process per run started by a forkserver: {rpm:.1f} runs/min")
+            out["runs_per_min_spawn"] = {"2": round(rpm, 1)}
+            print(
+                f"2 workers, a fresh interpreter per run (--start-method spawn): {rpm:.1f} runs/min"
+            )
         with serve(Path(tmp) / "reuse.db", 2, runs_per_process=1000) as url:
             ids = make_problems(url, args.problems, args.seed)
             m = measure(url, ids, [{}], args.time_limit)
