@@ -102,9 +102,21 @@ class Emitter:
             self._callback(event)
 
 
+_INF = float("inf")
+
+
 def to_jsonable(value: Any) -> Any:
     """A JSON-safe rendering of a concrete value (numpy arrays and scalars become lists / numbers)."""
-    if value is None or isinstance(value, (bool, int, str)):
+    # fast path for the exact built-in types most stream values are made of (hot: one call per
+    # stream input and output of every evaluation when a listener is attached)
+    t = type(value)
+    if t is str or t is int or t is bool or value is None:
+        return value
+    if t is float:
+        return value if -_INF < value < _INF else str(value)  # NaN fails both comparisons
+    if t is tuple or t is list:
+        return [to_jsonable(v) for v in value]
+    if isinstance(value, (bool, int, str)):
         return value
     if isinstance(value, float):
         return (
