@@ -39,6 +39,22 @@ from planner.policy import Policy, UniformPolicy
 # LAZY priorities
 
 
+def _path_sum(node: Any, cache: dict[int, float], term: Callable[[Any], float]) -> float:
+    """Σ term(m) over the non-root nodes m on the path from the root to ``node``, memoised per
+    node id in ``cache``: only the nodes below the deepest cached ancestor are visited."""
+    path = []
+    n = node
+    while n is not None and n.node_id not in cache:
+        path.append(n)
+        n = n.parent
+    total = cache[n.node_id] if n is not None else 0.0
+    for m in reversed(path):
+        if m.parent is not None:
+            total += term(m)
+        cache[m.node_id] = total
+    return total
+
+
 class LazyAStarPriority:
     """f(n) = g(n) + h(n), g = Σ 1/φ(a|s) over the skeleton (unit costs without feedback)."""
 
@@ -79,18 +95,7 @@ class LazyAStarPriority:
         return c
 
     def g(self, node: Any) -> float:
-        cache = self._g
-        path = []
-        n = node
-        while n is not None and n.node_id not in cache:
-            path.append(n)
-            n = n.parent
-        total = cache[n.node_id] if n is not None else 0.0
-        for m in reversed(path):
-            if m.parent is not None:
-                total += self.cost(m)
-            cache[m.node_id] = total
-        return total
+        return _path_sum(node, self._g, self.cost)
 
     def __call__(self, node: Any) -> float:
         h = self.heuristic(node)
@@ -153,19 +158,12 @@ class LevinTSPriority:
 
     def log_pi(self, node: Any) -> float:
         """log π̄(n) = Σ log π̄(a_i | s_i, G) (Eq. levin in log space); -inf when some factor is 0."""
-        cache = self._log_pi
-        path = []
-        n = node
-        while n is not None and n.node_id not in cache:
-            path.append(n)
-            n = n.parent
-        total = cache[n.node_id] if n is not None else 0.0
-        for m in reversed(path):
-            if m.parent is not None:
-                p = self.conditional(m.parent).get(m.node_id, 0.0)
-                total = total + math.log(p) if p > 0.0 else -math.inf
-            cache[m.node_id] = total
-        return total
+        return _path_sum(node, self._log_pi, self._log_conditional)
+
+    def _log_conditional(self, node: Any) -> float:
+        """log π̄(a|s, G) of the action leading to ``node`` (-inf for probability 0)."""
+        p = self.conditional(node.parent).get(node.node_id, 0.0)
+        return math.log(p) if p > 0.0 else -math.inf
 
     def __call__(self, node: Any) -> float:
         d0 = node.depth
