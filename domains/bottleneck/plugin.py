@@ -23,9 +23,9 @@ from domains.bottleneck.scene import (
     grasp_conf,
     validate_scene,
 )
+from domains.pickplace2d.plugin import solution_json
 from domains.pickplace2d.scene import pose_free
 from domains.registry import ProblemDocument
-from planner.events import to_jsonable
 from planner.lazy import LazyResult
 from planner.pddl import load_domain, load_streams
 from planner.pddl.model import And, Atom, Domain, StreamFile
@@ -127,14 +127,7 @@ class Bottleneck:
         return check_plan(validate_scene(doc.scene), doc.goal, plan)
 
     def solution_to_json(self, doc: ProblemDocument, result: LazyResult) -> dict[str, Any]:
-        plan = [
-            {"action": a.name, "args": list(a.args), "values": to_jsonable(a.values)}
-            for a in result.plan or []
-        ]
-        out: dict[str, Any] = {"domain": self.name, "problem": doc.name, "plan": plan}
-        if result.plan is not None:
-            out["violations"] = self.check(doc, result)
-        return out
+        return solution_json(self.name, doc, result, self.check)
 
     def generate(self, family: str, split: str, count: int, seed: int) -> list[ProblemDocument]:
         if family not in FAMILIES:

@@ -6,6 +6,7 @@ generator: generator.py.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -33,6 +34,24 @@ def pddl() -> tuple[Domain, StreamFile]:
 
 def pose_name(block: str) -> str:
     return f"p-{block}"
+
+
+def solution_json(
+    domain: str,
+    doc: ProblemDocument,
+    result: LazyResult,
+    check: Callable[[ProblemDocument, LazyResult], list[str]],
+) -> dict[str, Any]:
+    """The solution document of the numpy domains: per action its name, arguments and bound
+    values, plus the violations ``check`` finds when the plan is replayed."""
+    plan = [
+        {"action": a.name, "args": list(a.args), "values": to_jsonable(a.values)}
+        for a in result.plan or []
+    ]
+    out: dict[str, Any] = {"domain": domain, "problem": doc.name, "plan": plan}
+    if result.plan is not None:
+        out["violations"] = check(doc, result)
+    return out
 
 
 class PickPlace2D:
@@ -97,14 +116,7 @@ class PickPlace2D:
         return check_plan(validate_scene(doc.scene), doc.goal, self.plan_values(result))
 
     def solution_to_json(self, doc: ProblemDocument, result: LazyResult) -> dict[str, Any]:
-        plan = [
-            {"action": a.name, "args": list(a.args), "values": to_jsonable(a.values)}
-            for a in result.plan or []
-        ]
-        out: dict[str, Any] = {"domain": self.name, "problem": doc.name, "plan": plan}
-        if result.plan is not None:
-            out["violations"] = self.check(doc, result)
-        return out
+        return solution_json(self.name, doc, result, self.check)
 
     def generate(self, family: str, split: str, count: int, seed: int) -> list[ProblemDocument]:
         return generator.generate(family, split, count, seed)
