@@ -1,31 +1,38 @@
 """Typed, serialisable events emitted by LAZY while it runs (DESIGN.md, "The planner's contract").
 
-Every event is a frozen dataclass with a ``kind`` and ``to_dict()`` giving plain
-JSON-compatible data, so the server can store and relay it and tests can assert
-on it.  The planner emits through an optional callback; with no listener the
-emitting code must not even build the event (check ``emitter.active`` first).
+Every event is a slotted dataclass (treat it as read-only) with a ``kind`` and ``to_dict()``
+giving plain JSON-compatible data, so the server can store and relay it and tests can assert
+on it.  The planner emits through an optional callback; with no listener the emitting code
+must not even build the event (check ``emitter.active`` first).
+
+Building an event is kept cheap because a listener's cost is paid inside the planner's own
+time: the classes are not frozen (a frozen dataclass assigns every field through
+``object.__setattr__``, 2.5x slower), and ``stream_evaluated`` carries the concrete stream
+values as the sampler gave them; ``to_dict()`` renders them JSON-safe (``to_jsonable``), so a
+worker process can ship the raw values and the server converts them (``event_row`` /
+``row_to_dict``: the compact form an event travels in between processes).
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, fields
+from operator import attrgetter
 from typing import Any, ClassVar
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Event:
     kind: ClassVar[str] = "event"
     t: float = field(default_factory=time.time, kw_only=True)  # wall-clock creation time (s)
 
     def to_dict(self) -> dict[str, Any]:
-        d = asdict(self)
-        d["kind"] = self.kind
-        return d
+        """Plain JSON-compatible data: the fields (lists copied) and ``kind``."""
+        return row_to_dict(event_row(self))
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class NodeExpanded(Event):
     kind: ClassVar[str] = "node_expanded"
     node_id: int
@@ -36,7 +43,7 @@ class NodeExpanded(Event):
     children: int  # number of children generated
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class SkeletonFound(Event):
     kind: ClassVar[str] = "skeleton_found"
     skeleton_id: int  # 0, 1, 2, ... in order found
@@ -45,24 +52,24 @@ class SkeletonFound(Event):
     cg: list[dict[str, Any]]  # stream instances: {"stream", "inputs", "outputs", "key"}
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class RefinementStarted(Event):
     kind: ClassVar[str] = "refinement_started"
     skeleton_id: int
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class StreamEvaluated(Event):
     kind: ClassVar[str] = "stream_evaluated"
     skeleton_id: int
     stream: str
     cg_key: str
-    inputs: list[Any]  # JSON-safe renderings of the concrete input values
-    outputs: list[Any] | None  # None when the evaluation failed
+    inputs: Sequence[Any]  # the concrete input values (to_dict() renders them JSON-safe)
+    outputs: Sequence[Any] | None  # the concrete output values; None when it failed
     error: str | None = None
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class RefinementFailed(Event):
     kind: ClassVar[str] = "refinement_failed"
     skeleton_id: int
@@ -70,7 +77,7 @@ class RefinementFailed(Event):
     action: str
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class FeasibilityUpdated(Event):
     kind: ClassVar[str] = "feasibility_updated"
     cg_key: str
@@ -78,7 +85,7 @@ class FeasibilityUpdated(Event):
     successes: int
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Solved(Event):
     kind: ClassVar[str] = "solved"
     skeleton_id: int
@@ -86,6 +93,63 @@ class Solved(Event):
 
 
 EventCallback = Callable[[Event], None]
+
+EVENT_TYPES: dict[str, type[Event]] = {
+    c.kind: c
+    for c in (
+        NodeExpanded,
+        SkeletonFound,
+        RefinementStarted,
+        StreamEvaluated,
+        RefinementFailed,
+        FeasibilityUpdated,
+        Solved,
+    )
+}
+# field names per kind, in declaration order (``t`` first), and a C-level getter of them
+_FIELDS: dict[str, tuple[str, ...]] = {
+    k: tuple(f.name for f in fields(c)) for k, c in EVENT_TYPES.items()
+}
+_GETTERS: dict[type, Callable[[Any], Any]] = {
+    c: attrgetter(*_FIELDS[k]) for k, c in EVENT_TYPES.items()
+}
+
+
+def event_row(event: Event) -> tuple[Any, ...]:
+    """The compact form of an event between processes: ``(kind, field values)``; the values
+    are the event's own (raw stream values included), so this is cheap and picklable whenever
+    the values are."""
+    getter = _GETTERS.get(type(event))
+    if getter is None:  # a subclass or an event type defined elsewhere
+        names = tuple(f.name for f in fields(event))
+        return event.kind, tuple(getattr(event, n) for n in names), names
+    return event.kind, getter(event)
+
+
+def _copy(value: Any) -> Any:
+    """A copy of nested lists / dicts (what ``dataclasses.asdict`` made of them)."""
+    t = type(value)
+    if t is list:
+        return [_copy(v) for v in value]
+    if t is dict:
+        return {k: _copy(v) for k, v in value.items()}
+    return value
+
+
+def row_to_dict(row: Sequence[Any]) -> dict[str, Any]:
+    """``event_row``'s inverse as plain JSON-compatible data (what ``Event.to_dict()`` gives)."""
+    kind, values = row[0], row[1]
+    names = row[2] if len(row) > 2 else _FIELDS[kind]
+    d = dict(zip(names, values, strict=True))
+    for k, v in d.items():
+        if type(v) is list or type(v) is dict:
+            d[k] = _copy(v)
+    if kind == "stream_evaluated":
+        d["inputs"] = [to_jsonable(v) for v in d["inputs"]]
+        if d["outputs"] is not None:
+            d["outputs"] = [to_jsonable(v) for v in d["outputs"]]
+    d["kind"] = kind
+    return d
 
 
 class Emitter:

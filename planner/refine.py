@@ -37,7 +37,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from planner.cg import is_optimistic
-from planner.events import Emitter, FeasibilityUpdated, StreamEvaluated, to_jsonable
+from planner.events import Emitter, FeasibilityUpdated, StreamEvaluated
 from planner.feasibility import Feasibility
 from planner.problem import PDDLStreamProblem
 from planner.samplers import SamplerPool, stop_scope
@@ -119,8 +119,8 @@ def refine_detailed(
                             skeleton_id=skeleton_id,
                             stream=inst.stream,
                             cg_key=inst.key,
-                            inputs=[to_jsonable(v) for v in inputs],
-                            outputs=None if out is None else [to_jsonable(v) for v in out],
+                            inputs=inputs,  # raw values: to_dict() renders them JSON-safe
+                            outputs=out,
                             error=error,
                         )
                     )

@@ -30,6 +30,7 @@ from typing import Any
 
 from db import queries
 from db.connection import Database
+from planner.events import row_to_dict
 from server.config import ServerConfig
 from server.sse import EventHub
 from server.worker import worker_main
@@ -328,7 +329,8 @@ class Scheduler:
     def _ingest(self, run_id: int, batch: list[Any]) -> None:
         if not batch:
             return
-        events = [queries.event_dict(e) for e in batch]
+        # rows (kind, values) from the worker's EventBatcher; dicts (events_dropped) as they are
+        events = [row_to_dict(e) if type(e) is tuple else queries.event_dict(e) for e in batch]
         seq = self._next_seq.get(run_id, 0)
         phi: dict[str, tuple[int, int]] = {}
         for e in events:

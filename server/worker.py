@@ -9,13 +9,14 @@ that its start-up overlaps the current run.
 The worker talks to the server process over one duplex pipe:
 
     server -> worker   ("run", spec)  ("cancel", run_id)  ("exit",)
-    worker -> server   ("ready", pid)  ("events", run_id, [events])  ("done", run_id, result)
+    worker -> server   ("ready", pid)  ("events", run_id, [rows])  ("done", run_id, result)
 
-Events are batched: the planner's callback only appends the event object to a queue; a
-flusher thread sends a batch (plain dicts) at most ``event_flush_interval`` seconds after its
-first event (or when it reaches ``event_batch_size``), so the planner's own thread pays almost
-nothing for persistence.  The server stores each batch in one
-transaction and relays it to live subscribers.  The worker dies with the server (Linux
+Events are batched (``EventBatcher``): the planner's callback appends the event object; a
+batch goes out at most ``event_flush_interval`` seconds after its first event (or when it
+reaches ``event_batch_size``) as compact rows (``planner.events.event_row``: kind and field
+values, raw stream values included), written by the planner's own thread without blocking.
+The server turns the rows into JSON-safe dicts (``planner.events.row_to_dict``), stores each
+batch in one transaction and relays it to live subscribers.  The worker dies with the server (Linux
 ``PR_SET_PDEATHSIG`` plus end-of-file on the pipe), so a killed server leaves no orphans
 writing results nobody will read.
 """
@@ -26,8 +27,12 @@ import collections
 import ctypes
 import dataclasses
 import os
+import pickle
 import queue
 import signal
+import socket
+import stat
+import struct
 import sys
 import threading
 import time
@@ -36,6 +41,7 @@ from multiprocessing.connection import Connection
 from typing import Any
 
 from db.feasibility import SQLiteFeasibility
+from planner.events import event_row, row_to_dict
 
 
 def _die_with_parent() -> None:
@@ -50,13 +56,22 @@ def _die_with_parent() -> None:
 class EventBatcher:
     """The planner's event callback in a worker: batches events and ships them to the server.
 
-    The planner's thread only appends each event to the current batch (under an uncontended
-    lock) and, when the batch is ``max_batch`` long or its first event ``interval`` seconds
-    old, hands the whole batch to a sender thread through a queue; the sender converts it to
-    plain dicts and writes it to the pipe.  The sender also hands over a batch whose age passed
-    ``interval`` while the planner emitted nothing more (a long stream evaluation), so no event
-    waits much longer than ``interval``.  Per event the planner pays one append; per batch, one
-    queue put -- no polling, no wake-ups per event.
+    Everything here runs in the planner's process, so whatever it costs is charged to the
+    planner's own time.  Per event the planner's thread pays one lock, one clock read and one
+    append of the event object (built by the planner; nothing is converted here).  When the
+    batch is ``max_batch`` long or its first event ``interval`` seconds old, the same thread
+    encodes it (``planner.events.event_row``: ``(kind, field values)`` tuples, raw stream values
+    included -- the server renders them JSON-safe) and, given the worker's end of the pipe
+    (``conn``), pickles it and writes the frame with a non-blocking send: no second thread
+    takes the GIL, no hand-off.  Only a frame the pipe cannot take at once (the server is
+    behind) goes to the sender thread, which writes it blocking -- and every later frame after
+    it, in order, until it has caught up -- so the planner never waits for the server.
+    Without ``conn`` (tests, the in-process benchmark) batches go to the sender thread, which
+    calls ``send(("events", run_id, rows))``.  The sender thread also wakes every
+    ``check_every`` seconds to ship a batch whose age passed ``interval`` while the planner
+    emitted nothing more (a long stream evaluation), so no event waits much longer than
+    ``interval + check_every``; it wakes that seldom because every wake-up takes the GIL from
+    the planner.
 
     The rate is bounded too: a token bucket lets ``burst`` events through at once and
     ``rate`` events a second after that (a small run's few thousand events pass untouched;
@@ -80,22 +95,30 @@ class EventBatcher:
         max_pending: int = 20_000,
         rate: float = 10_000.0,
         burst: float = 20_000.0,
+        conn: Connection | None = None,
+        conn_lock: Any = None,
+        check_every: float = 0.05,
     ) -> None:
         self._send = send
         self._run_id = run_id
         self._interval = interval
         self._max_batch = max_batch
         self._max_pending = max_pending
+        self._check_every = max(interval, check_every)
         self._buf: list[Any] = []
         self._first = 0.0
-        self._pending = 0  # events handed over, not yet written to the pipe
-        self._lock = threading.Lock()
-        self._out: queue.SimpleQueue[list[Any] | None] = queue.SimpleQueue()
+        self._pending = 0  # events taken from the batch, not yet written to the pipe
+        self._lock = threading.Lock()  # the batch, the counters
+        self._wlock = threading.Lock()  # taking a batch and writing it: one at a time, in order
+        self._backlog = 0  # items queued at the sender thread (under _wlock)
+        self._out: queue.SimpleQueue[tuple[Any, int] | None] = queue.SimpleQueue()
         self._dropped: collections.Counter[str] = collections.Counter()
         self._rate = rate
         self._burst = burst
         self._tokens = burst
         self._refilled = time.monotonic()
+        self._sock = _socket_of(conn) if conn is not None else None
+        self._conn_lock = conn_lock if conn_lock is not None else threading.Lock()
         self.sent = 0
         self.dropped = 0
         self._thread = threading.Thread(target=self._loop, name="event-sender", daemon=True)
@@ -119,68 +142,122 @@ class EventBatcher:
             buf.append(event)
             if len(buf) < self._max_batch and now - self._first < self._interval:
                 return
-            self._buf = []
-            self._pending += len(buf)
-        self._out.put(buf)
+        self._flush(True)
 
-    def _hand_over_stale(self, force: bool = False) -> None:
-        with self._lock:
-            buf = self._buf
-            if not buf or (not force and time.monotonic() - self._first < self._interval):
+    def _flush(self, force: bool) -> None:
+        """Take the batch (when due, or ``force``) and write it, or queue it behind a backlog."""
+        with self._wlock:
+            with self._lock:
+                buf = self._buf
+                if not force and (not buf or time.monotonic() - self._first < self._interval):
+                    return
+                counts = dict(self._dropped) if self._dropped else None
+                if counts:
+                    self._dropped.clear()
+                if not buf and not counts:
+                    return
+                self._buf = []
+                self._pending += len(buf)
+            rows: list[Any] = [event_row(e) for e in buf]
+            if counts:
+                k = sum(counts.values())
+                self.dropped += k
+                rows.append(
+                    {"kind": "events_dropped", "t": time.time(), "count": k, "kinds": counts}
+                )
+            n = len(buf)
+            if self._sock is None:
+                self._backlog += 1
+                self._out.put((rows, n))
                 return
-            self._buf = []
-            self._pending += len(buf)
-        self._out.put(buf)
+            frame = _frame(("events", self._run_id, rows))
+            if not self._backlog:
+                try:
+                    with self._conn_lock:
+                        written = self._sock.send(frame, socket.MSG_DONTWAIT)
+                except (BlockingIOError, InterruptedError):
+                    written = 0
+                except OSError:  # the server is gone: the worker exits on the pipe's EOF
+                    written = len(frame)
+                if written == len(frame):
+                    self._written(n)
+                    return
+                frame = memoryview(frame)[written:]
+            self._backlog += 1
+            self._out.put((frame, n))
+
+    def _written(self, n: int) -> None:
+        with self._lock:
+            self._pending -= n
+        self.sent += n
 
     def _loop(self) -> None:
         while True:
             try:
-                batch = self._out.get(timeout=self._interval / 2)
+                item = self._out.get(timeout=self._check_every)
             except queue.Empty:
-                self._hand_over_stale()
+                self._flush(False)  # a batch that went stale while the planner was busy
                 continue
-            if batch is None:
+            if item is None:
                 return
-            self._ship(batch)
-
-    def _ship(self, batch: list[Any]) -> None:
-        events = [_plain(e) for e in batch]
-        with self._lock:
-            counts = dict(self._dropped)
-            self._dropped.clear()
-        if counts:
-            k = sum(counts.values())
-            self.dropped += k
-            events.append({"kind": "events_dropped", "t": time.time(), "count": k, "kinds": counts})
-        if events:
-            self._send(("events", self._run_id, events))
-        with self._lock:
-            self._pending -= len(batch)
-        self.sent += len(batch)
+            data, n = item
+            try:
+                if self._sock is None:
+                    self._send(("events", self._run_id, data))
+                else:
+                    with self._conn_lock:
+                        self._sock.sendall(data)
+            except OSError:
+                pass  # the server is gone
+            with self._wlock:
+                self._backlog -= 1
+            self._written(n)
 
     def flush(self) -> None:
-        """Hand over the current batch now (it is sent by the sender thread)."""
-        self._hand_over_stale(force=True)
+        """Write the current batch now."""
+        self._flush(True)
 
     def close(self) -> None:
         """Send everything still batched or queued, then stop the sender thread."""
-        self._hand_over_stale(force=True)
+        self._flush(True)
         self._out.put(None)
         self._thread.join(timeout=30)
-        with self._lock:
-            leftover = bool(self._dropped)
-        if leftover:
-            self._ship([])
+        if self._sock is not None:
+            self._sock.close()  # a duplicate of the connection's descriptor
 
 
-def _plain(event: Any) -> dict[str, Any]:
-    """``Event.to_dict()`` without its deep copy (the fields are plain data already)."""
+def _socket_of(conn: Connection) -> socket.socket | None:
+    """The worker's end of a ``multiprocessing.Pipe()`` is a Unix socket (a socketpair): a
+    socket object on a duplicate of its descriptor, for sends with ``MSG_DONTWAIT`` (a flag
+    of the one call, so the connection's own blocking reads are unaffected); None when the
+    connection is no socket."""
     try:
-        d = dict(vars(event))
-    except TypeError:
-        return event.to_dict()
-    d["kind"] = event.kind
-    return d
+        fd = conn.fileno()
+        if not stat.S_ISSOCK(os.fstat(fd).st_mode):
+            return None
+        return socket.socket(fileno=os.dup(fd))
+    except (OSError, ValueError):
+        return None
+
+
+def _frame(message: Any) -> bytes:
+    """``message`` framed as ``Connection.send`` frames it (4-byte big-endian length + pickle),
+    so the server's ``Connection.recv`` reads it.  Raw stream values that cannot be pickled
+    (a domain object holding a handle) are sent as their JSON-safe rendering instead."""
+    try:
+        payload = _dumps(message)
+    except Exception:
+        kind, run_id, rows = message
+        rows = [r if isinstance(r, dict) else row_to_dict(r) for r in rows]
+        payload = _dumps((kind, run_id, rows))
+    n = len(payload)
+    if n > 0x7FFFFFFF:
+        return struct.pack("!iQ", -1, n) + payload
+    return struct.pack("!i", n) + payload
+
+
+def _dumps(obj: Any) -> bytes:
+    return pickle.dumps(obj, pickle.HIGHEST_PROTOCOL)
 
 
 class _Worker:
@@ -231,6 +308,8 @@ class _Worker:
                 int(self.settings.get("event_batch_size", 500)),
                 rate=float(self.settings.get("event_rate", 10_000.0)),
                 burst=float(self.settings.get("event_burst", 20_000.0)),
+                conn=self.conn,
+                conn_lock=self.send_lock,
             )
         out: dict[str, Any]
         t0 = time.perf_counter()

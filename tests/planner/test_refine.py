@@ -87,7 +87,12 @@ def test_backtracks_to_recorded_partial_grounding_on_dead_end():
     assert table.attempts("g()") == 2 and table.successes("g()") == 2
     assert (table.attempts("h(g()[0])"), table.successes("h(g()[0])")) == (2, 1)
     assert (table.attempts("k(h(g()[0])[0])"), table.successes("k(h(g()[0])[0])")) == (2, 1)
-    evaluated = [(e.stream, e.inputs, e.outputs) for e in events if e.kind == "stream_evaluated"]
+    # the events carry the raw stream values; to_dict() renders them JSON-safe
+    evaluated = [
+        (d["stream"], d["inputs"], d["outputs"])
+        for d in (e.to_dict() for e in events)
+        if d["kind"] == "stream_evaluated"
+    ]
     assert evaluated == [
         ("g", [], [1]),
         ("h", [1], ["h1"]),
@@ -139,7 +144,8 @@ def test_initial_objects_enter_as_values_and_sampler_errors_are_failed_evaluatio
     assert seen == [(1.0, 2.0)] * 2  # a raising sampler is retried on the next pass
     ev = [e for e in events if e.kind == "stream_evaluated"]
     assert ev[0].error == "RuntimeError: no IK" and ev[0].outputs is None
-    assert ev[0].skeleton_id == 3 and ev[0].inputs == [[1.0, 2.0]] and ev[0].cg_key == "ik(p1)"
+    assert ev[0].skeleton_id == 3 and ev[0].inputs == ((1.0, 2.0),) and ev[0].cg_key == "ik(p1)"
+    assert ev[0].to_dict()["inputs"] == [[1.0, 2.0]]
     assert table.attempts("ik(p1)") == 2
 
 

@@ -5,8 +5,13 @@ from __future__ import annotations
 import threading
 import time
 
-from planner.events import FeasibilityUpdated, NodeExpanded
+from planner.events import FeasibilityUpdated, NodeExpanded, row_to_dict
 from server.worker import EventBatcher
+
+
+def _dicts(rows: list) -> list[dict]:
+    """A batch as the server reads it: rows (kind, values) decoded, dicts as they are."""
+    return [r if isinstance(r, dict) else row_to_dict(r) for r in rows]
 
 
 def _node(i: int) -> NodeExpanded:
@@ -16,7 +21,7 @@ def _node(i: int) -> NodeExpanded:
 def test_events_arrive_in_order_in_batches_within_the_interval():
     got: list[tuple[float, list[dict]]] = []
     b = EventBatcher(
-        lambda m: got.append((time.time(), m[2])), run_id=7, interval=0.02, max_batch=100
+        lambda m: got.append((time.time(), _dicts(m[2]))), run_id=7, interval=0.02, max_batch=100
     )
     for i in range(250):
         b(_node(i))
@@ -38,7 +43,7 @@ def test_a_stalled_server_bounds_the_backlog_and_reports_what_was_dropped():
 
     def send(message):
         gate.wait()  # the server reads nothing until the gate opens
-        got.append(message[2])
+        got.append(_dicts(message[2]))
 
     b = EventBatcher(send, run_id=1, interval=0.001, max_batch=10, max_pending=50)
     for i in range(500):
@@ -58,7 +63,12 @@ def test_a_stalled_server_bounds_the_backlog_and_reports_what_was_dropped():
 def test_a_flood_is_thinned_to_the_rate_after_the_burst():
     got: list[list[dict]] = []
     b = EventBatcher(
-        lambda m: got.append(m[2]), run_id=1, interval=0.01, max_batch=100, rate=1000.0, burst=200.0
+        lambda m: got.append(_dicts(m[2])),
+        run_id=1,
+        interval=0.01,
+        max_batch=100,
+        rate=1000.0,
+        burst=200.0,
     )
     t0 = time.monotonic()
     while time.monotonic() - t0 < 0.2:
