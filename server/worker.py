@@ -26,6 +26,7 @@ from __future__ import annotations
 import collections
 import ctypes
 import dataclasses
+import gc
 import os
 import pickle
 import queue
@@ -381,6 +382,16 @@ def _warm_up() -> None:
             pass
 
 
+def _freeze_startup() -> None:
+    """Move every object that exists now -- the imported planner and domains, and whatever the
+    forkserver process left in the young generations -- to the collector's permanent
+    generation, so that the young collections during a run (one every few hundred
+    allocations) traverse only what the run itself allocated.  Without it they kept walking
+    the inherited objects: ~10 % of a 16 ms run on pickplace2d, more with a listener (its
+    batched events survive into the older generations).  O(1); nothing is collected."""
+    gc.freeze()
+
+
 def worker_main(conn: Connection, settings: dict[str, Any]) -> None:
     """Entry point of a worker process (multiprocessing target)."""
     _die_with_parent()
@@ -393,11 +404,17 @@ def worker_main(conn: Connection, settings: dict[str, Any]) -> None:
     except Exception as exc:
         worker.send(("fatal", f"cannot import the planner: {type(exc).__name__}: {exc}"))
         return
+    _freeze_startup()
     worker.send(("ready", os.getpid()))
     for _ in range(max(1, int(settings.get("runs_per_process", 1)))):
         spec = worker.runs.get()
         if spec is None:
             break
         worker.run_one(spec, solve_document)
+        if gc.isenabled() and gc.get_freeze_count() == 0:
+            # a long run froze and unfroze (planner.lazy.GCFreezer): collect what it left, then
+            # freeze the survivors again for the next run (only after such long runs)
+            gc.collect()
+            _freeze_startup()
     with worker.send_lock:
         conn.close()
