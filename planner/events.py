@@ -153,17 +153,19 @@ def row_to_dict(row: Sequence[Any]) -> dict[str, Any]:
 
 
 class Emitter:
-    """Wraps an optional callback.  ``if em.active: em.emit(Event(...))`` costs one attribute read with no listener."""
+    """Wraps an optional callback.  ``if em.active: em.emit(Event(...))`` costs one attribute read with no listener.
 
-    __slots__ = ("active", "_callback")
+    ``emit`` is the callback itself (no wrapper frame per event); without one it discards."""
+
+    __slots__ = ("active", "emit")
 
     def __init__(self, callback: EventCallback | None = None) -> None:
-        self._callback = callback
         self.active = callback is not None
+        self.emit: EventCallback = callback if callback is not None else _discard
 
-    def emit(self, event: Event) -> None:
-        if self._callback is not None:
-            self._callback(event)
+
+def _discard(event: Event) -> None:
+    pass
 
 
 _INF = float("inf")

@@ -122,8 +122,12 @@ class EventBatcher:
         self._conn_lock = conn_lock if conn_lock is not None else threading.Lock()
         self.sent = 0
         self.dropped = 0
+        self._parked = threading.Event()
         self._thread = threading.Thread(target=self._loop, name="event-sender", daemon=True)
         self._thread.start()
+        # return once the sender waits on its queue: a thread still starting up when the run
+        # begins would take the GIL from the planner's first milliseconds
+        self._parked.wait(1.0)
 
     def __call__(self, event: Any) -> None:
         now = time.monotonic()
@@ -193,6 +197,7 @@ class EventBatcher:
         self.sent += n
 
     def _loop(self) -> None:
+        self._parked.set()
         while True:
             try:
                 item = self._out.get(timeout=self._check_every)
