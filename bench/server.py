@@ -169,8 +169,9 @@ def measure(
 def listener_decomposition(n: int, seed: int, time_limit: float, reps: int = 10) -> dict[str, Any]:
     """In this process, the same solves side by side: no listener; a listener that only keeps
     the events (the planner's own cost of building them); the worker's EventBatcher with the
-    pickling the pipe does.  Separates the planner's event construction from the persistence
-    path proper."""
+    pickling the pipe does (here without a pipe: its sender thread pickles each batch, where a
+    worker's planner thread writes it to the pipe itself).  Separates the planner's event
+    construction from the persistence path proper."""
     import pickle
 
     from domains.pickplace2d.plugin import PLUGIN
