@@ -292,6 +292,22 @@ class CompiledRelaxedTask:
 
         return h
 
+    def costed_kernel(self, mode: int) -> Callable[[np.ndarray, np.ndarray], float]:
+        """A closure ``(packed bits, operator costs) -> h``: the same kernel with the operators'
+        costs given per call (``float64[n_ops]``, non-negative), for state-dependent costs."""
+        n, npre, add_start, add, _cost, origin, fo_start, fo, pre_start, pre, free, goal, m = (
+            self._kernel_args(mode)
+        )
+        relaxed = _relaxed
+
+        def h(packed: np.ndarray, costs: np.ndarray) -> float:
+            return relaxed(
+                packed, n, npre, add_start, add, costs, origin, fo_start, fo, pre_start, pre,
+                free, goal, m,
+            )  # fmt: skip
+
+        return h
+
 
 def _goal_count(goal: Sequence[int]) -> Callable[[Iterable[int]], float]:
     goals = frozenset(goal)
@@ -315,8 +331,16 @@ ALIASES = {
 }
 
 
+pack_ids = _pack_ids  # ids of true facts -> packed state bits (the kernels' input)
+
+
 def heuristic_names() -> list[str]:
     return list(HEURISTICS)
+
+
+def resolve_heuristic(name: str) -> str:
+    """The canonical name of heuristic ``name`` (aliases such as h_add accepted)."""
+    return _resolve(name)
 
 
 def _resolve(name: str) -> str:

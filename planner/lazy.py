@@ -59,8 +59,9 @@ from planner.events import (
 )
 from planner.feasibility import InMemoryFeasibility
 from planner.lifted import Interrupted
+from planner.optimistic import FeedbackCostHeuristic
 from planner.policy import get_policy
-from planner.priority import make_lazy_priority
+from planner.priority import LazyAStarPriority, make_lazy_priority
 from planner.problem import PDDLStreamProblem
 from planner.refine import refine_detailed
 from planner.samplers import SamplerPool
@@ -80,6 +81,9 @@ class LazyConfig:
     n_max: int = 10  # refinement passes per skeleton (Algorithm "Skeleton Refinement")
     max_skeletons: int | None = None
     policy: str | None = None  # LevinTS policy: None = uniform
+    # A*: where the feedback costs c = 1/φ go: "unit" = in g only, h on unit costs (the paper);
+    # "feedback" = in g and in h's relaxed operators (planner.optimistic.FeedbackCostHeuristic)
+    heuristic_costs: Literal["unit", "feedback"] = "unit"
 
 
 @dataclass(frozen=True)
@@ -256,9 +260,18 @@ def lazy_on_space(
     pool = SamplerPool(problem.stream_map)
     stats = LazyStats()
     policy = get_policy(config.policy, problem) if config.priority == "levints" else None
-    priority = make_lazy_priority(
-        config.priority, space, table, feedback=config.feedback, policy=policy
-    )
+    if config.heuristic_costs not in ("unit", "feedback"):
+        raise ValueError(
+            f"unknown heuristic_costs {config.heuristic_costs!r}; choose unit or feedback"
+        )
+    costed_h: FeedbackCostHeuristic | None = None
+    if config.heuristic_costs == "feedback" and config.priority == "astar" and config.feedback:
+        costed_h = FeedbackCostHeuristic(space, table)
+        priority: Any = LazyAStarPriority(space, table, heuristic=costed_h)
+    else:
+        priority = make_lazy_priority(
+            config.priority, space, table, feedback=config.feedback, policy=policy
+        )
     if config.search == "beam":
         width = config.beam_width
 
@@ -392,6 +405,8 @@ def lazy_on_space(
                     None,
                     f"refinement failed for all {stats.skeletons} skeleton(s) allowed{last_failure}",
                 )
+            if costed_h is not None:
+                costed_h.register(node)  # its failed stream instances now cost in h too
             if config.feedback:
                 # Φ changed, only for this skeleton's stream instances: recompute the
                 # priorities over the kept tree (A* re-reads just the costs with those keys)

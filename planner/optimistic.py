@@ -30,10 +30,22 @@ The relaxed task is handed to ``planner.heuristics.make_heuristic``.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Hashable, Iterable
+from dataclasses import dataclass
 from itertools import product
+from typing import Any
 
-from planner.heuristics import RelaxedOperator, RelaxedTask, make_heuristic
+import numpy as np
+
+from planner.heuristics import (
+    HEURISTICS,
+    CompiledRelaxedTask,
+    RelaxedOperator,
+    RelaxedTask,
+    make_heuristic,
+    pack_ids,
+    resolve_heuristic,
+)
 from planner.lifted import (
     CNode,
     Interrupted,
@@ -94,6 +106,8 @@ class OptimisticHeuristic:
 
         # 2. Rules: (cost, head-producing adds, precondition conjunction).
         rules: list[tuple[float, CNode, list[tuple[str, tuple[str, ...]]], tuple[str, ...]]] = []
+        # per rule: (action name, its parameters) for the rules of actions, None otherwise
+        rule_actions: list[tuple[str, tuple[str, ...]] | None] = []
         for act in domain.actions:
             params = tuple(p.name for p in act.parameters)
             pre = compile_condition(act.precondition)
@@ -105,6 +119,7 @@ class OptimisticHeuristic:
                 ]
                 if plain:
                     rules.append((1.0, conjunction_node(disj), plain, params))
+                    rule_actions.append((act.name, params))
                 for e in act.effects:
                     if e.negated or (e.condition == _TRUE and not e.parameters):
                         continue
@@ -118,15 +133,18 @@ class OptimisticHeuristic:
                                 params + eparams,
                             )
                         )
+                        rule_actions.append((act.name, params))
         for ax in domain.axioms:
             head = tuple(p.name for p in ax.parameters)
             for disj in positive_disjuncts(compile_condition(ax.condition)):
                 rules.append((0.0, conjunction_node(disj), [(ax.predicate, head)], head))
+                rule_actions.append(None)
 
         # 3. Goal: a zero-cost rule towards the artificial fact ("@goal", ()).
         goal_node = compile_condition(problem.goal)
         for disj in positive_disjuncts(goal_node):
             rules.append((0.0, conjunction_node(disj), [("@goal", ())], ()))
+            rule_actions.append(None)
 
         # Predicates whose (optimistic) facts the relaxed operators need, and the streams
         # that must be closed over to provide them (transitively through stream domains).
@@ -173,6 +191,8 @@ class OptimisticHeuristic:
 
         seen_ops: set[tuple[int, tuple[str | None, ...]]] = set()
         ops: list[RelaxedOperator] = []
+        # action name -> [(relaxed operator index, its action arguments)]
+        self.action_ops: dict[str, list[tuple[int, tuple[str | None, ...]]]] = {}
         joins = [_join(node, universe, stop) for _, node, _, _ in rules]
         changed = True
         while changed:
@@ -201,6 +221,11 @@ class OptimisticHeuristic:
                             if g not in rows:
                                 rows[g] = None
                                 changed = True
+                        ra = rule_actions[ri]
+                        if ra is not None:
+                            self.action_ops.setdefault(ra[0], []).append(
+                                (len(ops), tuple(nb.get(v) for v in ra[1]))
+                            )
                         ops.append(
                             RelaxedOperator(tuple(sorted(set(pre_ids))), tuple(add_ids), cost)
                         )
@@ -209,6 +234,7 @@ class OptimisticHeuristic:
         self.static = static
         self.task = RelaxedTask(len(fact_ids), ops, (goal_id,))
         self._h = make_heuristic(name, self.task) if ops else None
+        self._costed: tuple[Callable, np.ndarray, int] | None = None
 
     def placeholder(self, stream: str, inputs: Iterable[str], index: int) -> str:
         """The placeholder of output ``index`` of ``stream(inputs)`` in this relaxed problem."""
@@ -261,6 +287,40 @@ class OptimisticHeuristic:
             return math.inf
         return self._h(ids)
 
+    @property
+    def supports_costs(self) -> bool:
+        """Whether ``evaluate_ids_costed`` is available (h_add, h_max, h_ff; not goal-count)."""
+        return self._h is not None and resolve_heuristic(self.name) in COSTED_MODES
+
+    def base_costs(self) -> np.ndarray:
+        """A fresh copy of the relaxed operators' costs (1 per action, 0 per axiom)."""
+        return self._costed_kernel()[1].copy()
+
+    def matching_ops(self, action: str, pattern: tuple[str | None, ...]) -> list[int]:
+        """The relaxed operators of ``action`` whose arguments equal ``pattern`` where it is not
+        None (a None position matches any argument)."""
+        out = []
+        for op, args in self.action_ops.get(action, ()):
+            if len(args) == len(pattern) and all(
+                p is None or p == a for p, a in zip(pattern, args, strict=True)
+            ):
+                out.append(op)
+        return out
+
+    def evaluate_ids_costed(self, ids: list[int], costs: np.ndarray) -> float:
+        """h of a state (ids of its relaxed facts) with the operators' costs ``costs``."""
+        kernel, _base, nbytes = self._costed_kernel()
+        return kernel(pack_ids(np.fromiter(ids, dtype=np.int64), nbytes), costs)
+
+    def _costed_kernel(self) -> tuple[Callable, np.ndarray, int]:
+        if self._costed is None:
+            if not self.supports_costs:
+                raise ValueError(f"heuristic {self.name!r} takes no operator costs")
+            compiled = CompiledRelaxedTask(self.task)
+            mode = COSTED_MODES[resolve_heuristic(self.name)]
+            self._costed = (compiled.costed_kernel(mode), compiled.op_cost, compiled.nbytes)
+        return self._costed
+
     def evaluate(self, facts: Iterable[Fact]) -> float:
         """h of a state given as fluent facts over initial objects and placeholders."""
         ids = self.fact_ids
@@ -275,6 +335,7 @@ class OptimisticHeuristic:
 
 
 _TRUE = TRUE  # the model's trivial condition (an empty And)
+COSTED_MODES = {k: v for k, v in HEURISTICS.items() if v is not None}
 
 
 def _join(
@@ -304,3 +365,145 @@ def _atoms(node: CNode) -> list[tuple[str, tuple[str, ...]]]:
     if node[0] == "and":
         return [(p[1], p[2]) for p in node[1] if p[0] == "atom"]
     return []
+
+
+# ---------------------------------------------------------------------------
+# Feedback costs in the relaxed problem
+
+
+@dataclass(frozen=True)
+class _CostEntry:
+    """One stream instance that failed in refinement, seen from the relaxed problem: while the
+    facts ``requires`` (over CG keys) hold in a state, the relaxed operators ``ops`` (those of
+    the failing action, arguments matched where the instance depends on them) cost at least
+    1/φ of the instance's CG key ``key``."""
+
+    key: str
+    ops: tuple[int, ...]
+    requires: frozenset[Fact]
+
+
+class FeedbackCostHeuristic:
+    """h on the optimistic problem with the feedback costs c(a|s) = 1/φ(a|s) in the relaxed
+    operators as well as in g (an option of LAZY's A* priority, ``LazyConfig.heuristic_costs``).
+
+    The paper (Section "Feedback in A* Priority") puts c(a|s) = 1/φ(a|s) in the cost-to-come g
+    only, so h (h_add with unit costs on the optimistic problem) never sees a failure: every
+    state in which the obstruction that made refinement fail is still there, and every state in
+    which it was cleared, get the same h, and A* has to exhaust all the skeletons of lower g
+    before it tries one that moves the obstruction.  Here h_add is computed with the action
+    costs of the cost model A* optimises: after a refinement, each stream instance of the
+    skeleton with φ < 1 becomes an entry; in a state where the facts the instance depended on
+    still hold (for a collision test: the moved object at its pose, the obstacle at its pose),
+    the relaxed operators of that action cost max(1, 1/φ(key)), φ read from Φ at evaluation.
+    Once the obstacle has moved the entry no longer applies, so the state's h drops: the
+    heuristic points the search at the obstruction.  Without feedback entries this is exactly
+    h on the unit-cost relaxed problem (``SkeletonSpace.heuristic``).
+
+    An entry's relaxed operators: the failing action's arguments mapped to their placeholders,
+    compared only at the parameters the instance depends on (its inputs and outputs, closed over
+    the action's streams that produce them); its required facts: the fluent facts of the state
+    the action was applied in whose arguments (as CG keys) are all among those the instance
+    depends on.  Values are memoised per state key and recomputed only when the set of entries
+    that apply, or one of their φ, changed.
+    """
+
+    def __init__(self, space: Any, table: Any) -> None:
+        opt = space.optimistic
+        if opt is None or not opt.supports_costs:
+            raise ValueError(
+                "feedback costs in h need h_add, h_max or h_ff on the optimistic problem"
+            )
+        self.space = space
+        self.table = table
+        self.optimistic = opt
+        self._base = opt.base_costs()
+        self.entries: list[_CostEntry] = []
+        self._seen: set[tuple[str, tuple[int, ...], frozenset[Fact]]] = set()
+        self._by_fact: dict[Fact, list[int]] = {}  # one required fact -> entries (index)
+        self._always: list[int] = []  # entries without required facts
+        self._cache: dict[Hashable, tuple[tuple, float]] = {}
+
+    def register(self, goal_node: Any) -> int:
+        """Add the entries of the skeleton ending at ``goal_node`` (after its refinement
+        updated Φ); returns how many were new."""
+        space, table = self.space, self.table
+        origin, key_of = space.object_origin, space.key_of
+        added = 0
+        path = []
+        n = goal_node
+        while n is not None and n.action is not None:
+            path.append(n)
+            n = n.parent
+        for node in path:
+            action = node.action
+            failing = [i for i in action.streams if table.attempts(i.key) > table.successes(i.key)]
+            if not failing:
+                continue
+            producer = {o: inst for inst in action.streams for o in inst.outputs}
+            relaxed_args = tuple(origin.get(a, a) for a in action.args)
+            state = space.state_key(node.parent)
+            for inst in failing:
+                deps = set(inst.inputs) | set(inst.outputs)
+                todo = list(inst.inputs)
+                while todo:
+                    src = producer.get(todo.pop())
+                    if src is not None:
+                        for o in src.inputs:
+                            if o not in deps:
+                                deps.add(o)
+                                todo.append(o)
+                pattern = tuple(
+                    r if a in deps else None for a, r in zip(action.args, relaxed_args, strict=True)
+                )
+                ops = tuple(self.optimistic.matching_ops(action.name, pattern))
+                if not ops:
+                    continue
+                dep_keys = {key_of(o) for o in deps}
+                requires = frozenset(f for f in state if f[1] and all(x in dep_keys for x in f[1]))
+                sig = (inst.key, ops, requires)
+                if sig in self._seen:
+                    continue
+                self._seen.add(sig)
+                idx = len(self.entries)
+                self.entries.append(_CostEntry(inst.key, ops, requires))
+                if requires:
+                    self._by_fact.setdefault(min(requires), []).append(idx)
+                else:
+                    self._always.append(idx)
+                added += 1
+        return added
+
+    def __call__(self, node: Any) -> float:
+        space = self.space
+        if not self.entries:
+            return space.heuristic(node)
+        key = space.state_key(node)
+        entries, table = self.entries, self.table
+        active = list(self._always)
+        by_fact = self._by_fact
+        facts = None
+        for f in key:
+            cand = by_fact.get(f)
+            if cand is not None:
+                if facts is None:
+                    facts = set(key)
+                active.extend(i for i in cand if entries[i].requires <= facts)
+        if not active:
+            return space.heuristic(node)
+        active.sort()
+        sig = tuple(
+            (i, (table.attempts(entries[i].key), table.successes(entries[i].key))) for i in active
+        )
+        hit = self._cache.get(key)
+        if hit is not None and hit[0] == sig:
+            return hit[1]
+        costs = self._base.copy()
+        for i, (_, (attempts, successes)) in zip(active, sig, strict=True):
+            c = (attempts + 1) / (successes + 1)  # 1 / φ of the entry's key
+            for op in entries[i].ops:
+                if c > costs[op]:
+                    costs[op] = c
+        h = self.optimistic.evaluate_ids_costed(space.relaxed_ids(node), costs)
+        self._cache[key] = (sig, h)
+        return h

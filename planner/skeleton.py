@@ -465,14 +465,24 @@ class SkeletonSpace:
         key = self.state_key(node)
         h = self._h_cache.get(key)
         if h is None:
-            ids = self._fact_ids
-            h = self._heuristic.evaluate_ids(
-                [i for i in map(ids.__getitem__, node.facts) if i is not None]
-            )
-            self._h_cache[key] = h
+            h = self._h_cache[key] = self._heuristic.evaluate_ids(self.relaxed_ids(node))
         if node._delta is not None and node._children is None:
             node._facts = None  # key and h known: rebuilt from the delta if expanded (facts)
         return h
+
+    @property
+    def optimistic(self) -> OptimisticHeuristic | None:
+        """The heuristic's optimistic relaxed problem (None with heuristic "zero")."""
+        return self._heuristic
+
+    def relaxed_ids(self, node: SkeletonNode) -> list[int]:
+        """Ids of the node's facts in the optimistic relaxed problem (optimistic objects
+        replaced by their placeholders; facts the relaxed problem lacks left out)."""
+        ids = self._fact_ids
+        out = [i for i in map(ids.__getitem__, node.facts) if i is not None]
+        if node._key is not None and node._delta is not None and node._children is None:
+            node._facts = None  # rebuilt from the delta if needed (``SkeletonNode.facts``)
+        return out
 
     def key_of(self, obj: str) -> str:
         """CG key of any object of this space (initial objects are their own key)."""
