@@ -136,20 +136,31 @@ def _copy(value: Any) -> Any:
     return value
 
 
-def row_to_dict(row: Sequence[Any]) -> dict[str, Any]:
-    """``event_row``'s inverse as plain JSON-compatible data (what ``Event.to_dict()`` gives)."""
+def row_to_dict(row: Sequence[Any], copy: bool = True) -> dict[str, Any]:
+    """``event_row``'s inverse as plain JSON-compatible data (what ``Event.to_dict()`` gives).
+    ``copy=False`` leaves lists and dicts shared with the row (for a row just unpickled)."""
     kind, values = row[0], row[1]
-    names = row[2] if len(row) > 2 else _FIELDS[kind]
-    d = dict(zip(names, values, strict=True))
-    for k, v in d.items():
-        if type(v) is list or type(v) is dict:
-            d[k] = _copy(v)
-    if kind == "stream_evaluated":
-        d["inputs"] = [to_jsonable(v) for v in d["inputs"]]
-        if d["outputs"] is not None:
-            d["outputs"] = [to_jsonable(v) for v in d["outputs"]]
+    if len(row) > 2:  # an event type this module does not know: its field names travel along
+        d = dict(zip(row[2], values, strict=True))
+        if copy:
+            for k, v in d.items():
+                if type(v) is list or type(v) is dict:
+                    d[k] = _copy(v)
+    else:
+        d = dict(zip(_FIELDS[kind], values, strict=True))
+        if kind == "stream_evaluated":
+            d["inputs"] = [to_jsonable(v) for v in d["inputs"]]
+            if d["outputs"] is not None:
+                d["outputs"] = [to_jsonable(v) for v in d["outputs"]]
+        elif copy and kind in _LIST_FIELDS:
+            for k in _LIST_FIELDS[kind]:
+                d[k] = _copy(d[k])
     d["kind"] = kind
     return d
+
+
+# the fields holding lists (copied by to_dict, as dataclasses.asdict did)
+_LIST_FIELDS = {"skeleton_found": ("actions", "cg"), "solved": ("actions",)}
 
 
 class Emitter:

@@ -330,7 +330,9 @@ class Scheduler:
         if not batch:
             return
         # rows (kind, values) from the worker's EventBatcher; dicts (events_dropped) as they are
-        events = [row_to_dict(e) if type(e) is tuple else queries.event_dict(e) for e in batch]
+        events = [
+            row_to_dict(e, copy=False) if type(e) is tuple else queries.event_dict(e) for e in batch
+        ]
         seq = self._next_seq.get(run_id, 0)
         phi: dict[str, tuple[int, int]] = {}
         for e in events:

@@ -122,6 +122,7 @@ class EventBatcher:
         self._conn_lock = conn_lock if conn_lock is not None else threading.Lock()
         self.sent = 0
         self.dropped = 0
+        self.deferred = 0  # batches left to the sender thread (the pipe was full, or no pipe)
         self._parked = threading.Event()
         self._thread = threading.Thread(target=self._loop, name="event-sender", daemon=True)
         self._thread.start()
@@ -173,6 +174,7 @@ class EventBatcher:
             n = len(buf)
             if self._sock is None:
                 self._backlog += 1
+                self.deferred += 1
                 self._out.put((rows, n))
                 return
             frame = _frame(("events", self._run_id, rows))
@@ -189,6 +191,7 @@ class EventBatcher:
                     return
                 frame = memoryview(frame)[written:]
             self._backlog += 1
+            self.deferred += 1
             self._out.put((frame, n))
 
     def _written(self, n: int) -> None:

@@ -50,3 +50,43 @@ def test_no_listener_builds_no_event(monkeypatch):
 
 def test_emitter_inactive_without_callback():
     assert not Emitter().active and Emitter(print).active
+
+
+def test_stream_values_stay_raw_until_to_dict_and_rows_round_trip():
+    import dataclasses
+    import pickle
+
+    from planner.events import EVENT_TYPES, Event, SkeletonFound, event_row, row_to_dict
+
+    q = np.array([0.5, 1.5])
+    e = StreamEvaluated(
+        skeleton_id=2, stream="ik", cg_key="ik(p)", inputs=(q, "b1"), outputs=((1, 2),)
+    )
+    assert e.inputs[0] is q  # nothing converted while the planner runs
+    d = e.to_dict()
+    assert d["inputs"] == [[0.5, 1.5], "b1"] and d["outputs"] == [[1, 2]]
+    assert d["kind"] == "stream_evaluated" and d["t"] == e.t
+    # the compact row pickles and decodes to the same dict
+    assert row_to_dict(pickle.loads(pickle.dumps(event_row(e)))) == d
+    # to_dict copies lists as dataclasses.asdict did, and equals asdict + kind for every type
+    sk = SkeletonFound(
+        skeleton_id=0, node_id=3, actions=["(a)"], cg=[{"stream": "s", "inputs": []}]
+    )
+    sd = sk.to_dict()
+    sd["actions"].append("x")
+    sd["cg"][0]["inputs"].append(1)
+    assert sk.actions == ["(a)"] and sk.cg == [{"stream": "s", "inputs": []}]
+    for kind, cls in EVENT_TYPES.items():
+        fields = {f.name for f in dataclasses.fields(cls)} - {"t"}
+        sample = cls(
+            **{name: [] if name in ("actions", "cg", "inputs", "outputs") else 1 for name in fields}
+        )
+        assert sample.to_dict() == {**dataclasses.asdict(sample), "kind": kind}, kind
+
+    @dataclasses.dataclass(slots=True)
+    class Custom(Event):  # an event type defined elsewhere: its field names travel in the row
+        kind = "custom"
+        n: int
+
+    row = event_row(Custom(n=4, t=1.0))
+    assert row_to_dict(row) == {"t": 1.0, "n": 4, "kind": "custom"}

@@ -78,3 +78,65 @@ def test_a_flood_is_thinned_to_the_rate_after_the_burst():
     kept = sum(1 for e in events if e["kind"] == "feasibility_updated")
     assert 200 <= kept <= 200 + 1000 * 0.3  # the burst, then about rate x duration
     assert sum(e["count"] for e in events if e["kind"] == "events_dropped") == b.dropped > 0
+
+
+def _read_all(conn) -> list[dict]:
+    """Every event the batcher wrote to the pipe, decoded as the scheduler decodes them."""
+    out: list[dict] = []
+    while conn.poll(1.0):
+        message = conn.recv()
+        if message[0] == "end":
+            break
+        assert message[0] == "events" and message[1] == 3
+        out.extend(_dicts(message[2]))
+    return out
+
+
+def test_planner_thread_writes_frames_to_the_pipe_and_unpicklable_values_are_rendered():
+    import multiprocessing
+
+    import numpy as np
+
+    from planner.events import StreamEvaluated
+
+    server, worker = multiprocessing.Pipe()
+    sent_by_callable: list = []
+    b = EventBatcher(sent_by_callable.append, run_id=3, interval=0.02, max_batch=50, conn=worker)
+    for i in range(120):
+        b(_node(i))
+    q = np.array([1.0, 2.0])
+    b(StreamEvaluated(skeleton_id=0, stream="s", cg_key="s()", inputs=(q,), outputs=((3,),)))
+    b.flush()
+    b(StreamEvaluated(skeleton_id=0, stream="s", cg_key="s()", inputs=(lambda: 0,), outputs=None))
+    b.close()
+    worker.send(("end",))  # the connection still works after the batcher is gone
+    events = _read_all(server)
+    assert not sent_by_callable  # everything went through the pipe directly
+    assert [e["node_id"] for e in events[:120]] == list(range(120))
+    assert events[120]["inputs"] == [[1.0, 2.0]] and events[120]["outputs"] == [[3]]
+    assert isinstance(events[121]["inputs"][0], str) and "lambda" in events[121]["inputs"][0]
+    assert b.sent == 122 and b.deferred == 0
+
+
+def test_a_full_pipe_does_not_block_the_planner_and_keeps_order():
+    import multiprocessing
+
+    from planner.events import StreamEvaluated
+
+    server, worker = multiprocessing.Pipe()
+    big = tuple(range(4000))  # ~12 kB a pickled event: 300 of them overfill the socket buffer
+    b = EventBatcher(lambda m: None, run_id=3, interval=0.001, max_batch=5, conn=worker)
+    t0 = time.perf_counter()
+    for i in range(300):
+        b(StreamEvaluated(skeleton_id=i, stream="s", cg_key="k", inputs=big, outputs=None))
+    emitting = time.perf_counter() - t0
+    assert emitting < 2.0  # nobody reads yet: a blocking write would hang here
+    got: list[dict] = []
+    reader = threading.Thread(target=lambda: got.extend(_read_all(server)))
+    reader.start()
+    b.close()
+    worker.send(("end",))
+    reader.join(10)
+    assert [e["skeleton_id"] for e in got] == list(range(300))
+    assert all(len(e["inputs"]) == 4000 for e in got) and b.sent == 300 and b.dropped == 0
+    assert b.deferred > 0  # the sender thread finished what the full pipe did not take
