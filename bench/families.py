@@ -1,7 +1,11 @@
 """Benchmark: LAZY(A*, h_add) on the five rearrangement families (paper Sec. VI, Table I).
 
 For each family the first ``--count`` test problems (generator seed ``--seed``, default 0 and 20)
-are solved by ``lazy(problem, LazyConfig(search="bfs", priority="astar", heuristic="hadd"))`` with
+are solved by ``lazy(problem, LazyConfig(search="bfs", priority="astar", heuristic="hadd",
+heuristic_costs=C))`` for each A* variant C of ``--heuristic-costs`` (default both, run
+interleaved problem by problem so that both see the same machine load): "unit" is the paper's
+rule (the feedback costs 1/φ in g only, h_add on unit costs), "feedback" also charges them in
+h's relaxed operators (``planner.optimistic.FeedbackCostHeuristic``).  Each problem gets
 ``--time-limit`` seconds (default 90), ``--workers`` problems at a time (default 2, one process
 per problem so pybullet worlds never share a process), and every solution is replayed by the
 independent validator (``domains.rearrangement.validator.validate``).  Planning time is the wall
@@ -12,7 +16,8 @@ counts as unsolved.
 Prints, per family: percent solved next to the paper's LAZY(h_add) row, median / p90 planning
 time over the solved problems, median stream evaluations and skeletons, and the share of
 solutions the validator accepts.  ``--json PATH`` writes
-``{"families": {F: {"solved", "total", "median_s", "p90_s", "validated", ...}}, ...}``.
+``{"families": {F: {"solved", "total", "median_s", "p90_s", "validated", ...}}, "variants":
+{C: {F: ...}}, ...}`` ("families" holds the first variant given).
 
     .venv/bin/python bench/families.py --count 5 --time-limit 30 --json /tmp/families.json
 """
@@ -45,7 +50,7 @@ PAPER_LAZY_HADD = {
 FAMILY_ORDER = ("random", "clutter", "stacking", "sorting", "distractors")
 
 
-def solve_one(doc_json: dict[str, Any], time_limit: float, seed: int, out: Any) -> None:
+def solve_one(doc_json: dict[str, Any], time_limit: float, seed: int, costs: str, out: Any) -> None:
     """Worker process: build, plan, validate one problem; put a result dict on ``out``."""
     from domains.rearrangement.plan_format import load_plan
     from domains.rearrangement.plugin import PLUGIN
@@ -54,10 +59,10 @@ def solve_one(doc_json: dict[str, Any], time_limit: float, seed: int, out: Any) 
     from planner.lazy import LazyConfig, lazy
 
     doc = ProblemDocument.model_validate(doc_json)
-    res: dict[str, Any] = {"name": doc.name, "family": doc.family}
+    res: dict[str, Any] = {"name": doc.name, "family": doc.family, "variant": costs}
     try:
         problem = PLUGIN.build(doc, seed=seed)
-        config = LazyConfig(search="bfs", priority="astar", heuristic="hadd")
+        config = LazyConfig(search="bfs", priority="astar", heuristic="hadd", heuristic_costs=costs)
         t = time.perf_counter()
         result = lazy(problem, config, time_limit=time_limit, seed=seed)
         elapsed = time.perf_counter() - t
@@ -88,25 +93,32 @@ def solve_one(doc_json: dict[str, Any], time_limit: float, seed: int, out: Any) 
 
 
 def run_all(
-    docs: list[dict[str, Any]], time_limit: float, workers: int, grace: float, seed: int
+    jobs: list[tuple[dict[str, Any], str]],
+    time_limit: float,
+    workers: int,
+    grace: float,
+    seed: int,
 ) -> list[dict[str, Any]]:
+    """Solve every (problem document, heuristic costs) job, ``workers`` at a time."""
     ctx = mp.get_context("spawn")
     out = ctx.Queue()
-    pending = list(enumerate(docs))
+    pending = list(enumerate(jobs))
     running: dict[int, tuple[Any, float, dict[str, Any]]] = {}
     results: dict[int, dict[str, Any]] = {}
-    bar = tqdm(total=len(docs), desc="problems", unit="pb")
-    by_name: dict[str, int] = {}
+    bar = tqdm(total=len(jobs), desc="problems", unit="pb")
+    by_name: dict[tuple[str, str], int] = {}
     while pending or running:
         while pending and len(running) < workers:
-            i, d = pending.pop(0)
-            proc = ctx.Process(target=solve_one, args=(d, time_limit, seed, out), daemon=True)
+            i, (d, costs) = pending.pop(0)
+            proc = ctx.Process(
+                target=solve_one, args=(d, time_limit, seed, costs, out), daemon=True
+            )
             proc.start()
-            running[i] = (proc, time.perf_counter(), d)
-            by_name[d["name"]] = i
+            running[i] = (proc, time.perf_counter(), (d, costs))
+            by_name[d["name"], costs] = i
         try:
             res = out.get(timeout=0.5)
-            i = by_name[res["name"]]
+            i = by_name[res["name"], res["variant"]]
             results[i] = res
             proc, _, _ = running.pop(i)
             proc.join(timeout=10)
@@ -115,7 +127,7 @@ def run_all(
         except queue.Empty:
             pass
         now = time.perf_counter()
-        for i, (proc, started, d) in list(running.items()):
+        for i, (proc, started, (d, costs)) in list(running.items()):
             if i in results:
                 continue
             if not proc.is_alive() or now - started > time_limit + grace:
@@ -125,13 +137,14 @@ def run_all(
                 try:  # it may have reported just before dying
                     while True:
                         res = out.get_nowait()
-                        results[by_name[res["name"]]] = res
+                        results[by_name[res["name"], res["variant"]]] = res
                 except queue.Empty:
                     pass
                 if i not in results:
                     results[i] = {
                         "name": d["name"],
                         "family": d.get("family"),
+                        "variant": costs,
                         "status": "killed" if now - started > time_limit + grace else "crashed",
                         "solved": False,
                         "seconds": now - started,
@@ -139,7 +152,7 @@ def run_all(
                 running.pop(i)
                 bar.update(1)
     bar.close()
-    return [results[i] for i in range(len(docs))]
+    return [results[i] for i in range(len(jobs))]
 
 
 def percentile(values: list[float], q: float) -> float | None:
@@ -187,8 +200,14 @@ def fmt(x: float | None, spec: str = ".1f") -> str:
     return "-" if x is None else format(x, spec)
 
 
-def print_table(summary: dict[str, Any], count: int, time_limit: float) -> None:
-    fams = list(summary)
+VARIANT_LABEL = {
+    "unit": "LAZY(A*, h_add), h unit costs",
+    "feedback": "LAZY(A*, h_add), h feedback costs",
+}
+
+
+def print_table(variants: dict[str, dict[str, Any]], count: int, time_limit: float) -> None:
+    fams = list(next(iter(variants.values())))
     head = f"{'method':<34}" + "".join(f"{f.capitalize():>12}" for f in fams)
     print()
     print(f"percent solved (first {count} test problems per family, {time_limit:g} s limit)")
@@ -198,28 +217,31 @@ def print_table(summary: dict[str, Any], count: int, time_limit: float) -> None:
         f"{'LAZY(h_add), paper (100 pb, 90 s)':<34}"
         + "".join(f"{PAPER_LAZY_HADD[f]:>12.1f}" for f in fams)
     )
-    print(
-        f"{'LAZY(A*, h_add), this run':<34}"
-        + "".join(f"{fmt(summary[f]['percent_solved']):>12}" for f in fams)
-    )
-    print(
-        f"{'  ratio to paper':<34}"
-        + "".join(
-            f"{fmt(summary[f]['percent_solved'] / PAPER_LAZY_HADD[f] if summary[f]['percent_solved'] is not None else None, '.2f'):>12}"
-            for f in fams
-        )
-    )
-    print()
-    print(
-        f"{'family':<12}{'solved':>9}{'median s':>10}{'p90 s':>8}{'evals':>8}{'skel':>6}{'valid':>9}"
-    )
-    for f in fams:
-        s = summary[f]
+    for variant, summary in variants.items():
         print(
-            f"{f:<12}{s['solved']:>4}/{s['total']:<4}{fmt(s['median_s'], '.2f'):>10}{fmt(s['p90_s'], '.2f'):>8}"
-            f"{fmt(s['median_stream_evaluations'], '.0f'):>8}{fmt(s['median_skeletons'], '.0f'):>6}"
-            f"{s['validated']:>5}/{s['solved']:<3}"
+            f"{VARIANT_LABEL[variant]:<34}"
+            + "".join(f"{fmt(summary[f]['percent_solved']):>12}" for f in fams)
         )
+        print(
+            f"{'  ratio to paper':<34}"
+            + "".join(
+                f"{fmt(summary[f]['percent_solved'] / PAPER_LAZY_HADD[f] if summary[f]['percent_solved'] is not None else None, '.2f'):>12}"
+                for f in fams
+            )
+        )
+    for variant, summary in variants.items():
+        print()
+        print(VARIANT_LABEL[variant])
+        print(
+            f"{'family':<12}{'solved':>9}{'median s':>10}{'p90 s':>8}{'evals':>8}{'skel':>6}{'valid':>9}"
+        )
+        for f in fams:
+            s = summary[f]
+            print(
+                f"{f:<12}{s['solved']:>4}/{s['total']:<4}{fmt(s['median_s'], '.2f'):>10}{fmt(s['p90_s'], '.2f'):>8}"
+                f"{fmt(s['median_stream_evaluations'], '.0f'):>8}{fmt(s['median_skeletons'], '.0f'):>6}"
+                f"{s['validated']:>5}/{s['solved']:<3}"
+            )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -236,6 +258,14 @@ def main(argv: list[str] | None = None) -> int:
         "--grace", type=float, default=30.0, help="seconds past the limit before a worker is killed"
     )
     ap.add_argument("--families", nargs="+", default=list(FAMILY_ORDER), choices=FAMILY_ORDER)
+    ap.add_argument(
+        "--heuristic-costs",
+        nargs="+",
+        default=["feedback", "unit"],
+        choices=list(VARIANT_LABEL),
+        help="A* variants, run interleaved problem by problem (default both): feedback costs in "
+        "h's relaxed operators too, or in g only (unit: the paper's); the first fills 'families'",
+    )
     ap.add_argument("--json", type=Path, default=None, help="write the figures to this JSON file")
     args = ap.parse_args(argv)
     if args.count < 1 or args.time_limit <= 0 or args.workers < 1:
@@ -243,25 +273,32 @@ def main(argv: list[str] | None = None) -> int:
 
     from domains.rearrangement.plugin import PLUGIN
 
-    docs: list[dict[str, Any]] = []
+    variants = list(dict.fromkeys(args.heuristic_costs))
+    jobs: list[tuple[dict[str, Any], str]] = []
     for f in args.families:
         for d in PLUGIN.generate(f, "test", args.count, args.seed):
-            docs.append(d.model_dump(mode="json"))
+            doc = d.model_dump(mode="json")
+            jobs.extend((doc, v) for v in variants)
     t = time.perf_counter()
-    results = run_all(docs, args.time_limit, args.workers, args.grace, seed=0)
+    results = run_all(jobs, args.time_limit, args.workers, args.grace, seed=0)
     wall = time.perf_counter() - t
-    summary = summarise(results, args.families)
-    print_table(summary, args.count, args.time_limit)
+    summaries = {
+        v: summarise([r for r in results if r.get("variant") == v], args.families) for v in variants
+    }
+    summary = summaries[variants[0]]
+    print_table(summaries, args.count, args.time_limit)
     print(f"\nwall time {wall:.0f} s with {args.workers} workers")
     if args.json is not None:
         payload = {
             "families": summary,
+            "variants": summaries,
             "config": {
                 "count": args.count,
                 "time_limit": args.time_limit,
                 "workers": args.workers,
                 "seed": args.seed,
                 "solver": "LAZY(bfs, astar, hadd)",
+                "heuristic_costs": variants,
                 "wall_seconds": wall,
             },
             "problems": results,

@@ -27,6 +27,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--heuristic", choices=["hadd", "hmax", "hff", "goalcount", "zero"], default="hadd"
     )
+    parser.add_argument(
+        "--heuristic-costs",
+        choices=["unit", "feedback"],
+        default=None,
+        help="A*: feedback costs 1/φ in g only, h on unit costs (unit: the paper), or in h's "
+        "relaxed operators too (feedback); default: LazyConfig's",
+    )
     parser.add_argument("--n-max", type=int, default=10, metavar="N", help="refinement passes")
     parser.add_argument("--max-skeletons", type=int, default=None, metavar="K")
     parser.add_argument("--time-limit", type=float, default=60.0, metavar="S")
@@ -81,7 +88,9 @@ def run(args: argparse.Namespace) -> int:
         return _error(f"{path}:{exc.lineno}:{exc.colno}: invalid JSON: {exc.msg}")
     except (OSError, UnicodeDecodeError) as exc:
         return _error(f"{path}: cannot read: {exc}")
+    extra = {} if args.heuristic_costs is None else {"heuristic_costs": args.heuristic_costs}
     config = LazyConfig(
+        **extra,
         search=args.search,
         beam_width=args.beam_width,
         priority=args.priority,
