@@ -1,8 +1,11 @@
 """Benchmark: LAZY on 50 seeded 2-D pick-and-place problems of growing size (issue 3).
 
-Three configurations, in one run, on the same problems and seeds:
+Four configurations, in one run, on the same problems and seeds:
 
-* ``astar_hadd_feedback``: LAZY(A*, h_add) with feedback (c = 1/φ), the baseline;
+* ``astar_hadd_feedback``: LAZY(A*, h_add) with feedback (c = 1/φ in g and in h's relaxed
+  operators, the default ``heuristic_costs="feedback"``), the baseline;
+* ``astar_hadd_feedback_unit_h``: the same with the paper's rule, c = 1/φ in g only
+  (``heuristic_costs="unit"``);
 * ``astar_hadd_nofeedback``: the same with Φ kept out of the priority (unit costs);
 * ``bfs_levints_uniform``: LAZY(BFS) with the LevinTS priority and the uniform policy
   (π̄ ∝ π φ, with feedback).
@@ -33,6 +36,9 @@ from planner.lazy import LazyConfig, lazy  # noqa: E402
 
 CONFIGS = {
     "astar_hadd_feedback": LazyConfig(search="bfs", priority="astar", heuristic="hadd"),
+    "astar_hadd_feedback_unit_h": LazyConfig(
+        search="bfs", priority="astar", heuristic="hadd", heuristic_costs="unit"
+    ),
     "astar_hadd_nofeedback": LazyConfig(
         search="bfs", priority="astar", heuristic="hadd", feedback=False
     ),

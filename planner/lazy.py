@@ -81,9 +81,10 @@ class LazyConfig:
     n_max: int = 10  # refinement passes per skeleton (Algorithm "Skeleton Refinement")
     max_skeletons: int | None = None
     policy: str | None = None  # LevinTS policy: None = uniform
-    # A*: where the feedback costs c = 1/φ go: "unit" = in g only, h on unit costs (the paper);
-    # "feedback" = in g and in h's relaxed operators (planner.optimistic.FeedbackCostHeuristic)
-    heuristic_costs: Literal["unit", "feedback"] = "unit"
+    # A*: where the feedback costs c = 1/φ go: "unit" = in g only, h on unit costs (the paper's
+    # rule); "feedback" = in g and in h's relaxed operators (planner.optimistic.
+    # FeedbackCostHeuristic; with h_add / h_max / h_ff on the optimistic problem, else as unit)
+    heuristic_costs: Literal["unit", "feedback"] = "feedback"
 
 
 @dataclass(frozen=True)
@@ -265,7 +266,14 @@ def lazy_on_space(
             f"unknown heuristic_costs {config.heuristic_costs!r}; choose unit or feedback"
         )
     costed_h: FeedbackCostHeuristic | None = None
-    if config.heuristic_costs == "feedback" and config.priority == "astar" and config.feedback:
+    optimistic = getattr(space, "optimistic", None)
+    if (
+        config.heuristic_costs == "feedback"
+        and config.priority == "astar"
+        and config.feedback
+        and optimistic is not None
+        and optimistic.supports_costs
+    ):
         costed_h = FeedbackCostHeuristic(space, table)
         priority: Any = LazyAStarPriority(space, table, heuristic=costed_h)
     else:
