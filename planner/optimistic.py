@@ -404,8 +404,9 @@ class FeedbackCostHeuristic:
     compared only at the parameters the instance depends on (its inputs and outputs, closed over
     the action's streams that produce them); its required facts: the fluent facts of the state
     the action was applied in whose arguments (as CG keys) are all among those the instance
-    depends on.  Values are memoised per state key and recomputed only when the set of entries
-    that apply, or one of their φ, changed.
+    depends on.  Values are memoised per state key; after Φ changed (``refresh``, which
+    ``register`` calls) a state's value is recomputed only if the set of entries that apply to
+    it, or one of their φ, changed.
     """
 
     def __init__(self, space: Any, table: Any) -> None:
@@ -422,7 +423,11 @@ class FeedbackCostHeuristic:
         self._seen: set[tuple[str, tuple[int, ...], frozenset[Fact]]] = set()
         self._by_fact: dict[Fact, list[int]] = {}  # one required fact -> entries (index)
         self._always: list[int] = []  # entries without required facts
-        self._cache: dict[Hashable, tuple[tuple, float]] = {}
+        # state key -> (epoch, signature of the entries that applied with their costs, h)
+        self._cache: dict[Hashable, tuple[int, tuple, float]] = {}
+        self._epoch = 0  # bumped whenever Φ may have changed (``refresh``)
+        self._entry_costs: dict[int, float] = {}  # entry -> 1/φ, this epoch
+        self._arrays: dict[tuple, np.ndarray] = {}  # signature -> operator costs
 
     def register(self, goal_node: Any) -> int:
         """Add the entries of the skeleton ending at ``goal_node`` (after its refinement
@@ -472,14 +477,35 @@ class FeedbackCostHeuristic:
                 else:
                     self._always.append(idx)
                 added += 1
+        self.refresh()
         return added
+
+    def refresh(self) -> None:
+        """Φ changed (a refinement ran): re-read φ of the entries at the next evaluations
+        (``register`` calls it; call it after changing Φ by other means)."""
+        self._epoch += 1
+        self._entry_costs.clear()
+        if len(self._arrays) > 1024:
+            self._arrays.clear()
+
+    def _entry_cost(self, i: int) -> float:
+        """1/φ of entry ``i``'s key, read from Φ once per epoch."""
+        c = self._entry_costs.get(i)
+        if c is None:
+            key, table = self.entries[i].key, self.table
+            c = self._entry_costs[i] = (table.attempts(key) + 1) / (table.successes(key) + 1)
+        return c
 
     def __call__(self, node: Any) -> float:
         space = self.space
         if not self.entries:
             return space.heuristic(node)
         key = space.state_key(node)
-        entries, table = self.entries, self.table
+        hit = self._cache.get(key)
+        epoch = self._epoch
+        if hit is not None and hit[0] == epoch:
+            return hit[2]
+        entries = self.entries
         active = list(self._always)
         by_fact = self._by_fact
         facts = None
@@ -492,18 +518,19 @@ class FeedbackCostHeuristic:
         if not active:
             return space.heuristic(node)
         active.sort()
-        sig = tuple(
-            (i, (table.attempts(entries[i].key), table.successes(entries[i].key))) for i in active
-        )
-        hit = self._cache.get(key)
-        if hit is not None and hit[0] == sig:
-            return hit[1]
-        costs = self._base.copy()
-        for i, (_, (attempts, successes)) in zip(active, sig, strict=True):
-            c = (attempts + 1) / (successes + 1)  # 1 / φ of the entry's key
-            for op in entries[i].ops:
-                if c > costs[op]:
-                    costs[op] = c
-        h = self.optimistic.evaluate_ids_costed(space.relaxed_ids(node), costs)
-        self._cache[key] = (sig, h)
+        cost = self._entry_cost
+        sig = tuple([(i, cost(i)) for i in active])
+        if hit is not None and hit[1] == sig:
+            h = hit[2]  # the same entries at the same φ: the value stands
+        else:
+            costs = self._arrays.get(sig)
+            if costs is None:
+                costs = self._base.copy()
+                for i, c in sig:
+                    for op in entries[i].ops:
+                        if c > costs[op]:
+                            costs[op] = c
+                self._arrays[sig] = costs
+            h = self.optimistic.evaluate_ids_costed(space.relaxed_ids(node), costs)
+        self._cache[key] = (epoch, sig, h)
         return h

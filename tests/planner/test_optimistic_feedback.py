@@ -62,7 +62,10 @@ def test_failed_test_costs_while_the_obstacle_stays():
     # more failures raise the cost (memoised values follow Φ)
     for _ in range(5):
         table.record(test.key, False)
+    assert fh(root) == 6.0  # φ is read once per epoch: the same until told Φ changed
+    fh.refresh()
     assert fh(root) == 11.0
+    assert fh(moved) == 2.0
 
 
 def test_entry_needs_failures_and_a_cost_capable_heuristic():
