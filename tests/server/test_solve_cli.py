@@ -57,3 +57,25 @@ def test_bad_input_exits_2_naming_file_or_field(tmp_path, capsys):
     assert "no such file" in capsys.readouterr().err
     assert main(["solve", str(EXAMPLES / "bottleneck.json"), "--beam-width", "0"]) == 2
     assert "--beam-width" in capsys.readouterr().err
+
+
+def test_heuristic_costs_flag_reaches_the_planner(tmp_path, capsys, monkeypatch):
+    import domains.solve as solve_mod
+
+    seen = []
+    real = solve_mod.solve_document
+
+    def spy(data, config, **kw):
+        seen.append(config.heuristic_costs)
+        return real(data, config, **kw)
+
+    monkeypatch.setattr(solve_mod, "solve_document", spy)
+    ex = str(EXAMPLES / "pickplace2d.json")
+    for flag in ([], ["--heuristic-costs", "unit"], ["--heuristic-costs", "feedback"]):
+        assert main(["solve", ex, *flag]) == 0
+    assert seen == ["feedback", "unit", "feedback"]  # the default is LazyConfig's
+    try:
+        rc = main(["solve", ex, "--heuristic-costs", "both"])
+    except SystemExit as exc:  # argparse refuses the choice
+        rc = exc.code
+    assert rc == 2 and "--heuristic-costs" in capsys.readouterr().err
