@@ -265,13 +265,13 @@ class CompiledRelaxedTask:
     def evaluate_packed(self, packed: np.ndarray, mode: int) -> float:
         return _relaxed(packed, *self._kernel_args(mode))
 
-    def _kernel_args(self, mode: int) -> tuple[object, ...]:
+    def _kernel_args(self, mode: int, op_cost: np.ndarray | None = None) -> tuple[object, ...]:
         return (
             self.num_facts,
             self.op_npre,
             self.op_add_start,
             self.op_add,
-            self.op_cost,
+            self.op_cost if op_cost is None else op_cost,
             self.op_origin,
             self.fact_ops_start,
             self.fact_ops,
@@ -295,18 +295,47 @@ class CompiledRelaxedTask:
     def costed_kernel(self, mode: int) -> Callable[[np.ndarray, np.ndarray], float]:
         """A closure ``(packed bits, operator costs) -> h``: the same kernel with the operators'
         costs given per call (``float64[n_ops]``, non-negative), for state-dependent costs."""
-        n, npre, add_start, add, _cost, origin, fo_start, fo, pre_start, pre, free, goal, m = (
-            self._kernel_args(mode)
-        )
-        relaxed = _relaxed
+        relaxed, args = _relaxed, self._kernel_args
 
         def h(packed: np.ndarray, costs: np.ndarray) -> float:
-            return relaxed(
-                packed, n, npre, add_start, add, costs, origin, fo_start, fo, pre_start, pre,
-                free, goal, m,
-            )  # fmt: skip
+            return relaxed(packed, *args(mode, costs))
 
         return h
+
+
+class RelaxedHeuristic:
+    """h_add, h_max or h_ff on a ``RelaxedTask`` (what ``make_heuristic`` returns for them).
+
+    Called with the ids of the facts true in a state; ``with_costs`` evaluates the same state
+    with other operator costs (state-dependent costs, ``planner.optimistic``).  ``math.inf`` on
+    a (relaxed) dead end.
+    """
+
+    def __init__(self, mode: int, task: RelaxedTask) -> None:
+        compiled = CompiledRelaxedTask(task)
+        self._op_cost = compiled.op_cost
+        self._kernel = compiled.kernel(mode)
+        self._costed = compiled.costed_kernel(mode)
+        self._n = task.num_facts
+        self._nbytes = compiled.nbytes
+
+    def base_costs(self) -> np.ndarray:
+        """A fresh copy of the task's operator costs."""
+        return self._op_cost.copy()
+
+    def _pack(self, facts: Iterable[int]) -> np.ndarray:
+        ids = np.fromiter(facts, dtype=np.int64)
+        n = self._n
+        if ids.size and (ids.min() < 0 or ids.max() >= n):
+            raise ValueError(f"state fact ids must lie in 0..{n - 1}")
+        return _pack_ids(ids, self._nbytes)
+
+    def __call__(self, facts: Iterable[int]) -> float:
+        return float(self._kernel(self._pack(facts)))
+
+    def with_costs(self, facts: Iterable[int], costs: np.ndarray) -> float:
+        """h with the operators' costs ``costs`` (``float64[n_ops]``, non-negative)."""
+        return float(self._costed(self._pack(facts), costs))
 
 
 def _goal_count(goal: Sequence[int]) -> Callable[[Iterable[int]], float]:
@@ -331,16 +360,8 @@ ALIASES = {
 }
 
 
-pack_ids = _pack_ids  # ids of true facts -> packed state bits (the kernels' input)
-
-
 def heuristic_names() -> list[str]:
     return list(HEURISTICS)
-
-
-def resolve_heuristic(name: str) -> str:
-    """The canonical name of heuristic ``name`` (aliases such as h_add accepted)."""
-    return _resolve(name)
 
 
 def _resolve(name: str) -> str:
@@ -359,19 +380,7 @@ def make_heuristic(name: str, task: RelaxedTask) -> Callable[[Iterable[int]], fl
     key = _resolve(name)
     if key == "goalcount":
         return _goal_count(task.goal)
-    compiled = CompiledRelaxedTask(task)
-    kernel = compiled.kernel(HEURISTICS[key])
-    nbytes = compiled.nbytes
-
-    n = task.num_facts
-
-    def h(facts: Iterable[int]) -> float:
-        ids = np.fromiter(facts, dtype=np.int64)
-        if ids.size and (ids.min() < 0 or ids.max() >= n):
-            raise ValueError(f"state fact ids must lie in 0..{n - 1}")
-        return float(kernel(_pack_ids(ids, nbytes)))
-
-    return h
+    return RelaxedHeuristic(HEURISTICS[key], task)
 
 
 # ---------------------------------------------------------------------------

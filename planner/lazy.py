@@ -61,7 +61,7 @@ from planner.feasibility import InMemoryFeasibility
 from planner.lifted import Interrupted
 from planner.optimistic import FeedbackCostHeuristic
 from planner.policy import get_policy
-from planner.priority import LazyAStarPriority, make_lazy_priority
+from planner.priority import make_lazy_priority
 from planner.problem import PDDLStreamProblem
 from planner.refine import refine_detailed
 from planner.samplers import SamplerPool
@@ -275,11 +275,9 @@ def lazy_on_space(
         and optimistic.supports_costs
     ):
         costed_h = FeedbackCostHeuristic(space, table)
-        priority: Any = LazyAStarPriority(space, table, heuristic=costed_h)
-    else:
-        priority = make_lazy_priority(
-            config.priority, space, table, feedback=config.feedback, policy=policy
-        )
+    priority = make_lazy_priority(
+        config.priority, space, table, feedback=config.feedback, policy=policy, heuristic=costed_h
+    )
     if config.search == "beam":
         width = config.beam_width
 

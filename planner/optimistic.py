@@ -37,15 +37,8 @@ from typing import Any
 
 import numpy as np
 
-from planner.heuristics import (
-    HEURISTICS,
-    CompiledRelaxedTask,
-    RelaxedOperator,
-    RelaxedTask,
-    make_heuristic,
-    pack_ids,
-    resolve_heuristic,
-)
+from planner.feasibility import stream_feasibility
+from planner.heuristics import RelaxedHeuristic, RelaxedOperator, RelaxedTask, make_heuristic
 from planner.lifted import (
     CNode,
     Interrupted,
@@ -234,7 +227,6 @@ class OptimisticHeuristic:
         self.static = static
         self.task = RelaxedTask(len(fact_ids), ops, (goal_id,))
         self._h = make_heuristic(name, self.task) if ops else None
-        self._costed: tuple[Callable, np.ndarray, int] | None = None
 
     def placeholder(self, stream: str, inputs: Iterable[str], index: int) -> str:
         """The placeholder of output ``index`` of ``stream(inputs)`` in this relaxed problem."""
@@ -290,11 +282,11 @@ class OptimisticHeuristic:
     @property
     def supports_costs(self) -> bool:
         """Whether ``evaluate_ids_costed`` is available (h_add, h_max, h_ff; not goal-count)."""
-        return self._h is not None and resolve_heuristic(self.name) in COSTED_MODES
+        return isinstance(self._h, RelaxedHeuristic)
 
     def base_costs(self) -> np.ndarray:
         """A fresh copy of the relaxed operators' costs (1 per action, 0 per axiom)."""
-        return self._costed_kernel()[1].copy()
+        return self._costed().base_costs()
 
     def matching_ops(self, action: str, pattern: tuple[str | None, ...]) -> list[int]:
         """The relaxed operators of ``action`` whose arguments equal ``pattern`` where it is not
@@ -309,17 +301,12 @@ class OptimisticHeuristic:
 
     def evaluate_ids_costed(self, ids: list[int], costs: np.ndarray) -> float:
         """h of a state (ids of its relaxed facts) with the operators' costs ``costs``."""
-        kernel, _base, nbytes = self._costed_kernel()
-        return kernel(pack_ids(np.fromiter(ids, dtype=np.int64), nbytes), costs)
+        return self._costed().with_costs(ids, costs)
 
-    def _costed_kernel(self) -> tuple[Callable, np.ndarray, int]:
-        if self._costed is None:
-            if not self.supports_costs:
-                raise ValueError(f"heuristic {self.name!r} takes no operator costs")
-            compiled = CompiledRelaxedTask(self.task)
-            mode = COSTED_MODES[resolve_heuristic(self.name)]
-            self._costed = (compiled.costed_kernel(mode), compiled.op_cost, compiled.nbytes)
-        return self._costed
+    def _costed(self) -> RelaxedHeuristic:
+        if not isinstance(self._h, RelaxedHeuristic):
+            raise ValueError(f"heuristic {self.name!r} takes no operator costs")
+        return self._h
 
     def evaluate(self, facts: Iterable[Fact]) -> float:
         """h of a state given as fluent facts over initial objects and placeholders."""
@@ -335,7 +322,6 @@ class OptimisticHeuristic:
 
 
 _TRUE = TRUE  # the model's trivial condition (an empty And)
-COSTED_MODES = {k: v for k, v in HEURISTICS.items() if v is not None}
 
 
 def _join(
@@ -442,7 +428,7 @@ class FeedbackCostHeuristic:
             n = n.parent
         for node in path:
             action = node.action
-            failing = [i for i in action.streams if table.attempts(i.key) > table.successes(i.key)]
+            failing = [i for i in action.streams if stream_feasibility(i.key, table) < 1.0]
             if not failing:
                 continue
             producer = {o: inst for inst in action.streams for o in inst.outputs}
@@ -492,14 +478,19 @@ class FeedbackCostHeuristic:
         """1/φ of entry ``i``'s key, read from Φ once per epoch."""
         c = self._entry_costs.get(i)
         if c is None:
-            key, table = self.entries[i].key, self.table
-            c = self._entry_costs[i] = (table.attempts(key) + 1) / (table.successes(key) + 1)
+            c = self._entry_costs[i] = 1.0 / stream_feasibility(self.entries[i].key, self.table)
         return c
 
     def __call__(self, node: Any) -> float:
         space = self.space
         if not self.entries:
             return space.heuristic(node)
+        h = self._value(node)
+        space.release_facts(node)
+        return h
+
+    def _value(self, node: Any) -> float:
+        space = self.space
         key = space.state_key(node)
         hit = self._cache.get(key)
         epoch = self._epoch

@@ -191,10 +191,12 @@ def make_lazy_priority(
     *,
     feedback: bool = True,
     policy: Policy | None = None,
+    heuristic: Callable[[Any], float] | None = None,
 ) -> LazyAStarPriority | LevinTSPriority:
-    """The LAZY priority registered under ``name`` ("astar" or "levints")."""
+    """The LAZY priority registered under ``name`` ("astar" or "levints"); ``heuristic`` is A*'s
+    h (default: the space's)."""
     if name == "astar":
-        return LazyAStarPriority(space, table, feedback=feedback)
+        return LazyAStarPriority(space, table, feedback=feedback, heuristic=heuristic)
     if name == "levints":
         return LevinTSPriority(space, table, policy, feedback=feedback)
     raise ValueError(f"unknown LAZY priority {name!r}; choose one of {', '.join(LAZY_PRIORITIES)}")

@@ -466,9 +466,14 @@ class SkeletonSpace:
         h = self._h_cache.get(key)
         if h is None:
             h = self._h_cache[key] = self._heuristic.evaluate_ids(self.relaxed_ids(node))
-        if node._delta is not None and node._children is None:
-            node._facts = None  # key and h known: rebuilt from the delta if expanded (facts)
+        self.release_facts(node)
         return h
+
+    def release_facts(self, node: SkeletonNode) -> None:
+        """Drop a generated node's facts once its key and h are known: most generated nodes are
+        never expanded, and one that is rebuilds them from its delta (``SkeletonNode.facts``)."""
+        if node._delta is not None and node._children is None:
+            node._facts = None
 
     @property
     def optimistic(self) -> OptimisticHeuristic | None:
@@ -479,10 +484,7 @@ class SkeletonSpace:
         """Ids of the node's facts in the optimistic relaxed problem (optimistic objects
         replaced by their placeholders; facts the relaxed problem lacks left out)."""
         ids = self._fact_ids
-        out = [i for i in map(ids.__getitem__, node.facts) if i is not None]
-        if node._key is not None and node._delta is not None and node._children is None:
-            node._facts = None  # rebuilt from the delta if needed (``SkeletonNode.facts``)
-        return out
+        return [i for i in map(ids.__getitem__, node.facts) if i is not None]
 
     def key_of(self, obj: str) -> str:
         """CG key of any object of this space (initial objects are their own key)."""
