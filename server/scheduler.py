@@ -285,6 +285,12 @@ class Scheduler:
                 return
             proc.run_id = None
             proc.deadline = float("inf")
+        self.hub.end(run_id, self._finish_ended_run(run_id, status, reason))
+        self._wake.set()
+
+    def _finish_ended_run(self, run_id: int, status: str, reason: str) -> str:
+        """Store the end of a run whose worker did not report it (killed, crashed): ``status``
+        with ``reason``, or cancelled when a cancel was requested; returns the stored status."""
         with self.db.write() as conn:
             row = conn.execute(
                 "SELECT cancel_requested FROM runs WHERE id = ?", (run_id,)
@@ -292,8 +298,7 @@ class Scheduler:
             if row is not None and row[0]:
                 status = "cancelled"
             queries.finish_run(conn, run_id, status=status, message=reason)
-        self.hub.end(run_id, status)
-        self._wake.set()
+        return status
 
     # ------------------------------------------------------------------ per-worker reader
     def _reader(self, proc: WorkerProc) -> None:
@@ -403,13 +408,7 @@ class Scheduler:
                     f"worker process exited with code {code} before finishing",
                     "failed",
                 )
-            with self.db.write() as conn:
-                row = conn.execute(
-                    "SELECT cancel_requested FROM runs WHERE id = ?", (run_id,)
-                ).fetchone()
-                if row is not None and row[0]:
-                    status = "cancelled"
-                queries.finish_run(conn, run_id, status=status, message=reason)
+            status = self._finish_ended_run(run_id, status, reason)
             self._next_seq.pop(run_id, None)
             self.hub.end(run_id, status)
         self._wake.set()
