@@ -87,21 +87,8 @@ class SuccessorGenerator:
 
 
 def make_apply(task: GroundTask) -> Callable[[State, CompiledOperator], State]:
-    """T(s, a) for ``task``: conditional effects from the pre-state, deletes before adds."""
-    if task.axioms:
-        evaluate = AxiomEvaluator(task.axioms, sorted(task.derived), task.num_facts)
-
-        def apply_derived(state: State, o: CompiledOperator) -> State:
-            if o.conds:
-                add, keep = o.add, o.keep
-                for cpre, cneg, cadd, cdel in o.conds:
-                    if state & cpre == cpre and not state & cneg:
-                        add |= cadd
-                        keep &= ~cdel
-                return evaluate((state & keep) | add)
-            return evaluate((state & o.keep) | o.add)
-
-        return apply_derived
+    """T(s, a) for ``task``: conditional effects from the pre-state, deletes before adds;
+    then the derived predicates of the successor when the task has axioms."""
 
     def apply(state: State, o: CompiledOperator) -> State:
         if o.conds:
@@ -113,7 +100,14 @@ def make_apply(task: GroundTask) -> Callable[[State, CompiledOperator], State]:
             return (state & keep) | add
         return (state & o.keep) | o.add
 
-    return apply
+    if not task.axioms:
+        return apply
+    evaluate = AxiomEvaluator(task.axioms, sorted(task.derived), task.num_facts)
+
+    def apply_derived(state: State, o: CompiledOperator) -> State:
+        return evaluate(apply(state, o))
+
+    return apply_derived
 
 
 class Successors:
