@@ -22,6 +22,16 @@ INIT_CERT = {
 }
 
 
+# a stream whose input ?r no goal mentions: bound by the domain facts Region(?r)
+SPOT = StreamSchema(
+    "sample-spot",
+    ("?b", "?r"),
+    (Atom("block", ("?b",)), Atom("region", ("?r",))),
+    ("?s",),
+    (Atom("spot", ("?b", "?s")),),
+)
+
+
 def _summary(plan) -> list[tuple[str, tuple[str, ...], tuple[str, ...]]]:
     return [(p.stream.name, p.inputs, p.outputs) for p in plan.instances]
 
@@ -131,16 +141,9 @@ def test_derived_predicate_gates_children_after_placing():
 
 
 def test_inputs_absent_from_the_goal_are_bound_by_domain_facts():
-    spot = StreamSchema(
-        "sample-spot",
-        ("?b", "?r"),
-        (Atom("block", ("?b",)), Atom("region", ("?r",))),
-        ("?s",),
-        (Atom("spot", ("?b", "?s")),),
-    )
-    plans = StreamPlanner((spot,)).plan([("spot", ("b1", "?s"))], ("?s",), INIT_CERT)
+    plans = StreamPlanner((SPOT,)).plan([("spot", ("b1", "?s"))], ("?s",), INIT_CERT)
     assert sorted(p.instances[0].inputs for p in plans) == [("b1", "blue"), ("b1", "red")]
-    assert StreamPlanner((spot,)).plan([("spot", ("b9", "?s"))], ("?s",), INIT_CERT) == []
+    assert StreamPlanner((SPOT,)).plan([("spot", ("b9", "?s"))], ("?s",), INIT_CERT) == []
 
 
 def _concrete(objs, plan):
@@ -195,14 +198,7 @@ def test_a_memo_entry_is_not_reused_when_a_tested_fact_differs():
 
 
 def test_plans_that_enumerate_facts_are_not_memoised():
-    spot = StreamSchema(
-        "sample-spot",
-        ("?b", "?r"),
-        (Atom("block", ("?b",)), Atom("region", ("?r",))),
-        ("?s",),
-        (Atom("spot", ("?b", "?s")),),
-    )
-    planner = StreamPlanner((spot,))
+    planner = StreamPlanner((SPOT,))
     for _ in range(2):
         objs, plans = planner.plan_slots([("spot", ("b1", "?s"))], ("?s",), INIT_CERT)
         got = sorted(_concrete(objs, sp)[0][1] for sp in plans)
