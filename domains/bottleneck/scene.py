@@ -11,7 +11,15 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from domains.pickplace2d.scene import EPS, GRASP_RANGE, _name, contained, grasp_conf, pose_free
+from domains.pickplace2d.scene import (
+    EPS,
+    GRASP_RANGE,
+    BlockModel,
+    _name,
+    contained,
+    grasp_conf,
+    pose_free,
+)
 
 __all__ = ["GRASP_RANGE", "Scene", "check_plan", "clear_of_clutter", "grasp_conf", "validate_scene"]
 
@@ -36,16 +44,6 @@ class BinModel(BaseModel):
             if not a < b:
                 raise ValueError(f"bin {self.name}: clutter {i} must have lo < hi")
         return self
-
-
-class BlockModel(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-    name: str
-    x: float
-    width: float = Field(gt=0)
-    height: float = Field(gt=0)
-
-    _check_name = field_validator("name")(_name)
 
 
 class Scene(BaseModel):
