@@ -143,9 +143,7 @@ def row_to_dict(row: Sequence[Any], copy: bool = True) -> dict[str, Any]:
     if len(row) > 2:  # an event type this module does not know: its field names travel along
         d = dict(zip(row[2], values, strict=True))
         if copy:
-            for k, v in d.items():
-                if type(v) is list or type(v) is dict:
-                    d[k] = _copy(v)
+            d = {k: _copy(v) for k, v in d.items()}
     else:
         d = dict(zip(_FIELDS[kind], values, strict=True))
         if kind == "stream_evaluated":
