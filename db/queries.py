@@ -180,7 +180,7 @@ def create_batch(
 _RUN_COLUMNS = (
     "id, batch_id, problem_id, config, seed, time_limit, status, result_status, message,"
     " created, started, finished, planner_seconds, wall_seconds, stats, attempts,"
-    " interruptions, cancel_requested"
+    " interruptions, cancel_requested, worker_pid"
 )
 
 
@@ -221,8 +221,11 @@ def run_status(conn: sqlite3.Connection, run_id: int) -> str | None:
     return None if row is None else str(row[0])
 
 
-def claim_next_run(conn: sqlite3.Connection) -> dict[str, Any] | None:
-    """Take the oldest queued run: mark it running and clear what an earlier attempt left.
+def claim_next_run(
+    conn: sqlite3.Connection, worker_pid: int | None = None
+) -> dict[str, Any] | None:
+    """Take the oldest queued run: mark it running (by the worker process ``worker_pid``) and
+    clear what an earlier attempt left.
 
     Returns the run with its problem's document and scene key, or None when the queue is empty.
     """
@@ -238,8 +241,8 @@ def claim_next_run(conn: sqlite3.Connection) -> dict[str, Any] | None:
         conn.execute(f"DELETE FROM {table} WHERE run_id = ?", (run_id,))
     conn.execute(
         "UPDATE runs SET status = 'running', started = ?, finished = NULL, attempts = attempts + 1,"
-        " result_status = NULL, message = NULL WHERE id = ?",
-        (time.time(), run_id),
+        " result_status = NULL, message = NULL, worker_pid = ? WHERE id = ?",
+        (time.time(), worker_pid, run_id),
     )
     return {
         "id": run_id,

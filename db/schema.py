@@ -116,7 +116,12 @@ CREATE TABLE models (
 );
 """
 
-MIGRATIONS: list[str] = [_V1]
+# Version 2: the pid of the worker process that ran (or is running) a run's latest attempt.
+_V2 = """
+ALTER TABLE runs ADD COLUMN worker_pid INTEGER;
+"""
+
+MIGRATIONS: list[str] = [_V1, _V2]
 SCHEMA_VERSION = len(MIGRATIONS)
 
 

@@ -255,7 +255,7 @@ class Scheduler:
 
     def _assign(self, proc: WorkerProc) -> bool:
         with self.db.write() as conn:
-            run = queries.claim_next_run(conn)
+            run = queries.claim_next_run(conn, proc.process.pid)
             if run is None:
                 return False
             if run["config"].get("warm_start"):

@@ -59,9 +59,10 @@ def _batch(db, n=3, time_limit=5.0):
 def test_queue_claims_oldest_and_finishes(db):
     pid, (batch, ids) = _batch(db)
     with db.write() as conn:
-        run = q.claim_next_run(conn)
+        run = q.claim_next_run(conn, worker_pid=4242)
     assert run["id"] == ids[0] and run["config"] == {"n_max": 3} and run["document"]["name"] == "p"
-    assert q.get_run(db.read(), ids[0])["status"] == "running"
+    stored = q.get_run(db.read(), ids[0])
+    assert stored["status"] == "running" and stored["worker_pid"] == 4242
     with db.write() as conn:
         assert q.finish_run(
             conn,

@@ -40,6 +40,29 @@ def test_migrate_is_idempotent_and_reopens(tmp_path):
     conn.close()
 
 
+def test_version_1_file_migrates_keeping_its_runs(tmp_path):
+    import db.schema as schema
+
+    conn = connect(tmp_path / "old.db")
+    conn.execute("BEGIN")
+    for statement in schema._split(schema.MIGRATIONS[0]):
+        conn.execute(statement)
+    conn.execute("PRAGMA user_version = 1")
+    conn.execute("COMMIT")
+    conn.execute(
+        "INSERT INTO problems (name, domain, scene_key, document, created)"
+        " VALUES ('p', 'd', 's', '{}', 0)"
+    )
+    conn.execute(
+        "INSERT INTO runs (problem_id, config, seed, time_limit, status, created)"
+        " VALUES (1, '{}', 0, 1, 'solved', 0)"
+    )
+    assert migrate(conn) == SCHEMA_VERSION >= 2
+    row = conn.execute("SELECT status, worker_pid FROM runs").fetchone()
+    assert tuple(row) == ("solved", None)
+    conn.close()
+
+
 def test_newer_schema_is_refused(tmp_path):
     conn = connect(tmp_path / "x.db")
     conn.execute(f"PRAGMA user_version = {SCHEMA_VERSION + 5}")

@@ -282,19 +282,12 @@ def test_worker_processes_reused_for_several_runs(make_config, tmp_path):
     with live_server(config) as url, httpx.Client(base_url=url, timeout=30) as c:
         ids = generate(c, 3, seed=21)
         runs = c.post("/runs", json={"problems": ids, "seeds": [0, 1], "time_limit": 20}).json()
-        pids = set()
-        deadline = time.monotonic() + 90
-        while c.get(f"/batches/{runs['batch']}").json()["done"] < 6:
-            assert time.monotonic() < deadline
-            pids |= {
-                p["pid"]
-                for p in c.get("/health").json()["scheduler"]["processes"]
-                if p["run"] is not None
-            }
-            time.sleep(0.01)
-        done = wait_runs(c, runs["runs"])
+        done = wait_runs(c, runs["runs"], timeout=90)
     assert [r["status"] for r in done] == ["solved"] * 6
-    assert 1 <= len(pids) <= 2  # 6 runs, 3 per process: two processes did them all
+    pids = [r["worker_pid"] for r in done]
+    assert all(isinstance(p, int) and p > 0 for p in pids)
+    # 6 runs, 3 per process, one worker: two processes did them all, three runs each.
+    assert sorted(pids.count(p) for p in set(pids)) == [3, 3]
 
 
 def test_forkserver_start_method(make_config, tmp_path):
