@@ -3,7 +3,7 @@
 A run is (problem, solver configuration, seed, time limit).  Runs wait in the ``runs`` table
 with status ``queued``; the dispatch thread claims the oldest one in a transaction (it becomes
 ``running``) and hands it to an idle worker process (server/worker.py, started with
-multiprocessing ``spawn``).  At most ``workers`` runs execute at once; with the default
+multiprocessing ``forkserver`` or ``spawn``).  At most ``workers`` runs execute at once; with the default
 ``runs_per_process = 1`` every run gets a fresh process, and up to ``workers`` spare processes
 are started ahead of time so their start-up overlaps running runs.
 
@@ -14,7 +14,9 @@ the run's own Φ counts into its scene's Φ in one transaction.  When a worker p
 without a result its run is marked ``failed`` with the reason (exit code or signal), or
 ``cancelled`` when a cancel killed it.  A run past its time limit plus a grace period has its
 worker killed.  On start, runs left ``running`` by a killed server become ``interrupted`` and
-are queued again (``max_requeues`` times).
+are queued again (``max_requeues`` times); the scheduler holds the database's lock
+(server/lock.py) while it runs, so a second server on the same file is refused instead of
+re-queueing the first one's runs.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from db import queries
 from db.connection import Database
 from planner.events import row_to_dict
 from server.config import ServerConfig
+from server.lock import SchedulerLock
 from server.sse import EventHub
 from server.worker import worker_main
 
@@ -97,6 +100,7 @@ class Scheduler:
         self._thread: threading.Thread | None = None
         self._spawn_backoff_until = 0.0
         self.recovered: tuple[list[int], list[int]] = ([], [])
+        self._queue_lock = SchedulerLock(db.path)
         self._ctx = _context(config.start_method)
         self._settings = {
             "runs_per_process": config.runs_per_process,
@@ -108,6 +112,9 @@ class Scheduler:
 
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> None:
+        """Take the database's scheduler lock (`DatabaseInUse` if another server holds it),
+        queue again what a killed server left running, and start dispatching."""
+        self._queue_lock.acquire()
         with self.db.write() as conn:
             self.recovered = queries.recover_interrupted(conn, self.config.max_requeues)
         requeued, interrupted = self.recovered
@@ -136,8 +143,11 @@ class Scheduler:
             if p.process.is_alive():
                 p.process.kill()
                 p.process.join(1.0)
-        with self.db.write() as conn:
-            queries.recover_interrupted(conn, self.config.max_requeues)
+        try:
+            with self.db.write() as conn:
+                queries.recover_interrupted(conn, self.config.max_requeues)
+        finally:
+            self._queue_lock.release()
 
     def wake(self) -> None:
         self._wake.set()

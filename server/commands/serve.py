@@ -57,6 +57,7 @@ def run(args: argparse.Namespace) -> int:
 
     from server.app import create_app
     from server.config import ServerConfig
+    from server.lock import DatabaseInUse, check_free
 
     logging.basicConfig(
         level=args.log_level.upper(), format="%(asctime)s %(levelname)s %(name)s: %(message)s"
@@ -78,6 +79,11 @@ def run(args: argparse.Namespace) -> int:
         return 2
     if args.db.parent and not args.db.parent.exists():
         print(f"lazytamp serve: --db: folder {args.db.parent} does not exist", file=sys.stderr)
+        return 2
+    try:
+        check_free(config.db_path)
+    except DatabaseInUse as exc:
+        print(f"lazytamp serve: {exc}", file=sys.stderr)
         return 2
     if not config.headless:
         log.info("the browser workbench is not built yet: serving the REST API only (/docs)")
