@@ -100,7 +100,9 @@ class Database:
         return str(self.read().execute("PRAGMA integrity_check").fetchone()[0])
 
     def close(self) -> None:
-        with self._all_lock:
+        """Close every connection; waits for a write in progress in another thread (closing a
+        connection while a statement runs on it would crash the interpreter)."""
+        with self._write_lock, self._all_lock:
             for conn in self._all:
                 try:
                     conn.close()

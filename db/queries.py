@@ -304,9 +304,16 @@ def finish_run(
     return cur.rowcount > 0
 
 
-def recover_interrupted(conn: sqlite3.Connection, max_requeues: int) -> tuple[list[int], list[int]]:
+def recover_interrupted(
+    conn: sqlite3.Connection, max_requeues: int, *, graceful: bool = False
+) -> tuple[list[int], list[int]]:
     """Runs left ``running`` by a killed server become ``interrupted``; those interrupted fewer
-    than ``max_requeues`` times are queued again.  Returns (requeued ids, interrupted ids)."""
+    than ``max_requeues`` times are queued again.  Returns (requeued ids, interrupted ids).
+
+    ``graceful``: the server is stopping on purpose (Ctrl-C, SIGTERM) and its workers were
+    stopped by it, so its running runs are queued again without spending their requeue
+    budget (that budget guards against a run that keeps killing the server).
+    """
     rows = conn.execute(
         "SELECT id, interruptions, cancel_requested FROM runs WHERE status = 'running'"
     ).fetchall()
@@ -319,6 +326,14 @@ def recover_interrupted(conn: sqlite3.Connection, max_requeues: int) -> tuple[li
                 " message = 'cancelled (the server stopped while it was running)' WHERE id = ?",
                 (now, row["id"]),
             )
+            continue
+        if graceful:
+            conn.execute(
+                "UPDATE runs SET status = 'queued',"
+                " message = 'the server stopped while it was running; queued again' WHERE id = ?",
+                (row["id"],),
+            )
+            requeued.append(int(row["id"]))
             continue
         n = int(row["interruptions"]) + 1
         if n <= max_requeues:

@@ -68,6 +68,7 @@ class WorkerProc:
     kill_status: str = "failed"
     fatal: str | None = None
     send_lock: threading.Lock = field(default_factory=threading.Lock)
+    reader: threading.Thread | None = None  # the thread that receives its messages
 
     def send(self, message: tuple[Any, ...]) -> bool:
         try:
@@ -128,7 +129,8 @@ class Scheduler:
         self._thread.start()
 
     def stop(self, timeout: float = 5.0) -> None:
-        """Stop dispatching, stop the workers; runs still running are queued again next start."""
+        """Stop dispatching, stop the workers; runs still running are queued again (without
+        counting as an interruption: this stop is on purpose) and run on the next start."""
         self._stopping.set()
         self._wake.set()
         if self._thread is not None:
@@ -143,9 +145,14 @@ class Scheduler:
             if p.process.is_alive():
                 p.process.kill()
                 p.process.join(1.0)
+        # The readers end once their process is gone; wait for them, so that none is still
+        # storing a batch when the caller closes the database.
+        for p in procs:
+            if p.reader is not None:
+                p.reader.join(max(0.5, deadline + 2.0 - time.monotonic()))
         try:
             with self.db.write() as conn:
-                queries.recover_interrupted(conn, self.config.max_requeues)
+                queries.recover_interrupted(conn, self.config.max_requeues, graceful=True)
         finally:
             self._queue_lock.release()
 
@@ -258,10 +265,11 @@ class Scheduler:
         process.start()
         child.close()
         proc = WorkerProc(process=process, conn=parent)
-        self._procs.append(proc)
-        threading.Thread(
+        proc.reader = threading.Thread(
             target=self._reader, args=(proc,), name=f"reader-{process.pid}", daemon=True
-        ).start()
+        )
+        self._procs.append(proc)
+        proc.reader.start()
 
     def _assign(self, proc: WorkerProc) -> bool:
         with self.db.write() as conn:
@@ -366,21 +374,15 @@ class Scheduler:
             row = conn.execute(
                 "SELECT cancel_requested FROM runs WHERE id = ?", (run_id,)
             ).fetchone()
-            if row is not None and row[0] and status != "solved":
+            requested = row is not None and bool(row[0])
+            if requested and status != "solved":
                 status = "cancelled"
-            queries.upsert_phi_run(conn, run_id, [tuple(r) for r in out.get("phi", ())])
-            if proc.scene_key is not None:
-                queries.merge_phi_scene(conn, proc.scene_key, [tuple(r) for r in out["phi_delta"]])
-            queries.finish_run(
-                conn,
-                run_id,
-                status=status,
-                message=out.get("message", ""),
-                result_status=out.get("result_status"),
-                planner_seconds=out.get("planner_seconds"),
-                stats=out.get("stats"),
-                plan=out.get("plan"),
-            )
+            elif status == "cancelled" and self._stopping.is_set():
+                # Stopped by this server's own stop, not by a user: the run stays running
+                # (nothing of this attempt is kept) and `stop` queues it again.
+                status = ""
+            if status:
+                self._store_result(conn, proc, run_id, status, out)
         if out.get("traceback"):
             log.warning("run %d failed in its worker:\n%s", run_id, out["traceback"])
         self._next_seq.pop(run_id, None)
@@ -388,8 +390,28 @@ class Scheduler:
             proc.run_id = None
             proc.deadline = float("inf")
             proc.runs_done += 1
-        self.hub.end(run_id, status)
+        if status:
+            self.hub.end(run_id, status)
         self._wake.set()
+
+    @staticmethod
+    def _store_result(
+        conn: Any, proc: WorkerProc, run_id: int, status: str, out: dict[str, Any]
+    ) -> None:
+        """A finished run's Φ (its own rows, and its counts merged into its scene's) and end."""
+        queries.upsert_phi_run(conn, run_id, [tuple(r) for r in out.get("phi", ())])
+        if proc.scene_key is not None:
+            queries.merge_phi_scene(conn, proc.scene_key, [tuple(r) for r in out["phi_delta"]])
+        queries.finish_run(
+            conn,
+            run_id,
+            status=status,
+            message=out.get("message", ""),
+            result_status=out.get("result_status"),
+            planner_seconds=out.get("planner_seconds"),
+            stats=out.get("stats"),
+            plan=out.get("plan"),
+        )
 
     def _worker_gone(self, proc: WorkerProc) -> None:
         with self._lock:

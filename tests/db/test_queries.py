@@ -109,6 +109,20 @@ def test_recover_interrupted_requeues_once(db):
     assert run["interruptions"] == 2 and run["attempts"] == 2
 
 
+def test_a_graceful_stop_requeues_without_spending_the_budget(db):
+    _, (_, ids) = _batch(db, n=1)
+    for _ in range(3):
+        with db.write() as conn:
+            q.claim_next_run(conn)
+            assert q.recover_interrupted(conn, max_requeues=1, graceful=True) == ([ids[0]], [])
+    run = q.get_run(db.read(), ids[0])
+    assert run["status"] == "queued" and run["interruptions"] == 0 and run["attempts"] == 3
+    assert "queued again" in run["message"]
+    with db.write() as conn:  # a kill afterwards still has its one requeue
+        q.claim_next_run(conn)
+        assert q.recover_interrupted(conn, max_requeues=1) == ([ids[0]], [])
+
+
 def test_claim_clears_an_earlier_attempt(db):
     _, (_, ids) = _batch(db, n=1)
     with db.write() as conn:
