@@ -448,6 +448,23 @@ def _conj_parts(node: CNode) -> tuple[CNode, ...]:
     return node[1] if node[0] == "and" else (node,)
 
 
+def _conjunction(
+    node: CNode, outer_env: dict[str, str], pre: tuple[str, ...] = ()
+) -> _CodeGen | None:
+    """A code generator whose nested loops and tests enumerate the bindings of the conjunction
+    ``node``: the ``outer_env`` variables are read from the binding ``b`` first, then ``pre``
+    lines; None if the conjunction is ``false`` or has an unsupported part."""
+    if node[0] == "false":
+        return None
+    gen = _CodeGen(outer_env)
+    gen.pre.extend(f"    {e} = b[{v!r}]" for v, e in outer_env.items())
+    gen.pre.extend(pre)
+    for part in _conj_parts(node):
+        if not gen.part(part):
+            return None
+    return gen
+
+
 def _build(src: str, name: str) -> Callable[..., Any]:
     scope: dict[str, Any] = {"EMPTY": _EMPTY, "fact_index": fact_index}
     exec(compile(src, f"<compiled {name}>", "exec"), scope)  # noqa: S102 - generated above
@@ -457,12 +474,9 @@ def _build(src: str, name: str) -> Callable[..., Any]:
 def compile_join(node: CNode) -> Callable[[FactBase, dict], Iterator[Binding]] | None:
     """``solve(node, {}, facts, universe)`` for a conjunction of positive atoms (and bound
     (in)equalities / negated atoms), as a generator ``f(facts, cache)``; None if unsupported."""
-    if node[0] == "false":
+    gen = _conjunction(node, {})
+    if gen is None:
         return None
-    gen = _CodeGen({})
-    for part in _conj_parts(node):
-        if not gen.part(part):
-            return None
     gen.emit("yield {" + ", ".join(f"{v!r}: {e}" for v, e in gen.env.items()) + "}")
     return _build(gen.source("def join(kb, cache):"), "join")
 
@@ -477,15 +491,10 @@ def compile_forall_goals(
     consequents)))`` for every binding of the antecedent, in ``solve``'s order, as
     ``f(binding, facts, cache, goals)``.  ``outer`` are the free variables of the antecedent
     apart from ``variables`` (bound in ``binding``).  None if unsupported."""
-    if antecedent[0] == "false":
-        return None
     outer_env = {v: f"o{j}" for j, v in enumerate(outer) if v not in variables}
-    gen = _CodeGen(outer_env)
-    for v, e in outer_env.items():
-        gen.pre.append(f"    {e} = b[{v!r}]")
-    for part in _conj_parts(antecedent):
-        if not gen.part(part):
-            return None
+    gen = _conjunction(antecedent, outer_env)
+    if gen is None:
+        return None
     extra = 0
     for pred, args in consequents:
         exprs = []
@@ -510,15 +519,9 @@ def compile_check(
 ) -> Callable[[Binding, FactBase, dict], bool] | None:
     """``holds(node, binding, facts, universe)`` as ``f(binding, facts, cache)`` for a supported
     conjunction whose free variables ``outer`` are bound in ``binding``; None if unsupported."""
-    if node[0] == "false":
+    gen = _conjunction(node, {v: f"o{j}" for j, v in enumerate(outer)})
+    if gen is None:
         return None
-    outer_env = {v: f"o{j}" for j, v in enumerate(outer)}
-    gen = _CodeGen(outer_env)
-    for v, e in outer_env.items():
-        gen.pre.append(f"    {e} = b[{v!r}]")
-    for part in _conj_parts(node):
-        if not gen.part(part):
-            return None
     gen.emit("return True")
     return _build(gen.source("def check(b, kb, cache):", "return False"), "check")
 
@@ -534,15 +537,10 @@ def compile_rule(
         if set(body[1]) & set(head):
             return None  # a quantified variable shadowing a head variable
         parts = body[2]
-    if parts[0] == "false":
+    pre = ("    cache = {}", "    new = []", "    append = new.append")
+    gen = _conjunction(parts, {}, pre)
+    if gen is None:
         return None
-    gen = _CodeGen({})
-    gen.pre.append("    cache = {}")
-    gen.pre.append("    new = []")
-    gen.pre.append("    append = new.append")
-    for part in _conj_parts(parts):
-        if not gen.part(part):
-            return None
     terms = [gen.term(t) for t in head]
     if any(t is None for t in terms):
         return None
