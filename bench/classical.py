@@ -29,6 +29,7 @@ import statistics
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
@@ -70,18 +71,37 @@ def files_of(name: str) -> tuple[Path, Path]:
     return dfile, folder / f"{task}.pddl"
 
 
-def run_pyperplan(dfile: Path, pfile: Path, cap: float) -> dict:
+def pyperplan_load_and_ground(dfile: Path, pfile: Path) -> tuple[Any, float, float]:
+    """pyperplan's parser and grounder on one task: (task, parse s, ground s)."""
     from pyperplan.grounding import ground as pp_ground
-    from pyperplan.heuristics.relaxation import hAddHeuristic
     from pyperplan.pddl.parser import Parser
-    from pyperplan.search.a_star import greedy_best_first_search
 
     t0 = time.perf_counter()
     parser = Parser(str(dfile), str(pfile))
     problem = parser.parse_problem(parser.parse_domain())
     t1 = time.perf_counter()
     task = pp_ground(problem)
-    t2 = time.perf_counter()
+    return task, t1 - t0, time.perf_counter() - t1
+
+
+def load_and_ground(dfile: Path, pfile: Path) -> tuple[Any, Any, Any, float, float]:
+    """Our parser and grounder on one task: (domain, problem, task, parse s, ground s)."""
+    from planner.grounding import ground
+    from planner.pddl import load_domain, load_problem
+
+    t0 = time.perf_counter()
+    domain = load_domain(dfile)
+    problem = load_problem(pfile, domain)
+    t1 = time.perf_counter()
+    task = ground(domain, problem)
+    return domain, problem, task, t1 - t0, time.perf_counter() - t1
+
+
+def run_pyperplan(dfile: Path, pfile: Path, cap: float) -> dict:
+    from pyperplan.heuristics.relaxation import hAddHeuristic
+    from pyperplan.search.a_star import greedy_best_first_search
+
+    task, parse_s, ground_s = pyperplan_load_and_ground(dfile, pfile)
     heuristic = hAddHeuristic(task)
     deadline = [0.0]
     calls = [0]
@@ -115,8 +135,8 @@ def run_pyperplan(dfile: Path, pfile: Path, cap: float) -> dict:
         "seconds": seconds,
         "plan_length": None if solution is None else len(solution),
         "evaluations": calls[0],
-        "parse_seconds": t1 - t0,
-        "ground_seconds": t2 - t1,
+        "parse_seconds": parse_s,
+        "ground_seconds": ground_s,
         "operators": len(task.operators),
         "facts": len(task.facts),
     }
@@ -124,16 +144,9 @@ def run_pyperplan(dfile: Path, pfile: Path, cap: float) -> dict:
 
 def run_ours(dfile: Path, pfile: Path) -> dict:
     from planner.classical import search_task
-    from planner.grounding import ground
-    from planner.pddl import load_domain, load_problem
     from tests.planner.plan_checker import check_plan
 
-    t0 = time.perf_counter()
-    domain = load_domain(dfile)
-    problem = load_problem(pfile, domain)
-    t1 = time.perf_counter()
-    task = ground(domain, problem)
-    t2 = time.perf_counter()
+    domain, problem, task, parse_s, ground_s = load_and_ground(dfile, pfile)
     result = search_task(task, search="bfs", priority="gbfs", heuristic="hadd")
     check = check_plan(domain, problem, result.plan) if result.plan is not None else None
     return {
@@ -144,8 +157,8 @@ def run_ours(dfile: Path, pfile: Path) -> dict:
         "plan_length": None if result.plan is None else len(result.plan),
         "plan_valid": None if check is None else check.valid,
         "evaluations": result.extra["evaluations"],
-        "parse_seconds": t1 - t0,
-        "ground_seconds": t2 - t1,
+        "parse_seconds": parse_s,
+        "ground_seconds": ground_s,
         "operators": len(task.operators),
         "facts": task.num_facts,
     }
@@ -229,32 +242,17 @@ def main(argv: list[str] | None = None) -> int:
     largest = candidates[-1]
     name = f"{largest.parent.name}/{largest.stem}"
     dfile, pfile = files_of(name)
-    from pyperplan.grounding import ground as pp_ground
-    from pyperplan.pddl.parser import Parser
-
-    from planner.grounding import ground
-    from planner.pddl import load_domain, load_problem
-
-    t0 = time.perf_counter()
-    dom = load_domain(dfile)
-    prob = load_problem(pfile, dom)
-    t1 = time.perf_counter()
-    gt = ground(dom, prob)
-    t2 = time.perf_counter()
-    parser = Parser(str(dfile), str(pfile))
-    pprob = parser.parse_problem(parser.parse_domain())
-    t3 = time.perf_counter()
+    _, _, gt, parse_s, ground_s = load_and_ground(dfile, pfile)
     logging.getLogger().setLevel(logging.WARNING)
-    ptask = pp_ground(pprob)
-    t4 = time.perf_counter()
+    ptask, pp_parse_s, pp_ground_s = pyperplan_load_and_ground(dfile, pfile)
     largest_row = {
         "task": name,
-        "ours_parse_seconds": t1 - t0,
-        "ours_ground_seconds": t2 - t1,
+        "ours_parse_seconds": parse_s,
+        "ours_ground_seconds": ground_s,
         "ours_operators": len(gt.operators),
         "ours_facts": gt.num_facts,
-        "pyperplan_parse_seconds": t3 - t2,
-        "pyperplan_ground_seconds": t4 - t3,
+        "pyperplan_parse_seconds": pp_parse_s,
+        "pyperplan_ground_seconds": pp_ground_s,
         "pyperplan_operators": len(ptask.operators),
     }
     print(
@@ -266,9 +264,9 @@ def main(argv: list[str] | None = None) -> int:
         f"per new state): {eval_median if eval_median is not None else float('nan'):.1f}x"
     )
     print(
-        f"largest task {name}: ours parse {t1 - t0:.3f} s + ground {t2 - t1:.3f} s "
-        f"({len(gt.operators)} operators); pyperplan parse {t3 - t2:.3f} s + ground "
-        f"{t4 - t3:.3f} s ({len(ptask.operators)} operators)"
+        f"largest task {name}: ours parse {parse_s:.3f} s + ground {ground_s:.3f} s "
+        f"({len(gt.operators)} operators); pyperplan parse {pp_parse_s:.3f} s + ground "
+        f"{pp_ground_s:.3f} s ({len(ptask.operators)} operators)"
     )
     out = {
         "tasks": rows,
