@@ -327,19 +327,16 @@ def recover_interrupted(
                 (now, row["id"]),
             )
             continue
-        if graceful:
-            conn.execute(
-                "UPDATE runs SET status = 'queued',"
-                " message = 'the server stopped while it was running; queued again' WHERE id = ?",
-                (row["id"],),
+        n = int(row["interruptions"]) + (0 if graceful else 1)
+        if graceful or n <= max_requeues:
+            message = (
+                "the server stopped while it was running; queued again"
+                if graceful
+                else f"interrupted by a server stop ({n}x); queued again"
             )
-            requeued.append(int(row["id"]))
-            continue
-        n = int(row["interruptions"]) + 1
-        if n <= max_requeues:
             conn.execute(
                 "UPDATE runs SET status = 'queued', interruptions = ?, message = ? WHERE id = ?",
-                (n, f"interrupted by a server stop ({n}x); queued again", row["id"]),
+                (n, message, row["id"]),
             )
             requeued.append(int(row["id"]))
         else:

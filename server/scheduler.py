@@ -3,9 +3,9 @@
 A run is (problem, solver configuration, seed, time limit).  Runs wait in the ``runs`` table
 with status ``queued``; the dispatch thread claims the oldest one in a transaction (it becomes
 ``running``) and hands it to an idle worker process (server/worker.py, started with
-multiprocessing ``forkserver`` or ``spawn``).  At most ``workers`` runs execute at once; with the default
-``runs_per_process = 1`` every run gets a fresh process, and up to ``workers`` spare processes
-are started ahead of time so their start-up overlaps running runs.
+multiprocessing ``forkserver`` or ``spawn``).  At most ``workers`` runs execute at once; with
+the default ``runs_per_process = 1`` every run gets a fresh process, and up to ``workers``
+spare processes are started ahead of time so their start-up overlaps running runs.
 
 One reader thread per worker process receives its messages in order: event batches are
 stored (events, search-tree nodes, the run's Φ rows) in one transaction each and then
@@ -375,14 +375,26 @@ class Scheduler:
                 "SELECT cancel_requested FROM runs WHERE id = ?", (run_id,)
             ).fetchone()
             requested = row is not None and bool(row[0])
+            # A run cancelled by this server's own stop, not by a user, is not ended: nothing
+            # of this attempt is kept, and `stop` queues it again.
+            kept = requested or status != "cancelled" or not self._stopping.is_set()
             if requested and status != "solved":
                 status = "cancelled"
-            elif status == "cancelled" and self._stopping.is_set():
-                # Stopped by this server's own stop, not by a user: the run stays running
-                # (nothing of this attempt is kept) and `stop` queues it again.
-                status = ""
-            if status:
-                self._store_result(conn, proc, run_id, status, out)
+            if kept:
+                queries.upsert_phi_run(conn, run_id, [tuple(r) for r in out.get("phi", ())])
+                if proc.scene_key is not None:
+                    phi_delta = [tuple(r) for r in out["phi_delta"]]
+                    queries.merge_phi_scene(conn, proc.scene_key, phi_delta)
+                queries.finish_run(
+                    conn,
+                    run_id,
+                    status=status,
+                    message=out.get("message", ""),
+                    result_status=out.get("result_status"),
+                    planner_seconds=out.get("planner_seconds"),
+                    stats=out.get("stats"),
+                    plan=out.get("plan"),
+                )
         if out.get("traceback"):
             log.warning("run %d failed in its worker:\n%s", run_id, out["traceback"])
         self._next_seq.pop(run_id, None)
@@ -390,28 +402,9 @@ class Scheduler:
             proc.run_id = None
             proc.deadline = float("inf")
             proc.runs_done += 1
-        if status:
+        if kept:
             self.hub.end(run_id, status)
         self._wake.set()
-
-    @staticmethod
-    def _store_result(
-        conn: Any, proc: WorkerProc, run_id: int, status: str, out: dict[str, Any]
-    ) -> None:
-        """A finished run's Φ (its own rows, and its counts merged into its scene's) and end."""
-        queries.upsert_phi_run(conn, run_id, [tuple(r) for r in out.get("phi", ())])
-        if proc.scene_key is not None:
-            queries.merge_phi_scene(conn, proc.scene_key, [tuple(r) for r in out["phi_delta"]])
-        queries.finish_run(
-            conn,
-            run_id,
-            status=status,
-            message=out.get("message", ""),
-            result_status=out.get("result_status"),
-            planner_seconds=out.get("planner_seconds"),
-            stats=out.get("stats"),
-            plan=out.get("plan"),
-        )
 
     def _worker_gone(self, proc: WorkerProc) -> None:
         with self._lock:
