@@ -102,32 +102,26 @@ def test_ctrl_c_requeues_running_runs_without_spending_their_requeue(tmp_path):
     db = tmp_path / "stop.db"
     port = free_port()
     url = f"http://127.0.0.1:{port}"
-    with (
-        server_process(db, port, "--workers", "1", "--max-requeues", "1") as proc,
-        httpx.Client(base_url=url, timeout=30) as c,
-    ):
-        slow = impossible_problem(c)
-        run = c.post("/runs", json={"problem": slow, "time_limit": 3.0}).json()["runs"][0]
-        deadline = time.monotonic() + 60
-        while c.get(f"/runs/{run}").json()["status"] != "running":
-            assert time.monotonic() < deadline
-            time.sleep(0.05)
-        proc.send_signal(signal.SIGINT)  # what Ctrl-C sends
-        assert proc.wait(30) == 0
-    conn = sqlite3.connect(db)
-    row = conn.execute("SELECT status, interruptions, message FROM runs WHERE id = ?", (run,))
-    status, interruptions, message = row.fetchone()
-    conn.close()
-    assert (status, interruptions) == ("queued", 0) and "queued again" in message
-    for _ in range(2):  # stopped twice: still queued, never "interrupted"
-        with server_process(db, port, "--workers", "1", "--max-requeues", "1") as proc:
-            with httpx.Client(base_url=url, timeout=30) as c:
-                deadline = time.monotonic() + 60
-                while c.get(f"/runs/{run}").json()["status"] != "running":
-                    assert time.monotonic() < deadline
-                    time.sleep(0.05)
-            proc.send_signal(signal.SIGINT)
+    run = None
+    for _ in range(3):  # stopped three times (budget 1): still queued, never "interrupted"
+        with (
+            server_process(db, port, "--workers", "1", "--max-requeues", "1") as proc,
+            httpx.Client(base_url=url, timeout=30) as c,
+        ):
+            if run is None:
+                slow = impossible_problem(c)
+                run = c.post("/runs", json={"problem": slow, "time_limit": 3.0}).json()["runs"][0]
+            deadline = time.monotonic() + 60
+            while c.get(f"/runs/{run}").json()["status"] != "running":
+                assert time.monotonic() < deadline
+                time.sleep(0.05)
+            proc.send_signal(signal.SIGINT)  # what Ctrl-C sends
             assert proc.wait(30) == 0
+        conn = sqlite3.connect(db)
+        row = conn.execute("SELECT status, interruptions, message FROM runs WHERE id = ?", (run,))
+        status, interruptions, message = row.fetchone()
+        conn.close()
+        assert (status, interruptions) == ("queued", 0) and "queued again" in message
     with server_process(db, port, "--workers", "1") as proc:
         with httpx.Client(base_url=url, timeout=30) as c:
             final = wait_runs(c, [run], timeout=60)[0]
