@@ -23,6 +23,19 @@ from server.config import ServerConfig
 REPO = Path(__file__).resolve().parents[2]
 
 
+def lazytamp(*args: str, cwd: Path = REPO, timeout: float = 120) -> subprocess.CompletedProcess:
+    """``lazytamp ARGS...`` as a subprocess (without LAZYTAMP_TOKEN), its output captured."""
+    env = {k: v for k, v in os.environ.items() if k != "LAZYTAMP_TOKEN"}
+    return subprocess.run(
+        [sys.executable, "-m", "server.cli", *args],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+
+
 def free_socket() -> socket.socket:
     sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)

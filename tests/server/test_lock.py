@@ -15,7 +15,7 @@ from server.config import ServerConfig
 from server.lock import DatabaseInUse, SchedulerLock, check_free, lock_path
 from server.scheduler import Scheduler
 from server.sse import EventHub
-from tests.server.conftest import REPO, free_port, server_process
+from tests.server.conftest import REPO, free_port, lazytamp, server_process
 
 
 def test_second_lock_is_refused_with_the_holders_pid(tmp_path):
@@ -84,14 +84,7 @@ def test_two_schedulers_on_one_file(tmp_path):
 def test_serve_refuses_a_database_another_server_serves(tmp_path):
     db = tmp_path / "busy.db"
     with server_process(db, free_port()) as proc:
-        out = subprocess.run(
-            [sys.executable, "-m", "server.cli", "serve", "--headless"]
-            + ["--db", str(db), "--port", str(free_port())],
-            cwd=REPO,
-            capture_output=True,
-            text=True,
-            timeout=60,
-        )
+        out = lazytamp("serve", "--headless", "--db", str(db), "--port", str(free_port()))
         assert proc.poll() is None  # the first server is untouched
     assert out.returncode == 2, out.stderr
     assert f"already served by another lazytamp server (pid {proc.pid})" in out.stderr

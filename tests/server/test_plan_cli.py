@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -17,6 +15,7 @@ from tests.planner.hand_domains import (
     ROADS_PROBLEM,
 )
 from tests.planner.plan_checker import check_plan
+from tests.server.conftest import lazytamp
 
 UNSOLVABLE = BRIEFCASE_PROBLEM.replace(
     "(:goal (and (at d1 office) (at d2 office) (at-b home)",
@@ -115,20 +114,8 @@ def test_missing_file_exits_2(files, capsys, tmp_path):
 
 def test_console_script_end_to_end(files):
     dom, prob = files("d.pddl", ROADS_DOMAIN), files("p.pddl", ROADS_PROBLEM)
-    proc = subprocess.run(
-        [sys.executable, "-m", "server.cli", "plan", dom, prob, "--priority", "astar"],
-        capture_output=True,
-        text=True,
-        cwd=Path(__file__).resolve().parents[2],
-        timeout=120,
-    )
+    proc = lazytamp("plan", dom, prob, "--priority", "astar")
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.splitlines()[0] == "(drive s x)"
-    bad = subprocess.run(
-        [sys.executable, "-m", "server.cli", "plan", dom, dom],
-        capture_output=True,
-        text=True,
-        cwd=Path(__file__).resolve().parents[2],
-        timeout=120,
-    )
+    bad = lazytamp("plan", dom, dom)
     assert bad.returncode == 2 and "Traceback" not in bad.stderr

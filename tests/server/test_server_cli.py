@@ -12,21 +12,9 @@ import time
 import pytest
 
 from domains.pickplace2d.plugin import PLUGIN
-from tests.server.conftest import REPO, die_with_parent, free_port, wait_healthy
+from tests.server.conftest import die_with_parent, free_port, lazytamp, wait_healthy
 
 pytestmark = pytest.mark.timeout(180)
-
-
-def lazytamp(*args: str, cwd=REPO, timeout: float = 120) -> subprocess.CompletedProcess:
-    env = {k: v for k, v in os.environ.items() if k != "LAZYTAMP_TOKEN"}
-    return subprocess.run(
-        [sys.executable, "-m", "server.cli", *args],
-        cwd=cwd,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-    )
 
 
 def test_serve_submit_runs(tmp_path):
