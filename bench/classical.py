@@ -86,8 +86,8 @@ def pyperplan_load_and_ground(dfile: Path, pfile: Path) -> tuple[Any, float, flo
 
 def load_and_ground(dfile: Path, pfile: Path) -> tuple[Any, Any, Any, float, float]:
     """Our parser and grounder on one task: (domain, problem, task, parse s, ground s)."""
-    from planner.grounding import ground
-    from planner.pddl import load_domain, load_problem
+    from lazytamp.planner.classical.grounding import ground
+    from lazytamp.planner.pddl import load_domain, load_problem
 
     t0 = time.perf_counter()
     domain = load_domain(dfile)
@@ -143,7 +143,8 @@ def run_pyperplan(dfile: Path, pfile: Path, cap: float) -> dict:
 
 
 def run_ours(dfile: Path, pfile: Path) -> dict:
-    from planner.classical import search_task
+    from lazytamp.planner.classical.planning import search_task
+
     from tests.planner.plan_checker import check_plan
 
     domain, problem, task, parse_s, ground_s = load_and_ground(dfile, pfile)
@@ -175,7 +176,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
     t = time.perf_counter()
-    import planner.heuristics  # noqa: F401  (compiles or loads the numba kernels)
+    import lazytamp.planner.heuristics.relaxed  # noqa: F401  (compiles or loads the numba kernels)
 
     jit_seconds = time.perf_counter() - t
     print(f"numba kernels ready in {jit_seconds:.2f} s (import + compile/cache load, untimed)")

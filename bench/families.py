@@ -5,10 +5,10 @@ are solved by ``lazy(problem, LazyConfig(search="bfs", priority="astar", heurist
 heuristic_costs=C))`` for each A* variant C of ``--heuristic-costs`` (default both, run
 interleaved problem by problem so that both see the same machine load): "unit" is the paper's
 rule (the feedback costs 1/φ in g only, h_add on unit costs), "feedback" also charges them in
-h's relaxed operators (``planner.optimistic.FeedbackCostHeuristic``).  Each problem gets
+h's relaxed operators (``lazytamp.planner.lazy.optimistic.FeedbackCostHeuristic``).  Each problem gets
 ``--time-limit`` seconds (default 90), ``--workers`` problems at a time (default 2, one process
 per problem so pybullet worlds never share a process), and every solution is replayed by the
-independent validator (``domains.rearrangement.validator.validate``).  Planning time is the wall
+independent validator (``lazytamp.domains.rearrangement.validator.validate``).  Planning time is the wall
 time of the ``lazy`` call (including the search space's set-up); a problem that is not solved
 within the limit (or whose worker overruns it by more than ``--grace`` seconds and is killed)
 counts as unsolved.
@@ -52,11 +52,11 @@ FAMILY_ORDER = ("random", "clutter", "stacking", "sorting", "distractors")
 
 def solve_one(doc_json: dict[str, Any], time_limit: float, seed: int, costs: str, out: Any) -> None:
     """Worker process: build, plan, validate one problem; put a result dict on ``out``."""
-    from domains.rearrangement.plan_format import load_plan
-    from domains.rearrangement.plugin import PLUGIN
-    from domains.rearrangement.validator import validate
-    from domains.registry import ProblemDocument
-    from planner.lazy import LazyConfig, lazy
+    from lazytamp.domains.rearrangement.plan_format import load_plan
+    from lazytamp.domains.rearrangement.plugin import PLUGIN
+    from lazytamp.domains.rearrangement.validator import validate
+    from lazytamp.domains.registry import ProblemDocument
+    from lazytamp.planner.lazy.algorithm import LazyConfig, lazy
 
     doc = ProblemDocument.model_validate(doc_json)
     res: dict[str, Any] = {"name": doc.name, "family": doc.family, "variant": costs}
@@ -271,7 +271,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.count < 1 or args.time_limit <= 0 or args.workers < 1:
         ap.error("--count and --workers must be >= 1 and --time-limit > 0")
 
-    from domains.rearrangement.plugin import PLUGIN
+    from lazytamp.domains.rearrangement.plugin import PLUGIN
 
     variants = list(dict.fromkeys(args.heuristic_costs))
     jobs: list[tuple[dict[str, Any], str]] = []

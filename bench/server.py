@@ -65,7 +65,7 @@ def serve(db: Path, workers: int, runs_per_process: int = 1, start_method: str =
         [
             sys.executable,
             "-m",
-            "server.cli",
+            "lazytamp.server.cli",
             "serve",
             "--headless",
             "--db",
@@ -174,10 +174,10 @@ def listener_decomposition(n: int, seed: int, time_limit: float, reps: int = 10)
     construction from the persistence path proper."""
     import pickle
 
-    from domains.pickplace2d.plugin import PLUGIN
-    from domains.solve import solve_document
-    from planner.lazy import LazyConfig
-    from server.worker import EventBatcher
+    from lazytamp.domains.pickplace2d.plugin import PLUGIN
+    from lazytamp.domains.solve import solve_document
+    from lazytamp.planner.lazy.algorithm import LazyConfig
+    from lazytamp.server.worker import EventBatcher
 
     docs = [d.model_dump(mode="json") for d in PLUGIN.generate("growing", "test", n, seed)]
     solve_document(docs[0], LazyConfig(), seed=0, time_limit=time_limit)  # imports, numba

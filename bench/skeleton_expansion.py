@@ -2,7 +2,7 @@
 
 Paper, Section "Lazy Stream Instantiation in Skeleton Search".  Builds a problem with N blocks
 on one of two PDDLStream domains and runs best-first search (A*, unit costs, h on the
-optimistic problem) over ``planner.skeleton.SkeletonSpace`` up to a number of expansions,
+optimistic problem) over ``lazytamp.planner.lazy.skeleton.SkeletonSpace`` up to a number of expansions,
 reporting expansions and generated children per second, with h_add and with h = 0 side by
 side in the same run (the ratio is the share of time the heuristic costs).
 
@@ -47,13 +47,13 @@ ROOT = Path(__file__).resolve().parents[1]
 CODE = Path(os.environ.get("LAZYTAMP_BENCH_CODE") or ROOT)  # whose planner package to measure
 sys.path.insert(0, str(CODE))
 
-from planner.pddl.model import And, Atom  # noqa: E402
-from planner.pddl.parser import load_domain, load_streams  # noqa: E402
-from planner.problem import PDDLStreamProblem  # noqa: E402
-from planner.search import best_first_search  # noqa: E402
-from planner.skeleton import SkeletonSpace  # noqa: E402
+from lazytamp.planner.lazy.skeleton import SkeletonSpace  # noqa: E402
+from lazytamp.planner.pddl.model import And, Atom  # noqa: E402
+from lazytamp.planner.pddl.parser import load_domain, load_streams  # noqa: E402
+from lazytamp.planner.search import best_first_search  # noqa: E402
+from lazytamp.planner.structs import PDDLStreamProblem  # noqa: E402
 
-PLANNER = str(Path(sys.modules["planner.skeleton"].__file__).resolve().parents[1])
+PLANNER = str(Path(sys.modules["lazytamp.planner.lazy.skeleton"].__file__).resolve().parents[1])
 
 
 def _a(pred: str, *args: str) -> Atom:

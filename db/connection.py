@@ -13,7 +13,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from db.schema import migrate
+from lazytamp.db.schema import migrate
 
 
 def connect(path: str | Path, *, timeout: float = 30.0) -> sqlite3.Connection:

@@ -18,7 +18,7 @@ from __future__ import annotations
 import sqlite3
 from collections.abc import Iterable, Iterator
 
-from db import queries
+from lazytamp.db import queries
 
 
 class SQLiteFeasibility:

@@ -17,7 +17,7 @@ import time
 from collections.abc import Iterable, Sequence
 from typing import Any
 
-from db.schema import TERMINAL_STATUSES
+from lazytamp.db.schema import TERMINAL_STATUSES
 
 # ---------------------------------------------------------------- helpers
 

@@ -136,7 +136,7 @@ def user_version(conn: sqlite3.Connection) -> int:
 def migrate(conn: sqlite3.Connection) -> int:
     """Apply the pending migrations, each in its own transaction; return the new version.
 
-    ``conn`` must be in autocommit mode (``isolation_level=None``), as from ``db.connect``.
+    ``conn`` must be in autocommit mode (``isolation_level=None``), as from ``lazytamp.db.connect``.
     """
     version = user_version(conn)
     if version > SCHEMA_VERSION:

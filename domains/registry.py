@@ -15,10 +15,9 @@ from __future__ import annotations
 import importlib
 from typing import Any, Literal, Protocol
 
+from lazytamp.planner.lazy.algorithm import LazyResult
+from lazytamp.planner.structs import PDDLStreamProblem
 from pydantic import BaseModel, ConfigDict, Field
-
-from planner.lazy import LazyResult
-from planner.problem import PDDLStreamProblem
 
 Fact = list[str]
 
@@ -63,9 +62,9 @@ class DomainPlugin(Protocol):
 
 
 DOMAINS: dict[str, str] = {
-    "pickplace2d": "domains.pickplace2d.plugin",
-    "bottleneck": "domains.bottleneck.plugin",
-    "rearrangement": "domains.rearrangement.plugin",
+    "pickplace2d": "lazytamp.domains.pickplace2d.plugin",
+    "bottleneck": "lazytamp.domains.bottleneck.plugin",
+    "rearrangement": "lazytamp.domains.rearrangement.plugin",
 }
 
 

@@ -1,8 +1,8 @@
 """Solve a problem document with LAZY: the one entry point of the CLI and the server's workers.
 
 ``solve_document`` validates the document (envelope, then the domain's own scene model:
-``domains.registry.load_document``), builds the domain's PDDLStream problem with samplers
-seeded by ``seed``, runs Algorithm 1 (``planner.lazy.lazy``) and returns the result with
+``lazytamp.domains.registry.load_document``), builds the domain's PDDLStream problem with samplers
+seeded by ``seed``, runs Algorithm 1 (``lazytamp.planner.lazy.algorithm.lazy``) and returns the result with
 the domain's solution JSON (None when unsolved).  Bad documents raise ``DocumentError``
 whose message names the field.
 """
@@ -13,11 +13,10 @@ import threading
 import time
 from typing import Any
 
+from lazytamp.domains.registry import DomainPlugin, ProblemDocument, load_document
+from lazytamp.planner.events import EventCallback
+from lazytamp.planner.lazy.algorithm import LazyConfig, LazyResult, lazy
 from pydantic import ValidationError
-
-from domains.registry import DomainPlugin, ProblemDocument, load_document
-from planner.events import EventCallback
-from planner.lazy import LazyConfig, LazyResult, lazy
 
 
 class DocumentError(ValueError):

@@ -16,7 +16,7 @@ evaluation.  A sampler that raises is a failed evaluation whose ``error`` holds 
 message; it never crashes the planner.
 
 **Deadline of a long sampler.**  One evaluation may take long (a motion planner's RRT).  While
-refinement (``planner.refine``) evaluates a stream it makes the run's deadline / cancel flag
+refinement (``lazytamp.planner.lazy.refine``) evaluates a stream it makes the run's deadline / cancel flag
 visible through ``stop_requested()``: a sampler that loops for a long time may call it (it is
 cheap, and False outside a planning run) and give up, returning ``None`` / an empty list (a
 failed attempt) when it is True.  LAZY then reports ``deadline`` / ``cancelled`` promptly

@@ -19,16 +19,15 @@ import pydantic
 from fastapi import FastAPI, Header, HTTPException, Query, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, StreamingResponse
+from lazytamp.db import queries
+from lazytamp.db.connection import Database
+from lazytamp.db.schema import RUN_STATUSES, SCHEMA_VERSION
+from lazytamp.domains.registry import DOMAINS, ProblemDocument, UnknownDomainError, get_domain
+from lazytamp.server.config import ServerConfig
+from lazytamp.server.models import GenerateRequest, RunRequest, SolverConfig
+from lazytamp.server.scheduler import Scheduler
+from lazytamp.server.sse import EventHub, event_stream
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
-
-from db import queries
-from db.connection import Database
-from db.schema import RUN_STATUSES, SCHEMA_VERSION
-from domains.registry import DOMAINS, ProblemDocument, UnknownDomainError, get_domain
-from server.config import ServerConfig
-from server.models import GenerateRequest, RunRequest, SolverConfig
-from server.scheduler import Scheduler
-from server.sse import EventHub, event_stream
 
 log = logging.getLogger("lazytamp.server")
 

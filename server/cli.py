@@ -1,4 +1,4 @@
-"""The ``lazytamp`` command: one sub-command per module in ``server.commands``.
+"""The ``lazytamp`` command: one sub-command per module in ``lazytamp.server.commands``.
 
 Each module in ``COMMANDS`` defines ``add_arguments(parser)`` and
 ``run(args) -> int`` (the exit code) and a one-line ``HELP``.
@@ -20,9 +20,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     for name in COMMANDS:
         try:
-            module = importlib.import_module(f"server.commands.{name}")
+            module = importlib.import_module(f"lazytamp.server.commands.{name}")
         except ModuleNotFoundError as exc:
-            if exc.name != f"server.commands.{name}":
+            if exc.name != f"lazytamp.server.commands.{name}":
                 raise
             continue
         p = sub.add_parser(name, help=module.HELP, description=module.HELP)

@@ -12,9 +12,8 @@ import dataclasses
 import typing
 from typing import Any
 
+from lazytamp.planner.lazy.algorithm import LazyConfig
 from pydantic import BaseModel, ConfigDict, Field, create_model
-
-from planner.lazy import LazyConfig
 
 _lazy_hints = typing.get_type_hints(LazyConfig)
 _lazy_fields: dict[str, Any] = {

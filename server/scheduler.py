@@ -30,24 +30,28 @@ from dataclasses import dataclass, field
 from multiprocessing.connection import Connection
 from typing import Any
 
-from db import queries
-from db.connection import Database
-from planner.events import row_to_dict
-from server.config import ServerConfig
-from server.lock import SchedulerLock
-from server.sse import EventHub
-from server.worker import worker_main
+from lazytamp.db import queries
+from lazytamp.db.connection import Database
+from lazytamp.planner.events import row_to_dict
+from lazytamp.server.config import ServerConfig
+from lazytamp.server.lock import SchedulerLock
+from lazytamp.server.sse import EventHub
+from lazytamp.server.worker import worker_main
 
 log = logging.getLogger("lazytamp.scheduler")
 
 # Modules a forkserver loads once, so that each forked worker starts with them imported.
-FORKSERVER_PRELOAD = ["server.worker", "domains.solve", "planner.skeleton"]
+FORKSERVER_PRELOAD = [
+    "lazytamp.server.worker",
+    "lazytamp.domains.solve",
+    "lazytamp.planner.lazy.skeleton",
+]
 
 
 def _context(start_method: str) -> Any:
     ctx = multiprocessing.get_context(start_method)
     if start_method == "forkserver":
-        from domains.registry import DOMAINS
+        from lazytamp.domains.registry import DOMAINS
 
         ctx.set_forkserver_preload([*FORKSERVER_PRELOAD, *DOMAINS.values()])
     return ctx

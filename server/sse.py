@@ -16,9 +16,9 @@ import threading
 from collections.abc import AsyncIterator, Callable
 from typing import Any
 
-from db import queries
-from db.connection import Database
-from db.schema import TERMINAL_STATUSES
+from lazytamp.db import queries
+from lazytamp.db.connection import Database
+from lazytamp.db.schema import TERMINAL_STATUSES
 
 END = object()
 

@@ -13,9 +13,9 @@ The worker talks to the server process over one duplex pipe:
 
 Events are batched (``EventBatcher``): the planner's callback appends the event object; a
 batch goes out at most ``event_flush_interval`` seconds after its first event (or when it
-reaches ``event_batch_size``) as compact rows (``planner.events.event_row``: kind and field
+reaches ``event_batch_size``) as compact rows (``lazytamp.planner.events.event_row``: kind and field
 values, raw stream values included), written by the planner's own thread without blocking.
-The server turns the rows into JSON-safe dicts (``planner.events.row_to_dict``), stores each
+The server turns the rows into JSON-safe dicts (``lazytamp.planner.events.row_to_dict``), stores each
 batch in one transaction and relays it to live subscribers.  The worker dies with the server (Linux
 ``PR_SET_PDEATHSIG`` plus end-of-file on the pipe), so a killed server leaves no orphans
 writing results nobody will read.
@@ -41,8 +41,8 @@ import traceback
 from multiprocessing.connection import Connection
 from typing import Any
 
-from db.feasibility import SQLiteFeasibility
-from planner.events import event_row, row_to_dict
+from lazytamp.db.feasibility import SQLiteFeasibility
+from lazytamp.planner.events import event_row, row_to_dict
 
 
 def _die_with_parent() -> None:
@@ -61,7 +61,7 @@ class EventBatcher:
     planner's own time.  Per event the planner's thread pays one lock, one clock read and one
     append of the event object (built by the planner; nothing is converted here).  When the
     batch is ``max_batch`` long or its first event ``interval`` seconds old, the same thread
-    encodes it (``planner.events.event_row``: ``(kind, field values)`` tuples, raw stream values
+    encodes it (``lazytamp.planner.events.event_row``: ``(kind, field values)`` tuples, raw stream values
     included -- the server renders them JSON-safe) and, given the worker's end of the pipe
     (``conn``), pickles it and writes the frame with a non-blocking send: no second thread
     takes the GIL, no hand-off.  Only a frame the pipe cannot take at once (the server is
@@ -301,7 +301,7 @@ class _Worker:
                 self.runs.put(None)
 
     def run_one(self, spec: dict[str, Any], solve_document: Any) -> None:
-        from server.models import SolverConfig
+        from lazytamp.server.models import SolverConfig
 
         run_id = int(spec["id"])
         cancel = threading.Event()
@@ -381,9 +381,9 @@ def _warm_up() -> None:
     domains."""
     import importlib
 
-    from domains.registry import DOMAINS
+    from lazytamp.domains.registry import DOMAINS
 
-    for module in ("planner.skeleton", *DOMAINS.values()):
+    for module in ("lazytamp.planner.lazy.skeleton", *DOMAINS.values()):
         try:
             importlib.import_module(module)
         except ImportError:
@@ -406,7 +406,7 @@ def worker_main(conn: Connection, settings: dict[str, Any]) -> None:
     worker = _Worker(conn, settings)
     threading.Thread(target=worker.control, name="control", daemon=True).start()
     try:
-        from domains.solve import solve_document
+        from lazytamp.domains.solve import solve_document
 
         _warm_up()
     except Exception as exc:

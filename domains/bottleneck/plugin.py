@@ -14,8 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
-from domains.bottleneck.scene import (
+from lazytamp.domains.bottleneck.scene import (
     GRASP_RANGE,
     Scene,
     check_plan,
@@ -23,14 +22,14 @@ from domains.bottleneck.scene import (
     grasp_conf,
     validate_scene,
 )
-from domains.pickplace2d.plugin import solution_json
-from domains.pickplace2d.scene import pose_free
-from domains.registry import ProblemDocument
-from planner.lazy import LazyResult
-from planner.pddl import load_domain, load_streams
-from planner.pddl.model import And, Atom, Domain, StreamFile
-from planner.problem import PDDLStreamProblem
-from planner.samplers import StreamMap, from_fn, from_gen_fn, from_test
+from lazytamp.domains.pickplace2d.plugin import solution_json
+from lazytamp.domains.pickplace2d.scene import pose_free
+from lazytamp.domains.registry import ProblemDocument
+from lazytamp.planner.lazy.algorithm import LazyResult
+from lazytamp.planner.pddl import load_domain, load_streams
+from lazytamp.planner.pddl.model import And, Atom, Domain, StreamFile
+from lazytamp.planner.samplers import StreamMap, from_fn, from_gen_fn, from_test
+from lazytamp.planner.structs import PDDLStreamProblem
 
 HERE = Path(__file__).resolve().parent
 FAMILIES = ("bottleneck",)

@@ -9,9 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
-
-from domains.pickplace2d.scene import (
+from lazytamp.domains.pickplace2d.scene import (
     EPS,
     GRASP_RANGE,
     BlockModel,
@@ -20,6 +18,7 @@ from domains.pickplace2d.scene import (
     grasp_conf,
     pose_free,
 )
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 __all__ = ["GRASP_RANGE", "Scene", "check_plan", "clear_of_clutter", "grasp_conf", "validate_scene"]
 

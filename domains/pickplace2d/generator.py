@@ -10,9 +10,8 @@ block has been moved away (the skeleton must pick and place it first).
 from __future__ import annotations
 
 import numpy as np
-
-from domains.pickplace2d.scene import Scene, pose_free
-from domains.registry import ProblemDocument
+from lazytamp.domains.pickplace2d.scene import Scene, pose_free
+from lazytamp.domains.registry import ProblemDocument
 
 FAMILIES = ("growing",)
 START = (0.0, 2.4)

@@ -12,16 +12,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
-from domains.pickplace2d import generator
-from domains.pickplace2d.samplers import stream_map
-from domains.pickplace2d.scene import Scene, check_plan, region_of, validate_scene
-from domains.registry import ProblemDocument
-from planner.events import to_jsonable
-from planner.lazy import LazyResult
-from planner.pddl import load_domain, load_streams
-from planner.pddl.model import And, Atom, Domain, StreamFile
-from planner.problem import PDDLStreamProblem
+from lazytamp.domains.pickplace2d import generator
+from lazytamp.domains.pickplace2d.samplers import stream_map
+from lazytamp.domains.pickplace2d.scene import Scene, check_plan, region_of, validate_scene
+from lazytamp.domains.registry import ProblemDocument
+from lazytamp.planner.events import to_jsonable
+from lazytamp.planner.lazy.algorithm import LazyResult
+from lazytamp.planner.pddl import load_domain, load_streams
+from lazytamp.planner.pddl.model import And, Atom, Domain, StreamFile
+from lazytamp.planner.structs import PDDLStreamProblem
 
 HERE = Path(__file__).resolve().parent
 

@@ -9,8 +9,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 
 import numpy as np
-
-from domains.pickplace2d.scene import (
+from lazytamp.domains.pickplace2d.scene import (
     GRASP_RANGE,
     Scene,
     conf_free,
@@ -19,7 +18,7 @@ from domains.pickplace2d.scene import (
     reachable,
     transit,
 )
-from planner.samplers import StreamMap, from_fn, from_gen_fn, from_test
+from lazytamp.planner.samplers import StreamMap, from_fn, from_gen_fn, from_test
 
 
 def stream_map(scene: Scene, rng: np.random.Generator) -> StreamMap:

@@ -20,8 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pybullet as pb
-
-from domains.rearrangement.scene import Pose, World
+from lazytamp.domains.rearrangement.scene import Pose, World
 
 ARM_MARGIN = 0.004  # clearance of the arm from movable objects
 HELD_MARGIN = 0.003  # clearance of a held block from other objects while it travels

@@ -1,6 +1,6 @@
 """Problem documents of the rearrangement domain (issue 4, deliverable 3; paper Sec. VI).
 
-A rearrangement problem is a ``domains.registry.ProblemDocument`` whose ``scene`` is a
+A rearrangement problem is a ``lazytamp.domains.registry.ProblemDocument`` whose ``scene`` is a
 ``RearrangementScene``: the four tables, the blocks and blockers with their start poses
 (x, y, z of the centre and yaw), and the arm's start configuration.  The initial "on" relations
 are not stored: they follow from the geometry (``supports``).  Goals are ``["on", block, support]``
@@ -18,9 +18,7 @@ import math
 from collections.abc import Sequence
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
-
-from domains.rearrangement.constants import (
+from lazytamp.domains.rearrangement.constants import (
     BLOCK_SIZE,
     BLOCKER_SIZE,
     JOINT_LOWER,
@@ -33,7 +31,8 @@ from domains.rearrangement.constants import (
     TABLE_TOP_Z,
     TABLE_YAWS,
 )
-from domains.registry import ProblemDocument
+from lazytamp.domains.registry import ProblemDocument
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 TableName = Literal["red", "blue", "green", "purple"]
 

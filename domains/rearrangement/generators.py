@@ -20,8 +20,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
-
-from domains.rearrangement.constants import (
+from lazytamp.domains.rearrangement.constants import (
     BLOCK_SIZE,
     BLOCKER_SIZE,
     GRASP_BACKOFF,
@@ -30,14 +29,14 @@ from domains.rearrangement.constants import (
     TABLE_NAMES,
     TABLE_TOP_Z,
 )
-from domains.rearrangement.document import (
+from lazytamp.domains.rearrangement.document import (
     Block,
     RearrangementScene,
     Table,
     check_geometry,
     make_document,
 )
-from domains.registry import ProblemDocument
+from lazytamp.domains.registry import ProblemDocument
 
 Split = Literal["train", "test"]
 Goal = list[list[str]]

@@ -14,9 +14,8 @@ from collections.abc import Sequence
 
 import numpy as np
 import pybullet as pb
-
-from domains.rearrangement.constants import GRASP_TARGET_LINK, NOMINAL_CONF
-from domains.rearrangement.scene import Pose, World
+from lazytamp.domains.rearrangement.constants import GRASP_TARGET_LINK, NOMINAL_CONF
+from lazytamp.domains.rearrangement.scene import Pose, World
 
 POS_TOL = 5e-4  # metres
 ANGLE_TOL = 5e-3  # radians

@@ -15,17 +15,16 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-
-from domains.rearrangement.collision import (
+from lazytamp.domains.rearrangement.collision import (
     EDGE_RESOLUTION,
     FIXED_RESOLUTION,
     CollisionChecker,
     Held,
     interpolate,
 )
-from domains.rearrangement.kinematics import ik_attempt
-from domains.rearrangement.scene import Pose
-from planner.samplers import stop_requested
+from lazytamp.domains.rearrangement.kinematics import ik_attempt
+from lazytamp.domains.rearrangement.scene import Pose
+from lazytamp.planner.samplers import stop_requested
 
 CRUISE_Z = 0.66  # grasp-target height when travelling (above towers and held blockers)
 RETRACT = 0.3  # horizontal distance from the base of the pulled-in crossing (attempt 1)

@@ -16,16 +16,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
-from domains.rearrangement import generators
-from domains.rearrangement.document import check_problem, supports
-from domains.rearrangement.scene import Pose, World
-from domains.rearrangement.streams import Conf, Grasp, RearrangementStreams, Trajectory
-from domains.registry import ProblemDocument
-from planner.lazy import LazyResult
-from planner.pddl.model import And, Atom, Domain, StreamFile
-from planner.pddl.parser import parse_domain, parse_streams
-from planner.problem import PDDLStreamProblem
+from lazytamp.domains.rearrangement import generators
+from lazytamp.domains.rearrangement.document import check_problem, supports
+from lazytamp.domains.rearrangement.scene import Pose, World
+from lazytamp.domains.rearrangement.streams import Conf, Grasp, RearrangementStreams, Trajectory
+from lazytamp.domains.registry import ProblemDocument
+from lazytamp.planner.lazy.algorithm import LazyResult
+from lazytamp.planner.pddl.model import And, Atom, Domain, StreamFile
+from lazytamp.planner.pddl.parser import parse_domain, parse_streams
+from lazytamp.planner.structs import PDDLStreamProblem
 
 HERE = Path(__file__).resolve().parent
 INITIAL_CONF = "q_init"

@@ -24,8 +24,7 @@ from typing import Any
 import numpy as np
 import pybullet as pb
 import pybullet_data
-
-from domains.rearrangement.constants import (
+from lazytamp.domains.rearrangement.constants import (
     ARM_JOINTS,
     BLOCK_SIZE,
     BLOCKER_SIZE,

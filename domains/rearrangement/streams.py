@@ -26,8 +26,7 @@ from typing import Any, Literal
 
 import numpy as np
 import pybullet as pb
-
-from domains.rearrangement.collision import (
+from lazytamp.domains.rearrangement.collision import (
     ARM_MARGIN,
     CONTACT_TOL,
     FIXED_RESOLUTION,
@@ -38,11 +37,11 @@ from domains.rearrangement.collision import (
     SweptPath,
     interpolate,
 )
-from domains.rearrangement.constants import GRASP_BACKOFF, GRASP_BACKOFF_STEP, REACH_LIMIT
-from domains.rearrangement.kinematics import ik_attempt, solve_ik
-from domains.rearrangement.motion import plan_motion
-from domains.rearrangement.scene import Pose, World
-from planner.samplers import StreamMap, from_gen_fn, from_test
+from lazytamp.domains.rearrangement.constants import GRASP_BACKOFF, GRASP_BACKOFF_STEP, REACH_LIMIT
+from lazytamp.domains.rearrangement.kinematics import ik_attempt, solve_ik
+from lazytamp.domains.rearrangement.motion import plan_motion
+from lazytamp.domains.rearrangement.scene import Pose, World
+from lazytamp.planner.samplers import StreamMap, from_gen_fn, from_test
 
 GRASP_DEPTH = 0.015  # grasp target this far below the block's top face (palm stays clear)
 GRASP_MARGIN = 0.002  # clearance of the open hand from the block being grasped

@@ -33,8 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as pb
 import pybullet_data
-
-from domains.rearrangement.constants import (
+from lazytamp.domains.rearrangement.constants import (
     ARM_JOINTS,
     FINGER_JOINTS,
     FINGER_OPEN,
@@ -44,15 +43,15 @@ from domains.rearrangement.constants import (
     PANDA_URDF,
     TABLE_NAMES,
 )
-from domains.rearrangement.document import (
+from lazytamp.domains.rearrangement.document import (
     Block,
     RearrangementScene,
     blocks_interpenetrate,
     check_problem,
     support_of,
 )
-from domains.rearrangement.plan_format import PlanAction, PlanDocument, Segment
-from domains.registry import ProblemDocument
+from lazytamp.domains.rearrangement.plan_format import PlanAction, PlanDocument, Segment
+from lazytamp.domains.registry import ProblemDocument
 
 STEP = 0.01  # rad: largest per-joint change between two collision checks
 PEN_TOL = 1e-4  # m: penetration below which two bodies merely touch

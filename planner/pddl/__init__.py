@@ -3,8 +3,8 @@
 Paper, Section "Background: PDDL and PDDLStream".
 """
 
-from planner.pddl.model import PDDLError
-from planner.pddl.parser import (
+from lazytamp.planner.pddl.model import PDDLError
+from lazytamp.planner.pddl.parser import (
     load_domain,
     load_problem,
     load_streams,

@@ -3,7 +3,7 @@
 Paper, Section "Background: PDDL and PDDLStream": domains, problems and stream
 declarations are all written as S-expressions.  This module turns text into a
 tree of ``SList`` / ``Sym`` nodes that remember their character offset, so that
-the parser (``planner.pddl.parser``) can report ``file:line:col`` for every
+the parser (``lazytamp.planner.pddl.parser``) can report ``file:line:col`` for every
 error.  Tokenising is one pass of a compiled regular expression over the whole
 text (no per-character Python loop); names are lower-cased here (PDDL is
 case-insensitive) and ``;`` comments are dropped.
@@ -14,7 +14,7 @@ from __future__ import annotations
 import re
 from bisect import bisect_left
 
-from planner.pddl.model import Location, PDDLError
+from lazytamp.planner.pddl.model import Location, PDDLError
 
 # One alternative per token kind: parenthesis, comment (skipped), any other run of
 # non-space, non-paren, non-';' characters.

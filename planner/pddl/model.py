@@ -2,7 +2,7 @@
 
 Paper, Section "Background: PDDL and PDDLStream": a PDDLStream domain is
 (P, A, Psi): predicates, actions and streams; a problem is (I, G).  This module
-is the one home of those data types.  The parser (``planner.pddl.parser``)
+is the one home of those data types.  The parser (``lazytamp.planner.pddl.parser``)
 builds them from text; grounding, LAZY and the domains consume them.
 
 Conventions

@@ -1,4 +1,4 @@
-"""Parser: PDDL domains and problems, PDDLStream stream declarations -> ``planner.pddl.model``.
+"""Parser: PDDL domains and problems, PDDLStream stream declarations -> ``lazytamp.planner.pddl.model``.
 
 Paper, Section "Background: PDDL and PDDLStream": a PDDLStream domain is
 (P, A, Psi) -- predicates, actions (here also axioms for derived predicates) and
@@ -36,8 +36,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TypeVar
 
-from planner.pddl.lexer import Node, SList, Source, Sym, read
-from planner.pddl.model import (
+from lazytamp.planner.pddl.lexer import Node, SList, Source, Sym, read
+from lazytamp.planner.pddl.model import (
     OBJECT_TYPE,
     TRUE,
     ActionSchema,

@@ -2,7 +2,7 @@
 
 ``--domain`` (default rearrangement) picks the installed domain; its plugin's ``generate`` makes
 the problems.  For the rearrangement domain problem ``i`` is the problem of seed ``S + i``
-(REFERENCE.md "Problem distributions"; ``domains.rearrangement.generators``).  Exit 2 on bad
+(REFERENCE.md "Problem distributions"; ``lazytamp.domains.rearrangement.generators``).  Exit 2 on bad
 input (unknown domain / family / split, negative count, an output path that is a file).
 """
 
@@ -34,10 +34,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _problems(domain: str, family: str, split: str, count: int, seed: int) -> Iterable:
     if domain == "rearrangement":
-        from domains.rearrangement import generators
+        from lazytamp.domains.rearrangement import generators
 
         return generators.iter_problems(family, split, count, seed)  # lazily, for the progress bar
-    from domains.registry import get_domain
+    from lazytamp.domains.registry import get_domain
 
     plugin = get_domain(domain)
     if family not in plugin.families:
@@ -48,7 +48,7 @@ def _problems(domain: str, family: str, split: str, count: int, seed: int) -> It
 
 
 def run(args: argparse.Namespace) -> int:
-    from domains.registry import DOMAINS
+    from lazytamp.domains.registry import DOMAINS
 
     try:
         if args.domain not in DOMAINS:

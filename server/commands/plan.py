@@ -34,9 +34,9 @@ def _error(message: str) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    from planner.classical import search_task
-    from planner.grounding import ground
-    from planner.pddl import PDDLError, load_domain, load_problem
+    from lazytamp.planner.classical.grounding import ground
+    from lazytamp.planner.classical.planning import search_task
+    from lazytamp.planner.pddl import PDDLError, load_domain, load_problem
 
     if args.beam_width < 1:
         return _error(f"--beam-width must be at least 1, got {args.beam_width}")

@@ -35,7 +35,7 @@ def _fmt(v: object, width: int) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from server.client import DEFAULT_SERVER, Client, ClientError
+    from lazytamp.server.client import DEFAULT_SERVER, Client, ClientError
 
     client = Client(args.server or DEFAULT_SERVER)
     try:

@@ -54,10 +54,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     import uvicorn
-
-    from server.app import create_app
-    from server.config import ServerConfig
-    from server.lock import DatabaseInUse, check_free
+    from lazytamp.server.app import create_app
+    from lazytamp.server.config import ServerConfig
+    from lazytamp.server.lock import DatabaseInUse, check_free
 
     logging.basicConfig(
         level=args.log_level.upper(), format="%(asctime)s %(levelname)s %(name)s: %(message)s"

@@ -67,9 +67,9 @@ def _fmt(value: Any) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from domains.solve import DocumentError, solve_document
-    from planner.events import to_jsonable
-    from planner.lazy import LazyConfig
+    from lazytamp.domains.solve import DocumentError, solve_document
+    from lazytamp.planner.events import to_jsonable
+    from lazytamp.planner.lazy.algorithm import LazyConfig
 
     if args.beam_width < 1:
         return _error(f"--beam-width must be at least 1, got {args.beam_width}")

@@ -2,7 +2,7 @@
 
 Exit 0: the plan is valid; 1: invalid (the first violation is printed); 2: bad input (unreadable
 or malformed files, a field named in the message, or a domain without a replay validator).
-The validator of domain ``D`` is ``domains.D.validator.validate(doc, plan)`` (issue 4, deliverable 6).
+The validator of domain ``D`` is ``lazytamp.domains.D.validator.validate(doc, plan)`` (issue 4, deliverable 6).
 """
 
 from __future__ import annotations
@@ -49,7 +49,7 @@ def unwrap_solution(data: Any, path: Path) -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
-    from domains.registry import DOMAINS
+    from lazytamp.domains.registry import DOMAINS
 
     try:
         prob_data = read_json(args.problem)
@@ -76,9 +76,9 @@ def run(args: argparse.Namespace) -> int:
             plan = module.load_plan(plan_data)
             result = module.validate(doc, plan)
         else:
-            from domains.rearrangement.document import DocumentError, load_problem
-            from domains.rearrangement.plan_format import PlanFormatError, load_plan
-            from domains.rearrangement.validator import validate
+            from lazytamp.domains.rearrangement.document import DocumentError, load_problem
+            from lazytamp.domains.rearrangement.plan_format import PlanFormatError, load_plan
+            from lazytamp.domains.rearrangement.validator import validate
 
             try:
                 doc, _ = load_problem(prob_data)

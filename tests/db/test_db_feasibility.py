@@ -1,11 +1,11 @@
-"""db.feasibility.SQLiteFeasibility: the planner's Φ protocol, per-run rows, per-scene warm start."""
+"""lazytamp.db.feasibility.SQLiteFeasibility: the planner's Φ protocol, per-run rows, per-scene warm start."""
 
 from __future__ import annotations
 
-from db import Database
-from db import queries as q
-from db.feasibility import SQLiteFeasibility
-from planner.feasibility import Feasibility, InMemoryFeasibility, phi_of_streams
+from lazytamp.db import Database
+from lazytamp.db import queries as q
+from lazytamp.db.feasibility import SQLiteFeasibility
+from lazytamp.planner.lazy.feasibility import Feasibility, InMemoryFeasibility, phi_of_streams
 
 
 def test_implements_the_protocol_like_the_in_memory_table():

@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import pytest
-
-from db import Database
-from db import queries as q
+from lazytamp.db import Database
+from lazytamp.db import queries as q
 
 
 def doc(name="p", family="growing", split="train", scene=None):

@@ -5,9 +5,8 @@ from __future__ import annotations
 import sqlite3
 
 import pytest
-
-from db import SCHEMA_VERSION, Database, connect, migrate
-from db.schema import SchemaError, user_version
+from lazytamp.db import SCHEMA_VERSION, Database, connect, migrate
+from lazytamp.db.schema import SchemaError, user_version
 
 
 def test_fresh_file_is_migrated_with_wal_and_foreign_keys(tmp_path):
@@ -41,7 +40,7 @@ def test_migrate_is_idempotent_and_reopens(tmp_path):
 
 
 def test_version_1_file_migrates_keeping_its_runs(tmp_path):
-    import db.schema as schema
+    import lazytamp.db.schema as schema
 
     conn = connect(tmp_path / "old.db")
     conn.execute("BEGIN")
@@ -71,7 +70,7 @@ def test_newer_schema_is_refused(tmp_path):
 
 
 def test_failed_migration_rolls_back(tmp_path, monkeypatch):
-    import db.schema as schema
+    import lazytamp.db.schema as schema
 
     monkeypatch.setattr(schema, "MIGRATIONS", ["CREATE TABLE a (x); CREATE TABLE a (y);"])
     monkeypatch.setattr(schema, "SCHEMA_VERSION", 1)

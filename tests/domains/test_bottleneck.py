@@ -6,10 +6,9 @@ import threading
 import time
 
 import pytest
-
-from domains.registry import get_domain
-from domains.solve import DocumentError, load
-from planner.lazy import LazyConfig, lazy
+from lazytamp.domains.registry import get_domain
+from lazytamp.domains.solve import DocumentError, load
+from lazytamp.planner.lazy.algorithm import LazyConfig, lazy
 
 PLUGIN = get_domain("bottleneck")
 BUDGET = 3.0  # seconds, the same for both configurations

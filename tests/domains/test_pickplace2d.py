@@ -7,12 +7,11 @@ import json
 from pathlib import Path
 
 import pytest
-
-from domains.pickplace2d.scene import check_plan, validate_scene
-from domains.registry import ProblemDocument, get_domain
-from domains.solve import DocumentError, load, solve_document
-from planner.lazy import ExpansionRelay, LazyConfig, lazy, lazy_on_space
-from planner.skeleton import SkeletonSpace
+from lazytamp.domains.pickplace2d.scene import check_plan, validate_scene
+from lazytamp.domains.registry import ProblemDocument, get_domain
+from lazytamp.domains.solve import DocumentError, load, solve_document
+from lazytamp.planner.lazy.algorithm import ExpansionRelay, LazyConfig, lazy, lazy_on_space
+from lazytamp.planner.lazy.skeleton import SkeletonSpace
 
 ROOT = Path(__file__).resolve().parents[2]
 PLUGIN = get_domain("pickplace2d")

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from planner.pddl import parse_domain, parse_problem
+from lazytamp.planner.pddl import parse_domain, parse_problem
 
 # Blocks with derived clear / above: negation of a quantifier in an axiom body (stratum 1
 # over stratum 0) and a recursive positive axiom.

@@ -5,15 +5,15 @@ A graph maps a state name to its transitions ``(action name, args, streams, next
 ``streams`` lists ``(stream, inputs, n_outputs)`` where an input is an initial object name or
 ``"$k.j"`` (output j of this action's k-th instance) or ``"^j"`` (the j-th output of the
 action leading to the expanded node).  Optimistic outputs get fresh names
-``#o<k>`` and CG keys from planner.cg, as the real space does.
+``#o<k>`` and CG keys from lazytamp.planner.lazy.cg, as the real space does.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from planner.cg import ComputationGraph, StreamInstance
-from planner.pddl.model import Atom
+from lazytamp.planner.lazy.cg import ComputationGraph, StreamInstance
+from lazytamp.planner.pddl.model import Atom
 
 
 @dataclass(frozen=True)

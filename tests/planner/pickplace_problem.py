@@ -10,10 +10,10 @@ from __future__ import annotations
 from functools import cache
 from pathlib import Path
 
-from planner.pddl.model import Atom, Condition, Domain, StreamFile
-from planner.pddl.parser import load_domain, load_streams
-from planner.problem import PDDLStreamProblem
-from planner.samplers import from_fn, from_test
+from lazytamp.planner.pddl.model import Atom, Condition, Domain, StreamFile
+from lazytamp.planner.pddl.parser import load_domain, load_streams
+from lazytamp.planner.samplers import from_fn, from_test
+from lazytamp.planner.structs import PDDLStreamProblem
 
 DATA = Path(__file__).resolve().parent / "data" / "pickplace"
 

@@ -5,8 +5,8 @@ initial state: substitutes the action schema's parameters, evaluates the
 precondition formula directly (quantifiers over the typed objects, equality,
 imply, ...), applies the effects (conditional ones evaluated in the pre-state,
 deletes before adds) and recomputes derived predicates by a naive stratified
-fixpoint.  It shares no code with ``planner.grounding`` / ``planner.successors``
-/ ``planner.search``: only the model's data types.
+fixpoint.  It shares no code with ``lazytamp.planner.classical.grounding`` / ``lazytamp.planner.classical.successors``
+/ ``lazytamp.planner.search``: only the model's data types.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from __future__ import annotations
 import itertools
 from dataclasses import dataclass
 
-from planner.pddl.model import (
+from lazytamp.planner.pddl.model import (
     And,
     Atom,
     Condition,

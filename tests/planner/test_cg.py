@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import pytest
+from lazytamp.planner.lazy.cg import ComputationGraph, instance_key, is_optimistic, output_key
+from lazytamp.planner.lazy.skeleton import SkeletonSpace
 from pickplace_problem import make_problem
-
-from planner.cg import ComputationGraph, instance_key, is_optimistic, output_key
-from planner.skeleton import SkeletonSpace
 
 
 def _child(space: SkeletonSpace, node, text: str):

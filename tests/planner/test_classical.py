@@ -6,9 +6,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from lazytamp.planner.classical.planning import plan
+from lazytamp.planner.pddl import load_domain, load_problem
 
-from planner.classical import plan
-from planner.pddl import load_domain, load_problem
 from tests.planner.hand_domains import (
     BRIEFCASE_DOMAIN,
     BRIEFCASE_PROBLEM,

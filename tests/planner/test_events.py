@@ -4,15 +4,14 @@ from __future__ import annotations
 
 import json
 
+import lazytamp.planner.events as events_mod
+import lazytamp.planner.lazy.algorithm as lazy_mod
+import lazytamp.planner.lazy.refine as refine_mod
 import numpy as np
 from lazy_fake_space import FakeSpace
+from lazytamp.planner.events import Emitter, StreamEvaluated, to_jsonable
+from lazytamp.planner.lazy.algorithm import ExpansionRelay, LazyConfig, lazy_on_space
 from test_lazy import GRAPH, _problem
-
-import planner.events as events_mod
-import planner.lazy as lazy_mod
-import planner.refine as refine_mod
-from planner.events import Emitter, StreamEvaluated, to_jsonable
-from planner.lazy import ExpansionRelay, LazyConfig, lazy_on_space
 
 
 def test_to_jsonable_renders_numpy_and_nested_values():
@@ -56,7 +55,7 @@ def test_stream_values_stay_raw_until_to_dict_and_rows_round_trip():
     import dataclasses
     import pickle
 
-    from planner.events import EVENT_TYPES, Event, SkeletonFound, event_row, row_to_dict
+    from lazytamp.planner.events import EVENT_TYPES, Event, SkeletonFound, event_row, row_to_dict
 
     q = np.array([0.5, 1.5])
     e = StreamEvaluated(

@@ -4,9 +4,13 @@ from __future__ import annotations
 
 import pytest
 from lazy_fake_space import FakeGroundAction
-
-from planner.cg import ComputationGraph
-from planner.feasibility import Feasibility, InMemoryFeasibility, phi, stream_feasibility
+from lazytamp.planner.lazy.cg import ComputationGraph
+from lazytamp.planner.lazy.feasibility import (
+    Feasibility,
+    InMemoryFeasibility,
+    phi,
+    stream_feasibility,
+)
 
 
 def _action(*stream_inputs: tuple[str, tuple[str, ...]]) -> FakeGroundAction:

@@ -6,17 +6,17 @@ import math
 import random
 
 import pytest
-
-from planner.grounding import ground
-from planner.heuristics import (
+from lazytamp.planner.classical.grounding import ground
+from lazytamp.planner.classical.state import facts_of
+from lazytamp.planner.classical.successors import Successors
+from lazytamp.planner.heuristics.relaxed import (
     RelaxedOperator,
     RelaxedTask,
     make_heuristic,
     make_state_heuristic,
     relaxed_task_of,
 )
-from planner.state import facts_of
-from planner.successors import Successors
+
 from tests.planner.hand_domains import (
     BRIEFCASE_DOMAIN,
     BRIEFCASE_PROBLEM,

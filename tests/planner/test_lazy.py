@@ -8,12 +8,11 @@ import threading
 import time
 
 from lazy_fake_space import FakeSpace
-
-from planner.feasibility import InMemoryFeasibility
-from planner.lazy import ExpansionRelay, LazyConfig, lazy_on_space
-from planner.pddl.model import And, Domain, StreamFile
-from planner.problem import PDDLStreamProblem
-from planner.samplers import from_gen_fn
+from lazytamp.planner.lazy.algorithm import ExpansionRelay, LazyConfig, lazy_on_space
+from lazytamp.planner.lazy.feasibility import InMemoryFeasibility
+from lazytamp.planner.pddl.model import And, Domain, StreamFile
+from lazytamp.planner.samplers import from_gen_fn
+from lazytamp.planner.structs import PDDLStreamProblem
 
 # s0 --direct(narrow)--> goal            (1 action; its stream never succeeds)
 # s0 --up(wide)--> m --down(wide)--> goal (2 actions; streams succeed)

@@ -1,6 +1,6 @@
 """LAZY honours its deadline and cancel flag within 0.5 s wherever the long work is: a node
 expansion with a huge join, building the optimistic relaxed task, and a sampler that runs long
-inside one evaluation (it polls ``planner.samplers.stop_requested``, as the rearrangement
+inside one evaluation (it polls ``lazytamp.planner.samplers.stop_requested``, as the rearrangement
 domain's RRT does).  Each problem would take many seconds without the checks."""
 
 from __future__ import annotations
@@ -8,11 +8,11 @@ from __future__ import annotations
 import threading
 import time
 
-from planner.feasibility import InMemoryFeasibility
-from planner.lazy import LazyConfig, lazy
-from planner.pddl.parser import parse_domain, parse_problem, parse_streams
-from planner.problem import PDDLStreamProblem
-from planner.samplers import from_gen_fn, stop_requested
+from lazytamp.planner.lazy.algorithm import LazyConfig, lazy
+from lazytamp.planner.lazy.feasibility import InMemoryFeasibility
+from lazytamp.planner.pddl.parser import parse_domain, parse_problem, parse_streams
+from lazytamp.planner.samplers import from_gen_fn, stop_requested
+from lazytamp.planner.structs import PDDLStreamProblem
 
 SLACK = 0.5  # the brief: a run ends within 0.5 s of its deadline
 

@@ -1,5 +1,5 @@
 """LAZY keeps full garbage collections short by freezing what exists every few thousand deadline
-polls (``planner.lazy.GCFreezer``) and hands everything back to the collector when the run ends,
+polls (``lazytamp.planner.lazy.algorithm.GCFreezer``) and hands everything back to the collector when the run ends,
 also when it ends by an exception."""
 
 from __future__ import annotations
@@ -7,9 +7,8 @@ from __future__ import annotations
 import gc
 
 import pytest
+from lazytamp.planner.lazy.algorithm import GCFreezer, LazyConfig, lazy
 from test_lazy_deadline import _problem, _quick
-
-from planner.lazy import GCFreezer, LazyConfig, lazy
 
 
 def test_freezer_freezes_every_n_ticks_and_releases() -> None:

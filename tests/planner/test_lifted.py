@@ -5,8 +5,7 @@ from __future__ import annotations
 import random
 
 import pytest
-
-from planner.lifted import (
+from lazytamp.planner.lazy.lifted import (
     DerivedEvaluator,
     compile_check,
     compile_condition,
@@ -17,7 +16,7 @@ from planner.lifted import (
     solve,
     substitute,
 )
-from planner.pddl.model import And, Atom, Axiom, Exists, Not, Or, Parameter
+from lazytamp.planner.pddl.model import And, Atom, Axiom, Exists, Not, Or, Parameter
 
 OBJECTS = ("a", "b", "c", "d")
 

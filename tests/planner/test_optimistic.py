@@ -5,11 +5,10 @@ from __future__ import annotations
 import math
 
 import pytest
+from lazytamp.planner.lazy.optimistic import OptimisticHeuristic, placeholder
+from lazytamp.planner.lazy.skeleton import SkeletonSpace
+from lazytamp.planner.pddl.model import And
 from pickplace_problem import atom, make_problem
-
-from planner.optimistic import OptimisticHeuristic, placeholder
-from planner.pddl.model import And
-from planner.skeleton import SkeletonSpace
 
 
 def _path(space, texts):
@@ -90,7 +89,7 @@ def test_heuristic_is_memoised_per_state_key(name):
 
 
 def test_compiled_grounding_builds_the_same_relaxed_task(monkeypatch):
-    import planner.optimistic as optimistic
+    import lazytamp.planner.lazy.optimistic as optimistic
 
     problem = make_problem(3, weldable=("b1",), goal=And((atom("on", "b1", "blue"),)))
     compiled = OptimisticHeuristic(problem, "hadd")

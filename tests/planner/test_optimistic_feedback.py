@@ -5,14 +5,13 @@ from __future__ import annotations
 import dataclasses
 
 import pytest
+from lazytamp.planner.lazy.algorithm import LazyConfig, lazy
+from lazytamp.planner.lazy.feasibility import InMemoryFeasibility
+from lazytamp.planner.lazy.optimistic import FeedbackCostHeuristic
+from lazytamp.planner.lazy.skeleton import SkeletonSpace
+from lazytamp.planner.pddl.model import And
+from lazytamp.planner.samplers import from_fn, from_test
 from pickplace_problem import atom, make_problem
-
-from planner.feasibility import InMemoryFeasibility
-from planner.lazy import LazyConfig, lazy
-from planner.optimistic import FeedbackCostHeuristic
-from planner.pddl.model import And
-from planner.samplers import from_fn, from_test
-from planner.skeleton import SkeletonSpace
 
 
 def _child(space, node, text):

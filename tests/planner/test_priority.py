@@ -6,8 +6,7 @@ import math
 from types import SimpleNamespace
 
 import pytest
-
-from planner.priority import PRIORITIES, make_priority
+from lazytamp.planner.search.priority import PRIORITIES, make_priority
 
 
 def node(g: float, h: float):

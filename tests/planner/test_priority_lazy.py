@@ -6,10 +6,9 @@ import math
 
 import pytest
 from lazy_fake_space import FakeSpace
-
-from planner.feasibility import InMemoryFeasibility
-from planner.policy import UniformPolicy
-from planner.priority import LazyAStarPriority, LevinTSPriority, make_lazy_priority
+from lazytamp.planner.lazy.feasibility import InMemoryFeasibility
+from lazytamp.planner.lazy.priority import LazyAStarPriority, LevinTSPriority, make_lazy_priority
+from lazytamp.planner.policy import UniformPolicy
 
 # root s0 -> a (stream narrow) -> g ; root -> b (stream wide) -> m -> c -> g ; root -> d -> g
 GRAPH = {

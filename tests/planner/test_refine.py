@@ -6,14 +6,13 @@ import random
 
 import pytest
 from lazy_fake_space import FakeGroundAction
-
-from planner.cg import ComputationGraph
-from planner.events import Emitter
-from planner.feasibility import InMemoryFeasibility
-from planner.pddl.model import And, Domain, StreamFile
-from planner.problem import PDDLStreamProblem
-from planner.refine import refine, refine_detailed
-from planner.samplers import SamplerPool, from_fn, from_gen_fn, from_test
+from lazytamp.planner.events import Emitter
+from lazytamp.planner.lazy.cg import ComputationGraph
+from lazytamp.planner.lazy.feasibility import InMemoryFeasibility
+from lazytamp.planner.lazy.refine import refine, refine_detailed
+from lazytamp.planner.pddl.model import And, Domain, StreamFile
+from lazytamp.planner.samplers import SamplerPool, from_fn, from_gen_fn, from_test
+from lazytamp.planner.structs import PDDLStreamProblem
 
 
 def _problem(stream_map, values=None):

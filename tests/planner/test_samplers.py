@@ -4,8 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from planner.samplers import SamplerPool, freeze_value, from_fn, from_gen_fn, from_list_gen_fn
+from lazytamp.planner.samplers import (
+    SamplerPool,
+    freeze_value,
+    from_fn,
+    from_gen_fn,
+    from_list_gen_fn,
+)
 
 
 def test_list_gen_outputs_are_handed_out_one_per_evaluation():

@@ -5,9 +5,10 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import dataclass
 
-from planner.classical import ClassicalSpace, search_task
-from planner.grounding import ground
-from planner.search import beam_search, best_first_search
+from lazytamp.planner.classical.grounding import ground
+from lazytamp.planner.classical.planning import ClassicalSpace, search_task
+from lazytamp.planner.search import beam_search, best_first_search
+
 from tests.planner.hand_domains import BRIEFCASE_DOMAIN, BRIEFCASE_PROBLEM, load
 
 

@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
+from lazytamp.planner.lazy.skeleton import GroundAction, SkeletonSpace
+from lazytamp.planner.pddl.model import And, Not
+from lazytamp.planner.search import beam_search, best_first_search
 from pickplace_problem import atom, make_problem
-
-from planner.pddl.model import And, Not
-from planner.search import beam_search, best_first_search
-from planner.skeleton import GroundAction, SkeletonSpace
 
 
 def _astar(space: SkeletonSpace):
@@ -139,10 +138,9 @@ BAD_STREAMS = """(define (stream bad)
 
 def test_unsupported_use_of_a_certified_predicate_is_a_located_error():
     import pytest
-
-    from planner.pddl.model import PDDLError
-    from planner.pddl.parser import parse_domain, parse_streams
-    from planner.problem import PDDLStreamProblem
+    from lazytamp.planner.pddl.model import PDDLError
+    from lazytamp.planner.pddl.parser import parse_domain, parse_streams
+    from lazytamp.planner.structs import PDDLStreamProblem
 
     domain = parse_domain(BAD_DOMAIN, "bad.pddl")
     streams = parse_streams(BAD_STREAMS, "bad-stream.pddl", domain)
@@ -164,9 +162,9 @@ _DETERMINISM_SCRIPT = """
 import sys
 sys.path.insert(0, {here!r})
 from pickplace_problem import atom, make_problem
-from planner.pddl.model import And
-from planner.search import best_first_search
-from planner.skeleton import SkeletonSpace
+from lazytamp.planner.pddl.model import And
+from lazytamp.planner.search import best_first_search
+from lazytamp.planner.lazy.skeleton import SkeletonSpace
 goal = And((atom("on", "b1", "blue"), atom("on", "b3", "red"), atom("welded", "b1")))
 space = SkeletonSpace(make_problem(4, weldable=("b1",), goal=goal, extra_regions=("green",)))
 res = best_first_search(space, lambda n: (n.depth + space.heuristic(n), n.node_id))
@@ -203,9 +201,9 @@ def test_same_result_under_different_hash_seeds():
 def test_spaces_of_different_domains_share_no_compiled_children():
     """Actions without streams in two domains with the same action name but different
     parameters: each space builds its own children (compiled recipes are per space)."""
-    from planner.pddl import parse_domain
-    from planner.pddl.model import StreamFile
-    from planner.problem import PDDLStreamProblem
+    from lazytamp.planner.pddl import parse_domain
+    from lazytamp.planner.pddl.model import StreamFile
+    from lazytamp.planner.structs import PDDLStreamProblem
 
     def space(params: str, pre: str, init: set) -> SkeletonSpace:
         domain = parse_domain(

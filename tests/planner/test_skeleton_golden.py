@@ -26,13 +26,12 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parents[1]))
 
+from lazytamp.planner.lazy.skeleton import SkeletonNode, SkeletonSpace  # noqa: E402
+from lazytamp.planner.pddl.model import And, Atom, StreamSchema  # noqa: E402
+from lazytamp.planner.pddl.parser import load_domain, load_streams  # noqa: E402
+from lazytamp.planner.search import best_first_search  # noqa: E402
+from lazytamp.planner.structs import PDDLStreamProblem  # noqa: E402
 from pickplace_problem import atom, make_problem  # noqa: E402
-
-from planner.pddl.model import And, Atom, StreamSchema  # noqa: E402
-from planner.pddl.parser import load_domain, load_streams  # noqa: E402
-from planner.problem import PDDLStreamProblem  # noqa: E402
-from planner.search import best_first_search  # noqa: E402
-from planner.skeleton import SkeletonNode, SkeletonSpace  # noqa: E402
 
 GOLDEN = HERE / "data" / "skeleton_golden.json"
 SNAPSHOT = HERE / "data" / "rearrangement_snapshot"  # frozen copy of the 7-DoF domain's PDDL
@@ -211,8 +210,8 @@ def test_compiled_and_interpreted_recipes_build_the_same_tree(
 ) -> None:
     """Child recipes and memo trace checks switch to generated code after some uses; both
     forms must give the recorded trees."""
-    import planner.skeleton as skeleton
-    import planner.streams as streams
+    import lazytamp.planner.lazy.skeleton as skeleton
+    import lazytamp.planner.lazy.streams as streams
 
     monkeypatch.setattr(skeleton, "_COMPILE_AFTER", threshold)
     monkeypatch.setattr(streams, "_COMPILE_AFTER", threshold)

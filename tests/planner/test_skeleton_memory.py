@@ -4,10 +4,9 @@ state key (a sorted tuple, not a frozenset) holds the distinct key facts."""
 
 from __future__ import annotations
 
+from lazytamp.planner.lazy.lifted import substitute
+from lazytamp.planner.lazy.skeleton import SkeletonSpace
 from pickplace_problem import make_problem
-
-from planner.lifted import substitute
-from planner.skeleton import SkeletonSpace
 
 
 def _tree(space: SkeletonSpace, depth: int) -> list:

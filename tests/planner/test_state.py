@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-
-from planner.state import facts_of, holds, num_bytes, state_from_facts, to_bytes
+from lazytamp.planner.classical.state import facts_of, holds, num_bytes, state_from_facts, to_bytes
 
 
 def test_round_trip_and_membership():

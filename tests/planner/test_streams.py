@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
+from lazytamp.planner.lazy.skeleton import SkeletonSpace
+from lazytamp.planner.lazy.streams import StreamPlanner
+from lazytamp.planner.pddl.model import And, Atom, StreamSchema
 from pickplace_problem import atom, domain_and_streams, make_problem
-
-from planner.pddl.model import And, Atom, StreamSchema
-from planner.skeleton import SkeletonSpace
-from planner.streams import StreamPlanner
 
 
 def _planner() -> StreamPlanner:

@@ -6,12 +6,17 @@ import random
 from pathlib import Path
 
 import pytest
+from lazytamp.planner.classical.grounding import (
+    ConditionalEffect,
+    GroundOperator,
+    GroundTask,
+    ground,
+)
+from lazytamp.planner.classical.state import facts_of, state_from_facts
+from lazytamp.planner.classical.successors import Successors
+from lazytamp.planner.pddl import load_domain, load_problem
+from lazytamp.planner.pddl.model import Atom
 
-from planner.grounding import ConditionalEffect, GroundOperator, GroundTask, ground
-from planner.pddl import load_domain, load_problem
-from planner.pddl.model import Atom
-from planner.state import facts_of, state_from_facts
-from planner.successors import Successors
 from tests.planner.hand_domains import (
     BRIEFCASE_DOMAIN,
     BRIEFCASE_PROBLEM,

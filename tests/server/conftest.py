@@ -16,9 +16,8 @@ from pathlib import Path
 import httpx
 import pytest
 import uvicorn
-
-from server.app import create_app
-from server.config import ServerConfig
+from lazytamp.server.app import create_app
+from lazytamp.server.config import ServerConfig
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -27,7 +26,7 @@ def lazytamp(*args: str, cwd: Path = REPO, timeout: float = 120) -> subprocess.C
     """``lazytamp ARGS...`` as a subprocess (without LAZYTAMP_TOKEN), its output captured."""
     env = {k: v for k, v in os.environ.items() if k != "LAZYTAMP_TOKEN"}
     return subprocess.run(
-        [sys.executable, "-m", "server.cli", *args],
+        [sys.executable, "-m", "lazytamp.server.cli", *args],
         cwd=cwd,
         env=env,
         capture_output=True,
@@ -81,7 +80,7 @@ def server_process(db: Path, port: int, *extra: str) -> Iterator[subprocess.Pope
         [
             sys.executable,
             "-m",
-            "server.cli",
+            "lazytamp.server.cli",
             "serve",
             "--headless",
             "--db",

@@ -113,7 +113,7 @@ def test_token_required_on_writes(make_config, tmp_path):
 
 
 def test_problem_documents_are_data_only_and_checked_by_their_domain(client):
-    from domains.pickplace2d.plugin import PLUGIN
+    from lazytamp.domains.pickplace2d.plugin import PLUGIN
 
     doc = PLUGIN.generate("growing", "train", 1, 0)[0].model_dump(mode="json")
     r = client.post("/problems", json={**doc, "streams": {"grasp": "os.system"}})

@@ -9,12 +9,12 @@ import sys
 import textwrap
 
 import pytest
+from lazytamp.db.connection import Database
+from lazytamp.server.config import ServerConfig
+from lazytamp.server.lock import DatabaseInUse, SchedulerLock, check_free, lock_path
+from lazytamp.server.scheduler import Scheduler
+from lazytamp.server.sse import EventHub
 
-from db.connection import Database
-from server.config import ServerConfig
-from server.lock import DatabaseInUse, SchedulerLock, check_free, lock_path
-from server.scheduler import Scheduler
-from server.sse import EventHub
 from tests.server.conftest import REPO, free_port, lazytamp, server_process
 
 
@@ -44,7 +44,7 @@ def test_a_killed_holder_leaves_the_lock_free(tmp_path):
             textwrap.dedent(
                 f"""
                 import sys, time
-                from server.lock import SchedulerLock
+                from lazytamp.server.lock import SchedulerLock
                 SchedulerLock({str(db)!r}).acquire()
                 print("held", flush=True)
                 time.sleep(60)

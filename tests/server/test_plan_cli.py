@@ -6,8 +6,8 @@ import json
 from pathlib import Path
 
 import pytest
+from lazytamp.server.cli import main
 
-from server.cli import main
 from tests.planner.hand_domains import (
     BRIEFCASE_DOMAIN,
     BRIEFCASE_PROBLEM,
@@ -50,7 +50,7 @@ def test_solved_prints_ipc_plan_and_statistics(files, capsys, tmp_path):
 
 
 def test_beam_search_option(files, capsys):
-    from planner.pddl import parse_domain, parse_problem
+    from lazytamp.planner.pddl import parse_domain, parse_problem
 
     dom, prob = files("d.pddl", BRIEFCASE_DOMAIN), files("p.pddl", BRIEFCASE_PROBLEM)
     code = main(["plan", dom, prob, "--search", "beam", "--beam-width", "3", "--heuristic", "hff"])
@@ -71,7 +71,7 @@ def test_exhausted_search_exits_1_and_says_so(files, capsys, tmp_path):
 
 
 def test_time_limit_exits_1_and_says_so(files, capsys, monkeypatch):
-    import planner.classical as classical
+    import lazytamp.planner.classical.planning as classical
 
     # a search that never ends on its own: an infinite chain of fresh states
     class Endless:

@@ -10,8 +10,8 @@ import sys
 import time
 
 import pytest
+from lazytamp.domains.pickplace2d.plugin import PLUGIN
 
-from domains.pickplace2d.plugin import PLUGIN
 from tests.server.conftest import die_with_parent, free_port, lazytamp, wait_healthy
 
 pytestmark = pytest.mark.timeout(180)
@@ -22,7 +22,7 @@ def test_serve_submit_runs(tmp_path):
     url = f"http://127.0.0.1:{port}"
     env = {k: v for k, v in os.environ.items() if k != "LAZYTAMP_TOKEN"}
     proc = subprocess.Popen(
-        [sys.executable, "-m", "server.cli", "serve", "--port", str(port)],
+        [sys.executable, "-m", "lazytamp.server.cli", "serve", "--port", str(port)],
         cwd=tmp_path,
         env=env,
         stdout=subprocess.PIPE,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from server.cli import main
+from lazytamp.server.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = ROOT / "examples"
@@ -60,7 +60,7 @@ def test_bad_input_exits_2_naming_file_or_field(tmp_path, capsys):
 
 
 def test_heuristic_costs_flag_reaches_the_planner(tmp_path, capsys, monkeypatch):
-    import domains.solve as solve_mod
+    import lazytamp.domains.solve as solve_mod
 
     seen = []
     real = solve_mod.solve_document

@@ -5,8 +5,8 @@ from __future__ import annotations
 import threading
 import time
 
-from planner.events import FeasibilityUpdated, NodeExpanded, row_to_dict
-from server.worker import EventBatcher
+from lazytamp.planner.events import FeasibilityUpdated, NodeExpanded, row_to_dict
+from lazytamp.server.worker import EventBatcher
 
 
 def _dicts(rows: list) -> list[dict]:
@@ -96,8 +96,7 @@ def test_planner_thread_writes_frames_to_the_pipe_and_unpicklable_values_are_ren
     import multiprocessing
 
     import numpy as np
-
-    from planner.events import StreamEvaluated
+    from lazytamp.planner.events import StreamEvaluated
 
     server, worker = multiprocessing.Pipe()
     sent_by_callable: list = []
@@ -121,7 +120,7 @@ def test_planner_thread_writes_frames_to_the_pipe_and_unpicklable_values_are_ren
 def test_a_full_pipe_does_not_block_the_planner_and_keeps_order():
     import multiprocessing
 
-    from planner.events import StreamEvaluated
+    from lazytamp.planner.events import StreamEvaluated
 
     server, worker = multiprocessing.Pipe()
     big = tuple(range(4000))  # ~12 kB a pickled event: 300 of them overfill the socket buffer

@@ -6,11 +6,10 @@ import time
 
 import numpy as np
 import pytest
-
-from domains.rearrangement.collision import CollisionChecker, Held, densify
-from domains.rearrangement.kinematics import solve_ik
-from domains.rearrangement.scene import NOMINAL_CONF, START_CONF, Pose, World
-from domains.rearrangement.streams import hand_pose, top_grasp
+from lazytamp.domains.rearrangement.collision import CollisionChecker, Held, densify
+from lazytamp.domains.rearrangement.kinematics import solve_ik
+from lazytamp.domains.rearrangement.scene import NOMINAL_CONF, START_CONF, Pose, World
+from lazytamp.domains.rearrangement.streams import hand_pose, top_grasp
 
 B1 = Pose.from_xyz_yaw(0.55, 0.05, 0.3475, 0.0)
 

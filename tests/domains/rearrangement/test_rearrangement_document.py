@@ -6,9 +6,8 @@ import copy
 import math
 
 import pytest
-
-from domains.rearrangement.constants import START_CONF, TABLE_TOP_Z
-from domains.rearrangement.document import (
+from lazytamp.domains.rearrangement.constants import START_CONF, TABLE_TOP_Z
+from lazytamp.domains.rearrangement.document import (
     DocumentError,
     base_table,
     load_problem,
@@ -16,7 +15,7 @@ from domains.rearrangement.document import (
     parse_scene,
     supports,
 )
-from domains.rearrangement.plan_format import PlanFormatError, load_plan
+from lazytamp.domains.rearrangement.plan_format import PlanFormatError, load_plan
 
 Z1 = TABLE_TOP_Z + 0.0225  # a block on a table top
 Z2 = TABLE_TOP_Z + 0.045 + 0.0225  # a block on a block

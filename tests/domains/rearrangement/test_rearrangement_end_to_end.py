@@ -4,12 +4,11 @@ replay validator (issue 4, "Tests")."""
 from __future__ import annotations
 
 import pytest
-
-from domains.rearrangement.generators import FAMILIES
-from domains.rearrangement.plan_format import load_plan
-from domains.rearrangement.plugin import PLUGIN
-from domains.rearrangement.validator import validate
-from planner.lazy import LazyConfig, lazy
+from lazytamp.domains.rearrangement.generators import FAMILIES
+from lazytamp.domains.rearrangement.plan_format import load_plan
+from lazytamp.domains.rearrangement.plugin import PLUGIN
+from lazytamp.domains.rearrangement.validator import validate
+from lazytamp.planner.lazy.algorithm import LazyConfig, lazy
 
 
 def smallest(family: str):  # noqa: ANN201

@@ -10,17 +10,21 @@ from types import SimpleNamespace
 
 import pybullet as pb
 import pytest
-
-from domains.rearrangement.constants import (
+from lazytamp.domains.rearrangement.constants import (
     BLOCK_SIZE,
     BLOCKER_SIZE,
     REACH_LIMIT,
     TABLE_NAMES,
     TABLE_TOP_Z,
 )
-from domains.rearrangement.document import check_problem, supports
-from domains.rearrangement.generators import FAMILIES, GENERATORS, generate, generate_problem
-from server.cli import main
+from lazytamp.domains.rearrangement.document import check_problem, supports
+from lazytamp.domains.rearrangement.generators import (
+    FAMILIES,
+    GENERATORS,
+    generate,
+    generate_problem,
+)
+from lazytamp.server.cli import main
 
 SPLITS = [(f, s) for f in FAMILIES for s in GENERATORS[f].splits]
 

@@ -7,9 +7,8 @@ import time
 
 import numpy as np
 import pytest
-
-from domains.rearrangement.kinematics import POS_TOL, fk, ik_attempt, solve_ik
-from domains.rearrangement.scene import NOMINAL_CONF, Pose, World
+from lazytamp.domains.rearrangement.kinematics import POS_TOL, fk, ik_attempt, solve_ik
+from lazytamp.domains.rearrangement.scene import NOMINAL_CONF, Pose, World
 
 
 @pytest.fixture(scope="module")

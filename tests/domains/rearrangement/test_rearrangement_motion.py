@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from domains.rearrangement.collision import CollisionChecker, Held, densify
-from domains.rearrangement.kinematics import solve_ik
-from domains.rearrangement.motion import lifted_path, plan_motion, rrt_connect, shortcut
-from domains.rearrangement.scene import START_CONF, Pose, World
-from domains.rearrangement.streams import hand_pose, top_grasp
+from lazytamp.domains.rearrangement.collision import CollisionChecker, Held, densify
+from lazytamp.domains.rearrangement.kinematics import solve_ik
+from lazytamp.domains.rearrangement.motion import lifted_path, plan_motion, rrt_connect, shortcut
+from lazytamp.domains.rearrangement.scene import START_CONF, Pose, World
+from lazytamp.domains.rearrangement.streams import hand_pose, top_grasp
 
 
 @pytest.fixture(scope="module")

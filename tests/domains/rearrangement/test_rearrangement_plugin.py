@@ -3,15 +3,14 @@
 from __future__ import annotations
 
 import pytest
-
-from domains.rearrangement.document import DocumentError
-from domains.rearrangement.plan_format import load_plan
-from domains.rearrangement.plugin import PLUGIN, pddl
-from domains.rearrangement.scene import Pose
-from domains.rearrangement.streams import Conf
-from domains.registry import ProblemDocument, get_domain
-from planner.lazy import BoundAction, LazyResult
-from planner.pddl.model import Atom
+from lazytamp.domains.rearrangement.document import DocumentError
+from lazytamp.domains.rearrangement.plan_format import load_plan
+from lazytamp.domains.rearrangement.plugin import PLUGIN, pddl
+from lazytamp.domains.rearrangement.scene import Pose
+from lazytamp.domains.rearrangement.streams import Conf
+from lazytamp.domains.registry import ProblemDocument, get_domain
+from lazytamp.planner.lazy.algorithm import BoundAction, LazyResult
+from lazytamp.planner.pddl.model import Atom
 
 CUBE_Z = 0.325 + 0.0225
 

@@ -7,9 +7,8 @@ import math
 import numpy as np
 import pybullet as pb
 import pytest
-
-from domains.rearrangement.collision import CollisionChecker
-from domains.rearrangement.scene import (
+from lazytamp.domains.rearrangement.collision import CollisionChecker
+from lazytamp.domains.rearrangement.scene import (
     NOMINAL_CONF,
     START_CONF,
     TABLE_TOP_Z,

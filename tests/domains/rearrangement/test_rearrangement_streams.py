@@ -8,11 +8,10 @@ import math
 import numpy as np
 import pybullet as pb
 import pytest
-
-from domains.rearrangement.collision import densify
-from domains.rearrangement.kinematics import fk
-from domains.rearrangement.scene import START_CONF, Pose, World
-from domains.rearrangement.streams import (
+from lazytamp.domains.rearrangement.collision import densify
+from lazytamp.domains.rearrangement.kinematics import fk
+from lazytamp.domains.rearrangement.scene import START_CONF, Pose, World
+from lazytamp.domains.rearrangement.streams import (
     Conf,
     RearrangementStreams,
     hand_pose,

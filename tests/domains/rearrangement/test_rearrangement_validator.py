@@ -13,8 +13,7 @@ import numpy as np
 import pybullet as pb
 import pybullet_data
 import pytest
-
-from domains.rearrangement.constants import (
+from lazytamp.domains.rearrangement.constants import (
     GRASP_TARGET_LINK,
     JOINT_LOWER,
     JOINT_UPPER,
@@ -22,10 +21,10 @@ from domains.rearrangement.constants import (
     PANDA_URDF,
     START_CONF,
 )
-from domains.rearrangement.document import Block, RearrangementScene, make_document
-from domains.rearrangement.plan_format import PlanDocument
-from domains.rearrangement.validator import validate
-from server.cli import main
+from lazytamp.domains.rearrangement.document import Block, RearrangementScene, make_document
+from lazytamp.domains.rearrangement.plan_format import PlanDocument
+from lazytamp.domains.rearrangement.validator import validate
+from lazytamp.server.cli import main
 
 DOWN = (1.0, 0.0, 0.0, 0.0)  # grasp-target z axis pointing down (rotation of pi about x)
 GRASP = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]  # block centre at the grasp target, hand pointing down

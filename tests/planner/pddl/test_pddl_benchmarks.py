@@ -6,9 +6,8 @@ import time
 from pathlib import Path
 
 import pytest
-
-from planner.pddl import load_domain, load_problem
-from planner.pddl.model import Atom, Domain
+from lazytamp.planner.pddl import load_domain, load_problem
+from lazytamp.planner.pddl.model import Atom, Domain
 
 SHARED = Path(__file__).resolve().parents[3] / ".." / "shared"
 CLASSICAL = SHARED / "benchmarks" / "classical"

@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 import pytest
-
-from planner.pddl import PDDLError, parse_domain, parse_problem, parse_streams
+from lazytamp.planner.pddl import PDDLError, parse_domain, parse_problem, parse_streams
 
 DOMAIN = """(define (domain bw)
   (:requirements :strips :typing)
@@ -422,14 +421,14 @@ def test_valid_fixtures_parse() -> None:
 
 
 def test_missing_file_is_pddl_error(tmp_path) -> None:
-    from planner.pddl import load_domain
+    from lazytamp.planner.pddl import load_domain
 
     with pytest.raises(PDDLError, match="cannot read"):
         load_domain(tmp_path / "nope.pddl")
 
 
 def test_load_functions_name_the_file(tmp_path) -> None:
-    from planner.pddl import load_domain, load_problem, load_streams
+    from lazytamp.planner.pddl import load_domain, load_problem, load_streams
 
     (tmp_path / "d.pddl").write_text(DOMAIN)
     (tmp_path / "p.pddl").write_text(PROBLEM.replace("(clear a)", "(clear z)"))

@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import pytest
-
-from planner.pddl import PDDLError, parse_domain, parse_problem
-from planner.pddl.model import (
+from lazytamp.planner.pddl import PDDLError, parse_domain, parse_problem
+from lazytamp.planner.pddl.model import (
     TRUE,
     And,
     Atom,

@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import pytest
-
-from planner.pddl import PDDLError, parse_domain, parse_streams
-from planner.pddl.model import Atom
+from lazytamp.planner.pddl import PDDLError, parse_domain, parse_streams
+from lazytamp.planner.pddl.model import Atom
 
 # A pick-and-place domain in the style of PDDLStream's examples (mixed case on purpose).
 DOMAIN = """

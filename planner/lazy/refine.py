@@ -22,7 +22,7 @@ taken from the reused partial grounding).  Φ is updated on every attempt under 
 instance's CG key.  Sampler instances come from a ``SamplerPool`` that the caller
 keeps across refinements (one instance per stream and concrete inputs: samples with
 replacement).  A sampler that raises is a failed evaluation.  ``should_stop`` (deadline,
-cancel) is checked between evaluations and is what ``planner.samplers.stop_requested()``
+cancel) is checked between evaluations and is what ``lazytamp.planner.samplers.stop_requested()``
 answers during one, so that a long sampler (a motion planner) can give up early; a failed
 evaluation after which ``should_stop`` holds is not recorded in Φ (it was cut short, not
 refuted) and refinement returns ``stopped``.  When several partial groundings of an action
@@ -36,11 +36,11 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from planner.cg import is_optimistic
-from planner.events import Emitter, FeasibilityUpdated, StreamEvaluated
-from planner.feasibility import Feasibility
-from planner.problem import PDDLStreamProblem
-from planner.samplers import SamplerPool, stop_scope
+from lazytamp.planner.events import Emitter, FeasibilityUpdated, StreamEvaluated
+from lazytamp.planner.lazy.cg import is_optimistic
+from lazytamp.planner.lazy.feasibility import Feasibility
+from lazytamp.planner.samplers import SamplerPool, stop_scope
+from lazytamp.planner.structs import PDDLStreamProblem
 
 
 @dataclass

@@ -3,10 +3,10 @@
 Paper, Section "Skeleton Search Routines and their Priority Functions" and the
 appendix listings "Best-first search" / "Beam Search": ``ClassicalSpace`` is the
 ``SearchSpace`` (root n0, children C(n), goal test, state key) of a grounded PDDL
-task (``planner.grounding``), with T from ``planner.successors``.  ``plan`` grounds
-a domain and problem, builds a priority (``planner.priority``) on a heuristic
-(``planner.heuristics``, cached per state) and runs ``best_first_search`` or
-``beam_search`` (``planner.search``).
+task (``lazytamp.planner.classical.grounding``), with T from ``lazytamp.planner.classical.successors``.  ``plan`` grounds
+a domain and problem, builds a priority (``lazytamp.planner.lazy.priority``) on a heuristic
+(``lazytamp.planner.heuristics.relaxed``, cached per state) and runs ``best_first_search`` or
+``beam_search`` (``lazytamp.planner.search``).
 """
 
 from __future__ import annotations
@@ -17,13 +17,13 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Literal
 
-from planner.grounding import GroundTask, ground
-from planner.heuristics import make_state_heuristic
-from planner.pddl.model import Domain, Problem
-from planner.priority import make_priority
-from planner.search import beam_search, best_first_search
-from planner.state import State
-from planner.successors import CompiledOperator, Successors
+from lazytamp.planner.classical.grounding import GroundTask, ground
+from lazytamp.planner.classical.state import State
+from lazytamp.planner.classical.successors import CompiledOperator, Successors
+from lazytamp.planner.heuristics.relaxed import make_state_heuristic
+from lazytamp.planner.pddl.model import Domain, Problem
+from lazytamp.planner.search import beam_search, best_first_search
+from lazytamp.planner.search.priority import make_priority
 
 
 class Node:

@@ -24,7 +24,7 @@ priority is g + h with a domain-agnostic heuristic (h_add, Bonet and Geffner) on
 * A node's state maps to relaxed facts by replacing each optimistic object with the
   placeholder of the stream output that created it (``SkeletonSpace.object_origin``).
 
-The relaxed task is handed to ``planner.heuristics.make_heuristic``.
+The relaxed task is handed to ``lazytamp.planner.heuristics.relaxed.make_heuristic``.
 """
 
 from __future__ import annotations
@@ -36,10 +36,14 @@ from itertools import product
 from typing import Any
 
 import numpy as np
-
-from planner.feasibility import stream_feasibility
-from planner.heuristics import RelaxedHeuristic, RelaxedOperator, RelaxedTask, make_heuristic
-from planner.lifted import (
+from lazytamp.planner.heuristics.relaxed import (
+    RelaxedHeuristic,
+    RelaxedOperator,
+    RelaxedTask,
+    make_heuristic,
+)
+from lazytamp.planner.lazy.feasibility import stream_feasibility
+from lazytamp.planner.lazy.lifted import (
     CNode,
     Interrupted,
     compile_condition,
@@ -49,8 +53,8 @@ from planner.lifted import (
     solve,
     substitute,
 )
-from planner.pddl.model import TRUE
-from planner.problem import PDDLStreamProblem
+from lazytamp.planner.pddl.model import TRUE
+from lazytamp.planner.structs import PDDLStreamProblem
 
 Fact = tuple[str, tuple[str, ...]]
 
@@ -78,7 +82,7 @@ class OptimisticHeuristic:
         should_stop: Callable[[], bool] | None = None,
     ) -> None:
         """``should_stop`` (the run's deadline / cancel flag) is polled in the fixpoint loops;
-        when it returns True construction raises ``planner.lifted.Interrupted``."""
+        when it returns True construction raises ``lazytamp.planner.lazy.lifted.Interrupted``."""
         self.name = name
         stop = should_stop if should_stop is not None else _never
         domain = problem.domain

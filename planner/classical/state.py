@@ -1,7 +1,7 @@
 """Logical states as compact hashable values.
 
 Paper, Section "Background: PDDL and PDDLStream": a logical state is a set of
-ground facts.  Here a state of a grounded task (``planner.grounding.GroundTask``)
+ground facts.  Here a state of a grounded task (``lazytamp.planner.classical.grounding.GroundTask``)
 is a Python ``int`` used as a bitset over fact ids: bit ``i`` is set when fact
 ``i`` holds.  Measured against ``frozenset[int]`` (applicability test, effect
 application and insertion into a set of seen states, on 2,000 random-walk steps):

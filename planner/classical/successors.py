@@ -18,9 +18,9 @@ from __future__ import annotations
 from collections import Counter
 from collections.abc import Callable
 
-from planner.axioms import AxiomEvaluator
-from planner.grounding import GroundOperator, GroundTask
-from planner.state import State, mask, state_from_facts
+from lazytamp.planner.classical.axioms import AxiomEvaluator
+from lazytamp.planner.classical.grounding import GroundOperator, GroundTask
+from lazytamp.planner.classical.state import State, mask, state_from_facts
 
 
 class CompiledOperator:

@@ -4,8 +4,8 @@ Paper, Section "Lazy Stream Instantiation in Skeleton Search": the LAZY successo
 function grounds actions on the objects bound by the facts of the current state
 rather than on a precomputed grounding (optimistic objects are created during the
 search, so no grounding can be computed in advance).  This module is the lifted
-machinery shared by the skeleton search (``planner.skeleton``) and the optimistic
-relaxed problem (``planner.optimistic``):
+machinery shared by the skeleton search (``lazytamp.planner.lazy.skeleton``) and the optimistic
+relaxed problem (``lazytamp.planner.lazy.optimistic``):
 
 * ``compile_condition`` turns a model ``Condition`` into negation normal form
   (tuples, cheap to interpret); ``solve`` enumerates the variable bindings that
@@ -27,10 +27,10 @@ from collections.abc import Callable, Collection, Iterator, Mapping, MutableMapp
 from itertools import product
 from typing import Any
 
-from planner.pddl.model import (
+from lazytamp.planner.pddl.model import (
     And as AndCond,
 )
-from planner.pddl.model import (
+from lazytamp.planner.pddl.model import (
     Atom,
     Axiom,
     Condition,

@@ -5,7 +5,7 @@ skeletons) and Section "Lazy Stream Instantiation in Skeleton Search": a node is
 action skeleton from the initial state; expanding it grounds every action schema on
 the objects bound by the node's facts, gives fresh *optimistic* objects to the
 parameters that only stream-certified preconditions constrain, and asks the stream
-planner (``planner.streams``) which stream instances would certify those
+planner (``lazytamp.planner.lazy.streams``) which stream instances would certify those
 preconditions.  An action with no stream plan is not a child.  Each node keeps the
 computation graph (CG) of its skeleton; ``GroundAction.streams`` is ``a.streams``.
 
@@ -31,7 +31,7 @@ action costs are ignored here (LAZY's A* uses c = 1/φ).
 
 Deadline: ``should_stop`` (given to the constructor or set as the attribute by LAZY) is polled
 while the optimistic relaxed task is built and once per action binding of an expansion; when it
-returns True, ``planner.lifted.Interrupted`` is raised and the node stays unexpanded (its
+returns True, ``lazytamp.planner.lazy.lifted.Interrupted`` is raised and the node stays unexpanded (its
 partial children are dropped; names already handed out are not reused, so a space interrupted
 once should not be searched again for reproducible results).
 
@@ -42,7 +42,7 @@ same facts over structurally identical objects share a closed-list entry.
 
 Speed (expansion is LAZY's hot path; behaviour is pinned by tests/planner/test_skeleton_golden.py):
 joins, universal-precondition antecedents and bound checks are compiled to straight-line
-code over per-node fact indexes (``planner.lifted.compile_join`` and friends); stream plans
+code over per-node fact indexes (``lazytamp.planner.lazy.lifted.compile_join`` and friends); stream plans
 are memoised up to a renaming of objects (``StreamPlanner.plan_slots``, trace-verified), so
 the conf that changes at every step costs nothing; per (plan, action) a ``_Recipe`` turns
 the slot plan into CG keys, names, ``a.streams`` and certified facts (generated code once it
@@ -57,8 +57,14 @@ from collections.abc import Callable, Hashable, Iterator
 from dataclasses import dataclass
 from itertools import product
 
-from planner.cg import ComputationGraph, StreamInstance, instance_key, is_optimistic, output_key
-from planner.lifted import (
+from lazytamp.planner.lazy.cg import (
+    ComputationGraph,
+    StreamInstance,
+    instance_key,
+    is_optimistic,
+    output_key,
+)
+from lazytamp.planner.lazy.lifted import (
     CNode,
     DerivedEvaluator,
     Interrupted,
@@ -71,8 +77,9 @@ from planner.lifted import (
     solve,
     substitute,
 )
-from planner.optimistic import OptimisticHeuristic
-from planner.pddl.model import (
+from lazytamp.planner.lazy.optimistic import OptimisticHeuristic
+from lazytamp.planner.lazy.streams import GoalAtom, SlotPlan, StreamPlanner
+from lazytamp.planner.pddl.model import (
     And,
     Atom,
     Condition,
@@ -83,8 +90,7 @@ from planner.pddl.model import (
     Or,
     PDDLError,
 )
-from planner.problem import PDDLStreamProblem
-from planner.streams import GoalAtom, SlotPlan, StreamPlanner
+from lazytamp.planner.structs import PDDLStreamProblem
 
 Fact = tuple[str, tuple[str, ...]]  # (predicate, args)
 
@@ -250,7 +256,7 @@ class _CompiledAction:
 
 
 class SkeletonSpace:
-    """LAZY's search space (a ``planner.search.SearchSpace[SkeletonNode]``)."""
+    """LAZY's search space (a ``lazytamp.planner.search.SearchSpace[SkeletonNode]``)."""
 
     def __init__(
         self,
@@ -459,7 +465,7 @@ class SkeletonSpace:
         return node._key
 
     def heuristic(self, node: SkeletonNode) -> float:
-        """h on the optimistic problem (``planner.optimistic``), memoised per state key."""
+        """h on the optimistic problem (``lazytamp.planner.lazy.optimistic``), memoised per state key."""
         if self._heuristic is None:
             return 0.0
         key = self.state_key(node)
@@ -932,7 +938,7 @@ class _Recipe:
 _COMPILE_AFTER = 16  # uses of a recipe before it is compiled to straight-line code
 
 
-# The recipes write CG keys inline when ``planner.cg`` builds them as ``stream(k1,k2)`` and
+# The recipes write CG keys inline when ``lazytamp.planner.lazy.cg`` builds them as ``stream(k1,k2)`` and
 # ``key[i]`` (checked here); otherwise they call ``instance_key`` / ``output_key``.
 _INLINE_KEYS = (
     instance_key("s", ["a", "b"]) == "s(a,b)"

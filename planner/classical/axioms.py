@@ -1,7 +1,7 @@
 """Derived predicates: evaluation of the ground axioms in a state (stratified fixpoint).
 
 Paper, Section "Background: PDDL and PDDLStream" (derived predicates of the PDDL
-domain).  Grounding (``planner.grounding``) stratifies the derived predicates so
+domain).  Grounding (``lazytamp.planner.classical.grounding``) stratifies the derived predicates so
 that a rule only negates facts of strictly lower strata (it raises ``PDDLError``
 when that is impossible).  Here, stratum after stratum, the rules whose negative
 body is false are propagated to a least fixpoint with per-rule counters of
@@ -13,8 +13,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from planner.grounding import GroundAxiom
-from planner.state import State, mask
+from lazytamp.planner.classical.grounding import GroundAxiom
+from lazytamp.planner.classical.state import State, mask
 
 
 class AxiomEvaluator:

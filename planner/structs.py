@@ -13,8 +13,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from planner.pddl.model import Atom, Condition, Domain, StreamFile
-from planner.samplers import StreamMap
+from lazytamp.planner.pddl.model import Atom, Condition, Domain, StreamFile
+from lazytamp.planner.samplers import StreamMap
 
 
 @dataclass

@@ -19,8 +19,8 @@ Deadline and cancel flag: the time limit runs from ``started`` (default: the cal
 that builds the problem first passes the moment it began) and covers building the search
 space.  ``should_stop`` is polled between search steps and refinement evaluations, inside
 the construction of the optimistic relaxed task and within each node expansion (once per
-action binding: ``planner.lifted.Interrupted``), and a long sampler can poll it through
-``planner.samplers.stop_requested()``; so a run ends within a fraction of a second of its
+action binding: ``lazytamp.planner.lazy.lifted.Interrupted``), and a long sampler can poll it through
+``lazytamp.planner.samplers.stop_requested()``; so a run ends within a fraction of a second of its
 deadline unless one sampler call ignores it.
 
 Garbage collector: a large search tree holds millions of GC-tracked objects (nodes, actions,
@@ -47,8 +47,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-from planner.cg import is_optimistic
-from planner.events import (
+from lazytamp.planner.events import (
     Emitter,
     EventCallback,
     NodeExpanded,
@@ -57,16 +56,17 @@ from planner.events import (
     SkeletonFound,
     Solved,
 )
-from planner.feasibility import InMemoryFeasibility
-from planner.lifted import Interrupted
-from planner.optimistic import FeedbackCostHeuristic
-from planner.policy import get_policy
-from planner.priority import make_lazy_priority
-from planner.problem import PDDLStreamProblem
-from planner.refine import refine_detailed
-from planner.samplers import SamplerPool
-from planner.search import SearchResult, beam_search, best_first_search
-from planner.skeleton import SkeletonSpace
+from lazytamp.planner.lazy.cg import is_optimistic
+from lazytamp.planner.lazy.feasibility import InMemoryFeasibility
+from lazytamp.planner.lazy.lifted import Interrupted
+from lazytamp.planner.lazy.optimistic import FeedbackCostHeuristic
+from lazytamp.planner.lazy.priority import make_lazy_priority
+from lazytamp.planner.lazy.refine import refine_detailed
+from lazytamp.planner.lazy.skeleton import SkeletonSpace
+from lazytamp.planner.policy import get_policy
+from lazytamp.planner.samplers import SamplerPool
+from lazytamp.planner.search import SearchResult, beam_search, best_first_search
+from lazytamp.planner.structs import PDDLStreamProblem
 
 LazyStatus = Literal["solved", "no_skeleton", "deadline", "cancelled", "max_skeletons"]
 

@@ -21,7 +21,7 @@ from collections.abc import Iterable, Iterator
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 if TYPE_CHECKING:  # only the .streams attribute of a GroundAction is used
-    from planner.cg import StreamInstance
+    from lazytamp.planner.lazy.cg import StreamInstance
 
 
 @runtime_checkable

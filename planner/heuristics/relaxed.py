@@ -27,8 +27,7 @@ from dataclasses import dataclass
 
 import numba
 import numpy as np
-
-from planner.state import State, num_bytes
+from lazytamp.planner.classical.state import State, num_bytes
 
 MODE_ADD, MODE_MAX, MODE_FF = 0, 1, 2
 
@@ -307,7 +306,7 @@ class RelaxedHeuristic:
     """h_add, h_max or h_ff on a ``RelaxedTask`` (what ``make_heuristic`` returns for them).
 
     Called with the ids of the facts true in a state; ``with_costs`` evaluates the same state
-    with other operator costs (state-dependent costs, ``planner.optimistic``).  ``math.inf`` on
+    with other operator costs (state-dependent costs, ``lazytamp.planner.lazy.optimistic``).  ``math.inf`` on
     a (relaxed) dead end.
     """
 
@@ -388,7 +387,7 @@ def make_heuristic(name: str, task: RelaxedTask) -> Callable[[Iterable[int]], fl
 
 
 def relaxed_task_of(task) -> RelaxedTask:
-    """The delete relaxation of a ``planner.grounding.GroundTask``."""
+    """The delete relaxation of a ``lazytamp.planner.classical.grounding.GroundTask``."""
     ops: list[RelaxedOperator] = []
     for i, op in enumerate(task.operators):
         if op.add or not op.cond_effects:
@@ -402,7 +401,7 @@ def relaxed_task_of(task) -> RelaxedTask:
 
 
 def make_state_heuristic(name: str, task) -> Callable[[State], float]:
-    """Heuristic ``name`` on the bitset states of a ground task (``planner.state``)."""
+    """Heuristic ``name`` on the bitset states of a ground task (``lazytamp.planner.classical.state``)."""
     key = _resolve(name)
     if key == "goalcount":
         gmask = 0

@@ -2,7 +2,7 @@
 
 Paper, Section "Background: PDDL and PDDLStream": the logical states are sets of
 ground facts and the transition function T applies ground actions.  This module
-instantiates the lifted ``ActionSchema`` / ``Axiom`` model of ``planner.pddl.model``
+instantiates the lifted ``ActionSchema`` / ``Axiom`` model of ``lazytamp.planner.pddl.model``
 into ``GroundOperator`` and ``GroundAxiom`` objects over integer fact ids.
 
 Method (as in Fast Downward's translator and pyperplan, but over the lifted
@@ -38,7 +38,7 @@ from collections import defaultdict
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 
-from planner.pddl.model import (
+from lazytamp.planner.pddl.model import (
     OBJECT_TYPE,
     ActionSchema,
     And,

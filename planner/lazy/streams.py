@@ -39,8 +39,8 @@ from dataclasses import dataclass
 from itertools import product
 from operator import itemgetter
 
-from planner.lifted import is_var
-from planner.pddl.model import StreamSchema
+from lazytamp.planner.lazy.lifted import is_var
+from lazytamp.planner.pddl.model import StreamSchema
 
 GoalAtom = tuple[str, tuple[str, ...]]  # (predicate, args): args are objects or plan variables
 
@@ -392,7 +392,7 @@ class _Search:
             yield vec
             return
         self.opaque = True
-        from planner.lifted import conjunction_node, solve
+        from lazytamp.planner.lazy.lifted import conjunction_node, solve
 
         names = {i: f"?in{i}" for i in missing}
         atoms = []

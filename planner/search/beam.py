@@ -1,0 +1,63 @@
+"""Beam_W, exactly as the paper's appendix listing "Beam Search".
+
+The listing is kept literally: closed children are pushed and take a place in the beam, and
+its ``Q_W := Q ∪ {n}`` is read as the evident ``Q_W := Q_W ∪ {n}``.  Ties in priority are
+broken first-in first-out.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+import time
+from collections.abc import Callable, Hashable
+from typing import Any
+
+from lazytamp.planner.search.space import N, Priority, SearchResult, SearchSpace
+
+
+def beam_search(
+    space: SearchSpace[N],
+    priority: Priority,
+    width: int,
+    *,
+    should_stop: Callable[[], bool] | None = None,
+) -> SearchResult[N]:
+    """Appendix listing "Beam Search" (Beam_W): keep the W best of each layer's children."""
+    if width < 1:
+        raise ValueError(f"beam width must be at least 1, got {width}")
+    start = time.perf_counter()
+    closed: set[Hashable] = set()
+    tie = 0
+    root = space.root()
+    fringe: list[tuple[Any, int, N]] = []
+    f0 = priority(root)
+    if f0 != math.inf:
+        fringe.append((f0, tie, root))
+    expansions = generated = 0
+    state_key, is_goal, children = space.state_key, space.is_goal, space.children
+    while fringe:
+        beam = heapq.nsmallest(width, fringe)
+        fringe = []
+        for _, _, node in beam:
+            if should_stop is not None and should_stop():
+                return SearchResult(
+                    None, "stopped", expansions, generated, time.perf_counter() - start
+                )
+            if is_goal(node):
+                return SearchResult(
+                    node, "solved", expansions, generated, time.perf_counter() - start
+                )
+            key = state_key(node)
+            if key in closed:
+                continue
+            expansions += 1
+            for child in children(node):
+                generated += 1
+                f = priority(child)
+                if f == math.inf:
+                    continue
+                tie += 1
+                fringe.append((f, tie, child))
+            closed.add(key)
+    return SearchResult(None, "exhausted", expansions, generated, time.perf_counter() - start)
