@@ -56,7 +56,8 @@ def solve_one(doc_json: dict[str, Any], time_limit: float, seed: int, costs: str
     from lazytamp.domains.rearrangement.plugin import PLUGIN
     from lazytamp.domains.rearrangement.validator import validate
     from lazytamp.domains.registry import ProblemDocument
-    from lazytamp.planner.lazy.algorithm import LazyConfig, lazy
+    from lazytamp.planner.lazy.algorithm import lazy
+    from lazytamp.planner.structs import LazyConfig
 
     doc = ProblemDocument.model_validate(doc_json)
     res: dict[str, Any] = {"name": doc.name, "family": doc.family, "variant": costs}

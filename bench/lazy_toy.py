@@ -32,7 +32,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from lazytamp.domains.pickplace2d import generator  # noqa: E402
 from lazytamp.domains.registry import get_domain  # noqa: E402
-from lazytamp.planner.lazy.algorithm import LazyConfig, lazy  # noqa: E402
+from lazytamp.planner.lazy.algorithm import lazy
+from lazytamp.planner.structs import LazyConfig
 
 CONFIGS = {
     "astar_hadd_feedback": LazyConfig(search="bfs", priority="astar", heuristic="hadd"),

@@ -176,7 +176,7 @@ def listener_decomposition(n: int, seed: int, time_limit: float, reps: int = 10)
 
     from lazytamp.domains.pickplace2d.plugin import PLUGIN
     from lazytamp.domains.solve import solve_document
-    from lazytamp.planner.lazy.algorithm import LazyConfig
+    from lazytamp.planner.structs import LazyConfig
     from lazytamp.server.worker import EventBatcher
 
     docs = [d.model_dump(mode="json") for d in PLUGIN.generate("growing", "test", n, seed)]

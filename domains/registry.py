@@ -15,8 +15,7 @@ from __future__ import annotations
 import importlib
 from typing import Any, Literal, Protocol
 
-from lazytamp.planner.lazy.algorithm import LazyResult
-from lazytamp.planner.structs import PDDLStreamProblem
+from lazytamp.planner.structs import LazyResult, PDDLStreamProblem
 from pydantic import BaseModel, ConfigDict, Field
 
 Fact = list[str]

@@ -15,7 +15,8 @@ from typing import Any
 
 from lazytamp.domains.registry import DomainPlugin, ProblemDocument, load_document
 from lazytamp.planner.events import EventCallback
-from lazytamp.planner.lazy.algorithm import LazyConfig, LazyResult, lazy
+from lazytamp.planner.lazy.algorithm import lazy
+from lazytamp.planner.structs import LazyConfig, LazyResult
 from pydantic import ValidationError
 
 

@@ -1,17 +1,25 @@
-"""A PDDLStream problem instance: domain (P, A, Psi) with samplers, initial state I and goal G.
+"""The planner's shared data types: its input, its configuration and its output.
 
-Paper, Section "Background: PDDL and PDDLStream".  This is the planner's whole
-input (DESIGN.md, "The planner's contract"): the domain and stream declarations,
-the stream map from stream names to samplers, the initial facts over named
-initial objects, and the goal.  ``values`` maps each initial object name to its
-Python value (a pose, a configuration, ...); purely symbolic objects map to
-themselves.
+* ``PDDLStreamProblem``: a PDDLStream problem instance (paper, Section "Background: PDDL and
+  PDDLStream"): the domain (P, A, Ψ) and stream declarations, the stream map from stream names
+  to samplers, the initial facts I over named initial objects, and the goal G.  ``values`` maps
+  each initial object name to its Python value (a pose, a configuration, ...); purely symbolic
+  objects map to themselves.
+* ``LazyConfig``: a configuration of LAZY (Algorithm 1): the skeleton search routine (best-first
+  or Beam_W, appendix), the priority (A* or LevinTS, Section "Skeleton Search Routines and their
+  Priority Functions"), the heuristic, feedback on or off, N_max (Algorithm "Skeleton
+  Refinement").
+* ``LazyResult``, ``LazyStats``, ``BoundAction``: a run's outcome and its solution, each action
+  of the skeleton with its parameters bound to concrete values.
+
+This module imports nothing heavier than the PDDL model, so the server and the domains can use
+these types without loading the search (and numba).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 from lazytamp.planner.pddl.model import Atom, Condition, Domain, StreamFile
 from lazytamp.planner.samplers import StreamMap
@@ -29,3 +37,54 @@ class PDDLStreamProblem:
 
     def value(self, name: str) -> Any:
         return self.values.get(name, name)
+
+
+LazyStatus = Literal["solved", "no_skeleton", "deadline", "cancelled", "max_skeletons"]
+
+
+@dataclass(frozen=True)
+class LazyConfig:
+    search: Literal["bfs", "beam"] = "bfs"
+    beam_width: int = 1
+    priority: Literal["astar", "levints"] = "astar"
+    heuristic: Literal["hadd", "hmax", "hff", "goalcount", "zero"] = "hadd"
+    feedback: bool = True
+    n_max: int = 10  # refinement passes per skeleton (Algorithm "Skeleton Refinement")
+    max_skeletons: int | None = None
+    policy: str | None = None  # LevinTS policy: None = uniform
+    # A*: where the feedback costs c = 1/φ go: "unit" = in g only, h on unit costs (the paper's
+    # rule); "feedback" = in g and in h's relaxed operators (planner.optimistic.
+    # FeedbackCostHeuristic; with h_add / h_max / h_ff on the optimistic problem, else as unit)
+    heuristic_costs: Literal["unit", "feedback"] = "feedback"
+
+
+@dataclass(frozen=True)
+class BoundAction:
+    """One step of a solution: the action name, its arguments as in the skeleton, and concrete values."""
+
+    name: str
+    args: tuple[str, ...]  # object names (initial objects by name, sampled ones as "#o<k>")
+    values: dict[str, Any]  # parameter name ("?g") -> concrete Python value
+
+
+@dataclass
+class LazyStats:
+    expansions: int = 0
+    generated: int = 0
+    skeletons: int = 0
+    stream_evaluations: int = 0
+    search_seconds: float = 0.0
+    refine_seconds: float = 0.0
+    total_seconds: float = 0.0
+
+
+@dataclass
+class LazyResult:
+    status: LazyStatus
+    plan: list[BoundAction] | None
+    stats: LazyStats = field(default_factory=LazyStats)
+    message: str = ""
+
+    @property
+    def solved(self) -> bool:
+        return self.status == "solved"

@@ -12,7 +12,7 @@ import dataclasses
 import typing
 from typing import Any
 
-from lazytamp.planner.lazy.algorithm import LazyConfig
+from lazytamp.planner.structs import LazyConfig
 from pydantic import BaseModel, ConfigDict, Field, create_model
 
 _lazy_hints = typing.get_type_hints(LazyConfig)

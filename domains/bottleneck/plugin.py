@@ -25,11 +25,10 @@ from lazytamp.domains.bottleneck.scene import (
 from lazytamp.domains.pickplace2d.plugin import solution_json
 from lazytamp.domains.pickplace2d.scene import pose_free
 from lazytamp.domains.registry import ProblemDocument
-from lazytamp.planner.lazy.algorithm import LazyResult
 from lazytamp.planner.pddl import load_domain, load_streams
 from lazytamp.planner.pddl.model import And, Atom, Domain, StreamFile
 from lazytamp.planner.samplers import StreamMap, from_fn, from_gen_fn, from_test
-from lazytamp.planner.structs import PDDLStreamProblem
+from lazytamp.planner.structs import LazyResult, PDDLStreamProblem
 
 HERE = Path(__file__).resolve().parent
 FAMILIES = ("bottleneck",)

@@ -17,10 +17,9 @@ from lazytamp.domains.pickplace2d.samplers import stream_map
 from lazytamp.domains.pickplace2d.scene import Scene, check_plan, region_of, validate_scene
 from lazytamp.domains.registry import ProblemDocument
 from lazytamp.planner.events import to_jsonable
-from lazytamp.planner.lazy.algorithm import LazyResult
 from lazytamp.planner.pddl import load_domain, load_streams
 from lazytamp.planner.pddl.model import And, Atom, Domain, StreamFile
-from lazytamp.planner.structs import PDDLStreamProblem
+from lazytamp.planner.structs import LazyResult, PDDLStreamProblem
 
 HERE = Path(__file__).resolve().parent
 

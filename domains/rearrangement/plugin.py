@@ -21,10 +21,9 @@ from lazytamp.domains.rearrangement.document import check_problem, supports
 from lazytamp.domains.rearrangement.scene import Pose, World
 from lazytamp.domains.rearrangement.streams import Conf, Grasp, RearrangementStreams, Trajectory
 from lazytamp.domains.registry import ProblemDocument
-from lazytamp.planner.lazy.algorithm import LazyResult
 from lazytamp.planner.pddl.model import And, Atom, Domain, StreamFile
 from lazytamp.planner.pddl.parser import parse_domain, parse_streams
-from lazytamp.planner.structs import PDDLStreamProblem
+from lazytamp.planner.structs import LazyResult, PDDLStreamProblem
 
 HERE = Path(__file__).resolve().parent
 INITIAL_CONF = "q_init"

@@ -44,8 +44,7 @@ import random
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any
 
 from lazytamp.planner.events import (
     Emitter,
@@ -66,57 +65,14 @@ from lazytamp.planner.lazy.skeleton import SkeletonSpace
 from lazytamp.planner.policy import get_policy
 from lazytamp.planner.samplers import SamplerPool
 from lazytamp.planner.search import SearchResult, beam_search, best_first_search
-from lazytamp.planner.structs import PDDLStreamProblem
-
-LazyStatus = Literal["solved", "no_skeleton", "deadline", "cancelled", "max_skeletons"]
-
-
-@dataclass(frozen=True)
-class LazyConfig:
-    search: Literal["bfs", "beam"] = "bfs"
-    beam_width: int = 1
-    priority: Literal["astar", "levints"] = "astar"
-    heuristic: Literal["hadd", "hmax", "hff", "goalcount", "zero"] = "hadd"
-    feedback: bool = True
-    n_max: int = 10  # refinement passes per skeleton (Algorithm "Skeleton Refinement")
-    max_skeletons: int | None = None
-    policy: str | None = None  # LevinTS policy: None = uniform
-    # A*: where the feedback costs c = 1/φ go: "unit" = in g only, h on unit costs (the paper's
-    # rule); "feedback" = in g and in h's relaxed operators (planner.optimistic.
-    # FeedbackCostHeuristic; with h_add / h_max / h_ff on the optimistic problem, else as unit)
-    heuristic_costs: Literal["unit", "feedback"] = "feedback"
-
-
-@dataclass(frozen=True)
-class BoundAction:
-    """One step of a solution: the action name, its arguments as in the skeleton, and concrete values."""
-
-    name: str
-    args: tuple[str, ...]  # object names (initial objects by name, sampled ones as "#o<k>")
-    values: dict[str, Any]  # parameter name ("?g") -> concrete Python value
-
-
-@dataclass
-class LazyStats:
-    expansions: int = 0
-    generated: int = 0
-    skeletons: int = 0
-    stream_evaluations: int = 0
-    search_seconds: float = 0.0
-    refine_seconds: float = 0.0
-    total_seconds: float = 0.0
-
-
-@dataclass
-class LazyResult:
-    status: LazyStatus
-    plan: list[BoundAction] | None
-    stats: LazyStats = field(default_factory=LazyStats)
-    message: str = ""
-
-    @property
-    def solved(self) -> bool:
-        return self.status == "solved"
+from lazytamp.planner.structs import (
+    BoundAction,
+    LazyConfig,
+    LazyResult,
+    LazyStats,
+    LazyStatus,
+    PDDLStreamProblem,
+)
 
 
 class ExpansionRelay:

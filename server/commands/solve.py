@@ -69,7 +69,7 @@ def _fmt(value: Any) -> str:
 def run(args: argparse.Namespace) -> int:
     from lazytamp.domains.solve import DocumentError, solve_document
     from lazytamp.planner.events import to_jsonable
-    from lazytamp.planner.lazy.algorithm import LazyConfig
+    from lazytamp.planner.structs import LazyConfig
 
     if args.beam_width < 1:
         return _error(f"--beam-width must be at least 1, got {args.beam_width}")

@@ -8,7 +8,8 @@ import time
 import pytest
 from lazytamp.domains.registry import get_domain
 from lazytamp.domains.solve import DocumentError, load
-from lazytamp.planner.lazy.algorithm import LazyConfig, lazy
+from lazytamp.planner.lazy.algorithm import lazy
+from lazytamp.planner.structs import LazyConfig
 
 PLUGIN = get_domain("bottleneck")
 BUDGET = 3.0  # seconds, the same for both configurations

@@ -10,8 +10,9 @@ import pytest
 from lazytamp.domains.pickplace2d.scene import check_plan, validate_scene
 from lazytamp.domains.registry import ProblemDocument, get_domain
 from lazytamp.domains.solve import DocumentError, load, solve_document
-from lazytamp.planner.lazy.algorithm import ExpansionRelay, LazyConfig, lazy, lazy_on_space
+from lazytamp.planner.lazy.algorithm import ExpansionRelay, lazy, lazy_on_space
 from lazytamp.planner.lazy.skeleton import SkeletonSpace
+from lazytamp.planner.structs import LazyConfig
 
 ROOT = Path(__file__).resolve().parents[2]
 PLUGIN = get_domain("pickplace2d")

@@ -8,10 +8,12 @@ import lazytamp.planner.events as events_mod
 import lazytamp.planner.lazy.algorithm as lazy_mod
 import lazytamp.planner.lazy.refine as refine_mod
 import numpy as np
-from lazy_fake_space import FakeSpace
 from lazytamp.planner.events import Emitter, StreamEvaluated, to_jsonable
-from lazytamp.planner.lazy.algorithm import ExpansionRelay, LazyConfig, lazy_on_space
+from lazytamp.planner.lazy.algorithm import ExpansionRelay, lazy_on_space
+from lazytamp.planner.structs import LazyConfig
 from test_lazy import GRAPH, _problem
+
+from tests.planner.lazy_fake_space import FakeSpace
 
 
 def test_to_jsonable_renders_numpy_and_nested_values():

@@ -8,7 +8,8 @@ from lazytamp.domains.rearrangement.generators import FAMILIES
 from lazytamp.domains.rearrangement.plan_format import load_plan
 from lazytamp.domains.rearrangement.plugin import PLUGIN
 from lazytamp.domains.rearrangement.validator import validate
-from lazytamp.planner.lazy.algorithm import LazyConfig, lazy
+from lazytamp.planner.lazy.algorithm import lazy
+from lazytamp.planner.structs import LazyConfig
 
 
 def smallest(family: str):  # noqa: ANN201

@@ -9,8 +9,8 @@ from lazytamp.domains.rearrangement.plugin import PLUGIN, pddl
 from lazytamp.domains.rearrangement.scene import Pose
 from lazytamp.domains.rearrangement.streams import Conf
 from lazytamp.domains.registry import ProblemDocument, get_domain
-from lazytamp.planner.lazy.algorithm import BoundAction, LazyResult
 from lazytamp.planner.pddl.model import Atom
+from lazytamp.planner.structs import BoundAction, LazyResult
 
 CUBE_Z = 0.325 + 0.0225
 

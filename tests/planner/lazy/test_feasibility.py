@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import pytest
-from lazy_fake_space import FakeGroundAction
 from lazytamp.planner.lazy.cg import ComputationGraph
 from lazytamp.planner.lazy.feasibility import (
     Feasibility,
@@ -11,6 +10,8 @@ from lazytamp.planner.lazy.feasibility import (
     phi,
     stream_feasibility,
 )
+
+from tests.planner.lazy_fake_space import FakeGroundAction
 
 
 def _action(*stream_inputs: tuple[str, tuple[str, ...]]) -> FakeGroundAction:

@@ -5,7 +5,8 @@ from __future__ import annotations
 from lazytamp.planner.lazy.skeleton import GroundAction, SkeletonSpace
 from lazytamp.planner.pddl.model import And, Not
 from lazytamp.planner.search import beam_search, best_first_search
-from pickplace_problem import atom, make_problem
+
+from tests.planner.pickplace_problem import atom, make_problem
 
 
 def _astar(space: SkeletonSpace):
@@ -161,7 +162,7 @@ def test_unsupported_use_of_a_certified_predicate_is_a_located_error():
 _DETERMINISM_SCRIPT = """
 import sys
 sys.path.insert(0, {here!r})
-from pickplace_problem import atom, make_problem
+from tests.planner.pickplace_problem import atom, make_problem
 from lazytamp.planner.pddl.model import And
 from lazytamp.planner.search import best_first_search
 from lazytamp.planner.lazy.skeleton import SkeletonSpace
@@ -181,7 +182,7 @@ def test_same_result_under_different_hash_seeds():
     import sys
     from pathlib import Path
 
-    here = str(Path(__file__).resolve().parent)
+    here = str(Path(__file__).resolve().parents[3])
     outs = []
     for seed in ("1", "2"):
         env = dict(os.environ, PYTHONHASHSEED=seed)

@@ -5,7 +5,8 @@ from __future__ import annotations
 import pytest
 from lazytamp.planner.lazy.cg import ComputationGraph, instance_key, is_optimistic, output_key
 from lazytamp.planner.lazy.skeleton import SkeletonSpace
-from pickplace_problem import make_problem
+
+from tests.planner.pickplace_problem import make_problem
 
 
 def _child(space: SkeletonSpace, node, text: str):

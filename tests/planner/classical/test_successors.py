@@ -27,7 +27,7 @@ from tests.planner.hand_domains import (
     load,
 )
 
-CLASSICAL = Path(__file__).resolve().parents[2] / ".." / "shared" / "benchmarks" / "classical"
+CLASSICAL = Path(__file__).resolve().parents[3] / ".." / "shared" / "benchmarks" / "classical"
 
 
 def brute_force(succ: Successors, state: int) -> set[str]:

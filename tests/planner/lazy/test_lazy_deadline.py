@@ -8,11 +8,11 @@ from __future__ import annotations
 import threading
 import time
 
-from lazytamp.planner.lazy.algorithm import LazyConfig, lazy
+from lazytamp.planner.lazy.algorithm import lazy
 from lazytamp.planner.lazy.feasibility import InMemoryFeasibility
 from lazytamp.planner.pddl.parser import parse_domain, parse_problem, parse_streams
 from lazytamp.planner.samplers import from_gen_fn, stop_requested
-from lazytamp.planner.structs import PDDLStreamProblem
+from lazytamp.planner.structs import LazyConfig, PDDLStreamProblem
 
 SLACK = 0.5  # the brief: a run ends within 0.5 s of its deadline
 

@@ -7,7 +7,8 @@ from __future__ import annotations
 import gc
 
 import pytest
-from lazytamp.planner.lazy.algorithm import GCFreezer, LazyConfig, lazy
+from lazytamp.planner.lazy.algorithm import GCFreezer, lazy
+from lazytamp.planner.structs import LazyConfig
 from test_lazy_deadline import _problem, _quick
 
 

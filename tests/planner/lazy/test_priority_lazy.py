@@ -5,10 +5,11 @@ from __future__ import annotations
 import math
 
 import pytest
-from lazy_fake_space import FakeSpace
 from lazytamp.planner.lazy.feasibility import InMemoryFeasibility
 from lazytamp.planner.lazy.priority import LazyAStarPriority, LevinTSPriority, make_lazy_priority
 from lazytamp.planner.policy import UniformPolicy
+
+from tests.planner.lazy_fake_space import FakeSpace
 
 # root s0 -> a (stream narrow) -> g ; root -> b (stream wide) -> m -> c -> g ; root -> d -> g
 GRAPH = {

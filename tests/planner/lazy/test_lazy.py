@@ -7,12 +7,13 @@ from __future__ import annotations
 import threading
 import time
 
-from lazy_fake_space import FakeSpace
-from lazytamp.planner.lazy.algorithm import ExpansionRelay, LazyConfig, lazy_on_space
+from lazytamp.planner.lazy.algorithm import ExpansionRelay, lazy_on_space
 from lazytamp.planner.lazy.feasibility import InMemoryFeasibility
 from lazytamp.planner.pddl.model import And, Domain, StreamFile
 from lazytamp.planner.samplers import from_gen_fn
-from lazytamp.planner.structs import PDDLStreamProblem
+from lazytamp.planner.structs import LazyConfig, PDDLStreamProblem
+
+from tests.planner.lazy_fake_space import FakeSpace
 
 # s0 --direct(narrow)--> goal            (1 action; its stream never succeeds)
 # s0 --up(wide)--> m --down(wide)--> goal (2 actions; streams succeed)

@@ -6,7 +6,8 @@ from __future__ import annotations
 
 from lazytamp.planner.lazy.lifted import substitute
 from lazytamp.planner.lazy.skeleton import SkeletonSpace
-from pickplace_problem import make_problem
+
+from tests.planner.pickplace_problem import make_problem
 
 
 def _tree(space: SkeletonSpace, depth: int) -> list:

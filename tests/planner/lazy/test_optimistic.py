@@ -8,7 +8,8 @@ import pytest
 from lazytamp.planner.lazy.optimistic import OptimisticHeuristic, placeholder
 from lazytamp.planner.lazy.skeleton import SkeletonSpace
 from lazytamp.planner.pddl.model import And
-from pickplace_problem import atom, make_problem
+
+from tests.planner.pickplace_problem import atom, make_problem
 
 
 def _path(space, texts):

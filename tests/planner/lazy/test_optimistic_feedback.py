@@ -5,13 +5,15 @@ from __future__ import annotations
 import dataclasses
 
 import pytest
-from lazytamp.planner.lazy.algorithm import LazyConfig, lazy
+from lazytamp.planner.lazy.algorithm import lazy
 from lazytamp.planner.lazy.feasibility import InMemoryFeasibility
 from lazytamp.planner.lazy.optimistic import FeedbackCostHeuristic
 from lazytamp.planner.lazy.skeleton import SkeletonSpace
 from lazytamp.planner.pddl.model import And
 from lazytamp.planner.samplers import from_fn, from_test
-from pickplace_problem import atom, make_problem
+from lazytamp.planner.structs import LazyConfig
+
+from tests.planner.pickplace_problem import atom, make_problem
 
 
 def _child(space, node, text):

@@ -22,7 +22,7 @@ from tests.planner.hand_domains import (
 )
 from tests.planner.plan_checker import check_plan
 
-CLASSICAL = Path(__file__).resolve().parents[2] / ".." / "shared" / "benchmarks" / "classical"
+CLASSICAL = Path(__file__).resolve().parents[3] / ".." / "shared" / "benchmarks" / "classical"
 DOMAINS = ["blocks", "depot", "elevators", "gripper", "logistics", "miconic"]
 
 

@@ -21,18 +21,15 @@ from dataclasses import replace
 from pathlib import Path
 
 import pytest
+from lazytamp.planner.lazy.skeleton import SkeletonNode, SkeletonSpace
+from lazytamp.planner.pddl.model import And, Atom, StreamSchema
+from lazytamp.planner.pddl.parser import load_domain, load_streams
+from lazytamp.planner.search import best_first_search
+from lazytamp.planner.structs import PDDLStreamProblem
+
+from tests.planner.pickplace_problem import atom, make_problem
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
-sys.path.insert(0, str(HERE.parents[1]))
-
-from lazytamp.planner.lazy.skeleton import SkeletonNode, SkeletonSpace  # noqa: E402
-from lazytamp.planner.pddl.model import And, Atom, StreamSchema  # noqa: E402
-from lazytamp.planner.pddl.parser import load_domain, load_streams  # noqa: E402
-from lazytamp.planner.search import best_first_search  # noqa: E402
-from lazytamp.planner.structs import PDDLStreamProblem  # noqa: E402
-from pickplace_problem import atom, make_problem  # noqa: E402
-
 GOLDEN = HERE / "data" / "skeleton_golden.json"
 SNAPSHOT = HERE / "data" / "rearrangement_snapshot"  # frozen copy of the 7-DoF domain's PDDL
 
