@@ -1,10 +1,11 @@
 """Benchmark: our classical search core against pyperplan, side by side in the same run.
 
-Issue 2, "Benchmark": greedy best-first search with h_add on both planners, on IPC
-tasks of blocks, gripper, logistics, miconic and depot from
-``../shared/benchmarks/classical/``.  Per task: expansions, search seconds and
+Greedy best-first search with h_add on both planners, on IPC tasks of blocks, gripper,
+logistics, miconic and depot (one folder per domain, ``domain.pddl`` and ``task*.pddl``, under
+``--benchmarks DIR``; by default a ``shared/benchmarks/classical`` folder beside the
+repository, where the IPC tasks are kept on the project's machines).  Per task: expansions, search seconds and
 expansions per second of both, and the ratio (ours / pyperplan); our plan is
-validated by the independent lifted plan checker (tests/planner/plan_checker.py).
+validated by the independent lifted plan checker (lazytamp.planner.classical.validate).
 Also: parse + ground time on the largest task, for both.
 
     .venv/bin/python bench/classical.py [--json PATH] [--cap S] [--tasks blocks/task05 ...]
@@ -32,9 +33,8 @@ from pathlib import Path
 from typing import Any
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
 
-BENCH = REPO / ".." / "shared" / "benchmarks" / "classical"
+DEFAULT_BENCHMARKS = REPO / ".." / "shared" / "benchmarks" / "classical"
 
 DEFAULT_TASKS = [
     *(f"blocks/task{n}" for n in ("22", "25", "29", "31", "34")),
@@ -62,9 +62,9 @@ class _ExpansionLog(logging.Handler):
             self.expansions = int(m.group(1))
 
 
-def files_of(name: str) -> tuple[Path, Path]:
+def files_of(bench: Path, name: str) -> tuple[Path, Path]:
     domain, task = name.split("/")
-    folder = BENCH / domain
+    folder = bench / domain
     dfile = folder / "domain.pddl"
     if not dfile.exists():
         dfile = folder / f"domain{task[-2:]}.pddl"
@@ -144,8 +144,7 @@ def run_pyperplan(dfile: Path, pfile: Path, cap: float) -> dict:
 
 def run_ours(dfile: Path, pfile: Path) -> dict:
     from lazytamp.planner.classical.planning import search_task
-
-    from tests.planner.plan_checker import check_plan
+    from lazytamp.planner.classical.validate import check_plan
 
     domain, problem, task, parse_s, ground_s = load_and_ground(dfile, pfile)
     result = search_task(task, search="bfs", priority="gbfs", heuristic="hadd")
@@ -170,9 +169,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", default=None, metavar="PATH")
     ap.add_argument("--cap", type=float, default=60.0, help="pyperplan's time cap per task (s)")
     ap.add_argument("--tasks", nargs="*", default=DEFAULT_TASKS)
+    ap.add_argument("--benchmarks", type=Path, default=DEFAULT_BENCHMARKS, metavar="DIR")
     args = ap.parse_args(argv)
-    if not BENCH.is_dir():
-        print(f"benchmarks not found: {BENCH}", file=sys.stderr)
+    bench: Path = args.benchmarks
+    if not bench.is_dir():
+        print(f"benchmarks not found: {bench}", file=sys.stderr)
         return 2
 
     t = time.perf_counter()
@@ -188,7 +189,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     print(header)
     for name in args.tasks:
-        dfile, pfile = files_of(name)
+        dfile, pfile = files_of(bench, name)
         pp = run_pyperplan(dfile, pfile, args.cap)
         ours = run_ours(dfile, pfile)
         ours_rate = ours["expansions"] / ours["seconds"] if ours["seconds"] > 0 else None
@@ -236,13 +237,13 @@ def main(argv: list[str] | None = None) -> int:
         (
             p
             for d in ("blocks", "gripper", "logistics", "miconic", "depot")
-            for p in (BENCH / d).glob("task*.pddl")
+            for p in (bench / d).glob("task*.pddl")
         ),
         key=lambda p: p.stat().st_size,
     )
     largest = candidates[-1]
     name = f"{largest.parent.name}/{largest.stem}"
-    dfile, pfile = files_of(name)
+    dfile, pfile = files_of(bench, name)
     _, _, gt, parse_s, ground_s = load_and_ground(dfile, pfile)
     logging.getLogger().setLevel(logging.WARNING)
     ptask, pp_parse_s, pp_ground_s = pyperplan_load_and_ground(dfile, pfile)

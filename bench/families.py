@@ -29,7 +29,6 @@ import json
 import multiprocessing as mp
 import queue
 import statistics
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -37,8 +36,6 @@ from typing import Any
 from tqdm import tqdm
 
 ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
 
 PAPER_LAZY_HADD = {
     "random": 91.8,

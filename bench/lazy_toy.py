@@ -1,4 +1,4 @@
-"""Benchmark: LAZY on 50 seeded 2-D pick-and-place problems of growing size (issue 3).
+"""Benchmark: LAZY on 50 seeded 2-D pick-and-place problems of growing size.
 
 Four configurations, in one run, on the same problems and seeds:
 
@@ -28,10 +28,8 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from lazytamp.domains.pickplace2d import generator  # noqa: E402
-from lazytamp.domains.registry import get_domain  # noqa: E402
+from lazytamp.domains.pickplace2d import generator
+from lazytamp.domains.registry import get_domain
 from lazytamp.planner.lazy.algorithm import lazy
 from lazytamp.planner.structs import LazyConfig
 

@@ -1,4 +1,4 @@
-"""Benchmark of the REST server, its run scheduler and the event path (issue 5).
+"""Benchmark of the REST server, its run scheduler and the event path.
 
 On 40 small seeded problems (pickplace2d, family "growing"), against a real ``lazytamp serve``
 process on a free 127.0.0.1 port:
@@ -36,10 +36,6 @@ from typing import Any
 import httpx
 
 REPO = Path(__file__).resolve().parents[1]
-# run as a script, this file's folder comes first on sys.path and its name would hide the
-# ``server`` package: look the project's packages up from the repository root instead
-sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
-sys.path.insert(0, str(REPO))
 
 
 def _free_port() -> int:

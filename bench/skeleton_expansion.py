@@ -2,8 +2,8 @@
 
 Paper, Section "Lazy Stream Instantiation in Skeleton Search".  Builds a problem with N blocks
 on one of two PDDLStream domains and runs best-first search (A*, unit costs, h on the
-optimistic problem) over ``lazytamp.planner.lazy.skeleton.SkeletonSpace`` up to a number of expansions,
-reporting expansions and generated children per second, with h_add and with h = 0 side by
+optimistic problem) over ``lazytamp.planner.lazy.skeleton.SkeletonSpace`` up to a number of
+expansions, reporting expansions and generated children per second, with h_add and with h = 0 side by
 side in the same run (the ratio is the share of time the heuristic costs).
 
     .venv/bin/python bench/skeleton_expansion.py --domain pickplace --blocks 10 --json out.json
@@ -11,9 +11,9 @@ side in the same run (the ratio is the share of time the heuristic costs).
     .venv/bin/python bench/skeleton_expansion.py --domain rearrangement --blocks 10 --baseline 4bb176f
 
 ``--baseline REF`` (a git revision, checked out once as a detached worktree under the system
-temp folder, or the path of a checkout) runs this same script and problem files with the
-``planner`` package of that checkout (environment variable ``LAZYTAMP_BENCH_CODE``) in fresh
-processes, alternating with this tree's code ``--repeat`` times, and reports the median
+temp folder, or the path of a checkout) runs that checkout's own copy of this script, which
+measures that checkout's planner on its own problem files, in fresh processes, alternating
+with this tree's ``--repeat`` times, and reports the median
 per-CPU-second rates of both side by side with their ratio (new / baseline) and whether both
 searched the same tree (same expansions, generated children and status).
 
@@ -35,7 +35,6 @@ from __future__ import annotations
 import argparse
 import gc
 import json
-import os
 import statistics
 import subprocess
 import sys
@@ -44,8 +43,19 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-CODE = Path(os.environ.get("LAZYTAMP_BENCH_CODE") or ROOT)  # whose planner package to measure
-sys.path.insert(0, str(CODE))
+
+
+def _use_planner_of(checkout: Path) -> None:
+    """Import ``lazytamp.planner`` from ``checkout`` (whichever tree is installed): a link
+    ``<tmp>/lazytamp/planner -> <checkout>/planner`` first on ``sys.path`` takes precedence
+    over the editable install's finder."""
+    links = Path(tempfile.mkdtemp(prefix="lazytamp-bench-")) / "lazytamp"
+    links.mkdir()
+    (links / "planner").symlink_to(checkout / "planner", target_is_directory=True)
+    sys.path.insert(0, str(links.parent))
+
+
+_use_planner_of(ROOT)  # this script measures the planner of the checkout it sits in
 
 from lazytamp.planner.lazy.skeleton import SkeletonSpace  # noqa: E402
 from lazytamp.planner.pddl.model import And, Atom  # noqa: E402
@@ -53,7 +63,10 @@ from lazytamp.planner.pddl.parser import load_domain, load_streams  # noqa: E402
 from lazytamp.planner.search import best_first_search  # noqa: E402
 from lazytamp.planner.structs import PDDLStreamProblem  # noqa: E402
 
-PLANNER = str(Path(sys.modules["lazytamp.planner.lazy.skeleton"].__file__).resolve().parents[1])
+# the checkout whose planner is measured (links resolved)
+PLANNER = str(
+    Path(sys.modules["lazytamp.planner.lazy.skeleton"].__file__ or "").resolve().parents[2]
+)
 
 
 def _a(pred: str, *args: str) -> Atom:
@@ -144,18 +157,18 @@ def _baseline_tree(ref: str) -> Path:
 
 
 def _measure_in(tree: Path, args: argparse.Namespace) -> dict:
-    """This script in a fresh process, measuring the planner package of ``tree``."""
+    """``tree``'s own copy of this script in a fresh process: it measures ``tree``'s planner
+    (a checkout from before the ``lazytamp`` package name imports ``planner`` from its root)."""
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "row.json"
-        cmd = [sys.executable, str(Path(__file__).resolve())]
+        cmd = [sys.executable, str(tree / "bench" / "skeleton_expansion.py")]
         cmd += ["--domain", args.domain, "--blocks", str(args.blocks)]
         cmd += ["--expansions", str(args.expansions), "--json", str(out)]
         if args.goal_blocks is not None:
             cmd += ["--goal-blocks", str(args.goal_blocks)]
         if args.gc_freeze:
             cmd.append("--gc-freeze")
-        env = dict(os.environ, LAZYTAMP_BENCH_CODE=str(tree))
-        subprocess.run(cmd, cwd=ROOT, env=env, check=True, capture_output=True)
+        subprocess.run(cmd, cwd=tree, check=True, capture_output=True)
         summary = json.loads(out.read_text())
         if Path(summary["planner"]) != tree.resolve():
             raise SystemExit(f"measured {summary['planner']}, expected the planner of {tree}")

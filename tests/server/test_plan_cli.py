@@ -14,7 +14,7 @@ from tests.planner.hand_domains import (
     ROADS_DOMAIN,
     ROADS_PROBLEM,
 )
-from tests.planner.plan_checker import check_plan
+from lazytamp.planner.classical.validate import check_plan
 from tests.server.conftest import lazytamp
 
 UNSOLVABLE = BRIEFCASE_PROBLEM.replace(

@@ -20,7 +20,7 @@ from tests.planner.hand_domains import (
     ROADS_PROBLEM,
     load,
 )
-from tests.planner.plan_checker import check_plan
+from lazytamp.planner.classical.validate import check_plan
 
 CLASSICAL = Path(__file__).resolve().parents[3] / ".." / "shared" / "benchmarks" / "classical"
 DOMAINS = ["blocks", "depot", "elevators", "gripper", "logistics", "miconic"]

@@ -1,12 +1,13 @@
-"""An independent plan checker on the LIFTED model (test helper).
+"""An independent plan checker on the LIFTED model: is an IPC plan valid for a problem?
 
 Applies an IPC plan ``["(action arg ...)", ...]`` step by step from the problem's
 initial state: substitutes the action schema's parameters, evaluates the
 precondition formula directly (quantifiers over the typed objects, equality,
 imply, ...), applies the effects (conditional ones evaluated in the pre-state,
 deletes before adds) and recomputes derived predicates by a naive stratified
-fixpoint.  It shares no code with ``lazytamp.planner.classical.grounding`` / ``lazytamp.planner.classical.successors``
-/ ``lazytamp.planner.search``: only the model's data types.
+fixpoint.  It shares no code with the grounder, the successor function or the search
+(``grounding``, ``successors``, ``lazytamp.planner.search``): only the model's data types, so
+it checks the classical planner independently (the tests and ``bench/classical.py`` use it).
 """
 
 from __future__ import annotations
