@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 import pytest
+from lazytamp.planner.classical.validate import check_plan
 from lazytamp.server.cli import main
 
 from tests.planner.hand_domains import (
@@ -14,7 +15,6 @@ from tests.planner.hand_domains import (
     ROADS_DOMAIN,
     ROADS_PROBLEM,
 )
-from lazytamp.planner.classical.validate import check_plan
 from tests.server.conftest import lazytamp
 
 UNSOLVABLE = BRIEFCASE_PROBLEM.replace(

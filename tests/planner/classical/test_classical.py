@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 from lazytamp.planner.classical.planning import plan
+from lazytamp.planner.classical.validate import check_plan
 from lazytamp.planner.pddl import load_domain, load_problem
 
 from tests.planner.hand_domains import (
@@ -20,7 +21,6 @@ from tests.planner.hand_domains import (
     ROADS_PROBLEM,
     load,
 )
-from lazytamp.planner.classical.validate import check_plan
 
 CLASSICAL = Path(__file__).resolve().parents[3] / ".." / "shared" / "benchmarks" / "classical"
 DOMAINS = ["blocks", "depot", "elevators", "gripper", "logistics", "miconic"]
