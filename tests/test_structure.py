@@ -127,3 +127,21 @@ def test_no_module_outside_domains_names_a_domain() -> None:
                 if m:
                     bad.append(f"{path.relative_to(ROOT)}:{lineno}: names {m.group(1)!r}")
     assert not bad, "\n".join(sorted(set(bad)))
+
+
+MAX_FUNCTION_LINES = 150
+
+
+def test_no_function_is_longer_than_150_lines() -> None:
+    """Long functions are split where the algorithm has its own steps."""
+    long = []
+    for folder in ("planner", "domains", "db", "server", "web", "bench"):
+        for path in _sources(folder):
+            for node in ast.walk(ast.parse(path.read_text())):
+                if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                    lines = (node.end_lineno or node.lineno) - node.lineno + 1
+                    if lines > MAX_FUNCTION_LINES:
+                        long.append(
+                            f"{path.relative_to(ROOT)}:{node.lineno}: {node.name} ({lines})"
+                        )
+    assert not long, "functions over 150 lines:\n" + "\n".join(long)
