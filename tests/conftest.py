@@ -1,0 +1,5 @@
+"""Fixtures shared by every test folder."""
+
+from tests.browser import browser
+
+__all__ = ["browser"]

@@ -1,0 +1,84 @@
+"""/docs and /redoc work offline: they load only packaged assets, in a real browser too."""
+
+from __future__ import annotations
+
+import re
+from urllib.parse import urljoin, urlparse
+
+import httpx
+from fastapi import FastAPI
+from fastapi.testclient import TestClient
+from lazytamp.server.routes import docs
+
+from tests.server.conftest import live_server
+
+URL = re.compile(r"""(?:https?:)?//[^\s"'<>)]+""")
+PAGES = ("/docs", "/redoc", "/docs/oauth2-redirect")
+
+
+def _outside_urls(html: str) -> list[str]:
+    """Absolute URLs in ``html`` whose host is not 127.0.0.1."""
+    return [
+        u
+        for u in URL.findall(html)
+        if urlparse(u if ":" in u else "http:" + u).hostname not in ("127.0.0.1", None)
+    ]
+
+
+def _assets(html: str) -> list[str]:
+    return re.findall(r"""(?:src|href)=["']([^"']+)["']""", html)
+
+
+def test_pages_reference_only_packaged_assets() -> None:
+    app = FastAPI(docs_url=None, redoc_url=None)
+    app.include_router(docs.router)
+    docs.mount_static(app)
+    client = TestClient(app)
+    for page in PAGES:
+        r = client.get(page)
+        assert r.status_code == 200, page
+        assert _outside_urls(r.text) == [], page
+        for asset in _assets(r.text):
+            assert asset.startswith("/static/vendor/"), (page, asset)
+            got = client.get(asset)
+            assert got.status_code == 200 and len(got.content) > 0, asset
+
+
+def test_the_server_serves_no_page_that_loads_from_outside(make_config) -> None:
+    """Every HTML page of the real app: no reference to a host other than 127.0.0.1."""
+    with live_server(make_config()) as base:
+        for page in PAGES:
+            r = httpx.get(base + page, timeout=30)
+            assert r.status_code == 200, page
+            assert "text/html" in r.headers["content-type"], page
+            assert _outside_urls(r.text) == [], page
+
+
+def test_docs_and_redoc_render_with_the_internet_cut_off(browser, make_config) -> None:
+    """Real Chromium, every request to another host than 127.0.0.1 aborted: Swagger UI shows
+    a known operation, ReDoc renders it, and no request failed or left the machine."""
+    with live_server(make_config()) as base:
+        page = browser.new_page()
+        outside: list[str] = []
+        failed: list[str] = []
+
+        def only_loopback(route) -> None:
+            if urlparse(route.request.url).hostname == "127.0.0.1":
+                route.continue_()
+            else:
+                outside.append(route.request.url)
+                route.abort()
+
+        page.route("**/*", only_loopback)
+        page.on("requestfailed", lambda req: failed.append(f"{req.url}: {req.failure}"))
+        try:
+            page.goto(urljoin(base, "/docs"))
+            page.wait_for_selector(
+                '.opblock-summary-path[data-path="/problems/generate"]', timeout=30_000
+            )
+            page.goto(urljoin(base, "/redoc"))
+            page.wait_for_selector("text=/problems/generate", timeout=30_000)
+        finally:
+            page.close()
+        assert outside == [], f"requests to other hosts: {outside}"
+        assert failed == [], f"failed requests: {failed}"
