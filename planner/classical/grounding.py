@@ -35,7 +35,7 @@ from __future__ import annotations
 import itertools
 import time
 from collections import defaultdict
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 
 from lazytamp.planner.pddl.model import (
@@ -45,6 +45,7 @@ from lazytamp.planner.pddl.model import (
     Atom,
     Condition,
     Domain,
+    EffectLiteral,
     Exists,
     Forall,
     FunctionTerm,
@@ -131,13 +132,16 @@ class GroundTask:
 
 Lit = tuple[bool, str, tuple[str, ...]]  # (positive, predicate, args)
 Conj = tuple[tuple[Parameter, ...], tuple[Lit, ...]]  # (extra variables, literals)
+Fact = tuple[str, tuple[str, ...]]  # (predicate, args): a rule's atom or a reached fact
+Pair = tuple[str, str]  # the two terms of an (in)equality
+Binding = dict[str, str]  # variable -> object
 
 
 def _is_var(term: str) -> bool:
     return term.startswith("?")
 
 
-def _subst_condition(c: Condition, sub: dict[str, str]) -> Condition:
+def _subst_condition(c: Condition, sub: Binding) -> Condition:
     if isinstance(c, Atom):
         return Atom(c.predicate, tuple(sub.get(a, a) for a in c.args), c.loc)
     if isinstance(c, Not):
@@ -227,7 +231,7 @@ class _Normaliser:
 def _simplify(conj: Conj) -> Conj | None:
     """Drop duplicate literals; None when the conjunction is contradictory."""
     params, lits = conj
-    seen: dict[tuple[str, tuple[str, ...]], bool] = {}
+    seen: dict[Fact, bool] = {}
     out: list[Lit] = []
     for lit in lits:
         key = (lit[1], lit[2])
@@ -246,11 +250,13 @@ def _simplify(conj: Conj) -> Conj | None:
 
 @dataclass
 class _Rule:
+    """``head <- body ∧ eqs ∧ neqs`` over typed ``variables``."""
+
     variables: dict[str, str]  # var -> type
-    body: list[tuple[str, tuple[str, ...]]]  # positive atoms
-    eqs: list[tuple[str, str]]
-    neqs: list[tuple[str, str]]
-    head: tuple[str, tuple[str, ...]]
+    body: list[Fact]  # positive atoms
+    eqs: list[Pair]
+    neqs: list[Pair]
+    head: Fact
 
 
 class _Facts:
@@ -260,7 +266,7 @@ class _Facts:
         self.by_pred: dict[str, list[tuple[str, ...]]] = defaultdict(list)
         self.index: dict[tuple[str, int, str], list[tuple[str, ...]]] = defaultdict(list)
 
-        self.members: set[tuple[str, tuple[str, ...]]] = set()
+        self.members: set[Fact] = set()
 
     def add(self, pred: str, args: tuple[str, ...]) -> None:
         self.members.add((pred, args))
@@ -279,7 +285,7 @@ class _Joiner:
         return obj in self.universe.members(var_type)
 
     @staticmethod
-    def _constraints_ok(rule: _Rule, b: dict[str, str]) -> bool:
+    def constraints_ok(rule: _Rule, b: Binding) -> bool:
         for x, y in rule.eqs:
             x = b.get(x, x) if _is_var(x) else x
             y = b.get(y, y) if _is_var(y) else y
@@ -293,11 +299,11 @@ class _Joiner:
         return True
 
     def unify(
-        self, rule: _Rule, args: tuple[str, ...], values: tuple[str, ...], b: dict[str, str]
-    ) -> dict[str, str] | None:
+        self, rule: _Rule, args: tuple[str, ...], values: tuple[str, ...], b: Binding
+    ) -> Binding | None:
         if len(args) != len(values):
             return None
-        nb = None
+        nb: Binding | None = None
         for a, v in zip(args, values, strict=True):
             if _is_var(a):
                 cur = b.get(a) if nb is None else nb.get(a)
@@ -316,24 +322,23 @@ class _Joiner:
     def join(
         self,
         rule: _Rule,
-        atoms: list[tuple[str, tuple[str, ...]]],
-        b: dict[str, str],
+        atoms: list[Fact],
+        b: Binding,
         facts: _Facts,
-    ) -> Iterator[dict[str, str]]:
+    ) -> Iterator[Binding]:
         if atoms:
             # atoms whose arguments are all bound are membership tests
-            open_atoms = []
+            open_atoms: list[Fact] = []
             members = facts.members
             for atom in atoms:
                 pred, args = atom
-                ground_args = []
+                ground_args: list[str] = []
                 for a in args:
-                    if a[0] == "?":
-                        a = b.get(a)
-                        if a is None:
-                            open_atoms.append(atom)
-                            break
-                    ground_args.append(a)
+                    value = b.get(a) if a[0] == "?" else a
+                    if value is None:
+                        open_atoms.append(atom)
+                        break
+                    ground_args.append(value)
                 else:
                     if (pred, tuple(ground_args)) not in members:
                         return
@@ -344,13 +349,13 @@ class _Joiner:
             for combo in itertools.product(*domains):
                 nb = dict(b)
                 nb.update(zip(unbound, combo, strict=True))
-                if self._constraints_ok(rule, nb):
+                if self.constraints_ok(rule, nb):
                     yield nb
             return
         # choose the atom with the smallest candidate list
         best_i, best_cands = 0, None
         for i, (pred, args) in enumerate(atoms):
-            cands = facts.by_pred.get(pred, ())
+            cands: Sequence[tuple[str, ...]] = facts.by_pred.get(pred, ())
             for pos, a in enumerate(args):
                 val = b.get(a) if _is_var(a) else a
                 if val is not None:
@@ -361,23 +366,24 @@ class _Joiner:
                 best_i, best_cands = i, cands
             if not cands:
                 return
+        assert best_cands is not None  # atoms is not empty
         pred, args = atoms[best_i]
         rest = atoms[:best_i] + atoms[best_i + 1 :]
         for values in best_cands:  # facts do not change during a join
             nb = self.unify(rule, args, values, b)
-            if nb is None or not self._constraints_ok(rule, nb):
+            if nb is None or not self.constraints_ok(rule, nb):
                 continue
             yield from self.join(rule, rest, nb, facts)
 
 
-def _reachability(
-    rules: list[_Rule], init: set[tuple[str, tuple[str, ...]]], joiner: _Joiner
-) -> _Facts:
+def _reachability(rules: list[_Rule], init: set[Fact], joiner: _Joiner) -> _Facts:
+    """Step 2: every fact the rules derive from ``init``, each reached fact joined once
+    against the facts reached before it (semi-naive evaluation)."""
     facts = _Facts()
-    seen: set[tuple[str, tuple[str, ...]]] = set()
-    queue: list[tuple[str, tuple[str, ...]]] = []
+    seen: set[Fact] = set()
+    queue: list[Fact] = []
 
-    def emit(rule: _Rule, b: dict[str, str]) -> None:
+    def emit(rule: _Rule, b: Binding) -> None:
         pred, args = rule.head
         fact = (pred, tuple(b.get(a, a) if _is_var(a) else a for a in args))
         if fact not in seen:
@@ -391,8 +397,8 @@ def _reachability(
     triggers: dict[str, list[tuple[_Rule, int]]] = defaultdict(list)
     for rule in rules:
         if not rule.body:
-            for b in joiner.join(rule, [], {}, facts):
-                emit(rule, b)
+            for binding in joiner.join(rule, [], {}, facts):
+                emit(rule, binding)
         for i, (pred, _) in enumerate(rule.body):
             triggers[pred].append((rule, i))
     head = 0
@@ -402,7 +408,7 @@ def _reachability(
         facts.add(pred, values)
         for rule, i in triggers.get(pred, ()):
             b = joiner.unify(rule, rule.body[i][1], values, {})
-            if b is None or not joiner._constraints_ok(rule, b):
+            if b is None or not joiner.constraints_ok(rule, b):
                 continue
             rest = rule.body[:i] + rule.body[i + 1 :]
             for full in joiner.join(rule, rest, b, facts):
@@ -411,24 +417,7 @@ def _reachability(
 
 
 # ---------------------------------------------------------------------------
-# Grounding proper
-
-
-@dataclass
-class _EffectItem:
-    variables: dict[str, str]  # effect-level variables (forall + condition's exists)
-    cond: tuple[Lit, ...]
-    atom: Atom
-    negated: bool
-
-
-@dataclass
-class _Variant:
-    schema: ActionSchema
-    variables: dict[str, str]
-    lits: tuple[Lit, ...]
-    effects: list[_EffectItem]
-    pred: str  # auxiliary predicate of its instances
+# The typed object universe and the strata of derived predicates
 
 
 def type_closure(domain: Domain, problem: Problem) -> dict[str, tuple[str, ...]]:
@@ -527,116 +516,250 @@ def _stratify(domain: Domain) -> dict[str, int]:
     return stratum
 
 
-def ground(domain: Domain, problem: Problem) -> GroundTask:
-    """Ground ``problem`` over ``domain`` with relaxed-reachability pruning."""
-    start = time.perf_counter()
-    universe = _Universe(type_closure(domain, problem))
-    norm = _Normaliser(universe)
-    joiner = _Joiner(universe)
+# ---------------------------------------------------------------------------
+# Step 1: the task as Datalog rules (actions, effects, axioms, goal)
 
-    derived = domain.derived_predicates
-    strata = _stratify(domain)
-    fluent = set(domain.fluent_predicates) | set(derived) | {GOAL_PREDICATE}
-    init_atoms = {(a.predicate, a.args) for a in problem.init}
-    use_costs = problem.metric is not None
 
-    rules: list[_Rule] = []
-    variants: list[_Variant] = []
+@dataclass
+class _EffectItem:
+    variables: dict[str, str]  # effect-level variables (forall + condition's exists)
+    cond: tuple[Lit, ...]
+    atom: Atom
+    negated: bool
 
-    def split(lits: tuple[Lit, ...]):
-        pos = [(p, a) for positive, p, a in lits if positive and p != "="]
-        eqs = [(a[0], a[1]) for positive, p, a in lits if positive and p == "="]
-        neqs = [(a[0], a[1]) for positive, p, a in lits if not positive and p == "="]
-        return pos, eqs, neqs
 
-    for schema in domain.actions:
-        base = {p.name: p.type for p in schema.parameters}
-        for params, lits in norm.dnf(schema.precondition):
-            variables = dict(base)
-            variables.update({p.name: p.type for p in params})
-            pred = f"__action{len(variants)}"
-            pos, eqs, neqs = split(lits)
-            head = (pred, tuple(variables))
-            rules.append(_Rule(variables, pos, eqs, neqs, head))
-            effects: list[_EffectItem] = []
-            for eff in schema.effects:
-                ren = {p.name: norm.fresh(p) for p in eff.parameters}
-                sub = {k: v.name for k, v in ren.items()}
-                atom = Atom(eff.atom.predicate, tuple(sub.get(a, a) for a in eff.atom.args))
-                cond = _subst_condition(eff.condition, sub)
-                for cparams, clits in norm.dnf(cond):
-                    evars = {v.name: v.type for v in ren.values()}
-                    evars.update({p.name: p.type for p in cparams})
-                    effects.append(_EffectItem(evars, clits, atom, eff.negated))
-                    if not eff.negated:
-                        allvars = dict(variables)
-                        allvars.update(evars)
-                        cpos, ceqs, cneqs = split(clits)
-                        rules.append(
-                            _Rule(
-                                allvars,
-                                [head, *cpos],
-                                ceqs,
-                                cneqs,
-                                (atom.predicate, atom.args),
-                            )
-                        )
-            variants.append(_Variant(schema, variables, lits, effects, pred))
+@dataclass
+class _Variant:
+    """One disjunct of an action's precondition: a ground operator per reached instance."""
 
-    axiom_rules: list[tuple[_Rule, tuple[Lit, ...], int]] = []
+    schema: ActionSchema
+    variables: dict[str, str]
+    lits: tuple[Lit, ...]
+    effects: list[_EffectItem]
+    pred: str  # auxiliary predicate of its instances
+
+
+AxiomRule = tuple[_Rule, tuple[Lit, ...], int]  # the rule, its literals, its stratum
+
+
+@dataclass
+class _Program:
+    """The normalised task: the rules of relaxed reachability and what instantiation reads."""
+
+    rules: list[_Rule] = field(default_factory=list)
+    variants: list[_Variant] = field(default_factory=list)
+    axiom_rules: list[AxiomRule] = field(default_factory=list)
+    goal_dnf: list[Conj] = field(default_factory=list)
+    simple_goal: bool = False  # one ground conjunction: the goal is its literals, no axiom
+
+
+def _split(lits: tuple[Lit, ...]) -> tuple[list[Fact], list[Pair], list[Pair]]:
+    """A conjunction's positive atoms, equalities and disequalities."""
+    pos = [(p, a) for positive, p, a in lits if positive and p != "="]
+    eqs = [(a[0], a[1]) for positive, p, a in lits if positive and p == "="]
+    neqs = [(a[0], a[1]) for positive, p, a in lits if not positive and p == "="]
+    return pos, eqs, neqs
+
+
+def _rule(variables: dict[str, str], lits: tuple[Lit, ...], head: Fact) -> _Rule:
+    pos, eqs, neqs = _split(lits)
+    return _Rule(variables, pos, eqs, neqs, head)
+
+
+def _variables(*groups: tuple[Parameter, ...]) -> dict[str, str]:
+    return {p.name: p.type for group in groups for p in group}
+
+
+def _normalise_action(schema: ActionSchema, norm: _Normaliser, program: _Program) -> None:
+    """One variant per disjunct of the precondition; its instances are facts of an auxiliary
+    predicate, and each add effect is a rule whose body holds that fact."""
+    for params, lits in norm.dnf(schema.precondition):
+        variables = _variables(schema.parameters, params)
+        pred = f"__action{len(program.variants)}"
+        head = (pred, tuple(variables))
+        program.rules.append(_rule(variables, lits, head))
+        effects = [
+            item
+            for eff in schema.effects
+            for item in _normalise_effect(eff, variables, head, norm, program.rules)
+        ]
+        program.variants.append(_Variant(schema, variables, lits, effects, pred))
+
+
+def _normalise_effect(
+    eff: EffectLiteral,
+    variables: dict[str, str],
+    action: Fact,
+    norm: _Normaliser,
+    rules: list[_Rule],
+) -> list[_EffectItem]:
+    """One effect item per disjunct of the effect's condition (its ``forall`` variables
+    renamed apart); an add effect also becomes the rule ``atom <- action ∧ condition``."""
+    ren = {p.name: norm.fresh(p) for p in eff.parameters}
+    sub = {k: v.name for k, v in ren.items()}
+    atom = Atom(eff.atom.predicate, tuple(sub.get(a, a) for a in eff.atom.args))
+    cond = _subst_condition(eff.condition, sub)
+    items: list[_EffectItem] = []
+    for cparams, clits in norm.dnf(cond):
+        evars = _variables(tuple(ren.values()), cparams)
+        items.append(_EffectItem(evars, clits, atom, eff.negated))
+        if not eff.negated:
+            cpos, ceqs, cneqs = _split(clits)
+            body = [action, *cpos]
+            rules.append(
+                _Rule({**variables, **evars}, body, ceqs, cneqs, (atom.predicate, atom.args))
+            )
+    return items
+
+
+def _normalise_axioms(
+    domain: Domain, strata: dict[str, int], norm: _Normaliser, program: _Program
+) -> None:
+    """One rule per disjunct of each derived predicate's body, in the predicate's stratum."""
     for ax in domain.axioms:
-        base = {p.name: p.type for p in ax.parameters}
+        head = (ax.predicate, tuple(_variables(ax.parameters)))
         for params, lits in norm.dnf(ax.condition):
-            variables = dict(base)
-            variables.update({p.name: p.type for p in params})
-            pos, eqs, neqs = split(lits)
-            rule = _Rule(variables, pos, eqs, neqs, (ax.predicate, tuple(base)))
-            rules.append(rule)
-            axiom_rules.append((rule, lits, strata[ax.predicate]))
+            rule = _rule(_variables(ax.parameters, params), lits, head)
+            program.rules.append(rule)
+            program.axiom_rules.append((rule, lits, strata[ax.predicate]))
 
-    goal_dnf = norm.dnf(problem.goal)
-    simple_goal = (
+
+def _normalise_goal(
+    goal: Condition, strata: dict[str, int], norm: _Normaliser, program: _Program
+) -> None:
+    """A ground conjunction stays the goal; any other goal becomes the derived fact
+    ``(__goal)`` with one axiom per disjunct, in a stratum above every derived predicate."""
+    program.goal_dnf = goal_dnf = norm.dnf(goal)
+    program.simple_goal = (
         len(goal_dnf) == 1
         and not goal_dnf[0][0]
         and not any(_is_var(a) for _, _, args in goal_dnf[0][1] for a in args)
     )
+    if program.simple_goal:
+        return
     goal_stratum = max(strata.values(), default=-1) + 1
-    if not simple_goal:
-        for params, lits in goal_dnf:
-            variables = {p.name: p.type for p in params}
-            pos, eqs, neqs = split(lits)
-            rule = _Rule(variables, pos, eqs, neqs, (GOAL_PREDICATE, ()))
-            rules.append(rule)
-            axiom_rules.append((rule, lits, goal_stratum))
+    for params, lits in goal_dnf:
+        rule = _rule(_variables(params), lits, (GOAL_PREDICATE, ()))
+        program.rules.append(rule)
+        program.axiom_rules.append((rule, lits, goal_stratum))
 
-    facts = _reachability(rules, init_atoms, joiner)
 
-    # ---- fact ids
-    fact_list: list[Atom] = []
-    fact_index: dict[Atom, int] = {}
+def _normalise(
+    domain: Domain, problem: Problem, norm: _Normaliser, strata: dict[str, int]
+) -> _Program:
+    """Step 1: actions, effects, axioms and the goal in DNF, as Datalog rules."""
+    program = _Program()
+    for schema in domain.actions:
+        _normalise_action(schema, norm, program)
+    _normalise_axioms(domain, strata, norm, program)
+    _normalise_goal(problem.goal, strata, norm, program)
+    return program
 
-    ids: dict[tuple[str, tuple[str, ...]], int] = {}
 
-    def fact_id(pred: str, args: tuple[str, ...]) -> int:
+# ---------------------------------------------------------------------------
+# Step 3: instantiation over the reached facts
+
+GroundLits = tuple[tuple[int, ...], tuple[int, ...]]  # (positive ids, negative ids)
+
+
+@dataclass
+class _EffectPlan:
+    """How one effect item is instantiated: directly (``simple``) or by a join."""
+
+    item: _EffectItem
+    rule: _Rule  # the item's variables and (dis)equalities
+    body: list[Fact]  # the positive atoms of its condition
+    simple: bool  # no variables of its own and no condition
+
+
+def _effect_plans(var: _Variant) -> list[_EffectPlan]:
+    plans = []
+    for eff in var.effects:
+        cpos, eqs, neqs = _split(eff.cond)
+        erule = _Rule({**var.variables, **eff.variables}, [], eqs, neqs, ("", ()))
+        plans.append(_EffectPlan(eff, erule, cpos, not eff.variables and not eff.cond))
+    return plans
+
+
+def _action_cost(schema: ActionSchema, b: Binding, problem: Problem) -> float:
+    """The schema's ``(increase (total-cost) X)`` under ``b`` when the problem has a
+    ``:metric`` (0 without one), else 1."""
+    if problem.metric is None:
+        return 1.0
+    c = schema.cost
+    if c is None:
+        return 0.0
+    if isinstance(c, NumericConstant):
+        if c.value < 0:
+            raise PDDLError(
+                f"action '{schema.name}': negative cost {c.value:g}; "
+                "action costs must be non-negative",
+                schema.loc,
+            )
+        return float(c.value)
+    if isinstance(c, FunctionTerm):
+        key = (c.name, tuple(b.get(a, a) for a in c.args))
+        if key not in problem.init_numeric:
+            raise PDDLError(
+                f"action '{schema.name}': no value for ({' '.join((c.name, *key[1]))}) "
+                "in the problem's :init",
+                c.loc or schema.loc,
+            )
+        value = float(problem.init_numeric[key])
+        if value < 0:
+            raise PDDLError(
+                f"action '{schema.name}': negative cost {value:g} of "
+                f"({' '.join((c.name, *key[1]))}); action costs must be non-negative",
+                c.loc or schema.loc,
+            )
+        return value
+    raise PDDLError(f"unsupported cost expression {c!r}", schema.loc)
+
+
+class _Instantiator:
+    """Fact ids for the reached fluent facts, then ground operators, axioms and the goal.
+
+    Static predicates are evaluated on the initial state, equality on the binding; a positive
+    literal on a fact that is never reached makes the rule false, a negative one is dropped.
+    """
+
+    def __init__(
+        self,
+        domain: Domain,
+        problem: Problem,
+        init_atoms: set[Fact],
+        facts: _Facts,
+        joiner: _Joiner,
+    ) -> None:
+        self.problem = problem
+        self.init_atoms = init_atoms
+        self.facts = facts
+        self.joiner = joiner
+        self.derived = domain.derived_predicates
+        self.fluent = set(domain.fluent_predicates) | set(self.derived) | {GOAL_PREDICATE}
+        self.fact_list: list[Atom] = []
+        self.fact_index: dict[Atom, int] = {}
+        self._ids: dict[Fact, int] = {}
+        self.reached: set[Fact] = set()
+        for pred, lst in facts.by_pred.items():
+            if pred.startswith("__action"):
+                continue
+            for args in lst:
+                self.reached.add((pred, args))
+                if pred in self.fluent:
+                    self.fact_id(pred, args)
+
+    def fact_id(self, pred: str, args: tuple[str, ...]) -> int:
         key = (pred, args)
-        fid = ids.get(key)
+        fid = self._ids.get(key)
         if fid is None:
             atom = Atom(pred, args)
-            fid = ids[key] = fact_index[atom] = len(fact_list)
-            fact_list.append(atom)
+            fid = self._ids[key] = self.fact_index[atom] = len(self.fact_list)
+            self.fact_list.append(atom)
         return fid
 
-    reached: set[tuple[str, tuple[str, ...]]] = set()
-    for pred, lst in facts.by_pred.items():
-        if pred.startswith("__action"):
-            continue
-        for args in lst:
-            reached.add((pred, args))
-            if pred in fluent:
-                fact_id(pred, args)
-
-    def ground_lits(lits: tuple[Lit, ...], b: dict[str, str]):
-        """-> (pos ids, neg ids) or None when statically false."""
+    def ground_lits(self, lits: tuple[Lit, ...], b: Binding) -> GroundLits | None:
+        """The literals under ``b`` as (positive ids, negative ids); None when false."""
         pos: list[int] = []
         neg: list[int] = []
         for positive, pred, args in lits:
@@ -645,178 +768,175 @@ def ground(domain: Domain, problem: Problem) -> GroundTask:
                 if (gargs[0] == gargs[1]) != positive:
                     return None
                 continue
-            if pred not in fluent:
-                if ((pred, gargs) in init_atoms) != positive:
+            if pred not in self.fluent:
+                if ((pred, gargs) in self.init_atoms) != positive:
                     return None
                 continue
             key = (pred, gargs)
             if positive:
-                if key not in reached:
+                if key not in self.reached:
                     return None
-                pos.append(fact_id(pred, gargs))
-            elif key in reached:
-                neg.append(fact_id(pred, gargs))
+                pos.append(self.fact_id(pred, gargs))
+            elif key in self.reached:
+                neg.append(self.fact_id(pred, gargs))
         return tuple(sorted(set(pos))), tuple(sorted(set(neg)))
 
-    def eval_cost(schema: ActionSchema, b: dict[str, str]) -> float:
-        if not use_costs:
-            return 1.0
-        c = schema.cost
-        if c is None:
-            return 0.0
-        if isinstance(c, NumericConstant):
-            if c.value < 0:
-                raise PDDLError(
-                    f"action '{schema.name}': negative cost {c.value:g}; "
-                    "action costs must be non-negative",
-                    schema.loc,
-                )
-            return float(c.value)
-        if isinstance(c, FunctionTerm):
-            key = (c.name, tuple(b.get(a, a) for a in c.args))
-            if key not in problem.init_numeric:
-                raise PDDLError(
-                    f"action '{schema.name}': no value for ({' '.join((c.name, *key[1]))}) "
-                    "in the problem's :init",
-                    c.loc or schema.loc,
-                )
-            value = float(problem.init_numeric[key])
-            if value < 0:
-                raise PDDLError(
-                    f"action '{schema.name}': negative cost {value:g} of "
-                    f"({' '.join((c.name, *key[1]))}); action costs must be non-negative",
-                    c.loc or schema.loc,
-                )
-            return value
-        raise PDDLError(f"unsupported cost expression {c!r}", schema.loc)
-
-    operators: list[GroundOperator] = []
-    seen_ops: set[tuple] = set()
-    for var in variants:
-        names = list(var.variables)
-        schema_params = [p.name for p in var.schema.parameters]
-        plans = []
-        for eff in var.effects:
-            erule = _Rule({**var.variables, **eff.variables}, [], [], [], ("", ()))
-            cpos, erule.eqs, erule.neqs = split(eff.cond)
-            simple = not eff.variables and not eff.cond
-            plans.append((eff, erule, cpos, simple))
-        for values in facts.by_pred.get(var.pred, ()):
-            b = dict(zip(names, values, strict=True))
-            pre = ground_lits(var.lits, b)
-            if pre is None:
-                continue
-            adds: list[int] = []
-            dels: list[int] = []
-            conds: dict[tuple, tuple[list[int], list[int]]] = {}
-            for eff, erule, cpos, simple in plans:
-                if simple:
-                    key = (eff.atom.predicate, tuple([b.get(a, a) for a in eff.atom.args]))
-                    if eff.negated:
-                        if key in reached:
-                            dels.append(fact_id(*key))
-                    else:
-                        adds.append(fact_id(*key))
+    def operators(self, variants: list[_Variant]) -> list[GroundOperator]:
+        """One operator per reached instance of each variant (identical ones once)."""
+        operators: list[GroundOperator] = []
+        seen: set[tuple[str, GroundLits, tuple[int, ...], tuple[int, ...], tuple[object, ...]]]
+        seen = set()
+        for var in variants:
+            names = list(var.variables)
+            schema_params = [p.name for p in var.schema.parameters]
+            plans = _effect_plans(var)
+            for values in self.facts.by_pred.get(var.pred, ()):
+                b = dict(zip(names, values, strict=True))
+                pre = self.ground_lits(var.lits, b)
+                if pre is None:
                     continue
-                for eb in joiner.join(erule, cpos, b, facts):
-                    cond = ground_lits(eff.cond, eb)
-                    if cond is None:
-                        continue
-                    gargs = tuple(eb.get(a, a) for a in eff.atom.args)
-                    key = (eff.atom.predicate, gargs)
-                    if eff.negated and key not in reached:
-                        continue  # deleting a fact that is never true
-                    fid = fact_id(*key)
-                    cpos_ids = tuple(f for f in cond[0] if f not in pre[0])
-                    cneg_ids = tuple(f for f in cond[1] if f not in pre[1])
-                    if set(cpos_ids) & set(pre[1]) or set(cneg_ids) & set(pre[0]):
-                        continue  # condition contradicts the precondition
-                    if not cpos_ids and not cneg_ids:
-                        (dels if eff.negated else adds).append(fid)
-                    else:
-                        slot = conds.setdefault((cpos_ids, cneg_ids), ([], []))
-                        slot[1 if eff.negated else 0].append(fid)
-            add_t = tuple(dict.fromkeys(adds))
-            del_t = tuple(f for f in dict.fromkeys(dels) if f not in add_t)
-            cond_t = tuple(
-                ConditionalEffect(
-                    c,
-                    n,
-                    tuple(f for f in dict.fromkeys(ca) if f not in add_t),
-                    tuple(dict.fromkeys(cd)),
+                add, delete, cond = self._effects(plans, b, pre)
+                args = tuple(b[p] for p in schema_params)
+                name = f"({' '.join((var.schema.name, *args))})"
+                key = (name, pre, add, delete, cond)
+                if key in seen:
+                    continue
+                seen.add(key)
+                cost = _action_cost(var.schema, b, self.problem)
+                operators.append(
+                    GroundOperator(
+                        name, var.schema.name, args, pre[0], pre[1], add, delete, cond, cost
+                    )
                 )
-                for (c, n), (ca, cd) in conds.items()
-            )
-            cond_t = tuple(ce for ce in cond_t if ce.add or ce.delete)
-            args = tuple(b[p] for p in schema_params)
-            name = f"({' '.join((var.schema.name, *args))})"
-            key = (name, pre, add_t, del_t, cond_t)
-            if key in seen_ops:
-                continue
-            seen_ops.add(key)
-            operators.append(
-                GroundOperator(
-                    name,
-                    var.schema.name,
-                    args,
-                    pre[0],
-                    pre[1],
-                    add_t,
-                    del_t,
-                    cond_t,
-                    eval_cost(var.schema, b),
-                )
-            )
+        return operators
 
-    axioms: list[GroundAxiom] = []
-    seen_ax: set[tuple] = set()
-    for rule, lits, stratum in axiom_rules:
-        for b in joiner.join(rule, rule.body, {}, facts):
-            body = ground_lits(lits, b)
-            if body is None:
+    def _effects(
+        self, plans: list[_EffectPlan], b: Binding, pre: GroundLits
+    ) -> tuple[tuple[int, ...], tuple[int, ...], tuple[ConditionalEffect, ...]]:
+        """The add list, delete list and conditional effects of one operator.
+
+        An effect whose condition the precondition already implies is unconditional; one whose
+        condition contradicts the precondition is dropped; deleting a never-reached fact is
+        dropped; an add and a delete of the same fact leave the add (add-after-delete).
+        """
+        adds: list[int] = []
+        dels: list[int] = []
+        conds: dict[GroundLits, tuple[list[int], list[int]]] = {}
+        for plan in plans:
+            eff = plan.item
+            if plan.simple:
+                key = (eff.atom.predicate, tuple([b.get(a, a) for a in eff.atom.args]))
+                if eff.negated:
+                    if key in self.reached:
+                        dels.append(self.fact_id(*key))
+                else:
+                    adds.append(self.fact_id(*key))
                 continue
+            for eb in self.joiner.join(plan.rule, plan.body, b, self.facts):
+                cond = self.ground_lits(eff.cond, eb)
+                if cond is None:
+                    continue
+                key = (eff.atom.predicate, tuple(eb.get(a, a) for a in eff.atom.args))
+                if eff.negated and key not in self.reached:
+                    continue  # deleting a fact that is never true
+                fid = self.fact_id(*key)
+                cpos_ids = tuple(f for f in cond[0] if f not in pre[0])
+                cneg_ids = tuple(f for f in cond[1] if f not in pre[1])
+                if set(cpos_ids) & set(pre[1]) or set(cneg_ids) & set(pre[0]):
+                    continue  # condition contradicts the precondition
+                if not cpos_ids and not cneg_ids:
+                    (dels if eff.negated else adds).append(fid)
+                else:
+                    slot = conds.setdefault((cpos_ids, cneg_ids), ([], []))
+                    slot[1 if eff.negated else 0].append(fid)
+        add_t = tuple(dict.fromkeys(adds))
+        del_t = tuple(f for f in dict.fromkeys(dels) if f not in add_t)
+        cond_t = tuple(
+            ConditionalEffect(
+                c,
+                n,
+                tuple(f for f in dict.fromkeys(ca) if f not in add_t),
+                tuple(dict.fromkeys(cd)),
+            )
+            for (c, n), (ca, cd) in conds.items()
+        )
+        return add_t, del_t, tuple(ce for ce in cond_t if ce.add or ce.delete)
+
+    def axioms(self, axiom_rules: list[AxiomRule]) -> list[GroundAxiom]:
+        """One ground axiom per reached binding of each axiom rule (identical ones once)."""
+        axioms: list[GroundAxiom] = []
+        seen: set[tuple[int, GroundLits]] = set()
+        for rule, lits, stratum in axiom_rules:
             pred, hargs = rule.head
-            head = fact_id(pred, tuple(b.get(a, a) for a in hargs))
-            key = (head, body)
-            if key in seen_ax:
-                continue
-            seen_ax.add(key)
-            axioms.append(GroundAxiom(head, body[0], body[1], stratum))
+            for b in self.joiner.join(rule, rule.body, {}, self.facts):
+                body = self.ground_lits(lits, b)
+                if body is None:
+                    continue
+                head = self.fact_id(pred, tuple(b.get(a, a) for a in hargs))
+                if (head, body) in seen:
+                    continue
+                seen.add((head, body))
+                axioms.append(GroundAxiom(head, body[0], body[1], stratum))
+        return axioms
 
-    # ---- goal
-    if simple_goal:
-        g = ground_lits(goal_dnf[0][1], {})
-        if g is None:
-            goal, goal_neg = (fact_id(FALSE_PREDICATE, ()),), ()
-        else:
-            goal, goal_neg = g
-    elif (GOAL_PREDICATE, ()) in reached:
-        goal, goal_neg = (fact_id(GOAL_PREDICATE, ()),), ()
-    else:
-        goal, goal_neg = (fact_id(FALSE_PREDICATE, ()),), ()
+    def goal(self, program: _Program) -> GroundLits:
+        """The goal's literals, ``(__goal)`` for a goal axiom, ``(__false)`` when unreachable."""
+        if program.simple_goal:
+            g = self.ground_lits(program.goal_dnf[0][1], {})
+            if g is not None:
+                return g
+        elif (GOAL_PREDICATE, ()) in self.reached:
+            return (self.fact_id(GOAL_PREDICATE, ()),), ()
+        return (self.fact_id(FALSE_PREDICATE, ()),), ()
 
-    derived_ids = frozenset(
-        i
-        for i, a in enumerate(fact_list)
-        if a.predicate in derived or a.predicate == GOAL_PREDICATE
-    )
-    init = frozenset(
-        fact_index[a] for a in problem.init if a in fact_index and fact_index[a] not in derived_ids
-    )
-    static = frozenset(a for a in problem.init if a.predicate not in fluent)
-    num_strata = (max((ax.stratum for ax in axioms), default=-1) + 1) if axioms else 0
-    return GroundTask(
-        name=problem.name,
-        facts=fact_list,
-        fact_index=fact_index,
-        init=init,
-        goal=tuple(goal),
-        goal_neg=tuple(goal_neg),
-        operators=operators,
-        axioms=axioms,
-        derived=derived_ids,
-        num_strata=num_strata,
-        static_facts=static,
-        use_costs=use_costs,
-        seconds=time.perf_counter() - start,
-    )
+    def task(
+        self,
+        operators: list[GroundOperator],
+        axioms: list[GroundAxiom],
+        goal: GroundLits,
+        start: float,
+    ) -> GroundTask:
+        problem, fact_index = self.problem, self.fact_index
+        derived_ids = frozenset(
+            i
+            for i, a in enumerate(self.fact_list)
+            if a.predicate in self.derived or a.predicate == GOAL_PREDICATE
+        )
+        init = frozenset(
+            fact_index[a]
+            for a in problem.init
+            if a in fact_index and fact_index[a] not in derived_ids
+        )
+        static = frozenset(a for a in problem.init if a.predicate not in self.fluent)
+        num_strata = (max((ax.stratum for ax in axioms), default=-1) + 1) if axioms else 0
+        return GroundTask(
+            name=problem.name,
+            facts=self.fact_list,
+            fact_index=fact_index,
+            init=init,
+            goal=goal[0],
+            goal_neg=goal[1],
+            operators=operators,
+            axioms=axioms,
+            derived=derived_ids,
+            num_strata=num_strata,
+            static_facts=static,
+            use_costs=problem.metric is not None,
+            seconds=time.perf_counter() - start,
+        )
+
+
+def ground(domain: Domain, problem: Problem) -> GroundTask:
+    """Ground ``problem`` over ``domain`` with relaxed-reachability pruning: normalise into
+    rules (step 1), compute the reachable facts (step 2), instantiate (step 3)."""
+    start = time.perf_counter()
+    universe = _Universe(type_closure(domain, problem))
+    strata = _stratify(domain)
+    program = _normalise(domain, problem, _Normaliser(universe), strata)
+    joiner = _Joiner(universe)
+    init_atoms = {(a.predicate, a.args) for a in problem.init}
+    facts = _reachability(program.rules, init_atoms, joiner)
+    inst = _Instantiator(domain, problem, init_atoms, facts, joiner)
+    operators = inst.operators(program.variants)
+    axioms = inst.axioms(program.axiom_rules)
+    return inst.task(operators, axioms, inst.goal(program), start)

@@ -1,0 +1,105 @@
+"""Grounding is deterministic: a digest of the whole ``GroundTask`` (facts in id order,
+initial state, goal, operators, axioms, strata, static facts) for hand-made domains that
+use every feature of the normaliser (quantifiers, implications, conditional effects,
+derived predicates, a complex goal, costs) and for small IPC tasks.  A change to the
+grounder that renumbers facts or reorders operators changes the search trees, so it
+must show up here."""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import pytest
+from lazytamp.planner.classical.grounding import GroundTask, ground
+from lazytamp.planner.pddl import load_domain, load_problem
+
+from tests.planner.hand_domains import (
+    BRIEFCASE_DOMAIN,
+    BRIEFCASE_PROBLEM,
+    DERIVED_DOMAIN,
+    DERIVED_PROBLEM,
+    QUANT_DOMAIN,
+    QUANT_PROBLEM,
+    ROADS_DOMAIN,
+    ROADS_PROBLEM,
+    load,
+)
+
+CLASSICAL = Path(__file__).resolve().parents[3] / ".." / "shared" / "benchmarks" / "classical"
+
+COMPLEX_GOAL_PROBLEM = DERIVED_PROBLEM.replace(
+    "(:goal (and (above a c) (not (above b a))))", "(:goal (or (above a c) (not (clear b))))"
+)
+
+HAND = {
+    "derived": (DERIVED_DOMAIN, DERIVED_PROBLEM),
+    "complex-goal": (DERIVED_DOMAIN, COMPLEX_GOAL_PROBLEM),
+    "briefcase": (BRIEFCASE_DOMAIN, BRIEFCASE_PROBLEM),
+    "roads": (ROADS_DOMAIN, ROADS_PROBLEM),
+    "quant": (QUANT_DOMAIN, QUANT_PROBLEM),
+}
+
+BENCHMARKS = [
+    ("blocks", "task05"),
+    ("depot", "task01"),
+    ("elevators", "task01"),
+    ("gripper", "task02"),
+    ("logistics", "task01"),
+    ("miconic", "task03"),
+]
+
+
+def digest(task: GroundTask) -> str:
+    parts = [
+        task.name,
+        [str(f) for f in task.facts],
+        sorted(task.init),
+        task.goal,
+        task.goal_neg,
+        task.operators,
+        task.axioms,
+        sorted(task.derived),
+        task.num_strata,
+        sorted(str(a) for a in task.static_facts),
+        task.use_costs,
+    ]
+    assert all(task.fact_index[f] == i for i, f in enumerate(task.facts))
+    return hashlib.sha256(repr(parts).encode()).hexdigest()[:16]
+
+
+HAND_DIGESTS = {
+    "briefcase": "e55d6dbb9ecaa5df",
+    "complex-goal": "f1b47041a135c5b4",
+    "derived": "a0ac278e715c502f",
+    "quant": "7a4ee11df0fa53ba",
+    "roads": "309f802ef099bdde",
+}
+BENCHMARK_DIGESTS = {
+    ("blocks", "task05"): "0b2b73061aff135c",
+    ("depot", "task01"): "f7e3e04d1646f45d",
+    ("elevators", "task01"): "028072a9c5b48cd5",
+    ("gripper", "task02"): "d8a9517b5fb7bcf5",
+    ("logistics", "task01"): "95bfa9af60e91a6e",
+    ("miconic", "task03"): "bed509d59d01b230",
+}
+
+
+@pytest.mark.parametrize("name", sorted(HAND))
+def test_hand_domain_grounding_is_unchanged(name):
+    task = ground(*load(*HAND[name]))
+    assert digest(task) == HAND_DIGESTS[name]
+
+
+@pytest.mark.shared
+@pytest.mark.parametrize(("domain", "task"), BENCHMARKS)
+def test_benchmark_grounding_is_unchanged(domain, task):
+    if not CLASSICAL.is_dir():
+        pytest.skip(f"benchmarks not available: {CLASSICAL} is absent")
+    folder = CLASSICAL / domain
+    dfile = folder / "domain.pddl"
+    if not dfile.exists():
+        dfile = folder / f"domain{task[-2:]}.pddl"
+    d = load_domain(dfile)
+    grounded = ground(d, load_problem(folder / f"{task}.pddl", d))
+    assert digest(grounded) == BENCHMARK_DIGESTS[(domain, task)]
