@@ -3,10 +3,11 @@
 Paper, Section "Skeleton Search Routines and their Priority Functions" and the
 appendix listings "Best-first search" / "Beam Search": ``ClassicalSpace`` is the
 ``SearchSpace`` (root n0, children C(n), goal test, state key) of a grounded PDDL
-task (``lazytamp.planner.classical.grounding``), with T from ``lazytamp.planner.classical.successors``.  ``plan`` grounds
-a domain and problem, builds a priority (``lazytamp.planner.lazy.priority``) on a heuristic
-(``lazytamp.planner.heuristics.relaxed``, cached per state) and runs ``best_first_search`` or
-``beam_search`` (``lazytamp.planner.search``).
+task (``lazytamp.planner.classical.grounding``), with T from
+``lazytamp.planner.classical.successors``.  ``plan`` grounds a domain and problem, builds a
+generic priority (``lazytamp.planner.search.priority``: A*, greedy, weighted A*) on a
+heuristic (``lazytamp.planner.heuristics.relaxed``, cached per state) and runs the search
+routine chosen by name (``lazytamp.planner.search.SEARCH_ROUTINES``: best-first or Beam_W).
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from lazytamp.planner.classical.state import State
 from lazytamp.planner.classical.successors import CompiledOperator, Successors
 from lazytamp.planner.heuristics.relaxed import make_state_heuristic
 from lazytamp.planner.pddl.model import Domain, Problem
-from lazytamp.planner.search import beam_search, best_first_search
+from lazytamp.planner.search import SEARCH_ROUTINES, SearchStatus
 from lazytamp.planner.search.priority import make_priority
 
 
@@ -81,8 +82,10 @@ class ClassicalSpace:
         return node.state
 
 
-def cached_state_heuristic(h: Callable[[State], float]) -> Callable[[Node], float]:
-    """h on nodes, evaluated once per state."""
+def cached_state_heuristic(
+    h: Callable[[State], float],
+) -> tuple[Callable[[Node], float], dict[State, float]]:
+    """h on nodes, evaluated once per state, and its cache (its size: the evaluations)."""
     cache: dict[State, float] = {}
     get = cache.get
 
@@ -93,11 +96,15 @@ def cached_state_heuristic(h: Callable[[State], float]) -> Callable[[Node], floa
             v = cache[s] = h(s)
         return v
 
-    hn.cache = cache  # type: ignore[attr-defined]  (its size = heuristic evaluations)
-    return hn
+    return hn, cache
 
 
 Status = Literal["solved", "exhausted", "time-limit"]
+_STATUS: dict[SearchStatus, Status] = {
+    "solved": "solved",
+    "exhausted": "exhausted",
+    "stopped": "time-limit",
+}
 
 
 @dataclass
@@ -111,7 +118,7 @@ class ClassicalResult:
     ground_seconds: float = 0.0
     num_operators: int = 0
     num_facts: int = 0
-    extra: dict = field(default_factory=dict)
+    extra: dict[str, int] = field(default_factory=dict)  # "evaluations": of the heuristic
 
 
 def search_task(
@@ -126,7 +133,7 @@ def search_task(
 ) -> ClassicalResult:
     """Search a grounded task (see ``plan``)."""
     space = ClassicalSpace(task)
-    h = cached_state_heuristic(make_state_heuristic(heuristic, task))
+    h, evaluated = cached_state_heuristic(make_state_heuristic(heuristic, task))
     f = make_priority(priority, h, weight=weight)
     should_stop = None
     if time_limit is not None:
@@ -139,15 +146,9 @@ def search_task(
                 return False
             return time.perf_counter() > deadline
 
-    if search == "bfs":
-        result = best_first_search(space, f, should_stop=should_stop)
-    elif search == "beam":
-        result = beam_search(space, f, beam_width, should_stop=should_stop)
-    else:
-        raise ValueError(f"unknown search {search!r}; choose bfs or beam")
-    status: Status = {"solved": "solved", "exhausted": "exhausted", "stopped": "time-limit"}[
-        result.status
-    ]
+    routine = SEARCH_ROUTINES.get(search)
+    result = routine(space, f, beam_width=beam_width, should_stop=should_stop)
+    status = _STATUS[result.status]
     plan_names = cost = None
     if result.node is not None:
         path = result.node.path()
@@ -163,7 +164,7 @@ def search_task(
         task.seconds,
         len(task.operators),
         task.num_facts,
-        {"evaluations": len(h.cache)},  # type: ignore[attr-defined]
+        {"evaluations": len(evaluated)},
     )
 
 

@@ -28,8 +28,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 from lazytamp.planner.classical.state import State, num_bytes
-
-MODE_ADD, MODE_MAX, MODE_FF = 0, 1, 2
+from lazytamp.planner.heuristics import HEURISTICS, MODE_ADD, MODE_FF, MODE_MAX
 
 
 @dataclass
@@ -346,40 +345,16 @@ def _goal_count(goal: Sequence[int]) -> Callable[[Iterable[int]], float]:
     return h
 
 
-HEURISTICS = {"hadd": MODE_ADD, "hmax": MODE_MAX, "hff": MODE_FF, "goalcount": None}
-ALIASES = {
-    "h_add": "hadd",
-    "h_max": "hmax",
-    "h_ff": "hff",
-    "ff": "hff",
-    "add": "hadd",
-    "max": "hmax",
-    "goal-count": "goalcount",
-    "goal_count": "goalcount",
-}
-
-
-def heuristic_names() -> list[str]:
-    return list(HEURISTICS)
-
-
-def _resolve(name: str) -> str:
-    key = ALIASES.get(name.lower(), name.lower())
-    if key not in HEURISTICS:
-        raise ValueError(f"unknown heuristic '{name}' (known: {', '.join(HEURISTICS)})")
-    return key
-
-
 def make_heuristic(name: str, task: RelaxedTask) -> Callable[[Iterable[int]], float]:
     """The heuristic ``name`` (hadd, hmax, hff, goalcount) on ``task``.
 
     The callable takes the ids of the facts true in a state and returns the
     estimate, ``math.inf`` on a (relaxed) dead end.
     """
-    key = _resolve(name)
-    if key == "goalcount":
+    mode = HEURISTICS.get(name)
+    if mode is None:
         return _goal_count(task.goal)
-    return RelaxedHeuristic(HEURISTICS[key], task)
+    return RelaxedHeuristic(mode, task)
 
 
 # ---------------------------------------------------------------------------
@@ -402,8 +377,8 @@ def relaxed_task_of(task) -> RelaxedTask:
 
 def make_state_heuristic(name: str, task) -> Callable[[State], float]:
     """Heuristic ``name`` on the bitset states of a ground task (``lazytamp.planner.classical.state``)."""
-    key = _resolve(name)
-    if key == "goalcount":
+    mode = HEURISTICS.get(name)
+    if mode is None:
         gmask = 0
         for f in task.goal:
             gmask |= 1 << f
@@ -416,7 +391,7 @@ def make_state_heuristic(name: str, task) -> Callable[[State], float]:
 
         return goal_count
     compiled = CompiledRelaxedTask(relaxed_task_of(task))
-    kernel = compiled.kernel(HEURISTICS[key])
+    kernel = compiled.kernel(mode)
     nbytes = compiled.nbytes
     frombuffer, uint8 = np.frombuffer, np.uint8
 

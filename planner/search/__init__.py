@@ -17,15 +17,62 @@ The listing's ``Q_W := Q ∪ {n}`` is read as the evident ``Q_W := Q_W ∪ {n}``
 Ties in priority are broken first-in first-out.
 """
 
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Protocol
+
+from lazytamp.planner.registry import Registry
 from lazytamp.planner.search.beam import beam_search
 from lazytamp.planner.search.best_first import best_first_search
-from lazytamp.planner.search.space import Priority, SearchResult, SearchSpace, SearchStatus
+from lazytamp.planner.search.space import N, Priority, SearchResult, SearchSpace, SearchStatus
 
-SEARCH_ROUTINES = {"bfs": best_first_search, "beam": beam_search}
+
+class SearchRoutine(Protocol):
+    """A search routine chosen by name: every routine takes the beam width (best-first
+    search ignores it)."""
+
+    def __call__(
+        self,
+        space: SearchSpace[N],
+        priority: Priority,
+        *,
+        beam_width: int = 1,
+        should_stop: Callable[[], bool] | None = None,
+    ) -> SearchResult[N]: ...
+
+
+SEARCH_ROUTINES: Registry[SearchRoutine] = Registry("search routine")
+
+
+@SEARCH_ROUTINES.register("bfs")
+def run_best_first(
+    space: SearchSpace[N],
+    priority: Priority,
+    *,
+    beam_width: int = 1,
+    should_stop: Callable[[], bool] | None = None,
+) -> SearchResult[N]:
+    """``best_first_search`` (the beam width is not used)."""
+    return best_first_search(space, priority, should_stop=should_stop)
+
+
+@SEARCH_ROUTINES.register("beam")
+def run_beam(
+    space: SearchSpace[N],
+    priority: Priority,
+    *,
+    beam_width: int = 1,
+    should_stop: Callable[[], bool] | None = None,
+) -> SearchResult[N]:
+    """``beam_search`` with width ``beam_width``."""
+    return beam_search(space, priority, beam_width, should_stop=should_stop)
+
 
 __all__ = [
     "SEARCH_ROUTINES",
     "Priority",
+    "SearchRoutine",
     "SearchResult",
     "SearchSpace",
     "SearchStatus",

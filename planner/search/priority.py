@@ -11,25 +11,25 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Protocol
 
-NodePriority = Callable[[Any], Any]
-PriorityFactory = Callable[..., NodePriority]
-PRIORITIES: dict[str, PriorityFactory] = {}
+from lazytamp.planner.registry import Registry
 
-
-def register_priority(name: str) -> Callable[[PriorityFactory], PriorityFactory]:
-    """Register a priority factory ``factory(h, *, weight=...) -> f`` under ``name``."""
-
-    def deco(factory: PriorityFactory) -> PriorityFactory:
-        PRIORITIES[name] = factory
-        return factory
-
-    return deco
+NodePriority = Callable[[Any], Any]  # a node (with its cost-to-come ``g``) -> f, lower first
+NodeHeuristic = Callable[[Any], float]
 
 
-@register_priority("astar")
-def astar_priority(h: Callable[[Any], float], **_: Any) -> NodePriority:
+class PriorityFactory(Protocol):
+    """``factory(h, weight=w)``: the priority f on nodes built on the heuristic h."""
+
+    def __call__(self, h: NodeHeuristic, *, weight: float = 2.0) -> NodePriority: ...
+
+
+PRIORITIES: Registry[PriorityFactory] = Registry("priority")
+
+
+@PRIORITIES.register("astar")
+def astar_priority(h: NodeHeuristic, **_: Any) -> NodePriority:
     """A*: f(n) = g(n) + h(n)."""
 
     def f(node: Any) -> Any:
@@ -41,8 +41,8 @@ def astar_priority(h: Callable[[Any], float], **_: Any) -> NodePriority:
     return f
 
 
-@register_priority("gbfs")
-def greedy_priority(h: Callable[[Any], float], **_: Any) -> NodePriority:
+@PRIORITIES.register("gbfs", "greedy")
+def greedy_priority(h: NodeHeuristic, **_: Any) -> NodePriority:
     """Greedy best-first: f(n) = h(n), ties broken by g(n)."""
 
     def f(node: Any) -> Any:
@@ -54,8 +54,8 @@ def greedy_priority(h: Callable[[Any], float], **_: Any) -> NodePriority:
     return f
 
 
-@register_priority("wastar")
-def weighted_priority(h: Callable[[Any], float], *, weight: float = 2.0, **_: Any) -> NodePriority:
+@PRIORITIES.register("wastar", "weighted")
+def weighted_priority(h: NodeHeuristic, *, weight: float = 2.0, **_: Any) -> NodePriority:
     """Weighted A*: f(n) = g(n) + w h(n)."""
 
     def f(node: Any) -> Any:
@@ -67,13 +67,6 @@ def weighted_priority(h: Callable[[Any], float], *, weight: float = 2.0, **_: An
     return f
 
 
-PRIORITIES["greedy"] = greedy_priority
-PRIORITIES["weighted"] = weighted_priority
-
-
-def make_priority(name: str, h: Callable[[Any], float], *, weight: float = 2.0) -> NodePriority:
+def make_priority(name: str, h: NodeHeuristic, *, weight: float = 2.0) -> NodePriority:
     """The generic priority registered under ``name`` (astar, gbfs/greedy, wastar/weighted)."""
-    factory = PRIORITIES.get(name)
-    if factory is None:
-        raise ValueError(f"unknown priority {name!r}; choose one of {', '.join(PRIORITIES)}")
-    return factory(h, weight=weight)
+    return PRIORITIES.get(name)(h, weight=weight)

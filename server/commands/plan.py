@@ -13,17 +13,21 @@ import sys
 import time
 from pathlib import Path
 
+from lazytamp.planner.heuristics import HEURISTICS
+from lazytamp.planner.search import SEARCH_ROUTINES
+from lazytamp.planner.search.priority import PRIORITIES
+
 HELP = "classical planning on a PDDL domain and problem (IPC plan output)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("domain", help="PDDL domain file")
     parser.add_argument("problem", help="PDDL problem file")
-    parser.add_argument("--search", choices=["bfs", "beam"], default="bfs")
+    parser.add_argument("--search", choices=SEARCH_ROUTINES.names(), default="bfs")
     parser.add_argument("--beam-width", type=int, default=1, metavar="W")
-    parser.add_argument("--priority", choices=["astar", "gbfs", "wastar"], default="gbfs")
+    parser.add_argument("--priority", choices=PRIORITIES.names(), default="gbfs")
     parser.add_argument("--weight", type=float, default=2.0, help="w of wastar (g + w h)")
-    parser.add_argument("--heuristic", choices=["hadd", "hmax", "hff", "goalcount"], default="hadd")
+    parser.add_argument("--heuristic", choices=HEURISTICS.names(), default="hadd")
     parser.add_argument("--time-limit", type=float, default=None, metavar="S")
     parser.add_argument("--json", default=None, metavar="OUT", help="also write the result as JSON")
 

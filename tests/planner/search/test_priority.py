@@ -27,7 +27,7 @@ def test_greedy_is_h_with_ties_on_g():
     f = make_priority("gbfs", H)
     assert f(node(10, 1)) < f(node(0, 2))
     assert f(node(1, 2)) < f(node(3, 2))
-    assert PRIORITIES["greedy"] is PRIORITIES["gbfs"]
+    assert PRIORITIES.get("greedy") is PRIORITIES.get("gbfs")
 
 
 def test_weighted_astar():
