@@ -50,6 +50,7 @@ from lazytamp.planner.pddl.model import (
     Forall,
     FunctionTerm,
     Imply,
+    Location,
     Not,
     NumericConstant,
     Or,
@@ -178,7 +179,7 @@ class _Normaliser:
         out = self._dnf(c, negated)
         return [d for d in (_simplify(conj) for conj in out) if d is not None]
 
-    def _product(self, parts: list[list[Conj]], loc) -> list[Conj]:
+    def _product(self, parts: list[list[Conj]], loc: Location | None) -> list[Conj]:
         result: list[Conj] = [((), ())]
         for part in parts:
             if len(result) * len(part) > MAX_DNF_SIZE:
@@ -347,10 +348,10 @@ class _Joiner:
             unbound = [v for v in rule.variables if v not in b]
             domains = [self.universe.objects(rule.variables[v]) for v in unbound]
             for combo in itertools.product(*domains):
-                nb = dict(b)
-                nb.update(zip(unbound, combo, strict=True))
-                if self.constraints_ok(rule, nb):
-                    yield nb
+                full = dict(b)
+                full.update(zip(unbound, combo, strict=True))
+                if self.constraints_ok(rule, full):
+                    yield full
             return
         # choose the atom with the smallest candidate list
         best_i, best_cands = 0, None
@@ -427,8 +428,9 @@ def type_closure(domain: Domain, problem: Problem) -> dict[str, tuple[str, ...]]
     parents = dict(domain.types)
     result: dict[str, list[str]] = defaultdict(list)
     for obj, typ in objects.items():
-        for t in _type_names(typ):
-            seen = set()
+        for name in _type_names(typ):
+            seen: set[str] = set()
+            t: str | None = name
             while t is not None and t not in seen:
                 seen.add(t)
                 result[t].append(obj)
@@ -474,9 +476,9 @@ class _Universe:
 def _stratify(domain: Domain) -> dict[str, int]:
     """Stratum of each derived predicate (negation only on strictly lower strata)."""
     derived = domain.derived_predicates
-    deps: list[tuple[str, str, bool, object]] = []  # (head, body pred, negative, loc)
+    deps: list[tuple[str, str, bool, Location | None]] = []  # (head, body, negative, loc)
 
-    def collect(head: str, c: Condition, negated: bool, loc) -> None:
+    def collect(head: str, c: Condition, negated: bool, loc: Location | None) -> None:
         if isinstance(c, Atom):
             if c.predicate in derived:
                 deps.append((head, c.predicate, negated, c.loc or loc))

@@ -42,26 +42,33 @@ class CompiledOperator:
         self.cost = op.cost
 
 
+# While built, a trie node is (operators whose precondition ends here, {fact: child});
+# frozen, it is (operators without, operators with negative preconditions, ((bit, child), ...)).
+_BuildNode = tuple[list[CompiledOperator], dict[int, "_BuildNode"]]
+_Node = tuple[
+    tuple[CompiledOperator, ...], tuple[CompiledOperator, ...], tuple[tuple[int, "_Node"], ...]
+]
+
+
 class SuccessorGenerator:
     """Decision tree over precondition facts giving the operators applicable in a state."""
 
     def __init__(self, operators: list[CompiledOperator]) -> None:
         freq: Counter[int] = Counter(f for o in operators for f in o.op.pre)
         order = {f: (-n, f) for f, n in freq.items()}
-        # trie node: [operators whose precondition ends here, {fact: child}]
-        root: list = [[], {}]
+        root: _BuildNode = ([], {})
         for o in operators:
             node = root
             for f in sorted(o.op.pre, key=order.__getitem__):
                 children = node[1]
                 child = children.get(f)
                 if child is None:
-                    child = children[f] = [[], {}]
+                    child = children[f] = ([], {})
                 node = child
             node[0].append(o)
         self.root = self._freeze(root)
 
-    def _freeze(self, node: list) -> tuple:
+    def _freeze(self, node: _BuildNode) -> _Node:
         ops, children = node
         no_neg = tuple(o for o in ops if not o.neg)
         with_neg = tuple(o for o in ops if o.neg)

@@ -24,11 +24,22 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, TypeVar, cast
 
 import numba
 import numpy as np
 from lazytamp.planner.classical.state import State, num_bytes
 from lazytamp.planner.heuristics import HEURISTICS, MODE_ADD, MODE_FF, MODE_MAX
+from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    from lazytamp.planner.classical.grounding import GroundTask
+
+Bits = NDArray[np.uint8]  # a state's facts as little-endian bits
+Ints = NDArray[np.int32]
+Floats = NDArray[np.float64]
+# the kernel's arguments after the state bits: n_facts, the CSR arrays, the mode
+KernelArgs = tuple[int, Ints, Ints, Ints, Floats, Ints, Ints, Ints, Ints, Ints, Ints, Ints, int]
 
 
 @dataclass
@@ -49,9 +60,17 @@ class RelaxedTask:
 # ---------------------------------------------------------------------------
 # numba kernels
 
+_F = TypeVar("_F", bound=Callable[..., Any])
 
-@numba.njit(cache=True)
-def _heap_push(hk, hv, size, key, val):
+
+def _njit(f: _F) -> _F:
+    """``numba.njit(cache=True)``, typed as the function it compiles (numba has no type hints;
+    its dispatcher takes the same arguments and returns the same Python values)."""
+    return cast(_F, numba.njit(cache=True)(f))
+
+
+@_njit
+def _heap_push(hk: Floats, hv: Ints, size: int, key: float, val: int) -> int:
     i = size
     hk[i] = key
     hv[i] = val
@@ -65,8 +84,8 @@ def _heap_push(hk, hv, size, key, val):
     return size + 1
 
 
-@numba.njit(cache=True)
-def _heap_pop(hk, hv, size):
+@_njit
+def _heap_pop(hk: Floats, hv: Ints, size: int) -> tuple[float, int, int]:
     key = hk[0]
     val = hv[0]
     size -= 1
@@ -88,23 +107,23 @@ def _heap_pop(hk, hv, size):
     return key, val, size
 
 
-@numba.njit(cache=True)
+@_njit
 def _relaxed(
-    packed,  # uint8[:] state bits, little-endian
-    n_facts,
-    op_npre,  # int32[n_ops]
-    op_add_start,  # int32[n_ops + 1]
-    op_add,  # int32[:]
-    op_cost,  # float64[n_ops]
-    op_origin,  # int32[n_ops]
-    fact_ops_start,  # int32[n_facts + 1]
-    fact_ops,  # int32[:] operators having the fact as precondition
-    op_pre_start,  # int32[n_ops + 1]
-    op_pre,  # int32[:]
-    free_ops,  # int32[:] operators without precondition
-    goal,  # int32[:]
-    mode,
-):
+    packed: Bits,  # uint8[:] state bits, little-endian
+    n_facts: int,
+    op_npre: Ints,  # int32[n_ops]
+    op_add_start: Ints,  # int32[n_ops + 1]
+    op_add: Ints,  # int32[:]
+    op_cost: Floats,  # float64[n_ops]
+    op_origin: Ints,  # int32[n_ops]
+    fact_ops_start: Ints,  # int32[n_facts + 1]
+    fact_ops: Ints,  # int32[:] operators having the fact as precondition
+    op_pre_start: Ints,  # int32[n_ops + 1]
+    op_pre: Ints,  # int32[:]
+    free_ops: Ints,  # int32[:] operators without precondition
+    goal: Ints,  # int32[:]
+    mode: int,
+) -> float:
     n_ops = op_npre.shape[0]
     inf = np.inf
     cost = np.full(n_facts, inf)
@@ -200,8 +219,8 @@ def _relaxed(
     return h
 
 
-@numba.njit(cache=True)
-def _pack_ids(ids, nbytes):
+@_njit
+def _pack_ids(ids: NDArray[np.int64], nbytes: int) -> Bits:
     out = np.zeros(nbytes, np.uint8)
     for f in ids:
         out[f >> 3] |= np.uint8(1 << (f & 7))
@@ -260,10 +279,10 @@ class CompiledRelaxedTask:
         self.free_ops = np.array([i for i, o in enumerate(ops) if not o.pre], dtype=np.int32)
         self.goal = np.array(sorted(set(task.goal)), dtype=np.int32)
 
-    def evaluate_packed(self, packed: np.ndarray, mode: int) -> float:
+    def evaluate_packed(self, packed: Bits, mode: int) -> float:
         return _relaxed(packed, *self._kernel_args(mode))
 
-    def _kernel_args(self, mode: int, op_cost: np.ndarray | None = None) -> tuple[object, ...]:
+    def _kernel_args(self, mode: int, op_cost: Floats | None = None) -> KernelArgs:
         return (
             self.num_facts,
             self.op_npre,
@@ -280,22 +299,22 @@ class CompiledRelaxedTask:
             mode,
         )
 
-    def kernel(self, mode: int) -> Callable[[np.ndarray], float]:
+    def kernel(self, mode: int) -> Callable[[Bits], float]:
         """A fast closure ``packed bits -> h`` (arguments bound once)."""
         args = self._kernel_args(mode)
         relaxed = _relaxed
 
-        def h(packed: np.ndarray) -> float:
+        def h(packed: Bits) -> float:
             return relaxed(packed, *args)
 
         return h
 
-    def costed_kernel(self, mode: int) -> Callable[[np.ndarray, np.ndarray], float]:
+    def costed_kernel(self, mode: int) -> Callable[[Bits, Floats], float]:
         """A closure ``(packed bits, operator costs) -> h``: the same kernel with the operators'
         costs given per call (``float64[n_ops]``, non-negative), for state-dependent costs."""
         relaxed, args = _relaxed, self._kernel_args
 
-        def h(packed: np.ndarray, costs: np.ndarray) -> float:
+        def h(packed: Bits, costs: Floats) -> float:
             return relaxed(packed, *args(mode, costs))
 
         return h
@@ -317,11 +336,11 @@ class RelaxedHeuristic:
         self._n = task.num_facts
         self._nbytes = compiled.nbytes
 
-    def base_costs(self) -> np.ndarray:
+    def base_costs(self) -> Floats:
         """A fresh copy of the task's operator costs."""
         return self._op_cost.copy()
 
-    def _pack(self, facts: Iterable[int]) -> np.ndarray:
+    def _pack(self, facts: Iterable[int]) -> Bits:
         ids = np.fromiter(facts, dtype=np.int64)
         n = self._n
         if ids.size and (ids.min() < 0 or ids.max() >= n):
@@ -331,7 +350,7 @@ class RelaxedHeuristic:
     def __call__(self, facts: Iterable[int]) -> float:
         return float(self._kernel(self._pack(facts)))
 
-    def with_costs(self, facts: Iterable[int], costs: np.ndarray) -> float:
+    def with_costs(self, facts: Iterable[int], costs: Floats) -> float:
         """h with the operators' costs ``costs`` (``float64[n_ops]``, non-negative)."""
         return float(self._costed(self._pack(facts), costs))
 
@@ -361,7 +380,7 @@ def make_heuristic(name: str, task: RelaxedTask) -> Callable[[Iterable[int]], fl
 # Classical entry point on bitset states
 
 
-def relaxed_task_of(task) -> RelaxedTask:
+def relaxed_task_of(task: GroundTask) -> RelaxedTask:
     """The delete relaxation of a ``lazytamp.planner.classical.grounding.GroundTask``."""
     ops: list[RelaxedOperator] = []
     for i, op in enumerate(task.operators):
@@ -375,7 +394,7 @@ def relaxed_task_of(task) -> RelaxedTask:
     return RelaxedTask(task.num_facts, ops, task.goal)
 
 
-def make_state_heuristic(name: str, task) -> Callable[[State], float]:
+def make_state_heuristic(name: str, task: GroundTask) -> Callable[[State], float]:
     """Heuristic ``name`` on the bitset states of a ground task (``lazytamp.planner.classical.state``)."""
     mode = HEURISTICS.get(name)
     if mode is None:

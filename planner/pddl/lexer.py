@@ -80,9 +80,9 @@ def read(source: Source) -> list[Node]:
     items = top
     stack: list[tuple[list[Node], SList]] = []
     text = source.text
-    lowered = text.lower()
-    if len(lowered) != len(text):  # a few non-ASCII letters change length: lower per token
-        lowered = None
+    folded = text.lower()
+    # a few non-ASCII letters change length when lowered: then lower per token
+    lowered = folded if len(folded) == len(text) else None
     for m in _TOKEN_RE.finditer(text if lowered is None else lowered):
         tok = m.group()
         c = tok[0]

@@ -212,6 +212,11 @@ class _Reader:
         (``at`` is the offset to blame when ``node`` is missing)."""
         if isinstance(node, SList) and node.items and isinstance(node.items[0], Sym):
             return node, node.items[0]
+        raise self.not_headed(node, expected, at)
+
+    def not_headed(self, node: Node | None, expected: str, at: int) -> PDDLError:
+        """The error 'expected EXPECTED, found ...' of ``headed`` for ``node``."""
+        bad: Node | None
         if node is None:
             bad, pos = None, at
         elif isinstance(node, Sym):
@@ -220,7 +225,7 @@ class _Reader:
             bad, pos = None, node.end
         else:
             bad, pos = node.items[0], node.items[0].pos
-        raise self.error(f"expected {expected}, found {_describe(bad)}", pos)
+        return self.error(f"expected {expected}, found {_describe(bad)}", pos)
 
     def name(self, node: Node | None, what: str, at: int = 0) -> Sym:
         if not isinstance(node, Sym):
@@ -398,8 +403,8 @@ class _DomainParser(_Reader):
                     raise self.error(
                         "'either' is not allowed as a parent type in :types", parent_node
                     )
-                parent = self.name(parent_node, "a parent type name")
-                declared.extend((p, parent.text, parent) for p in pending)
+                parent_sym = self.name(parent_node, "a parent type name")
+                declared.extend((p, parent_sym.text, parent_sym) for p in pending)
                 pending = []
                 i += 2
                 continue
@@ -430,12 +435,12 @@ class _DomainParser(_Reader):
         # Cycle check.
         for sym, _, _ in declared:
             seen = {sym.text}
-            t = self.types.get(sym.text)
-            while t is not None:
-                if t in seen:
+            up = self.types.get(sym.text)
+            while up is not None:
+                if up in seen:
                     raise self.error(f"cyclic type hierarchy through '{sym.text}'", sym)
-                seen.add(t)
-                t = self.types.get(t)
+                seen.add(up)
+                up = self.types.get(up)
 
     def parse_constants(self, node: SList) -> None:
         for sym, t in self.typed_list(
@@ -470,7 +475,7 @@ class _DomainParser(_Reader):
     def parse_predicates(self, node: SList) -> None:
         for decl in node.items[1:]:
             if not isinstance(decl, SList) or not decl.items:
-                self.headed(decl, "a predicate declaration '(name ?x ...)'", node.end)
+                raise self.not_headed(decl, "a predicate declaration '(name ?x ...)'", node.end)
             name = self.name(decl.items[0], "a predicate name")
             if name.text in _CONNECTIVES or name.text == "=":
                 raise self.error(f"'{name.text}' cannot be declared as a predicate", name)
@@ -488,7 +493,7 @@ class _DomainParser(_Reader):
         while i < len(items):
             decl = items[i]
             if not isinstance(decl, SList) or not decl.items:
-                self.headed(decl, "a function declaration '(name ?x ...)'", node.end)
+                raise self.not_headed(decl, "a function declaration '(name ?x ...)'", node.end)
             name = self.name(decl.items[0], "a function name")
             if name.text in self.functions:
                 raise self.error(f"duplicate function '{name.text}'", name)
@@ -498,7 +503,8 @@ class _DomainParser(_Reader):
             params = self.parameters(holder, f"function '{name.text}'", decl.end)
             self.functions[name.text] = FunctionDecl(name.text, params, self.loc(name))
             i += 1
-            if i < len(items) and isinstance(items[i], Sym) and items[i].text == "-":
+            dash = items[i] if i < len(items) else None
+            if isinstance(dash, Sym) and dash.text == "-":
                 if i + 1 >= len(items):
                     raise self.error("expected 'number' after '-', found ')'", node.end)
                 t = items[i + 1]
@@ -563,7 +569,7 @@ class _DomainParser(_Reader):
             raise self.error("expected '(predicate ?x ...)' after ':derived', found ')'", node.end)
         head = items[1]
         if not isinstance(head, SList) or not head.items:
-            self.headed(head, "'(predicate ?x ...)' after ':derived'", node.end)
+            raise self.not_headed(head, "'(predicate ?x ...)' after ':derived'", node.end)
         pname = self.name(head.items[0], "a derived predicate name")
         decl = self.predicates.get(pname.text)
         holder = SList(head.pos)
@@ -747,8 +753,9 @@ class _DomainParser(_Reader):
                 raise self.error(
                     f"'not' takes exactly one atom, found {len(items) - 1} in {what}", head
                 )
-            target = items[1]
-            target, _ = self.headed(target, f"an atom after 'not' in an effect of {what}", node.end)
+            target, _ = self.headed(
+                items[1], f"an atom after 'not' in an effect of {what}", node.end
+            )
             negated = True
         thead = target.items[0]
         assert isinstance(thead, Sym)
@@ -796,6 +803,7 @@ class _DomainParser(_Reader):
                 f"numeric effect '{head.text}' is not supported; only '(increase (total-cost) ...)' (:action-costs)",
                 head,
             )
+        assert isinstance(target, SList)  # is_total
         if len(items) != 3:
             raise self.error(
                 f"expected '(increase (total-cost) VALUE)' in {what}, found {len(items) - 1} arguments",
@@ -897,7 +905,7 @@ class _ProblemParser(_DomainParser):
         name = self.header(define, "problem")
         domain_name: str | None = None
         objects: dict[str, str] = {}
-        init: set = set()
+        init: set[Atom] = set()
         numeric: dict[tuple[str, tuple[str, ...]], float] = {}
         goal: Condition | None = None
         metric: str | None = None
@@ -972,7 +980,9 @@ class _ProblemParser(_DomainParser):
             source=self.src.file,
         )
 
-    def parse_init(self, node: SList, init: set, numeric: dict) -> None:
+    def parse_init(
+        self, node: SList, init: set[Atom], numeric: dict[tuple[str, tuple[str, ...]], float]
+    ) -> None:
         what = ":init"
         known_preds = self.domain is not None
         preds = self.predicates
@@ -1044,7 +1054,7 @@ class _ProblemParser(_DomainParser):
             return node.text
         return super().term(node, scope, what)
 
-    def numeric_init(self, fact: SList, numeric: dict) -> None:
+    def numeric_init(self, fact: SList, numeric: dict[tuple[str, tuple[str, ...]], float]) -> None:
         items = fact.items
         if len(items) != 3 or not isinstance(items[1], SList) or not isinstance(items[2], Sym):
             raise self.error("expected '(= (function obj ...) NUMBER)' in :init", items[0])
@@ -1276,7 +1286,7 @@ class _StreamParser(_Reader):
         items = node.items
         head = items[1] if len(items) > 1 else None
         if not isinstance(head, SList) or not head.items:
-            self.headed(head, f"'(NAME ?x ...)' after ':{kind}'", node.end)
+            raise self.not_headed(head, f"'(NAME ?x ...)' after ':{kind}'", node.end)
         fname = self.name(head.items[0], f"a {kind} name")
         what = f"{kind} '{fname.text}'"
         params: dict[str, str] = {}
