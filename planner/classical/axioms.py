@@ -1,8 +1,8 @@
 """Derived predicates: evaluation of the ground axioms in a state (stratified fixpoint).
 
 Paper, Section "Background: PDDL and PDDLStream" (derived predicates of the PDDL
-domain).  Grounding (``lazytamp.planner.classical.grounding``) stratifies the derived predicates so
-that a rule only negates facts of strictly lower strata (it raises ``PDDLError``
+domain).  Grounding (``lazytamp.planner.classical.grounding``) stratifies the derived
+predicates so that a rule only negates facts of strictly lower strata (it raises ``PDDLError``
 when that is impossible).  Here, stratum after stratum, the rules whose negative
 body is false are propagated to a least fixpoint with per-rule counters of
 unsatisfied positive conditions (as in Fast Downward's axiom evaluator).  Derived

@@ -7,8 +7,8 @@ is a Python ``int`` used as a bitset over fact ids: bit ``i`` is set when fact
 application and insertion into a set of seen states, on 2,000 random-walk steps):
 0.22 vs 5.7 us per step on logistics task24 (275 facts), 0.21 vs 7.8 us on depot
 task04 (178 facts).  Applicability (``s & pre == pre``) and effect application
-(``(s & ~del) | add``) are single big-int operations.  States of a task with derived predicates carry their
-derived facts too (they are a function of the basic facts, so hashing stays
+(``(s & ~del) | add``) are single big-int operations.  States of a task with derived
+predicates carry their derived facts too (they are a function of the basic facts, so hashing stays
 consistent).
 """
 

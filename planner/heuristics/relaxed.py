@@ -324,8 +324,8 @@ class RelaxedHeuristic:
     """h_add, h_max or h_ff on a ``RelaxedTask`` (what ``make_heuristic`` returns for them).
 
     Called with the ids of the facts true in a state; ``with_costs`` evaluates the same state
-    with other operator costs (state-dependent costs, ``lazytamp.planner.lazy.optimistic``).  ``math.inf`` on
-    a (relaxed) dead end.
+    with other operator costs (state-dependent costs, ``lazytamp.planner.lazy.optimistic``).
+    ``math.inf`` on a (relaxed) dead end.
     """
 
     def __init__(self, mode: int, task: RelaxedTask) -> None:
@@ -395,7 +395,8 @@ def relaxed_task_of(task: GroundTask) -> RelaxedTask:
 
 
 def make_state_heuristic(name: str, task: GroundTask) -> Callable[[State], float]:
-    """Heuristic ``name`` on the bitset states of a ground task (``lazytamp.planner.classical.state``)."""
+    """Heuristic ``name`` on the bitset states (``lazytamp.planner.classical.state``) of a
+    ground task."""
     mode = HEURISTICS.get(name)
     if mode is None:
         gmask = 0

@@ -1,4 +1,5 @@
-"""Parser: PDDL domains and problems, PDDLStream stream declarations -> ``lazytamp.planner.pddl.model``.
+"""Parser: PDDL domains and problems, PDDLStream stream declarations -> the model
+(``lazytamp.planner.pddl.model``).
 
 Paper, Section "Background: PDDL and PDDLStream": a PDDLStream domain is
 (P, A, Psi) -- predicates, actions (here also axioms for derived predicates) and

@@ -1,4 +1,4 @@
-"""Derived predicates (planner.axioms): stratified fixpoint per state."""
+"""Derived predicates (lazytamp.planner.classical.axioms): stratified fixpoint per state."""
 
 from __future__ import annotations
 

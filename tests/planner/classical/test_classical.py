@@ -1,5 +1,6 @@
-"""The classical planner (planner.classical): benchmark tasks checked by the lifted plan
-checker, hand-made domains with known optimal plans, time limits, unsolvable tasks."""
+"""The classical planner (lazytamp.planner.classical.planning): benchmark tasks checked by
+the lifted plan checker, hand-made domains with known optimal plans, time limits, unsolvable
+tasks."""
 
 from __future__ import annotations
 

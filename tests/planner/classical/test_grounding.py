@@ -1,4 +1,4 @@
-"""Grounding (planner.grounding): reachability pruning, static predicates, normalisation, costs."""
+"""Grounding (lazytamp.planner.classical.grounding): reachability pruning, static predicates, normalisation, costs."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Bitset states (planner.state)."""
+"""Bitset states (lazytamp.planner.classical.state)."""
 
 from __future__ import annotations
 

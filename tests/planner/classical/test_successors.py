@@ -1,4 +1,4 @@
-"""Successor generator and T(s, a) (planner.successors)."""
+"""Successor generator and T(s, a) (lazytamp.planner.classical.successors)."""
 
 from __future__ import annotations
 

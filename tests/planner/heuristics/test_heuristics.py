@@ -1,4 +1,4 @@
-"""Heuristics on the delete relaxation (planner.heuristics): hand-computed values."""
+"""Heuristics on the delete relaxation (lazytamp.planner.heuristics.relaxed): hand-computed values."""
 
 from __future__ import annotations
 

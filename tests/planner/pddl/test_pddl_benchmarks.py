@@ -1,4 +1,6 @@
-"""Parse every IPC domain and task under ../shared/benchmarks/classical (issue 2, deliverable 2)."""
+"""Parse every domain and task of the IPC STRIPS benchmark set (pyperplan's copy, kept
+beside the repository; skipped when absent): each init fact over declared objects with the
+declared arity, known facts of a few domains, and the largest task parsed fast."""
 
 from __future__ import annotations
 
@@ -15,7 +17,7 @@ CLASSICAL = SHARED / "benchmarks" / "classical"
 pytestmark = [
     pytest.mark.shared,
     pytest.mark.skipif(
-        not CLASSICAL.is_dir(), reason=f"{CLASSICAL} is absent (../shared not mounted)"
+        not CLASSICAL.is_dir(), reason=f"benchmarks not available: {CLASSICAL} is absent"
     ),
 ]
 

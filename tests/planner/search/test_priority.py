@@ -1,4 +1,4 @@
-"""Generic priorities (planner.priority): A*, greedy, weighted."""
+"""Generic priorities (lazytamp.planner.search.priority): A*, greedy, weighted."""
 
 from __future__ import annotations
 

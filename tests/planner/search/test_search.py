@@ -1,4 +1,4 @@
-"""Best-first search and Beam_W (planner.search) on hand-built spaces: appendix semantics."""
+"""Best-first search and Beam_W (lazytamp.planner.search) on hand-built spaces: appendix semantics."""
 
 from __future__ import annotations
 
