@@ -2,8 +2,10 @@
 
 Paper, Section "Background: PDDL and PDDLStream": the logical states are sets of
 ground facts and the transition function T applies ground actions.  This module
-instantiates the lifted ``ActionSchema`` / ``Axiom`` model of ``lazytamp.planner.pddl.model``
-into ``GroundOperator`` and ``GroundAxiom`` objects over integer fact ids.
+instantiates the lifted ``ActionSchema`` / ``Axiom`` model of
+``lazytamp.planner.pddl.model`` into ``GroundOperator`` and ``GroundAxiom`` objects over
+integer fact ids.  ``ground`` runs the three steps below (``_normalise``, ``_reachability``,
+then ``_Instantiator``'s operators, axioms and goal).
 
 Method (as in Fast Downward's translator and pyperplan, but over the lifted
 model rather than the full cross-product):
@@ -15,7 +17,11 @@ model rather than the full cross-product):
    still named after the schema's own parameters); ``forall`` over the finite,
    typed object set expands into a conjunction.  One ground operator is made per
    disjunct (same action name).  Conditional effects with a disjunctive condition
-   become one conditional effect per disjunct.
+   become one conditional effect per disjunct.  Each disjunct is a Datalog rule: an
+   action's precondition derives a fact of an auxiliary predicate (its instances), an add
+   effect is derived from that fact and its condition, an axiom from its body.  A goal
+   that is not one ground conjunction becomes the derived fact ``(__goal)`` with one rule
+   per disjunct, in a stratum above every derived predicate.
 2. **Relaxed reachability.**  A Datalog fixpoint over the positive literals only
    (negative literals are ignored: an over-approximation), evaluated semi-naively:
    each newly reached fact triggers the rules whose body mentions its predicate,
@@ -24,7 +30,9 @@ model rather than the full cross-product):
 3. **Instantiation.**  Every reachable action instance becomes a ground operator;
    static predicates (in no effect, not derived) are evaluated away, equality is
    decided on the binding, negative literals on facts that are never reached are
-   dropped (always true), and ``(increase (total-cost) X)`` gives the cost.
+   dropped (always true), and ``(increase (total-cost) X)`` gives the cost.  Every
+   reachable binding of an axiom rule becomes a ground axiom in its stratum.  A goal
+   that cannot be reached is the never-true fact ``(__false)``.
 
 Costs follow Fast Downward: when the problem has a ``:metric``, the schema's cost
 (0 when it has none); otherwise every operator costs 1.

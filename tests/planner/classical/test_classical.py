@@ -4,12 +4,10 @@ tasks."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 from lazytamp.planner.classical.planning import plan
-from lazytamp.planner.pddl import load_domain, load_problem
 
+from tests.planner.classical.benchmarks import DOMAINS, load_benchmark
 from tests.planner.hand_domains import (
     BRIEFCASE_DOMAIN,
     BRIEFCASE_PROBLEM,
@@ -22,20 +20,6 @@ from tests.planner.hand_domains import (
     load,
 )
 from tests.planner.plan_checker import check_plan
-
-CLASSICAL = Path(__file__).resolve().parents[3] / ".." / "shared" / "benchmarks" / "classical"
-DOMAINS = ["blocks", "depot", "elevators", "gripper", "logistics", "miconic"]
-
-
-def load_benchmark(domain: str, task: str):
-    if not CLASSICAL.is_dir():
-        pytest.skip(f"benchmarks not available: {CLASSICAL} is absent")
-    folder = CLASSICAL / domain
-    dfile = folder / "domain.pddl"
-    if not dfile.exists():
-        dfile = folder / f"domain{task[-2:]}.pddl"
-    d = load_domain(dfile)
-    return d, load_problem(folder / f"{task}.pddl", d)
 
 
 @pytest.mark.shared

@@ -8,36 +8,23 @@ must show up here."""
 from __future__ import annotations
 
 import hashlib
-from pathlib import Path
 
 import pytest
 from lazytamp.planner.classical.grounding import GroundTask, ground
-from lazytamp.planner.pddl import load_domain, load_problem
 
-from tests.planner.hand_domains import (
-    BRIEFCASE_DOMAIN,
-    BRIEFCASE_PROBLEM,
-    DERIVED_DOMAIN,
-    DERIVED_PROBLEM,
-    QUANT_DOMAIN,
-    QUANT_PROBLEM,
-    ROADS_DOMAIN,
-    ROADS_PROBLEM,
-    load,
-)
+from tests.planner import hand_domains as hd
+from tests.planner.classical.benchmarks import load_benchmark
 
-CLASSICAL = Path(__file__).resolve().parents[3] / ".." / "shared" / "benchmarks" / "classical"
-
-COMPLEX_GOAL_PROBLEM = DERIVED_PROBLEM.replace(
+COMPLEX_GOAL_PROBLEM = hd.DERIVED_PROBLEM.replace(
     "(:goal (and (above a c) (not (above b a))))", "(:goal (or (above a c) (not (clear b))))"
 )
 
 HAND = {
-    "derived": (DERIVED_DOMAIN, DERIVED_PROBLEM),
-    "complex-goal": (DERIVED_DOMAIN, COMPLEX_GOAL_PROBLEM),
-    "briefcase": (BRIEFCASE_DOMAIN, BRIEFCASE_PROBLEM),
-    "roads": (ROADS_DOMAIN, ROADS_PROBLEM),
-    "quant": (QUANT_DOMAIN, QUANT_PROBLEM),
+    "derived": (hd.DERIVED_DOMAIN, hd.DERIVED_PROBLEM),
+    "complex-goal": (hd.DERIVED_DOMAIN, COMPLEX_GOAL_PROBLEM),
+    "briefcase": (hd.BRIEFCASE_DOMAIN, hd.BRIEFCASE_PROBLEM),
+    "roads": (hd.ROADS_DOMAIN, hd.ROADS_PROBLEM),
+    "quant": (hd.QUANT_DOMAIN, hd.QUANT_PROBLEM),
 }
 
 BENCHMARKS = [
@@ -87,19 +74,11 @@ BENCHMARK_DIGESTS = {
 
 @pytest.mark.parametrize("name", sorted(HAND))
 def test_hand_domain_grounding_is_unchanged(name):
-    task = ground(*load(*HAND[name]))
+    task = ground(*hd.load(*HAND[name]))
     assert digest(task) == HAND_DIGESTS[name]
 
 
 @pytest.mark.shared
 @pytest.mark.parametrize(("domain", "task"), BENCHMARKS)
 def test_benchmark_grounding_is_unchanged(domain, task):
-    if not CLASSICAL.is_dir():
-        pytest.skip(f"benchmarks not available: {CLASSICAL} is absent")
-    folder = CLASSICAL / domain
-    dfile = folder / "domain.pddl"
-    if not dfile.exists():
-        dfile = folder / f"domain{task[-2:]}.pddl"
-    d = load_domain(dfile)
-    grounded = ground(d, load_problem(folder / f"{task}.pddl", d))
-    assert digest(grounded) == BENCHMARK_DIGESTS[(domain, task)]
+    assert digest(ground(*load_benchmark(domain, task))) == BENCHMARK_DIGESTS[(domain, task)]

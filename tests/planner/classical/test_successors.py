@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import random
-from pathlib import Path
 
 import pytest
 from lazytamp.planner.classical.grounding import (
@@ -14,9 +13,9 @@ from lazytamp.planner.classical.grounding import (
 )
 from lazytamp.planner.classical.state import facts_of, state_from_facts
 from lazytamp.planner.classical.successors import Successors
-from lazytamp.planner.pddl import load_domain, load_problem
 from lazytamp.planner.pddl.model import Atom
 
+from tests.planner.classical.benchmarks import load_benchmark
 from tests.planner.hand_domains import (
     BRIEFCASE_DOMAIN,
     BRIEFCASE_PROBLEM,
@@ -26,8 +25,6 @@ from tests.planner.hand_domains import (
     QUANT_PROBLEM,
     load,
 )
-
-CLASSICAL = Path(__file__).resolve().parents[3] / ".." / "shared" / "benchmarks" / "classical"
 
 
 def brute_force(succ: Successors, state: int) -> set[str]:
@@ -75,12 +72,7 @@ def test_generator_matches_a_scan_of_all_operators_on_hand_domains(texts):
 @pytest.mark.shared
 @pytest.mark.parametrize("name", ["depot/task03", "logistics/task05", "miconic/task08"])
 def test_generator_matches_a_scan_of_all_operators_on_benchmarks(name):
-    if not CLASSICAL.is_dir():
-        pytest.skip(f"benchmarks not available: {CLASSICAL} is absent")
-    folder, task = name.split("/")
-    domain = load_domain(CLASSICAL / folder / "domain.pddl")
-    problem = load_problem(CLASSICAL / folder / f"{task}.pddl", domain)
-    check_generator(ground(domain, problem), n=300)
+    check_generator(ground(*load_benchmark(*name.split("/"))), n=300)
 
 
 def make_task(operators: list[GroundOperator], num_facts: int, init=()) -> GroundTask:
