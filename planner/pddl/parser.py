@@ -638,10 +638,10 @@ class _DomainParser(_Reader):
         return Atom(name, args, self.loc(node))
 
     def quantified(
-        self, node: SList, scope: dict[str, Parameter], what: str
+        self, node: SList, kw: str, scope: dict[str, Parameter], what: str
     ) -> tuple[tuple[Parameter, ...], dict[str, Parameter], Node]:
+        """``(kw (?x - type ...) BODY)``: the parameters, the scope with them, the body."""
         items = node.items
-        kw = items[0].text  # type: ignore[union-attr]
         if len(items) < 3:
             raise self.error(f"expected '({kw} (?x - type ...) BODY)', found ')'", node.end)
         if len(items) > 3:
@@ -685,7 +685,7 @@ class _DomainParser(_Reader):
                 self.condition(items[1], scope, what), self.condition(items[2], scope, what), loc
             )
         if kw in ("exists", "forall"):
-            params, inner, body = self.quantified(node, scope, what)
+            params, inner, body = self.quantified(node, kw, scope, what)
             cls = Exists if kw == "exists" else Forall
             return cls(params, self.condition(body, inner, what), loc)
         if kw == "when":
@@ -727,7 +727,7 @@ class _DomainParser(_Reader):
                 self.effect(c, scope, what, params, conds, out, cost, top)
             return
         if kw == "forall":
-            qparams, inner, body = self.quantified(node, scope, what)
+            qparams, inner, body = self.quantified(node, kw, scope, what)
             for p in qparams:
                 if p.name in scope:
                     raise self.error(
