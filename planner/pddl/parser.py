@@ -1,4 +1,5 @@
-"""Parser: PDDL domains and problems, PDDLStream stream declarations -> ``lazytamp.planner.pddl.model``.
+"""Parser: PDDL domains and problems, PDDLStream stream declarations -> the model
+(``lazytamp.planner.pddl.model``).
 
 Paper, Section "Background: PDDL and PDDLStream": a PDDLStream domain is
 (P, A, Psi) -- predicates, actions (here also axioms for derived predicates) and
@@ -212,6 +213,11 @@ class _Reader:
         (``at`` is the offset to blame when ``node`` is missing)."""
         if isinstance(node, SList) and node.items and isinstance(node.items[0], Sym):
             return node, node.items[0]
+        raise self.not_headed(node, expected, at)
+
+    def not_headed(self, node: Node | None, expected: str, at: int) -> PDDLError:
+        """The error 'expected EXPECTED, found ...' of ``headed`` for ``node``."""
+        bad: Node | None
         if node is None:
             bad, pos = None, at
         elif isinstance(node, Sym):
@@ -220,7 +226,7 @@ class _Reader:
             bad, pos = None, node.end
         else:
             bad, pos = node.items[0], node.items[0].pos
-        raise self.error(f"expected {expected}, found {_describe(bad)}", pos)
+        return self.error(f"expected {expected}, found {_describe(bad)}", pos)
 
     def name(self, node: Node | None, what: str, at: int = 0) -> Sym:
         if not isinstance(node, Sym):
@@ -398,8 +404,8 @@ class _DomainParser(_Reader):
                     raise self.error(
                         "'either' is not allowed as a parent type in :types", parent_node
                     )
-                parent = self.name(parent_node, "a parent type name")
-                declared.extend((p, parent.text, parent) for p in pending)
+                parent_sym = self.name(parent_node, "a parent type name")
+                declared.extend((p, parent_sym.text, parent_sym) for p in pending)
                 pending = []
                 i += 2
                 continue
@@ -430,12 +436,12 @@ class _DomainParser(_Reader):
         # Cycle check.
         for sym, _, _ in declared:
             seen = {sym.text}
-            t = self.types.get(sym.text)
-            while t is not None:
-                if t in seen:
+            up = self.types.get(sym.text)
+            while up is not None:
+                if up in seen:
                     raise self.error(f"cyclic type hierarchy through '{sym.text}'", sym)
-                seen.add(t)
-                t = self.types.get(t)
+                seen.add(up)
+                up = self.types.get(up)
 
     def parse_constants(self, node: SList) -> None:
         for sym, t in self.typed_list(
@@ -470,7 +476,7 @@ class _DomainParser(_Reader):
     def parse_predicates(self, node: SList) -> None:
         for decl in node.items[1:]:
             if not isinstance(decl, SList) or not decl.items:
-                self.headed(decl, "a predicate declaration '(name ?x ...)'", node.end)
+                raise self.not_headed(decl, "a predicate declaration '(name ?x ...)'", node.end)
             name = self.name(decl.items[0], "a predicate name")
             if name.text in _CONNECTIVES or name.text == "=":
                 raise self.error(f"'{name.text}' cannot be declared as a predicate", name)
@@ -488,7 +494,7 @@ class _DomainParser(_Reader):
         while i < len(items):
             decl = items[i]
             if not isinstance(decl, SList) or not decl.items:
-                self.headed(decl, "a function declaration '(name ?x ...)'", node.end)
+                raise self.not_headed(decl, "a function declaration '(name ?x ...)'", node.end)
             name = self.name(decl.items[0], "a function name")
             if name.text in self.functions:
                 raise self.error(f"duplicate function '{name.text}'", name)
@@ -498,7 +504,8 @@ class _DomainParser(_Reader):
             params = self.parameters(holder, f"function '{name.text}'", decl.end)
             self.functions[name.text] = FunctionDecl(name.text, params, self.loc(name))
             i += 1
-            if i < len(items) and isinstance(items[i], Sym) and items[i].text == "-":
+            dash = items[i] if i < len(items) else None
+            if isinstance(dash, Sym) and dash.text == "-":
                 if i + 1 >= len(items):
                     raise self.error("expected 'number' after '-', found ')'", node.end)
                 t = items[i + 1]
@@ -563,7 +570,7 @@ class _DomainParser(_Reader):
             raise self.error("expected '(predicate ?x ...)' after ':derived', found ')'", node.end)
         head = items[1]
         if not isinstance(head, SList) or not head.items:
-            self.headed(head, "'(predicate ?x ...)' after ':derived'", node.end)
+            raise self.not_headed(head, "'(predicate ?x ...)' after ':derived'", node.end)
         pname = self.name(head.items[0], "a derived predicate name")
         decl = self.predicates.get(pname.text)
         holder = SList(head.pos)
@@ -631,10 +638,10 @@ class _DomainParser(_Reader):
         return Atom(name, args, self.loc(node))
 
     def quantified(
-        self, node: SList, scope: dict[str, Parameter], what: str
+        self, node: SList, kw: str, scope: dict[str, Parameter], what: str
     ) -> tuple[tuple[Parameter, ...], dict[str, Parameter], Node]:
+        """``(kw (?x - type ...) BODY)``: the parameters, the scope with them, the body."""
         items = node.items
-        kw = items[0].text  # type: ignore[union-attr]
         if len(items) < 3:
             raise self.error(f"expected '({kw} (?x - type ...) BODY)', found ')'", node.end)
         if len(items) > 3:
@@ -678,7 +685,7 @@ class _DomainParser(_Reader):
                 self.condition(items[1], scope, what), self.condition(items[2], scope, what), loc
             )
         if kw in ("exists", "forall"):
-            params, inner, body = self.quantified(node, scope, what)
+            params, inner, body = self.quantified(node, kw, scope, what)
             cls = Exists if kw == "exists" else Forall
             return cls(params, self.condition(body, inner, what), loc)
         if kw == "when":
@@ -720,7 +727,7 @@ class _DomainParser(_Reader):
                 self.effect(c, scope, what, params, conds, out, cost, top)
             return
         if kw == "forall":
-            qparams, inner, body = self.quantified(node, scope, what)
+            qparams, inner, body = self.quantified(node, kw, scope, what)
             for p in qparams:
                 if p.name in scope:
                     raise self.error(
@@ -747,8 +754,9 @@ class _DomainParser(_Reader):
                 raise self.error(
                     f"'not' takes exactly one atom, found {len(items) - 1} in {what}", head
                 )
-            target = items[1]
-            target, _ = self.headed(target, f"an atom after 'not' in an effect of {what}", node.end)
+            target, _ = self.headed(
+                items[1], f"an atom after 'not' in an effect of {what}", node.end
+            )
             negated = True
         thead = target.items[0]
         assert isinstance(thead, Sym)
@@ -796,6 +804,7 @@ class _DomainParser(_Reader):
                 f"numeric effect '{head.text}' is not supported; only '(increase (total-cost) ...)' (:action-costs)",
                 head,
             )
+        assert isinstance(target, SList)  # is_total
         if len(items) != 3:
             raise self.error(
                 f"expected '(increase (total-cost) VALUE)' in {what}, found {len(items) - 1} arguments",
@@ -897,7 +906,7 @@ class _ProblemParser(_DomainParser):
         name = self.header(define, "problem")
         domain_name: str | None = None
         objects: dict[str, str] = {}
-        init: set = set()
+        init: set[Atom] = set()
         numeric: dict[tuple[str, tuple[str, ...]], float] = {}
         goal: Condition | None = None
         metric: str | None = None
@@ -972,7 +981,9 @@ class _ProblemParser(_DomainParser):
             source=self.src.file,
         )
 
-    def parse_init(self, node: SList, init: set, numeric: dict) -> None:
+    def parse_init(
+        self, node: SList, init: set[Atom], numeric: dict[tuple[str, tuple[str, ...]], float]
+    ) -> None:
         what = ":init"
         known_preds = self.domain is not None
         preds = self.predicates
@@ -1044,7 +1055,7 @@ class _ProblemParser(_DomainParser):
             return node.text
         return super().term(node, scope, what)
 
-    def numeric_init(self, fact: SList, numeric: dict) -> None:
+    def numeric_init(self, fact: SList, numeric: dict[tuple[str, tuple[str, ...]], float]) -> None:
         items = fact.items
         if len(items) != 3 or not isinstance(items[1], SList) or not isinstance(items[2], Sym):
             raise self.error("expected '(= (function obj ...) NUMBER)' in :init", items[0])
@@ -1276,7 +1287,7 @@ class _StreamParser(_Reader):
         items = node.items
         head = items[1] if len(items) > 1 else None
         if not isinstance(head, SList) or not head.items:
-            self.headed(head, f"'(NAME ?x ...)' after ':{kind}'", node.end)
+            raise self.not_headed(head, f"'(NAME ?x ...)' after ':{kind}'", node.end)
         fname = self.name(head.items[0], f"a {kind} name")
         what = f"{kind} '{fname.text}'"
         params: dict[str, str] = {}
