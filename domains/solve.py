@@ -1,10 +1,11 @@
 """Solve a problem document with LAZY: the one entry point of the CLI and the server's workers.
 
-``solve_document`` validates the document (envelope, then the domain's own scene model:
-``lazytamp.domains.registry.load_document``), builds the domain's PDDLStream problem with samplers
-seeded by ``seed``, runs Algorithm 1 (``lazytamp.planner.lazy.algorithm.lazy``) and returns the result with
-the domain's solution JSON (None when unsolved).  Bad documents raise ``DocumentError``
-whose message names the field.
+``solve_document`` checks the document once (envelope, then the domain's own scene model:
+``lazytamp.domains.registry.load_document``), builds the domain's PDDLStream problem from the
+checked document with samplers seeded by ``seed``, runs Algorithm 1
+(``lazytamp.planner.lazy.algorithm.lazy``) and returns the result with the domain's solution
+JSON (None when unsolved).  Bad documents raise ``DocumentError`` whose message names the
+field.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import threading
 import time
 from typing import Any
 
-from lazytamp.domains.registry import DomainPlugin, ProblemDocument, load_document
+from lazytamp.domains.registry import CheckedDocument, DomainPlugin, load_document
 from lazytamp.planner.events import EventCallback
 from lazytamp.planner.lazy.algorithm import lazy
 from lazytamp.planner.structs import LazyConfig, LazyResult
@@ -33,7 +34,7 @@ def validation_message(exc: ValidationError) -> str:
     return "; ".join(parts)
 
 
-def load(data: Any) -> tuple[ProblemDocument, DomainPlugin]:
+def load(data: Any) -> tuple[CheckedDocument[Any], DomainPlugin[Any]]:
     """The validated document and its domain plugin, or a DocumentError naming the field."""
     if not isinstance(data, dict):
         raise DocumentError(f"a problem document is a JSON object, got {type(data).__name__}")
@@ -60,8 +61,8 @@ def solve_document(
 ) -> tuple[LazyResult, dict[str, Any] | None]:
     """Validate, build and solve one problem document; the result and the solution JSON."""
     started = time.perf_counter()  # building the problem counts against the time limit
-    doc, plugin = load(data)
-    problem = plugin.build(doc, seed=seed)
+    checked, plugin = load(data)
+    problem = plugin.build(checked, seed=seed)
     result = lazy(
         problem,
         config,
@@ -72,5 +73,5 @@ def solve_document(
         feasibility=feasibility,
         started=started,
     )
-    solution = plugin.solution_to_json(doc, result) if result.solved else None
+    solution = plugin.solution_to_json(checked, result) if result.solved else None
     return result, solution

@@ -1,26 +1,30 @@
 """The bottleneck scene: blocks on a start shelf, bins (intervals on a line) with fixed clutter.
 
-Shares the line geometry of the 2-D pick-and-place domain (domains/pickplace2d/scene.py):
-a pose is the x of a block's centre, a grasp the depth of the fingertips below its top,
-the kinematics q = (x, height - g), reachable within [x_min, x_max].
+Shares the line geometry of the 2-D pick-and-place domain (``domains/toy2d.py``): a pose is the
+x of a block's centre, a grasp the depth of the fingertips below its top, the kinematics
+q = (x, height - g), reachable within [x_min, x_max].
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-from lazytamp.domains.pickplace2d.scene import (
+from lazytamp.domains.toy2d import (
     EPS,
-    GRASP_RANGE,
     BlockModel,
-    _name,
+    PlanValues,
+    close,
     contained,
+    first_overlap,
     grasp_conf,
-    pose_free,
+    in_grasp_range,
+    overlaps,
+    pddl_name,
+    validate_model,
 )
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-__all__ = ["GRASP_RANGE", "Scene", "check_plan", "clear_of_clutter", "grasp_conf", "validate_scene"]
+__all__ = ["BinModel", "Scene", "check_plan", "clear_of_clutter", "validate_scene"]
 
 
 class BinModel(BaseModel):
@@ -33,7 +37,7 @@ class BinModel(BaseModel):
         default_factory=list, description="fixed obstacles inside the bin: [lo, hi] intervals"
     )
 
-    _check_name = field_validator("name")(_name)
+    _check_name = field_validator("name")(pddl_name)
 
     @model_validator(mode="after")
     def _intervals(self) -> BinModel:
@@ -66,11 +70,9 @@ class Scene(BaseModel):
             names.add(b.name)
             if not contained(b.width, b.x, *self.shelf):
                 raise ValueError(f"blocks.{i}.x: block {b.name} at {b.x} is not on the shelf")
-            for j in range(i):
-                if not pose_free(b.width, b.x, self.blocks[j].width, self.blocks[j].x):
-                    raise ValueError(
-                        f"blocks.{i}.x: block {b.name} overlaps block {self.blocks[j].name}"
-                    )
+            o = first_overlap(self.blocks, i)
+            if o is not None:
+                raise ValueError(f"blocks.{i}.x: block {b.name} overlaps block {o.name}")
         return self
 
     def block(self, name: str) -> BlockModel:
@@ -82,15 +84,7 @@ class Scene(BaseModel):
 
 def validate_scene(data: dict[str, Any]) -> Scene:
     """The scene model, or a ValueError whose message names the field (``scene.bins.0.lo: ...``)."""
-    try:
-        return Scene.model_validate(data)
-    except ValidationError as exc:
-        err = exc.errors()[0]
-        loc = ".".join(str(p) for p in err["loc"])
-        msg = err["msg"].removeprefix("Value error, ")
-        if ":" in msg.split(" ")[0]:
-            raise ValueError(f"scene.{msg}") from None
-        raise ValueError(f"scene.{loc}: {msg}" if loc else f"scene: {msg}") from None
+    return validate_model(Scene, data)
 
 
 def clear_of_clutter(width: float, x: float, clutter: list[tuple[float, float]]) -> bool:
@@ -98,18 +92,11 @@ def clear_of_clutter(width: float, x: float, clutter: list[tuple[float, float]])
     return all(hi <= a + EPS or lo >= b - EPS for a, b in clutter)
 
 
-def _close(a: Any, b: Any, tol: float = 1e-6) -> bool:
-    if isinstance(a, (tuple, list)):
-        return len(a) == len(b) and all(_close(x, y) for x, y in zip(a, b, strict=True))
-    return abs(float(a) - float(b)) <= tol
-
-
-def check_plan(
-    scene: Scene, goal: list[list[str]], plan: list[tuple[str, dict[str, Any]]]
-) -> list[str]:
+def check_plan(scene: Scene, goal: list[list[str]], plan: PlanValues) -> list[str]:
     """Replay the plan's bound values; the violations found (empty: valid and goal reached)."""
     poses = {b.name: b.x for b in scene.blocks}
     dims = {b.name: (b.width, b.height) for b in scene.blocks}
+    widths = {name: wh[0] for name, wh in dims.items()}
     opened = {r.name for r in scene.bins if not r.lid}
     stored: set[str] = set()
     holding: tuple[str, float] | None = None
@@ -123,28 +110,27 @@ def check_plan(
         b = v["?b"]
         w, h = dims[b]
         g = float(v["?g"])
-        if not GRASP_RANGE[0] * h - EPS <= g <= GRASP_RANGE[1] * h + EPS:
+        if not in_grasp_range(h, g):
             errors.append(f"step {step}: grasp depth {g} outside the grasp range of {b}")
         x = float(v["?p"])
         q = grasp_conf(h, x, g)
-        if not _close(v["?q"], q) or not scene.x_min <= q[0] <= scene.x_max:
+        if not close(v["?q"], q) or not scene.x_min <= q[0] <= scene.x_max:
             errors.append(f"step {step}: {v['?q']} is not a reachable grasp configuration")
         if name == "pick":
-            if holding is not None or b not in poses or not _close(poses[b], x):
+            if holding is not None or b not in poses or not close(poses[b], x):
                 errors.append(f"step {step}: cannot pick {b} at {x}")
             poses.pop(b, None)
             holding = (b, g)
         elif name == "place":
             r = scene.bin(v["?r"])
-            if holding is None or holding[0] != b or not _close(holding[1], g):
+            if holding is None or holding[0] != b or not close(holding[1], g):
                 errors.append(f"step {step}: {b} is not held with grasp {g}")
             if r.name not in opened:
                 errors.append(f"step {step}: bin {r.name} is closed")
             if not contained(w, x, r.lo, r.hi) or not clear_of_clutter(w, x, r.clutter):
                 errors.append(f"step {step}: pose {x} is not free inside bin {r.name}")
-            for o, xo in poses.items():
-                if not pose_free(w, x, dims[o][0], xo):
-                    errors.append(f"step {step}: {b} at {x} overlaps {o}")
+            for o in overlaps(w, x, poses, widths):
+                errors.append(f"step {step}: {b} at {x} overlaps {o}")
             poses[b] = x
             stored.add(b)
             holding = None

@@ -9,9 +9,12 @@ block has been moved away (the skeleton must pick and place it first).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
-from lazytamp.domains.pickplace2d.scene import Scene, pose_free
+from lazytamp.domains.pickplace2d.scene import Scene
 from lazytamp.domains.registry import ProblemDocument
+from lazytamp.domains.toy2d import check_split, pose_free, problem_rng
 
 FAMILIES = ("growing",)
 START = (0.0, 2.4)
@@ -19,7 +22,9 @@ TARGETS = {"red": (3.0, 4.0), "blue": (4.5, 5.5)}
 GRIPPER = {"x": 2.7, "z": 1.0, "opening": 0.25, "finger": 0.03, "x_min": -0.5, "x_max": 6.0}
 
 
-def layout(n: int) -> tuple[tuple[float, float], dict[str, tuple[float, float]], dict]:
+def layout(
+    n: int,
+) -> tuple[tuple[float, float], dict[str, tuple[float, float]], dict[str, float]]:
     """Start region, target regions and gripper for n blocks (the start widens beyond 4 blocks)."""
     shift = max(0.0, 0.6 * n - START[1])
     targets = {k: (lo + shift, hi + shift) for k, (lo, hi) in TARGETS.items()}
@@ -29,8 +34,8 @@ def layout(n: int) -> tuple[tuple[float, float], dict[str, tuple[float, float]],
 
 def _scene_blocks(
     rng: np.random.Generator, n: int, obstruct: bool, start: tuple[float, float]
-) -> list[dict]:
-    blocks: list[dict] = []
+) -> list[dict[str, Any]]:
+    blocks: list[dict[str, Any]] = []
     obstruct = obstruct and n >= 2  # the obstructing block is one of the n blocks
     for i in range(n - 1 if obstruct else n):
         w = float(rng.uniform(0.1, 0.2))
@@ -68,13 +73,12 @@ def generate(
 ) -> list[ProblemDocument]:
     if family not in FAMILIES:
         raise ValueError(f"unknown family {family!r} for pickplace2d; known: {', '.join(FAMILIES)}")
-    if split not in ("train", "test"):
-        raise ValueError(f"split must be 'train' or 'test', got {split!r}")
+    checked_split = check_split(split)
     if count < 1:
         raise ValueError(f"count must be at least 1, got {count}")
     docs = []
     for i in range(count):
-        rng = np.random.default_rng([seed, i, 0 if split == "train" else 1])
+        rng = problem_rng(seed, i, split)
         n = 1 + i * max_blocks // count
         start, targets, gripper = layout(n)
         for _ in range(100):
@@ -104,7 +108,7 @@ def generate(
                 domain="pickplace2d",
                 name=f"pickplace2d-{family}-{split}-{seed}-{i}",
                 family=family,
-                split=split,  # type: ignore[arg-type]
+                split=checked_split,
                 seed=seed,
                 scene=scene,
                 goal=goal,

@@ -1,65 +1,54 @@
-"""The 2-D pick-and-place domain as a DomainPlugin (domains/registry.py): documents -> problems.
+"""The 2-D pick-and-place domain as a ``DomainPlugin``: documents -> problems, and its hooks.
 
-Scene and geometry: domains/pickplace2d/scene.py; streams: stream.pddl + samplers.py;
-generator: generator.py.
+Scene and geometry: ``scene.py`` (over the shared line geometry of ``domains/toy2d.py``);
+streams: ``stream.pddl`` + ``samplers.py``; generator: ``generator.py``.  The graph encoding
+(paper, Section "Architecture and Training of the Skeleton Search Policy") has a node per block
+and per region (the regions are this domain's tables) and the ``on`` facts as its relations.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from functools import cache
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from lazytamp.domains.hooks import (
+    Drawing,
+    FluentView,
+    GraphEncoding,
+    GraphObject,
+    encode_graph,
+)
 from lazytamp.domains.pickplace2d import generator
 from lazytamp.domains.pickplace2d.samplers import stream_map
 from lazytamp.domains.pickplace2d.scene import Scene, check_plan, region_of, validate_scene
-from lazytamp.domains.registry import ProblemDocument
-from lazytamp.planner.events import to_jsonable
-from lazytamp.planner.pddl import load_domain, load_streams
-from lazytamp.planner.pddl.model import And, Atom, Domain, StreamFile
-from lazytamp.planner.structs import LazyResult, PDDLStreamProblem
+from lazytamp.domains.registry import CheckedDocument, ProblemDocument
+from lazytamp.domains.toy2d import (
+    DEPTH,
+    PlanValues,
+    Toy2DPlugin,
+    draw_block,
+    draw_box,
+    draw_interval,
+    goal_marker,
+    pose_name,
+)
+from lazytamp.planner.pddl.model import And, Atom
+from lazytamp.planner.structs import PDDLStreamProblem
 
 HERE = Path(__file__).resolve().parent
+Checked = CheckedDocument[Scene]
+FINGER_LENGTH = 0.3  # drawn length of a gripper finger above its tip
+GRIPPER_COLOUR = (0.3, 0.3, 0.3)
 
 
-@cache
-def pddl() -> tuple[Domain, StreamFile]:
-    domain = load_domain(HERE / "domain.pddl")
-    return domain, load_streams(HERE / "stream.pddl", domain)
-
-
-def pose_name(block: str) -> str:
-    return f"p-{block}"
-
-
-def solution_json(
-    domain: str,
-    doc: ProblemDocument,
-    result: LazyResult,
-    check: Callable[[ProblemDocument, LazyResult], list[str]],
-) -> dict[str, Any]:
-    """The solution document of the numpy domains: per action its name, arguments and bound
-    values, plus the violations ``check`` finds when the plan is replayed."""
-    plan = [
-        {"action": a.name, "args": list(a.args), "values": to_jsonable(a.values)}
-        for a in result.plan or []
-    ]
-    out: dict[str, Any] = {"domain": domain, "problem": doc.name, "plan": plan}
-    if result.plan is not None:
-        out["violations"] = check(doc, result)
-    return out
-
-
-class PickPlace2D:
+class PickPlace2D(Toy2DPlugin[Scene]):
     name = "pickplace2d"
     families = generator.FAMILIES
+    folder = HERE
 
-    def scene(self, doc: ProblemDocument) -> Scene:
-        return validate_scene(doc.scene)
-
-    def check_document(self, doc: ProblemDocument) -> ProblemDocument:
+    def check(self, doc: ProblemDocument) -> Checked:
         scene = validate_scene(doc.scene)
         blocks = {b.name for b in scene.blocks}
         regions = {r.name for r in scene.regions}
@@ -76,11 +65,10 @@ class PickPlace2D:
                 raise ValueError(f"goal.{i}: unknown block {fact[1]!r}")
             if fact[2].lower() not in regions:
                 raise ValueError(f"goal.{i}: unknown region {fact[2]!r}")
-        return doc
+        return CheckedDocument(doc, scene)
 
-    def build(self, doc: ProblemDocument, seed: int = 0) -> PDDLStreamProblem:
-        scene = validate_scene(doc.scene)
-        domain, streams = pddl()
+    def initial_facts(self, scene: Scene) -> tuple[set[Atom], dict[str, Any]]:
+        """The initial state implied by the scene, and the values of its named objects."""
         init: set[Atom] = {Atom("handempty", ()), Atom("conf", ("q0",)), Atom("atconf", ("q0",))}
         values: dict[str, Any] = {"q0": (scene.gripper.x, scene.gripper.z)}
         for r in scene.regions:
@@ -88,14 +76,21 @@ class PickPlace2D:
         for b in scene.blocks:
             p = pose_name(b.name)
             values[p] = b.x
-            r = region_of(scene, b.name, b.x)
+            region = region_of(scene, b.name, b.x)
+            assert region is not None  # the scene check puts every block in a region
             init |= {
                 Atom("block", (b.name,)),
                 Atom("pose", (b.name, p)),
                 Atom("atpose", (b.name, p)),
-                Atom("on", (b.name, r)),
+                Atom("on", (b.name, region)),
             }
-        goal = And(tuple(Atom("on", (f[1].lower(), f[2].lower())) for f in doc.goal))
+        return init, values
+
+    def build(self, checked: Checked, seed: int = 0) -> PDDLStreamProblem:
+        scene = checked.scene
+        domain, streams = self.pddl()
+        init, values = self.initial_facts(scene)
+        goal = And(tuple(Atom("on", (f[1].lower(), f[2].lower())) for f in checked.goal))
         return PDDLStreamProblem(
             domain,
             streams,
@@ -103,21 +98,55 @@ class PickPlace2D:
             frozenset(init),
             goal,
             values,
-            doc.name,
+            checked.name,
         )
 
-    def plan_values(self, result: LazyResult) -> list[tuple[str, dict[str, Any]]]:
-        return [(a.name, a.values) for a in result.plan or []]
-
-    def check(self, doc: ProblemDocument, result: LazyResult) -> list[str]:
-        """Replay the plan's bound values through the scene geometry; the violations found."""
-        return check_plan(validate_scene(doc.scene), doc.goal, self.plan_values(result))
-
-    def solution_to_json(self, doc: ProblemDocument, result: LazyResult) -> dict[str, Any]:
-        return solution_json(self.name, doc, result, self.check)
+    def check_plan(self, checked: Checked, plan: PlanValues) -> list[str]:
+        return check_plan(checked.scene, checked.goal, plan)
 
     def generate(self, family: str, split: str, count: int, seed: int) -> list[ProblemDocument]:
         return generator.generate(family, split, count, seed)
+
+    def draw(self, checked: Checked) -> Drawing:
+        """Regions as flat boxes on the floor, blocks as boxes, the gripper's two fingers."""
+        scene = checked.scene
+        bodies = [draw_interval(r.name, r.lo, r.hi, "region") for r in scene.regions]
+        bodies += [draw_block(b) for b in scene.blocks]
+        g = scene.gripper
+        for side, sign in (("left", -1), ("right", 1)):
+            x = g.x + sign * (g.opening + g.finger) / 2
+            bodies.append(
+                draw_box(
+                    f"gripper-{side}", x, g.z, g.finger, FINGER_LENGTH, GRIPPER_COLOUR, "robot"
+                )
+            )
+        goals = []
+        for f in checked.goal:
+            r = scene.region(f[2].lower())
+            goals.append(goal_marker(f, r.name, r.lo, r.hi))
+        return Drawing(tuple(bodies), tuple(goals), title=checked.name)
+
+    def encode(self, checked: Checked, state: Iterable[Atom] | None = None) -> GraphEncoding:
+        """Regions (as tables) and blocks; ``on(b, r)`` relates b to region r."""
+        scene = checked.scene
+        facts = self.initial_facts(scene)[0] if state is None else state
+        view = FluentView.of(facts, {b.name: pose_name(b.name) for b in scene.blocks})
+        objects = [
+            GraphObject(r.name, "table", ((r.lo + r.hi) / 2, 0.0, 0.0), (r.hi - r.lo, DEPTH, 0.0))
+            for r in scene.regions
+        ]
+        objects += [
+            GraphObject(
+                b.name,
+                "block",
+                (b.x, 0.0, b.height / 2) if b.name in view.unmoved else None,
+                (b.width, DEPTH, b.height),
+                held=b.name in view.held,
+            )
+            for b in scene.blocks
+        ]
+        goal = {(f[1].lower(), f[2].lower()) for f in checked.goal}
+        return encode_graph(objects, view.above, goal)
 
 
 PLUGIN = PickPlace2D()

@@ -15,20 +15,23 @@ solution's bound values (``check_plan``).
 
 from __future__ import annotations
 
-import re
-from typing import Any
+from typing import Any, cast
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
-
-NAME = re.compile(r"^[a-z][a-z0-9_-]*$")
-EPS = 1e-9
-GRASP_RANGE = (0.2, 0.8)  # grasp depth as a fraction of the block height
-
-
-def _name(v: str) -> str:
-    if not NAME.match(v):
-        raise ValueError(f"{v!r} is not a PDDL name (lower-case letter, then [a-z0-9_-])")
-    return v
+from lazytamp.domains.toy2d import (
+    EPS,
+    BlockModel,
+    Conf2,
+    PlanValues,
+    close,
+    contained,
+    first_overlap,
+    grasp_conf,
+    in_grasp_range,
+    overlaps,
+    pddl_name,
+    validate_model,
+)
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 
 class RegionModel(BaseModel):
@@ -37,23 +40,13 @@ class RegionModel(BaseModel):
     lo: float
     hi: float
 
-    _check_name = field_validator("name")(_name)
+    _check_name = field_validator("name")(pddl_name)
 
     @model_validator(mode="after")
     def _interval(self) -> RegionModel:
         if not self.lo < self.hi:
             raise ValueError(f"region {self.name}: lo ({self.lo}) must be below hi ({self.hi})")
         return self
-
-
-class BlockModel(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-    name: str
-    x: float = Field(description="centre of the block on the line")
-    width: float = Field(gt=0)
-    height: float = Field(gt=0)
-
-    _check_name = field_validator("name")(_name)
 
 
 class GripperModel(BaseModel):
@@ -72,7 +65,7 @@ class Scene(BaseModel):
     model_config = ConfigDict(extra="forbid")
     regions: list[RegionModel] = Field(min_length=1)
     blocks: list[BlockModel] = Field(default_factory=list)
-    gripper: GripperModel = Field(default_factory=GripperModel)
+    gripper: GripperModel = Field(default_factory=lambda: GripperModel())
     travel_height: float = Field(1.0, gt=0)
 
     @model_validator(mode="after")
@@ -93,10 +86,9 @@ class Scene(BaseModel):
                 )
             if region_of(self, b.name, b.x) is None:
                 raise ValueError(f"blocks.{i}.x: block {b.name} at {b.x} lies in no region")
-            for j in range(i):
-                o = self.blocks[j]
-                if not pose_free(b.width, b.x, o.width, o.x):
-                    raise ValueError(f"blocks.{i}.x: block {b.name} overlaps block {o.name}")
+            o = first_overlap(self.blocks, i)
+            if o is not None:
+                raise ValueError(f"blocks.{i}.x: block {b.name} overlaps block {o.name}")
             if 2 * b.height >= self.travel_height:
                 raise ValueError(
                     f"travel_height: {self.travel_height} must exceed twice block {b.name}'s "
@@ -121,23 +113,11 @@ class Scene(BaseModel):
 
 def validate_scene(data: dict[str, Any]) -> Scene:
     """The scene model, or a ValueError whose message names the field (``scene.blocks.1.x: ...``)."""
-    try:
-        return Scene.model_validate(data)
-    except ValidationError as exc:
-        err = exc.errors()[0]
-        loc = ".".join(str(p) for p in err["loc"])
-        msg = err["msg"].removeprefix("Value error, ")
-        if ":" in msg.split(" ")[0]:  # a cross-field message already naming its field
-            raise ValueError(f"scene.{msg}") from None
-        raise ValueError(f"scene.{loc}: {msg}" if loc else f"scene: {msg}") from None
+    return validate_model(Scene, data)
 
 
 # ---------------------------------------------------------------------------
 # Geometry
-
-
-def contained(width: float, x: float, lo: float, hi: float) -> bool:
-    return lo - EPS <= x - width / 2 and x + width / 2 <= hi + EPS
 
 
 def region_of(scene: Scene, block: str, x: float) -> str | None:
@@ -148,35 +128,23 @@ def region_of(scene: Scene, block: str, x: float) -> str | None:
     return None
 
 
-def pose_free(wb: float, xb: float, wo: float, xo: float) -> bool:
-    """Block of width wb at xb and block of width wo at xo do not overlap."""
-    return abs(xb - xo) >= (wb + wo) / 2 - EPS
-
-
 def finger_span(gripper: GripperModel, x: float) -> tuple[float, float]:
     half = gripper.opening / 2 + gripper.finger
     return x - half, x + half
 
 
-def conf_free(
-    gripper: GripperModel, q: tuple[float, float], wo: float, ho: float, xo: float
-) -> bool:
+def conf_free(gripper: GripperModel, q: Conf2, wo: float, ho: float, xo: float) -> bool:
     """The gripper at q (fingertips at height q[1]) misses a block of width wo, height ho at xo."""
     lo, hi = finger_span(gripper, q[0])
     overlap = lo < xo + wo / 2 - EPS and xo - wo / 2 < hi - EPS
     return not overlap or ho <= q[1] + EPS
 
 
-def grasp_conf(height: float, x: float, g: float) -> tuple[float, float]:
-    """Kinematics: the configuration holding a block of this height at pose x with grasp depth g."""
-    return (float(x), float(height - g))
-
-
-def reachable(gripper: GripperModel, q: tuple[float, float]) -> bool:
+def reachable(gripper: GripperModel, q: Conf2) -> bool:
     return gripper.x_min - EPS <= q[0] <= gripper.x_max + EPS and q[1] > 0
 
 
-def transit(q1: tuple[float, float], q2: tuple[float, float], height: float) -> tuple:
+def transit(q1: Conf2, q2: Conf2, height: float) -> tuple[tuple[float, ...], ...]:
     """Lift to the travel height, cross, descend: four waypoints."""
     return (tuple(q1), (q1[0], height), (q2[0], height), tuple(q2))
 
@@ -185,38 +153,28 @@ def transit(q1: tuple[float, float], q2: tuple[float, float], height: float) -> 
 # Replaying a plan
 
 
-def _close(a: Any, b: Any, tol: float = 1e-6) -> bool:
-    if isinstance(a, (tuple, list)) and isinstance(b, (tuple, list)):
-        return len(a) == len(b) and all(_close(x, y, tol) for x, y in zip(a, b, strict=True))
-    try:
-        return abs(float(a) - float(b)) <= tol
-    except (TypeError, ValueError):
-        return a == b
-
-
-def check_plan(
-    scene: Scene, goal: list[list[str]], plan: list[tuple[str, dict[str, Any]]]
-) -> list[str]:
+def check_plan(scene: Scene, goal: list[list[str]], plan: PlanValues) -> list[str]:
     """Replay a plan (per action its name and parameter values) through the geometry.
 
     Returns the violations found (empty: the plan is valid and reaches the goal)."""
     g = scene.gripper
     poses = {b.name: b.x for b in scene.blocks}
     dims = {b.name: (b.width, b.height) for b in scene.blocks}
-    conf: tuple[float, float] = (g.x, g.z)
+    widths = {name: wh[0] for name, wh in dims.items()}
+    conf: Conf2 = (g.x, g.z)
     holding: tuple[str, float] | None = None
     errors: list[str] = []
 
-    def clear(q: tuple[float, float], skip: str, step: int, what: str) -> None:
+    def clear(q: Conf2, skip: str, step: int, what: str) -> None:
         for o, xo in poses.items():
             if o != skip and not conf_free(g, q, dims[o][0], dims[o][1], xo):
                 errors.append(f"step {step}: gripper at {what} {q} collides with {o}")
 
-    def check_motion(v: dict[str, Any], b: str, step: int) -> tuple[float, float]:
-        q1, t, q2 = tuple(v["?q1"]), v["?t"], tuple(v["?q2"])
-        if not _close(q1, conf):
+    def check_motion(v: dict[str, Any], b: str, step: int) -> Conf2:
+        q1, t, q2 = cast(Conf2, tuple(v["?q1"])), v["?t"], cast(Conf2, tuple(v["?q2"]))
+        if not close(q1, conf):
             errors.append(f"step {step}: starts from {q1}, gripper is at {conf}")
-        if not (_close(t[0], q1) and _close(t[-1], q2)):
+        if not (close(t[0], q1) and close(t[-1], q2)):
             errors.append(f"step {step}: trajectory does not join {q1} to {q2}")
         if not reachable(g, q2):
             errors.append(f"step {step}: configuration {q2} is out of reach")
@@ -233,32 +191,31 @@ def check_plan(
             continue
         w, h = dims[b]
         gdepth = float(v["?g"])
-        if not GRASP_RANGE[0] * h - EPS <= gdepth <= GRASP_RANGE[1] * h + EPS:
+        if not in_grasp_range(h, gdepth):
             errors.append(f"step {step}: grasp depth {gdepth} outside the grasp range of {b}")
         if name == "pick":
             if holding is not None:
                 errors.append(f"step {step}: pick while holding {holding[0]}")
-            if b not in poses or not _close(poses[b], v["?p"]):
+            if b not in poses or not close(poses[b], v["?p"]):
                 errors.append(f"step {step}: {b} is not at {v['?p']}")
             q2 = check_motion(v, b, step)
-            if not _close(q2, grasp_conf(h, float(v["?p"]), gdepth)):
+            if not close(q2, grasp_conf(h, float(v["?p"]), gdepth)):
                 errors.append(f"step {step}: {q2} is not the grasp configuration")
             clear(q2, b, step, "grasp")
             poses.pop(b, None)
             holding = (b, gdepth)
             conf = q2
         elif name == "place":
-            if holding is None or holding[0] != b or not _close(holding[1], gdepth):
+            if holding is None or holding[0] != b or not close(holding[1], gdepth):
                 errors.append(f"step {step}: place of {b} with grasp {gdepth} not held")
             x = float(v["?p"])
             r = scene.region(v["?r"])
             if not contained(w, x, r.lo, r.hi):
                 errors.append(f"step {step}: pose {x} of {b} is not inside region {r.name}")
-            for o, xo in poses.items():
-                if not pose_free(w, x, dims[o][0], xo):
-                    errors.append(f"step {step}: {b} at {x} overlaps {o}")
+            for o in overlaps(w, x, poses, widths):
+                errors.append(f"step {step}: {b} at {x} overlaps {o}")
             q2 = check_motion(v, b, step)
-            if not _close(q2, grasp_conf(h, x, gdepth)):
+            if not close(q2, grasp_conf(h, x, gdepth)):
                 errors.append(f"step {step}: {q2} is not the grasp configuration")
             clear(q2, b, step, "release")
             poses[b] = x
@@ -268,7 +225,7 @@ def check_plan(
             errors.append(f"step {step}: unknown action {name}")
     for fact in goal:
         if fact[0] == "on":
-            b, r = fact[1], fact[2]
-            if b not in poses or region_of(scene, b, poses[b]) != r:
-                errors.append(f"goal {fact}: {b} does not end in region {r}")
+            b, target = fact[1], fact[2]
+            if b not in poses or region_of(scene, b, poses[b]) != target:
+                errors.append(f"goal {fact}: {b} does not end in region {target}")
     return errors

@@ -1,4 +1,4 @@
-"""Problem documents of the rearrangement domain (issue 4, deliverable 3; paper Sec. VI).
+"""Problem documents of the rearrangement domain (paper, Section "Experimental Results").
 
 A rearrangement problem is a ``lazytamp.domains.registry.ProblemDocument`` whose ``scene`` is a
 ``RearrangementScene``: the four tables, the blocks and blockers with their start poses
@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any, Literal
+from typing import Any, Literal, get_args
 
 from lazytamp.domains.rearrangement.constants import (
     BLOCK_SIZE,
@@ -35,6 +35,7 @@ from lazytamp.domains.registry import ProblemDocument
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 TableName = Literal["red", "blue", "green", "purple"]
+BlockKind = Literal["block", "blocker"]
 
 # geometric tolerances of the document checks (metres)
 REST_TOL = 2e-3  # |bottom of a block - top of its support|
@@ -68,11 +69,11 @@ class Table(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     name: TableName
-    center: tuple[float, ...] | None = None  # default: REFERENCE.md centre of this table
+    center: tuple[float, ...] | None = None  # default: this table's place around the arm
     yaw: float | None = None  # default: 0 for red/blue, pi/2 for green/purple
     size: tuple[float, ...] = TABLE_SIZE
-    thickness: float = Field(TABLE_THICKNESS, gt=0)
-    top_z: float = Field(TABLE_TOP_Z, gt=0)
+    thickness: float = Field(default=TABLE_THICKNESS, gt=0)
+    top_z: float = Field(default=TABLE_TOP_Z, gt=0)
 
     @field_validator("size")
     @classmethod
@@ -100,10 +101,21 @@ class Table(BaseModel):
         _finite(self.center, "center")
         return self
 
+    @property
+    def center_xy(self) -> tuple[float, float]:
+        """The centre (x, y) of the top face (filled in by the model check)."""
+        assert self.center is not None
+        return self.center[0], self.center[1]
+
+    @property
+    def yaw_angle(self) -> float:
+        """The turn about z (filled in by the model check)."""
+        return self.yaw or 0.0
+
     def to_local(self, x: float, y: float) -> tuple[float, float]:
         """World (x, y) in the table's frame (origin at its centre, axes along its size)."""
-        cx, cy = self.center  # type: ignore[misc]
-        c, s = math.cos(self.yaw or 0.0), math.sin(self.yaw or 0.0)
+        cx, cy = self.center_xy
+        c, s = math.cos(self.yaw_angle), math.sin(self.yaw_angle)
         dx, dy = x - cx, y - cy
         return c * dx + s * dy, -s * dx + c * dy
 
@@ -117,7 +129,7 @@ class Table(BaseModel):
 
     def corners(self) -> list[tuple[float, float]]:
         """The top face's corners in world (x, y)."""
-        return _rect_corners(self.center[0], self.center[1], self.yaw or 0.0, *self.size)  # type: ignore[index]
+        return _rect_corners(*self.center_xy, self.yaw_angle, self.size[0], self.size[1])
 
 
 class Block(BaseModel):
@@ -126,7 +138,7 @@ class Block(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     name: str = Field(min_length=1)
-    kind: Literal["block", "blocker"] = "block"
+    kind: BlockKind = "block"
     size: tuple[float, ...] | None = None  # default by kind: 0.045 cube / 0.045x0.045x0.10
     pose: tuple[float, ...] = Field(description="[x, y, z, yaw]: centre and turn about z")
     color: str | None = None
@@ -165,15 +177,22 @@ class Block(BaseModel):
         return self
 
     @property
+    def dims(self) -> tuple[float, float, float]:
+        """The box's extents (filled in by the model check from ``kind`` when not given)."""
+        assert self.size is not None
+        return self.size[0], self.size[1], self.size[2]
+
+    @property
     def bottom(self) -> float:
-        return self.pose[2] - self.size[2] / 2  # type: ignore[index]
+        return self.pose[2] - self.dims[2] / 2
 
     @property
     def top(self) -> float:
-        return self.pose[2] + self.size[2] / 2  # type: ignore[index]
+        return self.pose[2] + self.dims[2] / 2
 
     def corners(self) -> list[tuple[float, float]]:
-        return _rect_corners(self.pose[0], self.pose[1], self.pose[3], self.size[0], self.size[1])  # type: ignore[index]
+        sx, sy, _ = self.dims
+        return _rect_corners(self.pose[0], self.pose[1], self.pose[3], sx, sy)
 
 
 class Arm(BaseModel):
@@ -192,8 +211,8 @@ class Arm(BaseModel):
         return v
 
 
-def _default_tables() -> list[Table]:
-    return [Table(name=n) for n in TABLE_NAMES]  # type: ignore[arg-type]
+def default_tables() -> list[Table]:
+    return [Table(name=n) for n in get_args(TableName)]  # the names of TABLE_NAMES, in order
 
 
 class RearrangementScene(BaseModel):
@@ -201,7 +220,7 @@ class RearrangementScene(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    tables: list[Table] = Field(default_factory=_default_tables)
+    tables: list[Table] = Field(default_factory=default_tables)
     blocks: list[Block] = Field(default_factory=list)
     arm: Arm = Field(default_factory=Arm)
 
@@ -291,8 +310,7 @@ def rect_contains(block: Block, x: float, y: float, inset: float = 0.0) -> bool:
     dx, dy = x - block.pose[0], y - block.pose[1]
     lx, ly = c * dx + s * dy, -s * dx + c * dy
     return (
-        abs(lx) <= block.size[0] / 2 - inset + 1e-9  # type: ignore[index]
-        and abs(ly) <= block.size[1] / 2 - inset + 1e-9  # type: ignore[index]
+        abs(lx) <= block.dims[0] / 2 - inset + 1e-9 and abs(ly) <= block.dims[1] / 2 - inset + 1e-9
     )
 
 

@@ -1,6 +1,7 @@
-"""The five problem families of the paper's experiments (Sec. VI; REFERENCE.md, "Problem distributions").
-
-Random, Clutter, Stacking, Sorting and Distractors, each with its train and test distribution.
+"""The five problem families of the paper's experiments (Section "Experimental Results",
+"Problem Types"): Random, Clutter, Stacking, Sorting and Distractors, each with its train and
+test distribution (Distractors: test only; the paper never trains on it).  Train problems have
+few objects and goals, test problems more (the sizes are in each family's docstring).
 Start positions are Poisson-disc samples (dart throwing with minimum spacing ``MIN_SPACING``,
 a block footprint's diagonal) on each table top, inset so a block of any yaw stays on the top,
 and points farther than ``REACH_LIMIT`` from the arm base (horizontally) are rejected; yaws are
@@ -17,7 +18,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, TypedDict, Unpack, cast
 
 import numpy as np
 from lazytamp.domains.rearrangement.constants import (
@@ -31,9 +32,12 @@ from lazytamp.domains.rearrangement.constants import (
 )
 from lazytamp.domains.rearrangement.document import (
     Block,
+    BlockKind,
     RearrangementScene,
     Table,
+    TableName,
     check_geometry,
+    default_tables,
     make_document,
 )
 from lazytamp.domains.registry import ProblemDocument
@@ -65,14 +69,19 @@ class GenerationError(RuntimeError):
     pass
 
 
+class BlockExtras(TypedDict, total=False):
+    """What a generated block may carry beyond its kind, size and pose."""
+
+    color: str | None
+    home: TableName | None
+
+
 @dataclass
 class _Layout:
     """Incremental scene building: the tables, the objects placed so far and their (x, y) points."""
 
     rng: np.random.Generator
-    tables: dict[str, Table] = field(
-        default_factory=lambda: {n: Table(name=n) for n in TABLE_NAMES}  # type: ignore[arg-type]
-    )
+    tables: dict[str, Table] = field(default_factory=lambda: {t.name: t for t in default_tables()})
     blocks: list[Block] = field(default_factory=list)
     points: dict[str, list[tuple[float, float]]] = field(
         default_factory=lambda: {n: [] for n in TABLE_NAMES}
@@ -99,8 +108,8 @@ class _Layout:
         """A dart-throwing Poisson-disc point on ``table`` (optionally in an annulus ``around``)."""
         t = self.tables[table]
         hx, hy = t.size[0] / 2 - EDGE_INSET, t.size[1] / 2 - EDGE_INSET
-        c, s = math.cos(t.yaw or 0.0), math.sin(t.yaw or 0.0)
-        cx, cy = t.center  # type: ignore[misc]
+        c, s = math.cos(t.yaw_angle), math.sin(t.yaw_angle)
+        cx, cy = t.center_xy
         for _ in range(attempts):
             if around is None:
                 lx, ly = self.rng.uniform(-hx, hx), self.rng.uniform(-hy, hy)
@@ -115,16 +124,21 @@ class _Layout:
         return None
 
     def put_on_table(
-        self, name: str, kind: str, table: str, xy: tuple[float, float], **extra: str | None
+        self,
+        name: str,
+        kind: BlockKind,
+        table: str,
+        xy: tuple[float, float],
+        **extra: Unpack[BlockExtras],
     ) -> Block:
         size = BLOCK_SIZE if kind == "block" else BLOCKER_SIZE
         z = self.tables[table].top_z + size[2] / 2
-        b = Block(name=name, kind=kind, size=size, pose=(xy[0], xy[1], z, self.yaw()), **extra)  # type: ignore[arg-type]
+        b = Block(name=name, kind=kind, size=size, pose=(xy[0], xy[1], z, self.yaw()), **extra)
         self.blocks.append(b)
         self.points[table].append(xy)
         return b
 
-    def put_on_block(self, name: str, lower: Block, **extra: str | None) -> Block:
+    def put_on_block(self, name: str, lower: Block, **extra: Unpack[BlockExtras]) -> Block:
         size = BLOCK_SIZE
         z = lower.top + size[2] / 2
         b = Block(
@@ -133,17 +147,17 @@ class _Layout:
             size=size,
             pose=(lower.pose[0], lower.pose[1], z, self.yaw()),
             **extra,
-        )  # type: ignore[arg-type]
+        )
         self.blocks.append(b)
         return b
 
     def place_flat(
         self,
         name: str,
-        kind: str,
+        kind: BlockKind,
         tables: Sequence[str],
         reach: float = REACH_LIMIT,
-        **extra: str | None,
+        **extra: Unpack[BlockExtras],
     ) -> tuple[Block, str]:
         """Put an object at a Poisson-disc point of one of ``tables`` (tried in random order)."""
         order = list(tables)
@@ -322,7 +336,7 @@ class SortingFamily(FamilyGenerator):
             goal.append(["on", b, colour])
         for x in _blocker_names(n):
             _, table = lay.place_flat(x, "blocker", start_tables)
-            lay.blocks[-1].home = table  # type: ignore[assignment]
+            lay.blocks[-1].home = cast(TableName, table)  # one of start_tables
             goal.append(["on", x, table])
         return lay.scene(), goal
 
@@ -380,9 +394,10 @@ def generate_problem(family: str, split: str, seed: int) -> ProblemDocument:
     if seed < 0:
         raise ValueError(f"seed must be >= 0, got {seed}")
     rng = np.random.default_rng([seed, gen.family_id, _SPLIT_ID[split]])
+    checked_split: Split = "train" if split == "train" else "test"  # one of gen.splits
     for _ in range(20):
         try:
-            scene, goal = gen.sample(rng, split, seed)  # type: ignore[arg-type]
+            scene, goal = gen.sample(rng, checked_split, seed)
             break
         except GenerationError:
             continue
@@ -394,7 +409,7 @@ def generate_problem(family: str, split: str, seed: int) -> ProblemDocument:
         goal,
         name=f"{family}-{split}-{seed:04d}",
         family=family,
-        split=split,  # type: ignore[arg-type]
+        split=checked_split,
         seed=seed,
     )
 

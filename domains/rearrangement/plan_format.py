@@ -1,4 +1,4 @@
-"""The plan document of the rearrangement domain (issue 4, deliverable 5).
+"""The plan document of the rearrangement domain.
 
 Produced by ``plugin.solution_to_json`` from a LAZY solution (Algorithm 1's output: a skeleton
 with every stream bound) and read by the replay validator.  Per action: its name and object
@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 from typing import Any, Literal
 
+from lazytamp.domains.registry import PlanError
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 Pose7 = tuple[float, ...]  # [x, y, z, qx, qy, qz, qw]
@@ -79,7 +80,7 @@ class PlanDocument(BaseModel):
     stats: dict[str, Any] = Field(default_factory=dict)
 
 
-class PlanFormatError(ValueError):
+class PlanFormatError(PlanError):
     def __init__(self, field: str, message: str) -> None:
         super().__init__(f"{field}: {message}" if field else message)
         self.field = field

@@ -1,32 +1,71 @@
-"""The rearrangement domain as a ``DomainPlugin`` (issue 4; paper Sec. VI).
+"""The rearrangement domain as a ``DomainPlugin`` (paper, Section "Experimental Results": a
+7-DoF arm rearranging blocks and blockers over four tables).
 
-``build`` turns a problem document into the planner's input: the PDDLStream domain and streams of
+``check`` validates a problem document once (``document.check_problem``) into a
+``CheckedDocument`` holding the parsed ``RearrangementScene``; every other hook reads that.
+``build`` turns it into the planner's input: the PDDLStream domain and streams of
 ``domain.pddl`` / ``stream.pddl``, a fresh ``World`` (own pybullet client) with the scene, the
 samplers of ``streams.py`` seeded by the build seed, and the initial state: blocks, tables, each
 block's initial pose ``p_<block>`` and the arm's initial conf ``q_init`` as named objects with
-values, ``on`` / ``clear`` from the geometry.  ``solution_to_json`` writes the plan document of
-``plan_format.py`` (per action the block's pose, the grasp and the joint trajectory segments).
+values, ``on`` / ``clear`` from the geometry.  The stream map's samplers are bound methods of
+the problem's ``RearrangementStreams``, so the problem keeps its world alive for as long as it
+lives; ``build_streams`` also hands the streams (their counters) to the caller.
+``solution_to_json`` writes the plan document of ``plan_format.py`` (per action the block's
+pose, the grasp and the joint trajectory segments), ``validate`` replays one in a fresh world
+(``validator.py``), ``draw`` describes the scene for a 3-D view and ``encode`` gives the
+policy's graph (paper, Section "Architecture and Training of the Skeleton Search Policy").
 """
 
 from __future__ import annotations
 
 import functools
 import math
+import os
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pybullet_data
+from lazytamp.domains.hooks import (
+    RGB,
+    Body,
+    Drawing,
+    FluentView,
+    GoalMarker,
+    GraphEncoding,
+    GraphObject,
+    Quat,
+    encode_graph,
+)
 from lazytamp.domains.rearrangement import generators
-from lazytamp.domains.rearrangement.document import check_problem, supports
+from lazytamp.domains.rearrangement.constants import PANDA_URDF
+from lazytamp.domains.rearrangement.document import (
+    Block,
+    RearrangementScene,
+    Table,
+    check_problem,
+    supports,
+)
+from lazytamp.domains.rearrangement.plan_format import load_plan
 from lazytamp.domains.rearrangement.scene import Pose, World
 from lazytamp.domains.rearrangement.streams import Conf, Grasp, RearrangementStreams, Trajectory
-from lazytamp.domains.registry import ProblemDocument
+from lazytamp.domains.rearrangement.validator import validate
+from lazytamp.domains.registry import CheckedDocument, DomainPlugin, ProblemDocument, Verdict
 from lazytamp.planner.pddl.model import And, Atom, Domain, StreamFile
 from lazytamp.planner.pddl.parser import parse_domain, parse_streams
-from lazytamp.planner.structs import LazyResult, PDDLStreamProblem
+from lazytamp.planner.structs import BoundAction, LazyResult, PDDLStreamProblem
 
 HERE = Path(__file__).resolve().parent
 INITIAL_CONF = "q_init"
+Checked = CheckedDocument[RearrangementScene]
+COLOURS: dict[str, RGB] = {
+    "red": (0.85, 0.2, 0.2),
+    "blue": (0.2, 0.35, 0.85),
+    "green": (0.2, 0.7, 0.3),
+    "purple": (0.55, 0.3, 0.7),
+}
+KIND_COLOURS: dict[str, RGB] = {"block": (0.9, 0.6, 0.2), "blocker": (0.45, 0.45, 0.45)}
 
 
 @functools.cache
@@ -56,43 +95,111 @@ def _json_value(v: Any) -> Any:
     return repr(v)
 
 
-class RearrangementPlugin:
+def initial_facts(scene: RearrangementScene) -> tuple[set[Atom], dict[str, Any]]:
+    """The initial state implied by the scene (the arm's conf, tables, blocks at their poses,
+    ``on`` / ``clear`` from the geometry), and the values of its named objects."""
+    init: set[Atom] = {Atom("handempty", ()), Atom("conf", (INITIAL_CONF,))}
+    init.add(Atom("atconf", (INITIAL_CONF,)))
+    values: dict[str, Any] = {INITIAL_CONF: Conf(tuple(float(x) for x in scene.arm.conf))}
+    for t in scene.tables:
+        init.add(Atom("table", (t.name,)))
+        values[t.name] = t.name
+    sup = supports(scene)
+    covered = {s for s in sup.values() if s is not None}
+    for b in scene.blocks:
+        p = pose_name(b.name)
+        values[b.name] = b.name
+        values[p] = Pose.from_xyz_yaw(*b.pose)
+        init |= {
+            Atom("block", (b.name,)),
+            Atom("pose", (b.name, p)),
+            Atom("atpose", (b.name, p)),
+        }
+        support = sup[b.name]
+        if support is not None:
+            init.add(Atom("on", (b.name, support)))
+        if b.name not in covered:
+            init.add(Atom("clear", (b.name,)))
+    return init, values
+
+
+def _action_json(step: BoundAction, initial_poses: dict[str, Pose]) -> dict[str, Any]:
+    """One action of the plan document: its arguments, pose, grasp and trajectory segments."""
+    vals = dict(step.values)
+
+    def value(param: str) -> Any:
+        v = vals[param]
+        if isinstance(v, str) and v in initial_poses:
+            return initial_poses[v]
+        return v
+
+    pose = value("?p")
+    grasp = value("?g")
+    traj = value("?t")
+    if not isinstance(traj, Trajectory) or not isinstance(grasp, Grasp):
+        raise ValueError(f"action {step.name}: unbound trajectory or grasp in the solution")
+    return {
+        "name": step.name,
+        "args": [str(value("?b")), str(value("?s"))],
+        "pose": pose.to_list(),
+        "grasp": grasp.pose.to_list(),
+        "segments": traj.to_json(),
+        "bindings": {k: _json_value(value(k)) for k in vals},
+    }
+
+
+def _yaw_quat(yaw: float) -> Quat:
+    return (0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2))
+
+
+def _table_body(t: Table) -> Body:
+    cx, cy = t.center_xy
+    return Body(
+        name=t.name,
+        shape="box",
+        position=(cx, cy, t.top_z - t.thickness / 2),
+        size=(t.size[0], t.size[1], t.thickness),
+        orientation=_yaw_quat(t.yaw_angle),
+        color=COLOURS.get(t.name, (0.7, 0.7, 0.7)),
+        label=t.name,
+        kind="table",
+    )
+
+
+def _block_body(b: Block) -> Body:
+    x, y, z, yaw = b.pose
+    sx, sy, sz = b.dims
+    color = COLOURS.get(b.color or "", KIND_COLOURS.get(b.kind, (0.6, 0.6, 0.6)))
+    return Body(
+        name=b.name,
+        shape="box",
+        position=(x, y, z),
+        size=(sx, sy, sz),
+        orientation=_yaw_quat(yaw),
+        color=color,
+        label=b.name,
+        kind=b.kind,
+    )
+
+
+class RearrangementPlugin(DomainPlugin[RearrangementScene]):
     name = "rearrangement"
     families: tuple[str, ...] = tuple(generators.FAMILIES)
 
-    def check_document(self, doc: ProblemDocument) -> ProblemDocument:
-        checked, _ = check_problem(doc)
-        return checked
-
-    def build(self, doc: ProblemDocument, seed: int = 0) -> PDDLStreamProblem:
+    def check(self, doc: ProblemDocument) -> Checked:
         doc, scene = check_problem(doc)
+        return CheckedDocument(doc, scene)
+
+    def build_streams(
+        self, checked: Checked, seed: int = 0
+    ) -> tuple[PDDLStreamProblem, RearrangementStreams]:
+        """The planner's input and the samplers behind its stream map (with their counters)."""
         domain, stream_file = pddl()
-        world = World(scene)
-        streams = RearrangementStreams(world, seed)
-        init: set[Atom] = {Atom("handempty", ()), Atom("conf", (INITIAL_CONF,))}
-        init.add(Atom("atconf", (INITIAL_CONF,)))
-        values: dict[str, Any] = {INITIAL_CONF: Conf(tuple(float(x) for x in world.initial_conf))}
-        for t in scene.tables:
-            init.add(Atom("table", (t.name,)))
-            values[t.name] = t.name
-        sup = supports(scene)
-        covered = {s for s in sup.values() if s is not None}
-        for b in scene.blocks:
-            p = pose_name(b.name)
-            values[b.name] = b.name
-            values[p] = Pose.from_xyz_yaw(*b.pose)
-            init |= {
-                Atom("block", (b.name,)),
-                Atom("pose", (b.name, p)),
-                Atom("atpose", (b.name, p)),
-            }
-            if sup[b.name] is not None:
-                init.add(Atom("on", (b.name, sup[b.name])))
-            if b.name not in covered:
-                init.add(Atom("clear", (b.name,)))
-        for fact in doc.init:
+        streams = RearrangementStreams(World(checked.scene), seed)
+        init, values = initial_facts(checked.scene)
+        for fact in checked.document.init:
             init.add(Atom(fact[0], tuple(fact[1:])))
-        goal = And(tuple(Atom(f[0], tuple(f[1:])) for f in doc.goal))
+        goal = And(tuple(Atom(f[0], tuple(f[1:])) for f in checked.goal))
         problem = PDDLStreamProblem(
             domain=domain,
             streams=stream_file,
@@ -100,43 +207,22 @@ class RearrangementPlugin:
             init=frozenset(init),
             goal=goal,
             values=values,
-            name=doc.name,
+            name=checked.name,
         )
-        problem.rearrangement = streams  # type: ignore[attr-defined]  # keeps the world alive
-        return problem
+        return problem, streams
 
-    def solution_to_json(self, doc: ProblemDocument, result: LazyResult) -> dict[str, Any]:
-        _, scene = check_problem(doc)
-        initial_poses = {pose_name(b.name): Pose.from_xyz_yaw(*b.pose) for b in scene.blocks}
-        actions = []
-        for step in result.plan or []:
-            vals = dict(step.values)
+    def build(self, checked: Checked, seed: int = 0) -> PDDLStreamProblem:
+        return self.build_streams(checked, seed)[0]
 
-            def value(param: str, vals: dict[str, Any] = vals) -> Any:
-                v = vals[param]
-                if isinstance(v, str) and v in initial_poses:
-                    return initial_poses[v]
-                return v
-
-            pose = value("?p")
-            grasp = value("?g")
-            traj = value("?t")
-            if not isinstance(traj, Trajectory) or not isinstance(grasp, Grasp):
-                raise ValueError(f"action {step.name}: unbound trajectory or grasp in the solution")
-            actions.append(
-                {
-                    "name": step.name,
-                    "args": [str(value("?b")), str(value("?s"))],
-                    "pose": pose.to_list(),
-                    "grasp": grasp.pose.to_list(),
-                    "segments": traj.to_json(),
-                    "bindings": {k: _json_value(value(k)) for k in vals},
-                }
-            )
+    def solution_to_json(self, checked: Checked, result: LazyResult) -> dict[str, Any]:
+        initial_poses = {
+            pose_name(b.name): Pose.from_xyz_yaw(*b.pose) for b in checked.scene.blocks
+        }
+        actions = [_action_json(step, initial_poses) for step in result.plan or []]
         stats = result.stats
         return {
-            "domain": "rearrangement",
-            "problem": doc.name,
+            "domain": self.name,
+            "problem": checked.name,
             "actions": actions,
             "stats": {
                 "status": result.status,
@@ -150,8 +236,75 @@ class RearrangementPlugin:
             },
         }
 
+    def validate(self, checked: Checked, plan: Any) -> Verdict:
+        """Replay a plan document in a fresh pybullet world (``validator.validate``)."""
+        return validate(checked, load_plan(plan))
+
     def generate(self, family: str, split: str, count: int, seed: int) -> list[ProblemDocument]:
         return generators.generate(family, split, count, seed)
+
+    def iter_problems(
+        self, family: str, split: str, count: int, seed: int
+    ) -> Iterator[ProblemDocument]:
+        return generators.iter_problems(family, split, count, seed)
+
+    def draw(self, checked: Checked) -> Drawing:
+        """The Panda (its URDF at the origin, at the scene's start conf), the table tops and the
+        blocks as boxes; a marker above each goal support's top face."""
+        scene = checked.scene
+        robot = Body(
+            name="panda",
+            shape="urdf",
+            position=(0.0, 0.0, 0.0),
+            path=os.path.join(pybullet_data.getDataPath(), PANDA_URDF),
+            joints=tuple(scene.arm.conf),
+            label="panda",
+            kind="robot",
+        )
+        bodies = [robot, *(_table_body(t) for t in scene.tables)]
+        bodies += [_block_body(b) for b in scene.blocks]
+        goals = []
+        for fact in checked.goal:
+            _, top, below = fact
+            table = scene.table(below)
+            if table is not None:
+                cx, cy = table.center_xy
+                where = (cx, cy, table.top_z)
+            else:
+                lower = scene.block(below)
+                assert lower is not None  # the document check names every goal object
+                where = (lower.pose[0], lower.pose[1], lower.top)
+            color = COLOURS.get(below, (1.0, 0.85, 0.0))
+            goals.append(GoalMarker(top, below, where, " ".join(fact), color))
+        return Drawing(tuple(bodies), tuple(goals), title=checked.name)
+
+    def encode(self, checked: Checked, state: Iterable[Atom] | None = None) -> GraphEncoding:
+        """A node per table (the centre of its top, its extents) and per block (its initial
+        centre while it has not moved, its extents, held flag); ``on`` facts relate them."""
+        scene = checked.scene
+        facts = initial_facts(scene)[0] if state is None else state
+        view = FluentView.of(facts, {b.name: pose_name(b.name) for b in scene.blocks})
+        objects = [
+            GraphObject(
+                t.name,
+                "table",
+                (*t.center_xy, t.top_z),
+                (t.size[0], t.size[1], t.thickness),
+            )
+            for t in scene.tables
+        ]
+        objects += [
+            GraphObject(
+                b.name,
+                "block",
+                (b.pose[0], b.pose[1], b.pose[2]) if b.name in view.unmoved else None,
+                b.dims,
+                held=b.name in view.held,
+            )
+            for b in scene.blocks
+        ]
+        goal = {(f[1], f[2]) for f in checked.goal}
+        return encode_graph(objects, view.above, goal)
 
 
 PLUGIN = RearrangementPlugin()

@@ -1,4 +1,4 @@
-"""Replay validator for rearrangement plans (issue 4, deliverable 6).
+"""Replay validator for rearrangement plans: the rearrangement plugin's ``validate`` hook.
 
 A LAZY solution (Algorithm 1) is only as good as its streams' geometry; this module checks a plan
 document independently of the planner: it builds a FRESH pybullet world from the problem document
@@ -47,11 +47,10 @@ from lazytamp.domains.rearrangement.document import (
     Block,
     RearrangementScene,
     blocks_interpenetrate,
-    check_problem,
     support_of,
 )
 from lazytamp.domains.rearrangement.plan_format import PlanAction, PlanDocument, Segment
-from lazytamp.domains.registry import ProblemDocument
+from lazytamp.domains.registry import CheckedDocument, Verdict
 
 STEP = 0.01  # rad: largest per-joint change between two collision checks
 PEN_TOL = 1e-4  # m: penetration below which two bodies merely touch
@@ -65,14 +64,6 @@ CENTRE_TOL = 0.01  # m: horizontal offset of a stacked block from its lower bloc
 
 HAND_LINKS = frozenset({7, 8, 9, 10, 11})  # panda_link8, hand, fingers, grasp target
 FLOOR = "floor"
-
-
-@dataclass(frozen=True)
-class ValidationResult:
-    valid: bool
-    violation: str | None = None
-    action: int | None = None  # index of the offending action (None: the goal or no violation)
-    checks: int = 0  # configurations checked for collisions
 
 
 class Violation(Exception):
@@ -233,9 +224,9 @@ class _ReplayWorld:
 
 
 class _Replay:
-    def __init__(self, doc: ProblemDocument, plan: PlanDocument) -> None:
-        _, self.scene = check_problem(doc)
-        self.goal = [list(f) for f in doc.goal]
+    def __init__(self, checked: CheckedDocument[RearrangementScene], plan: PlanDocument) -> None:
+        self.scene = checked.scene
+        self.goal = [list(f) for f in checked.goal]
         self.plan = plan
         self.world = _ReplayWorld(self.scene)
         self.state = _State(
@@ -271,7 +262,7 @@ class _Replay:
                 return b.name
         return None
 
-    def run(self) -> ValidationResult:
+    def run(self) -> Verdict:
         try:
             for ai, act in enumerate(self.plan.actions):
                 self._action(ai, act)
@@ -281,10 +272,10 @@ class _Replay:
             ai = None
             if text.startswith("action "):
                 ai = int(text.split()[1])
-            return ValidationResult(False, text, ai, self.state.checks)
+            return Verdict(False, text, ai, self.state.checks, len(self.plan.actions))
         finally:
             self.world.close()
-        return ValidationResult(True, None, None, self.state.checks)
+        return Verdict(True, None, None, self.state.checks, len(self.plan.actions))
 
     def _action(self, ai: int, act: PlanAction) -> None:
         where = f"action {ai} ({act.label()})"
@@ -541,6 +532,7 @@ def _yaw(q: tuple[float, ...]) -> float:
     return math.atan2(r[1, ax], r[0, ax])
 
 
-def validate(doc: ProblemDocument, plan: PlanDocument) -> ValidationResult:
-    """Replay ``plan`` on ``doc`` in a fresh pybullet world; the first violation, if any."""
-    return _Replay(doc, plan).run()
+def validate(checked: CheckedDocument[RearrangementScene], plan: PlanDocument) -> Verdict:
+    """Replay ``plan`` on the checked problem in a fresh pybullet world; the first violation,
+    if any."""
+    return _Replay(checked, plan).run()

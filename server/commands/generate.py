@@ -1,26 +1,30 @@
 """``lazytamp generate``: write seeded problems of a family as JSON documents (one file each).
 
-``--domain`` (default rearrangement) picks the installed domain; its plugin's ``generate`` makes
-the problems.  For the rearrangement domain problem ``i`` is the problem of seed ``S + i``
-(REFERENCE.md "Problem distributions"; ``lazytamp.domains.rearrangement.generators``).  Exit 2 on bad
-input (unknown domain / family / split, negative count, an output path that is a file).
+``--domain`` (default: the registry's ``DEFAULT_DOMAIN``, the paper's domain) picks the installed
+domain; its plugin makes the problems one at a time (``DomainPlugin.iter_problems``), each a
+function of (family, split, seed) only.  Exit 2 on bad input (unknown domain / family / split,
+negative count, an output path that is a file).
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Iterable
+from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
-from tqdm import tqdm
+from tqdm import tqdm  # type: ignore[import-untyped]  # tqdm ships no type stubs
+
+if TYPE_CHECKING:
+    from lazytamp.domains.registry import DomainPlugin, ProblemDocument
 
 HELP = "generate seeded problems of a family (train or test split) as JSON files"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
-        "--domain", default="rearrangement", help="installed domain (default: rearrangement)"
+        "--domain", default=None, help="installed domain (default: the paper's 7-DoF domain)"
     )
     parser.add_argument(
         "--family", required=True, help="problem family, e.g. random, clutter, stacking"
@@ -32,36 +36,28 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
-def _problems(domain: str, family: str, split: str, count: int, seed: int) -> Iterable:
-    if domain == "rearrangement":
-        from lazytamp.domains.rearrangement import generators
-
-        return generators.iter_problems(family, split, count, seed)  # lazily, for the progress bar
-    from lazytamp.domains.registry import get_domain
-
-    plugin = get_domain(domain)
+def _problems(
+    plugin: DomainPlugin[Any], family: str, split: str, count: int, seed: int
+) -> Iterator[ProblemDocument]:
     if family not in plugin.families:
         raise ValueError(
-            f"unknown family {family!r} for domain {domain!r}; known: {', '.join(plugin.families) or 'none'}"
+            f"unknown family {family!r} for domain {plugin.name!r}; known: {', '.join(plugin.families) or 'none'}"
         )
-    return plugin.generate(family, split, count, seed)
+    return plugin.iter_problems(family, split, count, seed)  # lazily, for the progress bar
 
 
 def run(args: argparse.Namespace) -> int:
-    from lazytamp.domains.registry import DOMAINS
+    from lazytamp.domains.registry import DEFAULT_DOMAIN, get_domain
 
     try:
-        if args.domain not in DOMAINS:
-            raise ValueError(
-                f"unknown domain {args.domain!r}; installed: {', '.join(sorted(DOMAINS))}"
-            )
+        plugin = get_domain(args.domain or DEFAULT_DOMAIN)
         if args.count < 0:
             raise ValueError(f"--count must be >= 0, got {args.count}")
         if args.seed < 0:
             raise ValueError(f"--seed must be >= 0, got {args.seed}")
         if args.out.exists() and not args.out.is_dir():
             raise ValueError(f"--out {args.out} exists and is not a directory")
-        problems = iter(_problems(args.domain, args.family, args.split, args.count, args.seed))
+        problems = _problems(plugin, args.family, args.split, args.count, args.seed)
         args.out.mkdir(parents=True, exist_ok=True)
         written = 0
         for doc in tqdm(

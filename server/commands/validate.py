@@ -2,13 +2,12 @@
 
 Exit 0: the plan is valid; 1: invalid (the first violation is printed); 2: bad input (unreadable
 or malformed files, a field named in the message, or a domain without a replay validator).
-The validator of domain ``D`` is ``lazytamp.domains.D.validator.validate(doc, plan)`` (issue 4, deliverable 6).
+The problem's domain plugin checks the document and replays the plan (``DomainPlugin.validate``).
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib
 import json
 import sys
 from pathlib import Path
@@ -49,7 +48,8 @@ def unwrap_solution(data: Any, path: Path) -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
-    from lazytamp.domains.registry import DOMAINS
+    from lazytamp.domains.registry import PlanError
+    from lazytamp.domains.solve import load
 
     try:
         prob_data = read_json(args.problem)
@@ -57,43 +57,19 @@ def run(args: argparse.Namespace) -> int:
         if not isinstance(prob_data, dict):
             raise ValueError(f"{args.problem}: a problem document is a JSON object")
         plan_data = unwrap_solution(plan_data, args.plan)
-        domain = prob_data.get("domain")
-        if not isinstance(domain, str) or domain not in DOMAINS:
-            raise ValueError(
-                f"{args.problem}: domain: {domain!r} is not an installed domain "
-                f"({', '.join(sorted(DOMAINS))})"
-            )
-        if domain != "rearrangement":
-            try:
-                module = importlib.import_module(f"domains.{domain}.validator")
-            except ModuleNotFoundError:
-                raise ValueError(f"domain {domain!r} has no replay validator") from None
-            if not all(hasattr(module, f) for f in ("load_problem", "load_plan", "validate")):
-                raise ValueError(
-                    f"domains.{domain}.validator lacks load_problem / load_plan / validate"
-                )
-            doc = module.load_problem(prob_data)
-            plan = module.load_plan(plan_data)
-            result = module.validate(doc, plan)
-        else:
-            from lazytamp.domains.rearrangement.document import DocumentError, load_problem
-            from lazytamp.domains.rearrangement.plan_format import PlanFormatError, load_plan
-            from lazytamp.domains.rearrangement.validator import validate
-
-            try:
-                doc, _ = load_problem(prob_data)
-            except DocumentError as exc:
-                raise ValueError(f"{args.problem}: {exc}") from None
-            try:
-                plan = load_plan(plan_data)
-            except PlanFormatError as exc:
-                raise ValueError(f"{args.plan}: {exc}") from None
-            result = validate(doc, plan)
+        try:
+            checked, plugin = load(prob_data)
+        except ValueError as exc:
+            raise ValueError(f"{args.problem}: {exc}") from None
+        try:
+            verdict = plugin.validate(checked, plan_data)
+        except PlanError as exc:
+            raise ValueError(f"{args.plan}: {exc}") from None
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    if result.valid:
-        print(f"valid: {len(plan.actions)} actions, {result.checks} configurations checked")
+    if verdict.valid:
+        print(f"valid: {verdict.actions} actions, {verdict.checks} configurations checked")
         return 0
-    print(f"invalid: {result.violation}")
+    print(f"invalid: {verdict.violation}")
     return 1

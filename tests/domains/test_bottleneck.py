@@ -20,7 +20,11 @@ def test_feedback_switches_skeleton_and_solves_without_feedback_it_does_not(inde
     doc = PLUGIN.generate("bottleneck", "test", 3, seed=0)[index]
     events = []
     res = lazy(
-        PLUGIN.build(doc, seed=0), LazyConfig(), time_limit=BUDGET, seed=0, on_event=events.append
+        PLUGIN.build(PLUGIN.check(doc), seed=0),
+        LazyConfig(),
+        time_limit=BUDGET,
+        seed=0,
+        on_event=events.append,
     )
     assert res.status == "solved", res.message
     skeletons = [e.actions for e in events if e.kind == "skeleton_found"]
@@ -30,10 +34,15 @@ def test_feedback_switches_skeleton_and_solves_without_feedback_it_does_not(inde
     assert failed.skeleton_id == 0 and failed.action_index == 1 and "near" in failed.action
     assert [a.name for a in res.plan] == ["open-lid", "pick", "place"]
     assert res.plan[-1].values["?r"] == "far"
-    assert PLUGIN.check(doc, res) == []
+    assert PLUGIN.violations(PLUGIN.check(doc), res) == []
 
     t0 = time.perf_counter()
-    nofb = lazy(PLUGIN.build(doc, seed=0), LazyConfig(feedback=False), time_limit=BUDGET, seed=0)
+    nofb = lazy(
+        PLUGIN.build(PLUGIN.check(doc), seed=0),
+        LazyConfig(feedback=False),
+        time_limit=BUDGET,
+        seed=0,
+    )
     assert nofb.status == "deadline" and nofb.plan is None
     assert nofb.stats.skeletons > 100  # the same skeleton, refined again and again
     assert time.perf_counter() - t0 < BUDGET + 0.5
@@ -41,7 +50,7 @@ def test_feedback_switches_skeleton_and_solves_without_feedback_it_does_not(inde
 
 def test_cancel_from_another_thread_within_half_a_second():
     doc = PLUGIN.generate("bottleneck", "test", 1, seed=0)[0]
-    problem = PLUGIN.build(doc, seed=0)
+    problem = PLUGIN.build(PLUGIN.check(doc), seed=0)
     cancel = threading.Event()
     out = {}
     th = threading.Thread(
@@ -61,7 +70,7 @@ def test_cancel_from_another_thread_within_half_a_second():
 def test_deadline_is_honoured():
     doc = PLUGIN.generate("bottleneck", "test", 1, seed=0)[0]
     t0 = time.perf_counter()
-    res = lazy(PLUGIN.build(doc), LazyConfig(feedback=False), time_limit=0.3)
+    res = lazy(PLUGIN.build(PLUGIN.check(doc)), LazyConfig(feedback=False), time_limit=0.3)
     assert res.status == "deadline" and time.perf_counter() - t0 < 0.6
 
 

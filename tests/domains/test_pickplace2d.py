@@ -29,23 +29,24 @@ def test_generated_problems_of_growing_size_are_solved_and_replay_clean():
     sizes = [len(d.scene["blocks"]) for d in docs]
     assert sizes == sorted(sizes) and sizes[0] == 1 and sizes[-1] >= 4
     for doc in docs:
-        PLUGIN.check_document(doc)
-        res = lazy(PLUGIN.build(doc, seed=0), LazyConfig(), time_limit=10.0, seed=0)
+        res = lazy(PLUGIN.build(PLUGIN.check(doc), seed=0), LazyConfig(), time_limit=10.0, seed=0)
         assert res.status == "solved", (doc.name, res.message)
-        violations = PLUGIN.check(doc, res)
+        violations = PLUGIN.violations(PLUGIN.check(doc), res)
         assert violations == [], (doc.name, violations)
 
 
 def test_obstructing_block_is_moved_first_and_the_checker_catches_tampering():
     doc = _obstructed()
     goal_block = doc.goal[0][1]
-    res = lazy(PLUGIN.build(doc, seed=0), LazyConfig(), time_limit=10.0, seed=0)
+    res = lazy(PLUGIN.build(PLUGIN.check(doc), seed=0), LazyConfig(), time_limit=10.0, seed=0)
     assert res.solved and res.stats.skeletons >= 2  # the obvious skeleton failed refinement
     obstructor = doc.scene["blocks"][-1]["name"]  # taller, closer than a finger to the goal block
     picks = [a.values["?b"] for a in res.plan if a.name == "pick"]
     assert picks.index(obstructor) < picks.index(goal_block)
     # the obvious skeleton alone cannot be refined
-    one = lazy(PLUGIN.build(doc, seed=0), LazyConfig(max_skeletons=1), time_limit=10.0)
+    one = lazy(
+        PLUGIN.build(PLUGIN.check(doc), seed=0), LazyConfig(max_skeletons=1), time_limit=10.0
+    )
     assert one.status == "max_skeletons" and "pick" in one.message
     # replaying a tampered plan: the goal block picked first collides with its obstructor
     scene = validate_scene(doc.scene)
@@ -60,7 +61,7 @@ def test_obstructing_block_is_moved_first_and_the_checker_catches_tampering():
 
 def test_real_search_tree_persists_across_iterations():
     doc = _obstructed()
-    problem = PLUGIN.build(doc, seed=0)
+    problem = PLUGIN.build(PLUGIN.check(doc), seed=0)
     relay = ExpansionRelay()
     seen: list[int] = []
     relay.callback = None

@@ -1,5 +1,5 @@
 """End to end: a small problem of each family solved by LAZY(A*, h_add), plan accepted by the
-replay validator (issue 4, "Tests")."""
+replay validator (the plugin's ``validate`` hook)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,6 @@ import pytest
 from lazytamp.domains.rearrangement.generators import FAMILIES
 from lazytamp.domains.rearrangement.plan_format import load_plan
 from lazytamp.domains.rearrangement.plugin import PLUGIN
-from lazytamp.domains.rearrangement.validator import validate
 from lazytamp.planner.lazy.algorithm import lazy
 from lazytamp.planner.structs import LazyConfig
 
@@ -22,11 +21,13 @@ def smallest(family: str):  # noqa: ANN201
 @pytest.mark.timeout(120)
 @pytest.mark.parametrize("family", FAMILIES)
 def test_family_solved_and_validated(family: str) -> None:
-    doc = smallest(family)
+    doc = PLUGIN.check(smallest(family))
     problem = PLUGIN.build(doc, seed=0)
     result = lazy(problem, LazyConfig(priority="astar", heuristic="hadd"), time_limit=20, seed=0)
     assert result.solved, f"{doc.name}: {result.status} {result.message}"
-    plan = load_plan(PLUGIN.solution_to_json(doc, result))
+    solution = PLUGIN.solution_to_json(doc, result)
+    plan = load_plan(solution)
     assert len(plan.actions) == len(result.plan or [])
-    verdict = validate(doc, plan)
+    verdict = PLUGIN.validate(doc, solution)
     assert verdict.valid, verdict.violation
+    assert verdict.actions == len(plan.actions)

@@ -52,7 +52,7 @@ def test_pddl_files_parse() -> None:
 
 
 def test_build_initial_state() -> None:
-    problem = PLUGIN.build(doc(), seed=0)
+    problem = PLUGIN.build(PLUGIN.check(doc()), seed=0)
     init = problem.init
     assert Atom("on", ("b1", "red")) in init
     assert Atom("on", ("b2", "b1")) in init
@@ -69,15 +69,14 @@ def test_bad_document_names_the_field() -> None:
     bad = doc()
     bad.scene["blocks"][0]["pose"] = [0.55, 0.0, 0.9, 0.0]
     with pytest.raises(DocumentError, match=r"scene\.blocks\[0\]\.pose"):
-        PLUGIN.check_document(bad)
+        PLUGIN.check(bad)
     with pytest.raises(DocumentError, match=r"goal\[0\]"):
-        PLUGIN.check_document(doc([["on", "b9", "red"]]))
+        PLUGIN.check(doc([["on", "b9", "red"]]))
 
 
 def test_solution_to_json_is_a_plan_document() -> None:
-    d = doc()
-    problem = PLUGIN.build(d, seed=0)
-    s = problem.rearrangement
+    d = PLUGIN.check(doc())
+    problem, s = PLUGIN.build_streams(d, seed=0)
     p = problem.value("p_b2")
     g = next(s.sample_grasp("b2"))[0]
     gen = s.inverse_kinematics("b2", p, g)

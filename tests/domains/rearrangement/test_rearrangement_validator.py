@@ -23,6 +23,7 @@ from lazytamp.domains.rearrangement.constants import (
 )
 from lazytamp.domains.rearrangement.document import Block, RearrangementScene, make_document
 from lazytamp.domains.rearrangement.plan_format import PlanDocument
+from lazytamp.domains.rearrangement.plugin import PLUGIN
 from lazytamp.domains.rearrangement.validator import validate
 from lazytamp.server.cli import main
 
@@ -172,7 +173,7 @@ def valid_plan() -> dict:
 
 
 def _check(plan: dict, **problem):
-    return validate(_problem(**problem), PlanDocument.model_validate(plan))
+    return validate(PLUGIN.check(_problem(**problem)), PlanDocument.model_validate(plan))
 
 
 def test_valid_plan_is_accepted(valid_plan):
