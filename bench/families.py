@@ -62,13 +62,14 @@ def solve_one(doc_json: dict[str, Any], time_limit: float, seed: int, costs: str
     doc = ProblemDocument.model_validate(doc_json)
     res: dict[str, Any] = {"name": doc.name, "family": doc.family, "variant": costs}
     try:
-        problem = PLUGIN.build(doc, seed=seed)
+        checked = PLUGIN.check(doc)
+        problem, streams = PLUGIN.build_streams(checked, seed=seed)
         config = LazyConfig(search="bfs", priority="astar", heuristic="hadd", heuristic_costs=costs)
         t = time.perf_counter()
         result = lazy(problem, config, time_limit=time_limit, seed=seed)
         elapsed = time.perf_counter() - t
-        counts = dict(problem.rearrangement.counts)  # type: ignore[attr-defined]
-        counts["collision_checks"] = problem.rearrangement.checker.checks  # type: ignore[attr-defined]
+        counts = dict(streams.counts)
+        counts["collision_checks"] = streams.checker.checks
         res.update(
             status=result.status,
             message=result.message,
@@ -83,8 +84,8 @@ def solve_one(doc_json: dict[str, Any], time_limit: float, seed: int, costs: str
             valid=None,
         )
         if result.solved:
-            plan = load_plan(PLUGIN.solution_to_json(doc, result))
-            verdict = validate(doc, plan)
+            plan = load_plan(PLUGIN.solution_to_json(checked, result))
+            verdict = validate(checked, plan)
             res["valid"] = verdict.valid
             res["violation"] = verdict.violation
             res["actions"] = len(plan.actions)

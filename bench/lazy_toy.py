@@ -54,10 +54,11 @@ def problems(count: int, seed: int, max_blocks: int):
 
 def run_one(plugin, doc, config: LazyConfig, time_limit: float, seed: int) -> dict:
     t0 = time.perf_counter()
-    problem = plugin.build(doc, seed=seed)
+    checked = plugin.check(doc)
+    problem = plugin.build(checked, seed=seed)
     res = lazy(problem, config, time_limit=time_limit, seed=seed)
     wall = time.perf_counter() - t0
-    violations = plugin.check(doc, res) if res.solved else []
+    violations = plugin.violations(checked, res) if res.solved else []
     return {
         "problem": doc.name,
         "blocks": len(doc.scene["blocks"]),

@@ -22,7 +22,7 @@ from abc import abstractmethod
 from collections.abc import Callable, Iterator, Mapping
 from functools import cache
 from pathlib import Path
-from typing import Any, Literal, TypeVar
+from typing import Any, Literal, TypeVar, cast
 
 import numpy as np
 from lazytamp.domains.hooks import RGB, Body, GoalMarker
@@ -167,8 +167,8 @@ def pose_test(blocks: Mapping[str, BlockModel]) -> Callable[[str, float, str, fl
 
 
 def check_split(split: str) -> Literal["train", "test"]:
-    if split == "train" or split == "test":
-        return split
+    if split in ("train", "test"):
+        return cast(Literal["train", "test"], split)
     raise ValueError(f"split must be 'train' or 'test', got {split!r}")
 
 

@@ -51,9 +51,9 @@ FORKSERVER_PRELOAD = [
 def _context(start_method: str) -> Any:
     ctx = multiprocessing.get_context(start_method)
     if start_method == "forkserver":
-        from lazytamp.domains.registry import DOMAINS
+        from lazytamp.domains.registry import domain_modules
 
-        ctx.set_forkserver_preload([*FORKSERVER_PRELOAD, *DOMAINS.values()])
+        ctx.set_forkserver_preload([*FORKSERVER_PRELOAD, *domain_modules()])
     return ctx
 
 

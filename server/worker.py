@@ -381,9 +381,9 @@ def _warm_up() -> None:
     domains."""
     import importlib
 
-    from lazytamp.domains.registry import DOMAINS
+    from lazytamp.domains.registry import domain_modules
 
-    for module in ("lazytamp.planner.lazy.skeleton", *DOMAINS.values()):
+    for module in ("lazytamp.planner.lazy.skeleton", *domain_modules()):
         try:
             importlib.import_module(module)
         except ImportError:

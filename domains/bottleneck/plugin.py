@@ -68,7 +68,7 @@ def stream_map(scene: Scene, rng: np.random.Generator) -> StreamMap:
 
 def _scene(rng: np.random.Generator, n: int) -> dict[str, Any]:
     """A shelf of n blocks, a near bin cluttered but for one gap, a far bin closed by a lid."""
-    blocks = []
+    blocks: list[dict[str, Any]] = []
     for k in range(n):
         w = round(float(rng.uniform(0.1, 0.2)), 4)
         blocks.append(
@@ -79,7 +79,7 @@ def _scene(rng: np.random.Generator, n: int) -> dict[str, Any]:
                 "height": round(float(rng.uniform(0.1, 0.3)), 4),
             }
         )
-    wmax = max(float(b["width"]) for b in blocks)
+    wmax = max(b["width"] for b in blocks)
     gap = wmax + GAP_SLACK
     near = (2.0, 3.0)
     g0 = float(rng.uniform(near[0], near[1] - gap))

@@ -53,8 +53,8 @@ class GripperModel(BaseModel):
     model_config = ConfigDict(extra="forbid")
     x: float = 0.0
     z: float = 1.0
-    opening: float = Field(0.25, gt=0, description="inner width between the open fingers")
-    finger: float = Field(0.03, gt=0, description="finger thickness")
+    opening: float = Field(default=0.25, gt=0, description="inner width between the open fingers")
+    finger: float = Field(default=0.03, gt=0, description="finger thickness")
     x_min: float = -10.0
     x_max: float = 10.0
 
@@ -65,7 +65,7 @@ class Scene(BaseModel):
     model_config = ConfigDict(extra="forbid")
     regions: list[RegionModel] = Field(min_length=1)
     blocks: list[BlockModel] = Field(default_factory=list)
-    gripper: GripperModel = Field(default_factory=lambda: GripperModel())
+    gripper: GripperModel = Field(default_factory=GripperModel)
     travel_height: float = Field(1.0, gt=0)
 
     @model_validator(mode="after")

@@ -1,1 +1,2 @@
-"""The 7-DoF rearrangement domain (paper Sec. VI): a Franka Panda and four tables in pybullet."""
+"""The 7-DoF rearrangement domain (paper, Section "Experimental Results"): a Franka Panda and
+four tables in pybullet."""

@@ -1,7 +1,7 @@
-"""Fast collision checks for the rearrangement streams (issue 4: >= 10,000 full-arm checks per second).
+"""Fast collision checks for the rearrangement streams (at least 10,000 full-arm checks per second).
 
-PITFALLS.md: ``resetJointStatesMultiDof`` then ``performCollisionDetection`` + ``getContactPoints``
-is the fast full-arm check (about 17,000 per second).  ``World``'s collision groups restrict the
+``resetJointStatesMultiDof`` then ``performCollisionDetection`` + ``getContactPoints`` is the fast
+full-arm check (about 17,000 per second; ``getClosestPoints`` per pair is about 4x slower).  ``World``'s collision groups restrict the
 broadphase to the pairs that matter for the *fixed* obstacles: arm vs itself, the floor and the
 tables (inflated by ``ARM_TABLE_MARGIN``), and the held block vs the table tops.  Movable objects are
 checked one at a time, the per-object tests of the PDDLStream domain (``CFreeTraj ?t ?o ?po``):
@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pybullet as pb
-from lazytamp.domains.rearrangement.scene import Pose, World
+from lazytamp.domains.rearrangement.scene import JointValues, Pose, World
 
 ARM_MARGIN = 0.004  # clearance of the arm from movable objects
 HELD_MARGIN = 0.003  # clearance of a held block from other objects while it travels
@@ -74,6 +74,10 @@ class CollisionChecker:
     def __init__(self, world: World) -> None:
         self.world = world
         self.checks = 0
+        # motion planning's memo tables (``motion.py``), per world: a fixed-obstacle edge's
+        # verdict and a lifted conf, keyed by the confs' bytes
+        self.edge_cache: dict[tuple[bytes, bytes, Held | None], bool] = {}
+        self.lift_cache: dict[tuple[bytes, float, float | None], np.ndarray | None] = {}
         self._links = list(range(-1, pb.getNumJoints(world.robot, physicsClientId=world.client)))
 
     # ------------------------------------------------------------------ helpers
@@ -89,7 +93,7 @@ class CollisionChecker:
         self.world.set_pose(held.block, self.world.ee_pose().multiply(held.grasp))
 
     # ------------------------------------------------------------------ fixed obstacles
-    def fixed_collision(self, q: Sequence[float], held: Held | None = None) -> bool:
+    def fixed_collision(self, q: JointValues, held: Held | None = None) -> bool:
         """Whether the arm at ``q`` collides with itself, the floor or a table, or the held block
         penetrates a table top."""
         w = self.world
@@ -125,7 +129,7 @@ class CollisionChecker:
     # ------------------------------------------------------------------ movable objects
     def object_collision(
         self,
-        q: Sequence[float],
+        q: JointValues,
         obj: str,
         pose: Pose,
         held: Held | None = None,
@@ -161,8 +165,8 @@ class CollisionChecker:
         for i, q in enumerate(confs):
             w.set_conf(q)
             boxes = [pb.getAABB(w.robot, link, physicsClientId=c) for link in self._links]
-            if hb is not None:
-                self._place_held(held)  # type: ignore[arg-type]
+            if held is not None:  # hb is its body
+                self._place_held(held)
                 boxes.append(pb.getAABB(hb, -1, physicsClientId=c))
             arr = np.array(boxes)  # (k, 2, 3)
             lo[i] = arr[:, 0]
@@ -196,7 +200,7 @@ class CollisionChecker:
         confs = swept.confs
         n = len(confs)
         done: set[int] = set()
-        for i in np.nonzero(overlap)[0]:
+        for i in map(int, np.nonzero(overlap)[0]):
             if self.object_collision(confs[i], obj, pose, swept.held, arm_margin, held_margin):
                 return False
             for j in (i - 1, i):

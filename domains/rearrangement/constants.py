@@ -1,4 +1,5 @@
-"""Constants of the rearrangement scene (REFERENCE.md, "Scene"; paper Sec. VI, experiments).
+"""Constants of the rearrangement scene (paper, Section "Experimental Results": one Panda arm,
+four tables around it, blocks and taller blockers).
 
 One home for the numbers that the scene, the streams, the problem documents, the generators and
 the replay validator all share: the four tables around the Franka Panda, the block and blocker

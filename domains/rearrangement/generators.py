@@ -326,7 +326,9 @@ class SortingFamily(FamilyGenerator):
         sizes, per = (range(2, 8), 17) if split == "train" else (range(2, 11), 12)
         n = sizes[(seed // per) % len(sizes)]
         n_red = n // 2 + (int(rng.integers(0, 2)) if n % 2 else 0)
-        colours = ["red"] * n_red + ["green"] * (n - n_red)
+        red: TableName = "red"
+        green: TableName = "green"
+        colours = [red] * n_red + [green] * (n - n_red)
         rng.shuffle(colours)
         lay = _Layout(rng)
         goal: Goal = []

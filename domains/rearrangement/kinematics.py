@@ -1,10 +1,12 @@
-"""Forward and inverse kinematics of the Panda's grasp-target frame (REFERENCE.md, the ik stream).
+"""Forward and inverse kinematics of the Panda's grasp-target frame (the ik stream: IK to the grasp
+from the nominal rest posture q = [0, 0.55, 0, -1.45, 0, 1.58, 0]).
 
-IK follows PITFALLS.md: pybullet's plain damped-least-squares IK (no null space), 100 iterations,
-reset-and-solve (reset the joints to the seed, solve, reset to the solution, solve again) from the
-nominal rest posture first and then from random seeds; pybullet ignores joint limits, so the
-result is wrapped into the limits where a 2 pi turn allows it, checked against them, and verified
-by forward kinematics.  One attempt (one seed) takes about 0.5-1 ms.
+IK is pybullet's plain damped-least-squares IK (no null space: that variant stalls 1-2 mm from the
+target, while the plain one converges to 0.01 mm in one or two rounds), 100 iterations,
+reset-and-solve (reset the joints to the seed, solve, reset to the solution, solve again) from
+the nominal rest posture first and then from random seeds; pybullet ignores joint limits, so the
+result is wrapped into the limits where a 2 pi turn allows it, checked against them, and
+verified by forward kinematics.  One attempt (one seed) takes about 0.5-1 ms.
 """
 
 from __future__ import annotations
@@ -15,14 +17,14 @@ from collections.abc import Sequence
 import numpy as np
 import pybullet as pb
 from lazytamp.domains.rearrangement.constants import GRASP_TARGET_LINK, NOMINAL_CONF
-from lazytamp.domains.rearrangement.scene import Pose, World
+from lazytamp.domains.rearrangement.scene import JointValues, Pose, World
 
 POS_TOL = 5e-4  # metres
 ANGLE_TOL = 5e-3  # radians
 _REVOLUTE_WRAP = (0, 2, 4, 6)  # joints whose limits are symmetric about 0
 
 
-def fk(world: World, q: Sequence[float]) -> Pose:
+def fk(world: World, q: JointValues) -> Pose:
     """World pose of ``panda_grasptarget`` at joint values ``q``."""
     world.set_conf(q)
     return world.ee_pose()
@@ -38,9 +40,7 @@ def _wrap_into_limits(world: World, q: np.ndarray) -> np.ndarray:
     return q
 
 
-def ik_attempt(
-    world: World, target: Pose, seed: Sequence[float], rounds: int = 3
-) -> np.ndarray | None:
+def ik_attempt(world: World, target: Pose, seed: JointValues, rounds: int = 3) -> np.ndarray | None:
     """One reset-and-solve IK attempt from ``seed``: joint values within limits reaching ``target``
     (verified by FK), or None."""
     q = np.asarray(seed, dtype=float)
@@ -71,7 +71,7 @@ def solve_ik(
     target: Pose,
     rng: np.random.Generator | None = None,
     *,
-    seed_conf: Sequence[float] | None = None,
+    seed_conf: JointValues | None = None,
     restarts: int = 4,
 ) -> np.ndarray | None:
     """IK to ``target``: first from ``seed_conf`` (default the nominal posture), then from

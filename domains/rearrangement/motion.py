@@ -1,11 +1,11 @@
-"""Arm motion planning for the motion streams: RRT-Connect with shortcutting (issue 4, deliverable 2).
+"""Arm motion planning for the motion streams: RRT-Connect with shortcutting.
 
 Transit (empty hand) and transfer (held block attached) trajectories are planned against the fixed
 obstacles only (floor, tables, self-collision, held block vs table tops); every movable object is
 checked afterwards by the per-object tests of the domain (``CFreeTraj ?t ?o ?po``) at its pose at
 that step of the plan.  To make those tests likely to pass, ``plan_motion`` first tries a *lifted*
 path: raise the hand vertically to a cruise height above every block, swing over, descend to the
-goal (PITFALLS.md: a direct joint-space line often sweeps low over the tables).  When that path is
+goal (a direct joint-space line often sweeps low over the tables).  When that path is
 blocked it falls back to RRT-Connect (edge resolution 0.05 rad) between the lifted confs, and
 shortcuts the result.  The returned path is verified at 0.01 rad, the validator's resolution.
 """
@@ -30,13 +30,6 @@ CRUISE_Z = 0.66  # grasp-target height when travelling (above towers and held bl
 RETRACT = 0.3  # horizontal distance from the base of the pulled-in crossing (attempt 1)
 
 
-def _cache(checker: CollisionChecker, name: str) -> dict:
-    cache = checker.__dict__.get(name)
-    if cache is None:
-        cache = checker.__dict__[name] = {}
-    return cache
-
-
 def _edge_free(
     checker: CollisionChecker, q1: np.ndarray, q2: np.ndarray, held: Held | None, res: float
 ) -> bool:
@@ -45,7 +38,7 @@ def _edge_free(
     key = None
     if res <= FIXED_RESOLUTION:
         key = (np.asarray(q1, dtype=float).tobytes(), np.asarray(q2, dtype=float).tobytes(), held)
-        hit = _cache(checker, "_edge_cache").get(key)
+        hit = checker.edge_cache.get(key)
         if hit is not None:
             return hit
     ok = True
@@ -54,7 +47,7 @@ def _edge_free(
             ok = False
             break
     if key is not None:
-        _cache(checker, "_edge_cache")[key] = ok
+        checker.edge_cache[key] = ok
     return ok
 
 
@@ -157,7 +150,7 @@ def lift(
     the base to that horizontal distance.  IK seeded from ``q``; None when nothing above is
     reachable."""
     key = (np.asarray(q, dtype=float).tobytes(), cruise_z, radius)
-    cache = _cache(checker, "_lift_cache")
+    cache = checker.lift_cache
     if key in cache:
         hit = cache[key]
         return None if hit is None else hit.copy()

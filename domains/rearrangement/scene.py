@@ -1,11 +1,12 @@
-"""The rearrangement scene in pybullet: a Franka Panda at the origin, four tables, blocks (paper Sec. VI).
+"""The rearrangement scene in pybullet: a Franka Panda at the origin, four tables, blocks (paper,
+Section "Experimental Results").
 
-REFERENCE.md, "Scene": the Panda from ``pybullet_data`` with a fixed base at the world origin, four
+The Panda from ``pybullet_data`` with a fixed base at the world origin, four
 tables (top 0.40 x 0.75 m, 0.025 m thick, top at z = 0.325 m) and 0.045 m blocks / 0.045 x 0.045 x
 0.10 m blockers.  The numbers live in ``constants.py`` (one home); this module owns the pybullet
 side: ``World`` holds one DIRECT physics client (one per world, never shared across threads),
-loads the arm with self-collision (PITFALLS.md: ``URDF_USE_SELF_COLLISION`` and the link-6 / hand
-pair filtered), the tables and the blocks of a scene document, and sets / reads object poses.
+loads the arm with self-collision (``URDF_USE_SELF_COLLISION``, with the link-6 / hand pair
+filtered out: they touch by construction, so otherwise every configuration collides), the tables and the blocks of a scene document, and sets / reads object poses.
 
 Collision groups (used by ``collision.py``'s broadphase checks, ``performCollisionDetection``):
 the arm collides with itself, the floor and the tables inflated by ``ARM_TABLE_MARGIN``; a held
@@ -22,6 +23,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 import pybullet as pb
 import pybullet_data
 from lazytamp.domains.rearrangement.constants import (
@@ -65,7 +67,7 @@ __all__ = [
 ]
 
 ARM_TABLE_MARGIN = 0.005  # the arm keeps this clearance from table tops (validator steps are finer)
-LINK6 = 6  # panda_link7: touches the hand by construction (PITFALLS.md)
+LINK6 = 6  # panda_link7: touches the hand by construction
 
 GROUP_ARM = 1
 GROUP_OBSTACLE = 2  # floor and inflated table tops (arm only)
@@ -74,6 +76,7 @@ GROUP_HELD = 8  # the held block
 GROUP_TABLE_TOP = 16  # real table tops (held block only)
 
 PARK_Z = -20.0  # where unused bodies wait, far below the floor
+JointValues = Sequence[float] | npt.NDArray[Any]  # a configuration: 7 joint values in radians
 
 
 @dataclass(frozen=True)
@@ -90,19 +93,25 @@ class Pose:
         )
 
     @staticmethod
+    def of(pos: Sequence[float], quat: Sequence[float]) -> Pose:
+        """A pose from a position and a quaternion sequence (pybullet's, numpy's)."""
+        return Pose(
+            (float(pos[0]), float(pos[1]), float(pos[2])),
+            (float(quat[0]), float(quat[1]), float(quat[2]), float(quat[3])),
+        )
+
+    @staticmethod
     def from_list(v: Sequence[float]) -> Pose:
-        return Pose(tuple(float(x) for x in v[:3]), tuple(float(x) for x in v[3:7]))  # type: ignore[arg-type]
+        return Pose.of(v[:3], v[3:7])
 
     def to_list(self) -> list[float]:
         return [*self.pos, *self.quat]
 
     def multiply(self, other: Pose) -> Pose:
-        p, q = pb.multiplyTransforms(self.pos, self.quat, other.pos, other.quat)
-        return Pose(tuple(p), tuple(q))  # type: ignore[arg-type]
+        return Pose.of(*pb.multiplyTransforms(self.pos, self.quat, other.pos, other.quat))
 
     def inverse(self) -> Pose:
-        p, q = pb.invertTransform(self.pos, self.quat)
-        return Pose(tuple(p), tuple(q))  # type: ignore[arg-type]
+        return Pose.of(*pb.invertTransform(self.pos, self.quat))
 
     @property
     def yaw(self) -> float:
@@ -240,7 +249,7 @@ class World:
             "thickness": thickness,
             "top_z": top_z,
         }
-        return body
+        return int(body)
 
     def add_block(
         self, name: str, kind: str, size: tuple[float, float, float], pose: Pose
@@ -274,7 +283,7 @@ class World:
         states = pb.getJointStates(self.robot, ARM_JOINTS, physicsClientId=self.client)
         return np.array([s[0] for s in states])
 
-    def within_limits(self, q: Sequence[float], tol: float = 1e-9) -> bool:
+    def within_limits(self, q: JointValues, tol: float = 1e-9) -> bool:
         a = np.asarray(q)
         return bool(np.all(a >= self.lower - tol) and np.all(a <= self.upper + tol))
 
@@ -283,7 +292,7 @@ class World:
         ls = pb.getLinkState(
             self.robot, GRASP_TARGET_LINK, computeForwardKinematics=1, physicsClientId=self.client
         )
-        return Pose(tuple(ls[4]), tuple(ls[5]))  # type: ignore[arg-type]
+        return Pose.of(ls[4], ls[5])
 
     # ------------------------------------------------------------------ objects
     def set_pose(self, name: str, pose: Pose) -> None:
@@ -293,7 +302,7 @@ class World:
 
     def get_pose(self, name: str) -> Pose:
         p, q = pb.getBasePositionAndOrientation(self.blocks[name].body, physicsClientId=self.client)
-        return Pose(tuple(p), tuple(q))  # type: ignore[arg-type]
+        return Pose.of(p, q)
 
     def park(self, name: str) -> None:
         """Move a block far below the floor (out of every query)."""

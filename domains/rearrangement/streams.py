@@ -1,4 +1,5 @@
-"""Stream samplers of the rearrangement domain (REFERENCE.md "Streams used in the experiments").
+"""Stream samplers of the rearrangement domain (paper, Section "Experimental Results": top grasps,
+IK with a pre-grasp, table and block placements, per-object collision tests).
 
 One ``RearrangementStreams`` per built problem owns a ``World`` (its own pybullet client), a
 ``CollisionChecker`` and one seeded random generator per stream, so that a build seed fixes every
@@ -21,6 +22,7 @@ declarations of ``stream.pddl``:
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -112,7 +114,7 @@ def top_grasp(size: tuple[float, float, float], k: int) -> Grasp:
                 (0, 0, 0),
                 (1.0, 0.0, 0.0, 0.0),
             )[1]
-        ),  # type: ignore[arg-type]
+        ),
     )
     return Grasp(ee_in_block.inverse(), k)
 
@@ -152,7 +154,7 @@ class RearrangementStreams:
         }
 
     # ------------------------------------------------------------------ streams
-    def sample_grasp(self, b: str):  # noqa: ANN201 - generator
+    def sample_grasp(self, b: str) -> Iterator[tuple[Grasp]]:
         rng = self.rng["grasp"]
         size = self.world.blocks[b].size
         while True:
@@ -170,7 +172,7 @@ class RearrangementStreams:
                 return False
         return True
 
-    def inverse_kinematics(self, b: str, p: Pose, g: Grasp):  # noqa: ANN201 - generator
+    def inverse_kinematics(self, b: str, p: Pose, g: Grasp) -> Iterator[tuple[Conf, Conf] | None]:
         rng = self.rng["ik"]
         w = self.world
         cc = self.checker
@@ -195,7 +197,7 @@ class RearrangementStreams:
             found = None
             d = GRASP_BACKOFF
             while d > 1e-6:
-                pre_pose = Pose(tuple(np.array(target.pos) - d * approach), target.quat)  # type: ignore[arg-type]
+                pre_pose = Pose(tuple(np.array(target.pos) - d * approach), target.quat)
                 pre = ik_attempt(w, pre_pose, q)
                 if pre is not None and self._approach_ok(b, p, g, pre, q):
                     found = pre
@@ -206,7 +208,7 @@ class RearrangementStreams:
                 continue
             yield (Conf(tuple(float(x) for x in found)), Conf(tuple(float(x) for x in q)))
 
-    def sample_table_place(self, b: str, t: str):  # noqa: ANN201 - generator
+    def sample_table_place(self, b: str, t: str) -> Iterator[tuple[Pose] | None]:
         rng = self.rng["table"]
         info = self.world.table_info[t]
         size = self.world.blocks[b].size
@@ -226,7 +228,7 @@ class RearrangementStreams:
                 continue
             yield (Pose.from_xyz_yaw(x, y, z, rng.uniform(0, 2 * math.pi)),)
 
-    def sample_block_place(self, b: str, lower: str, lp: Pose):  # noqa: ANN201 - generator
+    def sample_block_place(self, b: str, lower: str, lp: Pose) -> Iterator[tuple[Pose]]:
         rng = self.rng["block"]
         if b == lower:
             return
@@ -236,7 +238,9 @@ class RearrangementStreams:
         while True:
             yield (Pose.from_xyz_yaw(lp.pos[0], lp.pos[1], z, rng.uniform(0, 2 * math.pi)),)
 
-    def _motion(self, kind: str, q0: Conf, b: str, p: Pose, g: Grasp, pre: Conf, q: Conf):  # noqa: ANN201 - generator
+    def _motion(
+        self, kind: str, q0: Conf, b: str, p: Pose, g: Grasp, pre: Conf, q: Conf
+    ) -> Iterator[tuple[Trajectory] | None]:
         rng = self.rng[kind]
         cc = self.checker
         held = Held(b, g.pose)
@@ -281,10 +285,14 @@ class RearrangementStreams:
                 ]
             yield (Trajectory(segs),)
 
-    def plan_pick_motion(self, q0: Conf, b: str, p: Pose, g: Grasp, pre: Conf, q: Conf):  # noqa: ANN201
+    def plan_pick_motion(
+        self, q0: Conf, b: str, p: Pose, g: Grasp, pre: Conf, q: Conf
+    ) -> Iterator[tuple[Trajectory] | None]:
         return self._motion("pick", q0, b, p, g, pre, q)
 
-    def plan_place_motion(self, q0: Conf, b: str, p: Pose, g: Grasp, pre: Conf, q: Conf):  # noqa: ANN201
+    def plan_place_motion(
+        self, q0: Conf, b: str, p: Pose, g: Grasp, pre: Conf, q: Conf
+    ) -> Iterator[tuple[Trajectory] | None]:
         return self._motion("place", q0, b, p, g, pre, q)
 
     def test_cfree_traj(self, t: Trajectory, o: str, po: Pose) -> bool:

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -90,14 +91,17 @@ def _angle(q1: tuple[float, ...], q2: tuple[float, ...]) -> float:
 Pose = tuple[tuple[float, float, float], tuple[float, float, float, float]]
 
 
+def _pose(p: Sequence[float], q: Sequence[float]) -> Pose:
+    """A pose from pybullet's position and quaternion sequences."""
+    return (p[0], p[1], p[2]), (q[0], q[1], q[2], q[3])
+
+
 def _mul(a: Pose, b: Pose) -> Pose:
-    p, q = pb.multiplyTransforms(a[0], a[1], b[0], b[1])
-    return tuple(p), tuple(q)  # type: ignore[return-value]
+    return _pose(*pb.multiplyTransforms(a[0], a[1], b[0], b[1]))
 
 
 def _inv(a: Pose) -> Pose:
-    p, q = pb.invertTransform(a[0], a[1])
-    return tuple(p), tuple(q)  # type: ignore[return-value]
+    return _pose(*pb.invertTransform(a[0], a[1]))
 
 
 def _pose7(v: tuple[float, ...]) -> Pose:
@@ -153,8 +157,8 @@ class _ReplayWorld:
             body = pb.createMultiBody(
                 0,
                 shape,
-                basePosition=[t.center[0], t.center[1], t.top_z - t.thickness / 2],  # type: ignore[index]
-                baseOrientation=_quat_from_yaw(t.yaw or 0.0),
+                basePosition=[*t.center_xy, t.top_z - t.thickness / 2],
+                baseOrientation=_quat_from_yaw(t.yaw_angle),
                 physicsClientId=c,
             )
             self.tables[t.name] = body
@@ -165,8 +169,8 @@ class _ReplayWorld:
         for b in scene.blocks:
             shape = pb.createCollisionShape(
                 pb.GEOM_BOX,
-                halfExtents=[s / 2 for s in b.size],
-                physicsClientId=c,  # type: ignore[union-attr]
+                halfExtents=[s / 2 for s in b.dims],
+                physicsClientId=c,
             )
             # dynamic (mass > 0) so bullet reports their contacts with the static tables;
             # the simulation is never stepped, so nothing moves
@@ -178,7 +182,7 @@ class _ReplayWorld:
                 physicsClientId=c,
             )
             self.blocks[b.name] = body
-            self.sizes[b.name] = b.size  # type: ignore[assignment]
+            self.sizes[b.name] = b.dims
             self.label[body] = f"block {b.name}"
             self.kind[body] = b.name
 
@@ -198,7 +202,7 @@ class _ReplayWorld:
         ls = pb.getLinkState(
             self.robot, GRASP_TARGET_LINK, computeForwardKinematics=True, physicsClientId=self.cid
         )
-        return tuple(ls[4]), tuple(ls[5])  # type: ignore[return-value]
+        return _pose(ls[4], ls[5])
 
     def set_block(self, name: str, pose: Pose) -> None:
         pb.resetBasePositionAndOrientation(
@@ -391,7 +395,7 @@ class _Replay:
         st.checks += 1
         w.set_conf(q, st.finger)
         if st.held is not None:
-            w.set_block(st.held, _mul(w.grasp_target(), st.grasp))  # type: ignore[arg-type]
+            w.set_block(st.held, self._held_pose())
         held_body = w.blocks[st.held] if st.held is not None else None
         for body_a, link_a, body_b, link_b, dist in w.contacts(st.held):
             if body_a == w.robot:
@@ -407,7 +411,7 @@ class _Replay:
                 if body_b == w.floor and link_a in (-1, 0):
                     continue  # the arm's base stands on the floor
                 who = w.link_names[link_a]
-                what = "held block " + st.held if body_b == held_body else w.label[body_b]
+                what = f"held block {st.held}" if body_b == held_body else w.label[body_b]
                 raise Violation(
                     f"{label}: arm link {who} collides with {what} ({-dist * 1000:.1f} mm deep)"
                 )
@@ -426,12 +430,17 @@ class _Replay:
                 f"({-dist * 1000:.1f} mm deep)"
             )
 
+    def _held_pose(self) -> Pose:
+        """The held block's world pose at the arm's current conf (the actual grasp)."""
+        assert self.state.grasp is not None  # only called while a block is held
+        return _mul(self.world.grasp_target(), self.state.grasp)
+
     def _finger_width(self, name: str, grasp: Pose) -> float:
         """Half the held block's extent along the fingers' axis (the grasp-target y axis)."""
         r = _rot(grasp[1])
         sx, sy, sz = self.world.sizes[name]
         half = 0.5 * (abs(r[1, 0]) * sx + abs(r[1, 1]) * sy + abs(r[1, 2]) * sz)
-        return min(FINGER_OPEN, half)
+        return min(FINGER_OPEN, float(half))
 
     def _grasp(self, where: str, act: PlanAction) -> None:
         st, w = self.state, self.world
@@ -462,7 +471,7 @@ class _Replay:
         st, w = self.state, self.world
         block, support = act.args
         w.set_conf(st.conf, st.finger)
-        pos, quat = _mul(w.grasp_target(), st.grasp)  # type: ignore[arg-type]
+        pos, quat = self._held_pose()
         d = math.dist(act.pose[:3], pos)
         if d > POSE_TOL:
             raise Violation(
@@ -482,8 +491,9 @@ class _Replay:
         bottom = pos[2] - half_h
         if support in w.tables:
             t = self.scene.table(support)
-            top = t.top_z  # type: ignore[union-attr]
-            if not t.contains_xy(pos[0], pos[1]):  # type: ignore[union-attr]
+            assert t is not None  # support is one of the world's tables
+            top = t.top_z
+            if not t.contains_xy(pos[0], pos[1]):
                 raise Violation(
                     f"{where}: {block} is released at x={pos[0]:.3f}, y={pos[1]:.3f}, off table {support}"
                 )

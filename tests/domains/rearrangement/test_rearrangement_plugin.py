@@ -2,15 +2,24 @@
 
 from __future__ import annotations
 
+import dataclasses
+import gc
+import json
+import math
+import os
+
+import pybullet as pb
 import pytest
+from lazytamp.domains.hooks import NODE_FEATURES
 from lazytamp.domains.rearrangement.document import DocumentError
 from lazytamp.domains.rearrangement.plan_format import load_plan
 from lazytamp.domains.rearrangement.plugin import PLUGIN, pddl
 from lazytamp.domains.rearrangement.scene import Pose
 from lazytamp.domains.rearrangement.streams import Conf
 from lazytamp.domains.registry import ProblemDocument, get_domain
+from lazytamp.domains.solve import solve_document
 from lazytamp.planner.pddl.model import Atom
-from lazytamp.planner.structs import BoundAction, LazyResult
+from lazytamp.planner.structs import BoundAction, LazyConfig, LazyResult
 
 CUBE_Z = 0.325 + 0.0225
 
@@ -104,3 +113,98 @@ def test_solution_to_json_is_a_plan_document() -> None:
     assert [seg.kind for seg in a.segments] == ["transit", "approach", "retreat"]
     assert a.segments[2].holding == "b2" and a.segments[2].gripper == "closed"
     assert list(a.pose) == pytest.approx(p.to_list())
+
+
+def test_drawing_describes_the_scene_as_plain_data() -> None:
+    checked = PLUGIN.check(doc([["on", "b2", "green"], ["on", "x1", "b1"]]))
+    drawing = PLUGIN.draw(checked)
+    json.dumps(dataclasses.asdict(drawing))
+    robot = drawing.body("panda")
+    assert robot.shape == "urdf" and robot.path is not None and os.path.exists(robot.path)
+    assert robot.joints == tuple(checked.scene.arm.conf)
+    assert [b.name for b in drawing.bodies if b.kind == "table"] == checked.scene.table_names
+    green = drawing.body("green")
+    assert green.position == pytest.approx((0.0, 0.6, 0.325 - 0.0125))
+    assert green.size == pytest.approx((0.40, 0.75, 0.025))
+    assert green.orientation == pytest.approx(
+        (0.0, 0.0, math.sin(math.pi / 4), math.cos(math.pi / 4))
+    )
+    b2 = drawing.body("b2")
+    assert b2.position == pytest.approx((0.55, 0.0, CUBE_Z + 0.045)) and b2.kind == "block"
+    assert b2.orientation == pytest.approx((0.0, 0.0, math.sin(0.25), math.cos(0.25)))
+    assert drawing.body("x1").size == pytest.approx((0.045, 0.045, 0.10))
+    on_table, on_block = drawing.goals
+    assert (on_table.body, on_table.target) == ("b2", "green")
+    assert on_table.position == pytest.approx((0.0, 0.6, 0.325))
+    assert on_block.position == pytest.approx((0.55, 0.0, CUBE_Z + 0.0225))
+
+
+def test_encoding_of_the_initial_state_and_of_a_later_one() -> None:
+    checked = PLUGIN.check(doc([["on", "b1", "b2"]]))
+    enc = PLUGIN.encode(checked)
+    assert enc.names == ("red", "blue", "green", "purple", "b1", "b2", "x1")
+    assert enc.nodes.shape == (7, len(NODE_FEATURES))
+    b1, b2, red = enc.index("b1"), enc.index("b2"), enc.index("red")
+    assert list(enc.nodes[b2, :3]) == pytest.approx([0.55, 0.0, CUBE_Z + 0.045])
+    assert list(enc.nodes[b2, 3:6]) == pytest.approx([0.045, 0.045, 0.045])
+    assert list(enc.nodes[red, 6:]) == [0.0, 1.0, 0.0] and list(enc.nodes[b1, 6:]) == [
+        0.0,
+        0.0,
+        1.0,
+    ]
+    feats = {
+        (enc.names[i], enc.names[j]): enc.edge_features[k] for k, (i, j) in enumerate(enc.edges)
+    }
+    assert set(feats) == {
+        ("b1", "red"),
+        ("red", "b1"),
+        ("b2", "b1"),
+        ("b1", "b2"),
+        ("x1", "green"),
+        ("green", "x1"),
+    }
+    assert list(feats[("b2", "b1")][:4]) == [1.0, 0.0, 0.0, 1.0]  # b2 on b1; goal: b1 on b2
+    assert list(feats[("b1", "b2")][:4]) == [0.0, 1.0, 1.0, 0.0]
+    assert list(feats[("b1", "b2")][4:]) == pytest.approx([0.0, 0.0, 0.045])
+    # after unstacking b2: held, its position unknown, b1 related to b2 by the goal only
+    problem = PLUGIN.build(checked)
+    state = {a for a in problem.init if not (a.args and a.args[0] == "b2")}
+    state.add(Atom("holding", ("b2", "#g0")))
+    later = PLUGIN.encode(checked, state)
+    assert later.nodes[b2, NODE_FEATURES.index("held")] == 1.0
+    assert list(later.nodes[b2, :3]) == [0.0, 0.0, 0.0]
+    feats = {
+        (later.names[i], later.names[j]): later.edge_features[k]
+        for k, (i, j) in enumerate(later.edges)
+    }
+    assert list(feats[("b1", "b2")]) == [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0]
+
+
+def test_a_solve_checks_the_document_once(monkeypatch: pytest.MonkeyPatch) -> None:
+    from lazytamp.domains.rearrangement import plugin as plugin_module
+
+    calls: list[str] = []
+    real = plugin_module.check_problem
+
+    def counting(d: ProblemDocument):  # noqa: ANN202
+        calls.append(d.name)
+        return real(d)
+
+    monkeypatch.setattr(plugin_module, "check_problem", counting)
+    result, solution = solve_document(
+        doc().model_dump(mode="json"), LazyConfig(max_skeletons=1), seed=0, time_limit=5.0
+    )
+    assert calls == ["two"]
+    if solution is not None:
+        checked = PLUGIN.check(doc())
+        assert PLUGIN.validate(checked, solution).valid
+
+
+def test_the_problem_keeps_its_world_alive() -> None:
+    problem = PLUGIN.build(PLUGIN.check(doc()), seed=0)
+    gc.collect()
+    p = problem.value("p_b2")
+    grasps = problem.stream_map["sample-grasp"]
+    assert grasps.fn.__self__.world.client >= 0  # the samplers' owner, its pybullet world
+    assert pb.isConnected(grasps.fn.__self__.world.client)
+    assert isinstance(p, Pose)
