@@ -12,7 +12,6 @@ verified by forward kinematics.  One attempt (one seed) takes about 0.5-1 ms.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 
 import numpy as np
 import pybullet as pb
