@@ -69,10 +69,11 @@ class Drawing:
     title: str = ""
 
     def body(self, name: str) -> Body:
-        for b in self.bodies:
-            if b.name == name:
-                return b
-        raise KeyError(name)
+        """The body called ``name`` (KeyError when there is none)."""
+        found = [b for b in self.bodies if b.name == name]
+        if not found:
+            raise KeyError(name)
+        return found[0]
 
 
 NODE_FEATURES = ("x", "y", "z", "size_x", "size_y", "size_z", "held", "is_table", "is_block")

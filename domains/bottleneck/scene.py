@@ -9,19 +9,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from lazytamp.domains.toy2d import (
-    EPS,
-    BlockModel,
-    PlanValues,
-    close,
-    contained,
-    first_overlap,
-    grasp_conf,
-    in_grasp_range,
-    overlaps,
-    pddl_name,
-    validate_model,
-)
+from lazytamp.domains import toy2d as line
+from lazytamp.domains.toy2d import EPS, BlockModel, PlanValues
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 __all__ = ["BinModel", "Scene", "check_plan", "clear_of_clutter", "validate_scene"]
@@ -37,7 +26,7 @@ class BinModel(BaseModel):
         default_factory=list, description="fixed obstacles inside the bin: [lo, hi] intervals"
     )
 
-    _check_name = field_validator("name")(pddl_name)
+    _check_name = field_validator("name")(line.pddl_name)
 
     @model_validator(mode="after")
     def _intervals(self) -> BinModel:
@@ -68,9 +57,9 @@ class Scene(BaseModel):
             if b.name in names:
                 raise ValueError(f"blocks.{i}.name: duplicate name {b.name!r}")
             names.add(b.name)
-            if not contained(b.width, b.x, *self.shelf):
+            if not line.contained(b.width, b.x, *self.shelf):
                 raise ValueError(f"blocks.{i}.x: block {b.name} at {b.x} is not on the shelf")
-            o = first_overlap(self.blocks, i)
+            o = line.first_overlap(self.blocks, i)
             if o is not None:
                 raise ValueError(f"blocks.{i}.x: block {b.name} overlaps block {o.name}")
         return self
@@ -84,7 +73,7 @@ class Scene(BaseModel):
 
 def validate_scene(data: dict[str, Any]) -> Scene:
     """The scene model, or a ValueError whose message names the field (``scene.bins.0.lo: ...``)."""
-    return validate_model(Scene, data)
+    return line.validate_model(Scene, data)
 
 
 def clear_of_clutter(width: float, x: float, clutter: list[tuple[float, float]]) -> bool:
@@ -110,26 +99,26 @@ def check_plan(scene: Scene, goal: list[list[str]], plan: PlanValues) -> list[st
         b = v["?b"]
         w, h = dims[b]
         g = float(v["?g"])
-        if not in_grasp_range(h, g):
+        if not line.in_grasp_range(h, g):
             errors.append(f"step {step}: grasp depth {g} outside the grasp range of {b}")
         x = float(v["?p"])
-        q = grasp_conf(h, x, g)
-        if not close(v["?q"], q) or not scene.x_min <= q[0] <= scene.x_max:
+        q = line.grasp_conf(h, x, g)
+        if not line.close(v["?q"], q) or not scene.x_min <= q[0] <= scene.x_max:
             errors.append(f"step {step}: {v['?q']} is not a reachable grasp configuration")
         if name == "pick":
-            if holding is not None or b not in poses or not close(poses[b], x):
+            if holding is not None or b not in poses or not line.close(poses[b], x):
                 errors.append(f"step {step}: cannot pick {b} at {x}")
             poses.pop(b, None)
             holding = (b, g)
         elif name == "place":
             r = scene.bin(v["?r"])
-            if holding is None or holding[0] != b or not close(holding[1], g):
+            if holding is None or holding[0] != b or not line.close(holding[1], g):
                 errors.append(f"step {step}: {b} is not held with grasp {g}")
             if r.name not in opened:
                 errors.append(f"step {step}: bin {r.name} is closed")
-            if not contained(w, x, r.lo, r.hi) or not clear_of_clutter(w, x, r.clutter):
+            if not line.contained(w, x, r.lo, r.hi) or not clear_of_clutter(w, x, r.clutter):
                 errors.append(f"step {step}: pose {x} is not free inside bin {r.name}")
-            for o in overlaps(w, x, poses, widths):
+            for o in line.overlaps(w, x, poses, widths):
                 errors.append(f"step {step}: {b} at {x} overlaps {o}")
             poses[b] = x
             stored.add(b)
