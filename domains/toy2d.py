@@ -8,11 +8,10 @@ kinematics give the configuration q = (x, height - g) that holds a block at pose
 collide iff their intervals overlap.  The same functions serve the samplers (the streams), the
 document checks and the replay of a plan's bound values.
 
-The hooks (``Toy2DPlugin``): the solution JSON (per action its name, arguments and bound
-values, plus the violations the replay finds), the plan validator over that JSON, the scene
-drawing (the line's x and height as the drawing's x and z, each body a thin box), and the
-policy's graph encoding of blocks and regions (paper, Section "Architecture and Training of the
-Skeleton Search Policy").
+The hooks both implement alike (``Toy2DPlugin``): the solution JSON (per action its name,
+arguments and bound values, plus the violations the replay finds) and the plan validator over
+that JSON; and the pieces of their scene drawings (the line's x and height as the drawing's x
+and z, each body a thin box).
 """
 
 from __future__ import annotations

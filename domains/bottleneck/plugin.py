@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 from lazytamp.domains.bottleneck.scene import Scene, check_plan, clear_of_clutter, validate_scene
-from lazytamp.domains.hooks import Drawing, GoalMarker
+from lazytamp.domains.hooks import Drawing
 from lazytamp.domains.registry import CheckedDocument, ProblemDocument
 from lazytamp.domains.toy2d import (
     PlanValues,
@@ -24,6 +24,7 @@ from lazytamp.domains.toy2d import (
     draw_block,
     draw_box,
     draw_interval,
+    goal_marker,
     grasp_conf,
     grasp_sampler,
     place_sampler,
@@ -183,11 +184,7 @@ class Bottleneck(Toy2DPlugin[Scene]):
                     draw_box(f"{r.name}-lid", x, bottom, w, LID_THICKNESS, LID_COLOUR, "lid")
                 )
         bodies += [draw_block(b) for b in scene.blocks]
-        goals = [
-            GoalMarker(f[1], r.name, ((r.lo + r.hi) / 2, 0.0, 0.0), " ".join(f))
-            for f in checked.goal
-            for r in scene.bins
-        ]
+        goals = [goal_marker(f, r.name, r.lo, r.hi) for f in checked.goal for r in scene.bins]
         return Drawing(tuple(bodies), tuple(goals), title=checked.name)
 
 
