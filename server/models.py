@@ -1,28 +1,62 @@
-"""Pydantic models of the REST API's request bodies (the edges of the system, DESIGN.md).
+"""Pydantic models of the REST API's request bodies: every client input is checked here, once.
 
-``SolverConfig`` is LAZY's configuration (planner.lazy.LazyConfig, field for field, derived
-from it so the two never drift) plus the run options the server adds: ``warm_start`` (start Φ
-from the scene's aggregated Φ, paper Section "Incorporating Feedback") and ``record_events``
-(store the event stream and search tree; off for bulk batches).
+``SolverConfig`` is the one definition of a run's solver configuration, from the request
+through the queue to the planner: LAZY's configuration (``planner.structs.LazyConfig``,
+Algorithm 1) field for field, derived from the dataclass so the two never drift, plus the run
+options the server adds: ``warm_start`` (start Φ from the scene's aggregated Φ, paper Section
+"Incorporating Feedback") and ``record_events`` (store the event stream and search tree; off
+for bulk batches).  It is validated at the API edge (``RunRequest``), stored in SQLite as its
+JSON, rebuilt once in the scheduler (``model_validate_json``) and handed to the planner as a
+``LazyConfig`` (``lazy_config()``).  The ``lazytamp solve`` flags are generated from its
+fields (server/cli_options.py), so a new LazyConfig field is one edit.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import typing
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from lazytamp.planner.structs import LazyConfig
 from pydantic import BaseModel, ConfigDict, Field, create_model
 
+# What the dataclass cannot say about its fields: a description (the CLI help and the JSON
+# schema of the browser form) and bounds.  A LazyConfig field without an entry is still derived.
+_FIELD_DETAILS: dict[str, dict[str, Any]] = {
+    "search": {
+        "description": "skeleton search routine: best-first (bfs) or Beam_W (beam; appendix)"
+    },
+    "beam_width": {"description": "W of Beam_W", "ge": 1},
+    "priority": {
+        "description": "priority of the skeleton search: A* or LevinTS (paper, Section"
+        " \"Skeleton Search Routines and their Priority Functions\")"
+    },
+    "heuristic": {"description": "h of the priority, on the optimistic problem"},
+    "feedback": {
+        "description": "feedback: the costs 1/φ of the feasibility database Φ in the priority"
+        " (off: the ablation without feedback)"
+    },
+    "n_max": {"description": "N_max: refinement passes per skeleton", "ge": 1},
+    "max_skeletons": {"description": "stop after this many skeletons (none: no bound)", "ge": 1},
+    "policy": {"description": "LevinTS policy (none: uniform)"},
+    "heuristic_costs": {
+        "description": "A*: feedback costs 1/φ in g only, h on unit costs (unit: the paper's"
+        " rule), or in h's relaxed operators too (feedback)"
+    },
+}
+
 _lazy_hints = typing.get_type_hints(LazyConfig)
+LAZY_FIELDS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(LazyConfig))
 _lazy_fields: dict[str, Any] = {
-    f.name: (_lazy_hints[f.name], f.default) for f in dataclasses.fields(LazyConfig)
+    f.name: (_lazy_hints[f.name], Field(f.default, **_FIELD_DETAILS.get(f.name, {})))
+    for f in dataclasses.fields(LazyConfig)
 }
 
 
-class _SolverBase(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+class SolverBase(BaseModel):
+    """The run options; ``SolverConfig`` adds LazyConfig's fields to them."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
 
     warm_start: bool = Field(
         False, description="start Φ from the aggregated Φ of earlier runs on the same scene"
@@ -32,15 +66,31 @@ class _SolverBase(BaseModel):
     )
 
     def lazy_config(self) -> LazyConfig:
-        return LazyConfig(**{name: getattr(self, name) for name in _lazy_fields})
+        """The planner's configuration: this model's LazyConfig fields."""
+        return LazyConfig(**{name: getattr(self, name) for name in LAZY_FIELDS})
 
 
-SolverConfig = create_model(  # type: ignore[call-overload]
-    "SolverConfig",
-    __base__=_SolverBase,
-    __doc__="LAZY's configuration ({} is LAZY(A*, h_add) with feedback) plus run options.",
-    **_lazy_fields,
-)
+if TYPE_CHECKING:
+    # mypy cannot see fields made at run time; to it the model is its base (every access to a
+    # LazyConfig field goes through ``lazy_config()``, which mypy checks against the dataclass)
+    class SolverConfig(SolverBase):
+        """LAZY's configuration plus run options."""
+
+else:
+    SolverConfig = create_model(
+        "SolverConfig",
+        __base__=SolverBase,
+        __doc__="LAZY's configuration ({} is LAZY(A*, h_add) with feedback) plus run options.",
+        **_lazy_fields,
+    )
+
+
+def solver_config_schema() -> dict[str, Any]:
+    """The JSON schema of ``SolverConfig`` and its defaults (for a configuration form)."""
+    return {
+        "schema": SolverConfig.model_json_schema(),
+        "defaults": SolverConfig().model_dump(mode="json"),
+    }
 
 
 class RunRequest(BaseModel):
@@ -50,8 +100,8 @@ class RunRequest(BaseModel):
 
     problem: int | None = Field(None, description="one problem id (same as problems=[id])")
     problems: list[int] | None = Field(None, description="problem ids")
-    config: dict[str, Any] | None = Field(None, description="one solver configuration")
-    configs: list[dict[str, Any]] | None = Field(None, description="solver configurations")
+    config: SolverConfig | None = Field(None, description="one solver configuration")
+    configs: list[SolverConfig] | None = Field(None, description="solver configurations")
     seed: int | None = None
     seeds: list[int] | None = None
     time_limit: float = Field(60.0, gt=0, description="seconds per run")

@@ -20,27 +20,13 @@ HELP = "solve a problem document (JSON) with LAZY"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from lazytamp.server.cli_options import add_model_arguments
+    from lazytamp.server.models import LAZY_FIELDS, SolverConfig
+
     parser.add_argument("problem", help="problem document (JSON), e.g. examples/pickplace2d.json")
-    parser.add_argument("--search", choices=["bfs", "beam"], default="bfs")
-    parser.add_argument("--beam-width", type=int, default=1, metavar="W")
-    parser.add_argument("--priority", choices=["astar", "levints"], default="astar")
-    parser.add_argument(
-        "--heuristic", choices=["hadd", "hmax", "hff", "goalcount", "zero"], default="hadd"
-    )
-    parser.add_argument(
-        "--heuristic-costs",
-        choices=["unit", "feedback"],
-        default=None,
-        help="A*: feedback costs 1/φ in g only, h on unit costs (unit: the paper), or in h's "
-        "relaxed operators too (feedback); default: LazyConfig's",
-    )
-    parser.add_argument("--n-max", type=int, default=10, metavar="N", help="refinement passes")
-    parser.add_argument("--max-skeletons", type=int, default=None, metavar="K")
+    add_model_arguments(parser, SolverConfig, LAZY_FIELDS)
     parser.add_argument("--time-limit", type=float, default=60.0, metavar="S")
     parser.add_argument("--seed", type=int, default=0, metavar="N")
-    parser.add_argument(
-        "--no-feedback", action="store_true", help="keep Φ out of the priority (ablation)"
-    )
     parser.add_argument(
         "--json",
         default=None,
@@ -69,16 +55,15 @@ def _fmt(value: Any) -> str:
 def run(args: argparse.Namespace) -> int:
     from lazytamp.domains.solve import DocumentError, solve_document
     from lazytamp.planner.events import to_jsonable
-    from lazytamp.planner.structs import LazyConfig
+    from lazytamp.server.cli_options import model_from_arguments
+    from lazytamp.server.models import LAZY_FIELDS, SolverConfig
 
-    if args.beam_width < 1:
-        return _error(f"--beam-width must be at least 1, got {args.beam_width}")
+    try:
+        config = model_from_arguments(SolverConfig, args, LAZY_FIELDS).lazy_config()
+    except ValueError as exc:
+        return _error(str(exc))
     if args.time_limit <= 0:
         return _error(f"--time-limit must be positive, got {args.time_limit}")
-    if args.n_max < 1:
-        return _error(f"--n-max must be at least 1, got {args.n_max}")
-    if args.max_skeletons is not None and args.max_skeletons < 1:
-        return _error(f"--max-skeletons must be at least 1, got {args.max_skeletons}")
     path = Path(args.problem)
     if not path.is_file():
         return _error(f"no such file: {path}")
@@ -88,17 +73,6 @@ def run(args: argparse.Namespace) -> int:
         return _error(f"{path}:{exc.lineno}:{exc.colno}: invalid JSON: {exc.msg}")
     except (OSError, UnicodeDecodeError) as exc:
         return _error(f"{path}: cannot read: {exc}")
-    extra = {} if args.heuristic_costs is None else {"heuristic_costs": args.heuristic_costs}
-    config = LazyConfig(
-        **extra,
-        search=args.search,
-        beam_width=args.beam_width,
-        priority=args.priority,
-        heuristic=args.heuristic,
-        feedback=not args.no_feedback,
-        n_max=args.n_max,
-        max_skeletons=args.max_skeletons,
-    )
     try:
         result, solution = solve_document(data, config, seed=args.seed, time_limit=args.time_limit)
     except DocumentError as exc:
