@@ -15,7 +15,7 @@ import sqlite3
 import statistics
 import time
 from collections.abc import Iterable, Sequence
-from typing import Any
+from typing import Any, cast
 
 from lazytamp.db.schema import TERMINAL_STATUSES
 
@@ -56,7 +56,7 @@ def event_dict(event: Any) -> dict[str, Any]:
     try:
         d = dict(vars(event))
     except TypeError:
-        return event.to_dict()
+        return cast(dict[str, Any], event.to_dict())
     d["kind"] = event.kind
     return d
 
@@ -92,7 +92,7 @@ def insert_problem(conn: sqlite3.Connection, document: dict[str, Any]) -> int:
             time.time(),
         ),
     )
-    return int(cur.lastrowid)
+    return _lastrowid(cur)
 
 
 def list_problems(
@@ -155,25 +155,27 @@ def delete_problem(conn: sqlite3.Connection, problem_id: int) -> bool:
 
 def create_batch(
     conn: sqlite3.Connection,
-    runs: Sequence[tuple[int, dict[str, Any], int]],
+    runs: Sequence[tuple[int, str, int]],
     time_limit: float,
 ) -> tuple[int, list[int]]:
-    """One batch of queued runs, each (problem id, solver configuration, seed)."""
+    """One batch of queued runs, each (problem id, solver configuration as JSON text, seed).
+
+    The configuration is stored as given: the server validated it and wrote its JSON."""
     now = time.time()
-    batch_id = int(
+    batch_id = _lastrowid(
         conn.execute(
             "INSERT INTO batches (created, time_limit, size) VALUES (?, ?, ?)",
             (now, time_limit, len(runs)),
-        ).lastrowid
+        )
     )
     ids = []
-    for problem_id, config, seed in runs:
+    for problem_id, config_json, seed in runs:
         cur = conn.execute(
             "INSERT INTO runs (batch_id, problem_id, config, seed, time_limit, status, created)"
             " VALUES (?, ?, ?, ?, ?, 'queued', ?)",
-            (batch_id, problem_id, dumps(config), seed, time_limit, now),
+            (batch_id, problem_id, config_json, seed, time_limit, now),
         )
-        ids.append(int(cur.lastrowid))
+        ids.append(_lastrowid(cur))
     return batch_id, ids
 
 
@@ -221,9 +223,19 @@ def run_status(conn: sqlite3.Connection, run_id: int) -> str | None:
     return None if row is None else str(row[0])
 
 
-def claim_next_run(
-    conn: sqlite3.Connection, worker_pid: int | None = None
-) -> dict[str, Any] | None:
+@dataclasses.dataclass(frozen=True)
+class ClaimedRun:
+    """A run taken from the queue: what its worker needs, the configuration as stored (JSON)."""
+
+    id: int
+    config_json: str
+    seed: int
+    time_limit: float
+    document: dict[str, Any]
+    scene_key: str
+
+
+def claim_next_run(conn: sqlite3.Connection, worker_pid: int | None = None) -> ClaimedRun | None:
     """Take the oldest queued run: mark it running (by the worker process ``worker_pid``) and
     clear what an earlier attempt left.
 
@@ -244,14 +256,20 @@ def claim_next_run(
         " result_status = NULL, message = NULL, worker_pid = ? WHERE id = ?",
         (time.time(), worker_pid, run_id),
     )
-    return {
-        "id": run_id,
-        "config": json.loads(row["config"]),
-        "seed": int(row["seed"]),
-        "time_limit": float(row["time_limit"]),
-        "document": json.loads(row["document"]),
-        "scene_key": row["scene_key"],
-    }
+    return ClaimedRun(
+        id=run_id,
+        config_json=str(row["config"]),
+        seed=int(row["seed"]),
+        time_limit=float(row["time_limit"]),
+        document=json.loads(row["document"]),
+        scene_key=str(row["scene_key"]),
+    )
+
+
+def cancel_requested(conn: sqlite3.Connection, run_id: int) -> bool:
+    """Whether a cancel of the run was requested (False for an unknown run)."""
+    row = conn.execute("SELECT cancel_requested FROM runs WHERE id = ?", (run_id,)).fetchone()
+    return row is not None and bool(row[0])
 
 
 def request_cancel(conn: sqlite3.Connection, run_id: int) -> str | None:
@@ -605,7 +623,7 @@ def add_model(
         "INSERT INTO models (name, kind, path, metadata, created) VALUES (?, ?, ?, ?, ?)",
         (name, kind, path, dumps(metadata), time.time()),
     )
-    return int(cur.lastrowid)
+    return _lastrowid(cur)
 
 
 def list_models(conn: sqlite3.Connection, kind: str | None = None) -> list[dict[str, Any]]:
@@ -615,6 +633,14 @@ def list_models(conn: sqlite3.Connection, kind: str | None = None) -> list[dict[
 
 
 # ---------------------------------------------------------------- internal
+
+
+def _lastrowid(cur: sqlite3.Cursor) -> int:
+    """The id of the row an INSERT just made (sqlite3 types it optional: None before any)."""
+    rowid = cur.lastrowid
+    if rowid is None:
+        raise sqlite3.DatabaseError("INSERT made no row")
+    return rowid
 
 
 def _where(**filters: Any) -> tuple[str, list[Any]]:

@@ -29,7 +29,7 @@ _FIELD_DETAILS: dict[str, dict[str, Any]] = {
     "beam_width": {"description": "W of Beam_W", "ge": 1},
     "priority": {
         "description": "priority of the skeleton search: A* or LevinTS (paper, Section"
-        " \"Skeleton Search Routines and their Priority Functions\")"
+        ' "Skeleton Search Routines and their Priority Functions")'
     },
     "heuristic": {"description": "h of the priority, on the optimistic problem"},
     "feedback": {
@@ -59,10 +59,10 @@ class SolverBase(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     warm_start: bool = Field(
-        False, description="start Φ from the aggregated Φ of earlier runs on the same scene"
+        default=False, description="start Φ from the aggregated Φ of earlier runs on the same scene"
     )
     record_events: bool = Field(
-        True, description="store the run's events and search tree (and stream them live)"
+        default=True, description="store the run's events and search tree (and stream them live)"
     )
 
     def lazy_config(self) -> LazyConfig:

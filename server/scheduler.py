@@ -30,13 +30,15 @@ from dataclasses import dataclass, field
 from multiprocessing.connection import Connection
 from typing import Any
 
+import pydantic
 from lazytamp.db import queries
 from lazytamp.db.connection import Database
 from lazytamp.planner.events import row_to_dict
 from lazytamp.server.config import ServerConfig
 from lazytamp.server.lock import SchedulerLock
+from lazytamp.server.models import SolverConfig
 from lazytamp.server.sse import EventHub
-from lazytamp.server.worker import worker_main
+from lazytamp.server.worker import RunSpec, worker_main
 
 log = logging.getLogger("lazytamp.scheduler")
 
@@ -276,19 +278,44 @@ class Scheduler:
         proc.reader.start()
 
     def _assign(self, proc: WorkerProc) -> bool:
-        with self.db.write() as conn:
-            run = queries.claim_next_run(conn, proc.process.pid)
-            if run is None:
-                return False
-            if run["config"].get("warm_start"):
-                run["phi_base"] = queries.phi_scene_rows(conn, run["scene_key"])
-        run_id = run["id"]
-        proc.run_id = run_id
-        proc.scene_key = run["scene_key"]
+        """Claim the oldest queued run and send it to ``proc``; False when none is queued.
+
+        The run's configuration is rebuilt here from its stored JSON, the one time it is parsed
+        after the API checked it; a configuration this server no longer accepts (stored by an
+        older version) fails its run instead of the dispatch."""
+        unreadable: list[int] = []
+        try:
+            with self.db.write() as conn:
+                while (claimed := queries.claim_next_run(conn, proc.process.pid)) is not None:
+                    try:
+                        config = SolverConfig.model_validate_json(claimed.config_json)
+                        break
+                    except pydantic.ValidationError as exc:
+                        message = f"stored solver configuration is invalid: {exc}"
+                        queries.finish_run(conn, claimed.id, status="failed", message=message)
+                        unreadable.append(claimed.id)
+                if claimed is None:
+                    return False
+                phi_base = (
+                    queries.phi_scene_rows(conn, claimed.scene_key) if config.warm_start else []
+                )
+        finally:
+            for run_id in unreadable:
+                self.hub.end(run_id, "failed")
+        spec = RunSpec(
+            id=claimed.id,
+            config=config,
+            seed=claimed.seed,
+            time_limit=claimed.time_limit,
+            document=claimed.document,
+            phi_base=phi_base,
+        )
+        proc.run_id = spec.id
+        proc.scene_key = claimed.scene_key
         proc.run_started = time.monotonic()
-        proc.deadline = proc.run_started + run["time_limit"] + self.config.deadline_grace
-        self._next_seq[run_id] = 0
-        if not proc.send(("run", run)):
+        proc.deadline = proc.run_started + spec.time_limit + self.config.deadline_grace
+        self._next_seq[spec.id] = 0
+        if not proc.send(("run", spec)):
             proc.kill("the worker process could not be reached")
         return True
 
@@ -314,10 +341,7 @@ class Scheduler:
         """Store the end of a run whose worker did not report it (killed, crashed): ``status``
         with ``reason``, or cancelled when a cancel was requested; returns the stored status."""
         with self.db.write() as conn:
-            row = conn.execute(
-                "SELECT cancel_requested FROM runs WHERE id = ?", (run_id,)
-            ).fetchone()
-            if row is not None and row[0]:
+            if queries.cancel_requested(conn, run_id):
                 status = "cancelled"
             queries.finish_run(conn, run_id, status=status, message=reason)
         return status
@@ -375,10 +399,7 @@ class Scheduler:
     def _finish(self, proc: WorkerProc, run_id: int, out: dict[str, Any]) -> None:
         status = out["status"]
         with self.db.write() as conn:
-            row = conn.execute(
-                "SELECT cancel_requested FROM runs WHERE id = ?", (run_id,)
-            ).fetchone()
-            requested = row is not None and bool(row[0])
+            requested = queries.cancel_requested(conn, run_id)
             # A run cancelled by this server's own stop, not by a user, is not ended: nothing
             # of this attempt is kept, and `stop` queues it again.
             kept = requested or status != "cancelled" or not self._stopping.is_set()

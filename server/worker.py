@@ -1,14 +1,15 @@
-"""A worker process: runs LAZY (planner/lazy.py, Algorithm 1) on one queued run at a time.
+"""A worker process: runs LAZY (planner/lazy/algorithm.py, Algorithm 1) on one queued run at a
+time.
 
-Started by the scheduler with multiprocessing's ``spawn`` method, so each worker is a fresh
-interpreter with its own pybullet client (pybullet clients cannot be shared across threads or
-forked processes).  By default a worker does exactly one run and exits
-(``ServerConfig.runs_per_process``); the scheduler starts the next worker ahead of time so
-that its start-up overlaps the current run.
+Started by the scheduler with multiprocessing's ``forkserver`` (or ``spawn``) method, never
+forked from the server itself, so each worker has its own pybullet client (pybullet clients
+cannot be shared across threads or forked processes).  By default a worker does exactly one
+run and exits (``ServerConfig.runs_per_process``); the scheduler starts the next worker ahead
+of time so that its start-up overlaps the current run.
 
 The worker talks to the server process over one duplex pipe:
 
-    server -> worker   ("run", spec)  ("cancel", run_id)  ("exit",)
+    server -> worker   ("run", RunSpec)  ("cancel", run_id)  ("exit",)
     worker -> server   ("ready", pid)  ("events", run_id, [rows])  ("done", run_id, result)
 
 Events are batched (``EventBatcher``): the planner's callback appends the event object; a
@@ -39,10 +40,26 @@ import threading
 import time
 import traceback
 from multiprocessing.connection import Connection
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from lazytamp.db.feasibility import SQLiteFeasibility
 from lazytamp.planner.events import event_row, row_to_dict
+
+if TYPE_CHECKING:
+    from lazytamp.server.models import SolverConfig
+
+
+@dataclasses.dataclass(frozen=True)
+class RunSpec:
+    """What the scheduler sends a worker for one run (pickled over the pipe): the solver
+    configuration as the validated model, and Φ to start from (the scene's, for a warm start)."""
+
+    id: int
+    config: SolverConfig
+    seed: int
+    time_limit: float
+    document: dict[str, Any]
+    phi_base: list[tuple[str, int, int]] = dataclasses.field(default_factory=list)
 
 
 def _die_with_parent() -> None:
@@ -177,7 +194,7 @@ class EventBatcher:
                 self.deferred += 1
                 self._out.put((rows, n))
                 return
-            frame = _frame(("events", self._run_id, rows))
+            frame: bytes | memoryview = _frame(("events", self._run_id, rows))
             if not self._backlog:
                 try:
                     with self._conn_lock:
@@ -274,7 +291,7 @@ class _Worker:
         self.conn = conn
         self.settings = settings
         self.send_lock = threading.Lock()
-        self.runs: queue.Queue[dict[str, Any] | None] = queue.Queue()
+        self.runs: queue.Queue[RunSpec | None] = queue.Queue()
         self.current: tuple[int, threading.Event] | None = None
 
     def send(self, message: tuple[Any, ...]) -> None:
@@ -300,14 +317,12 @@ class _Worker:
                     current[1].set()
                 self.runs.put(None)
 
-    def run_one(self, spec: dict[str, Any], solve_document: Any) -> None:
-        from lazytamp.server.models import SolverConfig
-
-        run_id = int(spec["id"])
+    def run_one(self, spec: RunSpec, solve_document: Any) -> None:
+        run_id = spec.id
         cancel = threading.Event()
         self.current = (run_id, cancel)
-        config = SolverConfig.model_validate(spec["config"])
-        table = SQLiteFeasibility(spec.get("phi_base") or ())
+        config = spec.config
+        table = SQLiteFeasibility(spec.phi_base)
         batcher = None
         if config.record_events:
             batcher = EventBatcher(
@@ -324,10 +339,10 @@ class _Worker:
         t0 = time.perf_counter()
         try:
             result, solution = solve_document(
-                spec["document"],
+                spec.document,
                 config.lazy_config(),
-                seed=int(spec["seed"]),
-                time_limit=float(spec["time_limit"]),
+                seed=spec.seed,
+                time_limit=spec.time_limit,
                 cancel=cancel,
                 on_event=batcher,
                 feasibility=table,

@@ -33,7 +33,7 @@ def test_roundtrip_through_sqlite(tmp_path):
     db = Database(tmp_path / "f.db")
     with db.write() as conn:
         pid = q.insert_problem(conn, {"domain": "d", "scene": {}, "goal": []})
-        _, (run,) = q.create_batch(conn, [(pid, {}, 0)], 1.0)
+        _, (run,) = q.create_batch(conn, [(pid, "{}", 0)], 1.0)
     t = SQLiteFeasibility.load(db.read(), "scene")
     assert len(t) == 0
     t.record("grasp(b1)", False)

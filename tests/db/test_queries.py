@@ -52,14 +52,15 @@ def test_scene_key_depends_on_scene_only():
 def _batch(db, n=3, time_limit=5.0):
     with db.write() as conn:
         pid = q.insert_problem(conn, doc())
-        return pid, q.create_batch(conn, [(pid, {"n_max": 3}, s) for s in range(n)], time_limit)
+        return pid, q.create_batch(conn, [(pid, '{"n_max":3}', s) for s in range(n)], time_limit)
 
 
 def test_queue_claims_oldest_and_finishes(db):
     pid, (batch, ids) = _batch(db)
     with db.write() as conn:
         run = q.claim_next_run(conn, worker_pid=4242)
-    assert run["id"] == ids[0] and run["config"] == {"n_max": 3} and run["document"]["name"] == "p"
+    assert run is not None and run.id == ids[0] and run.config_json == '{"n_max":3}'
+    assert run.document["name"] == "p" and run.seed == 0 and run.time_limit == 5.0
     stored = q.get_run(db.read(), ids[0])
     assert stored["status"] == "running" and stored["worker_pid"] == 4242
     with db.write() as conn:
@@ -92,8 +93,12 @@ def test_cancel_queued_and_running(db):
         assert q.request_cancel(conn, ids[0]) == "running"
         assert q.request_cancel(conn, 999) is None
     assert q.get_run(db.read(), ids[0])["cancel_requested"] is True
+    assert q.get_run(db.read(), ids[0])["config"] == {"n_max": 3}  # the stored JSON, parsed
+    with db.write() as conn:
+        assert q.cancel_requested(conn, ids[0]) and q.cancel_requested(conn, ids[2])
+        assert not q.cancel_requested(conn, ids[1]) and not q.cancel_requested(conn, 999)
     with db.write() as conn:  # the cancelled run is never claimed
-        assert q.claim_next_run(conn)["id"] == ids[1]
+        assert q.claim_next_run(conn).id == ids[1]
         assert q.claim_next_run(conn) is None
 
 

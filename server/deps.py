@@ -1,0 +1,92 @@
+"""What the REST handlers are given (FastAPI ``Depends``): the database, the scheduler, the
+live-event hub, the server's settings, the page size of a listing, and the token check.
+
+``create_app`` puts the objects on ``app.state`` when the server starts; a test builds an app
+with one router and sets ``app.dependency_overrides[get_db]`` (and the others) instead.
+"""
+
+from __future__ import annotations
+
+import hmac
+from typing import Annotated, Protocol, cast
+
+from fastapi import Depends, Header, HTTPException, Query, Request
+from fastapi.exceptions import RequestValidationError
+from lazytamp.db.connection import Database
+from lazytamp.server.config import ServerConfig
+from lazytamp.server.guard import SAFE_METHODS
+from lazytamp.server.sse import EventHub
+
+
+class RunQueue(Protocol):
+    """What the handlers ask of the scheduler (server/scheduler.py's ``Scheduler``)."""
+
+    def wake(self) -> None: ...
+
+    def cancel(self, run_id: int) -> str | None: ...
+
+    def status(self) -> dict[str, object]: ...
+
+
+def get_db(request: Request) -> Database:
+    return cast(Database, request.app.state.db)
+
+
+def get_scheduler(request: Request) -> RunQueue:
+    return cast(RunQueue, request.app.state.scheduler)
+
+
+def get_hub(request: Request) -> EventHub:
+    return cast(EventHub, request.app.state.hub)
+
+
+def get_config(request: Request) -> ServerConfig:
+    return cast(ServerConfig, request.app.state.config)
+
+
+DB = Annotated[Database, Depends(get_db)]
+Queue = Annotated[RunQueue, Depends(get_scheduler)]
+Hub = Annotated[EventHub, Depends(get_hub)]
+Config = Annotated[ServerConfig, Depends(get_config)]
+
+
+def page_limit(config: Config, limit: Annotated[int, Query(ge=1)] = 100) -> int:
+    """``limit`` of a listing: 1 to ``config.max_page`` (a 422 naming ``limit`` otherwise)."""
+    if limit > config.max_page:
+        raise RequestValidationError(
+            [
+                {
+                    "type": "less_than_equal",
+                    "loc": ("query", "limit"),
+                    "msg": f"Input should be less than or equal to {config.max_page}",
+                    "input": limit,
+                    "ctx": {"le": config.max_page},
+                }
+            ]
+        )
+    return limit
+
+
+Limit = Annotated[int, Depends(page_limit)]
+Offset = Annotated[int, Query(ge=0)]
+
+
+def require_token(
+    request: Request, config: Config, authorization: Annotated[str | None, Header()] = None
+) -> None:
+    """Bearer authentication of every request but GET / HEAD / OPTIONS, when the server has a
+    token (``LAZYTAMP_TOKEN``): 401 without it or with another one (compared in constant time)."""
+    if config.token is None or request.method in SAFE_METHODS:
+        return
+    scheme, _, given = (authorization or "").partition(" ")
+    if scheme.lower() != "bearer" or not hmac.compare_digest(
+        given.strip().encode(), config.token.encode()
+    ):
+        raise HTTPException(
+            401,
+            "missing or wrong token: send 'Authorization: Bearer <token>'",
+            headers={"WWW-Authenticate": "Bearer"},
+        )
+
+
+Authorized = Depends(require_token)

@@ -1,0 +1,31 @@
+"""The feasibility database Φ (paper, Section "Incorporating Feedback") as stored: the
+attempts and successes per CG key of one run, or aggregated over the runs on one scene, each
+with its estimate φ = (successes + 1) / (attempts + 1)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi import APIRouter
+from lazytamp.db import queries
+from lazytamp.server.deps import DB
+from lazytamp.server.routes.runs import run_or_404
+
+router = APIRouter(tags=["feasibility"])
+
+
+def phi_json(rows: list[tuple[str, int, int]]) -> list[dict[str, Any]]:
+    return [{"key": k, "attempts": a, "successes": s, "phi": (s + 1) / (a + 1)} for k, a, s in rows]
+
+
+@router.get("/runs/{run_id}/feasibility")
+def get_run_feasibility(run_id: int, db: DB) -> dict[str, Any]:
+    run_or_404(db, run_id)
+    rows = queries.phi_run_rows(db.read(), run_id)
+    return {"run": run_id, "rows": phi_json(rows), "total": len(rows)}
+
+
+@router.get("/scenes/{scene_key}/feasibility")
+def get_scene_feasibility(scene_key: str, db: DB) -> dict[str, Any]:
+    rows = queries.phi_scene_rows(db.read(), scene_key)
+    return {"scene": scene_key, "rows": phi_json(rows), "total": len(rows)}

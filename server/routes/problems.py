@@ -1,0 +1,129 @@
+"""``/problems``: problem documents, stored as data only.
+
+A document names an installed domain (domains/registry.py), whose own code checks it and
+supplies the streams; nothing executable is ever taken from a request.  ``POST
+/problems/generate`` draws documents from a domain's generator (``generate(family, split,
+count, seed)``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pydantic
+from fastapi import APIRouter, HTTPException
+from lazytamp.db import queries
+from lazytamp.domains.registry import DOMAINS, ProblemDocument, UnknownDomainError, get_domain
+from lazytamp.server.deps import DB, Authorized, Config, Limit, Offset
+from lazytamp.server.errors import BadInput, validation_error
+from lazytamp.server.models import GenerateRequest
+
+router = APIRouter(tags=["problems"], dependencies=[Authorized])
+
+
+def _plugin(domain: str) -> Any:
+    """The installed domain plugin ``domain``; 422 naming it when unknown or not installed."""
+    try:
+        return get_domain(domain)
+    except UnknownDomainError as exc:
+        raise BadInput(f"domain: {exc}") from None
+    except ImportError as exc:
+        raise BadInput(f"domain: {domain!r} is registered but not installed ({exc})") from None
+
+
+def plugin_for_family(family: str, domain: str | None) -> Any:
+    """The plugin that generates ``family`` (of ``domain`` when given, else the first domain
+    installed that has it); 422 listing the known families otherwise."""
+    if domain is not None:
+        plugin = _plugin(domain)
+        if family not in plugin.families:
+            families = ", ".join(plugin.families) or "none"
+            raise BadInput(
+                f"family: unknown family {family!r} of domain {domain!r}; known: {families}"
+            )
+        return plugin
+    known: list[str] = []
+    for name in DOMAINS:
+        try:
+            plugin = get_domain(name)
+        except ImportError:
+            continue
+        if family in plugin.families:
+            return plugin
+        known += [f"{f} ({name})" for f in plugin.families]
+    raise BadInput(f"family: unknown family {family!r}; known: {', '.join(known) or 'none'}")
+
+
+def check_document(doc: ProblemDocument) -> dict[str, Any]:
+    """Validate a problem document against its domain; the stored (normalised) JSON."""
+    plugin = _plugin(doc.domain)
+    try:
+        checked = plugin.check_document(doc)
+    except pydantic.ValidationError as exc:
+        raise validation_error(exc, "scene") from None
+    except (ValueError, KeyError, TypeError) as exc:
+        raise BadInput(str(exc)) from None
+    return dict(checked.model_dump(mode="json"))
+
+
+@router.post("/problems", status_code=201)
+def post_problem(document: ProblemDocument, db: DB) -> dict[str, Any]:
+    checked = check_document(document)
+    with db.write() as conn:
+        pid = queries.insert_problem(conn, checked)
+    return {"id": pid}
+
+
+@router.get("/problems")
+def get_problems(
+    db: DB,
+    limit: Limit,
+    offset: Offset = 0,
+    family: str | None = None,
+    split: str | None = None,
+    domain: str | None = None,
+) -> dict[str, Any]:
+    rows, total = queries.list_problems(
+        db.read(), family=family, split=split, domain=domain, limit=limit, offset=offset
+    )
+    return {"problems": rows, "total": total}
+
+
+@router.post("/problems/generate", status_code=201)
+def generate(req: GenerateRequest, db: DB, config: Config) -> dict[str, Any]:
+    if req.count > config.max_generate:
+        raise BadInput(f"count: at most {config.max_generate} problems per request")
+    plugin = plugin_for_family(req.family, req.domain)
+    try:
+        docs = plugin.generate(req.family, req.split, req.count, req.seed)
+    except pydantic.ValidationError as exc:
+        raise validation_error(exc) from None
+    except (ValueError, RuntimeError) as exc:  # e.g. a family that cannot be drawn so
+        raise BadInput(f"cannot generate {req.family!r} problems: {exc}") from None
+    stored = [d.model_dump(mode="json") if hasattr(d, "model_dump") else d for d in docs]
+    with db.write() as conn:
+        ids = [queries.insert_problem(conn, d) for d in stored]
+    return {"ids": ids}
+
+
+@router.get("/problems/{problem_id}")
+def get_problem(problem_id: int, db: DB) -> dict[str, Any]:
+    problem = queries.get_problem(db.read(), problem_id)
+    if problem is None:
+        raise HTTPException(404, f"unknown problem id {problem_id}")
+    return problem
+
+
+@router.delete("/problems/{problem_id}")
+def delete_problem(problem_id: int, db: DB) -> dict[str, Any]:
+    with db.write() as conn:
+        if queries.get_problem(conn, problem_id) is None:
+            raise HTTPException(404, f"unknown problem id {problem_id}")
+        active = queries.active_runs_of_problem(conn, problem_id)
+        if active:
+            raise HTTPException(
+                409,
+                f"problem {problem_id} has {active} queued or running runs; cancel them first",
+            )
+        queries.delete_problem(conn, problem_id)
+    return {"deleted": problem_id}

@@ -1,0 +1,115 @@
+"""``/runs``: queue runs (one, or a batch problems x configs x seeds), list and read them,
+cancel one, and read a run's search tree (LAZY's tree over action skeletons, paper Section
+"Lazy Bi-Level Search") flat in pages or nested to a depth.
+
+A run's solver configuration is a ``SolverConfig``, checked by pydantic as the body is read
+(a bad field is a 422 naming it, e.g. ``configs[0].search``) and stored as its JSON.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from fastapi import APIRouter, HTTPException, Query
+from lazytamp.db import queries
+from lazytamp.db.connection import Database
+from lazytamp.db.schema import RUN_STATUSES
+from lazytamp.server.config import ServerConfig
+from lazytamp.server.deps import DB, Authorized, Config, Limit, Offset, Queue
+from lazytamp.server.errors import BadInput
+from lazytamp.server.models import RunRequest, SolverConfig
+
+router = APIRouter(tags=["runs"], dependencies=[Authorized])
+
+
+def run_or_404(db: Database, run_id: int) -> dict[str, Any]:
+    run = queries.get_run(db.read(), run_id)
+    if run is None:
+        raise HTTPException(404, f"unknown run id {run_id}")
+    return run
+
+
+def _one_or_many(one: Any, many: list[Any] | None, name: str, default: list[Any]) -> list[Any]:
+    """``[one]``, ``many`` or ``default``: a request gives one form of a field at most."""
+    if one is not None and many is not None:
+        raise BadInput(f"{name}s: give either '{name}' or '{name}s', not both")
+    return [one] if one is not None else (many or default)
+
+
+def expand(
+    req: RunRequest, config: ServerConfig
+) -> tuple[list[int], list[SolverConfig], list[int]]:
+    """The problems, configurations and seeds of a request, checked against the bounds."""
+    problems = _one_or_many(req.problem, req.problems, "problem", [])
+    if not problems:
+        raise BadInput("problems: give 'problem' (an id) or 'problems' (a list of ids)")
+    configs = _one_or_many(req.config, req.configs, "config", [SolverConfig()])
+    seeds = _one_or_many(req.seed, req.seeds, "seed", [0])
+    if req.time_limit > config.max_time_limit:
+        raise BadInput(f"time_limit: at most {config.max_time_limit:g} s")
+    n = len(problems) * len(configs) * len(seeds)
+    if n > config.max_batch_runs:
+        raise BadInput(
+            f"batch too large: {len(problems)} problems x {len(configs)} configs x"
+            f" {len(seeds)} seeds = {n} runs; the limit is {config.max_batch_runs}"
+        )
+    return problems, configs, seeds
+
+
+@router.post("/runs", status_code=201)
+def post_runs(req: RunRequest, db: DB, config: Config, scheduler: Queue) -> dict[str, Any]:
+    problems, configs, seeds = expand(req, config)
+    stored = [c.model_dump_json() for c in configs]
+    with db.write() as conn:
+        missing = sorted(set(problems) - queries.existing_problem_ids(conn, problems))
+        if missing:
+            raise BadInput(f"problems: unknown problem id(s) {', '.join(map(str, missing[:20]))}")
+        specs = [(p, c, s) for p in problems for c in stored for s in seeds]
+        batch, ids = queries.create_batch(conn, specs, req.time_limit)
+    scheduler.wake()
+    return {"batch": batch, "runs": ids}
+
+
+@router.get("/runs")
+def get_runs(
+    db: DB,
+    limit: Limit,
+    offset: Offset = 0,
+    status: str | None = None,
+    batch: int | None = None,
+    problem: int | None = None,
+) -> dict[str, Any]:
+    if status is not None and status not in RUN_STATUSES:
+        raise BadInput(f"status: unknown status {status!r}; one of {', '.join(RUN_STATUSES)}")
+    rows, total = queries.list_runs(
+        db.read(), status=status, batch=batch, problem=problem, limit=limit, offset=offset
+    )
+    return {"runs": [queries.finite(r) for r in rows], "total": total}
+
+
+@router.get("/runs/{run_id}")
+def get_run(run_id: int, db: DB) -> dict[str, Any]:
+    return dict(queries.finite(run_or_404(db, run_id)))
+
+
+@router.post("/runs/{run_id}/cancel")
+def cancel_run(run_id: int, db: DB, scheduler: Queue) -> dict[str, Any]:
+    run_or_404(db, run_id)
+    return {"id": run_id, "status": scheduler.cancel(run_id)}
+
+
+@router.get("/runs/{run_id}/tree")
+def get_tree(
+    run_id: int,
+    db: DB,
+    limit: Limit,
+    offset: Offset = 0,
+    format: Annotated[str, Query(pattern="^(flat|nested)$")] = "flat",
+    depth: Annotated[int, Query(ge=0, le=200)] = 3,
+) -> dict[str, Any]:
+    run_or_404(db, run_id)
+    if format == "nested":
+        roots = queries.nested_tree(db.read(), run_id, depth)
+        return dict(queries.finite({"run": run_id, "depth": depth, "roots": roots}))
+    nodes, total = queries.tree_nodes(db.read(), run_id, limit=limit, offset=offset)
+    return dict(queries.finite({"run": run_id, "nodes": nodes, "total": total}))
