@@ -50,8 +50,17 @@ Hub = Annotated[EventHub, Depends(get_hub)]
 Config = Annotated[ServerConfig, Depends(get_config)]
 
 
-def page_limit(config: Config, limit: Annotated[int, Query(ge=1)] = 100) -> int:
-    """``limit`` of a listing: 1 to ``config.max_page`` (a 422 naming ``limit`` otherwise)."""
+DEFAULT_PAGE = 100
+
+
+def page_limit(
+    config: Config,
+    limit: Annotated[int | None, Query(ge=1, description=f"default {DEFAULT_PAGE}")] = None,
+) -> int:
+    """``limit`` of a listing: 1 to ``config.max_page`` (a 422 naming ``limit`` otherwise);
+    ``DEFAULT_PAGE`` when not given."""
+    if limit is None:
+        return DEFAULT_PAGE
     if limit > config.max_page:
         raise RequestValidationError(
             [

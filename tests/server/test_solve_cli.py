@@ -79,3 +79,22 @@ def test_heuristic_costs_flag_reaches_the_planner(tmp_path, capsys, monkeypatch)
     except SystemExit as exc:  # argparse refuses the choice
         rc = exc.code
     assert rc == 2 and "--heuristic-costs" in capsys.readouterr().err
+
+
+def test_every_lazy_config_field_is_a_flag_with_its_default():
+    import argparse
+    import dataclasses
+
+    from lazytamp.planner.structs import LazyConfig
+    from lazytamp.server.commands import solve
+
+    parser = argparse.ArgumentParser()
+    solve.add_arguments(parser)
+    args = parser.parse_args(["p.json"])
+    assert {f.name: getattr(args, f.name) for f in dataclasses.fields(LazyConfig)} == (
+        dataclasses.asdict(LazyConfig())
+    )
+    flags = {a.dest: a.option_strings for a in parser._actions}
+    assert flags["feedback"] == ["--no-feedback"] and flags["n_max"] == ["--n-max"]
+    assert parser.parse_args(["p.json", "--no-feedback"]).feedback is False
+    assert parser._option_string_actions["--priority"].choices == ["astar", "levints"]

@@ -1,0 +1,103 @@
+"""/runs: a batch is problems x configs x seeds of typed solver configurations, stored as the
+model's JSON; cancel goes to the scheduler; the search tree flat or nested."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from lazytamp.db import queries
+from lazytamp.server.models import SolverConfig
+from lazytamp.server.routes import runs
+
+from .conftest import add_problem, add_runs
+
+
+@pytest.fixture
+def client(make_client):
+    return make_client(runs, max_batch_runs=8, max_page=50)
+
+
+def test_a_batch_stores_each_config_as_the_models_json(client, db, scheduler):
+    pid = add_problem(db)
+    body = {
+        "problems": [pid],
+        "configs": [{}, {"search": "beam", "beam_width": 3}],
+        "seeds": [0, 1],
+    }
+    r = client.post("/runs", json=body)
+    assert r.status_code == 201
+    ids = r.json()["runs"]
+    assert len(ids) == 4 and scheduler.woken == 1
+    with db.write() as conn:
+        claimed = [queries.claim_next_run(conn) for _ in ids]
+    configs = [SolverConfig.model_validate_json(c.config_json) for c in claimed]
+    assert [c.lazy_config().search for c in configs] == ["bfs", "bfs", "beam", "beam"]
+    assert json.loads(claimed[0].config_json) == SolverConfig().model_dump(mode="json")
+    assert [c.seed for c in claimed] == [0, 1, 0, 1]
+    run = client.get(f"/runs/{ids[2]}").json()
+    assert run["config"]["beam_width"] == 3 and run["status"] == "running"
+
+
+def test_bad_requests_name_the_field(client, db):
+    pid = add_problem(db)
+    cases = [
+        ({"problems": [pid], "configs": [{"search": "dfs"}]}, "configs[0].search"),
+        ({"problems": [pid], "config": {"bogus": 1}}, "config.bogus"),
+        ({"problems": [pid], "config": {"n_max": 0}}, "config.n_max"),
+        ({"problems": [pid], "config": {}, "configs": [{}]}, "either 'config' or 'configs'"),
+        ({"problem": pid, "problems": [pid]}, "either 'problem' or 'problems'"),
+        ({"problems": [pid], "seed": 1, "seeds": [1]}, "either 'seed' or 'seeds'"),
+        ({}, "problems: give 'problem'"),
+        ({"problems": [pid], "seeds": list(range(9))}, "batch too large"),
+        ({"problems": [pid], "time_limit": 1e9}, "time_limit: at most"),
+        ({"problems": [pid, 4242]}, "unknown problem id(s) 4242"),
+    ]
+    for body, expected in cases:
+        r = client.post("/runs", json=body)
+        assert r.status_code == 422 and expected in r.json()["detail"], (body, r.json())
+    assert client.get("/runs").json()["total"] == 0
+
+
+def test_list_filter_and_cancel(client, db, scheduler):
+    pid = add_problem(db)
+    batch, ids = add_runs(db, pid, n=3)
+    page = client.get("/runs", params={"batch": batch, "limit": 2, "offset": 1}).json()
+    assert page["total"] == 3 and [r["id"] for r in page["runs"]] == ids[1:]
+    r = client.get("/runs", params={"status": "sleeping"})
+    assert r.status_code == 422 and "unknown status 'sleeping'" in r.json()["detail"]
+    assert client.get("/runs", params={"limit": 51}).status_code == 422
+    assert client.post(f"/runs/{ids[0]}/cancel").json() == {"id": ids[0], "status": "cancelled"}
+    assert scheduler.cancelled == [ids[0]]
+    assert client.post("/runs/999/cancel").status_code == 404 and scheduler.cancelled == [ids[0]]
+    assert client.get("/runs/999").status_code == 404
+
+
+def test_tree_flat_and_nested(client, db):
+    _, (run,) = add_runs(db, add_problem(db))
+    expanded = [
+        {"kind": "node_expanded", "node_id": 0, "parent_id": None, "depth": 0, "priority": 1.0},
+        {"kind": "node_expanded", "node_id": 1, "parent_id": 0, "depth": 1, "action": "a"},
+        {"kind": "node_expanded", "node_id": 2, "parent_id": 1, "depth": 2, "action": "b"},
+    ]
+    with db.write() as conn:
+        queries.insert_events(conn, run, 0, expanded)
+    flat = client.get(f"/runs/{run}/tree", params={"limit": 2}).json()
+    assert flat["total"] == 3 and [n["node_id"] for n in flat["nodes"]] == [0, 1]
+    nested = client.get(f"/runs/{run}/tree", params={"format": "nested", "depth": 1}).json()
+    (root,) = nested["roots"]
+    assert root["children_nodes"][0]["node_id"] == 1 and root["children_nodes"][0]["truncated"]
+    assert client.get(f"/runs/{run}/tree", params={"format": "xml"}).status_code == 422
+    assert client.get("/runs/999/tree").status_code == 404
+
+
+def test_writes_need_the_token_reads_do_not(make_client, db):
+    client = make_client(runs, token="s3cret")
+    pid = add_problem(db)
+    for headers in ({}, {"Authorization": "Bearer wrong"}, {"Authorization": "s3cret"}):
+        r = client.post("/runs", json={"problems": [pid]}, headers=headers)
+        assert r.status_code == 401 and "token" in r.json()["detail"]
+        assert r.headers["www-authenticate"] == "Bearer"
+    assert client.get("/runs").status_code == 200
+    r = client.post("/runs", json={"problems": [pid]}, headers={"Authorization": "Bearer s3cret"})
+    assert r.status_code == 201
