@@ -1,4 +1,4 @@
-"""The SQLite schema of the workbench and its migrations (DESIGN.md, "Runs"; issue 5, item 1).
+"""The SQLite schema of the workbench and its migrations.
 
 Tables: problems (the JSON document, family, split, seed), batches, runs (problem, solver
 configuration, seed, time limit, status, timings, statistics, plan), nodes (the LAZY search

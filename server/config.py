@@ -1,4 +1,4 @@
-"""Settings of ``lazytamp serve``: database file, workers, limits, security (issue 5).
+"""Settings of ``lazytamp serve``: database file, workers, limits, security.
 
 Defaults are safe for a laptop: bind 127.0.0.1, one worker process per CPU, bounded request
 bodies and batches.  ``LAZYTAMP_TOKEN`` (environment) turns on Bearer authentication for every

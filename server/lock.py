@@ -1,4 +1,4 @@
-"""One scheduler per database file (issue 5, item 2: "nothing queued is lost").
+"""One scheduler per database file, so that nothing queued is lost or run twice.
 
 On start a scheduler marks the runs a killed server left ``running`` as interrupted and
 queues them again.  A second server on the same file would do that to runs the first one

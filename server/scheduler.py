@@ -1,4 +1,4 @@
-"""The run scheduler: a queue in SQLite and a pool of worker processes (DESIGN.md, "Runs").
+"""The run scheduler: a queue in SQLite and a pool of worker processes.
 
 A run is (problem, solver configuration, seed, time limit).  Runs wait in the ``runs`` table
 with status ``queued``; the dispatch thread claims the oldest one in a transaction (it becomes

@@ -435,7 +435,7 @@ def worker_main(conn: Connection, settings: dict[str, Any]) -> None:
             break
         worker.run_one(spec, solve_document)
         if gc.isenabled() and gc.get_freeze_count() == 0:
-            # a long run froze and unfroze (planner.lazy.GCFreezer): collect what it left, then
+            # a long run froze and unfroze (planner.lazy.algorithm.GCFreezer): collect what it left, then
             # freeze the survivors again for the next run (only after such long runs)
             gc.collect()
             _freeze_startup()

@@ -49,7 +49,8 @@ def free_port() -> int:
 
 @contextlib.contextmanager
 def live_server(config: ServerConfig) -> Iterator[str]:
-    """uvicorn in a thread (PITFALLS.md: wait for ``server.started``); yields the base URL."""
+    """uvicorn in a thread, once it has bound its socket and run its startup (``server.started``;
+    a request sent before that finds no app state); yields the base URL."""
     sock = free_socket()
     port = sock.getsockname()[1]
     server = uvicorn.Server(uvicorn.Config(create_app(config), log_level="warning", lifespan="on"))

@@ -1,4 +1,6 @@
-"""End to end against a real uvicorn server with worker processes (issue 5, "Tests").
+"""End to end against a real uvicorn server with worker processes: batches, events, search
+trees, Φ, cancels, crashes, deadlines, concurrent clients, warm starts, reused and forkserver
+workers.
 
 Small pickplace2d problems (well under a second each), short time limits, 2 workers.
 """
