@@ -13,7 +13,13 @@ from typing import Any
 import pydantic
 from fastapi import APIRouter, HTTPException
 from lazytamp.db import queries
-from lazytamp.domains.registry import DOMAINS, ProblemDocument, UnknownDomainError, get_domain
+from lazytamp.domains.registry import (
+    DOMAINS,
+    DomainPlugin,
+    ProblemDocument,
+    UnknownDomainError,
+    get_domain,
+)
 from lazytamp.server.deps import DB, Authorized, Config, Limit, Offset
 from lazytamp.server.errors import BadInput, validation_error
 from lazytamp.server.models import GenerateRequest
@@ -21,7 +27,7 @@ from lazytamp.server.models import GenerateRequest
 router = APIRouter(tags=["problems"], dependencies=[Authorized])
 
 
-def _plugin(domain: str) -> Any:
+def _plugin(domain: str) -> DomainPlugin:
     """The installed domain plugin ``domain``; 422 naming it when unknown or not installed."""
     try:
         return get_domain(domain)
@@ -31,7 +37,7 @@ def _plugin(domain: str) -> Any:
         raise BadInput(f"domain: {domain!r} is registered but not installed ({exc})") from None
 
 
-def plugin_for_family(family: str, domain: str | None) -> Any:
+def plugin_for_family(family: str, domain: str | None) -> DomainPlugin:
     """The plugin that generates ``family`` (of ``domain`` when given, else the first domain
     installed that has it); 422 listing the known families otherwise."""
     if domain is not None:
@@ -100,7 +106,7 @@ def generate(req: GenerateRequest, db: DB, config: Config) -> dict[str, Any]:
         raise validation_error(exc) from None
     except (ValueError, RuntimeError) as exc:  # e.g. a family that cannot be drawn so
         raise BadInput(f"cannot generate {req.family!r} problems: {exc}") from None
-    stored = [d.model_dump(mode="json") if hasattr(d, "model_dump") else d for d in docs]
+    stored = [d.model_dump(mode="json") for d in docs]
     with db.write() as conn:
         ids = [queries.insert_problem(conn, d) for d in stored]
     return {"ids": ids}
