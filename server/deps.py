@@ -10,8 +10,9 @@ from __future__ import annotations
 import hmac
 from typing import Annotated, Protocol, cast
 
-from fastapi import Depends, Header, HTTPException, Query, Request
+from fastapi import Depends, HTTPException, Query, Request
 from fastapi.exceptions import RequestValidationError
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from lazytamp.db.connection import Database
 from lazytamp.server.config import ServerConfig
 from lazytamp.server.guard import SAFE_METHODS
@@ -80,17 +81,20 @@ Limit = Annotated[int, Depends(page_limit)]
 Offset = Annotated[int, Query(ge=0)]
 
 
+_bearer = HTTPBearer(auto_error=False, description="LAZYTAMP_TOKEN, when the server has one")
+
+
 def require_token(
-    request: Request, config: Config, authorization: Annotated[str | None, Header()] = None
+    request: Request,
+    config: Config,
+    credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
 ) -> None:
     """Bearer authentication of every request but GET / HEAD / OPTIONS, when the server has a
     token (``LAZYTAMP_TOKEN``): 401 without it or with another one (compared in constant time)."""
     if config.token is None or request.method in SAFE_METHODS:
         return
-    scheme, _, given = (authorization or "").partition(" ")
-    if scheme.lower() != "bearer" or not hmac.compare_digest(
-        given.strip().encode(), config.token.encode()
-    ):
+    given = credentials.credentials.strip() if credentials is not None else ""
+    if not hmac.compare_digest(given.encode(), config.token.encode()):
         raise HTTPException(
             401,
             "missing or wrong token: send 'Authorization: Bearer <token>'",
