@@ -11,12 +11,11 @@ refused; the file keeps the holder's pid for the error message.
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 
-try:
+if sys.platform != "win32":  # flock is POSIX; on Windows the queue is not locked
     import fcntl
-except ImportError:  # pragma: no cover - not POSIX: no locking
-    fcntl = None  # type: ignore[assignment]
 
 
 class DatabaseInUse(RuntimeError):
@@ -37,7 +36,7 @@ class SchedulerLock:
 
     def acquire(self) -> None:
         """Take the lock, or raise `DatabaseInUse` naming the file and the holder's pid."""
-        if self._fd is not None or fcntl is None:
+        if self._fd is not None or sys.platform == "win32":
             return
         fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
         try:

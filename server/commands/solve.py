@@ -23,7 +23,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from lazytamp.server.cli_options import add_model_arguments
     from lazytamp.server.models import LAZY_FIELDS, SolverConfig
 
-    parser.add_argument("problem", help="problem document (JSON), e.g. examples/pickplace2d.json")
+    parser.add_argument("problem", help="problem document (JSON), e.g. a file of examples/")
     add_model_arguments(parser, SolverConfig, LAZY_FIELDS)
     parser.add_argument("--time-limit", type=float, default=60.0, metavar="S")
     parser.add_argument("--seed", type=int, default=0, metavar="N")
