@@ -45,6 +45,7 @@ log = logging.getLogger("lazytamp.scheduler")
 # Modules a forkserver loads once, so that each forked worker starts with them imported.
 FORKSERVER_PRELOAD = [
     "lazytamp.server.worker",
+    "lazytamp.server.models",
     "lazytamp.domains.solve",
     "lazytamp.planner.lazy.skeleton",
 ]
@@ -281,27 +282,24 @@ class Scheduler:
         """Claim the oldest queued run and send it to ``proc``; False when none is queued.
 
         The run's configuration is rebuilt here from its stored JSON, the one time it is parsed
-        after the API checked it; a configuration this server no longer accepts (stored by an
-        older version) fails its run instead of the dispatch."""
-        unreadable: list[int] = []
-        try:
-            with self.db.write() as conn:
-                while (claimed := queries.claim_next_run(conn, proc.process.pid)) is not None:
-                    try:
-                        config = SolverConfig.model_validate_json(claimed.config_json)
-                        break
-                    except pydantic.ValidationError as exc:
-                        message = f"stored solver configuration is invalid: {exc}"
-                        queries.finish_run(conn, claimed.id, status="failed", message=message)
-                        unreadable.append(claimed.id)
-                if claimed is None:
-                    return False
-                phi_base = (
-                    queries.phi_scene_rows(conn, claimed.scene_key) if config.warm_start else []
-                )
-        finally:
-            for run_id in unreadable:
-                self.hub.end(run_id, "failed")
+        after the API checked it.  A configuration this server no longer accepts (stored by an
+        older version) fails that run, not the dispatch: True, and the caller goes on."""
+        config: SolverConfig | None = None
+        with self.db.write() as conn:
+            claimed = queries.claim_next_run(conn, proc.process.pid)
+            if claimed is None:
+                return False
+            try:
+                config = SolverConfig.model_validate_json(claimed.config_json)
+            except pydantic.ValidationError as exc:
+                message = f"stored solver configuration is invalid: {exc}"
+                queries.finish_run(conn, claimed.id, status="failed", message=message)
+            else:
+                warm = config.warm_start
+                phi_base = queries.phi_scene_rows(conn, claimed.scene_key) if warm else []
+        if config is None:
+            self.hub.end(claimed.id, "failed")
+            return True
         spec = RunSpec(
             id=claimed.id,
             config=config,

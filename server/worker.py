@@ -392,13 +392,13 @@ class _Worker:
 
 def _warm_up() -> None:
     """Import what every run needs before saying ready, so a run's clock measures planning:
-    the skeleton search (which loads the numba kernels of the heuristics) and the installed
-    domains."""
+    the skeleton search (which loads the numba kernels of the heuristics), the installed
+    domains, and the solver configuration's model (a ``RunSpec`` carries one)."""
     import importlib
 
     from lazytamp.domains.registry import DOMAINS
 
-    for module in ("lazytamp.planner.lazy.skeleton", *DOMAINS.values()):
+    for module in ("lazytamp.planner.lazy.skeleton", "lazytamp.server.models", *DOMAINS.values()):
         try:
             importlib.import_module(module)
         except ImportError:
