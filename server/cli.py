@@ -25,8 +25,9 @@ class Command(Protocol):
     def run(self, args: argparse.Namespace) -> int: ...
 
 
+NAMES = ("plan", "solve", "generate", "validate", "serve", "submit", "runs")  # as --help lists them
 COMMANDS: Registry[Command] = Registry("command")
-for _name in ("plan", "solve", "generate", "validate", "serve", "submit", "runs"):
+for _name in NAMES:
     COMMANDS.add_path(_name, f"lazytamp.server.commands:{_name}")
 
 
@@ -46,7 +47,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         prog="lazytamp", description="LAZY task and motion planning workbench"
     )
     sub = parser.add_subparsers(dest="command", required=True)
-    for name in [only] if only is not None else COMMANDS.names():
+    for name in [only] if only is not None else NAMES:
         command = _load(name)
         if command is None:
             continue

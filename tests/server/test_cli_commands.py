@@ -6,13 +6,13 @@ import subprocess
 import sys
 
 import pytest
-from lazytamp.server.cli import COMMANDS, build_parser, main
+from lazytamp.server.cli import COMMANDS, NAMES, build_parser, main
 
 
 def test_every_command_is_registered_and_listed():
-    assert COMMANDS.names() == ["plan", "solve", "generate", "validate", "serve", "submit", "runs"]
-    help_text = build_parser().format_help()
-    assert all(name in help_text for name in COMMANDS.names())
+    assert NAMES == ("plan", "solve", "generate", "validate", "serve", "submit", "runs")
+    assert set(COMMANDS.names()) == set(NAMES)
+    assert "{plan,solve,generate,validate,serve,submit,runs}" in build_parser().format_help()
 
 
 def test_running_one_command_imports_no_other():
