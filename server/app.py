@@ -18,6 +18,7 @@ from lazytamp.server.errors import install_error_handlers
 from lazytamp.server.guard import BodyLimit
 from lazytamp.server.routes import (
     batches,
+    docs,
     events,
     feasibility,
     health,
@@ -28,7 +29,7 @@ from lazytamp.server.routes import (
 from lazytamp.server.scheduler import Scheduler
 from lazytamp.server.sse import EventHub
 
-ROUTERS = (health, problems, runs, solver_config, feasibility, events, batches)
+ROUTERS = (health, problems, runs, solver_config, feasibility, events, batches, docs)
 
 
 def create_app(config: ServerConfig | None = None) -> FastAPI:
@@ -53,10 +54,13 @@ def create_app(config: ServerConfig | None = None) -> FastAPI:
         version="0.1.0",
         description="LAZY task and motion planning workbench: problems, runs, search trees, Φ.",
         lifespan=lifespan,
+        docs_url=None,  # /docs and /redoc come from routes/docs.py, with packaged assets
+        redoc_url=None,
     )
     app.state.config = config
     app.add_middleware(BodyLimit, max_body=config.max_body_bytes)
     install_error_handlers(app)
     for module in ROUTERS:
         app.include_router(module.router)
+    docs.mount_static(app)
     return app

@@ -77,7 +77,8 @@ def test_docs_and_redoc_render_with_the_internet_cut_off(browser, make_config) -
                 '.opblock-summary-path[data-path="/problems/generate"]', timeout=30_000
             )
             page.goto(urljoin(base, "/redoc"))
-            page.wait_for_selector("text=/problems/generate", timeout=30_000)
+            page.get_by_text("/problems/generate", exact=True).first.wait_for(timeout=30_000)
+            assert page.locator("redoc, [class*=redoc-wrap]").count() > 0
         finally:
             page.close()
         assert outside == [], f"requests to other hosts: {outside}"
