@@ -20,8 +20,11 @@ are shared by skeleton search, refinement, Φ and the server.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
+from string import Formatter
+
+from lazytamp.planner.codegen import tuple_src
 
 OPTIMISTIC_PREFIX = "#"
 
@@ -45,12 +48,83 @@ class StreamInstance:
         return f"{self.stream}({', '.join(self.inputs)}){outs}"
 
 
+# The CG key format, defined here only: every key of the planner is built by the two functions
+# below or by the expressions ``instance_key_src`` / ``output_key_src`` generate from these
+# templates (``str.format`` fields; no conversions or format specs).
+INSTANCE_KEY_TEMPLATE = "{stream}({inputs})"  # a stream instance: its stream, its input keys
+INPUT_KEY_SEPARATOR = ","  # between the input keys of ``{inputs}``
+OUTPUT_KEY_TEMPLATE = "{instance}[{index}]"  # the index-th output of an instance
+
+
 def instance_key(stream: str, input_keys: Iterable[str]) -> str:
-    return f"{stream}({','.join(input_keys)})"
+    """CG key of a stream instance: ``stream(key(input_1),...,key(input_k))``."""
+    return INSTANCE_KEY_TEMPLATE.format(stream=stream, inputs=INPUT_KEY_SEPARATOR.join(input_keys))
 
 
 def output_key(instance_key_: str, index: int) -> str:
-    return f"{instance_key_}[{index}]"
+    """CG key of the ``index``-th output object of the instance whose key is ``instance_key_``."""
+    return OUTPUT_KEY_TEMPLATE.format(instance=instance_key_, index=index)
+
+
+# Names the expressions of ``instance_key_src`` / ``output_key_src`` use: generated code
+# that computes keys runs in a scope holding them.
+KEY_SCOPE: Mapping[str, object] = {"J": "".join}
+
+
+def instance_key_src(stream: str, input_key_srcs: Sequence[str]) -> str:
+    """A Python expression (over ``KEY_SCOPE``) equal to ``instance_key(stream, inputs)`` where
+    ``inputs`` are the values of the expressions ``input_key_srcs``, inlined from
+    ``INSTANCE_KEY_TEMPLATE``: the literal text (with the stream name) and the input keys are
+    joined in one call, e.g. ``J(('grasp(', k0, ',', k1, ')',))``."""
+    pieces: list[str] = []
+    literal = ""
+    for text, name in _fields(INSTANCE_KEY_TEMPLATE):
+        literal += text
+        if name == "stream":
+            literal += stream
+        elif name == "inputs":
+            if literal:
+                pieces.append(repr(literal))
+            literal = ""
+            for i, src in enumerate(input_key_srcs):
+                if i:
+                    pieces.append(repr(INPUT_KEY_SEPARATOR))
+                pieces.append(src)
+        elif name is not None:
+            raise ValueError(f"INSTANCE_KEY_TEMPLATE: unknown field {name!r}")
+    if literal:
+        pieces.append(repr(literal))
+    return f"J({tuple_src(pieces)})"
+
+
+def output_key_src(instance_key_src_: str, index: int) -> str:
+    """A Python expression equal to ``output_key(k, index)`` where ``k`` is the value of the
+    expression ``instance_key_src_``, inlined from ``OUTPUT_KEY_TEMPLATE`` as a concatenation,
+    e.g. ``k + '[0]'``."""
+    pieces: list[str] = []
+    literal = ""
+    for text, name in _fields(OUTPUT_KEY_TEMPLATE):
+        literal += text
+        if name == "index":
+            literal += str(index)
+        elif name == "instance":
+            if literal:
+                pieces.append(repr(literal))
+            literal = ""
+            pieces.append(instance_key_src_)
+        elif name is not None:
+            raise ValueError(f"OUTPUT_KEY_TEMPLATE: unknown field {name!r}")
+    if literal:
+        pieces.append(repr(literal))
+    return " + ".join(pieces)
+
+
+def _fields(template: str) -> Iterator[tuple[str, str | None]]:
+    """``(literal text, field name or None)`` pairs of a ``str.format`` template."""
+    for text, name, spec, conversion in Formatter().parse(template):
+        if spec or conversion:
+            raise ValueError(f"key template {template!r}: no conversion or format spec allowed")
+        yield text, name
 
 
 @dataclass

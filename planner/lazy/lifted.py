@@ -27,6 +27,7 @@ from collections.abc import Callable, Collection, Iterator, Mapping, MutableMapp
 from itertools import product
 from typing import Any
 
+from lazytamp.planner.codegen import define, fact_src, function_src, tuple_src
 from lazytamp.planner.pddl.model import (
     And as AndCond,
 )
@@ -393,7 +394,7 @@ class _CodeGen:
             exprs = [self.term(t) for t in node[2]]
             if any(e is None for e in exprs):
                 return False
-            self.nest(f"if {_tuple_src(exprs)} not in {self.rows_of(node[1])}:")
+            self.nest(f"if {tuple_src(exprs)} not in {self.rows_of(node[1])}:")
             return True
         if kind != "atom":
             return False
@@ -411,7 +412,7 @@ class _CodeGen:
             else:
                 free[t] = i
         if not free:
-            self.nest(f"if {_tuple_src([e for _, e in fixed])} in {rows}:")
+            self.nest(f"if {tuple_src([e for _, e in fixed])} in {rows}:")
             return True
         k = self.n
         self.n += 1
@@ -424,7 +425,7 @@ class _CodeGen:
             self.pre.append(f"    {idx} = None")
             self.emit(f"if {idx} is None:")
             self.emit(f"    {idx} = fact_index(cache, kb, {pred!r}, {positions!r})")
-            key = fixed[0][1] if len(fixed) == 1 else _tuple_src([e for _, e in fixed])
+            key = fixed[0][1] if len(fixed) == 1 else tuple_src([e for _, e in fixed])
             self.nest(f"for {row} in {idx}.get({key}, EMPTY):")
         for v, i in free.items():
             name = f"v{len(self.env)}"
@@ -435,13 +436,7 @@ class _CodeGen:
         return True
 
     def source(self, header: str, tail: str = "return None") -> str:
-        return "\n".join([header, *self.pre, *self.lines, f"    {tail}"]) + "\n"
-
-
-def _tuple_src(exprs: list) -> str:
-    if not exprs:
-        return "()"
-    return "(" + ", ".join(exprs) + ",)"
+        return function_src(header, [*self.pre, *self.lines, f"    {tail}"])
 
 
 def _conj_parts(node: CNode) -> tuple[CNode, ...]:
@@ -466,9 +461,7 @@ def _conjunction(
 
 
 def _build(src: str, name: str) -> Callable[..., Any]:
-    scope: dict[str, Any] = {"EMPTY": _EMPTY, "fact_index": fact_index}
-    exec(compile(src, f"<compiled {name}>", "exec"), scope)  # noqa: S102 - generated above
-    return scope[name]
+    return define(src, name, {"EMPTY": _EMPTY, "fact_index": fact_index})
 
 
 def compile_join(node: CNode) -> Callable[[FactBase, dict], Iterator[Binding]] | None:
@@ -508,10 +501,9 @@ def compile_forall_goals(
                     extra += 1
                     gen.pre.append(f"    {e} = b.get({t!r}, {t!r})")
             exprs.append(e)
-        gen.emit(f"append(({pred!r}, {_tuple_src(exprs)}))")
-    src = gen.source("def forall_goals(b, kb, cache, goals):")
-    src = src.replace("\n", "\n    append = goals.append\n", 1)
-    return _build(src, "forall_goals")
+        gen.emit(f"append({fact_src(pred, exprs)})")
+    gen.pre.insert(0, "    append = goals.append")
+    return _build(gen.source("def forall_goals(b, kb, cache, goals):"), "forall_goals")
 
 
 def compile_check(
@@ -544,7 +536,7 @@ def compile_rule(
     terms = [gen.term(t) for t in head]
     if any(t is None for t in terms):
         return None
-    gen.emit(f"h = {_tuple_src(terms)}")
+    gen.emit(f"h = {tuple_src(terms)}")
     gen.emit("if h not in target:")
     gen.emit("    append(h)")
     return _build(gen.source("def rule(kb, target):", "return new"), "rule")

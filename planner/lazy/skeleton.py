@@ -56,13 +56,18 @@ from __future__ import annotations
 from collections.abc import Callable, Hashable, Iterator
 from dataclasses import dataclass
 from itertools import product
+from typing import cast
 
+from lazytamp.planner.codegen import define, define_all, fact_src, function_src, list_src, tuple_src
 from lazytamp.planner.lazy.cg import (
+    KEY_SCOPE,
     ComputationGraph,
     StreamInstance,
     instance_key,
+    instance_key_src,
     is_optimistic,
     output_key,
+    output_key_src,
 )
 from lazytamp.planner.lazy.lifted import (
     CNode,
@@ -93,6 +98,16 @@ from lazytamp.planner.pddl.model import (
 from lazytamp.planner.structs import PDDLStreamProblem
 
 Fact = tuple[str, tuple[str, ...]]  # (predicate, args)
+Binding = dict[str, str]  # action parameter -> object
+_EffectsFn = Callable[[Binding], tuple[list[Fact], list[Fact]]]
+# a recipe's ``keys`` and ``build`` (``_Recipe``)
+_KeysFn = Callable[
+    [list[str], Binding, dict[str, str]],
+    tuple[tuple[object, ...], tuple[str, ...], tuple[str, ...]],
+]
+_BuildFn = Callable[
+    [list[str], tuple[str, ...]], tuple[tuple[StreamInstance, ...], tuple[Fact, ...]]
+]
 
 
 @dataclass(frozen=True)
@@ -750,13 +765,14 @@ class SkeletonSpace:
 
 def _goals_fn(atoms: tuple[GoalAtom, ...]) -> Callable[[dict], list[GoalAtom]]:
     """``binding -> [(p, substitute(args, binding)) for p, args in atoms]``, generated."""
-    items = []
-    for p, args in atoms:
-        terms = [f"b.get({t!r}, {t!r})" if t[:1] == "?" else repr(t) for t in args]
-        items.append(f"({p!r}, ({', '.join(terms)}{',' if terms else ''}))")
-    scope: dict = {}
-    exec(f"def goals(b):\n    return [{', '.join(items)}]\n", scope)  # noqa: S102 - generated
-    return scope["goals"]
+    items = [fact_src(p, _substituted_srcs(args)) for p, args in atoms]
+    src = function_src("def goals(b):", [f"    return {list_src(items)}"])
+    return cast(Callable[[Binding], list[GoalAtom]], define(src, "goals"))
+
+
+def _substituted_srcs(args: tuple[str, ...]) -> list[str]:
+    """Expressions of ``substitute(args, b)``: a variable is read from the binding ``b``."""
+    return [f"b.get({t!r}, {t!r})" if t[:1] == "?" else repr(t) for t in args]
 
 
 class _FactKeys(dict):
@@ -888,64 +904,40 @@ class _Recipe:
         return insts, certs
 
     def _compile(self) -> None:
+        """Replace ``keys`` and ``build`` by generated straight-line code doing the same; the
+        CG keys are inlined from ``lazytamp.planner.lazy.cg``'s templates."""
         n_slots = self.n_slots
 
         def kref(i: int) -> str:  # a key: of a slot object, or of an output computed above
             return f"kv[{i}]" if i < n_slots else f"o{i - n_slots}"
 
-        def tup(items: list[str]) -> str:
-            return f"({', '.join(items)}{',' if items else ''})"
-
-        def ikey(name: str, refs: list[str]) -> str:
-            if not _INLINE_KEYS:
-                return f"ik({name!r}, {tup(refs)})"
-            pieces = [repr(name + "(")]
-            for i, r in enumerate(refs):
-                if i:
-                    pieces.append("','")
-                pieces.append(r)
-            pieces.append("')'")
-            return f"J({tup(pieces)})"
-
-        def okey(ref: str, idx: int) -> str:
-            return f"{ref} + {f'[{idx}]'!r}" if _INLINE_KEYS else f"ok({ref}, {idx})"
-
-        k_lines = ["def keys(kv, b, objkeys):"]
+        k_lines = []
         b_insts = []
         out = 0
         for j, (name, ins, k, first) in enumerate(self.insts):
-            k_lines.append(f"    i{j} = {ikey(name, [kref(i) for i in ins])}")
+            k_lines.append(f"    i{j} = {instance_key_src(name, [kref(i) for i in ins])}")
             for idx in range(k):
-                k_lines.append(f"    o{out} = {okey(f'i{j}', idx)}")
+                k_lines.append(f"    o{out} = {output_key_src(f'i{j}', idx)}")
                 out += 1
-            ins_src = tup([f"nv[{i}]" for i in ins])
-            outs_src = tup([f"nv[{i}]" for i in range(first, first + k)])
+            ins_src = tuple_src([f"nv[{i}]" for i in ins])
+            outs_src = tuple_src([f"nv[{i}]" for i in range(first, first + k)])
             b_insts.append(f"SI({name!r}, {ins_src}, {outs_src}, iks[{j}])")
-        b_cert = [f"({p!r}, {tup([f'nv[{i}]' for i in args])})" for p, args in self.certs]
+        b_cert = [fact_src(p, [f"nv[{i}]" for i in args]) for p, args in self.certs]
         params = [f"objkeys.get(b[{p!r}], b[{p!r}])" if i < 0 else kref(i) for p, i in self.params]
-        k_lines.append(f"    iks = {tup([f'i{j}' for j in range(len(self.insts))])}")
+        k_lines.append(f"    iks = {tuple_src([f'i{j}' for j in range(len(self.insts))])}")
         k_lines.append(
-            f"    return ({self.name!r}, {tup(params)}, tuple(sorted(iks))), iks, "
-            f"{tup([f'o{i}' for i in range(out)])}"
+            f"    return ({self.name!r}, {tuple_src(params)}, tuple(sorted(iks))), iks, "
+            f"{tuple_src([f'o{i}' for i in range(out)])}"
         )
-        b_src = f"def build(nv, iks):\n    return {tup(b_insts)}, {tup(b_cert)}\n"
-        scope: dict = {"ik": instance_key, "ok": output_key, "SI": StreamInstance, "J": "".join}
-        exec("\n".join(k_lines) + "\n" + b_src, scope)  # noqa: S102 - generated above
-        self.keys = scope["keys"]
-        self.build = scope["build"]
+        src = function_src("def keys(kv, b, objkeys):", k_lines) + function_src(
+            "def build(nv, iks):", [f"    return {tuple_src(b_insts)}, {tuple_src(b_cert)}"]
+        )
+        keys, build = define_all(src, ("keys", "build"), {**KEY_SCOPE, "SI": StreamInstance})
+        self.keys = cast(_KeysFn, keys)
+        self.build = cast(_BuildFn, build)
 
 
 _COMPILE_AFTER = 16  # uses of a recipe before it is compiled to straight-line code
-
-
-# The recipes write CG keys inline when ``lazytamp.planner.lazy.cg`` builds them as ``stream(k1,k2)`` and
-# ``key[i]`` (checked here); otherwise they call ``instance_key`` / ``output_key``.
-_INLINE_KEYS = (
-    instance_key("s", ["a", "b"]) == "s(a,b)"
-    and instance_key("s", []) == "s()"
-    and instance_key("s", ["a"]) == "s(a)"
-    and output_key("s(a)", 3) == "s(a)[3]"
-)
 
 
 def _recipe(ac: _CompiledAction, plan: SlotPlan) -> object:
@@ -960,17 +952,14 @@ def _effects_fn(
 ) -> Callable[[dict], tuple[list[Fact], list[Fact]]] | None:
     """``binding -> (adds, deletes)`` for unconditional effects without parameters, generated;
     None when some effect is conditional or quantified (``_effects`` handles those)."""
-    adds, dels = [], []
+    adds: list[str] = []
+    dels: list[str] = []
     for e in effects:
         if e.condition is not None or e.parameters:
             return None
-        terms = [f"b.get({t!r}, {t!r})" if t[:1] == "?" else repr(t) for t in e.args]
-        item = f"({e.predicate!r}, ({', '.join(terms)}{',' if terms else ''}))"
-        (dels if e.negated else adds).append(item)
-    scope: dict = {}
-    src = f"def effects(b):\n    return [{', '.join(adds)}], [{', '.join(dels)}]\n"
-    exec(src, scope)  # noqa: S102 - generated above
-    return scope["effects"]
+        (dels if e.negated else adds).append(fact_src(e.predicate, _substituted_srcs(e.args)))
+    src = function_src("def effects(b):", [f"    return {list_src(adds)}, {list_src(dels)}"])
+    return cast(_EffectsFn, define(src, "effects"))
 
 
 def _conjuncts(cond: Condition) -> Iterator[Condition]:

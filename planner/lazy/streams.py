@@ -38,7 +38,9 @@ from collections.abc import Callable, Collection, Iterator, Mapping
 from dataclasses import dataclass
 from itertools import product
 from operator import itemgetter
+from typing import cast
 
+from lazytamp.planner.codegen import define, function_src, tuple_src
 from lazytamp.planner.lazy.lifted import is_var
 from lazytamp.planner.pddl.model import StreamSchema
 
@@ -570,26 +572,27 @@ class _MemoEntry:
 _COMPILE_AFTER = 16  # checks of a memo entry before its tests are compiled
 
 
+_CheckFn = Callable[[list[str], Mapping[str, Collection[tuple[str, ...]]]], bool]
+
+
 def _trace_check(
     trace: tuple[tuple[str, tuple[tuple[tuple[int | str, ...], bool], ...]], ...],
-) -> Callable[[list[str], Mapping[str, Collection[tuple[str, ...]]]], bool]:
+) -> _CheckFn:
     """``_MemoEntry._check`` as generated straight-line code (args: slots of ``vec``, or plan
     variables; tests grouped by predicate)."""
-    lines = ["def check(v, facts):"]
+    lines: list[str] = []
     for k, (pred, tests) in enumerate(trace):
         lines.append(f"    R{k} = facts.get({pred!r}) or EMPTY")
         conds = []
         for args, hit in tests:
-            items = ", ".join(f"v[{i}]" if i.__class__ is int else repr(i) for i in args)
-            tup = f"({items}{',' if args else ''})"
+            tup = tuple_src(f"v[{i}]" if i.__class__ is int else repr(i) for i in args)
             conds.append(f"{tup} {'not in' if hit else 'in'} R{k}")
         for j in range(0, len(conds), 8):
             lines.append(f"    if {' or '.join(conds[j : j + 8])}:")
             lines.append("        return False")
     lines.append("    return True")
-    scope: dict = {"EMPTY": ()}
-    exec("\n".join(lines) + "\n", scope)  # noqa: S102 - generated above
-    return scope["check"]
+    src = function_src("def check(v, facts):", lines)
+    return cast(_CheckFn, define(src, "check", {"EMPTY": ()}))
 
 
 _OPAQUE = object()  # memo marker: this goal pattern's planning enumerates facts

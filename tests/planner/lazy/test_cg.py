@@ -2,11 +2,19 @@
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
+from pathlib import Path
+
 import pytest
+from lazytamp.planner.lazy import cg
 from lazytamp.planner.lazy.cg import ComputationGraph, instance_key, is_optimistic, output_key
 from lazytamp.planner.lazy.skeleton import SkeletonSpace
 
 from tests.planner.pickplace_problem import make_problem
+
+ROOT = Path(__file__).resolve().parents[3]
 
 
 def _child(space: SkeletonSpace, node, text: str):
@@ -72,14 +80,100 @@ def test_keys_are_stable_literal_strings():
 
 
 def test_computation_graph_extend_and_errors():
-    cg = ComputationGraph()
-    g = cg.make_instance("grasp", ("b1",), ("#o0",))
+    cg0 = ComputationGraph()
+    g = cg0.make_instance("grasp", ("b1",), ("#o0",))
     assert g.key == instance_key("grasp", ["b1"]) == "grasp(b1)"
-    cg1 = cg.extend([g])
+    cg1 = cg0.extend([g])
     assert cg1.key_of("#o0") == output_key("grasp(b1)", 0) == "grasp(b1)[0]"
-    assert cg.instances == ()  # extend does not mutate
+    assert cg0.instances == ()  # extend does not mutate
     ik = cg1.make_instance("ik", ("b1", "#o0"), ("#o1",))
     assert ik.key == "ik(b1,grasp(b1)[0])"
     assert is_optimistic("#o1") and not is_optimistic("b1")
     with pytest.raises(ValueError, match="#o9"):
         cg1.extend([cg1.make_instance("ik", ("b1", "#o9"), ("#o2",))])
+
+
+# ------------------------------------------------------------- the key format lives in cg.py
+
+_PATCHED = {
+    "INSTANCE_KEY_TEMPLATE": "<{stream}|{inputs}>",
+    "INPUT_KEY_SEPARATOR": ";",
+    "OUTPUT_KEY_TEMPLATE": "{instance}#{index}",
+}
+
+
+@pytest.mark.parametrize("patched", [False, True])
+def test_generated_key_expressions_equal_the_key_functions(monkeypatch, patched):
+    if patched:
+        for name, value in _PATCHED.items():
+            monkeypatch.setattr(cg, name, value)
+    for inputs in ([], ["b1"], ["b1", "p'1", "grasp(b1)[0]"]):
+        srcs = [f"k{i}" for i in range(len(inputs))]
+        scope = {**cg.KEY_SCOPE, **{f"k{i}": v for i, v in enumerate(inputs)}}
+        src = cg.instance_key_src("sample-grasp", srcs)
+        assert eval(src, scope) == cg.instance_key("sample-grasp", inputs)  # noqa: S307
+        for index in (0, 3, 12):
+            scope["ik"] = cg.instance_key("s", inputs)
+            out = eval(cg.output_key_src("ik", index), scope)  # noqa: S307
+            assert out == cg.output_key(scope["ik"], index)
+
+
+def test_default_generated_key_expressions():
+    assert cg.instance_key_src("grasp", ["kv[0]", "o1"]) == "J(('grasp(', kv[0], ',', o1, ')',))"
+    assert cg.instance_key_src("grasp", []) == "J(('grasp(', ')',))"
+    assert cg.output_key_src("i0", 2) == "i0 + '[2]'"
+
+
+_SEARCH_WITH_PATCHED_FORMAT = """
+import json, sys
+from lazytamp.planner.lazy import cg
+for name, value in json.loads(sys.argv[1]).items():
+    setattr(cg, name, value)  # as if cg.py defined this format
+from lazytamp.planner.lazy import skeleton
+from tests.planner.pickplace_problem import make_problem
+
+compiled = []
+original = skeleton._Recipe._compile
+def counting(self):
+    compiled.append(self.name)
+    original(self)
+skeleton._Recipe._compile = counting
+
+space = skeleton.SkeletonSpace(make_problem(3, locked=()), heuristic="zero")
+queue, keys, mismatches = [space.root()], [], []
+while queue and space.expansions < 80:
+    for child in space.children(queue.pop(0)):
+        queue.append(child)
+        for inst in child.action.streams:
+            keys.append(inst.key)
+            want = cg.instance_key(inst.stream, [space.key_of(i) for i in inst.inputs])
+            if inst.key != want:
+                mismatches.append((inst.key, want))
+            for idx, o in enumerate(inst.outputs):
+                out = cg.output_key(inst.key, idx)
+                if not space.key_of(o) == child.cg.key_of(o) == out:
+                    mismatches.append((space.key_of(o), child.cg.key_of(o), out))
+print(json.dumps({"keys": keys, "mismatches": mismatches, "compiled": len(compiled)}))
+"""
+
+
+def test_changing_the_format_in_cg_changes_every_key_of_a_search():
+    """Every CG key of a skeleton search (the recipes' interpreted and generated code, the
+    nodes' computation graphs) follows cg.py's templates: a search run with another format
+    defined there has only keys of that format."""
+    proc = subprocess.run(
+        [sys.executable, "-c", _SEARCH_WITH_PATCHED_FORMAT, json.dumps(_PATCHED)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr
+    got = json.loads(proc.stdout)
+    assert got["compiled"] > 0  # the generated recipes ran, not only the interpreted ones
+    assert got["mismatches"] == []
+    assert len(got["keys"]) > 100
+    assert all(k.startswith("<") and "(" not in k and "[" not in k for k in got["keys"])
+    assert "<sample-grasp|b1>" in got["keys"]
+    assert "<ik|b1;p1;<sample-grasp|b1>#0>" in got["keys"]
