@@ -232,11 +232,11 @@ def solve(
     if kind == "natom":
         pred, args = node[1], node[2]
         tup = substitute(args, binding)
-        free = sorted({t for t in tup if t[:1] == "?"})
-        if free:
-            for values in product(tuple(universe), repeat=len(free)):
+        unbound = sorted({t for t in tup if t[:1] == "?"})
+        if unbound:
+            for values in product(tuple(universe), repeat=len(unbound)):
                 nb = dict(binding)
-                nb.update(zip(free, values, strict=True))
+                nb.update(zip(unbound, values, strict=True))
                 if _holds(pred, substitute(tup, nb), facts) is False:
                     yield nb
             return
@@ -299,7 +299,7 @@ def _holds(pred: str, tup: tuple[str, ...], facts: FactBase) -> bool:
     if pred == "=":
         return tup[0] == tup[1]
     rows = facts.get(pred)
-    return bool(rows) and tup in rows
+    return rows is not None and tup in rows
 
 
 def holds(node: CNode, binding: Binding, facts: FactBase, universe: Collection[str]) -> bool:
@@ -321,10 +321,18 @@ def holds(node: CNode, binding: Binding, facts: FactBase, universe: Collection[s
 
 _EMPTY: tuple[()] = ()
 
+FactIndex = dict[object, list[tuple[str, ...]]]  # rows of a predicate by their bound values
+IndexCache = dict[tuple[str, tuple[int, ...]], FactIndex]  # one per fact base
+GoalList = list[tuple[str, tuple[str, ...]]]  # (predicate, args) atoms
+JoinFn = Callable[[FactBase, IndexCache], Iterator[Binding]]
+ForallGoalsFn = Callable[[Binding, FactBase, IndexCache, GoalList], None]
+CheckFn = Callable[[Binding, FactBase, IndexCache], bool]
+RuleFn = Callable[[FactBase, dict[tuple[str, ...], None]], list[tuple[str, ...]]]
+
 
 def fact_index(
-    cache: dict, facts: FactBase, pred: str, positions: tuple[int, ...]
-) -> dict[object, list[tuple[str, ...]]]:
+    cache: IndexCache, facts: FactBase, pred: str, positions: tuple[int, ...]
+) -> FactIndex:
     """Rows of ``pred`` grouped by their values at ``positions`` (row order kept), cached in
     ``cache`` (one cache per fact base)."""
     key = (pred, positions)
@@ -376,9 +384,20 @@ class _CodeGen:
         return name
 
     def term(self, t: str) -> str | None:
+        """The expression of a term: a constant, or a variable bound so far (None: unbound)."""
         if not is_var(t):
             return repr(t)
         return self.env.get(t)
+
+    def terms(self, args: tuple[str, ...]) -> list[str] | None:
+        """The expressions of ``args``; None if a variable is unbound."""
+        out: list[str] = []
+        for t in args:
+            e = self.term(t)
+            if e is None:
+                return None
+            out.append(e)
+        return out
 
     def part(self, node: CNode) -> bool:
         kind = node[0]
@@ -391,8 +410,8 @@ class _CodeGen:
             self.nest(f"if {a} {'==' if kind == 'atom' else '!='} {b}:")
             return True
         if kind == "natom":
-            exprs = [self.term(t) for t in node[2]]
-            if any(e is None for e in exprs):
+            exprs = self.terms(node[2])
+            if exprs is None:
                 return False
             self.nest(f"if {tuple_src(exprs)} not in {self.rows_of(node[1])}:")
             return True
@@ -464,7 +483,7 @@ def _build(src: str, name: str) -> Callable[..., Any]:
     return define(src, name, {"EMPTY": _EMPTY, "fact_index": fact_index})
 
 
-def compile_join(node: CNode) -> Callable[[FactBase, dict], Iterator[Binding]] | None:
+def compile_join(node: CNode) -> JoinFn | None:
     """``solve(node, {}, facts, universe)`` for a conjunction of positive atoms (and bound
     (in)equalities / negated atoms), as a generator ``f(facts, cache)``; None if unsupported."""
     gen = _conjunction(node, {})
@@ -479,7 +498,7 @@ def compile_forall_goals(
     antecedent: CNode,
     consequents: tuple[tuple[str, tuple[str, ...]], ...],
     outer: tuple[str, ...],
-) -> Callable[[Binding, FactBase, dict, list], None] | None:
+) -> ForallGoalsFn | None:
     """Append to ``goals`` the consequents of ``(forall variables (imply antecedent (and
     consequents)))`` for every binding of the antecedent, in ``solve``'s order, as
     ``f(binding, facts, cache, goals)``.  ``outer`` are the free variables of the antecedent
@@ -490,7 +509,7 @@ def compile_forall_goals(
         return None
     extra = 0
     for pred, args in consequents:
-        exprs = []
+        exprs: list[str] = []
         for t in args:
             e = gen.term(t)
             if e is None:
@@ -506,9 +525,7 @@ def compile_forall_goals(
     return _build(gen.source("def forall_goals(b, kb, cache, goals):"), "forall_goals")
 
 
-def compile_check(
-    node: CNode, outer: tuple[str, ...]
-) -> Callable[[Binding, FactBase, dict], bool] | None:
+def compile_check(node: CNode, outer: tuple[str, ...]) -> CheckFn | None:
     """``holds(node, binding, facts, universe)`` as ``f(binding, facts, cache)`` for a supported
     conjunction whose free variables ``outer`` are bound in ``binding``; None if unsupported."""
     gen = _conjunction(node, {v: f"o{j}" for j, v in enumerate(outer)})
@@ -518,9 +535,7 @@ def compile_check(
     return _build(gen.source("def check(b, kb, cache):", "return False"), "check")
 
 
-def compile_rule(
-    head: tuple[str, ...], body: CNode
-) -> Callable[[FactBase, dict[tuple[str, ...], None]], list[tuple[str, ...]]] | None:
+def compile_rule(head: tuple[str, ...], body: CNode) -> RuleFn | None:
     """One pass of a derived-predicate rule as ``f(facts, target) -> new heads``: the heads of
     the body's bindings (in ``solve`` order) not in ``target``.  The body may be an existential
     over a supported conjunction; None if unsupported or a head variable is left unbound."""
@@ -533,8 +548,8 @@ def compile_rule(
     gen = _conjunction(parts, {}, pre)
     if gen is None:
         return None
-    terms = [gen.term(t) for t in head]
-    if any(t is None for t in terms):
+    terms = gen.terms(head)
+    if terms is None:
         return None
     gen.emit(f"h = {tuple_src(terms)}")
     gen.emit("if h not in target:")

@@ -70,9 +70,13 @@ from lazytamp.planner.lazy.cg import (
     output_key_src,
 )
 from lazytamp.planner.lazy.lifted import (
+    CheckFn,
     CNode,
     DerivedEvaluator,
+    ForallGoalsFn,
+    IndexCache,
     Interrupted,
+    JoinFn,
     compile_check,
     compile_condition,
     compile_forall_goals,
@@ -85,6 +89,7 @@ from lazytamp.planner.lazy.lifted import (
 from lazytamp.planner.lazy.optimistic import OptimisticHeuristic
 from lazytamp.planner.lazy.streams import GoalAtom, SlotPlan, StreamPlanner
 from lazytamp.planner.pddl.model import (
+    ActionSchema,
     And,
     Atom,
     Condition,
@@ -99,6 +104,8 @@ from lazytamp.planner.structs import PDDLStreamProblem
 
 Fact = tuple[str, tuple[str, ...]]  # (predicate, args)
 Binding = dict[str, str]  # action parameter -> object
+KB = dict[str, dict[tuple[str, ...], None]]  # fact base: predicate -> {args: None}, ordered
+_GoalsFn = Callable[[Binding], list[GoalAtom]]
 _EffectsFn = Callable[[Binding], tuple[list[Fact], list[Fact]]]
 # a recipe's ``keys`` and ``build`` (``_Recipe``)
 _KeysFn = Callable[
@@ -159,15 +166,15 @@ class SkeletonNode:
         self.node_id = node_id
         self.parent = parent
         self.action = action
-        self.depth = 0 if parent is None else parent.depth + 1
+        self.depth: int = 0 if parent is None else parent.depth + 1
         self._facts: frozenset[Fact] | None = facts  # fluent facts as (predicate, args)
         self._delta: tuple[tuple[Fact, ...], tuple[Fact, ...]] | None = None  # (adds, deletes)
         # facts certified by action.streams: the tuple, or (recipe, names) to rebuild it from
         # (kept small: most nodes are generated, never expanded; see ``new_certified``)
-        self._new_cert: tuple = new_certified
+        self._new_cert: tuple[Fact, ...] | tuple[_Recipe, list[str]] = new_certified
         self._cg = cg
-        self._cert: dict[str, dict[tuple[str, ...], None]] | None = None
-        self._kb: dict[str, dict[tuple[str, ...], None]] | None = None
+        self._cert: KB | None = None
+        self._kb: KB | None = None
         self._children: list[SkeletonNode] | None = None
         self._key: Hashable | None = None
         self._goal: bool | None = None
@@ -181,8 +188,10 @@ class SkeletonNode:
         and its action's (adds, deletes) if it is ever expanded: most nodes never are."""
         f = self._facts
         if f is None:
-            adds, dels = self._delta  # type: ignore[misc]
-            s = set(self.parent.facts)  # type: ignore[union-attr]
+            delta, parent = self._delta, self.parent
+            assert delta is not None and parent is not None  # only a child's facts are dropped
+            adds, dels = delta
+            s = set(parent.facts)
             s.difference_update(dels)
             s.update(adds)
             f = self._facts = frozenset(s)
@@ -206,7 +215,7 @@ class SkeletonNode:
         if nc and nc[0].__class__ is _Recipe:
             recipe, nv = nc
             return tuple([(pred, tuple([nv[i] for i in args])) for pred, args in recipe.certs])
-        return nc
+        return cast(tuple[Fact, ...], nc)
 
     @property
     def cg(self) -> ComputationGraph:
@@ -239,7 +248,7 @@ class _Forall:
     variables: tuple[str, ...]
     antecedent: CNode
     consequents: tuple[GoalAtom, ...]
-    goals_fn: Callable[[dict, dict, dict, list], None] | None = None  # compiled; None: solve
+    goals_fn: ForallGoalsFn | None = None  # compiled; None: solve
 
 
 @dataclass
@@ -264,10 +273,10 @@ class _CompiledAction:
     foralls: tuple[_Forall, ...]
     effects: tuple[_Effect, ...]
     needs_after_kb: bool
-    join_fn: Callable[[dict, dict], Iterator[dict]] | None = None  # compiled join; None: solve
-    early_fns: tuple[Callable[[dict, dict, dict], bool] | None, ...] = ()
-    goals_fn: Callable[[dict], list[GoalAtom]] | None = None  # the stream atoms, substituted
-    effects_fn: Callable[[dict], tuple[list, list]] | None = None  # None: _effects
+    goals_fn: _GoalsFn  # the stream atoms, substituted (generated)
+    join_fn: JoinFn | None = None  # compiled join; None: solve
+    early_fns: tuple[CheckFn | None, ...] = ()
+    effects_fn: _EffectsFn | None = None  # None: _effects
 
 
 class SkeletonSpace:
@@ -332,7 +341,8 @@ class SkeletonSpace:
         # changes once given, so this is computed once per distinct fact)
         self._fact_keys = _FactKeys(self.object_keys)
         # CG key -> the one string object for it (``_make_child``): ``dict.setdefault(k, k)``
-        self._intern: Callable[[str, str], str] = {}.setdefault
+        interned: dict[str, str] = {}
+        self._intern: Callable[[str, str], str] = interned.setdefault
         # the one "plan" of an action without stream-certified goals (its recipes, per action
         # name, belong to this space's domain)
         self._no_streams = (SlotPlan((), 0),)
@@ -350,7 +360,7 @@ class SkeletonSpace:
 
     # ------------------------------------------------------------------ compile
 
-    def _compile(self, schema) -> _CompiledAction:  # noqa: ANN001 - ActionSchema
+    def _compile(self, schema: ActionSchema) -> _CompiledAction:
         certified = self.certified_predicates
         params = tuple(p.name for p in schema.parameters)
         join_atoms: list[CNode] = []
@@ -417,8 +427,8 @@ class SkeletonSpace:
         effects: list[_Effect] = []
         needs_after = bool(late)
         for e in schema.effects:
-            cond = compile_condition(e.condition)
-            trivial = cond == ("true",)
+            effect_cond = compile_condition(e.condition)
+            trivial = effect_cond == ("true",)
             if not trivial or e.parameters:
                 needs_after = True
             effects.append(
@@ -426,7 +436,7 @@ class SkeletonSpace:
                     e.negated,
                     e.atom.predicate,
                     e.atom.args,
-                    None if trivial else cond,
+                    None if trivial else effect_cond,
                     tuple(p.name for p in e.parameters),
                 )
             )
@@ -443,10 +453,10 @@ class SkeletonSpace:
             tuple(cforalls),
             tuple(effects),
             needs_after,
-            compile_join(join),
-            tuple(compile_check(c, tuple(sorted(node_vars(c)))) for c in early),
-            _goals_fn(tuple(stream_atoms)),
-            _effects_fn(tuple(effects)),
+            join_fn=compile_join(join),
+            early_fns=tuple(compile_check(c, tuple(sorted(node_vars(c)))) for c in early),
+            goals_fn=_goals_fn(tuple(stream_atoms)),
+            effects_fn=_effects_fn(tuple(effects)),
         )
 
     # ------------------------------------------------------------- SearchSpace
@@ -535,9 +545,9 @@ class SkeletonSpace:
             node._cert = cert
         return node._cert
 
-    def _kb(self, node: SkeletonNode) -> dict:
+    def _kb(self, node: SkeletonNode) -> KB:
         if node._kb is None:
-            kb: dict = dict(self._base)
+            kb: KB = dict(self._base)
             kb.update(self._cert(node))
             fluent: dict[str, dict[tuple[str, ...], None]] = {}
             for p, a in sorted(node.facts):
@@ -567,13 +577,13 @@ class SkeletonSpace:
         children: list[SkeletonNode] = []
         seen: set[Hashable] = set()
         plan_slots = self.planner.plan_slots
-        cache: dict = {}  # fact indexes of kb for the compiled joins
+        cache: IndexCache = {}  # fact indexes of kb for the compiled joins
         stop = self.should_stop
         for ac in self.actions:
             for binding in self._bindings(ac, kb, universe, cache):
                 if stop is not None and stop():
                     raise Interrupted(f"expanding node {node.node_id}")
-                goals: list[GoalAtom] = ac.goals_fn(binding)  # type: ignore[misc]
+                goals = ac.goals_fn(binding)
                 for fa in ac.foralls:
                     if fa.goals_fn is not None:
                         fa.goals_fn(binding, kb, cache, goals)
@@ -598,8 +608,8 @@ class SkeletonSpace:
         return children
 
     def _bindings(
-        self, ac: _CompiledAction, kb: dict, universe: tuple[str, ...], cache: dict
-    ) -> Iterator[dict]:
+        self, ac: _CompiledAction, kb: KB, universe: tuple[str, ...], cache: IndexCache
+    ) -> Iterator[Binding]:
         if ac.join_fn is not None and not ac.unconstrained:
             # A compiled join binds every parameter its atoms mention, once per combination
             # of rows, and the rows are determined by the binding: no duplicates to drop.
@@ -625,11 +635,11 @@ class SkeletonSpace:
         for rows, b in enumerate(joined, 1):
             if not rows & 255 and stop is not None and stop():
                 raise Interrupted("joining the preconditions of " + ac.name)
-            variants: Iterator[dict]
+            variants: Iterator[Binding]
             if ac.unconstrained:
                 free = [p for p in ac.unconstrained if p not in b]
 
-                def _variants(b: dict = b, free: list[str] = free) -> Iterator[dict]:
+                def _variants(b: Binding = b, free: list[str] = free) -> Iterator[Binding]:
                     for vals in product(universe, repeat=len(free)):
                         nb = dict(b)
                         nb.update(zip(free, vals, strict=True))
@@ -655,22 +665,22 @@ class SkeletonSpace:
         self,
         node: SkeletonNode,
         ac: _CompiledAction,
-        binding: dict,
+        binding: Binding,
         plan: SlotPlan,
         objs: list[str],
         okeys: list[str],
-        kb: dict,
+        kb: KB,
         universe: tuple[str, ...],
         seen: set[Hashable],
     ) -> SkeletonNode | None:
         recipe = plan.recipes.get(ac.name)
         if recipe is None:
             recipe = plan.recipes[ac.name] = _recipe(ac, plan)
-        if recipe is _NO_CHILD:
-            return None  # a stream-only parameter no instance produces
+        if recipe.__class__ is not _Recipe:
+            return None  # _NO_CHILD: a stream-only parameter no instance produces
         # Structural CG keys of the plan's instances and outputs, before any name is given.
         keys = self.object_keys
-        sig, inst_keys, out_keys = recipe.keys(okeys, binding, keys)  # type: ignore[attr-defined]
+        sig, inst_keys, out_keys = recipe.keys(okeys, binding, keys)
         if sig in seen:
             return None
         # One string per distinct CG key in the whole tree: keys are structural, so the same
@@ -681,15 +691,15 @@ class SkeletonSpace:
         if out_keys:
             out_keys = tuple(map(intern, out_keys, out_keys))
         # Name the fresh objects (deterministic counter), in CG order.
-        n_out = recipe.n_out  # type: ignore[attr-defined]
+        n_out = recipe.n_out
         first_name = self._next_object
         self._next_object += n_out
         new_names = [f"#o{k}" for k in range(first_name, first_name + n_out)]
         nvec = objs + new_names if n_out else objs
         full = binding.copy()
-        for p, i in recipe.stream_params:  # type: ignore[attr-defined]
+        for p, i in recipe.stream_params:
             full[p] = nvec[i]
-        new_instances, new_cert = recipe.build(nvec, inst_keys)  # type: ignore[attr-defined]
+        new_instances, new_cert = recipe.build(nvec, inst_keys)
         after = kb
         if ac.needs_after_kb and new_cert:
             after = dict(kb)
@@ -710,7 +720,7 @@ class SkeletonSpace:
             if self._heuristic is not None:
                 ph = self._heuristic.placeholder
                 origin = self.object_origin
-                for nm, (j, idx) in zip(new_names, recipe.outputs, strict=True):  # type: ignore[attr-defined]
+                for nm, (j, idx) in zip(new_names, recipe.outputs, strict=True):
                     inst = new_instances[j]
                     pl = ph(inst.stream, inst.inputs, idx)
                     origin[nm] = intern(pl, pl)  # few distinct placeholders
@@ -721,11 +731,10 @@ class SkeletonSpace:
         facts = set(node.facts)
         facts.difference_update(dels)
         facts.update(adds)
-        facts = frozenset(facts)
         action = GroundAction(
             ac.name, tuple([full[p] for p in ac.parameters]), ac.parameters, new_instances
         )
-        child = SkeletonNode(self._new_node_id(), node, action, facts)
+        child = SkeletonNode(self._new_node_id(), node, action, frozenset(facts))
         child._delta = (tuple(adds), tuple(dels))
         if new_cert:
             child._new_cert = (recipe, nvec)  # rebuilt on demand (SkeletonNode.new_certified)
@@ -734,8 +743,8 @@ class SkeletonSpace:
     def _effects(
         self,
         ac: _CompiledAction,
-        binding: dict,
-        kb: dict,
+        binding: Binding,
+        kb: KB,
         parent_universe: tuple[str, ...],
         new_names: list[str],
     ) -> tuple[list[Fact], list[Fact]]:
@@ -763,11 +772,11 @@ class SkeletonSpace:
         return adds, dels
 
 
-def _goals_fn(atoms: tuple[GoalAtom, ...]) -> Callable[[dict], list[GoalAtom]]:
+def _goals_fn(atoms: tuple[GoalAtom, ...]) -> _GoalsFn:
     """``binding -> [(p, substitute(args, binding)) for p, args in atoms]``, generated."""
     items = [fact_src(p, _substituted_srcs(args)) for p, args in atoms]
     src = function_src("def goals(b):", [f"    return {list_src(items)}"])
-    return cast(Callable[[Binding], list[GoalAtom]], define(src, "goals"))
+    return define(src, "goals")
 
 
 def _substituted_srcs(args: tuple[str, ...]) -> list[str]:
@@ -775,23 +784,23 @@ def _substituted_srcs(args: tuple[str, ...]) -> list[str]:
     return [f"b.get({t!r}, {t!r})" if t[:1] == "?" else repr(t) for t in args]
 
 
-class _FactKeys(dict):
+class _FactKeys(dict[Fact, Fact]):
     """Memo fact -> fact over CG keys (``SkeletonSpace.state_key``)."""
 
-    __slots__ = ("keys",)
+    __slots__ = ("cg_keys",)
 
-    def __init__(self, keys: dict[str, str]) -> None:
+    def __init__(self, cg_keys: dict[str, str]) -> None:
         super().__init__()
-        self.keys = keys
+        self.cg_keys = cg_keys  # optimistic object -> CG key
 
     def __missing__(self, fact: Fact) -> Fact:
-        keys = self.keys
+        keys = self.cg_keys
         p, args = fact
         out = self[fact] = (p, tuple([keys.get(a, a) for a in args]))
         return out
 
 
-class _RelaxedIds(dict):
+class _RelaxedIds(dict[Fact, int | None]):
     """Memo fact -> id of the fact over optimistic placeholders in the relaxed task, or None
     (``SkeletonSpace.heuristic``); an object's placeholder never changes once given."""
 
@@ -847,7 +856,7 @@ class _Recipe:
         self.n_out = n - n_slots
 
         def pos(t: int | str) -> int:
-            return t if t.__class__ is int else index[t]  # type: ignore[return-value]
+            return t if isinstance(t, int) else index[t]
 
         self.name = ac.name
         stream_params = set(ac.stream_params)
@@ -871,12 +880,12 @@ class _Recipe:
         self.insts = tuple(insts)
         self.certs = tuple(certs)
         self.uses = 0
-        self.keys = self._keys
-        self.build = self._build
+        self.keys: _KeysFn = self._keys
+        self.build: _BuildFn = self._build
 
     def _keys(
-        self, kv: list[str], b: dict, objkeys: dict[str, str]
-    ) -> tuple[tuple, tuple[str, ...], tuple[str, ...]]:
+        self, kv: list[str], b: Binding, objkeys: dict[str, str]
+    ) -> tuple[tuple[object, ...], tuple[str, ...], tuple[str, ...]]:
         self.uses += 1
         if self.uses >= _COMPILE_AFTER:
             self._compile()
@@ -933,8 +942,8 @@ class _Recipe:
             "def build(nv, iks):", [f"    return {tuple_src(b_insts)}, {tuple_src(b_cert)}"]
         )
         keys, build = define_all(src, ("keys", "build"), {**KEY_SCOPE, "SI": StreamInstance})
-        self.keys = cast(_KeysFn, keys)
-        self.build = cast(_BuildFn, build)
+        self.keys = keys
+        self.build = build
 
 
 _COMPILE_AFTER = 16  # uses of a recipe before it is compiled to straight-line code
@@ -949,7 +958,7 @@ def _recipe(ac: _CompiledAction, plan: SlotPlan) -> object:
 
 def _effects_fn(
     effects: tuple[_Effect, ...],
-) -> Callable[[dict], tuple[list[Fact], list[Fact]]] | None:
+) -> _EffectsFn | None:
     """``binding -> (adds, deletes)`` for unconditional effects without parameters, generated;
     None when some effect is conditional or quantified (``_effects`` handles those)."""
     adds: list[str] = []
@@ -959,7 +968,7 @@ def _effects_fn(
             return None
         (dels if e.negated else adds).append(fact_src(e.predicate, _substituted_srcs(e.args)))
     src = function_src("def effects(b):", [f"    return {list_src(adds)}, {list_src(dels)}"])
-    return cast(_EffectsFn, define(src, "effects"))
+    return define(src, "effects")
 
 
 def _conjuncts(cond: Condition) -> Iterator[Condition]:
@@ -977,14 +986,15 @@ def _stream_forall(
     if not isinstance(cond, Forall) or not isinstance(cond.body, Imply):
         return None
     cons = list(_conjuncts(cond.body.consequent))
-    if not cons or not all(isinstance(c, Atom) and c.predicate in certified for c in cons):
+    atoms = [c for c in cons if isinstance(c, Atom) and c.predicate in certified]
+    if not cons or len(atoms) != len(cons):
         return None
     if _predicates(cond.body.antecedent) & certified:
         return None
     return (
         tuple(p.name for p in cond.parameters),
         cond.body.antecedent,
-        tuple((c.predicate, c.args) for c in cons),  # type: ignore[union-attr]
+        tuple((c.predicate, c.args) for c in atoms),
     )
 
 

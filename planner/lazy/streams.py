@@ -119,14 +119,15 @@ class _Achiever:
 
 def _filler(tpl: Template) -> Callable[[list[str]], tuple[str, ...]]:
     """A fast function vec -> the template's arguments (itemgetter when all are variables)."""
-    if all(x.__class__ is int for x in tpl):
-        if len(tpl) >= 2:
-            return itemgetter(*tpl)  # type: ignore[return-value]
-        if len(tpl) == 1:
-            i = tpl[0]
-            return lambda vec: (vec[i],)  # type: ignore[index]
+    ints = [x for x in tpl if isinstance(x, int)]
+    if len(ints) == len(tpl):
+        if len(ints) >= 2:
+            return cast(Callable[[list[str]], tuple[str, ...]], itemgetter(*ints))
+        if len(ints) == 1:
+            i = ints[0]
+            return lambda vec: (vec[i],)
         return lambda vec: ()
-    return lambda vec: tuple([vec[x] if x.__class__ is int else x for x in tpl])  # type: ignore[index]
+    return lambda vec: tuple([vec[x] if isinstance(x, int) else x for x in tpl])
 
 
 class StreamPlanner:
@@ -147,7 +148,7 @@ class StreamPlanner:
                 consts.update(t for t in a.args if not is_var(t))
         self.constants = frozenset(consts)
         self.max_variants = 8  # memo entries (distinct traces) kept per goal pattern
-        self._memo: dict[tuple[object, ...], list[_MemoEntry] | object] = {}
+        self._memo: dict[tuple[object, ...], list[_MemoEntry]] = {}
         self.memo_hits = 0
         self.memo_misses = 0
 
@@ -220,7 +221,8 @@ class StreamPlanner:
         """
         consts = self.constants
         terms = [t for _, args in goals for t in args]
-        slot: dict[str, int | str] = dict.fromkeys(terms)  # first-occurrence order
+        # first-occurrence order (every value is set below)
+        slot = cast(dict[str, int | str], dict.fromkeys(terms))
         objs: list[str] = []
         for t in slot:
             if t[:1] == "?" or t in consts:
@@ -300,7 +302,7 @@ class _Search:
                     break
             else:
                 rows = facts.get(pred)
-                hit = bool(rows) and args in rows
+                hit = rows is not None and args in rows
                 if self.trace is not None:
                     self.trace.append((pred, args, hit))
                 if hit:
@@ -344,9 +346,9 @@ class _Search:
                 vec = [None] * (n_in + ach.n_out)
                 for k, t in zip(ach.cert_map, args, strict=True):
                     if k.__class__ is int:
-                        old = vec[k]  # type: ignore[index]
+                        old = vec[k]
                         if old is None:
-                            vec[k] = t  # type: ignore[index]
+                            vec[k] = t
                         elif old != t:
                             ok = False
                             break
@@ -356,11 +358,11 @@ class _Search:
                 if not ok:
                     continue
             for j in range(n_in, n_in + ach.n_out):
-                t = vec[j]
-                if t is None:
+                o = vec[j]
+                if o is None:
                     self.fresh += 1
                     vec[j] = f"?#{self.fresh}"
-                elif not (t[:1] == "?" and t in plan_vars and t not in produced):
+                elif not (o[:1] == "?" and o in plan_vars and o not in produced):
                     ok = False  # an output must be a fresh object
                     break
             if not ok:
@@ -387,33 +389,26 @@ class _Search:
                 )
         return out
 
-    def _bind_unbound(self, ach: _Achiever, vec: list) -> Iterator[list[str]]:
-        """Inputs absent from the unified certified atom are bound by the domain facts at hand."""
+    def _bind_unbound(self, ach: _Achiever, vec: list[str | None]) -> Iterator[list[str]]:
+        """Inputs absent from the unified certified atom are bound by the domain facts at hand
+        (every other position of ``vec`` is set)."""
         missing = [i for i in ach.unbound if vec[i] is None]
         if not missing:
-            yield vec
+            yield cast(list[str], vec)
             return
         self.opaque = True
         from lazytamp.planner.lazy.lifted import conjunction_node, solve
 
         names = {i: f"?in{i}" for i in missing}
-        atoms = []
+        atoms: list[tuple[str, tuple[str, ...]]] = []
         for p, tpl in ach.domain_templates:
             if any(x in names for x in tpl if x.__class__ is int):
-                atoms.append(
-                    (
-                        p,
-                        tuple(
-                            (names[x] if x in names else vec[x]) if x.__class__ is int else x
-                            for x in tpl
-                        ),
-                    )
-                )
+                atoms.append((p, tuple(_fill(x, names, vec) for x in tpl)))
         seen: set[tuple[str, ...]] = set()
         for b in solve(conjunction_node(atoms), {}, self.facts, self.universe):
             rest = [i for i in missing if names[i] not in b]
             for vals in product(tuple(self.universe), repeat=len(rest)) if rest else [()]:
-                full = list(vec)
+                full = cast(list[str], list(vec))  # every missing input is set below
                 for i in missing:
                     if names[i] in b:
                         full[i] = b[names[i]]
@@ -423,6 +418,13 @@ class _Search:
                 if sig not in seen:
                     seen.add(sig)
                     yield full
+
+
+def _fill(x: int | str, names: dict[int, str], vec: list[str | None]) -> str:
+    """A domain-template argument: a constant, a variable for a missing input, or its object."""
+    if not isinstance(x, int):
+        return x
+    return names[x] if x in names else cast(str, vec[x])
 
 
 def _add(
@@ -471,7 +473,7 @@ def _cg_order(
             if j is None or j == i:
                 continue
             rows = facts.get(g[0])
-            hit = bool(rows) and g[1] in rows
+            hit = rows is not None and g[1] in rows
             if trace is not None:
                 trace.append((g[0], g[1], hit))
             if hit:
@@ -555,7 +557,7 @@ class _MemoEntry:
         self.extra = extra  # stream constants the plans or the trace mention beyond the goals
         self.plans = plans
         self.uses = 0
-        self.check = self._check
+        self.check: _CheckFn = self._check
 
     def _check(self, v: list[str], facts: Mapping[str, Collection[tuple[str, ...]]]) -> bool:
         self.uses += 1
@@ -595,7 +597,8 @@ def _trace_check(
     return cast(_CheckFn, define(src, "check", {"EMPTY": ()}))
 
 
-_OPAQUE = object()  # memo marker: this goal pattern's planning enumerates facts
+# memo marker: this goal pattern's planning enumerates facts (compared by identity, never filled)
+_OPAQUE: list[_MemoEntry] = []
 
 
 def _abstract(
@@ -640,5 +643,5 @@ def _abstract(
         slot_plans.append(insts)
     slot_trace = [(pred, terms(args), hit) for pred, args, hit in trace]
     n = len(objs) + len(extra)
-    entry = _MemoEntry(slot_trace, extra, tuple(SlotPlan(i, n) for i in slot_plans))  # type: ignore[arg-type]
+    entry = _MemoEntry(slot_trace, extra, tuple(SlotPlan(i, n) for i in slot_plans))
     return entry, cacheable
