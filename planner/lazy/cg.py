@@ -14,8 +14,12 @@ skeleton, whatever the optimistic object is called there, and the key is the sam
 in every run.  A stream instance's key is ``stream(key(inputs)...)``; Φ counts
 attempts and successes per stream-instance key.
 
-CONTRACT FILE: ``StreamInstance``, ``ComputationGraph`` and the key functions
-are shared by skeleton search, refinement, Φ and the server.
+This module is the only definition of the key format (``INSTANCE_KEY_TEMPLATE``,
+``INPUT_KEY_SEPARATOR``, ``OUTPUT_KEY_TEMPLATE``): keys are built by ``instance_key`` and
+``output_key``, and generated code (the skeleton search's compiled child recipes) inlines
+the expressions ``instance_key_src`` / ``output_key_src`` derive from the same templates,
+so a change here changes every key.  ``StreamInstance``, ``ComputationGraph`` and the key
+functions are shared by skeleton search, refinement, Φ and the server.
 """
 
 from __future__ import annotations

@@ -40,9 +40,11 @@ node is expanded at most once (``expansions`` counts real expansions).  The stat
 key replaces optimistic objects by their CG keys, so two skeletons that reach the
 same facts over structurally identical objects share a closed-list entry.
 
-Speed (expansion is LAZY's hot path; behaviour is pinned by tests/planner/test_skeleton_golden.py):
-joins, universal-precondition antecedents and bound checks are compiled to straight-line
-code over per-node fact indexes (``lazytamp.planner.lazy.lifted.compile_join`` and friends); stream plans
+Speed (expansion is LAZY's hot path; behaviour is pinned by
+tests/planner/lazy/test_skeleton_golden.py): joins, universal-precondition antecedents and
+bound checks are compiled to straight-line code over per-node fact indexes
+(``lazytamp.planner.lazy.lifted.compile_join`` and friends; all generated code goes through
+``lazytamp.planner.codegen``, CG keys inlined from ``lazytamp.planner.lazy.cg``); stream plans
 are memoised up to a renaming of objects (``StreamPlanner.plan_slots``, trace-verified), so
 the conf that changes at every step costs nothing; per (plan, action) a ``_Recipe`` turns
 the slot plan into CG keys, names, ``a.streams`` and certified facts (generated code once it
