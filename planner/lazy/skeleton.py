@@ -40,9 +40,11 @@ node is expanded at most once (``expansions`` counts real expansions).  The stat
 key replaces optimistic objects by their CG keys, so two skeletons that reach the
 same facts over structurally identical objects share a closed-list entry.
 
-Speed (expansion is LAZY's hot path; behaviour is pinned by tests/planner/test_skeleton_golden.py):
-joins, universal-precondition antecedents and bound checks are compiled to straight-line
-code over per-node fact indexes (``lazytamp.planner.lazy.lifted.compile_join`` and friends); stream plans
+Speed (expansion is LAZY's hot path; behaviour is pinned by
+tests/planner/lazy/test_skeleton_golden.py): joins, universal-precondition antecedents and
+bound checks are compiled to straight-line code over per-node fact indexes
+(``lazytamp.planner.lazy.lifted.compile_join`` and friends; all generated code goes through
+``lazytamp.planner.codegen``, CG keys inlined from ``lazytamp.planner.lazy.cg``); stream plans
 are memoised up to a renaming of objects (``StreamPlanner.plan_slots``, trace-verified), so
 the conf that changes at every step costs nothing; per (plan, action) a ``_Recipe`` turns
 the slot plan into CG keys, names, ``a.streams`` and certified facts (generated code once it
@@ -56,18 +58,27 @@ from __future__ import annotations
 from collections.abc import Callable, Hashable, Iterator
 from dataclasses import dataclass
 from itertools import product
+from typing import cast
 
+from lazytamp.planner.codegen import define, define_all, fact_src, function_src, list_src, tuple_src
 from lazytamp.planner.lazy.cg import (
+    KEY_SCOPE,
     ComputationGraph,
     StreamInstance,
     instance_key,
+    instance_key_src,
     is_optimistic,
     output_key,
+    output_key_src,
 )
 from lazytamp.planner.lazy.lifted import (
+    CheckFn,
     CNode,
     DerivedEvaluator,
+    ForallGoalsFn,
+    IndexCache,
     Interrupted,
+    JoinFn,
     compile_check,
     compile_condition,
     compile_forall_goals,
@@ -80,6 +91,7 @@ from lazytamp.planner.lazy.lifted import (
 from lazytamp.planner.lazy.optimistic import OptimisticHeuristic
 from lazytamp.planner.lazy.streams import GoalAtom, SlotPlan, StreamPlanner
 from lazytamp.planner.pddl.model import (
+    ActionSchema,
     And,
     Atom,
     Condition,
@@ -93,6 +105,18 @@ from lazytamp.planner.pddl.model import (
 from lazytamp.planner.structs import PDDLStreamProblem
 
 Fact = tuple[str, tuple[str, ...]]  # (predicate, args)
+Binding = dict[str, str]  # action parameter -> object
+KB = dict[str, dict[tuple[str, ...], None]]  # fact base: predicate -> {args: None}, ordered
+_GoalsFn = Callable[[Binding], list[GoalAtom]]
+_EffectsFn = Callable[[Binding], tuple[list[Fact], list[Fact]]]
+# a recipe's ``keys`` and ``build`` (``_Recipe``)
+_KeysFn = Callable[
+    [list[str], Binding, dict[str, str]],
+    tuple[tuple[object, ...], tuple[str, ...], tuple[str, ...]],
+]
+_BuildFn = Callable[
+    [list[str], tuple[str, ...]], tuple[tuple[StreamInstance, ...], tuple[Fact, ...]]
+]
 
 
 @dataclass(frozen=True)
@@ -144,15 +168,15 @@ class SkeletonNode:
         self.node_id = node_id
         self.parent = parent
         self.action = action
-        self.depth = 0 if parent is None else parent.depth + 1
+        self.depth: int = 0 if parent is None else parent.depth + 1
         self._facts: frozenset[Fact] | None = facts  # fluent facts as (predicate, args)
         self._delta: tuple[tuple[Fact, ...], tuple[Fact, ...]] | None = None  # (adds, deletes)
         # facts certified by action.streams: the tuple, or (recipe, names) to rebuild it from
         # (kept small: most nodes are generated, never expanded; see ``new_certified``)
-        self._new_cert: tuple = new_certified
+        self._new_cert: tuple[Fact, ...] | tuple[_Recipe, list[str]] = new_certified
         self._cg = cg
-        self._cert: dict[str, dict[tuple[str, ...], None]] | None = None
-        self._kb: dict[str, dict[tuple[str, ...], None]] | None = None
+        self._cert: KB | None = None
+        self._kb: KB | None = None
         self._children: list[SkeletonNode] | None = None
         self._key: Hashable | None = None
         self._goal: bool | None = None
@@ -166,8 +190,10 @@ class SkeletonNode:
         and its action's (adds, deletes) if it is ever expanded: most nodes never are."""
         f = self._facts
         if f is None:
-            adds, dels = self._delta  # type: ignore[misc]
-            s = set(self.parent.facts)  # type: ignore[union-attr]
+            delta, parent = self._delta, self.parent
+            assert delta is not None and parent is not None  # only a child's facts are dropped
+            adds, dels = delta
+            s = set(parent.facts)
             s.difference_update(dels)
             s.update(adds)
             f = self._facts = frozenset(s)
@@ -191,7 +217,7 @@ class SkeletonNode:
         if nc and nc[0].__class__ is _Recipe:
             recipe, nv = nc
             return tuple([(pred, tuple([nv[i] for i in args])) for pred, args in recipe.certs])
-        return nc
+        return cast(tuple[Fact, ...], nc)
 
     @property
     def cg(self) -> ComputationGraph:
@@ -224,7 +250,7 @@ class _Forall:
     variables: tuple[str, ...]
     antecedent: CNode
     consequents: tuple[GoalAtom, ...]
-    goals_fn: Callable[[dict, dict, dict, list], None] | None = None  # compiled; None: solve
+    goals_fn: ForallGoalsFn | None = None  # compiled; None: solve
 
 
 @dataclass
@@ -249,10 +275,10 @@ class _CompiledAction:
     foralls: tuple[_Forall, ...]
     effects: tuple[_Effect, ...]
     needs_after_kb: bool
-    join_fn: Callable[[dict, dict], Iterator[dict]] | None = None  # compiled join; None: solve
-    early_fns: tuple[Callable[[dict, dict, dict], bool] | None, ...] = ()
-    goals_fn: Callable[[dict], list[GoalAtom]] | None = None  # the stream atoms, substituted
-    effects_fn: Callable[[dict], tuple[list, list]] | None = None  # None: _effects
+    goals_fn: _GoalsFn  # the stream atoms, substituted (generated)
+    join_fn: JoinFn | None = None  # compiled join; None: solve
+    early_fns: tuple[CheckFn | None, ...] = ()
+    effects_fn: _EffectsFn | None = None  # None: _effects
 
 
 class SkeletonSpace:
@@ -317,7 +343,8 @@ class SkeletonSpace:
         # changes once given, so this is computed once per distinct fact)
         self._fact_keys = _FactKeys(self.object_keys)
         # CG key -> the one string object for it (``_make_child``): ``dict.setdefault(k, k)``
-        self._intern: Callable[[str, str], str] = {}.setdefault
+        interned: dict[str, str] = {}
+        self._intern: Callable[[str, str], str] = interned.setdefault
         # the one "plan" of an action without stream-certified goals (its recipes, per action
         # name, belong to this space's domain)
         self._no_streams = (SlotPlan((), 0),)
@@ -335,7 +362,7 @@ class SkeletonSpace:
 
     # ------------------------------------------------------------------ compile
 
-    def _compile(self, schema) -> _CompiledAction:  # noqa: ANN001 - ActionSchema
+    def _compile(self, schema: ActionSchema) -> _CompiledAction:
         certified = self.certified_predicates
         params = tuple(p.name for p in schema.parameters)
         join_atoms: list[CNode] = []
@@ -402,8 +429,8 @@ class SkeletonSpace:
         effects: list[_Effect] = []
         needs_after = bool(late)
         for e in schema.effects:
-            cond = compile_condition(e.condition)
-            trivial = cond == ("true",)
+            effect_cond = compile_condition(e.condition)
+            trivial = effect_cond == ("true",)
             if not trivial or e.parameters:
                 needs_after = True
             effects.append(
@@ -411,7 +438,7 @@ class SkeletonSpace:
                     e.negated,
                     e.atom.predicate,
                     e.atom.args,
-                    None if trivial else cond,
+                    None if trivial else effect_cond,
                     tuple(p.name for p in e.parameters),
                 )
             )
@@ -428,10 +455,10 @@ class SkeletonSpace:
             tuple(cforalls),
             tuple(effects),
             needs_after,
-            compile_join(join),
-            tuple(compile_check(c, tuple(sorted(node_vars(c)))) for c in early),
-            _goals_fn(tuple(stream_atoms)),
-            _effects_fn(tuple(effects)),
+            join_fn=compile_join(join),
+            early_fns=tuple(compile_check(c, tuple(sorted(node_vars(c)))) for c in early),
+            goals_fn=_goals_fn(tuple(stream_atoms)),
+            effects_fn=_effects_fn(tuple(effects)),
         )
 
     # ------------------------------------------------------------- SearchSpace
@@ -520,9 +547,9 @@ class SkeletonSpace:
             node._cert = cert
         return node._cert
 
-    def _kb(self, node: SkeletonNode) -> dict:
+    def _kb(self, node: SkeletonNode) -> KB:
         if node._kb is None:
-            kb: dict = dict(self._base)
+            kb: KB = dict(self._base)
             kb.update(self._cert(node))
             fluent: dict[str, dict[tuple[str, ...], None]] = {}
             for p, a in sorted(node.facts):
@@ -552,13 +579,13 @@ class SkeletonSpace:
         children: list[SkeletonNode] = []
         seen: set[Hashable] = set()
         plan_slots = self.planner.plan_slots
-        cache: dict = {}  # fact indexes of kb for the compiled joins
+        cache: IndexCache = {}  # fact indexes of kb for the compiled joins
         stop = self.should_stop
         for ac in self.actions:
             for binding in self._bindings(ac, kb, universe, cache):
                 if stop is not None and stop():
                     raise Interrupted(f"expanding node {node.node_id}")
-                goals: list[GoalAtom] = ac.goals_fn(binding)  # type: ignore[misc]
+                goals = ac.goals_fn(binding)
                 for fa in ac.foralls:
                     if fa.goals_fn is not None:
                         fa.goals_fn(binding, kb, cache, goals)
@@ -583,8 +610,8 @@ class SkeletonSpace:
         return children
 
     def _bindings(
-        self, ac: _CompiledAction, kb: dict, universe: tuple[str, ...], cache: dict
-    ) -> Iterator[dict]:
+        self, ac: _CompiledAction, kb: KB, universe: tuple[str, ...], cache: IndexCache
+    ) -> Iterator[Binding]:
         if ac.join_fn is not None and not ac.unconstrained:
             # A compiled join binds every parameter its atoms mention, once per combination
             # of rows, and the rows are determined by the binding: no duplicates to drop.
@@ -610,11 +637,11 @@ class SkeletonSpace:
         for rows, b in enumerate(joined, 1):
             if not rows & 255 and stop is not None and stop():
                 raise Interrupted("joining the preconditions of " + ac.name)
-            variants: Iterator[dict]
+            variants: Iterator[Binding]
             if ac.unconstrained:
                 free = [p for p in ac.unconstrained if p not in b]
 
-                def _variants(b: dict = b, free: list[str] = free) -> Iterator[dict]:
+                def _variants(b: Binding = b, free: list[str] = free) -> Iterator[Binding]:
                     for vals in product(universe, repeat=len(free)):
                         nb = dict(b)
                         nb.update(zip(free, vals, strict=True))
@@ -640,22 +667,22 @@ class SkeletonSpace:
         self,
         node: SkeletonNode,
         ac: _CompiledAction,
-        binding: dict,
+        binding: Binding,
         plan: SlotPlan,
         objs: list[str],
         okeys: list[str],
-        kb: dict,
+        kb: KB,
         universe: tuple[str, ...],
         seen: set[Hashable],
     ) -> SkeletonNode | None:
         recipe = plan.recipes.get(ac.name)
         if recipe is None:
             recipe = plan.recipes[ac.name] = _recipe(ac, plan)
-        if recipe is _NO_CHILD:
-            return None  # a stream-only parameter no instance produces
+        if recipe.__class__ is not _Recipe:
+            return None  # _NO_CHILD: a stream-only parameter no instance produces
         # Structural CG keys of the plan's instances and outputs, before any name is given.
         keys = self.object_keys
-        sig, inst_keys, out_keys = recipe.keys(okeys, binding, keys)  # type: ignore[attr-defined]
+        sig, inst_keys, out_keys = recipe.keys(okeys, binding, keys)
         if sig in seen:
             return None
         # One string per distinct CG key in the whole tree: keys are structural, so the same
@@ -666,15 +693,15 @@ class SkeletonSpace:
         if out_keys:
             out_keys = tuple(map(intern, out_keys, out_keys))
         # Name the fresh objects (deterministic counter), in CG order.
-        n_out = recipe.n_out  # type: ignore[attr-defined]
+        n_out = recipe.n_out
         first_name = self._next_object
         self._next_object += n_out
         new_names = [f"#o{k}" for k in range(first_name, first_name + n_out)]
         nvec = objs + new_names if n_out else objs
         full = binding.copy()
-        for p, i in recipe.stream_params:  # type: ignore[attr-defined]
+        for p, i in recipe.stream_params:
             full[p] = nvec[i]
-        new_instances, new_cert = recipe.build(nvec, inst_keys)  # type: ignore[attr-defined]
+        new_instances, new_cert = recipe.build(nvec, inst_keys)
         after = kb
         if ac.needs_after_kb and new_cert:
             after = dict(kb)
@@ -695,7 +722,7 @@ class SkeletonSpace:
             if self._heuristic is not None:
                 ph = self._heuristic.placeholder
                 origin = self.object_origin
-                for nm, (j, idx) in zip(new_names, recipe.outputs, strict=True):  # type: ignore[attr-defined]
+                for nm, (j, idx) in zip(new_names, recipe.outputs, strict=True):
                     inst = new_instances[j]
                     pl = ph(inst.stream, inst.inputs, idx)
                     origin[nm] = intern(pl, pl)  # few distinct placeholders
@@ -706,11 +733,10 @@ class SkeletonSpace:
         facts = set(node.facts)
         facts.difference_update(dels)
         facts.update(adds)
-        facts = frozenset(facts)
         action = GroundAction(
             ac.name, tuple([full[p] for p in ac.parameters]), ac.parameters, new_instances
         )
-        child = SkeletonNode(self._new_node_id(), node, action, facts)
+        child = SkeletonNode(self._new_node_id(), node, action, frozenset(facts))
         child._delta = (tuple(adds), tuple(dels))
         if new_cert:
             child._new_cert = (recipe, nvec)  # rebuilt on demand (SkeletonNode.new_certified)
@@ -719,8 +745,8 @@ class SkeletonSpace:
     def _effects(
         self,
         ac: _CompiledAction,
-        binding: dict,
-        kb: dict,
+        binding: Binding,
+        kb: KB,
         parent_universe: tuple[str, ...],
         new_names: list[str],
     ) -> tuple[list[Fact], list[Fact]]:
@@ -748,34 +774,35 @@ class SkeletonSpace:
         return adds, dels
 
 
-def _goals_fn(atoms: tuple[GoalAtom, ...]) -> Callable[[dict], list[GoalAtom]]:
+def _goals_fn(atoms: tuple[GoalAtom, ...]) -> _GoalsFn:
     """``binding -> [(p, substitute(args, binding)) for p, args in atoms]``, generated."""
-    items = []
-    for p, args in atoms:
-        terms = [f"b.get({t!r}, {t!r})" if t[:1] == "?" else repr(t) for t in args]
-        items.append(f"({p!r}, ({', '.join(terms)}{',' if terms else ''}))")
-    scope: dict = {}
-    exec(f"def goals(b):\n    return [{', '.join(items)}]\n", scope)  # noqa: S102 - generated
-    return scope["goals"]
+    items = [fact_src(p, _substituted_srcs(args)) for p, args in atoms]
+    src = function_src("def goals(b):", [f"    return {list_src(items)}"])
+    return define(src, "goals")
 
 
-class _FactKeys(dict):
+def _substituted_srcs(args: tuple[str, ...]) -> list[str]:
+    """Expressions of ``substitute(args, b)``: a variable is read from the binding ``b``."""
+    return [f"b.get({t!r}, {t!r})" if t[:1] == "?" else repr(t) for t in args]
+
+
+class _FactKeys(dict[Fact, Fact]):
     """Memo fact -> fact over CG keys (``SkeletonSpace.state_key``)."""
 
-    __slots__ = ("keys",)
+    __slots__ = ("cg_keys",)
 
-    def __init__(self, keys: dict[str, str]) -> None:
+    def __init__(self, cg_keys: dict[str, str]) -> None:
         super().__init__()
-        self.keys = keys
+        self.cg_keys = cg_keys  # optimistic object -> CG key
 
     def __missing__(self, fact: Fact) -> Fact:
-        keys = self.keys
+        keys = self.cg_keys
         p, args = fact
         out = self[fact] = (p, tuple([keys.get(a, a) for a in args]))
         return out
 
 
-class _RelaxedIds(dict):
+class _RelaxedIds(dict[Fact, int | None]):
     """Memo fact -> id of the fact over optimistic placeholders in the relaxed task, or None
     (``SkeletonSpace.heuristic``); an object's placeholder never changes once given."""
 
@@ -831,7 +858,7 @@ class _Recipe:
         self.n_out = n - n_slots
 
         def pos(t: int | str) -> int:
-            return t if t.__class__ is int else index[t]  # type: ignore[return-value]
+            return t if isinstance(t, int) else index[t]
 
         self.name = ac.name
         stream_params = set(ac.stream_params)
@@ -855,12 +882,12 @@ class _Recipe:
         self.insts = tuple(insts)
         self.certs = tuple(certs)
         self.uses = 0
-        self.keys = self._keys
-        self.build = self._build
+        self.keys: _KeysFn = self._keys
+        self.build: _BuildFn = self._build
 
     def _keys(
-        self, kv: list[str], b: dict, objkeys: dict[str, str]
-    ) -> tuple[tuple, tuple[str, ...], tuple[str, ...]]:
+        self, kv: list[str], b: Binding, objkeys: dict[str, str]
+    ) -> tuple[tuple[object, ...], tuple[str, ...], tuple[str, ...]]:
         self.uses += 1
         if self.uses >= _COMPILE_AFTER:
             self._compile()
@@ -888,64 +915,40 @@ class _Recipe:
         return insts, certs
 
     def _compile(self) -> None:
+        """Replace ``keys`` and ``build`` by generated straight-line code doing the same; the
+        CG keys are inlined from ``lazytamp.planner.lazy.cg``'s templates."""
         n_slots = self.n_slots
 
         def kref(i: int) -> str:  # a key: of a slot object, or of an output computed above
             return f"kv[{i}]" if i < n_slots else f"o{i - n_slots}"
 
-        def tup(items: list[str]) -> str:
-            return f"({', '.join(items)}{',' if items else ''})"
-
-        def ikey(name: str, refs: list[str]) -> str:
-            if not _INLINE_KEYS:
-                return f"ik({name!r}, {tup(refs)})"
-            pieces = [repr(name + "(")]
-            for i, r in enumerate(refs):
-                if i:
-                    pieces.append("','")
-                pieces.append(r)
-            pieces.append("')'")
-            return f"J({tup(pieces)})"
-
-        def okey(ref: str, idx: int) -> str:
-            return f"{ref} + {f'[{idx}]'!r}" if _INLINE_KEYS else f"ok({ref}, {idx})"
-
-        k_lines = ["def keys(kv, b, objkeys):"]
+        k_lines = []
         b_insts = []
         out = 0
         for j, (name, ins, k, first) in enumerate(self.insts):
-            k_lines.append(f"    i{j} = {ikey(name, [kref(i) for i in ins])}")
+            k_lines.append(f"    i{j} = {instance_key_src(name, [kref(i) for i in ins])}")
             for idx in range(k):
-                k_lines.append(f"    o{out} = {okey(f'i{j}', idx)}")
+                k_lines.append(f"    o{out} = {output_key_src(f'i{j}', idx)}")
                 out += 1
-            ins_src = tup([f"nv[{i}]" for i in ins])
-            outs_src = tup([f"nv[{i}]" for i in range(first, first + k)])
+            ins_src = tuple_src([f"nv[{i}]" for i in ins])
+            outs_src = tuple_src([f"nv[{i}]" for i in range(first, first + k)])
             b_insts.append(f"SI({name!r}, {ins_src}, {outs_src}, iks[{j}])")
-        b_cert = [f"({p!r}, {tup([f'nv[{i}]' for i in args])})" for p, args in self.certs]
+        b_cert = [fact_src(p, [f"nv[{i}]" for i in args]) for p, args in self.certs]
         params = [f"objkeys.get(b[{p!r}], b[{p!r}])" if i < 0 else kref(i) for p, i in self.params]
-        k_lines.append(f"    iks = {tup([f'i{j}' for j in range(len(self.insts))])}")
+        k_lines.append(f"    iks = {tuple_src([f'i{j}' for j in range(len(self.insts))])}")
         k_lines.append(
-            f"    return ({self.name!r}, {tup(params)}, tuple(sorted(iks))), iks, "
-            f"{tup([f'o{i}' for i in range(out)])}"
+            f"    return ({self.name!r}, {tuple_src(params)}, tuple(sorted(iks))), iks, "
+            f"{tuple_src([f'o{i}' for i in range(out)])}"
         )
-        b_src = f"def build(nv, iks):\n    return {tup(b_insts)}, {tup(b_cert)}\n"
-        scope: dict = {"ik": instance_key, "ok": output_key, "SI": StreamInstance, "J": "".join}
-        exec("\n".join(k_lines) + "\n" + b_src, scope)  # noqa: S102 - generated above
-        self.keys = scope["keys"]
-        self.build = scope["build"]
+        src = function_src("def keys(kv, b, objkeys):", k_lines) + function_src(
+            "def build(nv, iks):", [f"    return {tuple_src(b_insts)}, {tuple_src(b_cert)}"]
+        )
+        keys, build = define_all(src, ("keys", "build"), {**KEY_SCOPE, "SI": StreamInstance})
+        self.keys = keys
+        self.build = build
 
 
 _COMPILE_AFTER = 16  # uses of a recipe before it is compiled to straight-line code
-
-
-# The recipes write CG keys inline when ``lazytamp.planner.lazy.cg`` builds them as ``stream(k1,k2)`` and
-# ``key[i]`` (checked here); otherwise they call ``instance_key`` / ``output_key``.
-_INLINE_KEYS = (
-    instance_key("s", ["a", "b"]) == "s(a,b)"
-    and instance_key("s", []) == "s()"
-    and instance_key("s", ["a"]) == "s(a)"
-    and output_key("s(a)", 3) == "s(a)[3]"
-)
 
 
 def _recipe(ac: _CompiledAction, plan: SlotPlan) -> object:
@@ -957,20 +960,17 @@ def _recipe(ac: _CompiledAction, plan: SlotPlan) -> object:
 
 def _effects_fn(
     effects: tuple[_Effect, ...],
-) -> Callable[[dict], tuple[list[Fact], list[Fact]]] | None:
+) -> _EffectsFn | None:
     """``binding -> (adds, deletes)`` for unconditional effects without parameters, generated;
     None when some effect is conditional or quantified (``_effects`` handles those)."""
-    adds, dels = [], []
+    adds: list[str] = []
+    dels: list[str] = []
     for e in effects:
         if e.condition is not None or e.parameters:
             return None
-        terms = [f"b.get({t!r}, {t!r})" if t[:1] == "?" else repr(t) for t in e.args]
-        item = f"({e.predicate!r}, ({', '.join(terms)}{',' if terms else ''}))"
-        (dels if e.negated else adds).append(item)
-    scope: dict = {}
-    src = f"def effects(b):\n    return [{', '.join(adds)}], [{', '.join(dels)}]\n"
-    exec(src, scope)  # noqa: S102 - generated above
-    return scope["effects"]
+        (dels if e.negated else adds).append(fact_src(e.predicate, _substituted_srcs(e.args)))
+    src = function_src("def effects(b):", [f"    return {list_src(adds)}, {list_src(dels)}"])
+    return define(src, "effects")
 
 
 def _conjuncts(cond: Condition) -> Iterator[Condition]:
@@ -988,14 +988,15 @@ def _stream_forall(
     if not isinstance(cond, Forall) or not isinstance(cond.body, Imply):
         return None
     cons = list(_conjuncts(cond.body.consequent))
-    if not cons or not all(isinstance(c, Atom) and c.predicate in certified for c in cons):
+    atoms = [c for c in cons if isinstance(c, Atom) and c.predicate in certified]
+    if not cons or len(atoms) != len(cons):
         return None
     if _predicates(cond.body.antecedent) & certified:
         return None
     return (
         tuple(p.name for p in cond.parameters),
         cond.body.antecedent,
-        tuple((c.predicate, c.args) for c in cons),  # type: ignore[union-attr]
+        tuple((c.predicate, c.args) for c in atoms),
     )
 
 
