@@ -25,9 +25,8 @@ class Command(Protocol):
     def run(self, args: argparse.Namespace) -> int: ...
 
 
-NAMES = ("plan", "solve", "generate", "validate", "serve", "submit", "runs")  # as --help lists them
 COMMANDS: Registry[Command] = Registry("command")
-for _name in NAMES:
+for _name in ("plan", "solve", "generate", "validate", "serve", "submit", "runs"):  # --help order
     COMMANDS.add_path(_name, f"lazytamp.server.commands:{_name}")
 
 
@@ -47,7 +46,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         prog="lazytamp", description="LAZY task and motion planning workbench"
     )
     sub = parser.add_subparsers(dest="command", required=True)
-    for name in [only] if only is not None else NAMES:
+    for name in [only] if only is not None else COMMANDS.names():
         command = _load(name)
         if command is None:
             continue

@@ -42,15 +42,20 @@ def test_ruff_format() -> None:
     assert proc.returncode == 0, "files need `ruff format`:\n" + proc.stdout + proc.stderr
 
 
-def test_mypy(tmp_path: Path) -> None:
+def test_mypy() -> None:
     """mypy over the installed package names.  setuptools' editable install maps
     ``lazytamp.<folder>`` to the folders with an import hook that mypy cannot follow, so the
-    check runs over a link tree ``<tmp>/lazytamp/<folder> -> <repo>/<folder>``."""
-    tree = tmp_path / "lazytamp"
-    tree.mkdir()
+    check runs over a link tree ``.mypy_cache/links/lazytamp/<folder> -> <repo>/<folder>``
+    (at a fixed place, so that mypy's incremental cache stays valid between runs)."""
+    links = ROOT / ".mypy_cache" / "links"
+    tree = links / "lazytamp"
+    tree.mkdir(parents=True, exist_ok=True)
     for folder in PACKAGES:
-        (tree / folder).symlink_to(ROOT / folder, target_is_directory=True)
-    env = dict(os.environ, MYPYPATH=str(tmp_path))
+        link = tree / folder
+        if not (link.is_symlink() and link.resolve() == (ROOT / folder).resolve()):
+            link.unlink(missing_ok=True)
+            link.symlink_to(ROOT / folder, target_is_directory=True)
+    env = dict(os.environ, MYPYPATH=str(links))
     proc = _run(
         [
             sys.executable,

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from lazytamp.planner.pddl.model import (
     And,
     Atom,
+    Axiom,
     Condition,
     Domain,
     Exists,
@@ -93,11 +94,11 @@ class _World:
             )
         raise TypeError(c)
 
-    def strata(self) -> list[list]:
+    def strata(self) -> list[list[Axiom]]:
         derived = {ax.predicate for ax in self.domain.axioms}
         level = {p: 0 for p in derived}
 
-        def deps(c: Condition, neg: bool, out: list) -> None:
+        def deps(c: Condition, neg: bool, out: list[tuple[str, bool]]) -> None:
             if isinstance(c, Atom):
                 if c.predicate in derived:
                     out.append((c.predicate, neg))
@@ -114,11 +115,11 @@ class _World:
 
         for _ in range(len(derived) + 1):
             for ax in self.domain.axioms:
-                found: list = []
+                found: list[tuple[str, bool]] = []
                 deps(ax.condition, False, found)
                 for q, neg in found:
                     level[ax.predicate] = max(level[ax.predicate], level[q] + (1 if neg else 0))
-        groups: dict[int, list] = {}
+        groups: dict[int, list[Axiom]] = {}
         for ax in self.domain.axioms:
             groups.setdefault(level[ax.predicate], []).append(ax)
         return [groups[k] for k in sorted(groups)]

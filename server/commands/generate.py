@@ -14,7 +14,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from tqdm import tqdm  # type: ignore[import-untyped]  # tqdm ships no type stubs
+from tqdm import tqdm
 
 if TYPE_CHECKING:
     from lazytamp.domains.registry import DomainPlugin, ProblemDocument

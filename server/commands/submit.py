@@ -52,7 +52,7 @@ def _load_json(text: str, what: str) -> Any:
 
 def run(args: argparse.Namespace) -> int:
     from lazytamp.server.client import DEFAULT_SERVER, Client, ClientError
-    from tqdm import tqdm  # type: ignore[import-untyped]  # tqdm ships no type stubs
+    from tqdm import tqdm
 
     try:
         configs = [_load_json(c, "--config") for c in (args.config or ["{}"])]

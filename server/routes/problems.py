@@ -27,7 +27,7 @@ from lazytamp.server.models import GenerateRequest
 router = APIRouter(tags=["problems"], dependencies=[Authorized])
 
 
-def _plugin(domain: str) -> DomainPlugin:
+def _plugin(domain: str) -> DomainPlugin[Any]:
     """The installed domain plugin ``domain``; 422 naming it when unknown or not installed."""
     try:
         return get_domain(domain)
@@ -37,7 +37,7 @@ def _plugin(domain: str) -> DomainPlugin:
         raise BadInput(f"domain: {domain!r} is registered but not installed ({exc})") from None
 
 
-def plugin_for_family(family: str, domain: str | None) -> DomainPlugin:
+def plugin_for_family(family: str, domain: str | None) -> DomainPlugin[Any]:
     """The plugin that generates ``family`` (of ``domain`` when given, else the first domain
     installed that has it); 422 listing the known families otherwise."""
     if domain is not None:

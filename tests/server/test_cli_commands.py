@@ -6,12 +6,11 @@ import subprocess
 import sys
 
 import pytest
-from lazytamp.server.cli import COMMANDS, NAMES, build_parser, main
+from lazytamp.server.cli import COMMANDS, build_parser, main
 
 
 def test_every_command_is_registered_and_listed():
-    assert NAMES == ("plan", "solve", "generate", "validate", "serve", "submit", "runs")
-    assert set(COMMANDS.names()) == set(NAMES)
+    assert COMMANDS.names() == ["plan", "solve", "generate", "validate", "serve", "submit", "runs"]
     assert "{plan,solve,generate,validate,serve,submit,runs}" in build_parser().format_help()
 
 
