@@ -7,7 +7,9 @@ from urllib.parse import urljoin, urlparse
 
 import httpx
 from fastapi import FastAPI
+from fastapi.routing import APIRoute
 from fastapi.testclient import TestClient
+from lazytamp.server.app import ROUTERS
 from lazytamp.server.routes import docs
 
 from tests.server.conftest import live_server
@@ -44,14 +46,29 @@ def test_pages_reference_only_packaged_assets() -> None:
             assert got.status_code == 200 and len(got.content) > 0, asset
 
 
+def _get_routes_without_parameters() -> list[str]:
+    """The GET routes of every router the app includes that take no path parameter."""
+    return sorted(
+        route.path
+        for module in ROUTERS
+        for route in module.router.routes
+        if isinstance(route, APIRoute) and "GET" in route.methods and "{" not in route.path
+    )
+
+
 def test_the_server_serves_no_page_that_loads_from_outside(make_config) -> None:
-    """Every HTML page of the real app: no reference to a host other than 127.0.0.1."""
+    """Every page of the real app (each GET route without path parameters that answers HTML,
+    so pages added later are checked too): no reference to a host other than 127.0.0.1."""
+    pages = []
     with live_server(make_config()) as base:
-        for page in PAGES:
-            r = httpx.get(base + page, timeout=30)
-            assert r.status_code == 200, page
-            assert "text/html" in r.headers["content-type"], page
-            assert _outside_urls(r.text) == [], page
+        for path in _get_routes_without_parameters():
+            if path.endswith("/events"):  # an event stream never ends
+                continue
+            r = httpx.get(base + path, timeout=30)
+            if "text/html" in r.headers.get("content-type", ""):
+                pages.append(path)
+                assert _outside_urls(r.text) == [], path
+    assert set(PAGES) <= set(pages), pages
 
 
 def test_docs_and_redoc_render_with_the_internet_cut_off(browser, make_config) -> None:
