@@ -19,6 +19,7 @@ import sqlite3
 from collections.abc import Iterable, Iterator
 
 from lazytamp.db import queries
+from lazytamp.planner.lazy.feasibility import phi_of_counts
 
 
 class SQLiteFeasibility:
@@ -54,7 +55,7 @@ class SQLiteFeasibility:
 
     def phi(self, key: str) -> float:
         """(N_success + 1) / (N_attempts + 1) of one stream-instance key."""
-        return (self.successes(key) + 1) / (self.attempts(key) + 1)
+        return phi_of_counts(self.attempts(key), self.successes(key))
 
     def __len__(self) -> int:
         return len(self._attempts)

@@ -11,16 +11,17 @@ introduced:
 so an action whose streams were never evaluated has φ = 1 (optimism), and an
 action without streams has φ = 1.
 
-``Feasibility`` is the interface; ``InMemoryFeasibility`` implements it with a dict.
-An SQLite-backed table (db/) implements the same four methods.
+The formula is written once, in ``phi_of_counts``; every table and every priority reads φ
+through it.  ``Feasibility`` is the interface; ``InMemoryFeasibility`` implements it with a
+dict.  An SQLite-backed table (``lazytamp.db.feasibility``) implements the same four methods.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
-if TYPE_CHECKING:  # only the .streams attribute of a GroundAction is used
+if TYPE_CHECKING:  # only the .key attribute of a stream instance is used
     from lazytamp.planner.lazy.cg import StreamInstance
 
 
@@ -80,23 +81,36 @@ class InMemoryFeasibility:
         return {k: {"attempts": a, "successes": s} for k, a, s in self.items()}
 
 
+def phi_of_counts(attempts: int, successes: int) -> float:
+    """φ of one stream instance from its counts: (N_success + 1) / (N_attempts + 1), the paper's
+    estimate with one optimistic success before any attempt (1.0 when never attempted)."""
+    return (successes + 1) / (attempts + 1)
+
+
 def stream_feasibility(key: str, table: Feasibility) -> float:
-    """(N_success + 1) / (N_attempts + 1) for one stream-instance key."""
-    return (table.successes(key) + 1) / (table.attempts(key) + 1)
+    """φ of one stream-instance key in ``table`` (``phi_of_counts`` of its counts)."""
+    return phi_of_counts(table.attempts(key), table.successes(key))
 
 
 def phi_of_streams(streams: Iterable[StreamInstance], table: Feasibility) -> float:
-    """min over the instances of (N_success + 1) / (N_attempts + 1); 1.0 for no instances."""
+    """min over the instances of their φ (``stream_feasibility``); 1.0 for no instances."""
     best = 1.0
     for inst in streams:
-        v = (table.successes(inst.key) + 1) / (table.attempts(inst.key) + 1)
+        v = stream_feasibility(inst.key, table)
         if v < best:
             best = v
     return best
 
 
-def phi(action: object, table: Feasibility) -> float:
+class HasStreams(Protocol):
+    """What φ(a|s) reads of an action: the stream instances it introduced."""
+
+    @property
+    def streams(self) -> Sequence[StreamInstance]: ...
+
+
+def phi(action: HasStreams | None, table: Feasibility) -> float:
     """φ(a|s) of a GroundAction (anything with ``.streams``); 1.0 for the root's ``None``."""
     if action is None:
         return 1.0
-    return phi_of_streams(action.streams, table)  # type: ignore[attr-defined]
+    return phi_of_streams(action.streams, table)

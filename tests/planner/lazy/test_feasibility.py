@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import pytest
+from lazytamp.db.feasibility import SQLiteFeasibility
 from lazytamp.planner.lazy.cg import ComputationGraph
 from lazytamp.planner.lazy.feasibility import (
     Feasibility,
     InMemoryFeasibility,
     phi,
+    phi_of_counts,
     stream_feasibility,
 )
 
@@ -54,3 +56,31 @@ def test_phi_is_min_over_streams_of_laplace_ratio():
 def test_bad_counts_are_refused():
     with pytest.raises(ValueError, match="successes <= attempts"):
         InMemoryFeasibility({"k": (1, 2)})
+
+
+def test_phi_of_counts_is_the_laplace_ratio():
+    assert phi_of_counts(0, 0) == 1.0
+    assert phi_of_counts(3, 1) == 2 / 4
+    assert phi_of_counts(9, 0) == 1 / 10
+
+
+def test_in_memory_and_sqlite_tables_give_identical_phi():
+    """The same counts give the same φ, per key and per action, in both tables."""
+    counts = {f"s{a}_{s}": (a, s) for a in range(6) for s in range(a + 1)}
+    memory = InMemoryFeasibility(counts)
+    sqlite = SQLiteFeasibility([(k, a, s) for k, (a, s) in counts.items()])
+    for key, (a, s) in counts.items():
+        expected = phi_of_counts(a, s)
+        assert stream_feasibility(key, memory) == expected
+        assert stream_feasibility(key, sqlite) == expected
+        assert sqlite.phi(key) == expected
+    assert stream_feasibility("never", memory) == stream_feasibility("never", sqlite) == 1.0
+    # the same record sequence, read through an action's streams
+    a = _action(("grasp", ("b1",)), ("place", ("b1", "red")))
+    m2, s2 = InMemoryFeasibility(), SQLiteFeasibility()
+    for inst, ok in zip(
+        [*a.streams, *a.streams, a.streams[1]], [True, False, False, True, False], strict=True
+    ):
+        m2.record(inst.key, ok)
+        s2.record(inst.key, ok)
+    assert phi(a, m2) == phi(a, s2) == min(phi_of_counts(2, 1), phi_of_counts(3, 1))
