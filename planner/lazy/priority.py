@@ -23,17 +23,19 @@ uniform LevinTS keeps returning that skeleton; A* feedback does not have this li
 Both cache per node (g, log π̄, and π̄ per expanded parent) and are told to forget
 their caches after feedback (``invalidate``): the search tree itself is kept, only
 the priorities change.  ``feedback=False`` keeps Φ out of the priority (c = 1, π̄ = π),
-for the ablation.
+for the ablation.  ``LAZY_PRIORITIES`` is the registry of the two by name ("astar",
+"levints"; ``LazyConfig.priority``).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable
-from typing import Any
+from typing import Any, Protocol
 
 from lazytamp.planner.lazy.feasibility import Feasibility, phi, phi_of_streams
 from lazytamp.planner.policy import Policy, UniformPolicy
+from lazytamp.planner.registry import Registry
 
 # ---------------------------------------------------------------------------
 # LAZY priorities
@@ -181,7 +183,56 @@ class LevinTSPriority:
         self._conditional.clear()
 
 
-LAZY_PRIORITIES = ("astar", "levints")
+class LazyPriority(Protocol):
+    """A LAZY priority: f on nodes, told to forget its cached values after Φ changed."""
+
+    def __call__(self, node: Any) -> float: ...
+
+    def invalidate(self, changed: Iterable[str] | None = None) -> None: ...
+
+
+class LazyPriorityFactory(Protocol):
+    """Builds a LAZY priority over ``space`` reading Φ from ``table``; ``policy`` is LevinTS's
+    π, ``heuristic`` A*'s h (None: the space's); each priority uses the options it has."""
+
+    def __call__(
+        self,
+        space: Any,
+        table: Feasibility,
+        *,
+        feedback: bool = True,
+        policy: Policy | None = None,
+        heuristic: Callable[[Any], float] | None = None,
+    ) -> LazyPriority: ...
+
+
+LAZY_PRIORITIES: Registry[LazyPriorityFactory] = Registry("LAZY priority")
+
+
+@LAZY_PRIORITIES.register("astar")
+def astar_lazy_priority(
+    space: Any,
+    table: Feasibility,
+    *,
+    feedback: bool = True,
+    policy: Policy | None = None,
+    heuristic: Callable[[Any], float] | None = None,
+) -> LazyAStarPriority:
+    """A* with the feedback costs c = 1/φ (``policy`` is not used)."""
+    return LazyAStarPriority(space, table, feedback=feedback, heuristic=heuristic)
+
+
+@LAZY_PRIORITIES.register("levints")
+def levints_lazy_priority(
+    space: Any,
+    table: Feasibility,
+    *,
+    feedback: bool = True,
+    policy: Policy | None = None,
+    heuristic: Callable[[Any], float] | None = None,
+) -> LevinTSPriority:
+    """LevinTS with π̄ ∝ π φ (``heuristic`` is not used)."""
+    return LevinTSPriority(space, table, policy, feedback=feedback)
 
 
 def make_lazy_priority(
@@ -192,11 +243,10 @@ def make_lazy_priority(
     feedback: bool = True,
     policy: Policy | None = None,
     heuristic: Callable[[Any], float] | None = None,
-) -> LazyAStarPriority | LevinTSPriority:
-    """The LAZY priority registered under ``name`` ("astar" or "levints"); ``heuristic`` is A*'s
-    h (default: the space's)."""
-    if name == "astar":
-        return LazyAStarPriority(space, table, feedback=feedback, heuristic=heuristic)
-    if name == "levints":
-        return LevinTSPriority(space, table, policy, feedback=feedback)
-    raise ValueError(f"unknown LAZY priority {name!r}; choose one of {', '.join(LAZY_PRIORITIES)}")
+) -> LazyPriority:
+    """The LAZY priority registered under ``name`` in ``LAZY_PRIORITIES`` ("astar" or
+    "levints"); ``heuristic`` is A*'s h (default: the space's).  ValueError listing the
+    registered names for an unknown one."""
+    return LAZY_PRIORITIES.get(name)(
+        space, table, feedback=feedback, policy=policy, heuristic=heuristic
+    )

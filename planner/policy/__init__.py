@@ -4,15 +4,22 @@ Policy").
 
 A policy maps a search node (its logical state and partial skeleton, the goal being the
 problem's) and the node's children (one per applicable ground action) to a probability
-distribution over those children.  LevinTS (planner.priority) multiplies these by φ and
-renormalises (Section "Feedback in LevinTS Priority").  ``UniformPolicy`` is the
-uninformed policy; the learned GAT policy is a later addition registered here by name.
+distribution over those children.  LevinTS (``lazytamp.planner.lazy.priority``) multiplies
+these by φ and renormalises (Section "Feedback in LevinTS Priority").  ``UniformPolicy`` is the
+uninformed policy.  ``POLICIES`` is the registry of policies chosen by name: each entry is a
+factory that takes the problem being solved (a learned policy encodes its objects) and returns
+the policy; a learned policy is registered there beside the uniform one.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import Any, Protocol, runtime_checkable
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
+
+from lazytamp.planner.registry import Registry
+
+if TYPE_CHECKING:
+    from lazytamp.planner.structs import PDDLStreamProblem
 
 
 @runtime_checkable
@@ -32,13 +39,19 @@ class UniformPolicy:
         return [1.0 / n] * n if n else []
 
 
-POLICIES: dict[str, type] = {"uniform": UniformPolicy}
+PolicyFactory = Callable[["PDDLStreamProblem | None"], Policy]
+"""Builds the policy for one problem (None: no problem at hand)."""
+
+POLICIES: Registry[PolicyFactory] = Registry("policy")
 
 
-def get_policy(name: str | None, problem: Any = None) -> Policy:
-    """The policy registered under ``name`` (``None`` means uniform)."""
-    if name is None or name == "uniform":
-        return UniformPolicy()
-    if name not in POLICIES:
-        raise ValueError(f"unknown policy {name!r}; installed: {', '.join(sorted(POLICIES))}")
-    return POLICIES[name]()
+@POLICIES.register("uniform")
+def uniform_policy(problem: PDDLStreamProblem | None = None) -> Policy:
+    """The uniform policy (it reads nothing of the problem)."""
+    return UniformPolicy()
+
+
+def get_policy(name: str | None, problem: PDDLStreamProblem | None = None) -> Policy:
+    """The policy registered under ``name`` for ``problem`` (``None`` means uniform);
+    ValueError listing the registered names for an unknown one."""
+    return POLICIES.get("uniform" if name is None else name)(problem)
