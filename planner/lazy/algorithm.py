@@ -1,27 +1,33 @@
 """Algorithm 1 of the paper ("Lazy Bi-Level Search"): search -> refine -> feedback.
 
-    def LAZY(n0, G, search, f)
-      Φ = ∅                                  # feasibility statistics
-      while not timed out
-        π := search(n0, G, f)                # an action skeleton achieving G
-        if π = null: break
-        x := refine(π, N_max, Φ)             # maintains fail/success counts in Φ
-        if x ≠ null: return π(x)
-        use Φ to update f                    # feedback
+The paper's pseudocode, and the functions of this module that carry out each line::
 
-One ``SkeletonSpace`` (the search tree) lives for the whole run: its children are
-memoised, so each iteration reruns the search routine (best-first or Beam_W,
-planner.search) from the root over the cached tree and only the priorities
-(planner.priority), recomputed from the updated Φ, differ.  Refinement is
-planner.refine; Φ is planner.feasibility.
+    def LAZY(n0, G, search, f)                 # lazy(), lazy_on_space()
+      Φ = ∅                                    # the feasibility table (set_up)
+      while not timed out                      # Run.should_stop (deadline / cancel)
+        π := search(n0, G, f)                  # Run.search_skeleton
+        if π = null: break                     #   ... "no_skeleton"
+        x := refine(π, N_max, Φ)               # Run.refine (refine_detailed)
+        if x ≠ null: return π(x)               # Run.solved (bind_plan)
+        use Φ to update f                      # Run.feedback
+
+``set_up`` builds what the loop reads (a ``Run``): Φ, the sampler pool, the LevinTS policy, the
+priority f (``LAZY_PRIORITIES``), A*'s heuristic with feedback costs, the search routine, the
+deadline check and the relay of node expansions to events.
+
+One ``SkeletonSpace`` (the search tree) lives for the whole run: its children are memoised, so
+each iteration reruns the search routine (best-first or Beam_W, ``lazytamp.planner.search``)
+from the root over the cached tree and only the priorities (``lazytamp.planner.lazy.priority``),
+recomputed from the updated Φ, differ.  Refinement is ``lazytamp.planner.lazy.refine``; Φ is
+``lazytamp.planner.lazy.feasibility``.
 
 Deadline and cancel flag: the time limit runs from ``started`` (default: the call; a caller
 that builds the problem first passes the moment it began) and covers building the search
 space.  ``should_stop`` is polled between search steps and refinement evaluations, inside
 the construction of the optimistic relaxed task and within each node expansion (once per
-action binding: ``lazytamp.planner.lazy.lifted.Interrupted``), and a long sampler can poll it through
-``lazytamp.planner.samplers.stop_requested()``; so a run ends within a fraction of a second of its
-deadline unless one sampler call ignores it.
+action binding: ``lazytamp.planner.lazy.lifted.Interrupted``), and a long sampler can poll it
+through ``lazytamp.planner.samplers.stop_requested()``; so a run ends within a fraction of a
+second of its deadline unless one sampler call ignores it.
 
 Garbage collector: a large search tree holds millions of GC-tracked objects (nodes, actions,
 stream instances, fact sets), and each full collection of CPython's cyclic collector walks all
@@ -31,9 +37,9 @@ of later collections, which only see what is newer; ``gc.unfreeze()`` when the r
 on an exception) hands everything back.  Process-wide, so a caller that froze objects itself
 before the run finds them unfrozen afterwards.
 
-CONTRACT FILE: the dataclasses and the signature of ``lazy`` below are the
-interface other parts (server, domains, CLI) build against; fields may be added,
-not removed or renamed.
+The dataclasses of ``lazytamp.planner.structs`` and the signatures of ``lazy`` and
+``lazy_on_space`` are the interface the server, the domains and the command line build
+against; fields may be added, not removed or renamed.
 """
 
 from __future__ import annotations
@@ -44,7 +50,8 @@ import random
 import threading
 import time
 from collections.abc import Callable
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
 
 from lazytamp.planner.events import (
     Emitter,
@@ -56,13 +63,13 @@ from lazytamp.planner.events import (
     Solved,
 )
 from lazytamp.planner.lazy.cg import is_optimistic
-from lazytamp.planner.lazy.feasibility import InMemoryFeasibility
+from lazytamp.planner.lazy.feasibility import Feasibility, InMemoryFeasibility
 from lazytamp.planner.lazy.lifted import Interrupted
 from lazytamp.planner.lazy.optimistic import FeedbackCostHeuristic
-from lazytamp.planner.lazy.priority import make_lazy_priority
-from lazytamp.planner.lazy.refine import refine_detailed
+from lazytamp.planner.lazy.priority import LazyPriority, make_lazy_priority
+from lazytamp.planner.lazy.refine import RefinementResult, refine_detailed
 from lazytamp.planner.lazy.skeleton import SkeletonSpace
-from lazytamp.planner.policy import get_policy
+from lazytamp.planner.policy import Policy, get_policy
 from lazytamp.planner.samplers import SamplerPool
 from lazytamp.planner.search import SearchResult, beam_search, best_first_search
 from lazytamp.planner.structs import (
@@ -142,6 +149,15 @@ def bind_plan(
     return plan
 
 
+def _stop_reason(
+    cancel: threading.Event | None, time_limit: float, during: str, after: str = ""
+) -> tuple[LazyStatus, str]:
+    """The status and message of a run stopped ``during`` something: cancelled or out of time."""
+    if cancel is not None and cancel.is_set():
+        return "cancelled", f"cancelled {during}"
+    return "deadline", f"time limit of {time_limit:g} s reached {during}{after}"
+
+
 def lazy(
     problem: PDDLStreamProblem,
     config: LazyConfig = LazyConfig(),
@@ -150,8 +166,7 @@ def lazy(
     seed: int = 0,
     cancel: threading.Event | None = None,
     on_event: EventCallback | None = None,
-    feasibility: Any
-    | None = None,  # a planner.feasibility.Feasibility to start from (Φ), else empty
+    feasibility: Feasibility | None = None,  # Φ to start from, else empty
     started: float | None = None,  # time.perf_counter() when the time limit began; None: now
 ) -> LazyResult:
     """Algorithm 1 on ``problem``; see the module docstring."""
@@ -170,14 +185,8 @@ def lazy(
         )
     except Interrupted:
         stats = LazyStats(total_seconds=time.perf_counter() - started)
-        if cancel is not None and cancel.is_set():
-            return LazyResult("cancelled", None, stats, "cancelled while building the search space")
-        return LazyResult(
-            "deadline",
-            None,
-            stats,
-            f"time limit of {time_limit:g} s reached while building the search space",
-        )
+        status, message = _stop_reason(cancel, time_limit, "while building the search space")
+        return LazyResult(status, None, stats, message)
     return lazy_on_space(
         space,
         problem,
@@ -201,7 +210,7 @@ def lazy_on_space(
     seed: int = 0,
     cancel: threading.Event | None = None,
     on_event: EventCallback | None = None,
-    feasibility: Any | None = None,
+    feasibility: Feasibility | None = None,
     relay: ExpansionRelay | None = None,
     started: float | None = None,
 ) -> LazyResult:
@@ -209,19 +218,70 @@ def lazy_on_space(
     nodes with node_id, parent, action, depth, skeleton(); children memoised; expansions and
     generated counters).  ``relay`` is the space's on_expand hook, for node_expanded events;
     ``started`` (a ``time.perf_counter()`` value) is when the time limit began to run."""
-    start = time.perf_counter() if started is None else started
-    deadline = start + time_limit
-    table = feasibility if feasibility is not None else InMemoryFeasibility()
-    em = Emitter(on_event)
-    rng = random.Random(seed)
-    pool = SamplerPool(problem.stream_map)
-    stats = LazyStats()
-    policy = get_policy(config.policy, problem) if config.priority == "levints" else None
+    clock = Clock(time.perf_counter() if started is None else started, time_limit, cancel)
+    run = set_up(space, problem, config, clock, seed, on_event, feasibility, relay)
+    run.attach()
+    try:
+        while True:  # while not timed out
+            if run.should_stop():
+                return run.stopped("search")
+            found = run.search_skeleton()  # π := search(n0, G, f)
+            if isinstance(found, LazyResult):  # stopped, or π = null
+                return found
+            rr = run.refine(found)  # x := refine(π, N_max, Φ)
+            if rr.stopped:
+                return run.stopped("refinement")
+            if rr.bindings is not None:  # x ≠ null: return π(x)
+                return run.solved(found, rr.bindings)
+            run.failed(found, rr)
+            if config.max_skeletons is not None and run.stats.skeletons >= config.max_skeletons:
+                return run.finish(
+                    "max_skeletons",
+                    None,
+                    f"refinement failed for all {run.stats.skeletons} skeleton(s) allowed"
+                    f"{run.last_failure}",
+                )
+            run.feedback(found)  # use Φ to update f
+    finally:
+        run.detach()
+
+
+# ---------------------------------------------------------------------------
+# Set-up: what the loop reads
+
+
+SearchRoutine = Callable[[Callable[[], bool]], SearchResult[Any]]
+"""One call of the skeleton search routine from the root: ``search(should_stop)``."""
+
+
+@dataclass(frozen=True)
+class Clock:
+    """The run's time limit: ``time_limit`` seconds from ``start`` (a ``time.perf_counter()``
+    value), or until ``cancel`` is set."""
+
+    start: float
+    time_limit: float
+    cancel: threading.Event | None
+
+    @property
+    def deadline(self) -> float:
+        return self.start + self.time_limit
+
+
+def policy_for(config: LazyConfig, problem: PDDLStreamProblem) -> Policy | None:
+    """LevinTS's policy π (``POLICIES``, by ``config.policy``); None for A*."""
+    return get_policy(config.policy, problem) if config.priority == "levints" else None
+
+
+def feedback_cost_heuristic(
+    config: LazyConfig, space: Any, table: Feasibility
+) -> FeedbackCostHeuristic | None:
+    """A*'s h with the feedback costs 1/φ in the relaxed operators (``heuristic_costs`` =
+    "feedback", with feedback on and an h that takes operator costs); None: the space's h."""
     if config.heuristic_costs not in ("unit", "feedback"):
         raise ValueError(
             f"unknown heuristic_costs {config.heuristic_costs!r}; choose unit or feedback"
         )
-    costed_h: FeedbackCostHeuristic | None = None
     optimistic = getattr(space, "optimistic", None)
     if (
         config.heuristic_costs == "feedback"
@@ -230,150 +290,254 @@ def lazy_on_space(
         and optimistic is not None
         and optimistic.supports_costs
     ):
-        costed_h = FeedbackCostHeuristic(space, table)
-    priority = make_lazy_priority(
-        config.priority, space, table, feedback=config.feedback, policy=policy, heuristic=costed_h
-    )
+        return FeedbackCostHeuristic(space, table)
+    return None
+
+
+def search_routine(config: LazyConfig, space: Any, priority: LazyPriority) -> SearchRoutine:
+    """The skeleton search routine of ``config.search``: best-first ("bfs") or Beam_W ("beam")."""
     if config.search == "beam":
         width = config.beam_width
 
-        def search(should_stop: Callable[[], bool]) -> SearchResult:
+        def search(should_stop: Callable[[], bool]) -> SearchResult[Any]:
             return beam_search(space, priority, width, should_stop=should_stop)
+
     elif config.search == "bfs":
 
-        def search(should_stop: Callable[[], bool]) -> SearchResult:
+        def search(should_stop: Callable[[], bool]) -> SearchResult[Any]:
             return best_first_search(space, priority, should_stop=should_stop)
+
     else:
         raise ValueError(f"unknown search routine {config.search!r}; choose bfs or beam")
+    return search
 
-    if relay is not None and em.active:
 
-        def on_expand(node: Any, children: list[Any]) -> None:
-            em.emit(
-                NodeExpanded(
-                    node_id=node.node_id,
-                    parent_id=None if node.parent is None else node.parent.node_id,
-                    action=None if node.action is None else str(node.action),
-                    depth=node.depth,
-                    priority=_finite(priority(node)),
-                    children=len(children),
-                )
-            )
-
-        relay.callback = on_expand
-
-    freezer = GCFreezer()
+def stop_check(clock: Clock, freezer: GCFreezer) -> Callable[[], bool]:
+    """``should_stop``: the deadline or the cancel flag; each poll ticks the GC freezer."""
+    cancel, deadline = clock.cancel, clock.deadline
 
     def should_stop() -> bool:
         freezer.tick()
         return (cancel is not None and cancel.is_set()) or time.perf_counter() >= deadline
 
-    # the space polls it within long expansions (SkeletonSpace.should_stop)
-    has_stop = hasattr(space, "should_stop")
-    if has_stop:
-        space.should_stop = should_stop
+    return should_stop
 
-    def finish(status: LazyStatus, plan: list[BoundAction] | None, message: str) -> LazyResult:
-        if relay is not None:
-            relay.callback = None
-        stats.expansions = int(getattr(space, "expansions", 0))
-        stats.generated = int(getattr(space, "generated", 0))
-        stats.total_seconds = time.perf_counter() - start
-        return LazyResult(status, plan, stats, message)
 
-    def stopped(where: str) -> LazyResult:
-        if cancel is not None and cancel.is_set():
-            return finish("cancelled", None, f"cancelled during {where}")
-        return finish(
-            "deadline",
-            None,
-            f"time limit of {time_limit:g} s reached during {where} "
-            f"after {stats.skeletons} skeleton(s)",
+def node_expanded_events(
+    emitter: Emitter, priority: LazyPriority
+) -> Callable[[Any, list[Any]], None]:
+    """The relay's callback: a ``NodeExpanded`` event per expansion, with the node's priority."""
+
+    def on_expand(node: Any, children: list[Any]) -> None:
+        emitter.emit(
+            NodeExpanded(
+                node_id=node.node_id,
+                parent_id=None if node.parent is None else node.parent.node_id,
+                action=None if node.action is None else str(node.action),
+                depth=node.depth,
+                priority=_finite(priority(node)),
+                children=len(children),
+            )
         )
 
-    try:
-        last_failure = ""
-        while True:
-            if should_stop():
-                return stopped("search")
-            t_search = time.perf_counter()
-            try:
-                res = search(should_stop)
-            except Interrupted:  # within one node expansion
-                stats.search_seconds += time.perf_counter() - t_search
-                return stopped("search")
-            stats.search_seconds += res.seconds
-            if res.status == "stopped":
-                return stopped("search")
-            if res.node is None:
-                return finish(
-                    "no_skeleton",
-                    None,
-                    f"no (further) action skeleton: the search space is exhausted after "
-                    f"{stats.skeletons} skeleton(s){last_failure}",
-                )
-            node = res.node
-            skeleton = node.skeleton()
-            skeleton_id = stats.skeletons
-            stats.skeletons += 1
-            if em.active:
-                em.emit(
-                    SkeletonFound(
-                        skeleton_id=skeleton_id,
-                        node_id=node.node_id,
-                        actions=[str(a) for a in skeleton],
-                        cg=node.cg.to_json(),
-                    )
-                )
-                em.emit(RefinementStarted(skeleton_id=skeleton_id))
-            t0 = time.perf_counter()
-            rr = refine_detailed(
-                skeleton,
-                config.n_max,
-                table,
-                problem,
-                pool=pool,
-                rng=rng,
-                should_stop=should_stop,
-                emitter=em,
-                skeleton_id=skeleton_id,
+    return on_expand
+
+
+def set_up(
+    space: Any,
+    problem: PDDLStreamProblem,
+    config: LazyConfig,
+    clock: Clock,
+    seed: int,
+    on_event: EventCallback | None,
+    feasibility: Feasibility | None,
+    relay: ExpansionRelay | None,
+) -> Run:
+    """Everything Algorithm 1's loop reads; ValueError for an unknown option of ``config``."""
+    table = feasibility if feasibility is not None else InMemoryFeasibility()
+    emitter = Emitter(on_event)
+    rng = random.Random(seed)
+    pool = SamplerPool(problem.stream_map)
+    policy = policy_for(config, problem)
+    costed_h = feedback_cost_heuristic(config, space, table)
+    priority = make_lazy_priority(
+        config.priority, space, table, feedback=config.feedback, policy=policy, heuristic=costed_h
+    )
+    search = search_routine(config, space, priority)
+    freezer = GCFreezer()
+    return Run(
+        space=space,
+        problem=problem,
+        config=config,
+        clock=clock,
+        table=table,
+        emitter=emitter,
+        rng=rng,
+        pool=pool,
+        priority=priority,
+        costed_h=costed_h,
+        search=search,
+        freezer=freezer,
+        should_stop=stop_check(clock, freezer),
+        relay=relay,
+    )
+
+
+class Skeleton(NamedTuple):
+    """A skeleton π the search returned: its goal node, its actions and its number in the run."""
+
+    node: Any
+    actions: list[Any]
+    skeleton_id: int
+
+
+@dataclass
+class Run:
+    """One run of Algorithm 1: its set-up (``set_up``) and the steps of its loop."""
+
+    space: Any
+    problem: PDDLStreamProblem
+    config: LazyConfig
+    clock: Clock
+    table: Feasibility
+    emitter: Emitter
+    rng: random.Random
+    pool: SamplerPool
+    priority: LazyPriority
+    costed_h: FeedbackCostHeuristic | None
+    search: SearchRoutine
+    freezer: GCFreezer
+    should_stop: Callable[[], bool]
+    relay: ExpansionRelay | None
+    stats: LazyStats = field(default_factory=LazyStats)
+    last_failure: str = ""  # "; the last refinement failed at action ..." for the messages
+    has_stop: bool = False  # whether the space polls should_stop within expansions
+
+    def attach(self) -> None:
+        """Wire the run into the space: node_expanded events, and ``should_stop`` polled within
+        long expansions (``SkeletonSpace.should_stop``)."""
+        if self.relay is not None and self.emitter.active:
+            self.relay.callback = node_expanded_events(self.emitter, self.priority)
+        self.has_stop = hasattr(self.space, "should_stop")
+        if self.has_stop:
+            self.space.should_stop = self.should_stop
+
+    def detach(self) -> None:
+        """Undo ``attach`` and unfreeze the collector (also after an exception)."""
+        if self.relay is not None:
+            self.relay.callback = None
+        self.freezer.release()
+        if self.has_stop:
+            self.space.should_stop = None
+
+    def finish(
+        self, status: LazyStatus, plan: list[BoundAction] | None, message: str
+    ) -> LazyResult:
+        """The run's result, with the space's counters and the elapsed time in its stats."""
+        if self.relay is not None:
+            self.relay.callback = None
+        stats = self.stats
+        stats.expansions = int(getattr(self.space, "expansions", 0))
+        stats.generated = int(getattr(self.space, "generated", 0))
+        stats.total_seconds = time.perf_counter() - self.clock.start
+        return LazyResult(status, plan, stats, message)
+
+    def stopped(self, where: str) -> LazyResult:
+        """The result of a run cancelled or out of time during ``where``."""
+        after = f" after {self.stats.skeletons} skeleton(s)"
+        status, message = _stop_reason(
+            self.clock.cancel, self.clock.time_limit, f"during {where}", after
+        )
+        return self.finish(status, None, message)
+
+    def search_skeleton(self) -> Skeleton | LazyResult:
+        """π := search(n0, G, f): the next skeleton, or the result when the search was stopped or
+        the space is exhausted (π = null)."""
+        stats = self.stats
+        t_search = time.perf_counter()
+        try:
+            res = self.search(self.should_stop)
+        except Interrupted:  # within one node expansion
+            stats.search_seconds += time.perf_counter() - t_search
+            return self.stopped("search")
+        stats.search_seconds += res.seconds
+        if res.status == "stopped":
+            return self.stopped("search")
+        if res.node is None:
+            return self.finish(
+                "no_skeleton",
+                None,
+                f"no (further) action skeleton: the search space is exhausted after "
+                f"{stats.skeletons} skeleton(s){self.last_failure}",
             )
-            stats.refine_seconds += time.perf_counter() - t0
-            stats.stream_evaluations += rr.evaluations
-            if rr.stopped:
-                return stopped("refinement")
-            if rr.bindings is not None:
-                plan = bind_plan(skeleton, rr.bindings, problem)
-                if em.active:
-                    em.emit(Solved(skeleton_id=skeleton_id, actions=[str(a) for a in skeleton]))
-                return finish(
-                    "solved",
-                    plan,
-                    f"solved by skeleton #{skeleton_id + 1} ({len(skeleton)} actions) after "
-                    f"{stats.stream_evaluations} stream evaluations",
+        node = res.node
+        found = Skeleton(node, node.skeleton(), stats.skeletons)
+        stats.skeletons += 1
+        em = self.emitter
+        if em.active:
+            em.emit(
+                SkeletonFound(
+                    skeleton_id=found.skeleton_id,
+                    node_id=node.node_id,
+                    actions=[str(a) for a in found.actions],
+                    cg=node.cg.to_json(),
                 )
-            failed = rr.failed_index if rr.failed_index is not None else 0
-            failed_action = str(skeleton[failed]) if skeleton else ""
-            last_failure = f"; the last refinement failed at action {failed} {failed_action}"
-            if em.active:
-                em.emit(
-                    RefinementFailed(
-                        skeleton_id=skeleton_id, action_index=failed, action=failed_action
-                    )
+            )
+            em.emit(RefinementStarted(skeleton_id=found.skeleton_id))
+        return found
+
+    def refine(self, skeleton: Skeleton) -> RefinementResult:
+        """x := refine(π, N_max, Φ) (Algorithm "Skeleton Refinement"), counted in the stats."""
+        t0 = time.perf_counter()
+        rr = refine_detailed(
+            skeleton.actions,
+            self.config.n_max,
+            self.table,
+            self.problem,
+            pool=self.pool,
+            rng=self.rng,
+            should_stop=self.should_stop,
+            emitter=self.emitter,
+            skeleton_id=skeleton.skeleton_id,
+        )
+        self.stats.refine_seconds += time.perf_counter() - t0
+        self.stats.stream_evaluations += rr.evaluations
+        return rr
+
+    def solved(self, skeleton: Skeleton, bindings: dict[str, Any]) -> LazyResult:
+        """return π(x): the skeleton with its parameters bound."""
+        actions = skeleton.actions
+        plan = bind_plan(actions, bindings, self.problem)
+        if self.emitter.active:
+            self.emitter.emit(
+                Solved(skeleton_id=skeleton.skeleton_id, actions=[str(a) for a in actions])
+            )
+        return self.finish(
+            "solved",
+            plan,
+            f"solved by skeleton #{skeleton.skeleton_id + 1} ({len(actions)} actions) after "
+            f"{self.stats.stream_evaluations} stream evaluations",
+        )
+
+    def failed(self, skeleton: Skeleton, rr: RefinementResult) -> None:
+        """Note where the refinement of ``skeleton`` failed (for the messages and the events)."""
+        actions = skeleton.actions
+        failed = rr.failed_index if rr.failed_index is not None else 0
+        failed_action = str(actions[failed]) if actions else ""
+        self.last_failure = f"; the last refinement failed at action {failed} {failed_action}"
+        if self.emitter.active:
+            self.emitter.emit(
+                RefinementFailed(
+                    skeleton_id=skeleton.skeleton_id, action_index=failed, action=failed_action
                 )
-            if config.max_skeletons is not None and stats.skeletons >= config.max_skeletons:
-                return finish(
-                    "max_skeletons",
-                    None,
-                    f"refinement failed for all {stats.skeletons} skeleton(s) allowed{last_failure}",
-                )
-            if costed_h is not None:
-                costed_h.register(node)  # its failed stream instances now cost in h too
-            if config.feedback:
-                # Φ changed, only for this skeleton's stream instances: recompute the
-                # priorities over the kept tree (A* re-reads just the costs with those keys)
-                priority.invalidate({inst.key for a in skeleton for inst in a.streams})
-    finally:
-        freezer.release()
-        if has_stop:
-            space.should_stop = None
+            )
+
+    def feedback(self, skeleton: Skeleton) -> None:
+        """Use Φ to update f: the failed stream instances enter the costed h, and the priorities
+        that read this skeleton's stream instances are recomputed over the kept tree."""
+        if self.costed_h is not None:
+            self.costed_h.register(skeleton.node)  # its failed stream instances now cost in h too
+        if self.config.feedback:
+            # Φ changed, only for this skeleton's stream instances (A* re-reads just the costs
+            # with those keys)
+            self.priority.invalidate({inst.key for a in skeleton.actions for inst in a.streams})
