@@ -1,8 +1,13 @@
-"""Typed, serialisable events emitted by LAZY while it runs (DESIGN.md, "The planner's contract").
+"""Typed, serialisable events emitted by LAZY (paper, Algorithm 1) while it runs.
+
+One event per step of Algorithm 1 and of its refinement (Algorithm "Skeleton Refinement"): a
+node expanded by the skeleton search, a skeleton found, its refinement started, each stream
+evaluated (its inputs, its outputs or its failure, its CG key), the refinement failed (at
+which action), Φ updated (the counts of one CG key), solved.  The server stores them and
+relays them to the browser; tests assert on them; the planner runs the same with no listener.
 
 Every event is a slotted dataclass (treat it as read-only) with a ``kind`` and ``to_dict()``
-giving plain JSON-compatible data, so the server can store and relay it and tests can assert
-on it.  The planner emits through an optional callback; with no listener the emitting code
+giving plain JSON-compatible data.  The planner emits through an optional callback; with no listener the emitting code
 must not even build the event (check ``emitter.active`` first).
 
 Building an event is kept cheap because a listener's cost is paid inside the planner's own
@@ -39,7 +44,7 @@ class NodeExpanded(Event):
     parent_id: int | None
     action: str | None  # "(pick b1 red)" for the action leading to the node; None at the root
     depth: int
-    priority: float
+    priority: float | None  # the node's priority f; None where it is not finite (JSON-safe)
     children: int  # number of children generated
 
 

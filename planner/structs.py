@@ -53,7 +53,7 @@ class LazyConfig:
     max_skeletons: int | None = None
     policy: str | None = None  # LevinTS policy: None = uniform
     # A*: where the feedback costs c = 1/φ go: "unit" = in g only, h on unit costs (the paper's
-    # rule); "feedback" = in g and in h's relaxed operators (planner.optimistic.
+    # rule); "feedback" = in g and in h's relaxed operators (lazytamp.planner.lazy.optimistic.
     # FeedbackCostHeuristic; with h_add / h_max / h_ff on the optimistic problem, else as unit)
     heuristic_costs: Literal["unit", "feedback"] = "feedback"
 

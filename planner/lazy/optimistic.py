@@ -30,10 +30,10 @@ The relaxed task is handed to ``lazytamp.planner.heuristics.relaxed.make_heurist
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Hashable, Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from itertools import product
-from typing import Any
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 from lazytamp.planner.heuristics.relaxed import (
@@ -42,9 +42,11 @@ from lazytamp.planner.heuristics.relaxed import (
     RelaxedTask,
     make_heuristic,
 )
-from lazytamp.planner.lazy.feasibility import stream_feasibility
+from lazytamp.planner.lazy.feasibility import Feasibility, stream_feasibility
 from lazytamp.planner.lazy.lifted import (
+    Binding,
     CNode,
+    FactBase,
     Interrupted,
     compile_condition,
     compile_join,
@@ -53,8 +55,11 @@ from lazytamp.planner.lazy.lifted import (
     solve,
     substitute,
 )
-from lazytamp.planner.pddl.model import TRUE
+from lazytamp.planner.pddl.model import TRUE, ActionSchema, Domain, StreamSchema
 from lazytamp.planner.structs import PDDLStreamProblem
+
+if TYPE_CHECKING:  # skeleton imports this module
+    from lazytamp.planner.lazy.skeleton import GroundAction, SkeletonNode, SkeletonSpace
 
 Fact = tuple[str, tuple[str, ...]]
 
@@ -72,6 +77,34 @@ def placeholder(stream: str, inputs: Iterable[str], index: int) -> str:
     return f"#{stream}({','.join('*' if i[:1] == '#' else i for i in inputs)})[{index}]"
 
 
+Reached = dict[str, dict[tuple[str, ...], None]]
+"""Facts reached so far, by predicate (dicts as ordered sets: a run-independent order)."""
+
+
+@dataclass(frozen=True)
+class _Rule:
+    """A relaxed rule: under each binding of the conjunction ``node`` (positive atoms) the facts
+    ``adds`` are reached at ``cost``.  ``action`` is (action name, its parameters) for the rules
+    of an action (one per precondition disjunct, and per conditional effect), None for the
+    zero-cost rules of an axiom and of the goal."""
+
+    cost: float
+    node: CNode
+    adds: tuple[Fact, ...]
+    action: tuple[str, tuple[str, ...]] | None
+
+
+@dataclass(frozen=True)
+class _Grounding:
+    """The relaxed task grounded by reachability: fact ids, operators, and per action the
+    operators it grounds to with their action arguments."""
+
+    fact_ids: dict[Fact, int]
+    ops: list[RelaxedOperator]
+    action_ops: dict[str, list[tuple[int, tuple[str | None, ...]]]]
+    goal_id: int
+
+
 class OptimisticHeuristic:
     """A heuristic on the optimistic relaxed problem of one PDDLStream problem."""
 
@@ -82,155 +115,34 @@ class OptimisticHeuristic:
         should_stop: Callable[[], bool] | None = None,
     ) -> None:
         """``should_stop`` (the run's deadline / cancel flag) is polled in the fixpoint loops;
-        when it returns True construction raises ``lazytamp.planner.lazy.lifted.Interrupted``."""
+        when it returns True construction raises ``lazytamp.planner.lazy.lifted.Interrupted``.
+
+        The steps: the initial facts and objects; the relaxed rules of the actions, axioms and
+        goal; the streams whose facts those rules need; the optimistic closure of the initial
+        facts under those streams; the relaxed operators grounded by reachability."""
         self.name = name
         stop = should_stop if should_stop is not None else _never
         domain = problem.domain
-        fluent = domain.fluent_predicates
-        derived = domain.derived_predicates
-        self.dynamic = fluent | derived
-
-        reached: dict[str, dict[tuple[str, ...], None]] = {}  # dicts: run-independent order
-        objects: dict[str, None] = {}
-        for atom in sorted(problem.init, key=str):
-            reached.setdefault(atom.predicate, {})[atom.args] = None
-            for a in atom.args:
-                objects.setdefault(a, None)
-        for c in domain.constants:
-            objects.setdefault(c, None)
-        universe = tuple(objects)  # placeholders are bound by the stream facts, never enumerated
-        self.universe = universe
-
-        # 2. Rules: (cost, head-producing adds, precondition conjunction).
-        rules: list[tuple[float, CNode, list[tuple[str, tuple[str, ...]]], tuple[str, ...]]] = []
-        # per rule: (action name, its parameters) for the rules of actions, None otherwise
-        rule_actions: list[tuple[str, tuple[str, ...]] | None] = []
-        for act in domain.actions:
-            params = tuple(p.name for p in act.parameters)
-            pre = compile_condition(act.precondition)
-            for disj in positive_disjuncts(pre):
-                plain = [
-                    (e.atom.predicate, e.atom.args)
-                    for e in act.effects
-                    if not e.negated and e.condition == _TRUE and not e.parameters
-                ]
-                if plain:
-                    rules.append((1.0, conjunction_node(disj), plain, params))
-                    rule_actions.append((act.name, params))
-                for e in act.effects:
-                    if e.negated or (e.condition == _TRUE and not e.parameters):
-                        continue
-                    eparams = tuple(p.name for p in e.parameters)
-                    for cdisj in positive_disjuncts(compile_condition(e.condition)):
-                        rules.append(
-                            (
-                                1.0,
-                                conjunction_node(disj + cdisj),
-                                [(e.atom.predicate, e.atom.args)],
-                                params + eparams,
-                            )
-                        )
-                        rule_actions.append((act.name, params))
-        for ax in domain.axioms:
-            head = tuple(p.name for p in ax.parameters)
-            for disj in positive_disjuncts(compile_condition(ax.condition)):
-                rules.append((0.0, conjunction_node(disj), [(ax.predicate, head)], head))
-                rule_actions.append(None)
-
-        # 3. Goal: a zero-cost rule towards the artificial fact ("@goal", ()).
+        self.dynamic = domain.fluent_predicates | domain.derived_predicates
+        reached, universe = _initial_facts(problem)
+        self.universe = universe  # placeholders are bound by the stream facts, never enumerated
         goal_node = compile_condition(problem.goal)
-        for disj in positive_disjuncts(goal_node):
-            rules.append((0.0, conjunction_node(disj), [("@goal", ())], ()))
-            rule_actions.append(None)
-
-        # Predicates whose (optimistic) facts the relaxed operators need, and the streams
-        # that must be closed over to provide them (transitively through stream domains).
-        needed: set[str] = set()
-        for _, node, _, _ in rules:
-            needed.update(p for p, _ in _atoms(node))
-        axiom_preds: set[str] = set()
-        for ax in domain.axioms:
-            for disj in positive_disjuncts(compile_condition(ax.condition)):
-                axiom_preds.update(p for p, _ in disj)
-        for disj in positive_disjuncts(goal_node):
-            axiom_preds.update(p for p, _ in disj)
+        rules = _relaxed_rules(domain, goal_node)
         streams = list(problem.streams.streams)
-        used: list = []
-        changed = True
-        while changed:
-            changed = False
-            for st in streams:
-                if st in used or not any(c.predicate in needed for c in st.certified):
-                    continue
-                used.append(st)
-                needed.update(a.predicate for a in st.domain)
-                changed = True
-        used.sort(key=streams.index)
         # A stream keeps its initial-object inputs in its placeholders only when its facts
         # feed derived predicates or the goal (e.g. a pose sampled in a region, for On).
+        feeds = _axiom_and_goal_predicates(domain, goal_node)
         self._coarse: dict[tuple[str, int], str] = {}  # placeholders without inputs
         self.keep_inputs = {
-            st.name: any(c.predicate in axiom_preds for c in st.certified) for st in streams
+            st.name: any(c.predicate in feeds for c in st.certified) for st in streams
         }
-
-        # 1. Stream closure: optimistic certified facts over objects and placeholders.
-        self._stream_closure(used, reached, universe, stop)
-        static = {p: frozenset(rows) for p, rows in reached.items() if p not in self.dynamic}
-
-        # 4. Reachability grounding (fixpoint over the reached facts).
-        fact_ids: dict[Fact, int] = {}
-
-        def fid(f: Fact) -> int:
-            i = fact_ids.get(f)
-            if i is None:
-                i = fact_ids[f] = len(fact_ids)
-            return i
-
-        seen_ops: set[tuple[int, tuple[str | None, ...]]] = set()
-        ops: list[RelaxedOperator] = []
-        # action name -> [(relaxed operator index, its action arguments)]
-        self.action_ops: dict[str, list[tuple[int, tuple[str | None, ...]]]] = {}
-        joins = [_join(node, universe, stop) for _, node, _, _ in rules]
-        changed = True
-        while changed:
-            changed = False
-            for ri, (cost, node, adds, _vars) in enumerate(rules):
-                for b in joins[ri](reached):
-                    if stop():
-                        raise Interrupted("building the optimistic relaxed task")
-                    free = sorted({t for _, a in adds for t in a if t[:1] == "?" and t not in b})
-                    for vals in product(universe, repeat=len(free)) if free else [()]:
-                        nb = dict(b)
-                        nb.update(zip(free, vals, strict=True))
-                        sig = (ri, tuple(nb.get(v) for v in sorted(nb)))
-                        if sig in seen_ops:
-                            continue
-                        seen_ops.add(sig)
-                        pre_ids = []
-                        for p, a in _atoms(node):
-                            if p in self.dynamic:
-                                pre_ids.append(fid((p, substitute(a, nb))))
-                        add_ids = []
-                        for p, a in adds:
-                            g = substitute(a, nb)
-                            add_ids.append(fid((p, g)))
-                            rows = reached.setdefault(p, {})
-                            if g not in rows:
-                                rows[g] = None
-                                changed = True
-                        ra = rule_actions[ri]
-                        if ra is not None:
-                            self.action_ops.setdefault(ra[0], []).append(
-                                (len(ops), tuple(nb.get(v) for v in ra[1]))
-                            )
-                        ops.append(
-                            RelaxedOperator(tuple(sorted(set(pre_ids))), tuple(add_ids), cost)
-                        )
-        goal_id = fid(("@goal", ()))
-        self.fact_ids = fact_ids
-        self.static = static
-        self.task = RelaxedTask(len(fact_ids), ops, (goal_id,))
-        self._h = make_heuristic(name, self.task) if ops else None
+        self._stream_closure(_needed_streams(rules, streams), reached, universe, stop)
+        self.static = {p: frozenset(rows) for p, rows in reached.items() if p not in self.dynamic}
+        ground = _ground_rules(rules, reached, universe, self.dynamic, stop)
+        self.fact_ids = ground.fact_ids
+        self.action_ops = ground.action_ops  # action name -> [(operator index, its arguments)]
+        self.task = RelaxedTask(len(ground.fact_ids), ground.ops, (ground.goal_id,))
+        self._h = make_heuristic(name, self.task) if ground.ops else None
 
     def placeholder(self, stream: str, inputs: Iterable[str], index: int) -> str:
         """The placeholder of output ``index`` of ``stream(inputs)`` in this relaxed problem."""
@@ -244,11 +156,13 @@ class OptimisticHeuristic:
 
     def _stream_closure(
         self,
-        streams: list,
-        reached: dict[str, dict[tuple[str, ...], None]],
+        streams: list[StreamSchema],
+        reached: Reached,
         universe: tuple[str, ...],
         stop: Callable[[], bool],
     ) -> None:
+        """Add to ``reached`` the certified facts of every stream instance over the reached
+        facts, each output a placeholder, up to the fixpoint (optimistic stream closure)."""
         compiled = [
             (
                 s,
@@ -328,17 +242,164 @@ class OptimisticHeuristic:
 _TRUE = TRUE  # the model's trivial condition (an empty And)
 
 
+def _initial_facts(problem: PDDLStreamProblem) -> tuple[Reached, tuple[str, ...]]:
+    """The initial facts by predicate, and the objects: those of the initial facts, then the
+    domain's constants."""
+    reached: Reached = {}
+    objects: dict[str, None] = {}
+    for atom in sorted(problem.init, key=str):
+        reached.setdefault(atom.predicate, {})[atom.args] = None
+        for a in atom.args:
+            objects.setdefault(a, None)
+    for c in problem.domain.constants:
+        objects.setdefault(c, None)
+    return reached, tuple(objects)
+
+
+def _relaxed_rules(domain: Domain, goal_node: CNode) -> list[_Rule]:
+    """The delete relaxation's rules: per action and disjunct of its precondition one rule of
+    cost 1 for its unconditional effects and one per conditional effect (and disjunct of its
+    condition); per axiom disjunct a zero-cost rule body -> head; per goal disjunct a zero-cost
+    rule towards the artificial fact ("@goal", ())."""
+    rules: list[_Rule] = []
+    for act in domain.actions:
+        rules.extend(_action_rules(act))
+    for ax in domain.axioms:
+        head = tuple(p.name for p in ax.parameters)
+        for disj in positive_disjuncts(compile_condition(ax.condition)):
+            rules.append(_Rule(0.0, conjunction_node(disj), ((ax.predicate, head),), None))
+    for disj in positive_disjuncts(goal_node):
+        rules.append(_Rule(0.0, conjunction_node(disj), (("@goal", ()),), None))
+    return rules
+
+
+def _action_rules(act: ActionSchema) -> list[_Rule]:
+    """The cost-1 rules of one action (``_relaxed_rules``)."""
+    params = tuple(p.name for p in act.parameters)
+    action = (act.name, params)
+    rules: list[_Rule] = []
+    pre = compile_condition(act.precondition)
+    for disj in positive_disjuncts(pre):
+        plain = tuple(
+            (e.atom.predicate, e.atom.args)
+            for e in act.effects
+            if not e.negated and e.condition == _TRUE and not e.parameters
+        )
+        if plain:
+            rules.append(_Rule(1.0, conjunction_node(disj), plain, action))
+        for e in act.effects:
+            if e.negated or (e.condition == _TRUE and not e.parameters):
+                continue
+            for cdisj in positive_disjuncts(compile_condition(e.condition)):
+                adds = ((e.atom.predicate, e.atom.args),)
+                rules.append(_Rule(1.0, conjunction_node(disj + cdisj), adds, action))
+    return rules
+
+
+def _axiom_and_goal_predicates(domain: Domain, goal_node: CNode) -> set[str]:
+    """The predicates in the axioms' bodies and in the goal."""
+    preds: set[str] = set()
+    for ax in domain.axioms:
+        for disj in positive_disjuncts(compile_condition(ax.condition)):
+            preds.update(p for p, _ in disj)
+    for disj in positive_disjuncts(goal_node):
+        preds.update(p for p, _ in disj)
+    return preds
+
+
+def _needed_streams(rules: list[_Rule], streams: list[StreamSchema]) -> list[StreamSchema]:
+    """The streams that certify a predicate some rule needs, closed transitively through the
+    stream domains, in declaration order."""
+    needed: set[str] = set()
+    for rule in rules:
+        needed.update(p for p, _ in _atoms(rule.node))
+    used: list[StreamSchema] = []
+    changed = True
+    while changed:
+        changed = False
+        for st in streams:
+            if st in used or not any(c.predicate in needed for c in st.certified):
+                continue
+            used.append(st)
+            needed.update(a.predicate for a in st.domain)
+            changed = True
+    used.sort(key=streams.index)
+    return used
+
+
+def _ground_rules(
+    rules: list[_Rule],
+    reached: Reached,
+    universe: tuple[str, ...],
+    dynamic: frozenset[str] | set[str],
+    stop: Callable[[], bool],
+) -> _Grounding:
+    """Reachability grounding: every binding of each rule over the reached facts (variables of
+    the adds that the precondition leaves free range over ``universe``) is one relaxed operator
+    (preconditions: its fluent and derived facts), and its adds join ``reached``, up to the
+    fixpoint."""
+    fact_ids: dict[Fact, int] = {}
+
+    def fid(f: Fact) -> int:
+        i = fact_ids.get(f)
+        if i is None:
+            i = fact_ids[f] = len(fact_ids)
+        return i
+
+    seen_ops: set[tuple[int, tuple[str | None, ...]]] = set()
+    ops: list[RelaxedOperator] = []
+    action_ops: dict[str, list[tuple[int, tuple[str | None, ...]]]] = {}
+    joins = [_join(rule.node, universe, stop) for rule in rules]
+    changed = True
+    while changed:
+        changed = False
+        for ri, rule in enumerate(rules):
+            adds = rule.adds
+            for b in joins[ri](reached):
+                if stop():
+                    raise Interrupted("building the optimistic relaxed task")
+                free = sorted({t for _, a in adds for t in a if t[:1] == "?" and t not in b})
+                for vals in product(universe, repeat=len(free)) if free else [()]:
+                    nb = dict(b)
+                    nb.update(zip(free, vals, strict=True))
+                    sig = (ri, tuple(nb.get(v) for v in sorted(nb)))
+                    if sig in seen_ops:
+                        continue
+                    seen_ops.add(sig)
+                    pre_ids = [
+                        fid((p, substitute(a, nb))) for p, a in _atoms(rule.node) if p in dynamic
+                    ]
+                    add_ids = []
+                    for p, a in adds:
+                        g = substitute(a, nb)
+                        add_ids.append(fid((p, g)))
+                        rows = reached.setdefault(p, {})
+                        if g not in rows:
+                            rows[g] = None
+                            changed = True
+                    if rule.action is not None:
+                        name, params = rule.action
+                        action_ops.setdefault(name, []).append(
+                            (len(ops), tuple(nb.get(v) for v in params))
+                        )
+                    ops.append(
+                        RelaxedOperator(tuple(sorted(set(pre_ids))), tuple(add_ids), rule.cost)
+                    )
+    goal_id = fid(("@goal", ()))
+    return _Grounding(fact_ids, ops, action_ops, goal_id)
+
+
 def _join(
     node: CNode, universe: tuple[str, ...], stop: Callable[[], bool] = _never
-) -> Callable[[dict], list[dict]]:
+) -> Callable[[FactBase], list[Binding]]:
     """``facts -> list(solve(node, {}, facts, universe))``, compiled when possible (the list is
     taken before the caller adds facts; a fresh index cache per call, as facts grow).  ``stop``
     is polled every 1024 rows (a join can be huge): ``Interrupted`` when it returns True."""
     fn = compile_join(node)
 
-    def rows(facts: dict) -> list[dict]:
+    def rows(facts: FactBase) -> list[Binding]:
         it = solve(node, {}, facts, universe) if fn is None else fn(facts, {})
-        out: list[dict] = []
+        out: list[Binding] = []
         append = out.append
         for b in it:
             append(b)
@@ -359,6 +420,16 @@ def _atoms(node: CNode) -> list[tuple[str, tuple[str, ...]]]:
 
 # ---------------------------------------------------------------------------
 # Feedback costs in the relaxed problem
+
+
+def _key_facts(space: SkeletonSpace, node: SkeletonNode) -> tuple[Fact, ...]:
+    """The node's state key: ``SkeletonSpace.state_key`` is the sorted tuple of its fluent facts
+    over CG keys (typed ``Hashable`` for the search routines)."""
+    return cast("tuple[Fact, ...]", space.state_key(node))
+
+
+_Signature = tuple[tuple[int, float], ...]
+"""The entries that apply to a state, each with its cost 1/φ, in entry order."""
 
 
 @dataclass(frozen=True)
@@ -399,7 +470,7 @@ class FeedbackCostHeuristic:
     it, or one of their φ, changed.
     """
 
-    def __init__(self, space: Any, table: Any) -> None:
+    def __init__(self, space: SkeletonSpace, table: Feasibility) -> None:
         opt = space.optimistic
         if opt is None or not opt.supports_costs:
             raise ValueError(
@@ -414,30 +485,29 @@ class FeedbackCostHeuristic:
         self._by_fact: dict[Fact, list[int]] = {}  # one required fact -> entries (index)
         self._always: list[int] = []  # entries without required facts
         # state key -> (epoch, signature of the entries that applied with their costs, h)
-        self._cache: dict[Hashable, tuple[int, tuple, float]] = {}
+        self._cache: dict[tuple[Fact, ...], tuple[int, _Signature, float]] = {}
         self._epoch = 0  # bumped whenever Φ may have changed (``refresh``)
         self._entry_costs: dict[int, float] = {}  # entry -> 1/φ, this epoch
-        self._arrays: dict[tuple, np.ndarray] = {}  # signature -> operator costs
+        self._arrays: dict[_Signature, np.ndarray] = {}  # signature -> operator costs
 
-    def register(self, goal_node: Any) -> int:
+    def register(self, goal_node: SkeletonNode) -> int:
         """Add the entries of the skeleton ending at ``goal_node`` (after its refinement
         updated Φ); returns how many were new."""
         space, table = self.space, self.table
         origin, key_of = space.object_origin, space.key_of
         added = 0
-        path = []
+        steps: list[tuple[GroundAction, SkeletonNode]] = []  # (action, the node it applies in)
         n = goal_node
-        while n is not None and n.action is not None:
-            path.append(n)
+        while n.action is not None and n.parent is not None:  # up to the root
+            steps.append((n.action, n.parent))
             n = n.parent
-        for node in path:
-            action = node.action
+        for action, parent in steps:
             failing = [i for i in action.streams if stream_feasibility(i.key, table) < 1.0]
             if not failing:
                 continue
             producer = {o: inst for inst in action.streams for o in inst.outputs}
             relaxed_args = tuple(origin.get(a, a) for a in action.args)
-            state = space.state_key(node.parent)
+            state = _key_facts(space, parent)
             for inst in failing:
                 deps = set(inst.inputs) | set(inst.outputs)
                 todo = list(inst.inputs)
@@ -485,7 +555,7 @@ class FeedbackCostHeuristic:
             c = self._entry_costs[i] = 1.0 / stream_feasibility(self.entries[i].key, self.table)
         return c
 
-    def __call__(self, node: Any) -> float:
+    def __call__(self, node: SkeletonNode) -> float:
         space = self.space
         if not self.entries:
             return space.heuristic(node)
@@ -493,9 +563,9 @@ class FeedbackCostHeuristic:
         space.release_facts(node)
         return h
 
-    def _value(self, node: Any) -> float:
+    def _value(self, node: SkeletonNode) -> float:
         space = self.space
-        key = space.state_key(node)
+        key = _key_facts(space, node)
         hit = self._cache.get(key)
         epoch = self._epoch
         if hit is not None and hit[0] == epoch:
@@ -503,7 +573,7 @@ class FeedbackCostHeuristic:
         entries = self.entries
         active = list(self._always)
         by_fact = self._by_fact
-        facts = None
+        facts: set[Fact] | None = None
         for f in key:
             cand = by_fact.get(f)
             if cand is not None:
