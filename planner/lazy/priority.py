@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable
+from dataclasses import dataclass
 from typing import Any, Protocol
 
 from lazytamp.planner.lazy.feasibility import Feasibility, phi, phi_of_streams
@@ -191,48 +192,32 @@ class LazyPriority(Protocol):
     def invalidate(self, changed: Iterable[str] | None = None) -> None: ...
 
 
-class LazyPriorityFactory(Protocol):
-    """Builds a LAZY priority over ``space`` reading Φ from ``table``; ``policy`` is LevinTS's
-    π, ``heuristic`` A*'s h (None: the space's); each priority uses the options it has."""
+@dataclass(frozen=True)
+class PriorityOptions:
+    """The options a LAZY priority may read: feedback on or off, LevinTS's policy π (None:
+    uniform), A*'s h (None: the space's)."""
 
-    def __call__(
-        self,
-        space: Any,
-        table: Feasibility,
-        *,
-        feedback: bool = True,
-        policy: Policy | None = None,
-        heuristic: Callable[[Any], float] | None = None,
-    ) -> LazyPriority: ...
+    feedback: bool = True
+    policy: Policy | None = None
+    heuristic: Callable[[Any], float] | None = None
 
+
+LazyPriorityFactory = Callable[[Any, Feasibility, PriorityOptions], LazyPriority]
+"""Builds a LAZY priority over a space (the search tree) reading Φ from a table."""
 
 LAZY_PRIORITIES: Registry[LazyPriorityFactory] = Registry("LAZY priority")
 
 
 @LAZY_PRIORITIES.register("astar")
-def astar_lazy_priority(
-    space: Any,
-    table: Feasibility,
-    *,
-    feedback: bool = True,
-    policy: Policy | None = None,
-    heuristic: Callable[[Any], float] | None = None,
-) -> LazyAStarPriority:
-    """A* with the feedback costs c = 1/φ (``policy`` is not used)."""
-    return LazyAStarPriority(space, table, feedback=feedback, heuristic=heuristic)
+def astar_lazy_priority(space: Any, table: Feasibility, options: PriorityOptions) -> LazyPriority:
+    """A* with the feedback costs c = 1/φ (the policy is not used)."""
+    return LazyAStarPriority(space, table, feedback=options.feedback, heuristic=options.heuristic)
 
 
 @LAZY_PRIORITIES.register("levints")
-def levints_lazy_priority(
-    space: Any,
-    table: Feasibility,
-    *,
-    feedback: bool = True,
-    policy: Policy | None = None,
-    heuristic: Callable[[Any], float] | None = None,
-) -> LevinTSPriority:
-    """LevinTS with π̄ ∝ π φ (``heuristic`` is not used)."""
-    return LevinTSPriority(space, table, policy, feedback=feedback)
+def levints_lazy_priority(space: Any, table: Feasibility, options: PriorityOptions) -> LazyPriority:
+    """LevinTS with π̄ ∝ π φ (the heuristic is not used)."""
+    return LevinTSPriority(space, table, options.policy, feedback=options.feedback)
 
 
 def make_lazy_priority(
@@ -247,6 +232,5 @@ def make_lazy_priority(
     """The LAZY priority registered under ``name`` in ``LAZY_PRIORITIES`` ("astar" or
     "levints"); ``heuristic`` is A*'s h (default: the space's).  ValueError listing the
     registered names for an unknown one."""
-    return LAZY_PRIORITIES.get(name)(
-        space, table, feedback=feedback, policy=policy, heuristic=heuristic
-    )
+    options = PriorityOptions(feedback=feedback, policy=policy, heuristic=heuristic)
+    return LAZY_PRIORITIES.get(name)(space, table, options)

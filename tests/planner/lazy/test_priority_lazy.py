@@ -3,11 +3,19 @@
 from __future__ import annotations
 
 import math
+import typing
 
 import pytest
 from lazytamp.planner.lazy.feasibility import InMemoryFeasibility
-from lazytamp.planner.lazy.priority import LazyAStarPriority, LevinTSPriority, make_lazy_priority
-from lazytamp.planner.policy import UniformPolicy
+from lazytamp.planner.lazy.priority import (
+    LAZY_PRIORITIES,
+    LazyAStarPriority,
+    LevinTSPriority,
+    make_lazy_priority,
+)
+from lazytamp.planner.policy import POLICIES, UniformPolicy, get_policy
+from lazytamp.planner.registry import Registry
+from lazytamp.planner.structs import LazyConfig
 
 from tests.planner.lazy_fake_space import FakeSpace
 
@@ -105,3 +113,15 @@ def test_make_lazy_priority_by_name():
     assert isinstance(make_lazy_priority("levints", s, t), LevinTSPriority)
     with pytest.raises(ValueError, match="unknown LAZY priority"):
         make_lazy_priority("dijkstra", s, t)
+
+
+def test_lazy_priorities_and_policies_are_registries():
+    assert isinstance(LAZY_PRIORITIES, Registry) and isinstance(POLICIES, Registry)
+    # every priority LazyConfig accepts is registered, and nothing else
+    allowed = typing.get_args(typing.get_type_hints(LazyConfig)["priority"])
+    assert LAZY_PRIORITIES.names() == list(allowed) == ["astar", "levints"]
+    assert POLICIES.names() == ["uniform"]
+    assert isinstance(get_policy(None), UniformPolicy)
+    assert isinstance(get_policy("uniform"), UniformPolicy)
+    with pytest.raises(ValueError, match="unknown policy 'learned'; choose one of uniform"):
+        get_policy("learned")
