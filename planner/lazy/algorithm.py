@@ -3,13 +3,15 @@
 The paper's pseudocode, and the functions of this module that carry out each line::
 
     def LAZY(n0, G, search, f)                 # lazy(), lazy_on_space()
-      Φ = ∅                                    # the feasibility table (set_up)
+      Φ = ∅                                    # set_up (or the caller's Φ: warm start)
       while not timed out                      # Run.should_stop (deadline / cancel)
         π := search(n0, G, f)                  # Run.search_skeleton
         if π = null: break                     #   ... "no_skeleton"
         x := refine(π, N_max, Φ)               # Run.refine (refine_detailed)
         if x ≠ null: return π(x)               # Run.solved (bind_plan)
         use Φ to update f                      # Run.feedback
+
+(Run.failed notes where a refinement failed; ``LazyConfig.max_skeletons`` bounds the loop.)
 
 ``set_up`` builds what the loop reads (a ``Run``): Φ, the sampler pool, the LevinTS policy, the
 priority f (``LAZY_PRIORITIES``), A*'s heuristic with feedback costs, the search routine, the
