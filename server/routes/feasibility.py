@@ -1,6 +1,6 @@
 """The feasibility database Φ (paper, Section "Incorporating Feedback") as stored: the
 attempts and successes per CG key of one run, or aggregated over the runs on one scene, each
-with its estimate φ = (successes + 1) / (attempts + 1)."""
+with its estimate φ (``lazytamp.planner.lazy.feasibility.phi_of_counts``)."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ from typing import Any
 
 from fastapi import APIRouter
 from lazytamp.db import queries
+from lazytamp.planner.lazy.feasibility import phi_of_counts
 from lazytamp.server.deps import DB
 from lazytamp.server.routes.runs import run_or_404
 
@@ -15,7 +16,9 @@ router = APIRouter(tags=["feasibility"])
 
 
 def phi_json(rows: list[tuple[str, int, int]]) -> list[dict[str, Any]]:
-    return [{"key": k, "attempts": a, "successes": s, "phi": (s + 1) / (a + 1)} for k, a, s in rows]
+    return [
+        {"key": k, "attempts": a, "successes": s, "phi": phi_of_counts(a, s)} for k, a, s in rows
+    ]
 
 
 @router.get("/runs/{run_id}/feasibility")
