@@ -23,6 +23,7 @@ from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
+
 from lazytamp.planner.pddl.model import Atom
 
 Vec3 = tuple[float, float, float]

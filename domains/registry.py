@@ -24,11 +24,12 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from typing import Any, Generic, Literal, TypeVar
 
+from pydantic import BaseModel, ConfigDict, Field
+
 from lazytamp.domains.hooks import Drawing, GraphEncoding
 from lazytamp.planner.pddl.model import Atom
 from lazytamp.planner.registry import Registry
 from lazytamp.planner.structs import LazyResult, PDDLStreamProblem
-from pydantic import BaseModel, ConfigDict, Field
 
 Fact = list[str]
 S = TypeVar("S")  # a domain's parsed scene

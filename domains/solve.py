@@ -14,11 +14,12 @@ import threading
 import time
 from typing import Any
 
+from pydantic import ValidationError
+
 from lazytamp.domains.registry import CheckedDocument, DomainPlugin, load_document
 from lazytamp.planner.events import EventCallback
 from lazytamp.planner.lazy.algorithm import lazy
 from lazytamp.planner.structs import LazyConfig, LazyResult
-from pydantic import ValidationError
 
 
 class DocumentError(ValueError):

@@ -24,13 +24,14 @@ from pathlib import Path
 from typing import Any, Literal, TypeVar, cast
 
 import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
 from lazytamp.domains.hooks import RGB, Body, GoalMarker
 from lazytamp.domains.registry import CheckedDocument, DomainPlugin, PlanError, Verdict
 from lazytamp.planner.events import to_jsonable
 from lazytamp.planner.pddl import load_domain, load_streams
 from lazytamp.planner.pddl.model import Domain, StreamFile
 from lazytamp.planner.structs import LazyResult
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 NAME = re.compile(r"^[a-z][a-z0-9_-]*$")
 EPS = 1e-9

@@ -12,6 +12,7 @@ from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 
 from fastapi import FastAPI
+
 from lazytamp.db.connection import Database
 from lazytamp.server.config import ServerConfig
 from lazytamp.server.errors import install_error_handlers

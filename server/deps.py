@@ -13,6 +13,7 @@ from typing import Annotated, Protocol, cast
 from fastapi import Depends, HTTPException, Query, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+
 from lazytamp.db.connection import Database
 from lazytamp.server.config import ServerConfig
 from lazytamp.server.guard import SAFE_METHODS

@@ -17,8 +17,9 @@ import dataclasses
 import typing
 from typing import TYPE_CHECKING, Any
 
-from lazytamp.planner.structs import LazyConfig
 from pydantic import BaseModel, ConfigDict, Field, create_model
+
+from lazytamp.planner.structs import LazyConfig
 
 # What the dataclass cannot say about its fields: a description (the CLI help and the JSON
 # schema of the browser form) and bounds.  A LazyConfig field without an entry is still derived.

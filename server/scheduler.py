@@ -31,6 +31,7 @@ from multiprocessing.connection import Connection
 from typing import Any
 
 import pydantic
+
 from lazytamp.db import queries
 from lazytamp.db.connection import Database
 from lazytamp.planner.events import row_to_dict

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
 from lazytamp.domains.bottleneck.scene import Scene, check_plan, clear_of_clutter, validate_scene
 from lazytamp.domains.hooks import Drawing
 from lazytamp.domains.registry import CheckedDocument, ProblemDocument

@@ -9,9 +9,10 @@ from __future__ import annotations
 
 from typing import Any
 
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
 from lazytamp.domains import toy2d as line
 from lazytamp.domains.toy2d import EPS, BlockModel, PlanValues
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 __all__ = ["BinModel", "Scene", "check_plan", "clear_of_clutter", "validate_scene"]
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+
 from lazytamp.domains.pickplace2d.scene import Scene
 from lazytamp.domains.registry import ProblemDocument
 from lazytamp.domains.toy2d import check_split, pose_free, problem_rng

@@ -7,6 +7,7 @@ streams in a deterministic order, so a seed fixes every sample.
 from __future__ import annotations
 
 import numpy as np
+
 from lazytamp.domains.pickplace2d.scene import Scene, conf_free, reachable, transit
 from lazytamp.domains.toy2d import (
     Conf2,

@@ -17,6 +17,8 @@ from __future__ import annotations
 
 from typing import Any, cast
 
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
 from lazytamp.domains.toy2d import (
     EPS,
     BlockModel,
@@ -31,7 +33,6 @@ from lazytamp.domains.toy2d import (
     pddl_name,
     validate_model,
 )
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 
 class RegionModel(BaseModel):

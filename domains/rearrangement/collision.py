@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pybullet as pb
+
 from lazytamp.domains.rearrangement.scene import JointValues, Pose, World
 
 ARM_MARGIN = 0.004  # clearance of the arm from movable objects

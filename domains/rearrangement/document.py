@@ -18,6 +18,8 @@ import math
 from collections.abc import Sequence
 from typing import Any, Literal, get_args
 
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
 from lazytamp.domains.rearrangement.constants import (
     BLOCK_SIZE,
     BLOCKER_SIZE,
@@ -32,7 +34,6 @@ from lazytamp.domains.rearrangement.constants import (
     TABLE_YAWS,
 )
 from lazytamp.domains.registry import ProblemDocument
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 TableName = Literal["red", "blue", "green", "purple"]
 BlockKind = Literal["block", "blocker"]

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from typing import Literal, TypedDict, Unpack, cast
 
 import numpy as np
+
 from lazytamp.domains.rearrangement.constants import (
     BLOCK_SIZE,
     BLOCKER_SIZE,

@@ -15,6 +15,7 @@ import math
 
 import numpy as np
 import pybullet as pb
+
 from lazytamp.domains.rearrangement.constants import GRASP_TARGET_LINK, NOMINAL_CONF
 from lazytamp.domains.rearrangement.scene import JointValues, Pose, World
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+
 from lazytamp.domains.rearrangement.collision import (
     EDGE_RESOLUTION,
     FIXED_RESOLUTION,

@@ -17,8 +17,9 @@ from __future__ import annotations
 import math
 from typing import Any, Literal
 
-from lazytamp.domains.registry import PlanError
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from lazytamp.domains.registry import PlanError
 
 Pose7 = tuple[float, ...]  # [x, y, z, qx, qy, qz, qw]
 Conf = tuple[float, ...]  # 7 joint values in radians

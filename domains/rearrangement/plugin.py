@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 import pybullet_data
+
 from lazytamp.domains.hooks import (
     RGB,
     Body,

@@ -26,6 +26,7 @@ import numpy as np
 import numpy.typing as npt
 import pybullet as pb
 import pybullet_data
+
 from lazytamp.domains.rearrangement.constants import (
     ARM_JOINTS,
     BLOCK_SIZE,

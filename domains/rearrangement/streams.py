@@ -28,6 +28,7 @@ from typing import Any, Literal
 
 import numpy as np
 import pybullet as pb
+
 from lazytamp.domains.rearrangement.collision import (
     ARM_MARGIN,
     CONTACT_TOL,

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as pb
 import pybullet_data
+
 from lazytamp.domains.rearrangement.constants import (
     ARM_JOINTS,
     FINGER_JOINTS,

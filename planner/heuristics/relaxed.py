@@ -28,9 +28,10 @@ from typing import TYPE_CHECKING, Any, TypeVar, cast
 
 import numba
 import numpy as np
+from numpy.typing import NDArray
+
 from lazytamp.planner.classical.state import State, num_bytes
 from lazytamp.planner.heuristics import HEURISTICS, MODE_ADD, MODE_FF, MODE_MAX
-from numpy.typing import NDArray
 
 if TYPE_CHECKING:
     from lazytamp.planner.classical.grounding import GroundTask

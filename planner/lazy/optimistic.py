@@ -36,6 +36,7 @@ from itertools import product
 from typing import TYPE_CHECKING, cast
 
 import numpy as np
+
 from lazytamp.planner.heuristics.relaxed import (
     RelaxedHeuristic,
     RelaxedOperator,

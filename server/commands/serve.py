@@ -54,6 +54,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     import uvicorn
+
     from lazytamp.server.app import create_app
     from lazytamp.server.config import ServerConfig
     from lazytamp.server.lock import DatabaseInUse, check_free

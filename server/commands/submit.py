@@ -51,8 +51,9 @@ def _load_json(text: str, what: str) -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
-    from lazytamp.server.client import DEFAULT_SERVER, Client, ClientError
     from tqdm import tqdm
+
+    from lazytamp.server.client import DEFAULT_SERVER, Client, ClientError
 
     try:
         configs = [_load_json(c, "--config") for c in (args.config or ["{}"])]

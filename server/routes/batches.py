@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from fastapi import APIRouter, HTTPException
+
 from lazytamp.db import queries
 from lazytamp.server.deps import DB
 

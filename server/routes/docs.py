@@ -17,6 +17,7 @@ from fastapi.openapi.docs import (
 )
 from fastapi.responses import HTMLResponse
 from fastapi.staticfiles import StaticFiles
+
 from lazytamp.web import assets
 
 router = APIRouter(include_in_schema=False)

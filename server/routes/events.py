@@ -8,6 +8,7 @@ from typing import Annotated
 
 from fastapi import APIRouter, Header, HTTPException, Query, Request
 from fastapi.responses import StreamingResponse
+
 from lazytamp.db import queries
 from lazytamp.server.deps import DB, Hub
 from lazytamp.server.sse import event_stream

@@ -7,6 +7,7 @@ from __future__ import annotations
 from typing import Any
 
 from fastapi import APIRouter
+
 from lazytamp.db import queries
 from lazytamp.planner.lazy.feasibility import phi_of_counts
 from lazytamp.server.deps import DB

@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from fastapi import APIRouter
+
 from lazytamp.db.schema import SCHEMA_VERSION
 from lazytamp.server.deps import Config, Queue
 

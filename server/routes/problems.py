@@ -12,6 +12,7 @@ from typing import Any
 
 import pydantic
 from fastapi import APIRouter, HTTPException
+
 from lazytamp.db import queries
 from lazytamp.domains.registry import (
     DOMAINS,

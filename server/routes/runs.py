@@ -11,6 +11,7 @@ from __future__ import annotations
 from typing import Annotated, Any
 
 from fastapi import APIRouter, HTTPException, Query
+
 from lazytamp.db import queries
 from lazytamp.db.connection import Database
 from lazytamp.db.schema import RUN_STATUSES

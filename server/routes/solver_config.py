@@ -6,6 +6,7 @@ from __future__ import annotations
 from typing import Any
 
 from fastapi import APIRouter
+
 from lazytamp.server.models import solver_config_schema
 
 router = APIRouter(tags=["runs"])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+
 from lazytamp.db import Database
 from lazytamp.db import queries as q
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import sqlite3
 
 import pytest
+
 from lazytamp.db import SCHEMA_VERSION, Database, connect, migrate
 from lazytamp.db.schema import SchemaError, user_version
 

@@ -6,6 +6,7 @@ import threading
 import time
 
 import pytest
+
 from lazytamp.domains.registry import get_domain
 from lazytamp.domains.solve import DocumentError, load
 from lazytamp.planner.lazy.algorithm import lazy

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+
 from lazytamp.domains.hooks import EDGE_FEATURES, NODE_FEATURES, Drawing
 from lazytamp.domains.registry import (
     DOMAINS,

@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 import pytest
+
 from lazytamp.domains.pickplace2d.scene import check_plan, validate_scene
 from lazytamp.domains.registry import ProblemDocument, get_domain
 from lazytamp.domains.solve import DocumentError, load, solve_document

@@ -6,6 +6,7 @@ import ast
 from pathlib import Path
 
 import pytest
+
 from lazytamp.planner import codegen
 from lazytamp.planner.codegen import (
     define,

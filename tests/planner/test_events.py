@@ -4,15 +4,15 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
+from test_lazy import GRAPH, _problem
+
 import lazytamp.planner.events as events_mod
 import lazytamp.planner.lazy.algorithm as lazy_mod
 import lazytamp.planner.lazy.refine as refine_mod
-import numpy as np
 from lazytamp.planner.events import Emitter, StreamEvaluated, to_jsonable
 from lazytamp.planner.lazy.algorithm import ExpansionRelay, lazy_on_space
 from lazytamp.planner.structs import LazyConfig
-from test_lazy import GRAPH, _problem
-
 from tests.planner.lazy_fake_space import FakeSpace
 
 

@@ -7,6 +7,7 @@ import sys
 import textwrap
 
 import pytest
+
 from lazytamp.planner.heuristics import HEURISTICS, MODE_ADD
 from lazytamp.planner.registry import Registry
 from lazytamp.planner.search import SEARCH_ROUTINES

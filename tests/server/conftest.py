@@ -16,6 +16,7 @@ from pathlib import Path
 import httpx
 import pytest
 import uvicorn
+
 from lazytamp.server.app import create_app
 from lazytamp.server.config import ServerConfig
 

@@ -6,6 +6,7 @@ import subprocess
 import sys
 
 import pytest
+
 from lazytamp.server.cli import COMMANDS, build_parser, main
 
 

@@ -9,12 +9,12 @@ import sys
 import textwrap
 
 import pytest
+
 from lazytamp.db.connection import Database
 from lazytamp.server.config import ServerConfig
 from lazytamp.server.lock import DatabaseInUse, SchedulerLock, check_free, lock_path
 from lazytamp.server.scheduler import Scheduler
 from lazytamp.server.sse import EventHub
-
 from tests.server.conftest import REPO, free_port, lazytamp, server_process
 
 

@@ -6,9 +6,9 @@ import json
 from pathlib import Path
 
 import pytest
+
 from lazytamp.planner.classical.validate import check_plan
 from lazytamp.server.cli import main
-
 from tests.planner.hand_domains import (
     BRIEFCASE_DOMAIN,
     BRIEFCASE_PROBLEM,

@@ -15,8 +15,8 @@ import time
 
 import httpx
 import pytest
-from lazytamp.domains.pickplace2d.scene import check_plan, validate_scene
 
+from lazytamp.domains.pickplace2d.scene import check_plan, validate_scene
 from tests.server.conftest import live_server, wait_runs
 
 pytestmark = pytest.mark.timeout(180)

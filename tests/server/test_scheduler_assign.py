@@ -9,6 +9,7 @@ from types import SimpleNamespace
 from typing import Any
 
 import pytest
+
 from lazytamp.db import Database, queries
 from lazytamp.server.config import ServerConfig
 from lazytamp.server.models import SolverConfig

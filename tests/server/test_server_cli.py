@@ -10,8 +10,8 @@ import sys
 import time
 
 import pytest
-from lazytamp.domains.pickplace2d.plugin import PLUGIN
 
+from lazytamp.domains.pickplace2d.plugin import PLUGIN
 from tests.server.conftest import die_with_parent, free_port, lazytamp, wait_healthy
 
 pytestmark = pytest.mark.timeout(180)

@@ -96,6 +96,7 @@ def test_planner_thread_writes_frames_to_the_pipe_and_unpicklable_values_are_ren
     import multiprocessing
 
     import numpy as np
+
     from lazytamp.planner.events import StreamEvaluated
 
     server, worker = multiprocessing.Pipe()

@@ -6,6 +6,7 @@ import time
 
 import numpy as np
 import pytest
+
 from lazytamp.domains.rearrangement.collision import CollisionChecker, Held, densify
 from lazytamp.domains.rearrangement.kinematics import solve_ik
 from lazytamp.domains.rearrangement.scene import NOMINAL_CONF, START_CONF, Pose, World

@@ -6,6 +6,7 @@ import copy
 import math
 
 import pytest
+
 from lazytamp.domains.rearrangement.constants import START_CONF, TABLE_TOP_Z
 from lazytamp.domains.rearrangement.document import (
     DocumentError,

@@ -4,6 +4,7 @@ replay validator (the plugin's ``validate`` hook)."""
 from __future__ import annotations
 
 import pytest
+
 from lazytamp.domains.rearrangement.generators import FAMILIES
 from lazytamp.domains.rearrangement.plan_format import load_plan
 from lazytamp.domains.rearrangement.plugin import PLUGIN

@@ -10,6 +10,7 @@ from types import SimpleNamespace
 
 import pybullet as pb
 import pytest
+
 from lazytamp.domains.rearrangement.constants import (
     BLOCK_SIZE,
     BLOCKER_SIZE,

@@ -7,6 +7,7 @@ import time
 
 import numpy as np
 import pytest
+
 from lazytamp.domains.rearrangement.kinematics import POS_TOL, fk, ik_attempt, solve_ik
 from lazytamp.domains.rearrangement.scene import NOMINAL_CONF, Pose, World
 

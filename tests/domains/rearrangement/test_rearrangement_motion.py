@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from lazytamp.domains.rearrangement.collision import CollisionChecker, Held, densify
 from lazytamp.domains.rearrangement.kinematics import solve_ik
 from lazytamp.domains.rearrangement.motion import lifted_path, plan_motion, rrt_connect, shortcut

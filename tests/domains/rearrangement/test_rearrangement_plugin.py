@@ -10,6 +10,7 @@ import os
 
 import pybullet as pb
 import pytest
+
 from lazytamp.domains.hooks import NODE_FEATURES
 from lazytamp.domains.rearrangement.document import DocumentError
 from lazytamp.domains.rearrangement.plan_format import load_plan

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pybullet as pb
 import pytest
+
 from lazytamp.domains.rearrangement.collision import CollisionChecker
 from lazytamp.domains.rearrangement.scene import (
     NOMINAL_CONF,

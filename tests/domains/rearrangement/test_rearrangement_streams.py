@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pybullet as pb
 import pytest
+
 from lazytamp.domains.rearrangement.collision import densify
 from lazytamp.domains.rearrangement.kinematics import fk
 from lazytamp.domains.rearrangement.scene import START_CONF, Pose, World

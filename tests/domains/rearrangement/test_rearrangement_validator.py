@@ -13,6 +13,7 @@ import numpy as np
 import pybullet as pb
 import pybullet_data
 import pytest
+
 from lazytamp.domains.rearrangement.constants import (
     GRASP_TARGET_LINK,
     JOINT_LOWER,

@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+
 from lazytamp.planner.pddl import load_domain, load_problem
 from lazytamp.planner.pddl.model import Domain, Problem
 

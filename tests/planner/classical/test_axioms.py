@@ -6,7 +6,6 @@ from lazytamp.planner.classical.axioms import AxiomEvaluator
 from lazytamp.planner.classical.grounding import GroundAxiom, ground
 from lazytamp.planner.classical.state import facts_of, state_from_facts
 from lazytamp.planner.classical.successors import Successors
-
 from tests.planner.hand_domains import DERIVED_DOMAIN, DERIVED_PROBLEM, load
 
 

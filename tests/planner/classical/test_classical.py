@@ -5,9 +5,9 @@ tasks."""
 from __future__ import annotations
 
 import pytest
+
 from lazytamp.planner.classical.planning import plan
 from lazytamp.planner.classical.validate import check_plan
-
 from tests.planner.classical.benchmarks import DOMAINS, load_benchmark
 from tests.planner.hand_domains import (
     BRIEFCASE_DOMAIN,

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import pytest
+
 from lazytamp.planner.classical.grounding import ground
 from lazytamp.planner.pddl import PDDLError, parse_domain, parse_problem
-
 from tests.planner.hand_domains import (
     BRIEFCASE_DOMAIN,
     BRIEFCASE_PROBLEM,

@@ -10,8 +10,8 @@ from __future__ import annotations
 import hashlib
 
 import pytest
-from lazytamp.planner.classical.grounding import GroundTask, ground
 
+from lazytamp.planner.classical.grounding import GroundTask, ground
 from tests.planner import hand_domains as hd
 from tests.planner.classical.benchmarks import load_benchmark
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+
 from lazytamp.planner.classical.state import facts_of, holds, num_bytes, state_from_facts, to_bytes
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import random
 
 import pytest
+
 from lazytamp.planner.classical.grounding import (
     ConditionalEffect,
     GroundOperator,
@@ -14,7 +15,6 @@ from lazytamp.planner.classical.grounding import (
 from lazytamp.planner.classical.state import facts_of, state_from_facts
 from lazytamp.planner.classical.successors import Successors
 from lazytamp.planner.pddl.model import Atom
-
 from tests.planner.classical.benchmarks import load_benchmark
 from tests.planner.hand_domains import (
     BRIEFCASE_DOMAIN,

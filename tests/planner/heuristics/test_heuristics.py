@@ -6,6 +6,7 @@ import math
 import random
 
 import pytest
+
 from lazytamp.planner.classical.grounding import ground
 from lazytamp.planner.classical.state import facts_of
 from lazytamp.planner.classical.successors import Successors
@@ -16,7 +17,6 @@ from lazytamp.planner.heuristics.relaxed import (
     make_state_heuristic,
     relaxed_task_of,
 )
-
 from tests.planner.hand_domains import (
     BRIEFCASE_DOMAIN,
     BRIEFCASE_PROBLEM,

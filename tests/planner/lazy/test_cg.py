@@ -8,10 +8,10 @@ import sys
 from pathlib import Path
 
 import pytest
+
 from lazytamp.planner.lazy import cg
 from lazytamp.planner.lazy.cg import ComputationGraph, instance_key, is_optimistic, output_key
 from lazytamp.planner.lazy.skeleton import SkeletonSpace
-
 from tests.planner.pickplace_problem import make_problem
 
 ROOT = Path(__file__).resolve().parents[3]

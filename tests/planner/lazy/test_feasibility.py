@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+
 from lazytamp.db.feasibility import SQLiteFeasibility
 from lazytamp.planner.lazy.cg import ComputationGraph
 from lazytamp.planner.lazy.feasibility import (
@@ -12,7 +13,6 @@ from lazytamp.planner.lazy.feasibility import (
     phi_of_counts,
     stream_feasibility,
 )
-
 from tests.planner.lazy_fake_space import FakeGroundAction
 
 

@@ -12,7 +12,6 @@ from lazytamp.planner.lazy.feasibility import InMemoryFeasibility
 from lazytamp.planner.pddl.model import And, Domain, StreamFile
 from lazytamp.planner.samplers import from_gen_fn
 from lazytamp.planner.structs import LazyConfig, PDDLStreamProblem
-
 from tests.planner.lazy_fake_space import FakeSpace
 
 # s0 --direct(narrow)--> goal            (1 action; its stream never succeeds)

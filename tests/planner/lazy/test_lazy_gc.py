@@ -7,9 +7,10 @@ from __future__ import annotations
 import gc
 
 import pytest
+from test_lazy_deadline import _problem, _quick
+
 from lazytamp.planner.lazy.algorithm import GCFreezer, lazy
 from lazytamp.planner.structs import LazyConfig
-from test_lazy_deadline import _problem, _quick
 
 
 def test_freezer_freezes_every_n_ticks_and_releases() -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import random
 
 import pytest
+
 from lazytamp.planner.lazy.lifted import (
     DerivedEvaluator,
     compile_check,

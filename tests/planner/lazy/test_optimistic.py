@@ -5,10 +5,10 @@ from __future__ import annotations
 import math
 
 import pytest
+
 from lazytamp.planner.lazy.optimistic import OptimisticHeuristic, placeholder
 from lazytamp.planner.lazy.skeleton import SkeletonSpace
 from lazytamp.planner.pddl.model import And
-
 from tests.planner.pickplace_problem import atom, make_problem
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 
 import pytest
+
 from lazytamp.planner.lazy.algorithm import lazy
 from lazytamp.planner.lazy.feasibility import InMemoryFeasibility
 from lazytamp.planner.lazy.optimistic import FeedbackCostHeuristic
@@ -12,7 +13,6 @@ from lazytamp.planner.lazy.skeleton import SkeletonSpace
 from lazytamp.planner.pddl.model import And
 from lazytamp.planner.samplers import from_fn, from_test
 from lazytamp.planner.structs import LazyConfig
-
 from tests.planner.pickplace_problem import atom, make_problem
 
 

@@ -6,6 +6,7 @@ import math
 import typing
 
 import pytest
+
 from lazytamp.planner.lazy.feasibility import InMemoryFeasibility
 from lazytamp.planner.lazy.priority import (
     LAZY_PRIORITIES,
@@ -16,7 +17,6 @@ from lazytamp.planner.lazy.priority import (
 from lazytamp.planner.policy import POLICIES, UniformPolicy, get_policy
 from lazytamp.planner.registry import Registry
 from lazytamp.planner.structs import LazyConfig
-
 from tests.planner.lazy_fake_space import FakeSpace
 
 # root s0 -> a (stream narrow) -> g ; root -> b (stream wide) -> m -> c -> g ; root -> d -> g

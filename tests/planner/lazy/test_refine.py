@@ -5,6 +5,7 @@ from __future__ import annotations
 import random
 
 import pytest
+
 from lazytamp.planner.events import Emitter
 from lazytamp.planner.lazy.cg import ComputationGraph
 from lazytamp.planner.lazy.feasibility import InMemoryFeasibility
@@ -12,7 +13,6 @@ from lazytamp.planner.lazy.refine import refine, refine_detailed
 from lazytamp.planner.pddl.model import And, Domain, StreamFile
 from lazytamp.planner.samplers import SamplerPool, from_fn, from_gen_fn, from_test
 from lazytamp.planner.structs import PDDLStreamProblem
-
 from tests.planner.lazy_fake_space import FakeGroundAction
 
 

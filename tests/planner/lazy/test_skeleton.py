@@ -5,7 +5,6 @@ from __future__ import annotations
 from lazytamp.planner.lazy.skeleton import GroundAction, SkeletonSpace
 from lazytamp.planner.pddl.model import And, Not
 from lazytamp.planner.search import beam_search, best_first_search
-
 from tests.planner.pickplace_problem import atom, make_problem
 
 
@@ -139,6 +138,7 @@ BAD_STREAMS = """(define (stream bad)
 
 def test_unsupported_use_of_a_certified_predicate_is_a_located_error():
     import pytest
+
     from lazytamp.planner.pddl.model import PDDLError
     from lazytamp.planner.pddl.parser import parse_domain, parse_streams
     from lazytamp.planner.structs import PDDLStreamProblem

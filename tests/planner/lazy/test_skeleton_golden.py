@@ -21,12 +21,12 @@ from dataclasses import replace
 from pathlib import Path
 
 import pytest
+
 from lazytamp.planner.lazy.skeleton import SkeletonNode, SkeletonSpace
 from lazytamp.planner.pddl.model import And, Atom, StreamSchema
 from lazytamp.planner.pddl.parser import load_domain, load_streams
 from lazytamp.planner.search import best_first_search
 from lazytamp.planner.structs import PDDLStreamProblem
-
 from tests.planner.pickplace_problem import atom, make_problem
 
 HERE = Path(__file__).resolve().parent

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 from lazytamp.planner.lazy.lifted import substitute
 from lazytamp.planner.lazy.skeleton import SkeletonSpace
-
 from tests.planner.pickplace_problem import make_problem
 
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 from lazytamp.planner.lazy.skeleton import SkeletonSpace
 from lazytamp.planner.lazy.streams import StreamPlanner
 from lazytamp.planner.pddl.model import And, Atom, StreamSchema
-
 from tests.planner.pickplace_problem import atom, domain_and_streams, make_problem
 
 

@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 import pytest
+
 from lazytamp.planner.pddl import load_domain, load_problem
 from lazytamp.planner.pddl.model import Atom, Domain
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+
 from lazytamp.planner.pddl import PDDLError, parse_domain, parse_problem, parse_streams
 
 DOMAIN = """(define (domain bw)

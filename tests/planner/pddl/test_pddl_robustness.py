@@ -6,10 +6,11 @@ import random
 import re
 
 import pytest
-from lazytamp.planner.pddl import PDDLError, parse_domain, parse_problem, parse_streams
 from test_pddl_fragment import FULL_DOMAIN, FULL_PROBLEM
 from test_pddl_streams import DOMAIN as STREAM_DOMAIN
 from test_pddl_streams import STREAMS
+
+from lazytamp.planner.pddl import PDDLError, parse_domain, parse_problem, parse_streams
 
 _TOKEN = re.compile(r"[()]|[^\s()]+")
 _POOL = [

@@ -6,6 +6,7 @@ import math
 from types import SimpleNamespace
 
 import pytest
+
 from lazytamp.planner.search.priority import PRIORITIES, make_priority
 
 

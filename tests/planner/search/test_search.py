@@ -8,7 +8,6 @@ from dataclasses import dataclass
 from lazytamp.planner.classical.grounding import ground
 from lazytamp.planner.classical.planning import ClassicalSpace, search_task
 from lazytamp.planner.search import beam_search, best_first_search
-
 from tests.planner.hand_domains import BRIEFCASE_DOMAIN, BRIEFCASE_PROBLEM, load
 
 

@@ -11,6 +11,7 @@ from typing import Any
 import pytest
 from fastapi import FastAPI
 from fastapi.testclient import TestClient
+
 from lazytamp.db import Database, queries
 from lazytamp.server import deps
 from lazytamp.server.config import ServerConfig

@@ -9,9 +9,9 @@ import httpx
 from fastapi import FastAPI
 from fastapi.routing import APIRoute
 from fastapi.testclient import TestClient
+
 from lazytamp.server.app import ROUTERS
 from lazytamp.server.routes import docs
-
 from tests.server.conftest import live_server
 
 URL = re.compile(r"""(?:https?:)?//[^\s"'<>)]+""")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+
 from lazytamp.domains.registry import get_domain
 from lazytamp.server.routes import problems
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 
 import pytest
+
 from lazytamp.db import queries
 from lazytamp.server.models import SolverConfig
 from lazytamp.server.routes import runs
