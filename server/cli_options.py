@@ -48,7 +48,7 @@ def add_model_arguments(
         description = field.description or name.replace("_", " ")
         if field.annotation is bool:
             action = "store_false" if field.default is True else "store_true"
-            help_text = f"turn off: {description}" if field.default is True else description
+            help_text = f"off (default on): {description}" if field.default is True else description
             parser.add_argument(flag, dest=name, action=action, help=help_text)
             continue
         kind = _inner(field.annotation)
