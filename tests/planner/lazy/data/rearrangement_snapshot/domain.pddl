@@ -1,4 +1,4 @@
-; The 7-DoF rearrangement domain (paper Sec. VI; REFERENCE.md "Streams used in the experiments").
+; The 7-DoF rearrangement domain (paper, Section "Experimental Results", "Problem Types").
 ; pick / place / stack / unstack; every continuous parameter (pose, grasp, confs, trajectory) is left
 ; to the streams of stream.pddl.  The arm's current configuration is a fluent (atconf ?q0), and each
 ; action's trajectory ?t goes from it to the action's pre-grasp conf, approaches the grasp conf and

@@ -1,4 +1,4 @@
-; Streams of the rearrangement domain (REFERENCE.md "Streams used in the experiments"), plus motion
+; Streams of the rearrangement domain (top grasps, IK, table / block placements), plus motion
 ; streams producing joint trajectories and per-object collision tests.  Samplers: streams.py.
 (define (stream rearrangement)
   ; top-down grasps, four yaws (k * 90 degrees)
