@@ -26,11 +26,12 @@ from lazytamp.server.routes import (
     problems,
     runs,
     solver_config,
+    workbench,
 )
 from lazytamp.server.scheduler import Scheduler
 from lazytamp.server.sse import EventHub
 
-ROUTERS = (health, problems, runs, solver_config, feasibility, events, batches, docs)
+ROUTERS = (health, problems, runs, solver_config, feasibility, events, batches, docs, workbench)
 
 
 def create_app(config: ServerConfig | None = None) -> FastAPI:

@@ -1,7 +1,7 @@
 """``lazytamp serve``: the REST API, the run scheduler and its worker processes in one command.
 
-The browser workbench (viser) is a later issue; ``--headless`` is accepted now, and without it
-the server says so in one log line.
+The workbench page is served at ``/``; its log line says where (``workbench: http://...``).
+``--headless`` serves the same page without the 3D view.
 """
 
 from __future__ import annotations
@@ -85,19 +85,21 @@ def run(args: argparse.Namespace) -> int:
     except DatabaseInUse as exc:
         print(f"lazytamp serve: {exc}", file=sys.stderr)
         return 2
-    if not config.headless:
-        log.info("the browser workbench is not built yet: serving the REST API only (/docs)")
     if config.host not in ("127.0.0.1", "localhost", "::1") and not config.token:
         log.warning(
             "binding %s without LAZYTAMP_TOKEN: anyone who can reach it may submit runs",
             config.host,
         )
     log.info(
-        "database %s, %d worker(s), http://%s:%d/docs",
+        "database %s, %d worker(s), API http://%s:%d/docs",
         config.db_path.resolve(),
         config.workers,
         config.host,
         config.port,
+    )
+    host = f"[{config.host}]" if ":" in config.host else config.host
+    log.info(
+        "workbench: http://%s:%d/%s", host, config.port, " (headless)" if config.headless else ""
     )
     try:
         uvicorn.run(

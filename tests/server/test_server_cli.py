@@ -73,7 +73,7 @@ def test_serve_submit_runs(tmp_path):
     finally:
         proc.send_signal(signal.SIGINT)
         out, _ = proc.communicate(timeout=30)
-    assert "workbench is not built yet" in out
+    assert f"workbench: http://127.0.0.1:{port}/" in out
     assert proc.returncode == 0, out
     assert "Traceback" not in out, out
 
