@@ -14,7 +14,7 @@ import math
 import sqlite3
 import statistics
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from typing import Any, cast
 
 from lazytamp.db.schema import TERMINAL_STATUSES
@@ -430,9 +430,11 @@ def apply_tree_events(
     """Search-tree nodes from node_expanded / skeleton_found / refinement_failed / solved events.
 
     A node is ``expanded`` when first seen; ``skeleton`` when its action sequence is a found
-    skeleton; ``failed`` when that skeleton's refinement failed; ``refined`` when it was refined
-    into the solution.  Re-expansions (LAZY reruns the search over the kept tree) update the
-    priority with the latest value, computed from the updated Φ.
+    skeleton (the search returns a goal node without expanding it, so a skeleton's node is often
+    first seen here: its parent is then found by its actions, ``skeleton_parent``); ``failed``
+    when that skeleton's refinement failed; ``refined`` when it was refined into the solution.
+    Re-expansions (LAZY reruns the search over the kept tree) update the priority with the
+    latest value, computed from the updated Φ.
     """
     skeleton_node: dict[int, int] = {}
     for e in events:
@@ -459,12 +461,13 @@ def apply_tree_events(
             skeleton_node[e["skeleton_id"]] = e["node_id"]
             conn.execute(
                 "INSERT INTO nodes (run_id, node_id, parent_id, action, depth, status, skeleton_id)"
-                " VALUES (?, ?, NULL, ?, ?, 'skeleton', ?)"
+                " VALUES (?, ?, ?, ?, ?, 'skeleton', ?)"
                 " ON CONFLICT (run_id, node_id) DO UPDATE SET status = 'skeleton',"
                 " skeleton_id = excluded.skeleton_id",
                 (
                     run_id,
                     e["node_id"],
+                    skeleton_parent(conn, run_id, actions),
                     actions[-1] if actions else None,
                     len(actions),
                     e["skeleton_id"],
@@ -567,6 +570,196 @@ def nested_tree(
     return roots
 
 
+# ---------------------------------------------------------------- browsing the search tree
+
+_CHILD_COUNT = (
+    "(SELECT count(*) FROM nodes c WHERE c.run_id = n.run_id AND c.parent_id = n.node_id)"
+    " AS stored_children"
+)
+_NODE_COLUMNS_N = ", ".join(f"n.{c.strip()}" for c in _NODE_COLUMNS.split(","))
+
+
+def skeleton_parent(conn: sqlite3.Connection, run_id: int, actions: Sequence[str]) -> int | None:
+    """The stored node whose action sequence from the root is ``actions[:-1]`` (the parent of
+    a skeleton's node), or None when the root or a node on the way is not stored."""
+    if not actions:
+        return None
+    row = conn.execute(
+        "SELECT node_id FROM nodes WHERE run_id = ? AND parent_id IS NULL AND depth = 0"
+        " ORDER BY node_id LIMIT 1",
+        (run_id,),
+    ).fetchone()
+    for action in actions[:-1]:
+        if row is None:
+            return None
+        row = conn.execute(
+            "SELECT node_id FROM nodes WHERE run_id = ? AND parent_id = ? AND action = ?"
+            " ORDER BY node_id LIMIT 1",
+            (run_id, row[0], action),
+        ).fetchone()
+    return None if row is None else int(row[0])
+
+
+def tree_children(
+    conn: sqlite3.Connection,
+    run_id: int,
+    parent: int | None,
+    *,
+    limit: int = 100,
+    offset: int = 0,
+) -> tuple[list[dict[str, Any]], int]:
+    """One page of the children of ``parent`` (the roots, nodes without a parent, for None), in
+    the order they were made, each with ``stored_children`` (how many of its children are
+    stored); and how many children there are in all."""
+    cond = "n.parent_id IS NULL" if parent is None else "n.parent_id = ?"
+    params: list[Any] = [run_id] if parent is None else [run_id, parent]
+    total = conn.execute(
+        f"SELECT count(*) FROM nodes n WHERE n.run_id = ? AND {cond}", params
+    ).fetchone()[0]
+    rows = conn.execute(
+        f"SELECT {_NODE_COLUMNS_N}, {_CHILD_COUNT} FROM nodes n WHERE n.run_id = ? AND {cond}"
+        " ORDER BY n.node_id LIMIT ? OFFSET ?",
+        [*params, limit, offset],
+    ).fetchall()
+    return [dict(r) for r in rows], int(total)
+
+
+def tree_skeletons(
+    conn: sqlite3.Connection, run_id: int, *, limit: int = 100, offset: int = 0
+) -> tuple[list[dict[str, Any]], int]:
+    """One page of the nodes where a skeleton ended, in the order the skeletons were found."""
+    total = conn.execute(
+        "SELECT count(*) FROM nodes WHERE run_id = ? AND skeleton_id IS NOT NULL", (run_id,)
+    ).fetchone()[0]
+    rows = conn.execute(
+        f"SELECT {_NODE_COLUMNS_N}, {_CHILD_COUNT} FROM nodes n"
+        " WHERE n.run_id = ? AND n.skeleton_id IS NOT NULL ORDER BY n.skeleton_id LIMIT ? OFFSET ?",
+        (run_id, limit, offset),
+    ).fetchall()
+    return [dict(r) for r in rows], int(total)
+
+
+def tree_node(conn: sqlite3.Connection, run_id: int, node_id: int) -> dict[str, Any] | None:
+    """One stored node with ``stored_children``; None when the run has no such node."""
+    row = conn.execute(
+        f"SELECT {_NODE_COLUMNS_N}, {_CHILD_COUNT} FROM nodes n WHERE n.run_id = ? AND n.node_id = ?",
+        (run_id, node_id),
+    ).fetchone()
+    return None if row is None else dict(row)
+
+
+def tree_path(conn: sqlite3.Connection, run_id: int, node_id: int) -> list[dict[str, Any]]:
+    """The nodes from the root down to ``node_id`` (itself last), following ``parent_id``."""
+    rows = conn.execute(
+        "WITH RECURSIVE up (node_id, parent_id, action, depth, status, hops) AS ("
+        " SELECT node_id, parent_id, action, depth, status, 0 FROM nodes"
+        " WHERE run_id = ? AND node_id = ?"
+        " UNION ALL SELECT n.node_id, n.parent_id, n.action, n.depth, n.status, up.hops + 1"
+        " FROM nodes n JOIN up ON n.run_id = ? AND n.node_id = up.parent_id"
+        " WHERE up.hops < 100000)"
+        " SELECT node_id, parent_id, action, depth, status FROM up ORDER BY hops DESC",
+        (run_id, node_id, run_id),
+    ).fetchall()
+    return [dict(r) for r in rows]
+
+
+@dataclasses.dataclass
+class StreamFailure:
+    """The failed evaluations of one stream instance in a skeleton's refinement."""
+
+    stream: str
+    cg_key: str
+    count: int
+    error: str | None
+
+
+@dataclasses.dataclass
+class SkeletonRecord:
+    """A skeleton as its events tell it: ``skeleton_found`` (its actions and CG), and how its
+    refinement ended (``refined``, ``failed`` or ``pending`` while no outcome is stored)."""
+
+    skeleton_id: int
+    node_id: int
+    actions: list[str]
+    cg: list[dict[str, Any]]
+    outcome: str = "pending"
+    action_index: int | None = None  # refinement_failed: the deepest action not grounded
+    action: str | None = None
+    evaluations: int = 0  # stream evaluations of its refinement
+    failures: list[StreamFailure] = dataclasses.field(default_factory=list)
+
+    def failing(self) -> StreamFailure | None:
+        """The stream instance where a failed refinement stopped.  Instances are evaluated in
+        CG order, and a failure at an action with an earlier partial grounding lets the pass go
+        on, so the failed instance latest in the CG is a dead end at the deepest action."""
+        if self.outcome != "failed" or not self.failures:
+            return None
+        order = {inst.get("key"): i for i, inst in enumerate(self.cg)}
+        return max(self.failures, key=lambda f: order.get(f.cg_key, -1))
+
+
+_OUTCOME_FIELDS = (
+    "seq, kind, json_extract(payload, '$.skeleton_id') AS sid,"
+    " json_extract(payload, '$.stream') AS stream, json_extract(payload, '$.cg_key') AS cg_key,"
+    " json_type(payload, '$.outputs') AS outputs, json_extract(payload, '$.error') AS error,"
+    " json_extract(payload, '$.action_index') AS action_index,"
+    " json_extract(payload, '$.action') AS action"
+)
+
+
+def _events_after(
+    conn: sqlite3.Connection, run_id: int, seq: int, page: int
+) -> Iterator[sqlite3.Row]:
+    """The skeleton and refinement events after ``seq`` (``_OUTCOME_FIELDS``), read in pages."""
+    while True:
+        rows = conn.execute(
+            f"SELECT {_OUTCOME_FIELDS} FROM events WHERE run_id = ? AND seq > ? AND kind IN"
+            " ('stream_evaluated', 'refinement_failed', 'solved', 'skeleton_found')"
+            " ORDER BY seq LIMIT ?",
+            (run_id, seq, page),
+        ).fetchall()
+        yield from rows
+        if len(rows) < page:
+            return
+        seq = int(rows[-1]["seq"])
+
+
+def skeleton_record(
+    conn: sqlite3.Connection, run_id: int, skeleton_id: int, page: int = 2000
+) -> SkeletonRecord | None:
+    """The skeleton ``skeleton_id`` of a run from its stored events; None without them.
+
+    Its refinement's events follow its ``skeleton_found`` (refinement runs before the search
+    goes on): the stream evaluations up to its ``refinement_failed`` or ``solved``."""
+    found = conn.execute(
+        "SELECT seq, payload FROM events WHERE run_id = ? AND kind = 'skeleton_found'"
+        " AND json_extract(payload, '$.skeleton_id') = ? ORDER BY seq LIMIT 1",
+        (run_id, skeleton_id),
+    ).fetchone()
+    if found is None:
+        return None
+    e = json.loads(found["payload"])
+    rec = SkeletonRecord(skeleton_id, int(e["node_id"]), list(e.get("actions") or []), e["cg"])
+    failures: dict[str, StreamFailure] = {}
+    for r in _events_after(conn, run_id, int(found["seq"]), page):
+        if r["kind"] == "skeleton_found" or (r["sid"] is not None and r["sid"] != skeleton_id):
+            break  # the next skeleton: this one's outcome was never stored
+        if r["kind"] == "stream_evaluated":
+            rec.evaluations += 1
+            if r["outputs"] in (None, "null"):
+                f = failures.setdefault(
+                    r["cg_key"], StreamFailure(r["stream"], r["cg_key"], 0, r["error"])
+                )
+                f.count += 1
+                f.error = r["error"] or f.error
+            continue
+        rec.outcome = "failed" if r["kind"] == "refinement_failed" else "refined"
+        rec.action_index, rec.action = r["action_index"], r["action"]
+        break
+    rec.failures = list(failures.values())
+    return rec
+
+
 # ---------------------------------------------------------------- Φ (paper, "Incorporating Feedback")
 
 
@@ -601,6 +794,15 @@ def merge_phi_scene(
         " successes = successes + excluded.successes",
         [(scene, k, a, s) for k, a, s in deltas if a or s],
     )
+
+
+def run_scene_key(conn: sqlite3.Connection, run_id: int) -> str | None:
+    """The scene key of a run's problem (the key of the scene's aggregated Φ)."""
+    row = conn.execute(
+        "SELECT p.scene_key FROM runs r JOIN problems p ON p.id = r.problem_id WHERE r.id = ?",
+        (run_id,),
+    ).fetchone()
+    return None if row is None else str(row[0])
 
 
 def phi_scene_rows(conn: sqlite3.Connection, scene: str) -> list[tuple[str, int, int]]:

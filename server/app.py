@@ -26,12 +26,24 @@ from lazytamp.server.routes import (
     problems,
     runs,
     solver_config,
+    tree,
     workbench,
 )
 from lazytamp.server.scheduler import Scheduler
 from lazytamp.server.sse import EventHub
 
-ROUTERS = (health, problems, runs, solver_config, feasibility, events, batches, docs, workbench)
+ROUTERS = (
+    health,
+    problems,
+    runs,
+    tree,
+    solver_config,
+    feasibility,
+    events,
+    batches,
+    docs,
+    workbench,
+)
 
 
 def create_app(config: ServerConfig | None = None) -> FastAPI:

@@ -16,7 +16,8 @@ attempts and successes per stream-instance key.
 
 This module is the only definition of the key format (``INSTANCE_KEY_TEMPLATE``,
 ``INPUT_KEY_SEPARATOR``, ``OUTPUT_KEY_TEMPLATE``): keys are built by ``instance_key`` and
-``output_key``, and generated code (the skeleton search's compiled child recipes) inlines
+``output_key`` and read back by ``stream_of_key`` (a key's stream, for the server's Φ
+table), and generated code (the skeleton search's compiled child recipes) inlines
 the expressions ``instance_key_src`` / ``output_key_src`` derive from the same templates,
 so a change here changes every key.  ``StreamInstance``, ``ComputationGraph`` and the key
 functions are shared by skeleton search, refinement, Φ and the server.
@@ -68,6 +69,33 @@ def instance_key(stream: str, input_keys: Iterable[str]) -> str:
 def output_key(instance_key_: str, index: int) -> str:
     """CG key of the ``index``-th output object of the instance whose key is ``instance_key_``."""
     return OUTPUT_KEY_TEMPLATE.format(instance=instance_key_, index=index)
+
+
+def stream_of_key(key: str) -> str | None:
+    """The stream name of a stream instance's CG key, read with ``INSTANCE_KEY_TEMPLATE``:
+    ``stream_of_key(instance_key("grasp", ["b1"])) == "grasp"``.  None for a string that is not
+    an instance key (an object's key such as ``b1`` or ``grasp(b1)[0]``, or an empty stream)."""
+    prefix, middle, suffix = _instance_key_literals()
+    if not (key.startswith(prefix) and key.endswith(suffix)):
+        return None
+    body = key[len(prefix) : len(key) - len(suffix)]
+    stream, found, _ = body.partition(middle)
+    return stream if found and stream else None
+
+
+def _instance_key_literals() -> tuple[str, str, str]:
+    """The literal text of ``INSTANCE_KEY_TEMPLATE`` before ``{stream}``, between ``{stream}``
+    and ``{inputs}``, and after ``{inputs}`` (the middle one must not be empty, or a key could
+    not be read back)."""
+    parts = list(_fields(INSTANCE_KEY_TEMPLATE))
+    names = [name for _, name in parts if name is not None]
+    if names != ["stream", "inputs"] or not parts[1][0]:
+        raise ValueError(
+            f"INSTANCE_KEY_TEMPLATE {INSTANCE_KEY_TEMPLATE!r}: expected text, {{stream}}, "
+            "a separating text, {inputs}, text"
+        )
+    suffix = parts[2][0] if len(parts) > 2 else ""
+    return parts[0][0], parts[1][0], suffix
 
 
 # Names the expressions of ``instance_key_src`` / ``output_key_src`` use: generated code

@@ -1,6 +1,7 @@
 """The feasibility database Φ (paper, Section "Incorporating Feedback") as stored: the
 attempts and successes per CG key of one run, or aggregated over the runs on one scene, each
-with its estimate φ (``lazytamp.planner.lazy.feasibility.phi_of_counts``)."""
+with its estimate φ (``lazytamp.planner.lazy.feasibility.phi_of_counts``) and the stream of
+its stream instance (read from the key by ``lazytamp.planner.lazy.cg.stream_of_key``)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ from typing import Any
 from fastapi import APIRouter
 
 from lazytamp.db import queries
+from lazytamp.planner.lazy.cg import stream_of_key
 from lazytamp.planner.lazy.feasibility import phi_of_counts
 from lazytamp.server.deps import DB
 from lazytamp.server.routes.runs import run_or_404
@@ -18,15 +20,25 @@ router = APIRouter(tags=["feasibility"])
 
 def phi_json(rows: list[tuple[str, int, int]]) -> list[dict[str, Any]]:
     return [
-        {"key": k, "attempts": a, "successes": s, "phi": phi_of_counts(a, s)} for k, a, s in rows
+        {
+            "key": k,
+            "stream": stream_of_key(k),
+            "attempts": a,
+            "successes": s,
+            "phi": phi_of_counts(a, s),
+        }
+        for k, a, s in rows
     ]
 
 
 @router.get("/runs/{run_id}/feasibility")
 def get_run_feasibility(run_id: int, db: DB) -> dict[str, Any]:
+    """The run's Φ; ``scene``: the key of its problem's scene (``/scenes/{scene}/feasibility``)."""
     run_or_404(db, run_id)
-    rows = queries.phi_run_rows(db.read(), run_id)
-    return {"run": run_id, "rows": phi_json(rows), "total": len(rows)}
+    conn = db.read()
+    rows = queries.phi_run_rows(conn, run_id)
+    scene = queries.run_scene_key(conn, run_id)
+    return {"run": run_id, "scene": scene, "rows": phi_json(rows), "total": len(rows)}
 
 
 @router.get("/scenes/{scene_key}/feasibility")

@@ -1,6 +1,5 @@
 """``/runs``: queue runs (one, or a batch problems x configs x seeds), list and read them,
-cancel one, and read a run's search tree (LAZY's tree over action skeletons, paper Section
-"Lazy Bi-Level Search") flat in pages or nested to a depth.
+and cancel one (a run's search tree: routes/tree.py).
 
 A run's solver configuration is a ``SolverConfig``, checked by pydantic as the body is read
 (a bad field is a 422 naming it, e.g. ``configs[0].search``) and stored as its JSON.
@@ -8,9 +7,9 @@ A run's solver configuration is a ``SolverConfig``, checked by pydantic as the b
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import Any
 
-from fastapi import APIRouter, HTTPException, Query
+from fastapi import APIRouter, HTTPException
 
 from lazytamp.db import queries
 from lazytamp.db.connection import Database
@@ -97,20 +96,3 @@ def get_run(run_id: int, db: DB) -> dict[str, Any]:
 def cancel_run(run_id: int, db: DB, scheduler: Queue) -> dict[str, Any]:
     run_or_404(db, run_id)
     return {"id": run_id, "status": scheduler.cancel(run_id)}
-
-
-@router.get("/runs/{run_id}/tree")
-def get_tree(
-    run_id: int,
-    db: DB,
-    limit: Limit,
-    offset: Offset = 0,
-    format: Annotated[str, Query(pattern="^(flat|nested)$")] = "flat",
-    depth: Annotated[int, Query(ge=0, le=200)] = 3,
-) -> dict[str, Any]:
-    run_or_404(db, run_id)
-    if format == "nested":
-        roots = queries.nested_tree(db.read(), run_id, depth)
-        return dict(queries.finite({"run": run_id, "depth": depth, "roots": roots}))
-    nodes, total = queries.tree_nodes(db.read(), run_id, limit=limit, offset=offset)
-    return dict(queries.finite({"run": run_id, "nodes": nodes, "total": total}))

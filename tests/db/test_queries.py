@@ -213,7 +213,13 @@ def test_events_build_the_search_tree(db):
     assert [s for s, _, _ in q.events_since(db.read(), run, 5)] == [5, 6, 7]
     roots = q.nested_tree(db.read(), run, max_depth=1)
     assert [r["node_id"] for r in roots] == [0]
-    assert [r["node_id"] for r in q.nested_tree(db.read(), run, 2)] == [0, 3, 4]  # no parent known
+    # a skeleton's node (returned by the search unexpanded) sits under the node of its actions
+    assert nodes[3]["parent_id"] == 1 and nodes[4]["parent_id"] == 2
+    (deep,) = q.nested_tree(db.read(), run, 2)
+    assert [[g["node_id"] for g in c["children_nodes"]] for c in deep["children_nodes"]] == [
+        [3],
+        [4],
+    ]
     assert [c["node_id"] for c in roots[0]["children_nodes"]] == [1, 2]
     shallow = q.nested_tree(db.read(), run, max_depth=0)
     assert shallow[0]["children_nodes"] == [] and shallow[0]["truncated"] is True

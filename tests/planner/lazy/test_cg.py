@@ -118,6 +118,30 @@ def test_generated_key_expressions_equal_the_key_functions(monkeypatch, patched)
             assert out == cg.output_key(scope["ik"], index)
 
 
+@pytest.mark.parametrize("patched", [False, True])
+def test_stream_of_key_reads_back_the_stream_of_an_instance_key(monkeypatch, patched):
+    if patched:
+        for name, value in _PATCHED.items():
+            monkeypatch.setattr(cg, name, value)
+    grasp = cg.instance_key("sample-grasp", ["b1"])
+    nested = cg.instance_key("ik", ["b1", cg.output_key(grasp, 0), "p'1"])
+    for stream, key in [
+        ("sample-grasp", grasp),
+        ("ik", nested),
+        ("test-cfree", cg.instance_key("test-cfree", [cg.output_key(nested, 0), "b2"])),
+        ("s", cg.instance_key("s", [])),
+    ]:
+        assert cg.stream_of_key(key) == stream, key
+    # an object's key (an output, an initial object) is no instance key
+    for not_instance in (cg.output_key(grasp, 0), "b1", "", cg.instance_key("", ["b1"])):
+        assert cg.stream_of_key(not_instance) is None, not_instance
+
+
+def test_stream_of_key_on_the_default_format():
+    assert cg.stream_of_key("ik(b1,sample-pose(b1,blue)[0],sample-grasp(b1)[0])") == "ik"
+    assert cg.stream_of_key("sample-grasp(b1)[0]") is None
+
+
 def test_default_generated_key_expressions():
     assert cg.instance_key_src("grasp", ["kv[0]", "o1"]) == "J(('grasp(', kv[0], ',', o1, ')',))"
     assert cg.instance_key_src("grasp", []) == "J(('grasp(', ')',))"

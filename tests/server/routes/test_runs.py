@@ -1,5 +1,5 @@
 """/runs: a batch is problems x configs x seeds of typed solver configurations, stored as the
-model's JSON; cancel goes to the scheduler; the search tree flat or nested."""
+model's JSON; cancel goes to the scheduler."""
 
 from __future__ import annotations
 
@@ -72,24 +72,6 @@ def test_list_filter_and_cancel(client, db, scheduler):
     assert scheduler.cancelled == [ids[0]]
     assert client.post("/runs/999/cancel").status_code == 404 and scheduler.cancelled == [ids[0]]
     assert client.get("/runs/999").status_code == 404
-
-
-def test_tree_flat_and_nested(client, db):
-    _, (run,) = add_runs(db, add_problem(db))
-    expanded = [
-        {"kind": "node_expanded", "node_id": 0, "parent_id": None, "depth": 0, "priority": 1.0},
-        {"kind": "node_expanded", "node_id": 1, "parent_id": 0, "depth": 1, "action": "a"},
-        {"kind": "node_expanded", "node_id": 2, "parent_id": 1, "depth": 2, "action": "b"},
-    ]
-    with db.write() as conn:
-        queries.insert_events(conn, run, 0, expanded)
-    flat = client.get(f"/runs/{run}/tree", params={"limit": 2}).json()
-    assert flat["total"] == 3 and [n["node_id"] for n in flat["nodes"]] == [0, 1]
-    nested = client.get(f"/runs/{run}/tree", params={"format": "nested", "depth": 1}).json()
-    (root,) = nested["roots"]
-    assert root["children_nodes"][0]["node_id"] == 1 and root["children_nodes"][0]["truncated"]
-    assert client.get(f"/runs/{run}/tree", params={"format": "xml"}).status_code == 422
-    assert client.get("/runs/999/tree").status_code == 404
 
 
 def test_writes_need_the_token_reads_do_not(make_client, db):
