@@ -280,6 +280,11 @@ def measure_events(browser: Any, url: str, seconds: float) -> dict[str, Any]:
             )
         c.post(f"/runs/{run}/cancel")
         status = c.get(f"/runs/{run}").json()
+        for _ in range(100):  # the worker stops it at its next cancel check
+            if status["status"] != "running":
+                break
+            time.sleep(0.1)
+            status = c.get(f"/runs/{run}").json()
     out: dict[str, Any] = {"event_run": run, "event_run_status": status["status"]}
     if latencies is None:
         out["event_to_dom_note"] = "the run view set no window.lazytampMetrics.eventLatencies"
