@@ -124,8 +124,9 @@ def _skeleton_events(
 
 
 def store_synthetic_run(db_path: Path, n_nodes: int = 20000) -> int:
-    """A finished run with a stored ``n_nodes``-node tree (``synthetic_tree_events``) on a
-    generated problem, written with the db/queries.py functions; returns its id."""
+    """A finished run with a stored ``n_nodes``-node tree (``synthetic_tree_events``) and the
+    Φ of its stream evaluations, on a generated problem, written with the db/queries.py
+    functions; returns its id."""
     from lazytamp.db import Database, queries
     from lazytamp.domains.registry import get_domain
     from lazytamp.server.models import SolverConfig
@@ -138,7 +139,14 @@ def store_synthetic_run(db_path: Path, n_nodes: int = 20000) -> int:
             queries.create_batch(conn, [(problem, SolverConfig().model_dump_json(), 0)], 60.0)
             claimed = queries.claim_next_run(conn)
             assert claimed is not None
-            queries.insert_events(conn, claimed.id, 0, synthetic_tree_events(n_nodes))
+            events = synthetic_tree_events(n_nodes)
+            queries.insert_events(conn, claimed.id, 0, events)
+            evaluated = [e for e in events if e["kind"] == "stream_evaluated"]
+            queries.upsert_phi_run(
+                conn,
+                claimed.id,
+                [(e["cg_key"], 1, int(e["outputs"] is not None)) for e in evaluated],
+            )
             queries.finish_run(
                 conn, claimed.id, status="solved", message=f"synthetic {n_nodes}-node tree"
             )

@@ -53,7 +53,7 @@ def test_a_solved_runs_phi_has_the_apis_rows_in_both_scopes(browser, tmp_path):
 
 
 def synthetic_phi(db_path, n: int = 300) -> tuple[int, list[tuple[str, int, int]]]:
-    """A stored run with ``n`` Φ rows over four streams, nested keys among them."""
+    """A stored run with ``n`` more Φ rows over four streams, nested keys among them."""
     run = store_synthetic_run(db_path, 10)
     rng = random.Random(3)
     rows = []
@@ -70,8 +70,9 @@ def synthetic_phi(db_path, n: int = 300) -> tuple[int, list[tuple[str, int, int]
     db = Database(db_path)
     with db.write() as conn:
         queries.upsert_phi_run(conn, run, rows)
+        stored = queries.phi_run_rows(conn, run)  # with the synthetic run's own
     db.close()
-    return run, rows
+    return run, stored
 
 
 def numbers(texts: list[str]) -> list[float]:

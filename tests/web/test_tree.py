@@ -100,3 +100,20 @@ def test_a_20000_node_tree_renders_its_first_level_within_2_s(browser, tmp_path)
         tree_reads = [u for u in p.requests if "/runs/" in u and "/tree" in u]
         assert all("/tree/" in u or "limit=1" in u for u in tree_reads), tree_reads
         assert p.page.locator("li[data-node-id]").count() == 201
+
+        # a skeleton deep in the tree: the list opens the levels down to it, paging as needed
+        first = httpx.get(f"{url}/runs/{run}/tree/skeletons", params={"limit": 1}).json()
+        (node,) = first["nodes"]
+        p.page.click("[data-testid=tree-skeletons] [data-skeleton-id='0']")
+        item = p.page.locator(f"li[data-node-id='{node['node_id']}'][data-status=failed]")
+        item.wait_for(timeout=10000)
+        outcome = p.page.locator("[data-testid=node-outcome][data-outcome=failed]")
+        outcome.wait_for(timeout=10000)
+        assert f"reach(n{node['node_id']})" in outcome.inner_text(), p.where()
+        assert p.page.locator("[data-testid=node-path] li").count() == node["depth"]
+        # its failing stream instance, shown in Φ
+        p.page.click("[data-testid=show-in-phi]")
+        p.page.wait_for_selector(
+            f'[data-testid=phi-table] tr.highlight[data-key="reach(n{node["node_id"]})"]'
+        )
+        assert p.page.locator("[data-panel=phi]").is_visible()
