@@ -42,7 +42,7 @@ export function mount(el) {
   };
   els.table = h("table", { class: "phi", dataset: { testid: "phi-table" } }, h("thead", {}, els.head), els.body);
   for (const col of COLUMNS) {
-    els.head.append(h("th", { class: "sortable", dataset: { sort: col.name }, onclick: () => sortBy(col.name) }, col.label));
+    els.head.append(h("th", { class: col.numeric ? "sortable num" : "sortable", dataset: { sort: col.name }, onclick: () => sortBy(col.name) }, col.label));
   }
   el.append(
     els.title,
@@ -114,7 +114,10 @@ function compare(a, b) {
   const x = a[col.name];
   const y = b[col.name];
   let d;
-  if (col.numeric) d = (x ?? -Infinity) - (y ?? -Infinity);
+  if (col.numeric) {
+    const [u, v] = [x ?? -Infinity, y ?? -Infinity];
+    d = u < v ? -1 : u > v ? 1 : 0;
+  }
   else d = String(x ?? "").localeCompare(String(y ?? ""));
   if (d === 0) d = a.key.localeCompare(b.key);
   return sort.descending ? -d : d;
