@@ -11,7 +11,12 @@ A domain is a ``DomainPlugin``.  It checks a document once (``check``: the envel
 facts against the domain, into a ``CheckedDocument`` that carries the parsed scene), and every
 other hook takes that checked document: ``build`` (the planner's input), ``solution_to_json``,
 ``validate`` (replay a plan, a ``Verdict`` naming the first violation), ``draw`` (a plain-data
-``Drawing`` for a 3-D view) and ``encode`` (the policy's ``GraphEncoding``).  A hook a domain
+``Drawing`` for a 3-D view), ``encode`` (the policy's ``GraphEncoding``) and ``summarize`` (a
+``ProblemSummary``: object counts and the goal in words, for a list of problems).  A problem
+editor learns the domain from data alone (``describe``): the JSON schema of its scene model, its
+goal predicates with their parameter types, where the objects of each type are in a scene
+(``ObjectSource``), an empty scene (``new_scene``) and, where the domain can place an object on
+a support (``place``), which objects it places on what (``Placement``).  A hook a domain
 does not offer raises ``UnsupportedHook`` ("domain 'x' has no plan validator").  The CLI, the
 server and the benchmarks find domains by name through ``DOMAINS`` / ``get_domain``; each
 plugin module is imported when first chosen, so choosing a 2-D domain does not load pybullet.
@@ -20,11 +25,12 @@ plugin module is imported when first chosen, so choosing a 2-D domain does not l
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Iterable, Iterator
-from dataclasses import dataclass
-from typing import Any, Generic, Literal, TypeVar
+from collections.abc import Iterable, Iterator, Mapping
+from dataclasses import asdict, dataclass
+from types import MappingProxyType
+from typing import Any, Generic, Literal, TypeVar, get_args
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from lazytamp.domains.hooks import Drawing, GraphEncoding
 from lazytamp.planner.pddl.model import Atom
@@ -33,6 +39,7 @@ from lazytamp.planner.structs import LazyResult, PDDLStreamProblem
 
 Fact = list[str]
 S = TypeVar("S")  # a domain's parsed scene
+Split = Literal["train", "test"]
 
 
 class ProblemDocument(BaseModel):
@@ -41,7 +48,7 @@ class ProblemDocument(BaseModel):
     domain: str = Field(description="name of an installed domain, e.g. 'rearrangement'")
     name: str = "problem"
     family: str | None = None
-    split: Literal["train", "test"] | None = None
+    split: Split | None = None
     seed: int | None = None
     scene: dict[str, Any] = Field(
         description="the domain's scene; validated by the domain's own model"
@@ -98,11 +105,79 @@ class UnknownDomainError(ValueError):
     pass
 
 
+@dataclass(frozen=True)
+class ProblemSummary:
+    """A problem in a line: how many objects of each kind (``{"blocks": 4, "blockers": 2}``)
+    and the goal in words."""
+
+    objects: dict[str, int]
+    goal_text: str
+
+
+@dataclass(frozen=True)
+class GoalParameter:
+    """One argument of a goal predicate: its name and the object types it accepts."""
+
+    name: str
+    types: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class GoalPredicate:
+    """A predicate a goal fact may use; ``text`` words a fact, ``{0}``, ``{1}`` its arguments."""
+
+    name: str
+    parameters: tuple[GoalParameter, ...]
+    text: str = ""
+
+    def words(self, args: list[str]) -> str:
+        if self.text and len(args) == len(self.parameters):
+            return self.text.format(*args)
+        return f"{self.name}({', '.join(args)})"
+
+
+@dataclass(frozen=True)
+class ObjectSource:
+    """Where objects of one type are in a scene's JSON: the ``key`` field of each item of the
+    array ``array`` (``blocks[].name``)."""
+
+    array: str
+    key: str = "name"
+
+    def names(self, scene: Mapping[str, Any]) -> list[str]:
+        items = scene.get(self.array)
+        if not isinstance(items, list):
+            return []
+        return [str(i[self.key]) for i in items if isinstance(i, dict) and self.key in i]
+
+
+@dataclass(frozen=True)
+class Placement:
+    """What ``DomainPlugin.place`` puts where: an item of the scene's array ``array`` on an
+    object of one of the types ``supports``; ``field`` names the choice in an editor (the
+    server's messages about it say ``scene.<array>[i].<field>``)."""
+
+    array: str
+    supports: tuple[str, ...]
+    field: str = "support"
+
+
+def _fact_words(predicates: Mapping[str, GoalPredicate], fact: Fact) -> str:
+    if not fact:
+        return "()"
+    pred = predicates.get(fact[0])
+    return pred.words(list(fact[1:])) if pred else f"{fact[0]}({', '.join(fact[1:])})"
+
+
 class DomainPlugin(ABC, Generic[S]):
     """What a domain offers the planner, the CLI, the server, the 3-D view and the policy."""
 
     name: str
     families: tuple[str, ...] = ()  # problem families its generator knows (may be empty)
+    scene_model: type[BaseModel] | None = None  # the pydantic model of ``scene`` (for editors)
+    goal_predicates: tuple[GoalPredicate, ...] = ()
+    object_types: Mapping[str, tuple[ObjectSource, ...]] = MappingProxyType({})
+    placement: Placement | None = None
 
     @abstractmethod
     def check(self, doc: ProblemDocument) -> CheckedDocument[S]:
@@ -146,6 +221,47 @@ class DomainPlugin(ABC, Generic[S]):
     def check_document(self, doc: ProblemDocument) -> ProblemDocument:
         """The checked envelope alone (what a store keeps)."""
         return self.check(doc).document
+
+    def summarize(self, checked: CheckedDocument[S]) -> ProblemSummary:
+        """How many objects the scene holds (per array named by ``object_types``) and the goal
+        in words (each fact by its predicate's ``text``)."""
+        scene = checked.document.scene
+        arrays = sorted({src.array for srcs in self.object_types.values() for src in srcs})
+        objects = {a: len(scene[a]) for a in arrays if isinstance(scene.get(a), list)}
+        return ProblemSummary(objects, self.goal_words(checked.goal))
+
+    def goal_words(self, goal: list[Fact]) -> str:
+        """The goal conjunction in words, facts joined by commas."""
+        predicates = {p.name: p for p in self.goal_predicates}
+        return ", ".join(_fact_words(predicates, f) for f in goal)
+
+    def new_scene(self) -> dict[str, Any]:
+        """An empty scene to start editing from (the scene model's defaults; ``{}`` when the
+        model needs fields)."""
+        if self.scene_model is None:
+            return {}
+        try:
+            return dict(self.scene_model().model_dump(mode="json"))
+        except ValidationError:
+            return {}
+
+    def place(self, scene: dict[str, Any], obj: str, support: str) -> dict[str, Any]:
+        """``scene`` with the object ``obj`` moved to rest on ``support`` (see ``placement``);
+        ``ValueError`` naming the field when it cannot be."""
+        raise UnsupportedHook(self.name, "placement")
+
+    def describe(self) -> dict[str, Any]:
+        """What an editor needs to know of this domain, as JSON-safe data."""
+        return {
+            "name": self.name,
+            "families": list(self.families),
+            "splits": list(get_args(Split)),
+            "scene_schema": self.scene_model.model_json_schema() if self.scene_model else {},
+            "new_scene": self.new_scene(),
+            "goal_predicates": [asdict(p) for p in self.goal_predicates],
+            "object_types": {t: [asdict(s) for s in srcs] for t, srcs in self.object_types.items()},
+            "placement": asdict(self.placement) if self.placement else None,
+        }
 
 
 _MODULES = {  # domain -> the module whose ``PLUGIN`` it is

@@ -11,13 +11,20 @@ no graph encoding (its goal, ``stored``, relates a block to no object).
 from __future__ import annotations
 
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
 
 from lazytamp.domains.bottleneck.scene import Scene, check_plan, clear_of_clutter, validate_scene
 from lazytamp.domains.hooks import Drawing
-from lazytamp.domains.registry import CheckedDocument, ProblemDocument
+from lazytamp.domains.registry import (
+    CheckedDocument,
+    GoalParameter,
+    GoalPredicate,
+    ObjectSource,
+    ProblemDocument,
+)
 from lazytamp.domains.toy2d import (
     PlanValues,
     Toy2DPlugin,
@@ -100,6 +107,11 @@ class Bottleneck(Toy2DPlugin[Scene]):
     name = "bottleneck"
     families = FAMILIES
     folder = HERE
+    scene_model = Scene
+    goal_predicates = (
+        GoalPredicate("stored", (GoalParameter("block", ("block",)),), "{0} stored"),
+    )
+    object_types = MappingProxyType({"block": (ObjectSource("blocks"),)})
 
     def check(self, doc: ProblemDocument) -> Checked:
         scene = validate_scene(doc.scene)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -24,7 +25,13 @@ from lazytamp.domains.hooks import (
 from lazytamp.domains.pickplace2d import generator
 from lazytamp.domains.pickplace2d.samplers import stream_map
 from lazytamp.domains.pickplace2d.scene import Scene, check_plan, region_of, validate_scene
-from lazytamp.domains.registry import CheckedDocument, ProblemDocument
+from lazytamp.domains.registry import (
+    CheckedDocument,
+    GoalParameter,
+    GoalPredicate,
+    ObjectSource,
+    ProblemDocument,
+)
 from lazytamp.domains.toy2d import (
     DEPTH,
     PlanValues,
@@ -48,6 +55,17 @@ class PickPlace2D(Toy2DPlugin[Scene]):
     name = "pickplace2d"
     families = generator.FAMILIES
     folder = HERE
+    scene_model = Scene
+    goal_predicates = (
+        GoalPredicate(
+            "on",
+            (GoalParameter("block", ("block",)), GoalParameter("region", ("region",))),
+            "{0} on {1}",
+        ),
+    )
+    object_types = MappingProxyType(
+        {"block": (ObjectSource("blocks"),), "region": (ObjectSource("regions"),)}
+    )
 
     def check(self, doc: ProblemDocument) -> Checked:
         scene = validate_scene(doc.scene)

@@ -53,6 +53,14 @@ class DocumentError(ValueError):
         self.message = message
 
 
+def tuple_schema(*labels: str) -> dict[str, Any]:
+    """JSON-schema hints for a fixed-length tuple of numbers stored as ``tuple[float, ...]``:
+    one labelled number per place (an editor draws a small input group); validation is the
+    model's own (its messages name the field)."""
+    items: list[Any] = [{"type": "number", "title": label} for label in labels]
+    return {"prefixItems": items, "minItems": len(labels), "maxItems": len(labels)}
+
+
 def _finite(values: Sequence[float], what: str) -> None:
     for v in values:
         if not math.isfinite(v):
@@ -70,9 +78,11 @@ class Table(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     name: TableName
-    center: tuple[float, ...] | None = None  # default: this table's place around the arm
+    center: tuple[float, ...] | None = Field(  # default: this table's place around the arm
+        default=None, json_schema_extra=tuple_schema("x", "y")
+    )
     yaw: float | None = None  # default: 0 for red/blue, pi/2 for green/purple
-    size: tuple[float, ...] = TABLE_SIZE
+    size: tuple[float, ...] = Field(default=TABLE_SIZE, json_schema_extra=tuple_schema("x", "y"))
     thickness: float = Field(default=TABLE_THICKNESS, gt=0)
     top_z: float = Field(default=TABLE_TOP_Z, gt=0)
 
@@ -140,8 +150,13 @@ class Block(BaseModel):
 
     name: str = Field(min_length=1)
     kind: BlockKind = "block"
-    size: tuple[float, ...] | None = None  # default by kind: 0.045 cube / 0.045x0.045x0.10
-    pose: tuple[float, ...] = Field(description="[x, y, z, yaw]: centre and turn about z")
+    size: tuple[float, ...] | None = Field(  # default by kind: 0.045 cube / 0.045x0.045x0.10
+        default=None, json_schema_extra=tuple_schema("sx", "sy", "sz")
+    )
+    pose: tuple[float, ...] = Field(
+        description="[x, y, z, yaw]: centre and turn about z",
+        json_schema_extra=tuple_schema("x", "y", "z", "yaw"),
+    )
     color: str | None = None
     home: TableName | None = None
 
@@ -199,7 +214,9 @@ class Block(BaseModel):
 class Arm(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    conf: tuple[float, ...] = START_CONF
+    conf: tuple[float, ...] = Field(
+        default=START_CONF, json_schema_extra=tuple_schema(*(f"q{j + 1}" for j in range(7)))
+    )
 
     @field_validator("conf")
     @classmethod
@@ -401,15 +418,20 @@ def format_validation_error(exc: ValidationError, prefix: str = "") -> str:
     return "; ".join(lines)
 
 
-def parse_scene(data: Any, prefix: str = "scene") -> RearrangementScene:
-    """Validate a scene's fields and geometry; ``DocumentError`` naming the field otherwise."""
+def parse_fields(data: Any, prefix: str = "scene") -> RearrangementScene:
+    """Validate a scene's fields (not its geometry); ``DocumentError`` naming the field."""
     try:
-        scene = RearrangementScene.model_validate(data)
+        return RearrangementScene.model_validate(data)
     except ValidationError as exc:
         first = exc.errors()[0]
         raise DocumentError(
             _pydantic_path(first["loc"], prefix), first["msg"].removeprefix("Value error, ")
         ) from None
+
+
+def parse_scene(data: Any, prefix: str = "scene") -> RearrangementScene:
+    """Validate a scene's fields and geometry; ``DocumentError`` naming the field otherwise."""
+    scene = parse_fields(data, prefix)
     check_geometry(scene, prefix)
     return scene
 

@@ -14,6 +14,9 @@ lives; ``build_streams`` also hands the streams (their counters) to the caller.
 pose, the grasp and the joint trajectory segments), ``validate`` replays one in a fresh world
 (``validator.py``), ``draw`` describes the scene for a 3-D view and ``encode`` gives the
 policy's graph (paper, Section "Architecture and Training of the Skeleton Search Policy").
+For a problem editor: the scene's model, the one goal predicate ``on(block, block or table)``
+(a blocker "at home" is on its ``home`` table), ``summarize`` (blocks, blockers, the goal in
+words) and ``place`` (``placing.py``).
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ import math
 import os
 from collections.abc import Iterable, Iterator
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -46,13 +50,25 @@ from lazytamp.domains.rearrangement.document import (
     RearrangementScene,
     Table,
     check_problem,
+    parse_fields,
     supports,
 )
+from lazytamp.domains.rearrangement.placing import place_block
 from lazytamp.domains.rearrangement.plan_format import load_plan
 from lazytamp.domains.rearrangement.scene import Pose, World
 from lazytamp.domains.rearrangement.streams import Conf, Grasp, RearrangementStreams, Trajectory
 from lazytamp.domains.rearrangement.validator import validate
-from lazytamp.domains.registry import CheckedDocument, DomainPlugin, ProblemDocument, Verdict
+from lazytamp.domains.registry import (
+    CheckedDocument,
+    DomainPlugin,
+    GoalParameter,
+    GoalPredicate,
+    ObjectSource,
+    Placement,
+    ProblemDocument,
+    ProblemSummary,
+    Verdict,
+)
 from lazytamp.planner.pddl.model import And, Atom, Domain, StreamFile
 from lazytamp.planner.pddl.parser import parse_domain, parse_streams
 from lazytamp.planner.structs import BoundAction, LazyResult, PDDLStreamProblem
@@ -183,13 +199,49 @@ def _block_body(b: Block) -> Body:
     )
 
 
+ON = GoalPredicate(
+    "on",
+    (GoalParameter("block", ("block",)), GoalParameter("support", ("block", "table"))),
+    "{0} on {1}",
+)
+
+
+def goal_words(scene: RearrangementScene, goal: list[list[str]]) -> str:
+    """The goal in words: "b1 on red, b2 on b1, x1 at home (blue)"."""
+    words = []
+    for fact in goal:
+        block = scene.block(fact[1]) if len(fact) == 3 else None
+        if block is not None and block.home is not None and block.home == fact[2]:
+            words.append(f"{fact[1]} at home ({fact[2]})")
+        else:
+            words.append(ON.words(fact[1:]) if fact[:1] == ["on"] else " ".join(fact))
+    return ", ".join(words)
+
+
 class RearrangementPlugin(DomainPlugin[RearrangementScene]):
     name = "rearrangement"
     families: tuple[str, ...] = tuple(generators.FAMILIES)
+    scene_model = RearrangementScene
+    goal_predicates = (ON,)
+    object_types = MappingProxyType(
+        {"block": (ObjectSource("blocks"),), "table": (ObjectSource("tables"),)}
+    )
+    placement = Placement("blocks", ("table", "block"), field="table")
 
     def check(self, doc: ProblemDocument) -> Checked:
         doc, scene = check_problem(doc)
         return CheckedDocument(doc, scene)
+
+    def summarize(self, checked: Checked) -> ProblemSummary:
+        kinds = [b.kind for b in checked.scene.blocks]
+        objects = {"blocks": kinds.count("block"), "blockers": kinds.count("blocker")}
+        return ProblemSummary(objects, goal_words(checked.scene, checked.goal))
+
+    def place(self, scene: dict[str, Any], obj: str, support: str) -> dict[str, Any]:
+        """Block ``obj`` moved onto the table or block ``support`` (``placing.place_block``)."""
+        assert self.placement is not None
+        placed = place_block(parse_fields(scene), obj, support, self.placement.field)
+        return dict(placed.model_dump(mode="json"))
 
     def build_streams(
         self, checked: Checked, seed: int = 0
