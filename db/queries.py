@@ -103,11 +103,15 @@ def list_problems(
     domain: str | None = None,
     limit: int = 100,
     offset: int = 0,
+    with_documents: bool = False,
 ) -> tuple[list[dict[str, Any]], int]:
+    """A page of problems (and how many match); ``with_documents``: each row's ``document``
+    as its stored JSON text."""
     where, params = _where(family=family, split=split, domain=domain)
     total = conn.execute(f"SELECT count(*) FROM problems{where}", params).fetchone()[0]
+    columns = f"{_PROBLEM_SUMMARY}, document" if with_documents else _PROBLEM_SUMMARY
     rows = conn.execute(
-        f"SELECT {_PROBLEM_SUMMARY} FROM problems{where} ORDER BY id LIMIT ? OFFSET ?",
+        f"SELECT {columns} FROM problems{where} ORDER BY id LIMIT ? OFFSET ?",
         [*params, limit, offset],
     ).fetchall()
     return [dict(r) for r in rows], int(total)

@@ -20,6 +20,7 @@ from lazytamp.server.guard import BodyLimit
 from lazytamp.server.routes import (
     batches,
     docs,
+    domains,
     events,
     feasibility,
     health,
@@ -31,7 +32,18 @@ from lazytamp.server.routes import (
 from lazytamp.server.scheduler import Scheduler
 from lazytamp.server.sse import EventHub
 
-ROUTERS = (health, problems, runs, solver_config, feasibility, events, batches, docs, workbench)
+ROUTERS = (
+    health,
+    problems,
+    domains,
+    runs,
+    solver_config,
+    feasibility,
+    events,
+    batches,
+    docs,
+    workbench,
+)
 
 
 def create_app(config: ServerConfig | None = None) -> FastAPI:

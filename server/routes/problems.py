@@ -3,11 +3,15 @@
 A document names an installed domain (domains/registry.py), whose own code checks it and
 supplies the streams; nothing executable is ever taken from a request.  ``POST
 /problems/generate`` draws documents from a domain's generator (``generate(family, split,
-count, seed)``).
+count, seed)``).  Each listed problem carries its domain's ``summary`` (object counts and the
+goal in words, ``DomainPlugin.summarize``), so a client needs no domain knowledge to show it.
 """
 
 from __future__ import annotations
 
+import functools
+import json
+from dataclasses import asdict
 from typing import Any
 
 import pydantic
@@ -20,6 +24,7 @@ from lazytamp.domains.registry import (
     ProblemDocument,
     UnknownDomainError,
     get_domain,
+    load_document,
 )
 from lazytamp.server.deps import DB, Authorized, Config, Limit, Offset
 from lazytamp.server.errors import BadInput, validation_error
@@ -28,7 +33,7 @@ from lazytamp.server.models import GenerateRequest
 router = APIRouter(tags=["problems"], dependencies=[Authorized])
 
 
-def _plugin(domain: str) -> DomainPlugin[Any]:
+def domain_plugin(domain: str) -> DomainPlugin[Any]:
     """The installed domain plugin ``domain``; 422 naming it when unknown or not installed."""
     try:
         return get_domain(domain)
@@ -42,7 +47,7 @@ def plugin_for_family(family: str, domain: str | None) -> DomainPlugin[Any]:
     """The plugin that generates ``family`` (of ``domain`` when given, else the first domain
     installed that has it); 422 listing the known families otherwise."""
     if domain is not None:
-        plugin = _plugin(domain)
+        plugin = domain_plugin(domain)
         if family not in plugin.families:
             families = ", ".join(plugin.families) or "none"
             raise BadInput(
@@ -63,7 +68,7 @@ def plugin_for_family(family: str, domain: str | None) -> DomainPlugin[Any]:
 
 def check_document(doc: ProblemDocument) -> dict[str, Any]:
     """Validate a problem document against its domain; the stored (normalised) JSON."""
-    plugin = _plugin(doc.domain)
+    plugin = domain_plugin(doc.domain)
     try:
         checked = plugin.check_document(doc)
     except pydantic.ValidationError as exc:
@@ -71,6 +76,25 @@ def check_document(doc: ProblemDocument) -> dict[str, Any]:
     except (ValueError, KeyError, TypeError) as exc:
         raise BadInput(str(exc)) from None
     return dict(checked.model_dump(mode="json"))
+
+
+@functools.lru_cache(maxsize=4096)
+def _summary(document_json: str) -> dict[str, Any] | None:
+    """The summary of a stored document (its JSON text: documents are never changed in
+    place); None when its domain is not installed or no longer accepts it."""
+    try:
+        checked, plugin = load_document(json.loads(document_json))
+        return asdict(plugin.summarize(checked))
+    except (ImportError, ValueError, KeyError, TypeError):  # pydantic's errors are ValueErrors
+        return None
+
+
+def with_summary(row: dict[str, Any]) -> dict[str, Any]:
+    """A listed problem with its ``summary`` in place of its document's text."""
+    return {
+        **{k: v for k, v in row.items() if k != "document"},
+        "summary": _summary(row["document"]),
+    }
 
 
 @router.post("/problems", status_code=201)
@@ -90,10 +114,18 @@ def get_problems(
     split: str | None = None,
     domain: str | None = None,
 ) -> dict[str, Any]:
+    """A page of problems, each with its ``summary`` (``objects``: counts by kind, ``goal_text``;
+    null when its domain cannot read it)."""
     rows, total = queries.list_problems(
-        db.read(), family=family, split=split, domain=domain, limit=limit, offset=offset
+        db.read(),
+        family=family,
+        split=split,
+        domain=domain,
+        limit=limit,
+        offset=offset,
+        with_documents=True,
     )
-    return {"problems": rows, "total": total}
+    return {"problems": [with_summary(r) for r in rows], "total": total}
 
 
 @router.post("/problems/generate", status_code=201)

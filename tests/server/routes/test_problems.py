@@ -69,3 +69,24 @@ def test_page_bounds(client):
     r = client.get("/problems", params={"limit": 10_000})
     assert r.status_code == 422 and "limit" in r.json()["detail"]
     assert r.json()["errors"][0]["loc"] == ["query", "limit"]
+
+
+def test_listed_problems_carry_their_domains_summary(client, db):
+    r = client.post(
+        "/problems/generate",
+        json={"domain": "rearrangement", "family": "sorting", "split": "train", "count": 1},
+    )
+    pid = r.json()["ids"][0]
+    broken = add_problem(db)  # a document its domain no longer accepts
+    rows = {p["id"]: p for p in client.get("/problems").json()["problems"]}
+    assert "document" not in rows[pid]
+    summary = rows[pid]["summary"]
+    scene = client.get(f"/problems/{pid}").json()["document"]["scene"]
+    kinds = [b["kind"] for b in scene["blocks"]]
+    assert summary["objects"] == {
+        "blocks": kinds.count("block"),
+        "blockers": kinds.count("blocker"),
+    }
+    assert summary["objects"]["blockers"] > 0  # sorting has blockers, each with a home
+    assert "at home" in summary["goal_text"] and " on red" in summary["goal_text"]
+    assert rows[broken]["summary"] is None
