@@ -250,6 +250,11 @@ class DomainPlugin(ABC, Generic[S]):
         ``ValueError`` naming the field when it cannot be."""
         raise UnsupportedHook(self.name, "placement")
 
+    def supports(self, scene: dict[str, Any]) -> dict[str, str | None]:
+        """What each object of ``placement``'s array rests on in ``scene`` (None: nothing);
+        ``{}`` when the domain does not say, ``ValueError`` for a scene it cannot read."""
+        return {}
+
     def describe(self) -> dict[str, Any]:
         """What an editor needs to know of this domain, as JSON-safe data."""
         return {

@@ -207,11 +207,12 @@ ON = GoalPredicate(
 
 
 def goal_words(scene: RearrangementScene, goal: list[list[str]]) -> str:
-    """The goal in words: "b1 on red, b2 on b1, x1 at home (blue)"."""
+    """The goal in words: "b1 on red, b2 on b1, x1 at home (blue)" (a blocker back on its
+    ``home`` table is "at home")."""
     words = []
     for fact in goal:
         block = scene.block(fact[1]) if len(fact) == 3 else None
-        if block is not None and block.home is not None and block.home == fact[2]:
+        if block is not None and block.kind == "blocker" and block.home == fact[2]:
             words.append(f"{fact[1]} at home ({fact[2]})")
         else:
             words.append(ON.words(fact[1:]) if fact[:1] == ["on"] else " ".join(fact))
@@ -242,6 +243,10 @@ class RearrangementPlugin(DomainPlugin[RearrangementScene]):
         assert self.placement is not None
         placed = place_block(parse_fields(scene), obj, support, self.placement.field)
         return dict(placed.model_dump(mode="json"))
+
+    def supports(self, scene: dict[str, Any]) -> dict[str, str | None]:
+        """The table or block each block rests on (``document.supports``)."""
+        return supports(parse_fields(scene))
 
     def build_streams(
         self, checked: Checked, seed: int = 0

@@ -4,7 +4,8 @@ scene, its goal predicates with their parameters' object types, where the object
 are in a scene, and what its ``place`` hook puts on what (``DomainPlugin.describe``).
 
 ``POST /domains/{name}/place`` moves one object of a scene onto a support with the domain's
-own geometry (a problem editor's "put this block on that table"); it stores nothing.
+own geometry (a problem editor's "put this block on that table"), ``POST
+/domains/{name}/supports`` says what each object rests on; neither stores anything.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from typing import Any
 from fastapi import APIRouter
 from pydantic import BaseModel, ConfigDict, Field
 
-from lazytamp.domains.registry import DOMAINS, get_domain
+from lazytamp.domains.registry import DEFAULT_DOMAIN, DOMAINS, get_domain
 from lazytamp.server.deps import Authorized
 from lazytamp.server.errors import BadInput
 from lazytamp.server.routes.problems import domain_plugin
@@ -22,17 +23,21 @@ from lazytamp.server.routes.problems import domain_plugin
 router = APIRouter(tags=["domains"], dependencies=[Authorized])
 
 
-class PlaceRequest(BaseModel):
+class SceneRequest(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     scene: dict[str, Any] = Field(description="the scene being edited (the domain's scene JSON)")
+
+
+class PlaceRequest(SceneRequest):
     object: str = Field(description="the name of the object to move")
     support: str = Field(description="the name of the object to put it on")
 
 
 @router.get("/domains")
 def get_domains() -> dict[str, Any]:
-    """Every installed domain (a registered one whose code cannot be imported is left out)."""
+    """Every installed domain (a registered one whose code cannot be imported is left out) and
+    the name of the default one."""
     out = []
     for name in sorted(DOMAINS.names()):
         try:
@@ -40,7 +45,7 @@ def get_domains() -> dict[str, Any]:
         except ImportError:
             continue
         out.append(plugin.describe())
-    return {"domains": out}
+    return {"domains": out, "default": DEFAULT_DOMAIN}
 
 
 @router.post("/domains/{name}/place")
@@ -52,3 +57,14 @@ def place(name: str, req: PlaceRequest) -> dict[str, Any]:
         return {"scene": plugin.place(req.scene, req.object, req.support)}
     except ValueError as exc:  # the domain's messages name the field; pydantic's are ValueErrors
         raise BadInput(str(exc)) from None
+
+
+@router.post("/domains/{name}/supports")
+def supports(name: str, req: SceneRequest) -> dict[str, Any]:
+    """``{"supports": {object: support or null}}`` for the objects the domain places; empty
+    when the domain does not say or cannot read the scene (its fields are checked on save)."""
+    plugin = domain_plugin(name)
+    try:
+        return {"supports": plugin.supports(req.scene)}
+    except ValueError:
+        return {"supports": {}}

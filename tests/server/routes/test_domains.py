@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from lazytamp.domains.registry import ProblemDocument, domain_names, get_domain
+from lazytamp.domains.registry import DEFAULT_DOMAIN, ProblemDocument, domain_names, get_domain
 from lazytamp.server.routes import domains
 
 
@@ -17,6 +17,7 @@ def client(make_client):
 def _described(client) -> dict[str, dict]:
     r = client.get("/domains")
     assert r.status_code == 200
+    assert r.json()["default"] == DEFAULT_DOMAIN
     return {d["name"]: d for d in r.json()["domains"]}
 
 
@@ -79,6 +80,15 @@ def test_place_puts_blocks_on_tables_and_blocks(client):
     get_domain("rearrangement").check(doc)  # every block rests: the geometry check passes
     b1, b2 = scene["blocks"]
     assert b2["pose"][:2] == b1["pose"][:2] and b2["pose"][2] > b1["pose"][2]
+    r = client.post("/domains/rearrangement/supports", json={"scene": scene})
+    assert r.json() == {"supports": {"b1": "green", "b2": "b1"}}
+    scene["blocks"][1]["pose"][0] = 5.0  # b2 off every table and block
+    r = client.post("/domains/rearrangement/supports", json={"scene": scene})
+    assert r.json() == {"supports": {"b1": "green", "b2": None}}
+    r = client.post("/domains/rearrangement/supports", json={"scene": {"blocks": 3}})
+    assert r.status_code == 200 and r.json() == {"supports": {}}
+    r = client.post("/domains/pickplace2d/supports", json={"scene": {}})
+    assert r.json() == {"supports": {}}
 
 
 def test_place_names_the_field_it_refuses(client):

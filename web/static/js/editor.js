@@ -21,6 +21,17 @@ let supportChoice = {}; // object name -> the support chosen for it in this sess
 let ui = null;
 
 const domainOf = (name) => domains.find((d) => d.name === name);
+
+// a request of the form in flight: form[data-pending] counts them (0: the form is settled)
+async function pending(promise) {
+  const form = ui.form;
+  form.dataset.pending = String(Number(form.dataset.pending || 0) + 1);
+  try {
+    return await promise;
+  } finally {
+    form.dataset.pending = String(Number(form.dataset.pending) - 1);
+  }
+}
 const copy = (x) => JSON.parse(JSON.stringify(x));
 
 // ---------------------------------------------------------------- schema helpers
@@ -74,7 +85,7 @@ function numberInput(value, field, set, extra = {}) {
   return h("input", {
     type: "number",
     step: "any",
-    value: value === null || value === undefined ? "" : String(value),
+    value: typeof value === "number" ? String(Number(value.toFixed(4))) : "", // shown rounded, kept whole
     dataset: { field },
     oninput: (ev) => set(ev.target.value === "" ? null : Number(ev.target.value)),
     ...extra,
@@ -156,7 +167,7 @@ function placeChoice(field, item, index) {
   const rule = d.placement;
   const supports = rule.supports.flatMap((t) => objectsOf(t)).filter((n) => n !== item.name);
   const select = choices(
-    { dataset: { field: `${field}[${index}].${rule.field}` }, onchange: (ev) => place(item.name, ev.target.value) },
+    { dataset: { field: `${field}[${index}].${rule.field}`, supportOf: item.name }, onchange: (ev) => place(item.name, ev.target.value) },
     [...new Set(supports)],
     supportChoice[item.name] ?? "",
     "—",
@@ -164,13 +175,33 @@ function placeChoice(field, item, index) {
   return h("label", { class: "prop" }, h("span", {}, rule.field), select);
 }
 
+// what each placed object rests on now (POST /domains/{name}/supports), shown in its choice
+async function refreshSupports() {
+  const asked = doc;
+  if (!asked || !domainOf(asked.domain)?.placement) return;
+  try {
+    const { supports } = await pending(post(`/domains/${encodeURIComponent(asked.domain)}/supports`, { scene: asked.scene }));
+    if (asked !== doc) return;
+    supportChoice = { ...supports };
+    for (const sel of ui.form.querySelectorAll("select[data-support-of]")) sel.value = supportChoice[sel.dataset.supportOf] ?? "";
+  } catch {
+    // the scene cannot be read as it stands: saving it names the field
+  }
+}
+
 async function place(name, support) {
   if (!support) return;
   try {
-    const res = await post(`/domains/${encodeURIComponent(doc.domain)}/place`, { scene: doc.scene, object: name, support });
-    doc.scene = res.scene;
+    const res = await pending(post(`/domains/${encodeURIComponent(doc.domain)}/place`, { scene: doc.scene, object: name, support }));
+    // take the placed object from the answer: the scene may have changed meanwhile
+    const array = domainOf(doc.domain).placement.array;
+    const moved = (res.scene[array] || []).find((o) => o.name === name);
+    const items = doc.scene[array] || [];
+    const at = items.findIndex((o) => o.name === name);
+    if (moved && at >= 0) items[at] = moved;
     supportChoice[name] = support;
     render();
+    refreshSupports();
   } catch (err) {
     showFieldErrors(ui.form, err.fields || {}, ui.rest);
     if (!Object.keys(err.fields || {}).length) ui.rest.textContent = err.message;
@@ -190,7 +221,7 @@ function arrayRows(s, root, items, field, set) {
     else render();
   };
   const rows = items.map((item, i) => {
-    const remove = h("button", { type: "button", class: "danger", title: "remove", dataset: { remove: `${field}[${i}]` }, onclick: () => { items.splice(i, 1); set(items); render(); } }, "✕");
+    const remove = h("button", { type: "button", class: "danger", title: "remove", dataset: { remove: `${field}[${i}]` }, onclick: () => { items.splice(i, 1); set(items); render(); refreshSupports(); } }, "✕");
     const extra = placed ? [placeChoice(field, item, i)] : [];
     return h("div", { class: "item" }, objectFields(itemSchema, root, item, `${field}[${i}]`, extra), remove);
   });
@@ -287,7 +318,7 @@ async function save(ev) {
   showFieldErrors(ui.form, {}, ui.rest);
   const body = { domain: doc.domain, name: doc.name || "posed", scene: doc.scene, init: doc.init || [], goal: doc.goal };
   try {
-    const { id } = await post("/problems", body);
+    const { id } = await pending(post("/problems", body));
     ui.message.textContent = `saved as problem ${id}`;
     ui.message.dataset.ok = "true";
     emit("problems-changed");
@@ -303,12 +334,13 @@ async function save(ev) {
 async function open(id) {
   if (id === null || id === undefined || id === source) return;
   try {
-    const problem = await get(`/problems/${id}`);
+    const problem = await pending(get(`/problems/${id}`));
     doc = copy(problem.document);
     source = id;
     supportChoice = {};
     ui.message.textContent = "";
     render();
+    refreshSupports();
   } catch (err) {
     ui.message.textContent = `cannot open problem ${id}: ${err.message}`;
   }
@@ -317,7 +349,7 @@ async function open(id) {
 export async function mount(el) {
   ui = {
     title: h("h2", {}, "Problem"),
-    form: h("form", { class: "editor", dataset: { testid: "editor-form" }, novalidate: true }),
+    form: h("form", { class: "editor", dataset: { testid: "editor-form", pending: "0" }, novalidate: true }),
     message: h("p", { class: "note", dataset: { testid: "editor-message" } }),
     rest: h("span", { class: "field-rest error" }),
     goal: null,

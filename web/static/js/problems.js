@@ -14,11 +14,11 @@ import { emit, on, state } from "./state.js";
 const PAGE = 20;
 let domainsPromise = null;
 
-// The installed domains (GET /domains), fetched once for the page.
+// The installed domains (GET /domains), fetched once for the page; the server's default first.
 export function loadDomains() {
   if (!domainsPromise) {
     domainsPromise = get("/domains")
-      .then((r) => r.domains)
+      .then((r) => [...r.domains].sort((a, b) => (b.name === r.default) - (a.name === r.default)))
       .catch((err) => {
         domainsPromise = null;
         throw err;
@@ -59,7 +59,8 @@ function toggleSelected(id, checked) {
   emit("selection", [...selection].sort((a, b) => a - b));
 }
 
-function problemRow(p, columns) {
+// one problem as two table rows: its fields and object counts, then its goal in words
+function problemRows(p, columns) {
   const box = h("input", {
     type: "checkbox",
     checked: selection.has(p.id),
@@ -68,31 +69,34 @@ function problemRow(p, columns) {
     onchange: (ev) => toggleSelected(p.id, ev.target.checked),
   });
   const objects = p.summary?.objects || {};
-  return h(
+  const selected = p.id === state.problem ? "selected" : null;
+  const select = () => emit("problem", p.id);
+  const main = h(
     "tr",
-    {
-      dataset: { problemId: p.id },
-      class: p.id === state.problem ? "selected" : null,
-      title: p.name,
-      onclick: () => emit("problem", p.id),
-    },
+    { dataset: { problemId: p.id }, class: selected, title: p.name, onclick: select },
     h("td", {}, box),
     h("td", {}, p.id),
-    h("td", {}, p.domain),
+    h("td", { class: "domain", title: p.domain }, p.domain),
     h("td", {}, fmt(p.family)),
     h("td", {}, fmt(p.split)),
     h("td", {}, fmt(p.seed)),
     columns.map((k) => h("td", { class: "num", dataset: { column: k } }, fmt(objects[k]))),
-    h("td", { class: "goal", dataset: { column: "goal" } }, p.summary ? p.summary.goal_text : "—"),
   );
+  const goal = h(
+    "tr",
+    { class: ["goal-line", selected].filter(Boolean).join(" "), dataset: { goalOf: p.id }, onclick: select },
+    h("td"),
+    h("td", { colspan: 5 + columns.length, class: "goal", dataset: { column: "goal" } }, p.summary ? p.summary.goal_text : "—"),
+  );
+  return [main, goal];
 }
 
 function renderTable(rows) {
   const columns = summaryColumns(rows);
-  const head = ["", "id", "domain", "family", "split", "seed", ...columns, "goal"];
+  const head = ["", "id", "domain", "family", "split", "seed", ...columns];
   clear(ui.table).append(
-    h("thead", {}, h("tr", {}, head.map((c) => h("th", {}, c)))),
-    h("tbody", {}, rows.map((p) => problemRow(p, columns))),
+    h("thead", {}, h("tr", {}, head.map((c) => h("th", {}, c))), h("tr", { class: "goal-line" }, h("th"), h("th", { colspan: head.length - 1 }, "goal"))),
+    h("tbody", {}, rows.flatMap((p) => problemRows(p, columns))),
   );
   const last = Math.min(view.offset + rows.length, view.total);
   ui.pageInfo.textContent = view.total
@@ -235,8 +239,9 @@ export async function mount(el) {
   };
   on("problems-changed", refresh);
   on("problem", () => {
-    for (const tr of ui.table.querySelectorAll("tr[data-problem-id]")) {
-      tr.classList.toggle("selected", Number(tr.dataset.problemId) === state.problem);
+    for (const tr of ui.table.querySelectorAll("tr[data-problem-id], tr[data-goal-of]")) {
+      const id = Number(tr.dataset.problemId ?? tr.dataset.goalOf);
+      tr.classList.toggle("selected", id === state.problem);
     }
     ui.del.disabled = state.problem === null;
   });
