@@ -5,7 +5,8 @@ are in a scene, and what its ``place`` hook puts on what (``DomainPlugin.describ
 
 ``POST /domains/{name}/place`` moves one object of a scene onto a support with the domain's
 own geometry (a problem editor's "put this block on that table"), ``POST
-/domains/{name}/supports`` says what each object rests on; neither stores anything.
+/domains/{name}/supports`` says what each object rests on; neither stores anything, so like a
+read neither needs the token (an editor asks them while a person poses, before any save).
 """
 
 from __future__ import annotations
@@ -16,11 +17,10 @@ from fastapi import APIRouter
 from pydantic import BaseModel, ConfigDict, Field
 
 from lazytamp.domains.registry import DEFAULT_DOMAIN, DOMAINS, get_domain
-from lazytamp.server.deps import Authorized
 from lazytamp.server.errors import BadInput
 from lazytamp.server.routes.problems import domain_plugin
 
-router = APIRouter(tags=["domains"], dependencies=[Authorized])
+router = APIRouter(tags=["domains"])
 
 
 class SceneRequest(BaseModel):

@@ -7,7 +7,7 @@ from __future__ import annotations
 import httpx
 import pytest
 
-from lazytamp.domains.registry import get_domain
+from lazytamp.domains.registry import domain_names, get_domain
 from tests.server.conftest import live_server, make_config
 from tests.web.problem_pages import served, workbench
 
@@ -137,3 +137,28 @@ def test_edit_a_stored_problem_and_remove_objects(browser, make_config, tmp_path
             assert saved["goal"] == [f for f in doc["goal"] if f[1] != gone]
             assert saved["family"] is None  # a posed problem is not a draw of the family
             bench.shot("edited")
+
+
+def test_every_domain_round_trips_through_the_editor(browser, make_config, tmp_path) -> None:
+    """A stored problem of each installed domain, opened in the form generated from its schema
+    and saved unchanged as a new problem: the server accepts the same document."""
+    with live_server(make_config(workers=1)) as base:
+        stored = {}
+        for name in domain_names():
+            family = get_domain(name).families[0]
+            body = {"domain": name, "family": family, "split": "train", "count": 1}
+            (pid,) = httpx.post(f"{base}/problems/generate", json=body).json()["ids"]
+            stored[pid] = httpx.get(f"{base}/problems/{pid}").json()["document"]
+        with workbench(browser, base, tmp_path / "screens") as bench:
+            page = bench.page
+            for pid, doc in stored.items():
+                page.click(f"tr[data-problem-id='{pid}'] td:nth-child(2)")
+                page.wait_for_selector(f"h2:text('Problem {pid} ({doc['domain']})')")
+                settle(page)
+                page.click("[data-testid=editor-save]")
+                page.wait_for_selector("[data-testid=editor-message]:text('saved as problem')")
+                new = int(page.text_content("[data-testid=editor-message]").split()[-1])
+                page.wait_for_selector(f"h2:text('Problem {new} ')")
+                saved = httpx.get(f"{base}/problems/{new}").json()["document"]
+                assert (saved["scene"], saved["goal"]) == (doc["scene"], doc["goal"]), doc["domain"]
+                bench.shot(doc["domain"])

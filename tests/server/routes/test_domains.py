@@ -109,12 +109,10 @@ def test_place_names_the_field_it_refuses(client):
     assert r.status_code == 422 and r.json()["detail"].startswith("domain: unknown domain")
 
 
-def test_place_needs_the_token_when_one_is_set(make_client):
+def test_place_and_supports_store_nothing_and_need_no_token(make_client, db):
     client = make_client(domains, token="s3cret")
-    assert client.get("/domains").status_code == 200
     body = {"scene": _scene_with("b1"), "object": "b1", "support": "red"}
-    assert client.post("/domains/rearrangement/place", json=body).status_code == 401
-    r = client.post(
-        "/domains/rearrangement/place", json=body, headers={"Authorization": "Bearer s3cret"}
-    )
+    assert client.post("/domains/rearrangement/place", json=body).status_code == 200
+    r = client.post("/domains/rearrangement/supports", json={"scene": body["scene"]})
     assert r.status_code == 200
+    assert db.read().execute("SELECT count(*) FROM problems").fetchone()[0] == 0

@@ -319,6 +319,9 @@ async function save(ev) {
   const body = { domain: doc.domain, name: doc.name || "posed", scene: doc.scene, init: doc.init || [], goal: doc.goal };
   try {
     const { id } = await pending(post("/problems", body));
+    source = id; // the form now shows the stored problem `id`
+    render();
+    refreshSupports();
     ui.message.textContent = `saved as problem ${id}`;
     ui.message.dataset.ok = "true";
     emit("problems-changed");
