@@ -239,10 +239,16 @@ class RearrangementPlugin(DomainPlugin[RearrangementScene]):
         return ProblemSummary(objects, goal_words(checked.scene, checked.goal))
 
     def place(self, scene: dict[str, Any], obj: str, support: str) -> dict[str, Any]:
-        """Block ``obj`` moved onto the table or block ``support`` (``placing.place_block``)."""
+        """``scene`` with block ``obj`` moved onto the table or block ``support``
+        (``placing.place_block``)."""
         assert self.placement is not None
         placed = place_block(parse_fields(scene), obj, support, self.placement.field)
-        return dict(placed.model_dump(mode="json"))
+        # the scene as given, but for the block's new pose (a size left out stays left out)
+        blocks = [
+            {**raw, "pose": list(b.pose)} if b.name == obj else raw
+            for raw, b in zip(scene["blocks"], placed.blocks, strict=True)
+        ]
+        return {**scene, "blocks": blocks}
 
     def supports(self, scene: dict[str, Any]) -> dict[str, str | None]:
         """The table or block each block rests on (``document.supports``)."""

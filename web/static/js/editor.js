@@ -155,7 +155,11 @@ function objectFields(s, root, obj, field, extra = []) {
       else obj[key] = v;
       if (key === "name") renderGoal();
     };
-    return h("label", { class: "prop", title: p.description || "" }, h("span", {}, p.title || key), widget(prop, root, obj[key], `${field}.${key}`, set));
+    const input = widget(prop, root, obj[key], `${field}.${key}`, set);
+    if (input.tagName === "INPUT" && obj[key] === undefined && p.default !== undefined && p.default !== null) {
+      input.placeholder = String(p.default); // left out: the domain's default applies
+    }
+    return h("label", { class: "prop", title: p.description || "" }, h("span", {}, p.title || key), input);
   });
   return h("div", { class: "object", dataset: { field } }, ...extra, ...rows);
 }
