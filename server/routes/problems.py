@@ -78,7 +78,7 @@ def check_document(doc: ProblemDocument) -> dict[str, Any]:
     return dict(checked.model_dump(mode="json"))
 
 
-@functools.lru_cache(maxsize=4096)
+@functools.lru_cache(maxsize=512)  # a few pages of a listing
 def _summary(document_json: str) -> dict[str, Any] | None:
     """The summary of a stored document (its JSON text: documents are never changed in
     place); None when its domain is not installed or no longer accepts it."""

@@ -51,6 +51,19 @@ class Workbench:
         self.page.screenshot(path=str(path), full_page=True)
         return path
 
+    def field_error(self, form: str, path: str) -> str:
+        """The message about ``path`` that ``form`` shows right after its ``data-field=path``
+        element (waits for it); its text."""
+        error = self.page.locator(f"{form} .field-error[data-error-for='{path}']")
+        error.wait_for()
+        after = self.page.evaluate(
+            "([form, path]) => document.querySelector(`${form} [data-field='${path}']`)"
+            ".nextElementSibling.dataset.errorFor",
+            [form, path],
+        )
+        assert after == path, f"the message about {path} is not next to its field"
+        return error.text_content() or ""
+
     def rows(self) -> list[str]:
         """The ids of the problems listed, in order."""
         return self.page.eval_on_selector_all(

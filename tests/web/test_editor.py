@@ -32,7 +32,6 @@ def _pose(page, i: int) -> list[float]:
 def test_pose_save_and_refuse_a_block_off_every_table(browser, make_config, tmp_path) -> None:
     with served(browser, make_config(workers=1), tmp_path / "screens") as (base, bench):
         page = bench.page
-        form = page.locator("form[data-testid=editor-form]")
         page.select_option("[data-testid=editor-domain]", "rearrangement")
         page.click("[data-testid=editor-new]")
         page.fill("[data-field=name]", "posed tower")
@@ -84,15 +83,8 @@ def test_pose_save_and_refuse_a_block_off_every_table(browser, make_config, tmp_
         page.fill(f"{POSE.format(i=1)} input[title=x]", "5")
         bench.expect_refusal(422)
         page.click("[data-testid=editor-save]")
-        error = form.locator(".field-error[data-error-for='scene.blocks[1].pose']")
-        error.wait_for()
-        assert "a block must rest on a table or a block" in error.text_content()
-        assert (
-            page.evaluate(
-                f'document.querySelector("{POSE.format(i=1)}").nextElementSibling.dataset.errorFor'
-            )
-            == "scene.blocks[1].pose"
-        )
+        message = bench.field_error("form[data-testid=editor-form]", "scene.blocks[1].pose")
+        assert "a block must rest on a table or a block" in message
         assert page.text_content("[data-testid=editor-message]") == (
             "not saved: see the marked fields"
         )

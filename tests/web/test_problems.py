@@ -77,15 +77,8 @@ def test_generate_two_problems_and_see_their_summaries(browser, make_config, tmp
         form.locator("[name=count]").fill("0")
         bench.expect_refusal(422)
         page.click("[data-testid=generate-submit]")
-        error = form.locator(".field-error[data-error-for=count]")
-        error.wait_for()
-        assert "greater than or equal to 1" in error.text_content()
-        assert (
-            page.evaluate(
-                "document.querySelector('[data-field=count]').nextElementSibling.dataset.errorFor"
-            )
-            == "count"
-        )
+        message = bench.field_error("form[data-testid=generate-form]", "count")
+        assert "greater than or equal to 1" in message
         bench.shot("count refused")
 
 
