@@ -73,6 +73,8 @@ def test_generate_two_problems_and_see_their_summaries(browser, make_config, tmp
         )
         page.check(f"input[data-select-problem='{bench.rows()[0]}']")
         assert page.evaluate("window.selectedProblems") == [int(bench.rows()[0])]
+        selected = page.evaluate("import('/static/js/state.js').then(m => m.state.selection)")
+        assert selected == [int(bench.rows()[0])]
         # a refused generate request shows the server's message next to its field
         form.locator("[name=count]").fill("0")
         bench.expect_refusal(422)

@@ -6,7 +6,7 @@
 
 const listeners = new Map();
 
-export const state = { problem: null, run: null, batch: null, tab: "problem" };
+export const state = { problem: null, selection: [], run: null, batch: null, tab: "problem" };
 
 export function on(topic, fn) {
   if (!listeners.has(topic)) listeners.set(topic, new Set());
