@@ -20,6 +20,7 @@ from lazytamp.server.guard import BodyLimit
 from lazytamp.server.routes import (
     batches,
     docs,
+    domains,
     events,
     feasibility,
     health,
@@ -35,6 +36,7 @@ from lazytamp.server.sse import EventHub
 ROUTERS = (
     health,
     problems,
+    domains,
     runs,
     tree,
     solver_config,
