@@ -203,11 +203,14 @@ def list_runs(
     problem: int | None = None,
     limit: int = 100,
     offset: int = 0,
+    descending: bool = False,
 ) -> tuple[list[dict[str, Any]], int]:
+    """A page of runs by id (newest first with ``descending``) and the number matching."""
     where, params = _where(status=status, batch_id=batch, problem_id=problem)
     total = conn.execute(f"SELECT count(*) FROM runs{where}", params).fetchone()[0]
+    order = "DESC" if descending else "ASC"
     rows = conn.execute(
-        f"SELECT {_RUN_COLUMNS} FROM runs{where} ORDER BY id LIMIT ? OFFSET ?",
+        f"SELECT {_RUN_COLUMNS} FROM runs{where} ORDER BY id {order} LIMIT ? OFFSET ?",
         [*params, limit, offset],
     ).fetchall()
     return [_run_dict(r) for r in rows], int(total)
@@ -400,6 +403,122 @@ def batch_summary(conn: sqlite3.Connection, batch_id: int) -> dict[str, Any] | N
         "median_seconds": statistics.median([t for _, t in times]) if times else None,
         "median_solved_seconds": statistics.median(solved_times) if solved_times else None,
     }
+
+
+_STATUSES = ("queued", "running", *TERMINAL_STATUSES)  # every run status, in a run's order
+
+
+def batch_exists(conn: sqlite3.Connection, batch_id: int) -> bool:
+    return conn.execute("SELECT 1 FROM batches WHERE id = ?", (batch_id,)).fetchone() is not None
+
+
+def list_batches(
+    conn: sqlite3.Connection, *, limit: int = 100, offset: int = 0
+) -> tuple[list[dict[str, Any]], int]:
+    """The batches, newest first, each with its run counts per status."""
+    total = conn.execute("SELECT count(*) FROM batches").fetchone()[0]
+    rows = conn.execute(
+        "SELECT id, created, time_limit, size FROM batches ORDER BY id DESC LIMIT ? OFFSET ?",
+        (limit, offset),
+    ).fetchall()
+    out = {r["id"]: {**dict(r), "counts": dict.fromkeys(_STATUSES, 0), "configs": 0} for r in rows}
+    marks = ",".join("?" * len(out))
+    for batch_id, status, n in conn.execute(
+        "SELECT batch_id, status, count(*) FROM runs"
+        f" WHERE batch_id IN ({marks}) GROUP BY batch_id, status",
+        list(out),
+    ):
+        out[batch_id]["counts"][status] = n
+    for batch_id, configs in conn.execute(
+        f"SELECT batch_id, count(DISTINCT config) FROM runs WHERE batch_id IN ({marks})"
+        " GROUP BY batch_id",
+        list(out),
+    ):
+        out[batch_id]["configs"] = configs
+    return list(out.values()), int(total)
+
+
+def batch_configs(conn: sqlite3.Connection, batch_id: int) -> list[dict[str, Any]]:
+    """A batch's runs grouped by solver configuration, in the order the request gave them
+    (index 0, 1, ...): each with its run counts per status and its solved runs' planner
+    times, ascending (the points of a fraction-solved-within-t curve)."""
+    groups: dict[str, dict[str, Any]] = {}
+    for row in conn.execute(
+        "SELECT config, status, planner_seconds FROM runs WHERE batch_id = ? ORDER BY id",
+        (batch_id,),
+    ):
+        group = groups.get(row["config"])
+        if group is None:
+            group = groups[row["config"]] = {
+                "index": len(groups),
+                "config": json.loads(row["config"]),
+                "total": 0,
+                "counts": dict.fromkeys(_STATUSES, 0),
+                "solved_seconds": [],
+            }
+        group["total"] += 1
+        group["counts"][row["status"]] += 1
+        if row["status"] == "solved" and row["planner_seconds"] is not None:
+            group["solved_seconds"].append(row["planner_seconds"])
+    for group in groups.values():
+        group["solved_seconds"].sort()
+    return list(groups.values())
+
+
+BATCH_CSV_COLUMNS = (
+    "run",
+    "problem",
+    "problem_name",
+    "family",
+    "split",
+    "config_index",
+    "config",
+    "seed",
+    "status",
+    "result_status",
+    "planner_seconds",
+    "wall_seconds",
+    "expansions",
+    "skeletons",
+    "stream_evaluations",
+    "message",
+)
+
+
+def batch_run_rows(conn: sqlite3.Connection, batch_id: int) -> list[tuple[Any, ...]]:
+    """A batch's runs as rows of ``BATCH_CSV_COLUMNS`` (the configuration as its JSON and its
+    index in ``batch_configs``' order), by run id."""
+    index: dict[str, int] = {}
+    out = []
+    for row in conn.execute(
+        "SELECT r.id, r.problem_id, p.name, p.family, p.split, r.config, r.seed, r.status,"
+        " r.result_status, r.planner_seconds, r.wall_seconds, r.stats, r.message"
+        " FROM runs r JOIN problems p ON p.id = r.problem_id WHERE r.batch_id = ? ORDER BY r.id",
+        (batch_id,),
+    ):
+        stats = _loads(row["stats"]) or {}
+        config = row["config"]
+        out.append(
+            (
+                row["id"],
+                row["problem_id"],
+                row["name"],
+                row["family"],
+                row["split"],
+                index.setdefault(config, len(index)),
+                config,
+                row["seed"],
+                row["status"],
+                row["result_status"],
+                row["planner_seconds"],
+                row["wall_seconds"],
+                stats.get("expansions"),
+                stats.get("skeletons"),
+                stats.get("stream_evaluations"),
+                row["message"],
+            )
+        )
+    return out
 
 
 # ---------------------------------------------------------------- events and the search tree

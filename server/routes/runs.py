@@ -8,7 +8,7 @@ A run's solver configuration is a ``SolverConfig``, checked by pydantic as the b
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, HTTPException, Query
 
@@ -79,11 +79,20 @@ def get_runs(
     status: str | None = None,
     batch: int | None = None,
     problem: int | None = None,
+    order: Annotated[
+        Literal["asc", "desc"], Query(description="by run id: oldest (asc) or newest (desc) first")
+    ] = "asc",
 ) -> dict[str, Any]:
     if status is not None and status not in RUN_STATUSES:
         raise BadInput(f"status: unknown status {status!r}; one of {', '.join(RUN_STATUSES)}")
     rows, total = queries.list_runs(
-        db.read(), status=status, batch=batch, problem=problem, limit=limit, offset=offset
+        db.read(),
+        status=status,
+        batch=batch,
+        problem=problem,
+        limit=limit,
+        offset=offset,
+        descending=order == "desc",
     )
     return {"runs": [queries.finite(r) for r in rows], "total": total}
 

@@ -102,3 +102,15 @@ def test_writes_need_the_token_reads_do_not(make_client, db):
     assert client.get("/runs").status_code == 200
     r = client.post("/runs", json={"problems": [pid]}, headers={"Authorization": "Bearer s3cret"})
     assert r.status_code == 201
+
+
+def test_list_newest_first(client, db):
+    pid = add_problem(db)
+    _, ids = add_runs(db, pid, n=3)
+    page = client.get("/runs", params={"order": "desc", "limit": 2}).json()
+    assert page["total"] == 3 and [r["id"] for r in page["runs"]] == ids[::-1][:2]
+    page = client.get("/runs", params={"order": "desc", "offset": 2}).json()
+    assert [r["id"] for r in page["runs"]] == ids[:1]
+    assert [r["id"] for r in client.get("/runs").json()["runs"]] == ids  # oldest first by default
+    r = client.get("/runs", params={"order": "sideways"})
+    assert r.status_code == 422 and "order" in r.json()["detail"]
