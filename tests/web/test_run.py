@@ -1,0 +1,152 @@
+"""The Run tab in a real browser: the launcher's form is the server's configuration schema,
+LAZY with the default configuration is followed live to ``solved`` with its plan, and a bad
+configuration field gets the server's message next to it."""
+
+from __future__ import annotations
+
+from tests.server.conftest import wait_runs
+from tests.web.run_page import open_page, random_problem, small_problems, workbench
+
+# records each text the expansions counter shows, with the run's status at that moment
+WATCH_COUNTER = """() => {
+  window.__seen = [];
+  const counter = document.querySelector('[data-testid=counter-expansions]');
+  const status = document.querySelector('[data-testid=run-status]');
+  new MutationObserver(() => window.__seen.push([counter.textContent, status.textContent]))
+    .observe(counter, {childList: true, characterData: true, subtree: true});
+}"""
+
+
+def test_the_form_has_an_input_per_config_field(browser, tmp_path):
+    with workbench(tmp_path) as (url, client), open_page(browser, url, tmp_path / "screens") as p:
+        p.tab("run")
+        form = p.page.locator("form[data-testid=launch-form]")
+        form.locator("fieldset[data-config='0']").wait_for()
+        config = client.get("/solver-config").json()
+        for name, prop in config["schema"]["properties"].items():
+            field = form.locator(f"fieldset[data-config='0'] [name={name}]")
+            assert field.count() == 1, name
+            tag = field.evaluate("e => e.tagName + ':' + (e.type || '')")
+            default = config["defaults"][name]
+            if "enum" in prop:
+                assert tag == "SELECT:select-one" and field.input_value() == default, name
+            elif prop.get("type") == "boolean":
+                assert tag == "INPUT:checkbox" and field.is_checked() == default, name
+            elif prop.get("type") == "integer":
+                assert tag == "INPUT:number" and field.input_value() == str(default), name
+            elif default is None:  # optional: empty stands for none
+                assert field.input_value() == "", name
+        assert form.locator("[name=seeds]").input_value() == "0"
+        assert form.locator("[name=time_limit]").input_value() == "60"
+        p.page.click("[data-testid=add-config]")
+        assert form.locator("fieldset[data-config='1'] [name=search]").count() == 1
+        field = form.locator("fieldset[data-config='1'] [name=n_max]")
+        assert field.get_attribute("data-field") == "configs[1].n_max"
+        p.shot("form")
+
+
+def test_launch_lazy_follow_it_live_and_see_the_plan(browser, tmp_path):
+    with workbench(tmp_path) as (url, client), open_page(browser, url, tmp_path / "screens") as p:
+        problem = random_problem(client)
+        p.tab("run")
+        p.page.locator("fieldset[data-config='0']").wait_for()
+        p.emit("problem", problem)
+        p.page.evaluate(WATCH_COUNTER)
+        p.page.click("[data-testid=launch-run]")
+        status = p.page.locator("[data-testid=run-status]")
+        status.filter(has_text="solved").wait_for(timeout=60000)
+        p.shot("solved")
+        (listed,) = client.get("/runs").json()["runs"]
+        run = client.get(f"/runs/{listed['id']}").json()
+        assert run["status"] == "solved" and run["problem_id"] == problem
+        # the counter moved while the run was running: a positive count before `solved`
+        seen = p.page.evaluate("window.__seen")
+        live = [int(text) for text, s in seen if s in ("queued", "running") and text.isdigit()]
+        assert live and max(live) > 0, seen
+        counters = {
+            "expansions": run["stats"]["expansions"],
+            "skeletons": run["stats"]["skeletons"],
+            "stream-evaluations": run["stats"]["stream_evaluations"],
+        }
+        for name, value in counters.items():
+            assert p.page.inner_text(f"[data-testid=counter-{name}]") == str(value), name
+        assert float(p.page.inner_text("[data-testid=counter-planner-time]")) >= 0
+        assert p.page.inner_text("[data-testid=run-message]") == run["message"]
+        # the plan: one item per action, with its bound values
+        plan = p.page.locator("[data-testid=plan] > li")
+        actions = run["plan"]["actions"]
+        assert plan.count() == len(actions) > 0
+        for i, action in enumerate(actions):
+            text = plan.nth(i).inner_text()
+            assert action["name"] in text and all(f"{k} =" in text for k in action["bindings"])
+        # each skeleton found is listed with its actions; the solving one is marked
+        skeletons = p.page.locator("[data-testid=skeleton-list] > li")
+        assert skeletons.count() == run["stats"]["skeletons"]
+        assert "solved" in skeletons.last.inner_text()
+        latencies = p.page.evaluate("window.lazytampMetrics.eventLatencies")
+        assert latencies and all(0 <= x < 60 for x in latencies)
+
+
+def test_a_bad_config_field_shows_the_message_next_to_it(browser, tmp_path):
+    with workbench(tmp_path) as (url, client), open_page(browser, url, tmp_path / "screens") as p:
+        (problem,) = small_problems(client, 1)
+        p.tab("run")
+        field = p.page.locator("fieldset[data-config='0'] [name=beam_width]")
+        field.wait_for()
+        p.emit("problem", problem)
+        p.expect_console("status of 422")
+        field.fill("0")
+        p.page.click("[data-testid=launch-run]")
+        error = p.page.locator('.field-error[data-error-for="configs[0].beam_width"]')
+        error.wait_for()
+        assert "greater than or equal to 1" in error.inner_text()
+        # next to the field: its next sibling, and the field is marked
+        assert field.evaluate("e => e.nextElementSibling.dataset.errorFor") == (
+            "configs[0].beam_width"
+        )
+        assert "invalid" in (field.get_attribute("class") or "")
+        p.shot("bad-field")
+        assert client.get("/runs").json()["total"] == 0
+        # seeds are checked on the page; a fixed field clears the message
+        field.fill("2")
+        p.page.fill("[name=seeds]", "1, x")
+        p.page.click("[data-testid=launch-run]")
+        p.page.locator('.field-error[data-error-for="seeds"]').wait_for()
+        assert p.page.locator('.field-error[data-error-for="configs[0].beam_width"]').count() == 0
+        assert client.get("/runs").json()["total"] == 0
+
+
+def test_refinement_failures_are_listed_and_select_their_cg_keys(browser, tmp_path):
+    with workbench(tmp_path) as (url, client), open_page(browser, url, tmp_path / "screens") as p:
+        # the 5th small problem has an obstructed goal block: skeletons fail before one solves
+        problem = small_problems(client, 5)[4]
+        (run_id,) = client.post("/runs", json={"problem": problem}).json()["runs"]
+        (run,) = wait_runs(client, [run_id])
+        assert run["status"] == "solved" and run["stats"]["skeletons"] > 1, run
+        p.page.evaluate(
+            "import('/static/js/state.js').then((m) => m.on('failure', (v) => (window.__failure = v)))"
+        )
+        p.tab("run")
+        p.emit("run", run_id)
+        status = p.page.locator("[data-testid=run-status]").filter(has_text="solved")
+        status.wait_for()
+        skeletons = p.page.locator("[data-testid=skeleton-list] > li")
+        failures = p.page.locator("[data-testid=failure-list] > li")
+        # a finished run's stored events are replayed: every skeleton but the last one failed
+        skeletons.nth(run["stats"]["skeletons"] - 1).wait_for()
+        assert skeletons.count() == run["stats"]["skeletons"]
+        assert failures.count() == run["stats"]["skeletons"] - 1
+        assert "refinement failed" in skeletons.first.inner_text()
+        first = failures.first
+        assert first.get_attribute("data-skeleton-id") == "0"
+        assert "skeleton #1 · action" in first.inner_text()
+        assert "failing stream" in first.inner_text()
+        first.click()
+        chosen = p.page.evaluate("window.__failure")
+        assert chosen["run"] == run_id and chosen["cg_keys"]
+        assert f"action {chosen['action_index']}" in first.inner_text()
+        # the keys are those of stream instances that failed in this run (Φ: attempts > successes)
+        phi = {r["key"]: r for r in client.get(f"/runs/{run_id}/feasibility").json()["rows"]}
+        assert all(phi[k]["attempts"] > phi[k]["successes"] for k in chosen["cg_keys"])
+        assert chosen["cg_keys"][-1] in first.inner_text()  # the last failing key is shown
+        p.shot("failures")
