@@ -150,3 +150,45 @@ def test_refinement_failures_are_listed_and_select_their_cg_keys(browser, tmp_pa
         assert all(phi[k]["attempts"] > phi[k]["successes"] for k in chosen["cg_keys"])
         assert chosen["cg_keys"][-1] in first.inner_text()  # the last failing key is shown
         p.shot("failures")
+
+
+def test_a_dropped_event_stream_resumes_after_the_last_event_id(browser, tmp_path):
+    with workbench(tmp_path) as (url, client), open_page(browser, url, tmp_path / "screens") as p:
+        problem = small_problems(client, 5)[4]
+        (run_id,) = client.post("/runs", json={"problem": problem}).json()["runs"]
+        (run,) = wait_runs(client, [run_id])
+        frames = client.get(f"/runs/{run_id}/events").text.split("\n\n")
+        # the first connection carries the events up to the first skeleton, then drops
+        cut = next(i for i, f in enumerate(frames) if "event: skeleton_found" in f)
+        last_id = int(frames[cut].split("\n")[0].removeprefix("id: "))
+        first_part = "retry: 100\n\n" + "\n\n".join(frames[: cut + 1]) + "\n\n"
+        calls: list[str] = []
+
+        def events(route):
+            calls.append(route.request.url)
+            if len(calls) == 1:
+                route.fulfill(status=200, content_type="text/event-stream", body=first_part)
+            else:
+                route.continue_()
+
+        p.page.route(f"**/runs/{run_id}/events", events)
+        # (the Last-Event-ID header is added below what playwright shows of a request; what
+        # the server answered shows it: the resumed stream starts after the last id)
+        bodies: list[str] = []
+        p.page.on(
+            "requestfinished",
+            lambda r: r.url.endswith("/events") and bodies.append(r.response().text()),
+        )
+        p.tab("run")
+        p.emit("run", run_id)
+        skeletons = p.page.locator("[data-testid=skeleton-list] > li")
+        skeletons.nth(run["stats"]["skeletons"] - 1).wait_for()
+        p.page.locator("[data-testid=failure-list] > li").first.wait_for()
+        while len(bodies) < 2:
+            p.page.wait_for_event("requestfinished", timeout=10000)
+        assert len(calls) == 2
+        assert bodies[1].startswith(f"id: {last_id + 1}\n"), bodies[1][:200]
+        # each event shown once: no skeleton twice
+        assert skeletons.count() == run["stats"]["skeletons"]
+        ids = [skeletons.nth(i).get_attribute("data-skeleton-id") for i in range(skeletons.count())]
+        assert ids == [str(i) for i in range(len(ids))]
