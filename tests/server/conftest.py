@@ -71,12 +71,17 @@ def live_server(config: ServerConfig) -> Iterator[str]:
 
 
 @contextlib.contextmanager
-def server_process(db: Path, port: int, *extra: str) -> Iterator[subprocess.Popen]:
+def server_process(
+    db: Path, port: int, *extra: str, token: str | None = None
+) -> Iterator[subprocess.Popen]:
     """``lazytamp serve`` as its own process (for kill -9); yields the process once it answers.
+    It requires ``token`` for writes when one is given (``LAZYTAMP_TOKEN``), else none.
 
     Its output goes to ``<db>.log`` (a pipe nobody reads could fill up and block the server)."""
     env = dict(os.environ)
     env.pop("LAZYTAMP_TOKEN", None)
+    if token is not None:
+        env["LAZYTAMP_TOKEN"] = token
     log = open(f"{db}.log", "ab")  # noqa: SIM115 - closed below
     proc = subprocess.Popen(
         [
