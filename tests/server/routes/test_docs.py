@@ -1,4 +1,5 @@
-"""/docs and /redoc work offline: they load only packaged assets, in a real browser too."""
+"""/docs, /redoc and the workbench page work offline: they load only packaged assets, in a real
+browser too."""
 
 from __future__ import annotations
 
@@ -71,9 +72,12 @@ def test_the_server_serves_no_page_that_loads_from_outside(make_config) -> None:
     assert set(PAGES) <= set(pages), pages
 
 
-def test_docs_and_redoc_render_with_the_internet_cut_off(browser, make_config) -> None:
+def test_docs_redoc_and_the_workbench_render_with_the_internet_cut_off(
+    browser, make_config
+) -> None:
     """Real Chromium, every request to another host than 127.0.0.1 aborted: Swagger UI shows
-    a known operation, ReDoc renders it, and no request failed or left the machine."""
+    a known operation, ReDoc renders it, the workbench page becomes usable, and no request
+    failed or left the machine."""
     with live_server(make_config()) as base:
         page = browser.new_page()
         outside: list[str] = []
@@ -96,6 +100,9 @@ def test_docs_and_redoc_render_with_the_internet_cut_off(browser, make_config) -
             page.goto(urljoin(base, "/redoc"))
             page.get_by_text("/problems/generate", exact=True).first.wait_for(timeout=30_000)
             assert page.locator("redoc, [class*=redoc-wrap]").count() > 0
+            page.goto(urljoin(base, "/"))  # the workbench page
+            page.wait_for_function("document.body.dataset.ready === 'true'", timeout=30_000)
+            page.locator("[data-testid=problems-table]").wait_for(timeout=30_000)
         finally:
             page.close()
         assert outside == [], f"requests to other hosts: {outside}"
