@@ -9,7 +9,13 @@ per scene), and trained models (metadata + file path).
 
 Migrations are a list of SQL scripts; ``PRAGMA user_version`` is the number applied.  Each
 runs in one transaction together with the version bump, so a crash never leaves a
-half-migrated file.
+half-migrated file.  Foreign keys are off while a migration runs (a table is rebuilt by
+copying it, dropping the old one and renaming the copy, which must not cascade) and checked
+(``PRAGMA foreign_key_check``) before it commits.
+
+Ids of problems, batches, runs and models are ``AUTOINCREMENT`` (version 3): an id once given
+is never given again, also after a DELETE, so a stale client or a resumed event stream never
+reads another problem's or run's data under an old id.
 """
 
 from __future__ import annotations
@@ -121,7 +127,86 @@ _V2 = """
 ALTER TABLE runs ADD COLUMN worker_pid INTEGER;
 """
 
-MIGRATIONS: list[str] = [_V1, _V2]
+# Version 3: ids never reused (AUTOINCREMENT): each table with an id rebuilt, rows and ids kept.
+_V3 = """
+CREATE TABLE problems_v3 (
+    id        INTEGER PRIMARY KEY AUTOINCREMENT,
+    name      TEXT NOT NULL,
+    domain    TEXT NOT NULL,
+    family    TEXT,
+    split     TEXT,
+    seed      INTEGER,
+    scene_key TEXT NOT NULL,
+    document  TEXT NOT NULL,
+    created   REAL NOT NULL
+);
+INSERT INTO problems_v3 (id, name, domain, family, split, seed, scene_key, document, created)
+    SELECT id, name, domain, family, split, seed, scene_key, document, created FROM problems;
+DROP TABLE problems;
+ALTER TABLE problems_v3 RENAME TO problems;
+CREATE INDEX problems_family ON problems (family, split, id);
+
+CREATE TABLE batches_v3 (
+    id         INTEGER PRIMARY KEY AUTOINCREMENT,
+    created    REAL NOT NULL,
+    time_limit REAL NOT NULL,
+    size       INTEGER NOT NULL
+);
+INSERT INTO batches_v3 (id, created, time_limit, size)
+    SELECT id, created, time_limit, size FROM batches;
+DROP TABLE batches;
+ALTER TABLE batches_v3 RENAME TO batches;
+
+CREATE TABLE runs_v3 (
+    id               INTEGER PRIMARY KEY AUTOINCREMENT,
+    batch_id         INTEGER REFERENCES batches (id) ON DELETE SET NULL,
+    problem_id       INTEGER NOT NULL REFERENCES problems (id) ON DELETE CASCADE,
+    config           TEXT NOT NULL,
+    seed             INTEGER NOT NULL,
+    time_limit       REAL NOT NULL,
+    status           TEXT NOT NULL CHECK (status IN
+                       ('queued', 'running', 'solved', 'failed', 'cancelled', 'interrupted')),
+    result_status    TEXT,
+    message          TEXT,
+    created          REAL NOT NULL,
+    started          REAL,
+    finished         REAL,
+    planner_seconds  REAL,
+    wall_seconds     REAL,
+    stats            TEXT,
+    plan             TEXT,
+    attempts         INTEGER NOT NULL DEFAULT 0,
+    interruptions    INTEGER NOT NULL DEFAULT 0,
+    cancel_requested INTEGER NOT NULL DEFAULT 0,
+    worker_pid       INTEGER
+);
+INSERT INTO runs_v3 (id, batch_id, problem_id, config, seed, time_limit, status, result_status,
+        message, created, started, finished, planner_seconds, wall_seconds, stats, plan,
+        attempts, interruptions, cancel_requested, worker_pid)
+    SELECT id, batch_id, problem_id, config, seed, time_limit, status, result_status,
+        message, created, started, finished, planner_seconds, wall_seconds, stats, plan,
+        attempts, interruptions, cancel_requested, worker_pid FROM runs;
+DROP TABLE runs;
+ALTER TABLE runs_v3 RENAME TO runs;
+CREATE INDEX runs_status ON runs (status, id);
+CREATE INDEX runs_batch ON runs (batch_id, id);
+CREATE INDEX runs_problem ON runs (problem_id, id);
+
+CREATE TABLE models_v3 (
+    id       INTEGER PRIMARY KEY AUTOINCREMENT,
+    name     TEXT NOT NULL,
+    kind     TEXT NOT NULL,
+    path     TEXT NOT NULL,
+    metadata TEXT NOT NULL,
+    created  REAL NOT NULL
+);
+INSERT INTO models_v3 (id, name, kind, path, metadata, created)
+    SELECT id, name, kind, path, metadata, created FROM models;
+DROP TABLE models;
+ALTER TABLE models_v3 RENAME TO models;
+"""
+
+MIGRATIONS: list[str] = [_V1, _V2, _V3]
 SCHEMA_VERSION = len(MIGRATIONS)
 
 
@@ -143,21 +228,39 @@ def migrate(conn: sqlite3.Connection) -> int:
         raise SchemaError(
             f"database schema version {version} is newer than this lazytamp ({SCHEMA_VERSION})"
         )
-    for index in range(version, SCHEMA_VERSION):
-        conn.execute("BEGIN IMMEDIATE")
-        try:
-            # Re-read under the write lock: another process may have migrated meanwhile.
-            if user_version(conn) != index:
-                conn.execute("ROLLBACK")
-                continue
-            for statement in _split(MIGRATIONS[index]):
-                conn.execute(statement)
-            conn.execute(f"PRAGMA user_version = {index + 1}")
-            conn.execute("COMMIT")
-        except BaseException:
-            conn.execute("ROLLBACK")
-            raise
+    if version == SCHEMA_VERSION:
+        return version
+    foreign_keys = int(conn.execute("PRAGMA foreign_keys").fetchone()[0])
+    conn.execute("PRAGMA foreign_keys = OFF")  # outside a transaction, or it is a no-op
+    try:
+        for index in range(version, SCHEMA_VERSION):
+            _apply(conn, index)
+    finally:
+        conn.execute(f"PRAGMA foreign_keys = {'ON' if foreign_keys else 'OFF'}")
     return user_version(conn)
+
+
+def _apply(conn: sqlite3.Connection, index: int) -> None:
+    """Migration ``index`` and the version bump in one transaction (foreign keys checked)."""
+    conn.execute("BEGIN IMMEDIATE")
+    try:
+        # Re-read under the write lock: another process may have migrated meanwhile.
+        if user_version(conn) != index:
+            conn.execute("ROLLBACK")
+            return
+        for statement in _split(MIGRATIONS[index]):
+            conn.execute(statement)
+        broken = conn.execute("PRAGMA foreign_key_check").fetchall()
+        if broken:
+            raise SchemaError(
+                f"migration to version {index + 1} breaks {len(broken)} foreign key(s),"
+                f" e.g. in table {broken[0][0]}"
+            )
+        conn.execute(f"PRAGMA user_version = {index + 1}")
+        conn.execute("COMMIT")
+    except BaseException:
+        conn.execute("ROLLBACK")
+        raise
 
 
 def _split(script: str) -> list[str]:
