@@ -42,7 +42,7 @@ class ProblemDocument(BaseModel):
     name: str = "problem"
     family: str | None = None
     split: Literal["train", "test"] | None = None
-    seed: int | None = None
+    seed: int | None = Field(None, ge=-(2**63), le=2**63 - 1, description="a 64-bit integer")
     scene: dict[str, Any] = Field(
         description="the domain's scene; validated by the domain's own model"
     )

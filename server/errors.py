@@ -1,10 +1,16 @@
 """Errors of the REST API: every error a client can cause is a 4xx whose message names the
 field (``configs[0].search: Input should be 'bfs' or 'beam'``), never a 500 with a traceback.
+
+A bug of ours is a 500 whose body says only ``internal error`` and a request id (also in the
+``X-Request-ID`` header); the exception and its traceback go to the server's log under that
+id.  The 500 is answered by ``CatchAll`` inside the app, so the connection stays usable: the
+next request a client sends on the same keep-alive connection is served as usual.
 """
 
 from __future__ import annotations
 
 import logging
+import uuid
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -12,8 +18,13 @@ import pydantic
 from fastapi import FastAPI, HTTPException, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
+
+from lazytamp.server.bounds import IntegerBounds
 
 log = logging.getLogger("lazytamp.server")
+
+REQUEST_ID_HEADER = "X-Request-ID"
 
 
 class BadInput(HTTPException):
@@ -78,15 +89,68 @@ async def _on_validation(request: Request, exc: Exception) -> JSONResponse:
     )
 
 
+def _is_sqlite_overflow(exc: BaseException) -> bool:
+    """Python's sqlite3 refusing an int beyond 64 bits (a client's integer that no model
+    bounded: server/bounds.py bounds those it knows)."""
+    return isinstance(exc, OverflowError) and "SQLite INTEGER" in str(exc)
+
+
+def error_body(exc: BaseException, method: str, path: str) -> tuple[int, dict[str, Any], str]:
+    """Status, JSON body and request id of the answer to an unexpected exception; a bug is
+    logged with its traceback and the id, and the body carries no text of the exception."""
+    request_id = uuid.uuid4().hex[:16]
+    if _is_sqlite_overflow(exc):
+        log.warning("request %s: %s %s: integer out of range", request_id, method, path)
+        detail = "an integer is out of range: at most 64 bits (-2^63 .. 2^63-1)"
+        return 422, {"detail": detail, "request_id": request_id}, request_id
+    log.error("request %s: internal error on %s %s", request_id, method, path, exc_info=exc)
+    body = {"detail": f"internal error (request id {request_id})", "request_id": request_id}
+    return 500, body, request_id
+
+
 async def _on_error(request: Request, exc: Exception) -> JSONResponse:
-    """A bug of ours: logged with its traceback here, the client gets only its one line."""
-    log.exception("internal error on %s %s", request.method, request.url.path)
-    return JSONResponse(
-        status_code=500, content={"detail": f"internal error: {type(exc).__name__}: {exc}"}
-    )
+    """Outside ``CatchAll`` (an error of a middleware): the same answer."""
+    status, body, request_id = error_body(exc, request.method, request.url.path)
+    return JSONResponse(status_code=status, content=body, headers={REQUEST_ID_HEADER: request_id})
+
+
+class CatchAll:
+    """Answers an exception of a handler with ``error_body`` instead of letting it reach the
+    server, which would close the connection after its own 500.  An exception after the
+    response started (a stream cut short) is left to the server: the response cannot change."""
+
+    def __init__(self, app: ASGIApp) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        started = False
+
+        async def tracking_send(message: Message) -> None:
+            nonlocal started
+            if message["type"] == "http.response.start":
+                started = True
+            await send(message)
+
+        try:
+            await self.app(scope, receive, tracking_send)
+        except Exception as exc:
+            if started:
+                raise
+            status, body, request_id = error_body(exc, scope["method"], scope["path"])
+            response = JSONResponse(
+                body, status_code=status, headers={REQUEST_ID_HEADER: request_id}
+            )
+            await response(scope, receive, send)
 
 
 def install_error_handlers(app: FastAPI) -> None:
-    """Request validation errors as 422 naming the field; anything unexpected as a plain 500."""
+    """Request validation errors as 422 naming the field; integers beyond 64 bits refused
+    before any route (server/bounds.py); anything unexpected as a 500 with a request id
+    (``CatchAll``)."""
     app.add_exception_handler(RequestValidationError, _on_validation)
     app.add_exception_handler(Exception, _on_error)
+    app.add_middleware(IntegerBounds)
+    app.add_middleware(CatchAll)

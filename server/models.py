@@ -17,9 +17,11 @@ import dataclasses
 import typing
 from typing import TYPE_CHECKING, Any
 
-from pydantic import BaseModel, ConfigDict, Field, create_model
+from pydantic import BaseModel, ConfigDict, Field, create_model, field_validator
 
+from lazytamp.planner.policy import POLICIES
 from lazytamp.planner.structs import LazyConfig
+from lazytamp.server.bounds import INT64_MAX, Int64, Seed, holds_int
 
 # What the dataclass cannot say about its fields: a description (the CLI help and the JSON
 # schema of the browser form) and bounds.  A LazyConfig field without an entry is still derived.
@@ -48,10 +50,20 @@ _FIELD_DETAILS: dict[str, dict[str, Any]] = {
 
 _lazy_hints = typing.get_type_hints(LazyConfig)
 LAZY_FIELDS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(LazyConfig))
-_lazy_fields: dict[str, Any] = {
-    f.name: (_lazy_hints[f.name], Field(f.default, **_FIELD_DETAILS.get(f.name, {})))
-    for f in dataclasses.fields(LazyConfig)
-}
+
+
+def _lazy_field(field: dataclasses.Field[Any]) -> tuple[Any, Any]:
+    """A LazyConfig field as a pydantic field: its type (an int bounded to what SQLite stores,
+    ``le`` kept in the field so the CLI's generated flags still see ``int``), its default and
+    details."""
+    details = dict(_FIELD_DETAILS.get(field.name, {}))
+    hint = _lazy_hints[field.name]
+    if holds_int(hint):
+        details.setdefault("le", INT64_MAX)
+    return hint, Field(field.default, **details)
+
+
+_lazy_fields: dict[str, Any] = {f.name: _lazy_field(f) for f in dataclasses.fields(LazyConfig)}
 
 
 class SolverBase(BaseModel):
@@ -65,6 +77,16 @@ class SolverBase(BaseModel):
     record_events: bool = Field(
         default=True, description="store the run's events and search tree (and stream them live)"
     )
+
+    @field_validator("policy", check_fields=False)
+    @classmethod
+    def _known_policy(cls, value: str | None) -> str | None:
+        """A LevinTS policy registered in ``planner.policy.POLICIES`` (None: uniform)."""
+        if value is not None and value not in POLICIES:
+            raise ValueError(
+                f"unknown policy {value!r}; choose one of {', '.join(POLICIES.choices())}"
+            )
+        return value
 
     def lazy_config(self) -> LazyConfig:
         """The planner's configuration: this model's LazyConfig fields."""
@@ -99,13 +121,15 @@ class RunRequest(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    problem: int | None = Field(None, description="one problem id (same as problems=[id])")
-    problems: list[int] | None = Field(None, description="problem ids")
+    problem: Int64 | None = Field(None, description="one problem id (same as problems=[id])")
+    problems: list[Int64] | None = Field(None, description="problem ids")
     config: SolverConfig | None = Field(None, description="one solver configuration")
     configs: list[SolverConfig] | None = Field(None, description="solver configurations")
-    seed: int | None = None
-    seeds: list[int] | None = None
-    time_limit: float = Field(60.0, gt=0, description="seconds per run")
+    seed: Seed | None = Field(None, description="one seed, 0 <= seed < 2^63")
+    seeds: list[Seed] | None = Field(None, description="seeds, each 0 <= seed < 2^63")
+    time_limit: float = Field(
+        60.0, gt=0, allow_inf_nan=False, description="seconds per run (finite)"
+    )
 
 
 class GenerateRequest(BaseModel):
@@ -113,6 +137,6 @@ class GenerateRequest(BaseModel):
 
     family: str
     split: str = "train"
-    count: int = Field(1, ge=1)
-    seed: int = 0
+    count: int = Field(1, ge=1, le=INT64_MAX)
+    seed: Seed = 0
     domain: str | None = Field(None, description="the domain; found from the family if omitted")

@@ -1,0 +1,86 @@
+"""Integers at the API's edge are SQLite's: 64-bit, ``-2**63 .. 2**63 - 1``.
+
+SQLite stores an ``INTEGER`` in at most 8 bytes, and Python's ``sqlite3`` refuses to bind a
+larger int (``OverflowError``).  So every integer a client sends is bounded where it enters:
+
+- the body models use ``Int64`` / ``Seed`` (server/models.py): a 422 naming the field;
+- ``IntegerBounds``, an ASGI middleware, looks at the path and the query of every request
+  before any route does: a path segment that is a decimal integer beyond 64 bits is a 404 (no
+  id is that large), a query value that is one is a 422 naming the parameter.  It knows no
+  route, so a route added later is covered without an edit of its own.
+"""
+
+from __future__ import annotations
+
+import re
+import types
+import typing
+from typing import Annotated, Any
+from urllib.parse import parse_qsl
+
+from pydantic import Field
+from starlette.responses import JSONResponse
+from starlette.types import ASGIApp, Receive, Scope, Send
+
+INT64_MIN = -(2**63)
+INT64_MAX = 2**63 - 1
+
+Int64 = Annotated[int, Field(ge=INT64_MIN, le=INT64_MAX)]
+"""An integer SQLite can store."""
+
+Seed = Annotated[int, Field(ge=0, le=INT64_MAX)]
+"""A random seed: ``numpy.random.default_rng`` takes non-negative integers only (the
+planner's ``random.Random`` takes any), and SQLite stores up to ``2**63 - 1``."""
+
+_DECIMAL = re.compile(r"\s*[+-]?0*([0-9]+)\s*")
+
+
+def beyond_64_bits(text: str) -> bool:
+    """Whether ``text`` is a decimal integer (as a path or a query would carry one) that no
+    64-bit integer equals.  Long digit strings are judged by their length, never converted."""
+    match = _DECIMAL.fullmatch(text)
+    if match is None:
+        return False
+    digits = match.group(1)
+    if len(digits) > 19:
+        return True
+    return not INT64_MIN <= int(text) <= INT64_MAX
+
+
+def holds_int(annotation: Any) -> bool:
+    """Whether a type is ``int`` or has one inside (``int | None``, ``list[int]``); not bool."""
+    if annotation is int:
+        return True
+    return any(holds_int(a) for a in typing.get_args(annotation)) and typing.get_origin(
+        annotation
+    ) in (typing.Union, types.UnionType, list, set, frozenset)
+
+
+class IntegerBounds:
+    """Refuses a request whose path or query holds an integer beyond 64 bits (module doc)."""
+
+    def __init__(self, app: ASGIApp) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] == "http":
+            refusal = self._refusal(scope)
+            if refusal is not None:
+                status, detail = refusal
+                await JSONResponse({"detail": detail}, status_code=status)(scope, receive, send)
+                return
+        await self.app(scope, receive, send)
+
+    @staticmethod
+    def _refusal(scope: Scope) -> tuple[int, str] | None:
+        for segment in str(scope.get("path", "")).split("/"):
+            if beyond_64_bits(segment):
+                return 404, f"not found: {segment[:40]} is beyond 64 bits, and no id is"
+        query = scope.get("query_string", b"").decode("latin-1")
+        for name, value in parse_qsl(query, keep_blank_values=True):
+            if beyond_64_bits(value):
+                return 422, (
+                    f"query.{name}: {value[:40]} is out of range: integers are 64-bit"
+                    f" ({INT64_MIN} .. {INT64_MAX})"
+                )
+        return None
