@@ -30,6 +30,7 @@ class ServerConfig:
     max_generate: int = 1000
     max_page: int = 1000
     max_time_limit: float = 3600.0
+    max_event_streams: int = 1000  # SSE streams open at once (one more is a 503)
     # scheduling
     max_requeues: int = 1  # times a run interrupted by a server stop is queued again
     runs_per_process: int = 1  # a worker process exits after this many runs (1: fresh per run)
