@@ -15,6 +15,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
 from lazytamp.db.connection import Database
+from lazytamp.server.bounds import INT64_MAX
 from lazytamp.server.config import ServerConfig
 from lazytamp.server.guard import SAFE_METHODS
 from lazytamp.server.sse import EventHub
@@ -79,23 +80,34 @@ def page_limit(
 
 
 Limit = Annotated[int, Depends(page_limit)]
-Offset = Annotated[int, Query(ge=0)]
+Offset = Annotated[int, Query(ge=0, le=INT64_MAX)]
 
 
 _bearer = HTTPBearer(auto_error=False, description="LAZYTAMP_TOKEN, when the server has one")
 
 
-def require_token(
-    request: Request,
-    config: Config,
-    credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
-) -> None:
+Credentials = Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)]
+
+
+def trusted(config: Config, credentials: Credentials) -> bool:
+    """Whether the request carries the server's token (compared in constant time), or the
+    server has none: the client may then write, and see the server's internals (database
+    path, worker pids).  Never an error by itself: reads stay open."""
+    if config.token is None:
+        return True
+    given = credentials.credentials.strip() if credentials is not None else ""
+    return hmac.compare_digest(given.encode(), config.token.encode())
+
+
+Trusted = Annotated[bool, Depends(trusted)]
+
+
+def require_token(request: Request, config: Config, credentials: Credentials) -> None:
     """Bearer authentication of every request but GET / HEAD / OPTIONS, when the server has a
     token (``LAZYTAMP_TOKEN``): 401 without it or with another one (compared in constant time)."""
-    if config.token is None or request.method in SAFE_METHODS:
+    if request.method in SAFE_METHODS:
         return
-    given = credentials.credentials.strip() if credentials is not None else ""
-    if not hmac.compare_digest(given.encode(), config.token.encode()):
+    if not trusted(config, credentials):
         raise HTTPException(
             401,
             "missing or wrong token: send 'Authorization: Bearer <token>'",

@@ -55,6 +55,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import uvicorn
 
+    from lazytamp.db.connection import NotWritable, check_writable
     from lazytamp.server.app import create_app
     from lazytamp.server.config import ServerConfig
     from lazytamp.server.lock import DatabaseInUse, check_free
@@ -81,8 +82,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"lazytamp serve: --db: folder {args.db.parent} does not exist", file=sys.stderr)
         return 2
     try:
+        check_writable(config.db_path)  # before the lock file is made beside it
         check_free(config.db_path)
-    except DatabaseInUse as exc:
+    except (NotWritable, DatabaseInUse) as exc:
         print(f"lazytamp serve: {exc}", file=sys.stderr)
         return 2
     if config.host not in ("127.0.0.1", "localhost", "::1") and not config.token:

@@ -1,21 +1,26 @@
-"""``GET /health``: the server answers, its database and schema version, the scheduler's state."""
+"""``GET /health``: the server answers, its version, database and schema version, the
+scheduler's state.  With a token set (``LAZYTAMP_TOKEN``), a request without it gets only
+the status and the version: the database's path and the worker pids are for its holders."""
 
 from __future__ import annotations
 
 from typing import Any
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Request
 
 from lazytamp.db.schema import SCHEMA_VERSION
-from lazytamp.server.deps import Config, Queue
+from lazytamp.server.deps import Config, Queue, Trusted
 
 router = APIRouter(tags=["health"])
 
 
 @router.get("/health")
-def health(config: Config, scheduler: Queue) -> dict[str, Any]:
+def health(request: Request, config: Config, scheduler: Queue, trusted: Trusted) -> dict[str, Any]:
+    public = {"status": "ok", "version": request.app.version}
+    if not trusted:
+        return public
     return {
-        "status": "ok",
+        **public,
         "db": str(config.db_path),
         "schema_version": SCHEMA_VERSION,
         "scheduler": scheduler.status(),

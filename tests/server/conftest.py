@@ -12,6 +12,7 @@ import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import httpx
 import pytest
@@ -50,11 +51,18 @@ def free_port() -> int:
 
 @contextlib.contextmanager
 def live_server(config: ServerConfig) -> Iterator[str]:
-    """uvicorn in a thread, once it has bound its socket and run its startup (``server.started``;
-    a request sent before that finds no app state); yields the base URL."""
+    """The app of ``config`` served by uvicorn in a thread (``serve_app``); yields the base URL."""
+    with serve_app(create_app(config)) as url:
+        yield url
+
+
+@contextlib.contextmanager
+def serve_app(app: Any) -> Iterator[str]:
+    """uvicorn serving ``app`` in a thread, once it has bound its socket and run its startup
+    (``server.started``; a request sent before that finds no app state); yields the base URL."""
     sock = free_socket()
     port = sock.getsockname()[1]
-    server = uvicorn.Server(uvicorn.Config(create_app(config), log_level="warning", lifespan="on"))
+    server = uvicorn.Server(uvicorn.Config(app, log_level="warning", lifespan="on"))
     thread = threading.Thread(target=server.run, kwargs={"sockets": [sock]}, daemon=True)
     thread.start()
     deadline = time.monotonic() + 30
