@@ -20,6 +20,7 @@ reads another problem's or run's data under an old id.
 
 from __future__ import annotations
 
+import re
 import sqlite3
 
 RUN_STATUSES = ("queued", "running", "solved", "failed", "cancelled", "interrupted")
@@ -127,84 +128,51 @@ _V2 = """
 ALTER TABLE runs ADD COLUMN worker_pid INTEGER;
 """
 
+
+def _split(script: str) -> list[str]:
+    """Statements of a script, cut at each ';' that completes a statement."""
+    statements, start = [], 0
+    for i, ch in enumerate(script):
+        if ch == ";" and sqlite3.complete_statement(script[start : i + 1]):
+            statements.append(script[start : i + 1].strip())
+            start = i + 1
+    rest = script[start:].strip()
+    if rest:
+        statements.append(rest)
+    return [s for s in statements if s]
+
+
+def _autoincrement(table: str, added: str = "") -> str:
+    """SQL that rebuilds ``table`` as version 1 made it (plus the columns ``added`` since, at
+    its end) with an ``AUTOINCREMENT`` id, keeping every row and id, and its indexes."""
+    statements = _split(_V1)
+    head = f"CREATE TABLE {table} ("
+    create = next(s for s in statements if s.startswith(head))
+    columns = create[len(head) :].rstrip(";").rstrip().removesuffix(")").rstrip()
+    columns = re.sub(r"^(\s*id\s+INTEGER PRIMARY KEY)", r"\1 AUTOINCREMENT", columns, flags=re.M)
+    if added:
+        columns += f",\n    {added}"
+    indexes = [s for s in statements if s.startswith("CREATE INDEX") and f" ON {table} (" in s]
+    return "\n".join(
+        [
+            f"CREATE TABLE {table}_v3 ({columns}\n);",
+            f"INSERT INTO {table}_v3 SELECT * FROM {table};",  # same columns, same order
+            f"DROP TABLE {table};",
+            f"ALTER TABLE {table}_v3 RENAME TO {table};",
+            *indexes,
+        ]
+    )
+
+
 # Version 3: ids never reused (AUTOINCREMENT): each table with an id rebuilt, rows and ids kept.
-_V3 = """
-CREATE TABLE problems_v3 (
-    id        INTEGER PRIMARY KEY AUTOINCREMENT,
-    name      TEXT NOT NULL,
-    domain    TEXT NOT NULL,
-    family    TEXT,
-    split     TEXT,
-    seed      INTEGER,
-    scene_key TEXT NOT NULL,
-    document  TEXT NOT NULL,
-    created   REAL NOT NULL
-);
-INSERT INTO problems_v3 (id, name, domain, family, split, seed, scene_key, document, created)
-    SELECT id, name, domain, family, split, seed, scene_key, document, created FROM problems;
-DROP TABLE problems;
-ALTER TABLE problems_v3 RENAME TO problems;
-CREATE INDEX problems_family ON problems (family, split, id);
-
-CREATE TABLE batches_v3 (
-    id         INTEGER PRIMARY KEY AUTOINCREMENT,
-    created    REAL NOT NULL,
-    time_limit REAL NOT NULL,
-    size       INTEGER NOT NULL
-);
-INSERT INTO batches_v3 (id, created, time_limit, size)
-    SELECT id, created, time_limit, size FROM batches;
-DROP TABLE batches;
-ALTER TABLE batches_v3 RENAME TO batches;
-
-CREATE TABLE runs_v3 (
-    id               INTEGER PRIMARY KEY AUTOINCREMENT,
-    batch_id         INTEGER REFERENCES batches (id) ON DELETE SET NULL,
-    problem_id       INTEGER NOT NULL REFERENCES problems (id) ON DELETE CASCADE,
-    config           TEXT NOT NULL,
-    seed             INTEGER NOT NULL,
-    time_limit       REAL NOT NULL,
-    status           TEXT NOT NULL CHECK (status IN
-                       ('queued', 'running', 'solved', 'failed', 'cancelled', 'interrupted')),
-    result_status    TEXT,
-    message          TEXT,
-    created          REAL NOT NULL,
-    started          REAL,
-    finished         REAL,
-    planner_seconds  REAL,
-    wall_seconds     REAL,
-    stats            TEXT,
-    plan             TEXT,
-    attempts         INTEGER NOT NULL DEFAULT 0,
-    interruptions    INTEGER NOT NULL DEFAULT 0,
-    cancel_requested INTEGER NOT NULL DEFAULT 0,
-    worker_pid       INTEGER
-);
-INSERT INTO runs_v3 (id, batch_id, problem_id, config, seed, time_limit, status, result_status,
-        message, created, started, finished, planner_seconds, wall_seconds, stats, plan,
-        attempts, interruptions, cancel_requested, worker_pid)
-    SELECT id, batch_id, problem_id, config, seed, time_limit, status, result_status,
-        message, created, started, finished, planner_seconds, wall_seconds, stats, plan,
-        attempts, interruptions, cancel_requested, worker_pid FROM runs;
-DROP TABLE runs;
-ALTER TABLE runs_v3 RENAME TO runs;
-CREATE INDEX runs_status ON runs (status, id);
-CREATE INDEX runs_batch ON runs (batch_id, id);
-CREATE INDEX runs_problem ON runs (problem_id, id);
-
-CREATE TABLE models_v3 (
-    id       INTEGER PRIMARY KEY AUTOINCREMENT,
-    name     TEXT NOT NULL,
-    kind     TEXT NOT NULL,
-    path     TEXT NOT NULL,
-    metadata TEXT NOT NULL,
-    created  REAL NOT NULL
-);
-INSERT INTO models_v3 (id, name, kind, path, metadata, created)
-    SELECT id, name, kind, path, metadata, created FROM models;
-DROP TABLE models;
-ALTER TABLE models_v3 RENAME TO models;
-"""
+_V3 = "\n".join(
+    [
+        _autoincrement("problems"),
+        _autoincrement("batches"),
+        _autoincrement("runs", added="worker_pid INTEGER"),
+        _autoincrement("models"),
+    ]
+)
 
 MIGRATIONS: list[str] = [_V1, _V2, _V3]
 SCHEMA_VERSION = len(MIGRATIONS)
@@ -261,16 +229,3 @@ def _apply(conn: sqlite3.Connection, index: int) -> None:
     except BaseException:
         conn.execute("ROLLBACK")
         raise
-
-
-def _split(script: str) -> list[str]:
-    """Statements of a script, cut at each ';' that completes a statement."""
-    statements, start = [], 0
-    for i, ch in enumerate(script):
-        if ch == ";" and sqlite3.complete_statement(script[start : i + 1]):
-            statements.append(script[start : i + 1].strip())
-            start = i + 1
-    rest = script[start:].strip()
-    if rest:
-        statements.append(rest)
-    return [s for s in statements if s]
