@@ -2,6 +2,9 @@
 
 The workbench page is served at ``/``; its log line says where (``workbench: http://...``).
 ``--headless`` serves the same page without the 3D view.
+
+A database the server cannot write is refused before it starts (exit 2, naming the file), and
+so is a non-loopback ``--host`` without ``LAZYTAMP_TOKEN`` unless ``--insecure`` is given.
 """
 
 from __future__ import annotations
@@ -11,6 +14,8 @@ import logging
 import os
 import sys
 from pathlib import Path
+
+LOOPBACK = ("127.0.0.1", "localhost", "::1")
 
 HELP = "run the REST server (API, run queue, worker processes; OpenAPI at /docs)"
 
@@ -46,6 +51,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         type=int,
         default=1,
         help="times a run interrupted by a server stop is queued again (default 1)",
+    )
+    parser.add_argument(
+        "--insecure",
+        action="store_true",
+        help="allow binding a non-loopback address without LAZYTAMP_TOKEN (anyone who can"
+        " reach it may then submit runs and delete problems)",
     )
     parser.add_argument(
         "--log-level", default="info", choices=["debug", "info", "warning", "error"]
@@ -87,9 +98,17 @@ def run(args: argparse.Namespace) -> int:
     except (NotWritable, DatabaseInUse) as exc:
         print(f"lazytamp serve: {exc}", file=sys.stderr)
         return 2
-    if config.host not in ("127.0.0.1", "localhost", "::1") and not config.token:
+    if config.host not in LOOPBACK and not config.token:
+        if not getattr(args, "insecure", False):
+            print(
+                f"lazytamp serve: --host {config.host} is reachable from other machines: set"
+                " LAZYTAMP_TOKEN (clients then send it), or pass --insecure to serve it open",
+                file=sys.stderr,
+            )
+            return 2
         log.warning(
-            "binding %s without LAZYTAMP_TOKEN: anyone who can reach it may submit runs",
+            "binding %s without LAZYTAMP_TOKEN (--insecure): anyone who can reach it may"
+            " submit runs",
             config.host,
         )
     log.info(

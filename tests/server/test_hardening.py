@@ -224,32 +224,49 @@ def test_health_tells_a_stranger_only_status_and_version(token_server):
 # ------------------------------------------------------------------ a database it cannot write
 
 
-def test_serve_refuses_a_read_only_database_naming_it(monkeypatch, capsys):
-    from lazytamp.server.commands import serve
+def _serve_args(**kw: Any) -> argparse.Namespace:
+    from lazytamp.server.cli import build_parser
 
+    args = build_parser("serve").parse_args(["serve", "--headless", "--log-level", "warning"])
+    for name, value in kw.items():
+        setattr(args, name, value)
+    return args
+
+
+@pytest.fixture
+def not_started(monkeypatch) -> list[Any]:
+    """uvicorn.run replaced: records a start instead of serving."""
     started: list[Any] = []
     monkeypatch.setattr("uvicorn.run", lambda *a, **k: started.append(a))
+    return started
+
+
+def test_serve_refuses_a_read_only_database_naming_it(not_started, capsys):
+    from lazytamp.server.commands import serve
+
     with shared_folder() as folder:
         path = folder / "ro.db"
         Database(path).close()
         folder.chmod(0o777)
         path.chmod(0o444)
-        args = argparse.Namespace(
-            db=path,
-            host="127.0.0.1",
-            port=0,
-            workers=1,
-            headless=True,
-            runs_per_process=1,
-            max_requeues=1,
-            start_method="spawn",
-            log_level="warning",
-        )
         with unprivileged():
-            code = serve.run(args)
-    assert code == 2 and not started
+            code = serve.run(_serve_args(db=path))
+    assert code == 2 and not not_started
     err = capsys.readouterr().err
     assert f"database {path}" in err and "read-only" in err
+
+
+def test_serve_refuses_an_open_non_loopback_bind_unless_insecure(
+    tmp_path, not_started, capsys, monkeypatch
+):
+    from lazytamp.server.commands import serve
+
+    monkeypatch.delenv("LAZYTAMP_TOKEN", raising=False)
+    args = _serve_args(db=tmp_path / "x.db", host="0.0.0.0")
+    assert serve.run(args) == 2 and not not_started
+    assert "LAZYTAMP_TOKEN" in capsys.readouterr().err
+    args.insecure = True
+    assert serve.run(args) == 0 and len(not_started) == 1
 
 
 # ------------------------------------------------------------------ SSE on a busy run
