@@ -362,7 +362,8 @@ def test_sse_subscribers_on_a_busy_run_do_not_starve_the_api(tmp_path, caplog):
             t.join(60)
     db.close()
     assert published[0] >= 5000 and len(latencies) >= 10
-    assert max(latencies) < 1.0, f"/health took up to {max(latencies):.2f} s"
+    # about 0.2 s on 2 busy cores; the fan-out of one frame per event took 2 s and more
+    assert max(latencies) < 1.5, f"/health took up to {max(latencies):.2f} s"
     assert len(received) == len(readers)
     for data in received:  # every reader got every event once, in order, then the end
         assert _ids(data) == list(range(published[0])), "events lost or repeated"
