@@ -4,10 +4,13 @@ SQLite stores an ``INTEGER`` in at most 8 bytes, and Python's ``sqlite3`` refuse
 larger int (``OverflowError``).  So every integer a client sends is bounded where it enters:
 
 - the body models use ``Int64`` / ``Seed`` (server/models.py): a 422 naming the field;
-- ``IntegerBounds``, an ASGI middleware, looks at the path and the query of every request
-  before any route does: a path segment that is a decimal integer beyond 64 bits is a 404 (no
-  id is that large), a query value that is one is a 422 naming the parameter.  It knows no
-  route, so a route added later is covered without an edit of its own.
+- a parameter of a route (path, query) too large for SQLite makes ``sqlite3`` raise
+  ``OverflowError`` when it is bound; ``out_of_range`` turns that into the client's error
+  (server/errors.py answers it so): a 404 when a path segment is a decimal integer beyond 64
+  bits (no id is that large), else a 422 naming the query parameters that are.  It knows no
+  route, so a route added later is covered without an edit of its own, and a string that
+  merely looks like a large number (a scene key of digits) is never refused: only an
+  integer that actually overflowed is.
 """
 
 from __future__ import annotations
@@ -19,11 +22,11 @@ from typing import Annotated, Any
 from urllib.parse import parse_qsl
 
 from pydantic import Field
-from starlette.responses import JSONResponse
-from starlette.types import ASGIApp, Receive, Scope, Send
+from starlette.types import Scope
 
 INT64_MIN = -(2**63)
 INT64_MAX = 2**63 - 1
+INT64_RANGE = f"{INT64_MIN} .. {INT64_MAX}"
 
 Int64 = Annotated[int, Field(ge=INT64_MIN, le=INT64_MAX)]
 """An integer SQLite can store."""
@@ -56,31 +59,16 @@ def holds_int(annotation: Any) -> bool:
     ) in (typing.Union, types.UnionType, list, set, frozenset)
 
 
-class IntegerBounds:
-    """Refuses a request whose path or query holds an integer beyond 64 bits (module doc)."""
-
-    def __init__(self, app: ASGIApp) -> None:
-        self.app = app
-
-    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] == "http":
-            refusal = self._refusal(scope)
-            if refusal is not None:
-                status, detail = refusal
-                await JSONResponse({"detail": detail}, status_code=status)(scope, receive, send)
-                return
-        await self.app(scope, receive, send)
-
-    @staticmethod
-    def _refusal(scope: Scope) -> tuple[int, str] | None:
-        for segment in str(scope.get("path", "")).split("/"):
-            if beyond_64_bits(segment):
-                return 404, f"not found: {segment[:40]} is beyond 64 bits, and no id is"
-        query = scope.get("query_string", b"").decode("latin-1")
-        for name, value in parse_qsl(query, keep_blank_values=True):
-            if beyond_64_bits(value):
-                return 422, (
-                    f"query.{name}: {value[:40]} is out of range: integers are 64-bit"
-                    f" ({INT64_MIN} .. {INT64_MAX})"
-                )
-        return None
+def out_of_range(scope: Scope) -> tuple[int, str] | None:
+    """The client's error for an ``OverflowError`` met while serving ``scope``: (404, ...) when
+    a path segment is an integer beyond 64 bits, (422, naming them) when query values are;
+    None when the request holds no such integer (the overflow is then a bug of ours)."""
+    for segment in str(scope.get("path", "")).split("/"):
+        if beyond_64_bits(segment):
+            return 404, f"not found: {segment[:40]} is beyond 64 bits, and no id is"
+    query = scope.get("query_string", b"").decode("latin-1")
+    names = [n for n, v in parse_qsl(query, keep_blank_values=True) if beyond_64_bits(v)]
+    if names:
+        where = ", ".join(f"query.{n}" for n in names)
+        return 422, f"{where}: out of range: integers are 64-bit ({INT64_RANGE})"
+    return None

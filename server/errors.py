@@ -20,7 +20,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-from lazytamp.server.bounds import IntegerBounds
+from lazytamp.server.bounds import INT64_RANGE, out_of_range
 
 log = logging.getLogger("lazytamp.server")
 
@@ -89,20 +89,20 @@ async def _on_validation(request: Request, exc: Exception) -> JSONResponse:
     )
 
 
-def _is_sqlite_overflow(exc: BaseException) -> bool:
-    """Python's sqlite3 refusing an int beyond 64 bits (a client's integer that no model
-    bounded: server/bounds.py bounds those it knows)."""
-    return isinstance(exc, OverflowError) and "SQLite INTEGER" in str(exc)
-
-
-def error_body(exc: BaseException, method: str, path: str) -> tuple[int, dict[str, Any], str]:
-    """Status, JSON body and request id of the answer to an unexpected exception; a bug is
-    logged with its traceback and the id, and the body carries no text of the exception."""
+def error_body(exc: BaseException, scope: Scope) -> tuple[int, dict[str, Any], str]:
+    """Status, JSON body and request id of the answer to an unexpected exception.  An integer
+    of the client's too large for SQLite (server/bounds.py) is the client's error (404 / 422);
+    anything else is a bug: logged with its traceback and the id, and the body carries no
+    text of the exception."""
     request_id = uuid.uuid4().hex[:16]
-    if _is_sqlite_overflow(exc):
-        log.warning("request %s: %s %s: integer out of range", request_id, method, path)
-        detail = "an integer is out of range: at most 64 bits (-2^63 .. 2^63-1)"
-        return 422, {"detail": detail, "request_id": request_id}, request_id
+    method, path = scope.get("method", ""), scope.get("path", "")
+    if isinstance(exc, OverflowError):
+        refusal = out_of_range(scope)
+        if refusal is None and "SQLite INTEGER" in str(exc):  # from a body no model bounded
+            refusal = 422, f"an integer is out of range: integers are 64-bit ({INT64_RANGE})"
+        if refusal is not None:
+            log.info("request %s: %s %s: integer beyond 64 bits", request_id, method, path)
+            return refusal[0], {"detail": refusal[1], "request_id": request_id}, request_id
     log.error("request %s: internal error on %s %s", request_id, method, path, exc_info=exc)
     body = {"detail": f"internal error (request id {request_id})", "request_id": request_id}
     return 500, body, request_id
@@ -110,7 +110,7 @@ def error_body(exc: BaseException, method: str, path: str) -> tuple[int, dict[st
 
 async def _on_error(request: Request, exc: Exception) -> JSONResponse:
     """Outside ``CatchAll`` (an error of a middleware): the same answer."""
-    status, body, request_id = error_body(exc, request.method, request.url.path)
+    status, body, request_id = error_body(exc, request.scope)
     return JSONResponse(status_code=status, content=body, headers={REQUEST_ID_HEADER: request_id})
 
 
@@ -139,7 +139,7 @@ class CatchAll:
         except Exception as exc:
             if started:
                 raise
-            status, body, request_id = error_body(exc, scope["method"], scope["path"])
+            status, body, request_id = error_body(exc, scope)
             response = JSONResponse(
                 body, status_code=status, headers={REQUEST_ID_HEADER: request_id}
             )
@@ -147,10 +147,9 @@ class CatchAll:
 
 
 def install_error_handlers(app: FastAPI) -> None:
-    """Request validation errors as 422 naming the field; integers beyond 64 bits refused
-    before any route (server/bounds.py); anything unexpected as a 500 with a request id
-    (``CatchAll``)."""
+    """Request validation errors as 422 naming the field; anything unexpected through
+    ``CatchAll``: an integer beyond 64 bits as the client's error, a bug as a 500 with a
+    request id."""
     app.add_exception_handler(RequestValidationError, _on_validation)
     app.add_exception_handler(Exception, _on_error)
-    app.add_middleware(IntegerBounds)
     app.add_middleware(CatchAll)

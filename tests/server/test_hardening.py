@@ -126,6 +126,12 @@ def test_every_integer_parameter_is_bounded_to_64_bits(token_server):
     conn.close()
 
 
+def test_a_string_of_digits_is_no_integer_out_of_range(token_server):
+    key = "9" * 32  # a scene key (hex) may be all digits: it is a string, and is served
+    r = httpx.get(f"{token_server}/scenes/{key}/feasibility", params={"x": "9" * 30})
+    assert r.status_code == 200 and r.json()["scene"] == key
+
+
 def _resolve(spec: dict[str, Any], schema: dict[str, Any]) -> dict[str, Any]:
     ref = schema.get("$ref")
     if ref is None:
