@@ -9,11 +9,18 @@ per scene), and trained models (metadata + file path).
 
 Migrations are a list of SQL scripts; ``PRAGMA user_version`` is the number applied.  Each
 runs in one transaction together with the version bump, so a crash never leaves a
-half-migrated file.
+half-migrated file.  Foreign keys are off while a migration runs (a table is rebuilt by
+copying it, dropping the old one and renaming the copy, which must not cascade) and checked
+(``PRAGMA foreign_key_check``) before it commits.
+
+Ids of problems, batches, runs and models are ``AUTOINCREMENT`` (version 3): an id once given
+is never given again, also after a DELETE, so a stale client or a resumed event stream never
+reads another problem's or run's data under an old id.
 """
 
 from __future__ import annotations
 
+import re
 import sqlite3
 
 RUN_STATUSES = ("queued", "running", "solved", "failed", "cancelled", "interrupted")
@@ -121,7 +128,53 @@ _V2 = """
 ALTER TABLE runs ADD COLUMN worker_pid INTEGER;
 """
 
-MIGRATIONS: list[str] = [_V1, _V2]
+
+def _split(script: str) -> list[str]:
+    """Statements of a script, cut at each ';' that completes a statement."""
+    statements, start = [], 0
+    for i, ch in enumerate(script):
+        if ch == ";" and sqlite3.complete_statement(script[start : i + 1]):
+            statements.append(script[start : i + 1].strip())
+            start = i + 1
+    rest = script[start:].strip()
+    if rest:
+        statements.append(rest)
+    return [s for s in statements if s]
+
+
+def _autoincrement(table: str, added: str = "") -> str:
+    """SQL that rebuilds ``table`` as version 1 made it (plus the columns ``added`` since, at
+    its end) with an ``AUTOINCREMENT`` id, keeping every row and id, and its indexes."""
+    statements = _split(_V1)
+    head = f"CREATE TABLE {table} ("
+    create = next(s for s in statements if s.startswith(head))
+    columns = create[len(head) :].rstrip(";").rstrip().removesuffix(")").rstrip()
+    columns = re.sub(r"^(\s*id\s+INTEGER PRIMARY KEY)", r"\1 AUTOINCREMENT", columns, flags=re.M)
+    if added:
+        columns += f",\n    {added}"
+    indexes = [s for s in statements if s.startswith("CREATE INDEX") and f" ON {table} (" in s]
+    return "\n".join(
+        [
+            f"CREATE TABLE {table}_v3 ({columns}\n);",
+            f"INSERT INTO {table}_v3 SELECT * FROM {table};",  # same columns, same order
+            f"DROP TABLE {table};",
+            f"ALTER TABLE {table}_v3 RENAME TO {table};",
+            *indexes,
+        ]
+    )
+
+
+# Version 3: ids never reused (AUTOINCREMENT): each table with an id rebuilt, rows and ids kept.
+_V3 = "\n".join(
+    [
+        _autoincrement("problems"),
+        _autoincrement("batches"),
+        _autoincrement("runs", added="worker_pid INTEGER"),
+        _autoincrement("models"),
+    ]
+)
+
+MIGRATIONS: list[str] = [_V1, _V2, _V3]
 SCHEMA_VERSION = len(MIGRATIONS)
 
 
@@ -143,31 +196,36 @@ def migrate(conn: sqlite3.Connection) -> int:
         raise SchemaError(
             f"database schema version {version} is newer than this lazytamp ({SCHEMA_VERSION})"
         )
-    for index in range(version, SCHEMA_VERSION):
-        conn.execute("BEGIN IMMEDIATE")
-        try:
-            # Re-read under the write lock: another process may have migrated meanwhile.
-            if user_version(conn) != index:
-                conn.execute("ROLLBACK")
-                continue
-            for statement in _split(MIGRATIONS[index]):
-                conn.execute(statement)
-            conn.execute(f"PRAGMA user_version = {index + 1}")
-            conn.execute("COMMIT")
-        except BaseException:
-            conn.execute("ROLLBACK")
-            raise
+    if version == SCHEMA_VERSION:
+        return version
+    foreign_keys = int(conn.execute("PRAGMA foreign_keys").fetchone()[0])
+    conn.execute("PRAGMA foreign_keys = OFF")  # outside a transaction, or it is a no-op
+    try:
+        for index in range(version, SCHEMA_VERSION):
+            _apply(conn, index)
+    finally:
+        conn.execute(f"PRAGMA foreign_keys = {'ON' if foreign_keys else 'OFF'}")
     return user_version(conn)
 
 
-def _split(script: str) -> list[str]:
-    """Statements of a script, cut at each ';' that completes a statement."""
-    statements, start = [], 0
-    for i, ch in enumerate(script):
-        if ch == ";" and sqlite3.complete_statement(script[start : i + 1]):
-            statements.append(script[start : i + 1].strip())
-            start = i + 1
-    rest = script[start:].strip()
-    if rest:
-        statements.append(rest)
-    return [s for s in statements if s]
+def _apply(conn: sqlite3.Connection, index: int) -> None:
+    """Migration ``index`` and the version bump in one transaction (foreign keys checked)."""
+    conn.execute("BEGIN IMMEDIATE")
+    try:
+        # Re-read under the write lock: another process may have migrated meanwhile.
+        if user_version(conn) != index:
+            conn.execute("ROLLBACK")
+            return
+        for statement in _split(MIGRATIONS[index]):
+            conn.execute(statement)
+        broken = conn.execute("PRAGMA foreign_key_check").fetchall()
+        if broken:
+            raise SchemaError(
+                f"migration to version {index + 1} breaks {len(broken)} foreign key(s),"
+                f" e.g. in table {broken[0][0]}"
+            )
+        conn.execute(f"PRAGMA user_version = {index + 1}")
+        conn.execute("COMMIT")
+    except BaseException:
+        conn.execute("ROLLBACK")
+        raise

@@ -25,7 +25,7 @@ function showTab(name) {
 async function serverStatus(el) {
   try {
     const [health, page] = await Promise.all([get("/health"), get("/workbench/config")]);
-    el.textContent = `connected · schema v${health.schema_version}`;
+    el.textContent = `connected · lazytamp ${health.version}`;
     el.dataset.ok = "true";
     return page;
   } catch (err) {
