@@ -17,7 +17,7 @@ from pathlib import Path
 
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
 
-HELP = "run the REST server (API, run queue, worker processes; OpenAPI at /docs)"
+HELP = "run the workbench server (the page at /, the REST API with /docs, run queue, workers)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -32,7 +32,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=os.cpu_count() or 1,
         help="worker processes running LAZY at once (default: CPU count)",
     )
-    parser.add_argument("--headless", action="store_true", help="no browser workbench / viser")
+    parser.add_argument(
+        "--headless", action="store_true", help="the workbench page without the 3D view (no viser)"
+    )
     parser.add_argument(
         "--runs-per-process",
         type=int,
