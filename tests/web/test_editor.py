@@ -4,14 +4,10 @@ it listed; then a block off every table, and the server's message next to that b
 
 from __future__ import annotations
 
-import httpx
 import pytest
 
 from lazytamp.domains.registry import domain_names, get_domain
-from tests.server.conftest import live_server, make_config
-from tests.web.problem_pages import served, workbench
-
-__all__ = ["make_config"]
+from tests.web.workbench_page import generate, open_page, workbench_server
 
 pytestmark = pytest.mark.slow
 
@@ -29,8 +25,11 @@ def _pose(page, i: int) -> list[float]:
     )
 
 
-def test_pose_save_and_refuse_a_block_off_every_table(browser, make_config, tmp_path) -> None:
-    with served(browser, make_config(workers=1), tmp_path / "screens") as (base, bench):
+def test_pose_save_and_refuse_a_block_off_every_table(browser, tmp_path) -> None:
+    with (
+        workbench_server(tmp_path) as (url, api),
+        open_page(browser, url, tmp_path / "screens") as bench,
+    ):
         page = bench.page
         page.select_option("[data-testid=editor-domain]", "rearrangement")
         page.click("[data-testid=editor-new]")
@@ -61,7 +60,7 @@ def test_pose_save_and_refuse_a_block_off_every_table(browser, make_config, tmp_
         page.click("[data-testid=editor-save]")
         page.wait_for_selector("[data-testid=editor-message]:text('saved as problem 1')")
         page.wait_for_selector("tr[data-problem-id='1']")
-        stored = httpx.get(f"{base}/problems/1").json()
+        stored = api.get("/problems/1").json()
         assert stored["name"] == "posed tower"
         assert stored["document"]["goal"] == [
             ["on", "b1", "b2"],
@@ -88,16 +87,15 @@ def test_pose_save_and_refuse_a_block_off_every_table(browser, make_config, tmp_
         assert page.text_content("[data-testid=editor-message]") == (
             "not saved: see the marked fields"
         )
-        assert httpx.get(f"{base}/problems").json()["total"] == 1
+        assert api.get("/problems").json()["total"] == 1
         bench.shot("refused")
 
 
-def test_edit_a_stored_problem_and_remove_objects(browser, make_config, tmp_path) -> None:
-    with live_server(make_config(workers=1)) as base:
-        body = {"domain": "rearrangement", "family": "sorting", "split": "train", "count": 1}
-        assert httpx.post(f"{base}/problems/generate", json=body).status_code == 201
-        doc = httpx.get(f"{base}/problems/1").json()["document"]
-        with workbench(browser, base, tmp_path / "screens") as bench:
+def test_edit_a_stored_problem_and_remove_objects(browser, tmp_path) -> None:
+    with workbench_server(tmp_path) as (url, api):
+        assert generate(api, "rearrangement", "sorting", split="train", count=1) == [1]
+        doc = api.get("/problems/1").json()["document"]
+        with open_page(browser, url, tmp_path / "screens") as bench:
             page = bench.page
             page.click("tr[data-problem-id='1'] td:nth-child(2)")
             page.wait_for_selector(POSE.format(i=len(doc["scene"]["blocks"]) - 1))
@@ -124,24 +122,23 @@ def test_edit_a_stored_problem_and_remove_objects(browser, make_config, tmp_path
             page.click(f"[data-field='goal[{k}]'] button")
             page.click("[data-testid=editor-save]")
             page.wait_for_selector("tr[data-problem-id='2']")
-            saved = httpx.get(f"{base}/problems/2").json()["document"]
+            saved = api.get("/problems/2").json()["document"]
             assert saved["scene"]["blocks"] == doc["scene"]["blocks"][:last]
             assert saved["goal"] == [f for f in doc["goal"] if f[1] != gone]
             assert saved["family"] is None  # a posed problem is not a draw of the family
             bench.shot("edited")
 
 
-def test_every_domain_round_trips_through_the_editor(browser, make_config, tmp_path) -> None:
+def test_every_domain_round_trips_through_the_editor(browser, tmp_path) -> None:
     """A stored problem of each installed domain, opened in the form generated from its schema
     and saved unchanged as a new problem: the server accepts the same document."""
-    with live_server(make_config(workers=1)) as base:
+    with workbench_server(tmp_path) as (url, api):
         stored = {}
         for name in domain_names():
             family = get_domain(name).families[0]
-            body = {"domain": name, "family": family, "split": "train", "count": 1}
-            (pid,) = httpx.post(f"{base}/problems/generate", json=body).json()["ids"]
-            stored[pid] = httpx.get(f"{base}/problems/{pid}").json()["document"]
-        with workbench(browser, base, tmp_path / "screens") as bench:
+            (pid,) = generate(api, name, family, split="train", count=1)
+            stored[pid] = api.get(f"/problems/{pid}").json()["document"]
+        with open_page(browser, url, tmp_path / "screens") as bench:
             page = bench.page
             for pid, doc in stored.items():
                 page.click(f"tr[data-problem-id='{pid}'] td:nth-child(2)")
@@ -151,6 +148,6 @@ def test_every_domain_round_trips_through_the_editor(browser, make_config, tmp_p
                 page.wait_for_selector("[data-testid=editor-message]:text('saved as problem')")
                 new = int(page.text_content("[data-testid=editor-message]").split()[-1])
                 page.wait_for_selector(f"h2:text('Problem {new} ')")
-                saved = httpx.get(f"{base}/problems/{new}").json()["document"]
+                saved = api.get(f"/problems/{new}").json()["document"]
                 assert (saved["scene"], saved["goal"]) == (doc["scene"], doc["goal"]), doc["domain"]
                 bench.shot(doc["domain"])

@@ -6,25 +6,19 @@ from __future__ import annotations
 
 import random
 
-import httpx
-
 from bench.workbench import store_synthetic_run
 from lazytamp.db import Database, queries
 from lazytamp.planner.lazy.cg import instance_key, output_key
-from tests.server.conftest import live_server
-from tests.web.panel_page import panel_page, server_config, solved_run
+from tests.web.workbench_page import open_page, server_config, solved_run, workbench_server
 
 ROWS = "[data-testid=phi-table] tbody tr"
 
 
 def show_phi(p, run: int, count: int) -> None:
-    p.open()
     p.emit("tab", "phi")
     p.emit("run", run)
     p.page.wait_for_selector(f'[data-testid=phi-table][data-run="{run}"][data-scope=run]')
-    p.page.wait_for_function(
-        "([sel, n]) => document.querySelectorAll(sel).length === n", arg=[ROWS, count]
-    )
+    p.wait_count(ROWS, count)
 
 
 def column(p, index: int) -> list[str]:
@@ -32,12 +26,12 @@ def column(p, index: int) -> list[str]:
 
 
 def test_a_solved_runs_phi_has_the_apis_rows_in_both_scopes(browser, tmp_path):
-    with live_server(server_config(tmp_path)) as url:
-        run = solved_run(url)
-        own = httpx.get(f"{url}/runs/{run}/feasibility").json()
-        scene = httpx.get(f"{url}/scenes/{own['scene']}/feasibility").json()
+    with workbench_server(tmp_path) as (url, api):
+        run = solved_run(api)
+        own = api.get(f"/runs/{run}/feasibility").json()
+        scene = api.get(f"/scenes/{own['scene']}/feasibility").json()
         assert own["total"] > 0
-        with panel_page(browser, url, tmp_path / "screens") as p:
+        with open_page(browser, url, tmp_path / "screens") as p:
             show_phi(p, run, own["total"])
             keys = p.page.locator(ROWS).evaluate_all("rows => rows.map(r => r.dataset.key)")
             assert sorted(keys) == sorted(r["key"] for r in own["rows"]), p.where()
@@ -80,9 +74,11 @@ def numbers(texts: list[str]) -> list[float]:
 
 
 def test_phi_sorts_filters_and_highlights_a_failure(browser, tmp_path):
-    config = server_config(tmp_path)
-    run, rows = synthetic_phi(config.db_path)
-    with live_server(config) as url, panel_page(browser, url, tmp_path / "screens") as p:
+    run, rows = synthetic_phi(server_config(tmp_path).db_path)
+    with (
+        workbench_server(tmp_path) as (url, api),
+        open_page(browser, url, tmp_path / "screens") as p,
+    ):
         show_phi(p, run, len(rows))
         # sort: a numeric column first descending, then ascending
         p.page.click("th[data-sort=attempts]")
@@ -105,14 +101,10 @@ def test_phi_sorts_filters_and_highlights_a_failure(browser, tmp_path):
         # filter: the rows whose key or stream contains the text
         p.page.fill("[data-testid=phi-filter]", "ik(")
         expected = sorted(k for k, _, _ in rows if "ik(" in k)
-        p.page.wait_for_function(
-            "([sel, n]) => document.querySelectorAll(sel).length === n", arg=[ROWS, len(expected)]
-        )
+        p.wait_count(ROWS, len(expected))
         assert sorted(column(p, 1)) == expected
         p.page.fill("[data-testid=phi-filter]", "")
-        p.page.wait_for_function(
-            "([sel, n]) => document.querySelectorAll(sel).length === n", arg=[ROWS, len(rows)]
-        )
+        p.wait_count(ROWS, len(rows))
 
         # a refinement failure selected elsewhere: its keys highlighted, the first in view
         failing = [by_key[2], by_key[39]]  # far down the table as sorted now (key, descending)

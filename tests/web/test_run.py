@@ -5,7 +5,7 @@ configuration field gets the server's message next to it."""
 from __future__ import annotations
 
 from tests.server.conftest import wait_runs
-from tests.web.run_page import open_page, random_problem, small_problems, workbench
+from tests.web.workbench_page import open_page, random_problem, small_problems, workbench_server
 
 # records each text the expansions counter shows, with the run's status at that moment
 WATCH_COUNTER = """() => {
@@ -18,7 +18,10 @@ WATCH_COUNTER = """() => {
 
 
 def test_the_form_has_an_input_per_config_field(browser, tmp_path):
-    with workbench(tmp_path) as (url, client), open_page(browser, url, tmp_path / "screens") as p:
+    with (
+        workbench_server(tmp_path) as (url, client),
+        open_page(browser, url, tmp_path / "screens") as p,
+    ):
         p.tab("run")
         form = p.page.locator("form[data-testid=launch-form]")
         form.locator("fieldset[data-config='0']").wait_for()
@@ -46,7 +49,10 @@ def test_the_form_has_an_input_per_config_field(browser, tmp_path):
 
 
 def test_launch_lazy_follow_it_live_and_see_the_plan(browser, tmp_path):
-    with workbench(tmp_path) as (url, client), open_page(browser, url, tmp_path / "screens") as p:
+    with (
+        workbench_server(tmp_path) as (url, client),
+        open_page(browser, url, tmp_path / "screens") as p,
+    ):
         problem = random_problem(client)
         p.tab("run")
         p.page.locator("fieldset[data-config='0']").wait_for()
@@ -88,13 +94,16 @@ def test_launch_lazy_follow_it_live_and_see_the_plan(browser, tmp_path):
 
 
 def test_a_bad_config_field_shows_the_message_next_to_it(browser, tmp_path):
-    with workbench(tmp_path) as (url, client), open_page(browser, url, tmp_path / "screens") as p:
+    with (
+        workbench_server(tmp_path) as (url, client),
+        open_page(browser, url, tmp_path / "screens") as p,
+    ):
         (problem,) = small_problems(client, 1)
         p.tab("run")
         field = p.page.locator("fieldset[data-config='0'] [name=beam_width]")
         field.wait_for()
         p.emit("problem", problem)
-        p.expect_console("status of 422")
+        p.expect_refusal(422)
         field.fill("0")
         p.page.click("[data-testid=launch-run]")
         error = p.page.locator('.field-error[data-error-for="configs[0].beam_width"]')
@@ -117,15 +126,16 @@ def test_a_bad_config_field_shows_the_message_next_to_it(browser, tmp_path):
 
 
 def test_refinement_failures_are_listed_and_select_their_cg_keys(browser, tmp_path):
-    with workbench(tmp_path) as (url, client), open_page(browser, url, tmp_path / "screens") as p:
+    with (
+        workbench_server(tmp_path) as (url, client),
+        open_page(browser, url, tmp_path / "screens") as p,
+    ):
         # the 5th small problem has an obstructed goal block: skeletons fail before one solves
         problem = small_problems(client, 5)[4]
         (run_id,) = client.post("/runs", json={"problem": problem}).json()["runs"]
         (run,) = wait_runs(client, [run_id])
         assert run["status"] == "solved" and run["stats"]["skeletons"] > 1, run
-        p.page.evaluate(
-            "import('/static/js/state.js').then((m) => m.on('failure', (v) => (window.__failure = v)))"
-        )
+        p.listen("failure")
         p.tab("run")
         p.emit("run", run_id)
         status = p.page.locator("[data-testid=run-status]").filter(has_text="solved")
@@ -142,7 +152,7 @@ def test_refinement_failures_are_listed_and_select_their_cg_keys(browser, tmp_pa
         assert "skeleton #1 · action" in first.inner_text()
         assert "failing stream" in first.inner_text()
         first.click()
-        chosen = p.page.evaluate("window.__failure")
+        chosen = p.heard("failure")
         assert chosen["run"] == run_id and chosen["cg_keys"]
         assert f"action {chosen['action_index']}" in first.inner_text()
         # the keys are those of stream instances that failed in this run (Φ: attempts > successes)
@@ -153,7 +163,10 @@ def test_refinement_failures_are_listed_and_select_their_cg_keys(browser, tmp_pa
 
 
 def test_a_dropped_event_stream_resumes_after_the_last_event_id(browser, tmp_path):
-    with workbench(tmp_path) as (url, client), open_page(browser, url, tmp_path / "screens") as p:
+    with (
+        workbench_server(tmp_path) as (url, client),
+        open_page(browser, url, tmp_path / "screens") as p,
+    ):
         problem = small_problems(client, 5)[4]
         (run_id,) = client.post("/runs", json={"problem": problem}).json()["runs"]
         (run,) = wait_runs(client, [run_id])

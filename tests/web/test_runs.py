@@ -8,11 +8,14 @@ import csv
 import io
 import re
 
-from tests.web.run_page import open_page, small_problems, workbench
+from tests.web.workbench_page import open_page, small_problems, workbench_server
 
 
 def test_a_two_config_batch_plots_two_curves_and_downloads_its_csv(browser, tmp_path):
-    with workbench(tmp_path) as (url, client), open_page(browser, url, tmp_path / "screens") as p:
+    with (
+        workbench_server(tmp_path) as (url, client),
+        open_page(browser, url, tmp_path / "screens") as p,
+    ):
         problems = small_problems(client, 2)
         p.tab("run")
         p.page.locator("fieldset[data-config='0']").wait_for()

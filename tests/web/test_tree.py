@@ -4,30 +4,26 @@ shows its first level quickly, a page of a wide level at a time, never the whole
 
 from __future__ import annotations
 
-import httpx
-
 from bench.workbench import store_synthetic_run, tree_first_render
-from tests.server.conftest import live_server
-from tests.web.panel_page import panel_page, server_config, solved_run
+from tests.web.workbench_page import open_page, server_config, solved_run, workbench_server
 
 READY = '[data-testid=tree-ready][data-run="{}"]'
 
 
 def show_tree(p, run: int) -> None:
-    p.open()
     p.emit("tab", "tree")
     p.emit("run", run)
     p.page.wait_for_selector(READY.format(run), timeout=10000)
 
 
 def test_a_solved_runs_skeleton_shows_its_cg(browser, tmp_path):
-    with live_server(server_config(tmp_path)) as url:
-        run = solved_run(url)
-        skeletons = httpx.get(f"{url}/runs/{run}/tree/skeletons").json()
+    with workbench_server(tmp_path) as (url, api):
+        run = solved_run(api)
+        skeletons = api.get(f"/runs/{run}/tree/skeletons").json()
         assert skeletons["total"] >= 1
         last = skeletons["nodes"][-1]
-        detail = httpx.get(f"{url}/runs/{run}/tree/nodes/{last['node_id']}").json()
-        with panel_page(browser, url, tmp_path / "screens") as p:
+        detail = api.get(f"/runs/{run}/tree/nodes/{last['node_id']}").json()
+        with open_page(browser, url, tmp_path / "screens") as p:
             show_tree(p, run)
             # the root is shown; the skeleton list opens the tree down to a skeleton's node
             assert p.page.locator("[data-testid=tree-root] > li[data-node-id]").count() >= 1
@@ -52,13 +48,13 @@ def test_a_solved_runs_skeleton_shows_its_cg(browser, tmp_path):
 
 
 def test_opening_a_node_loads_its_children(browser, tmp_path):
-    with live_server(server_config(tmp_path)) as url:
-        run = solved_run(url)
-        (root,) = httpx.get(f"{url}/runs/{run}/tree/children").json()["nodes"]
-        kids = httpx.get(f"{url}/runs/{run}/tree/children", params={"parent": root["node_id"]})
+    with workbench_server(tmp_path) as (url, api):
+        run = solved_run(api)
+        (root,) = api.get(f"/runs/{run}/tree/children").json()["nodes"]
+        kids = api.get(f"/runs/{run}/tree/children", params={"parent": root["node_id"]})
         expected = [n["node_id"] for n in kids.json()["nodes"]]
         assert expected
-        with panel_page(browser, url, tmp_path / "screens") as p:
+        with open_page(browser, url, tmp_path / "screens") as p:
             show_tree(p, run)
             item = p.page.locator(f"li[data-node-id='{root['node_id']}']")
             assert item.locator(":scope > ul li[data-node-id]").count() == 0  # not loaded yet
@@ -76,10 +72,11 @@ def test_opening_a_node_loads_its_children(browser, tmp_path):
 
 
 def test_a_20000_node_tree_renders_its_first_level_within_2_s(browser, tmp_path):
-    config = server_config(tmp_path)
-    run = store_synthetic_run(config.db_path, 20000)
-    with live_server(config) as url, panel_page(browser, url, tmp_path / "screens") as p:
-        p.open()
+    run = store_synthetic_run(server_config(tmp_path).db_path, 20000)
+    with (
+        workbench_server(tmp_path) as (url, api),
+        open_page(browser, url, tmp_path / "screens") as p,
+    ):
         seconds = tree_first_render(p.page, run)
         assert seconds < 2.0, f"first level in {seconds:.2f} s ({p.where()})"
         assert "20000 nodes" in p.page.inner_text(READY.format(run))
@@ -102,7 +99,7 @@ def test_a_20000_node_tree_renders_its_first_level_within_2_s(browser, tmp_path)
         assert p.page.locator("li[data-node-id]").count() == 201
 
         # a skeleton deep in the tree: the list opens the levels down to it, paging as needed
-        first = httpx.get(f"{url}/runs/{run}/tree/skeletons", params={"limit": 1}).json()
+        first = api.get(f"/runs/{run}/tree/skeletons", params={"limit": 1}).json()
         (node,) = first["nodes"]
         p.page.click("[data-testid=tree-skeletons] [data-skeleton-id='0']")
         item = p.page.locator(f"li[data-node-id='{node['node_id']}'][data-status=failed]")

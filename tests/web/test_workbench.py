@@ -20,7 +20,7 @@ from pathlib import Path
 import httpx
 
 from tests.server.conftest import free_port, server_process
-from tests.web.panel_page import PanelPage, panel_page
+from tests.web.workbench_page import WorkbenchPage, open_page
 
 
 @contextlib.contextmanager
@@ -31,38 +31,27 @@ def served(tmp_path: Path, token: str | None = None, *extra: str) -> Iterator[st
         yield f"http://127.0.0.1:{port}"
 
 
-def _generate(p: PanelPage, count: int, seed: int) -> None:
-    form = p.page.locator("form[data-testid=generate-form]")
-    form.locator("[name=domain]").select_option("rearrangement")
-    form.locator("[name=family]").select_option("random")
-    form.locator("[name=split]").select_option("test")
-    form.locator("[name=count]").fill(str(count))
-    form.locator("[name=seed]").fill(str(seed))
-    p.page.click("[data-testid=generate-submit]")
-
-
-def _counter(p: PanelPage, name: str) -> int:
+def _counter(p: WorkbenchPage, name: str) -> int:
     text = p.page.locator(f"[data-testid=run-view] b[data-testid=counter-{name}]").inner_text()
     return int(text.replace(",", "")) if text.strip().isdigit() else 0
 
 
 def test_a_new_user_solves_a_problem_and_sees_why(browser, tmp_path: Path) -> None:
     shots = tmp_path / "screens"
-    with served(tmp_path) as url, panel_page(browser, url, shots) as p:
+    with served(tmp_path) as url, open_page(browser, url, shots) as p:
         api = httpx.Client(base_url=url, timeout=30)
-        p.open()
-        p.shot("01-open")
+        p.shot("open")
 
         # two Random test problems (seed 3: a run that lasts long enough to watch)
-        _generate(p, 2, 3)
+        p.generate("rearrangement", "random", "test", 2, 3)
         rows = p.page.locator("[data-testid=problems-table] tr[data-problem-id]")
         rows.nth(1).wait_for(timeout=30_000)
         assert rows.count() == 2, p.where()
-        p.shot("02-generated")
+        p.shot("generated")
 
         # open one and launch LAZY with the default configuration
         rows.nth(0).click()
-        p.page.click("[data-tab=run]")
+        p.tab("run")
         p.page.locator("form[data-testid=launch-form] fieldset[data-config='0']").wait_for()
         p.page.click("[data-testid=launch-run]")
         status = p.page.locator("[data-testid=run-view] [data-testid=run-status]")
@@ -72,14 +61,14 @@ def test_a_new_user_solves_a_problem_and_sees_why(browser, tmp_path: Path) -> No
             if status.inner_text().strip() == "solved":
                 break
             p.page.wait_for_timeout(100)
-        p.shot("03-run")
+        p.shot("run")
         assert status.inner_text().strip() == "solved", p.where()
         assert len(seen) >= 2 and max(seen) > 0, f"the counters never moved: {seen} ({p.where()})"
         assert p.page.locator("[data-testid=plan] > li").count() >= 2
         (run,) = [r["id"] for r in api.get("/runs").json()["runs"]]
 
         # the search tree: a skeleton node, and its computation graph
-        p.page.click("[data-tab=tree]")
+        p.tab("tree")
         p.page.locator(f"[data-testid=tree-ready][data-run='{run}']").wait_for(timeout=20_000)
         p.page.locator("[data-testid=tree-skeletons] [data-skeleton-id]").first.click()
         p.page.locator(
@@ -88,21 +77,21 @@ def test_a_new_user_solves_a_problem_and_sees_why(browser, tmp_path: Path) -> No
         cg = p.page.locator("[data-testid=node-detail] [data-testid=node-cg]")
         cg.wait_for(timeout=20_000)
         assert cg.locator("tr").count() >= 2, p.where()
-        p.shot("04-tree")
+        p.shot("tree")
 
         # Φ: as many rows as the API
-        p.page.click("[data-tab=phi]")
+        p.tab("phi")
         table = p.page.locator(f"table[data-testid=phi-table][data-run='{run}']")
         table.wait_for(timeout=20_000)
         keys = api.get(f"/runs/{run}/feasibility").json()
         n = len(keys["rows"] if isinstance(keys, dict) else keys)
         assert n > 0 and table.locator("tbody tr").count() == n, p.where()
-        p.shot("05-phi")
+        p.shot("phi")
 
         # a batch: both problems x 2 configurations; the solve-rate plot has 2 curves
         for box in p.page.locator("input[data-select-problem]").all():
             box.check()
-        p.page.click("[data-tab=run]")
+        p.tab("run")
         p.page.click("[data-testid=add-config]")
         p.page.select_option("fieldset[data-config='1'] [name=heuristic_costs]", "unit")
         p.page.click("[data-testid=launch-batch]")
@@ -110,33 +99,31 @@ def test_a_new_user_solves_a_problem_and_sees_why(browser, tmp_path: Path) -> No
         view.locator(".badge", has_text="finished").wait_for(timeout=120_000)
         plot = view.locator("svg[data-testid=solve-rate-plot]")
         assert plot.locator("path.curve").count() == 2, p.where()
-        p.shot("06-batch")
+        p.shot("batch")
 
 
 def test_token_mode_asks_for_the_token_once_then_succeeds(browser, tmp_path: Path) -> None:
     shots = tmp_path / "screens"
-    with served(tmp_path, token="s3cret") as url, panel_page(browser, url, shots) as p:
-        p.open()
+    with served(tmp_path, token="s3cret") as url, open_page(browser, url, shots) as p:
         dialog = p.page.locator("dialog[data-testid=token-dialog]")
-        _generate(p, 1, 0)
+        # the one refused write (401) is the only error Chromium may log
+        p.expect_refusal(401)
+        p.generate("rearrangement", "random", "test", 1, 0)
         dialog.wait_for(state="visible", timeout=10_000)
-        p.shot("01-asked")
+        p.shot("asked")
         p.page.fill("[data-testid=token-input]", "s3cret")
         p.page.click("[data-testid=token-ok]")
         rows = p.page.locator("[data-testid=problems-table] tr[data-problem-id]")
         rows.first.wait_for(timeout=20_000)
-        _generate(p, 1, 1)  # the token is kept for the tab: no second question
+        # the token is kept for the tab: no second question
+        p.generate("rearrangement", "random", "test", 1, 1)
         rows.nth(1).wait_for(timeout=20_000)
         assert not dialog.is_visible(), p.where()
-        p.shot("02-written")
-        # the one refused write (401) is the only error Chromium logged
-        assert all("401" in e for e in p.errors), p.errors
-        p.errors.clear()
+        p.shot("written")
 
 
 def test_headless_serves_the_same_page_with_a_note_for_the_3d_view(browser, tmp_path: Path) -> None:
-    with served(tmp_path) as url, panel_page(browser, url, tmp_path / "screens") as p:
-        p.open()
-        p.page.click("[data-tab=view3d]")
+    with served(tmp_path) as url, open_page(browser, url, tmp_path / "screens") as p:
+        p.tab("view3d")
         note = p.page.locator("[data-testid=view3d-note]")
         assert "headless" in note.inner_text()
