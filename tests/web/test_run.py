@@ -4,6 +4,8 @@ configuration field gets the server's message next to it."""
 
 from __future__ import annotations
 
+from playwright.sync_api import Request
+
 from tests.server.conftest import wait_runs
 from tests.web.workbench_page import open_page, random_problem, small_problems, workbench_server
 
@@ -187,18 +189,18 @@ def test_a_dropped_event_stream_resumes_after_the_last_event_id(browser, tmp_pat
         p.page.route(f"**/runs/{run_id}/events", events)
         # (the Last-Event-ID header is added below what playwright shows of a request; what
         # the server answered shows it: the resumed stream starts after the last id)
-        bodies: list[str] = []
-        p.page.on(
-            "requestfinished",
-            lambda r: r.url.endswith("/events") and bodies.append(r.response().text()),
-        )
+        # (the handler only keeps the request: a body read inside it is a nested call, and the
+        # test could go on before that read had returned, then wait for an event already seen)
+        finished: list[Request] = []
+        p.page.on("requestfinished", lambda r: r.url.endswith("/events") and finished.append(r))
         p.tab("run")
         p.emit("run", run_id)
         skeletons = p.page.locator("[data-testid=skeleton-list] > li")
         skeletons.nth(run["stats"]["skeletons"] - 1).wait_for()
         p.page.locator("[data-testid=failure-list] > li").first.wait_for()
-        while len(bodies) < 2:
+        while len(finished) < 2:
             p.page.wait_for_event("requestfinished", timeout=10000)
+        bodies = [r.response().text() for r in finished]
         assert len(calls) == 2
         assert bodies[1].startswith(f"id: {last_id + 1}\n"), bodies[1][:200]
         # each event shown once: no skeleton twice
