@@ -4,8 +4,10 @@ configuration field gets the server's message next to it."""
 
 from __future__ import annotations
 
+from playwright.sync_api import Request
+
 from tests.server.conftest import wait_runs
-from tests.web.run_page import open_page, random_problem, small_problems, workbench
+from tests.web.workbench_page import open_page, random_problem, small_problems, workbench_server
 
 # records each text the expansions counter shows, with the run's status at that moment
 WATCH_COUNTER = """() => {
@@ -18,7 +20,10 @@ WATCH_COUNTER = """() => {
 
 
 def test_the_form_has_an_input_per_config_field(browser, tmp_path):
-    with workbench(tmp_path) as (url, client), open_page(browser, url, tmp_path / "screens") as p:
+    with (
+        workbench_server(tmp_path) as (url, client),
+        open_page(browser, url, tmp_path / "screens") as p,
+    ):
         p.tab("run")
         form = p.page.locator("form[data-testid=launch-form]")
         form.locator("fieldset[data-config='0']").wait_for()
@@ -46,7 +51,10 @@ def test_the_form_has_an_input_per_config_field(browser, tmp_path):
 
 
 def test_launch_lazy_follow_it_live_and_see_the_plan(browser, tmp_path):
-    with workbench(tmp_path) as (url, client), open_page(browser, url, tmp_path / "screens") as p:
+    with (
+        workbench_server(tmp_path) as (url, client),
+        open_page(browser, url, tmp_path / "screens") as p,
+    ):
         problem = random_problem(client)
         p.tab("run")
         p.page.locator("fieldset[data-config='0']").wait_for()
@@ -88,13 +96,16 @@ def test_launch_lazy_follow_it_live_and_see_the_plan(browser, tmp_path):
 
 
 def test_a_bad_config_field_shows_the_message_next_to_it(browser, tmp_path):
-    with workbench(tmp_path) as (url, client), open_page(browser, url, tmp_path / "screens") as p:
+    with (
+        workbench_server(tmp_path) as (url, client),
+        open_page(browser, url, tmp_path / "screens") as p,
+    ):
         (problem,) = small_problems(client, 1)
         p.tab("run")
         field = p.page.locator("fieldset[data-config='0'] [name=beam_width]")
         field.wait_for()
         p.emit("problem", problem)
-        p.expect_console("status of 422")
+        p.expect_refusal(422)
         field.fill("0")
         p.page.click("[data-testid=launch-run]")
         error = p.page.locator('.field-error[data-error-for="configs[0].beam_width"]')
@@ -117,15 +128,16 @@ def test_a_bad_config_field_shows_the_message_next_to_it(browser, tmp_path):
 
 
 def test_refinement_failures_are_listed_and_select_their_cg_keys(browser, tmp_path):
-    with workbench(tmp_path) as (url, client), open_page(browser, url, tmp_path / "screens") as p:
+    with (
+        workbench_server(tmp_path) as (url, client),
+        open_page(browser, url, tmp_path / "screens") as p,
+    ):
         # the 5th small problem has an obstructed goal block: skeletons fail before one solves
         problem = small_problems(client, 5)[4]
         (run_id,) = client.post("/runs", json={"problem": problem}).json()["runs"]
         (run,) = wait_runs(client, [run_id])
         assert run["status"] == "solved" and run["stats"]["skeletons"] > 1, run
-        p.page.evaluate(
-            "import('/static/js/state.js').then((m) => m.on('failure', (v) => (window.__failure = v)))"
-        )
+        p.listen("failure")
         p.tab("run")
         p.emit("run", run_id)
         status = p.page.locator("[data-testid=run-status]").filter(has_text="solved")
@@ -142,7 +154,7 @@ def test_refinement_failures_are_listed_and_select_their_cg_keys(browser, tmp_pa
         assert "skeleton #1 · action" in first.inner_text()
         assert "failing stream" in first.inner_text()
         first.click()
-        chosen = p.page.evaluate("window.__failure")
+        chosen = p.heard("failure")
         assert chosen["run"] == run_id and chosen["cg_keys"]
         assert f"action {chosen['action_index']}" in first.inner_text()
         # the keys are those of stream instances that failed in this run (Φ: attempts > successes)
@@ -153,7 +165,10 @@ def test_refinement_failures_are_listed_and_select_their_cg_keys(browser, tmp_pa
 
 
 def test_a_dropped_event_stream_resumes_after_the_last_event_id(browser, tmp_path):
-    with workbench(tmp_path) as (url, client), open_page(browser, url, tmp_path / "screens") as p:
+    with (
+        workbench_server(tmp_path) as (url, client),
+        open_page(browser, url, tmp_path / "screens") as p,
+    ):
         problem = small_problems(client, 5)[4]
         (run_id,) = client.post("/runs", json={"problem": problem}).json()["runs"]
         (run,) = wait_runs(client, [run_id])
@@ -174,18 +189,18 @@ def test_a_dropped_event_stream_resumes_after_the_last_event_id(browser, tmp_pat
         p.page.route(f"**/runs/{run_id}/events", events)
         # (the Last-Event-ID header is added below what playwright shows of a request; what
         # the server answered shows it: the resumed stream starts after the last id)
-        bodies: list[str] = []
-        p.page.on(
-            "requestfinished",
-            lambda r: r.url.endswith("/events") and bodies.append(r.response().text()),
-        )
+        # (the handler only keeps the request: a body read inside it is a nested call, and the
+        # test could go on before that read had returned, then wait for an event already seen)
+        finished: list[Request] = []
+        p.page.on("requestfinished", lambda r: r.url.endswith("/events") and finished.append(r))
         p.tab("run")
         p.emit("run", run_id)
         skeletons = p.page.locator("[data-testid=skeleton-list] > li")
         skeletons.nth(run["stats"]["skeletons"] - 1).wait_for()
         p.page.locator("[data-testid=failure-list] > li").first.wait_for()
-        while len(bodies) < 2:
+        while len(finished) < 2:
             p.page.wait_for_event("requestfinished", timeout=10000)
+        bodies = [r.response().text() for r in finished]
         assert len(calls) == 2
         assert bodies[1].startswith(f"id: {last_id + 1}\n"), bodies[1][:200]
         # each event shown once: no skeleton twice
