@@ -11,6 +11,12 @@ planner's hot path -- and moves rows to and from SQLite:
 - per scene: ``load(conn, scene_key)`` starts a run from the scene's aggregate (opt-in:
   ``warm_start`` in the solver configuration); ``delta()`` is what this run itself added, merged
   into ``phi_scene`` when the run ends, so a later run on the same scene can start from it.
+
+The starting rows are a *prior*: ``phi`` reads them through the planner's
+``phi_with_prior`` (their weight bounded by ``prior_strength`` attempts per key, this run's own
+counts at full weight), not as this run's counts; see ``lazytamp.planner.lazy.feasibility`` for
+the rule and why raw counts carried across runs block A*.  The tables keep raw counts, so a
+prior can be recomputed under another rule without rerunning.
 """
 
 from __future__ import annotations
@@ -19,13 +25,15 @@ import sqlite3
 from collections.abc import Iterable, Iterator
 
 from lazytamp.db import queries
-from lazytamp.planner.lazy.feasibility import phi_of_counts
+from lazytamp.planner.lazy.feasibility import PRIOR_STRENGTH, phi_with_prior
 
 
 class SQLiteFeasibility:
     """Attempts / successes per CG key, starting from ``base`` rows (key, attempts, successes)."""
 
-    def __init__(self, base: Iterable[tuple[str, int, int]] = ()) -> None:
+    def __init__(
+        self, base: Iterable[tuple[str, int, int]] = (), *, prior_strength: float = PRIOR_STRENGTH
+    ) -> None:
         self._attempts: dict[str, int] = {}
         self._successes: dict[str, int] = {}
         for key, attempts, successes in base:
@@ -33,6 +41,7 @@ class SQLiteFeasibility:
             self._successes[key] = int(successes)
         self._base = {k: (self._attempts[k], self._successes[k]) for k in self._attempts}
         self._dirty: set[str] = set()
+        self._strength = prior_strength
 
     # -- the planner's Feasibility protocol
     def attempts(self, key: str) -> int:
@@ -54,8 +63,11 @@ class SQLiteFeasibility:
             yield key, attempts, self._successes.get(key, 0)
 
     def phi(self, key: str) -> float:
-        """(N_success + 1) / (N_attempts + 1) of one stream-instance key."""
-        return phi_of_counts(self.attempts(key), self.successes(key))
+        """φ of one stream-instance key: (N_success + 1) / (N_attempts + 1) of this run's own
+        counts, the starting rows added as a bounded prior (``phi_with_prior``)."""
+        a0, s0 = self._base.get(key, (0, 0))
+        a, s = self.attempts(key) - a0, self.successes(key) - s0
+        return phi_with_prior(a, s, a0, s0, self._strength)
 
     def __len__(self) -> int:
         return len(self._attempts)

@@ -14,12 +14,50 @@ action without streams has φ = 1.
 The formula is written once, in ``phi_of_counts``; every table and every priority reads φ
 through it.  ``Feasibility`` is the interface; ``InMemoryFeasibility`` implements it with a
 dict.  An SQLite-backed table (``lazytamp.db.feasibility``) implements the same four methods.
+
+Φ carried across runs (a warm start) is a *prior*, not evidence of this run
+---------------------------------------------------------------------------
+
+Within one run the paper's rule c(a|s) = 1/φ(a|s) is exactly right: every failure was seen in
+this problem, and A* meets each penalty together with the skeleton that earned it (with
+feedback costs in h, ``lazytamp.planner.lazy.optimistic.FeedbackCostHeuristic`` registers an
+entry for it, so h prices the same action ahead of every later state).  A warm start begins
+from the Φ other runs of the scene left, and a CG key names an object by how it was made
+(``grasp(b1)``), not by the state it is used in, so counts gathered under an obstruction that
+is gone (or for another goal) stay attached to the key.  Taken as raw counts they raise g at
+once while h knows nothing of them (the feedback heuristic's entries come only from skeletons
+refined in *this* run): every state before a penalised action keeps its unit-cost f, and A*
+must exhaust all of them below the penalised solution's cost before it pops a single
+skeleton.  Measured on a Clutter problem solved cold in 4 skeletons: the raw prior's largest
+cost was only 7 (12 of 199 keys below φ = 1), yet the warm search expanded 1282 nodes in 30 s
+and found no skeleton; with the rule below it solved in 2 skeletons and half the CPU time.
+
+The rule here (``phi_with_prior``): the prior's counts (A0, S0) of a key are scaled by
+λ = min(1, m / A0), m = ``PRIOR_STRENGTH``, and added as pseudo-counts to the run's own
+(a, s):
+
+    φ(σ) = (s + λ·S0 + 1) / (a + λ·A0 + 1)
+
+- With no prior (A0 = 0, every cold run) this is the paper's (s + 1) / (a + 1), computed by
+  the same ``phi_of_counts``: cold runs are unchanged.
+- The prior keeps its mean S0 / A0 but weighs at most m attempts, so by itself it prices an
+  action at no more than m + 1 (``prior_cost_cap``).  With m = 1 a prior penalty never exceeds
+  one unit action: the warm search, whose h does not see the prior, expands at most the states
+  whose unit-cost f lies within one unit per penalised action of the cold search's, while
+  among skeletons of equal length it tries those the prior trusts first.
+- The run's own attempts enter at full weight, so the prior fades as the run gathers its own
+  evidence (after a own attempts it is m / (a + m) of the estimate), and a key that fails
+  again in this run is penalised by the paper's rule as if the prior were not there.
+
+The store keeps raw counts (per run and per scene, ``lazytamp.db``); the rule is applied when a
+run reads its starting Φ, so a prior can be recomputed under another rule without rerunning.
+The same holds for Φ shared by different problems (goals) of one scene.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable, Iterator, Sequence
-from typing import TYPE_CHECKING, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Protocol, cast, runtime_checkable
 
 if TYPE_CHECKING:  # only the .key attribute of a stream instance is used
     from lazytamp.planner.lazy.cg import StreamInstance
@@ -40,27 +78,59 @@ class Feasibility(Protocol):
         ...
 
 
+PRIOR_STRENGTH = 1.0
+"""m: the most attempts a warm start's prior counts weigh per key (``phi_with_prior``)."""
+
+
+def _check_counts(key: str, attempts: int, successes: int) -> None:
+    if not 0 <= successes <= attempts:
+        raise ValueError(f"Φ[{key!r}]: need 0 <= successes <= attempts, got {successes}/{attempts}")
+
+
 class InMemoryFeasibility:
-    """Φ in a dict: key -> [attempts, successes]."""
+    """Φ in a dict: key -> [attempts, successes].
 
-    __slots__ = ("_counts",)
+    ``counts`` are this run's own (the paper's Φ, used as they are); ``prior`` are counts carried
+    from other runs (a warm start), read through ``phi_with_prior``.  ``attempts`` / ``successes``
+    / ``items`` report prior and own together; ``own_items`` what this run recorded."""
 
-    def __init__(self, counts: dict[str, tuple[int, int]] | None = None) -> None:
+    __slots__ = ("_counts", "_prior", "_strength")
+
+    def __init__(
+        self,
+        counts: dict[str, tuple[int, int]] | None = None,
+        *,
+        prior: Iterable[tuple[str, int, int]] = (),
+        prior_strength: float = PRIOR_STRENGTH,
+    ) -> None:
         self._counts: dict[str, list[int]] = {}
         for key, (attempts, successes) in (counts or {}).items():
-            if not 0 <= successes <= attempts:
-                raise ValueError(
-                    f"Φ[{key!r}]: need 0 <= successes <= attempts, got {successes}/{attempts}"
-                )
+            _check_counts(key, attempts, successes)
             self._counts[key] = [attempts, successes]
+        self._prior: dict[str, tuple[int, int]] = {}
+        for key, attempts, successes in prior:
+            _check_counts(key, attempts, successes)
+            self._prior[key] = (int(attempts), int(successes))
+        self._strength = prior_strength
+
+    def phi(self, key: str) -> float:
+        """φ of ``key``: own counts with the prior's as bounded pseudo-counts (``phi_with_prior``)."""
+        c = self._counts.get(key)
+        a, s = (c[0], c[1]) if c is not None else (0, 0)
+        p = self._prior.get(key)
+        if p is None:
+            return phi_of_counts(a, s)
+        return phi_with_prior(a, s, p[0], p[1], self._strength)
 
     def attempts(self, key: str) -> int:
         c = self._counts.get(key)
-        return c[0] if c is not None else 0
+        p = self._prior.get(key)
+        return (c[0] if c is not None else 0) + (p[0] if p is not None else 0)
 
     def successes(self, key: str) -> int:
         c = self._counts.get(key)
-        return c[1] if c is not None else 0
+        p = self._prior.get(key)
+        return (c[1] if c is not None else 0) + (p[1] if p is not None else 0)
 
     def record(self, key: str, success: bool) -> None:
         c = self._counts.get(key)
@@ -72,10 +142,19 @@ class InMemoryFeasibility:
 
     def items(self) -> Iterator[tuple[str, int, int]]:
         for key, (a, s) in self._counts.items():
+            p = self._prior.get(key)
+            yield (key, a + p[0], s + p[1]) if p is not None else (key, a, s)
+        for key, (a, s) in self._prior.items():
+            if key not in self._counts:
+                yield key, a, s
+
+    def own_items(self) -> Iterator[tuple[str, int, int]]:
+        """What this run recorded (without the prior)."""
+        for key, (a, s) in self._counts.items():
             yield key, a, s
 
     def __len__(self) -> int:
-        return len(self._counts)
+        return len(self._counts) + sum(1 for k in self._prior if k not in self._counts)
 
     def to_dict(self) -> dict[str, dict[str, int]]:
         return {k: {"attempts": a, "successes": s} for k, a, s in self.items()}
@@ -87,8 +166,38 @@ def phi_of_counts(attempts: int, successes: int) -> float:
     return (successes + 1) / (attempts + 1)
 
 
+def phi_with_prior(
+    attempts: int,
+    successes: int,
+    prior_attempts: int,
+    prior_successes: int,
+    strength: float = PRIOR_STRENGTH,
+) -> float:
+    """φ of one key from this run's counts and a warm start's prior counts:
+    (s + λ·S0 + 1) / (a + λ·A0 + 1) with λ = min(1, strength / A0) (the module docstring);
+    ``phi_of_counts(attempts, successes)`` when there is no prior."""
+    if prior_attempts <= 0:
+        return phi_of_counts(attempts, successes)
+    lam = min(1.0, strength / prior_attempts)
+    return (successes + lam * prior_successes + 1) / (attempts + lam * prior_attempts + 1)
+
+
+def prior_cost_cap(strength: float = PRIOR_STRENGTH) -> float:
+    """The most c = 1/φ a prior alone can give an action: strength + 1."""
+    return strength + 1.0
+
+
+class PhiTable(Protocol):
+    """A Φ that computes φ per key itself (a warm start's prior rule)."""
+
+    def phi(self, key: str) -> float: ...
+
+
 def stream_feasibility(key: str, table: Feasibility) -> float:
-    """φ of one stream-instance key in ``table`` (``phi_of_counts`` of its counts)."""
+    """φ of one stream-instance key in ``table``: the table's own ``phi`` where it has one (a
+    warm start's rule, ``phi_with_prior``), else ``phi_of_counts`` of its counts."""
+    if hasattr(table, "phi"):
+        return cast(PhiTable, table).phi(key)
     return phi_of_counts(table.attempts(key), table.successes(key))
 
 

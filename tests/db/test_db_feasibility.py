@@ -5,7 +5,12 @@ from __future__ import annotations
 from lazytamp.db import Database
 from lazytamp.db import queries as q
 from lazytamp.db.feasibility import SQLiteFeasibility
-from lazytamp.planner.lazy.feasibility import Feasibility, InMemoryFeasibility, phi_of_streams
+from lazytamp.planner.lazy.feasibility import (
+    Feasibility,
+    InMemoryFeasibility,
+    phi_of_streams,
+    phi_with_prior,
+)
 
 
 def test_implements_the_protocol_like_the_in_memory_table():
@@ -48,7 +53,8 @@ def test_roundtrip_through_sqlite(tmp_path):
     class Inst:  # phi over a CG's stream instances, as the planner computes it
         key = "grasp(b1)"
 
-    assert phi_of_streams([Inst()], warm) == 2 / 3
+    # the scene's rows are a prior (weighing at most PRIOR_STRENGTH attempts), not own counts
+    assert phi_of_streams([Inst()], warm) == phi_with_prior(0, 0, 2, 1) == (0.5 + 1) / (1 + 1)
     warm.record("grasp(b1)", False)
     with db.write() as conn:
         warm.merge_into_scene(conn, "scene")  # only this run's own attempt is added

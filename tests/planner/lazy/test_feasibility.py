@@ -11,6 +11,8 @@ from lazytamp.planner.lazy.feasibility import (
     InMemoryFeasibility,
     phi,
     phi_of_counts,
+    phi_with_prior,
+    prior_cost_cap,
     stream_feasibility,
 )
 from tests.planner.lazy_fake_space import FakeGroundAction
@@ -65,15 +67,18 @@ def test_phi_of_counts_is_the_laplace_ratio():
 
 
 def test_in_memory_and_sqlite_tables_give_identical_phi():
-    """The same counts give the same φ, per key and per action, in both tables."""
+    """The same counts give the same φ, per key and per action, in both tables: own counts by
+    the paper's rule, starting (prior) rows by ``phi_with_prior`` in both."""
     counts = {f"s{a}_{s}": (a, s) for a in range(6) for s in range(a + 1)}
     memory = InMemoryFeasibility(counts)
-    sqlite = SQLiteFeasibility([(k, a, s) for k, (a, s) in counts.items()])
+    rows = [(k, a, s) for k, (a, s) in counts.items()]
+    warm, sqlite = InMemoryFeasibility(prior=rows), SQLiteFeasibility(rows)
     for key, (a, s) in counts.items():
-        expected = phi_of_counts(a, s)
-        assert stream_feasibility(key, memory) == expected
-        assert stream_feasibility(key, sqlite) == expected
+        assert stream_feasibility(key, memory) == phi_of_counts(a, s)
+        expected = phi_with_prior(0, 0, a, s)
+        assert stream_feasibility(key, sqlite) == stream_feasibility(key, warm) == expected
         assert sqlite.phi(key) == expected
+        assert (warm.attempts(key), warm.successes(key)) == (a, s)
     assert stream_feasibility("never", memory) == stream_feasibility("never", sqlite) == 1.0
     # the same record sequence, read through an action's streams
     a = _action(("grasp", ("b1",)), ("place", ("b1", "red")))
@@ -84,3 +89,27 @@ def test_in_memory_and_sqlite_tables_give_identical_phi():
         m2.record(inst.key, ok)
         s2.record(inst.key, ok)
     assert phi(a, m2) == phi(a, s2) == min(phi_of_counts(2, 1), phi_of_counts(3, 1))
+
+
+def test_a_prior_weighs_at_most_its_strength_and_fades_with_own_evidence():
+    # raw, 50 failures would price the action at 51; as a prior at most strength + 1
+    assert 1 / phi_with_prior(0, 0, 50, 0) == prior_cost_cap() == 2.0
+    assert 1 / phi_with_prior(0, 0, 50, 0, strength=3.0) == prior_cost_cap(3.0) == 4.0
+    assert phi_with_prior(0, 0, 1, 0) == phi_of_counts(1, 0)  # a small prior counts in full
+    assert phi_with_prior(0, 0, 40, 20) == pytest.approx(0.75)  # its mean is kept
+    assert phi_with_prior(3, 1, 0, 0) == phi_of_counts(3, 1)  # no prior: the paper's rule
+    # this run's own failures count in full on top of the prior
+    assert phi_with_prior(4, 0, 50, 0) == pytest.approx(1 / 6)
+    # own successes lift a key the prior condemned, the prior's share shrinking
+    assert phi_with_prior(4, 4, 50, 0) == pytest.approx(5 / 6)
+
+
+def test_in_memory_prior_is_kept_apart_from_own_counts():
+    t = InMemoryFeasibility(prior=[("k", 9, 0), ("p", 2, 2)])
+    t.record("k", True)
+    assert t.attempts("k") == 10 and t.successes("k") == 1
+    assert sorted(t.items()) == [("k", 10, 1), ("p", 2, 2)] and len(t) == 2
+    assert list(t.own_items()) == [("k", 1, 1)]
+    assert t.phi("k") == phi_with_prior(1, 1, 9, 0)
+    with pytest.raises(ValueError):
+        InMemoryFeasibility(prior=[("k", 1, 2)])
