@@ -8,8 +8,10 @@ from lazytamp.db.feasibility import SQLiteFeasibility
 from lazytamp.planner.lazy.feasibility import (
     Feasibility,
     InMemoryFeasibility,
+    phi_of_counts,
     phi_of_streams,
     phi_with_prior,
+    prior_cost_cap,
 )
 
 
@@ -60,3 +62,18 @@ def test_roundtrip_through_sqlite(tmp_path):
         warm.merge_into_scene(conn, "scene")  # only this run's own attempt is added
     assert q.phi_scene_rows(db.read(), "scene") == [("grasp(b1)", 3, 1)]
     db.close()
+
+
+def test_a_scene_prior_is_bounded_and_this_runs_failures_count_in_full():
+    t = SQLiteFeasibility([("grasp(b1)", 40, 0), ("grasp(b2)", 3, 3)])
+    assert 1 / t.phi("grasp(b1)") == prior_cost_cap() == 2.0  # raw counts would give 41
+    assert t.phi("grasp(b2)") == 1.0 and t.phi("never") == 1.0
+    for _ in range(3):
+        t.record("grasp(b1)", False)
+    assert t.phi("grasp(b1)") == phi_with_prior(3, 0, 40, 0) == 1 / 5
+    # the stored rows stay raw: the run's total and its own delta
+    assert t.attempts("grasp(b1)") == 43 and t.delta() == [("grasp(b1)", 3, 0)]
+    cold = SQLiteFeasibility()  # no starting rows: the paper's rule, unchanged
+    for ok in (False, False, True):
+        cold.record("k", ok)
+    assert cold.phi("k") == phi_of_counts(3, 1)
