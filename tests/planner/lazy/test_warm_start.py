@@ -102,3 +102,64 @@ def test_an_obstruction_still_there_is_avoided_in_fewer_skeletons():
     flipped = InMemoryFeasibility(prior=[("wide(x)", 1, 0)])
     again, _ = _solve(DETOUR, problem, flipped)
     assert again.solved and again.stats.skeletons == 2
+
+
+def _random_case(rng):
+    """A random tree of states (depth 4, 2-3 actions each, a stream per action from a pool of 6,
+    goals at some leaves) and two problems on it: which streams never succeed in each."""
+    pool = [f"k{i}" for i in range(6)]
+    graph, frontier, n = {}, ["s0"], 0
+    goals = set()
+    for depth in range(4):
+        nxt = []
+        for s in frontier:
+            edges = []
+            for _ in range(rng.randint(2, 3)):
+                n += 1
+                child = f"n{n}"
+                edges.append((f"a{n}", ("x",), [(rng.choice(pool), ("x",), 1)], child))
+                nxt.append(child)
+                if depth == 3 and rng.random() < 0.3:
+                    goals.add(child)
+            graph[s] = edges
+        frontier = nxt
+    goals.add(frontier[-1])
+
+    def problem(failing):
+        domain = Domain("d", frozenset(), {"object": None}, {}, {}, {}, ())
+        streams = {k: from_gen_fn(_never if k in failing else (lambda x: _counter())) for k in pool}
+        return PDDLStreamProblem(
+            domain, StreamFile("s", ()), streams, frozenset(), And(()), {"x": 0}
+        )
+
+    before = set(rng.sample(pool, 3))
+    after = set(rng.sample(pool, 2))
+    return graph, goals, problem(before), problem(after)
+
+
+def _solve_tree(graph, goals, problem, table):
+    space = FakeSpace(graph, "s0", goals, h={})
+    config = LazyConfig(n_max=3, max_skeletons=40)
+    res = lazy_on_space(space, problem, config, time_limit=2.0, feasibility=table)
+    return res, space.expansions
+
+
+def test_warm_never_expands_much_more_than_cold_on_random_trees():
+    """Property on 30 random cases: Φ of one problem as the prior of another on the same tree
+    (the obstructions moved); the warm run solves what cold solves, with at most a bounded
+    number of extra expansions (each prior penalty is at most one unit action).  Raw counts
+    as the prior fail it (a warm run exhausts its skeleton budget on a case cold solves)."""
+    import random
+
+    rng = random.Random(17)
+    worst = 0
+    for _ in range(30):
+        graph, goals, first, second = _random_case(rng)
+        table = InMemoryFeasibility()
+        _solve_tree(graph, goals, first, table)
+        prior = [tuple(r) for r in table.items()]
+        cold, cold_exp = _solve_tree(graph, goals, second, InMemoryFeasibility())
+        warm, warm_exp = _solve_tree(graph, goals, second, InMemoryFeasibility(prior=prior))
+        assert warm.solved == cold.solved
+        worst = max(worst, warm_exp - cold_exp)
+    assert worst <= 20, worst
