@@ -9,6 +9,7 @@ from lazytamp.planner.lazy.feasibility import InMemoryFeasibility
 from lazytamp.planner.pddl.model import And, Domain, StreamFile
 from lazytamp.planner.samplers import from_gen_fn
 from lazytamp.planner.structs import LazyConfig, PDDLStreamProblem
+from tests.planner.lazy.test_lazy import _counter, _never
 from tests.planner.lazy_fake_space import FakeSpace
 
 DEPTH = 11  # the distracting tree: 2^(DEPTH+1) - 1 states without a goal
@@ -25,18 +26,6 @@ def _graph():
             nxt += [s + "0", s + "1"]
         frontier = nxt
     return graph
-
-
-def _counter():
-    n = 0
-    while True:
-        n += 1
-        yield (n,)
-
-
-def _never(*_):
-    while True:
-        yield None
 
 
 def _problem(grasp):
