@@ -7,6 +7,7 @@ warm from the Φ its cold run left, once per ``--rules`` entry:
 - ``prior``: the Φ as a prior (``InMemoryFeasibility(prior=...)``, read through
   ``lazytamp.planner.lazy.feasibility.phi_with_prior``: the prior's counts weigh at most
   ``PRIOR_STRENGTH`` attempts per key);
+- ``prior@M``: the same with strength M instead (e.g. ``prior@0.1,prior@1`` side by side);
 - ``raw``: the Φ as this run's own counts (the rule before the prior, for comparison).
 
 Every run is one spawned process (pybullet worlds never share a process), one at a time, the
@@ -38,7 +39,11 @@ def solve_one(doc_json: dict[str, Any], time_limit: float, prior: Any, rule: str
     from lazytamp.domains.rearrangement.plugin import PLUGIN
     from lazytamp.domains.registry import ProblemDocument
     from lazytamp.planner.lazy.algorithm import lazy
-    from lazytamp.planner.lazy.feasibility import InMemoryFeasibility, phi_of_counts
+    from lazytamp.planner.lazy.feasibility import (
+        PRIOR_STRENGTH,
+        InMemoryFeasibility,
+        phi_of_counts,
+    )
     from lazytamp.planner.structs import LazyConfig
 
     doc = ProblemDocument.model_validate(doc_json)
@@ -50,7 +55,8 @@ def solve_one(doc_json: dict[str, Any], time_limit: float, prior: Any, rule: str
         elif rule == "raw":
             table = InMemoryFeasibility({k: (a, s) for k, a, s in prior})
         else:
-            table = InMemoryFeasibility(prior=[tuple(r) for r in prior])
+            strength = float(rule.partition("@")[2] or PRIOR_STRENGTH)
+            table = InMemoryFeasibility(prior=[tuple(r) for r in prior], prior_strength=strength)
         if prior:
             res["prior_keys"] = len(prior)
             res["prior_failing"] = sum(1 for _, a, s in prior if s < a)
@@ -137,7 +143,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=7000)
     ap.add_argument("--count", type=int, default=10)
     ap.add_argument("--time-limit", type=float, default=30.0)
-    ap.add_argument("--rules", default="prior", help="comma-separated: prior, raw")
+    ap.add_argument("--rules", default="prior", help="comma-separated: prior, prior@M, raw")
     ap.add_argument("--goal-edit", action="store_true", help="also cold vs warm after a goal edit")
     ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args()
