@@ -49,6 +49,13 @@ The rule here (``phi_with_prior``): the prior's counts (A0, S0) of a key are sca
   evidence (after a own attempts it is m / (a + m) of the estimate), and a key that fails
   again in this run is penalised by the paper's rule as if the prior were not there.
 
+What the bound does not do: h still does not see the prior, so a warm run can expand more
+than a cold one (on held-out Clutter problems up to about 3x the CPU time on a few, as often
+faster on others).  It removes the blocking (with raw counts 6 of 10 warm runs found no
+skeleton in 30 s; at m = 1, 1 of 20, on a problem cold did not solve either), not the
+mismatch.  Giving the feedback-cost
+heuristic entries from the prior would need the skeletons that earned them.
+
 The store keeps raw counts (per run and per scene, ``lazytamp.db``); the rule is applied when a
 run reads its starting Φ, so a prior can be recomputed under another rule without rerunning.
 The same holds for Φ shared by different problems (goals) of one scene.
