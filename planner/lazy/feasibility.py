@@ -124,8 +124,8 @@ class InMemoryFeasibility:
         """φ of ``key``: own counts with the prior's as bounded pseudo-counts (``phi_with_prior``)."""
         c = self._counts.get(key)
         a, s = (c[0], c[1]) if c is not None else (0, 0)
-        p = self._prior.get(key)
-        if p is None:
+        p = self._prior.get(key) if self._prior else None
+        if p is None:  # every key of a cold run
             return phi_of_counts(a, s)
         return phi_with_prior(a, s, p[0], p[1], self._strength)
 
