@@ -11,7 +11,8 @@ A domain is a ``DomainPlugin``.  It checks a document once (``check``: the envel
 facts against the domain, into a ``CheckedDocument`` that carries the parsed scene), and every
 other hook takes that checked document: ``build`` (the planner's input), ``solution_to_json``,
 ``validate`` (replay a plan, a ``Verdict`` naming the first violation), ``draw`` (a plain-data
-``Drawing`` for a 3-D view), ``encode`` (the policy's ``GraphEncoding``) and ``summarize`` (a
+``Drawing`` for a 3-D view; ``bodies_of_stream``, ``ghosts_of_stream`` and ``moved_by_action``
+say what a run's events mean in that view), ``encode`` (the policy's ``GraphEncoding``) and ``summarize`` (a
 ``ProblemSummary``: object counts and the goal in words, for a list of problems).  A problem
 editor learns the domain from data alone (``describe``): the JSON schema of its scene model, its
 goal predicates with their parameter types, where the objects of each type are in a scene
@@ -25,7 +26,7 @@ plugin module is imported when first chosen, so choosing a 2-D domain does not l
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from types import MappingProxyType
 from typing import Any, Generic, Literal, TypeVar, get_args
@@ -33,6 +34,7 @@ from typing import Any, Generic, Literal, TypeVar, get_args
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from lazytamp.domains.hooks import Drawing, GraphEncoding
+from lazytamp.domains.view import Ghost, Move
 from lazytamp.planner.pddl.model import Atom
 from lazytamp.planner.registry import Registry
 from lazytamp.planner.structs import LazyResult, PDDLStreamProblem
@@ -211,6 +213,32 @@ class DomainPlugin(ABC, Generic[S]):
     def draw(self, checked: CheckedDocument[S]) -> Drawing:
         """The scene as plain data for a 3-D view (bodies and goal markers)."""
         raise UnsupportedHook(self.name, "drawing")
+
+    def bodies_of_stream(
+        self, checked: CheckedDocument[S], stream: str, inputs: Sequence[Any]
+    ) -> tuple[str, ...]:
+        """The bodies of ``draw(checked)`` that one evaluation of ``stream`` involves (a view
+        highlights them when it fails: the block grasped and the blocker it collides with).
+        ``inputs`` are the evaluation's values as the event stream carries them (JSON-safe).
+        Default: every input that is a string (a view keeps those it draws)."""
+        return tuple(v for v in inputs if isinstance(v, str))
+
+    def ghosts_of_stream(
+        self,
+        checked: CheckedDocument[S],
+        stream: str,
+        inputs: Sequence[Any],
+        outputs: Sequence[Any],
+    ) -> tuple[Ghost, ...]:
+        """Where one successful evaluation's sampled values live in ``draw(checked)``'s scene
+        (``lazytamp.domains.view``: a ghost pose, conf or end-effector path); values as the
+        event stream carries them.  Default: none."""
+        return ()
+
+    def moved_by_action(self, checked: CheckedDocument[S], action: str) -> Move | None:
+        """What the abstract action ``action`` (as a skeleton lists it: "(place b1 #o3 red
+        ...)") does to the scene's bodies; None when it moves nothing.  Default: None."""
+        return None
 
     def encode(
         self, checked: CheckedDocument[S], state: Iterable[Atom] | None = None

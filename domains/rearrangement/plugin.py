@@ -13,7 +13,9 @@ lives; ``build_streams`` also hands the streams (their counters) to the caller.
 ``solution_to_json`` writes the plan document of ``plan_format.py`` (per action the block's
 pose, the grasp and the joint trajectory segments), ``validate`` replays one in a fresh world
 (``validator.py``), ``draw`` describes the scene for a 3-D view and ``encode`` gives the
-policy's graph (paper, Section "Architecture and Training of the Skeleton Search Policy").
+policy's graph (paper, Section "Architecture and Training of the Skeleton Search Policy");
+``bodies_of_stream``, ``ghosts_of_stream`` and ``moved_by_action`` say what a run's events
+mean in the 3-D view (``view_events.py``).
 For a problem editor: the scene's model, the one goal predicate ``on(block, block or table)``
 (a blocker "at home" is on its ``home`` table), ``summarize`` (blocks, blockers, the goal in
 words) and ``place`` (``placing.py``).
@@ -24,7 +26,7 @@ from __future__ import annotations
 import functools
 import math
 import os
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -43,7 +45,7 @@ from lazytamp.domains.hooks import (
     Quat,
     encode_graph,
 )
-from lazytamp.domains.rearrangement import generators
+from lazytamp.domains.rearrangement import generators, view_events
 from lazytamp.domains.rearrangement.constants import PANDA_URDF
 from lazytamp.domains.rearrangement.document import (
     Block,
@@ -69,6 +71,7 @@ from lazytamp.domains.registry import (
     ProblemSummary,
     Verdict,
 )
+from lazytamp.domains.view import Ghost, Move
 from lazytamp.planner.pddl.model import And, Atom, Domain, StreamFile
 from lazytamp.planner.pddl.parser import parse_domain, parse_streams
 from lazytamp.planner.structs import BoundAction, LazyResult, PDDLStreamProblem
@@ -197,6 +200,11 @@ def _block_body(b: Block) -> Body:
         label=b.name,
         kind=b.kind,
     )
+
+
+def _body_names(checked: Checked) -> set[str]:
+    """The names of the scene's blocks and tables (bodies of ``draw``)."""
+    return {b.name for b in checked.scene.blocks} | {t.name for t in checked.scene.tables}
 
 
 ON = GoalPredicate(
@@ -341,6 +349,26 @@ class RearrangementPlugin(DomainPlugin[RearrangementScene]):
             color = COLOURS.get(below, (1.0, 0.85, 0.0))
             goals.append(GoalMarker(top, below, where, " ".join(fact), color))
         return Drawing(tuple(bodies), tuple(goals), title=checked.name)
+
+    def bodies_of_stream(
+        self, checked: Checked, stream: str, inputs: Sequence[Any]
+    ) -> tuple[str, ...]:
+        """The blocks and tables among the inputs (a failed collision test: the block moved
+        and the object it hits)."""
+        names = _body_names(checked)
+        return tuple(dict.fromkeys(v for v in inputs if isinstance(v, str) and v in names))
+
+    def ghosts_of_stream(
+        self, checked: Checked, stream: str, inputs: Sequence[Any], outputs: Sequence[Any]
+    ) -> tuple[Ghost, ...]:
+        """A sampled placement as its block at the pose, an IK solution as the arm at the grasp
+        conf, a planned motion as the grasp target's path (``view_events.ghosts``)."""
+        blocks = {b.name for b in checked.scene.blocks}
+        return view_events.ghosts(blocks, stream, inputs, outputs)
+
+    def moved_by_action(self, checked: Checked, action: str) -> Move | None:
+        """pick / unstack lift their block; place / stack put it on their table or block."""
+        return view_events.moved_by_action(_body_names(checked), action)
 
     def encode(self, checked: Checked, state: Iterable[Atom] | None = None) -> GraphEncoding:
         """A node per table (the centre of its top, its extents) and per block (its initial

@@ -1,0 +1,474 @@
+"""The live 3-D view of a LAZY run (paper, Algorithm 1 and its "Skeleton Refinement"), drawn
+from the run's event rows (``lazytamp.planner.events.row_to_dict``: what the event stream
+carries) into a viser scene and GUI under the prefix ``/live``.
+
+What it draws: the latest skeleton candidate (its actions in the panel, the moves it makes as
+arrows from each block to where the skeleton puts it); during refinement, the values sampled so
+far where they live (a placement as a translucent ghost block, an IK conf as a stick arm and its
+hand frame, a motion as the end effector's path: the plugin's ``ghosts_of_stream``); each failed
+refinement in red at the failing action, with the failing stream and the objects it involved
+(``bodies_of_stream``: the blocker a grasp or path collides with) highlighted; a tally of
+failures per CG key (Φ's counts, from ``feasibility_updated``); counters (expansions, skeletons,
+stream evaluations, elapsed).
+
+A run can emit 10,000 events a second, so drawing is throttled: ``feed`` only records (an O(1)
+update per row, under a lock), ``flush`` (called by a timer, ~20 Hz) draws the latest state:
+one ghost per CG key (a re-sampled key supersedes its ghost), at most ``MAX_GHOSTS`` ghosts
+(oldest dropped), the ghosts of a skeleton dropped when the next one's refinement starts, the
+latest ``MAX_FAILURES_DRAWN`` failures in the scene; the panel says how many events were
+superseded before they were drawn.  What events mean in 3-D comes from the domain plugin's hooks
+only; viser is imported by the caller (the scene and GUI objects are passed in).
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from lazytamp.domains.hooks import RGB, Drawing, Quat, Vec3
+from lazytamp.domains.registry import CheckedDocument, DomainPlugin
+from lazytamp.domains.view import Ghost, GhostConf, GhostPath, GhostPose, Move
+
+PREFIX = "/live"
+MAX_GHOSTS = 24  # ghost values drawn at once (the most recent CG keys)
+MAX_FAILURES_DRAWN = 3  # failed refinements drawn in the scene (the latest)
+TALLY_ROWS = 8  # CG keys listed in the failure tally
+GHOST_OPACITY = 0.35
+RED = (230, 30, 30)
+ARROW = (40, 90, 220)
+ARM = (120, 120, 140)
+PATH = (20, 160, 200)
+
+Row = dict[str, Any]
+
+
+def _rgb(c: RGB) -> tuple[int, int, int]:
+    return (round(c[0] * 255), round(c[1] * 255), round(c[2] * 255))
+
+
+def _wxyz(q: Quat) -> tuple[float, float, float, float]:
+    """Drawing quaternions are (x, y, z, w); viser's are (w, x, y, z)."""
+    return (q[3], q[0], q[1], q[2])
+
+
+@dataclass(frozen=True)
+class Failure:
+    """One failed refinement: the action it could not ground and the last stream evaluation
+    that failed before it (None when none did), with the bodies it involved."""
+
+    skeleton_id: int
+    action_index: int
+    action: str
+    stream: str | None
+    cg_key: str | None
+    bodies: tuple[str, ...]
+
+
+@dataclass
+class Counters:
+    events: int = 0
+    expansions: int = 0
+    skeletons: int = 0
+    evaluations: int = 0
+    failures: int = 0
+    skipped: int = 0  # events superseded before a flush drew them
+    first_t: float | None = None
+    last_t: float | None = None
+    solved: bool = False
+
+    @property
+    def elapsed(self) -> float:
+        if self.first_t is None or self.last_t is None:
+            return 0.0
+        return self.last_t - self.first_t
+
+
+@dataclass
+class _Recorded:
+    """What ``feed`` records between two flushes (guarded by ``LiveView._lock``)."""
+
+    counters: Counters = field(default_factory=Counters)
+    skeleton: Row | None = None
+    skeleton_dirty: bool = False
+    ghost_rows: dict[str, Row] = field(default_factory=dict)  # cg key -> latest successful row
+    ghost_dirty: set[str] = field(default_factory=set)
+    ghosts_reset: bool = False
+    last_failed: Row | None = None  # the latest failed evaluation of the current refinement
+    failures: list[tuple[Row, Row | None]] = field(default_factory=list)  # not yet drawn
+    tally: dict[str, tuple[int, int]] = field(default_factory=dict)  # cg key -> attempts, successes
+    tally_dirty: bool = False
+
+
+class LiveView:
+    """One client's live view of one run: ``feed`` event rows, ``flush`` to draw."""
+
+    def __init__(
+        self,
+        scene_api: Any,
+        gui_api: Any,
+        drawing: Drawing,
+        plugin: DomainPlugin[Any],
+        checked: CheckedDocument[Any],
+        *,
+        prefix: str = PREFIX,
+    ) -> None:
+        self.scene = scene_api
+        self.drawing = drawing
+        self.plugin = plugin
+        self.checked = checked
+        self.prefix = prefix
+        self._bodies = {b.name: b for b in drawing.bodies}
+        self._lock = threading.Lock()
+        self._flush_lock = threading.Lock()
+        self._rec = _Recorded()
+        self.nodes: dict[str, Any] = {}  # scene node name -> viser handle (what is drawn now)
+        self.ghosts: dict[str, tuple[Ghost, ...]] = {}  # cg key -> its drawn ghosts
+        self.failures: list[Failure] = []  # every failed refinement, in order
+        self.skeleton: tuple[int, list[str]] | None = None  # the drawn skeleton
+        self.moves: list[Move | None] = []  # what each of its actions moves
+        self.counters = Counters()  # as of the last flush
+        self.drawn_t: float | None = None  # the newest event's time the last flush drew
+        self._ghost_slots: dict[str, int] = {}
+        self._next_slot = 0
+        self._handlers: dict[str, Callable[[_Recorded, Row], None]] = {
+            "node_expanded": _on_expanded,
+            "skeleton_found": _on_skeleton,
+            "refinement_started": _on_refinement,
+            "stream_evaluated": _on_stream,
+            "refinement_failed": _on_failed,
+            "feasibility_updated": _on_feasibility,
+            "solved": _on_solved,
+        }
+        self._panel = _Panel(gui_api)
+
+    # ------------------------------------------------------------------ recording
+    def feed(self, rows: Iterable[Row]) -> None:
+        """Record event rows (cheap: no drawing, no domain hook)."""
+        handlers = self._handlers
+        with self._lock:
+            rec = self._rec
+            c = rec.counters
+            for row in rows:
+                c.events += 1
+                t = row.get("t")
+                if t is not None:
+                    if c.first_t is None:
+                        c.first_t = t
+                    c.last_t = t
+                handler = handlers.get(row.get("kind", ""))
+                if handler is not None:
+                    handler(rec, row)
+
+    # ------------------------------------------------------------------ drawing
+    def flush(self) -> None:
+        """Draw the latest recorded state (safe to call from a timer thread)."""
+        with self._flush_lock:
+            with self._lock:
+                rec = self._rec
+                skeleton = rec.skeleton if rec.skeleton_dirty else None
+                reset = rec.ghosts_reset
+                dirty = {k: rec.ghost_rows[k] for k in rec.ghost_dirty if k in rec.ghost_rows}
+                live_keys = set(rec.ghost_rows)
+                failures = rec.failures
+                tally = dict(rec.tally) if rec.tally_dirty else None
+                rec.skeleton_dirty = rec.ghosts_reset = rec.tally_dirty = False
+                rec.ghost_dirty = set()
+                rec.failures = []
+                c = rec.counters
+                self.counters = Counters(**vars(c))
+            if skeleton is not None:
+                self._draw_skeleton(skeleton)
+            self._draw_ghosts(reset, dirty, live_keys)
+            for row, failed in failures:
+                self._draw_failure(row, failed)
+            self._panel.update(self.counters, self.skeleton, self.failures, tally)
+            self.drawn_t = self.counters.last_t
+
+    def remove(self) -> None:
+        """Remove everything this view drew (scene nodes and panel)."""
+        with self._flush_lock:
+            for name in list(self.nodes):
+                self._remove(name)
+            self._panel.remove()
+
+    # ------------------------------------------------------------------ scene nodes
+    def _add(self, name: str, make: Callable[..., Any], **kwargs: Any) -> Any:
+        self._remove(name)
+        handle = make(name, **kwargs)
+        self.nodes[name] = handle
+        return handle
+
+    def _remove(self, name: str) -> None:
+        handle = self.nodes.pop(name, None)
+        if handle is not None:
+            handle.remove()
+
+    def _remove_under(self, prefix: str) -> None:
+        for name in [n for n in self.nodes if n.startswith(prefix)]:
+            self._remove(name)
+
+    def _top(self, name: str) -> Vec3 | None:
+        b = self._bodies.get(name)
+        if b is None:
+            return None
+        return (b.position[0], b.position[1], b.position[2] + b.size[2] / 2)
+
+    # ------------------------------------------------------------------ skeleton
+    def _draw_skeleton(self, row: Row) -> None:
+        base = f"{self.prefix}/skeleton"
+        self._remove_under(base + "/")
+        actions = [str(a) for a in row.get("actions", [])]
+        self.skeleton = (int(row.get("skeleton_id", -1)), actions)
+        self.moves = [self.plugin.moved_by_action(self.checked, a) for a in actions]
+        where = {n: b.position for n, b in self._bodies.items()}
+        arrows: list[tuple[Vec3, Vec3]] = []
+        for i, move in enumerate(self.moves):
+            if move is None or move.target is None or move.body not in where:
+                continue
+            end = self._landing(move, where)
+            if end is None:
+                continue
+            arrows.append((where[move.body], end))
+            where[move.body] = end
+            self._add(f"{base}/label_{i}", self.scene.add_label, text=str(i + 1), position=end)
+        if arrows:
+            self._add(
+                f"{base}/arrows",
+                self.scene.add_arrows,
+                points=np.array(arrows, dtype=np.float32),
+                colors=ARROW,
+                shaft_radius=0.006,
+                head_radius=0.015,
+                head_length=0.03,
+            )
+
+    def _landing(self, move: Move, where: dict[str, Vec3]) -> Vec3 | None:
+        """Where ``move`` puts its body's centre: on top of the target (where it is now)."""
+        assert move.target is not None
+        target, body = self._bodies.get(move.target), self._bodies.get(move.body)
+        if target is None or body is None or move.target not in where:
+            return None
+        tx, ty, tz = where[move.target]
+        return (tx, ty, tz + target.size[2] / 2 + body.size[2] / 2)
+
+    # ------------------------------------------------------------------ ghosts
+    def _draw_ghosts(self, reset: bool, dirty: dict[str, Row], live: set[str]) -> None:
+        base = f"{self.prefix}/ghosts"
+        if reset:
+            self._remove_under(base + "/")
+            self.ghosts.clear()
+            self._ghost_slots.clear()
+        for key in [k for k in self._ghost_slots if k not in live]:
+            self._remove_under(f"{base}/{self._ghost_slots.pop(key)}/")
+            self.ghosts.pop(key, None)
+        for key, row in dirty.items():
+            slot = self._ghost_slots.get(key)
+            if slot is None:
+                slot = self._ghost_slots[key] = self._next_slot
+                self._next_slot += 1
+            where = f"{base}/{slot}"
+            self._remove_under(where + "/")
+            ghosts = self.plugin.ghosts_of_stream(
+                self.checked, str(row.get("stream")), row.get("inputs", []), row["outputs"]
+            )
+            self.ghosts[key] = ghosts
+            for j, ghost in enumerate(ghosts):
+                self._draw_ghost(f"{where}/{j}", ghost)
+
+    def _draw_ghost(self, name: str, ghost: Ghost) -> None:
+        if isinstance(ghost, GhostPose):
+            body = self._bodies.get(ghost.body)
+            if body is None:
+                return
+            self._add(
+                name,
+                self.scene.add_box,
+                color=_rgb(body.color),
+                dimensions=body.size,
+                opacity=GHOST_OPACITY,
+                position=ghost.position,
+                wxyz=_wxyz(ghost.orientation),
+                cast_shadow=False,
+            )
+        elif isinstance(ghost, GhostConf):
+            pos, quat = ghost.hand
+            self._add(
+                name + "/hand",
+                self.scene.add_frame,
+                axes_length=0.06,
+                axes_radius=0.004,
+                position=pos,
+                wxyz=_wxyz(quat),
+            )
+            if len(ghost.links) >= 2:
+                pts = np.array(ghost.links, dtype=np.float32)
+                segs = np.stack([pts[:-1], pts[1:]], axis=1)
+                self._add(name + "/arm", self.scene.add_line_segments, points=segs, colors=ARM)
+        elif isinstance(ghost, GhostPath) and len(ghost.points) >= 2:
+            pts = np.array(ghost.points, dtype=np.float32)
+            segs = np.stack([pts[:-1], pts[1:]], axis=1)
+            self._add(name + "/path", self.scene.add_line_segments, points=segs, colors=PATH)
+
+    # ------------------------------------------------------------------ failures
+    def _draw_failure(self, row: Row, failed: Row | None) -> None:
+        index = int(row.get("action_index", -1))
+        action = str(row.get("action", ""))
+        move = self.plugin.moved_by_action(self.checked, action)
+        stream = str(failed["stream"]) if failed is not None else None
+        involved = (
+            self.plugin.bodies_of_stream(self.checked, stream, failed.get("inputs", []))
+            if failed is not None and stream is not None
+            else ()
+        )
+        names = [move.body] if move is not None else []
+        names += [n for n in involved if n not in names]
+        bodies = tuple(n for n in names if n in self._bodies)
+        failure = Failure(
+            int(row.get("skeleton_id", -1)),
+            index,
+            action,
+            stream,
+            str(failed["cg_key"]) if failed is not None else None,
+            bodies,
+        )
+        self.failures.append(failure)
+        n = len(self.failures) - 1
+        self._remove_under(f"{self.prefix}/failures/{n - MAX_FAILURES_DRAWN}/")
+        base = f"{self.prefix}/failures/{n}"
+        for name in bodies:
+            b = self._bodies[name]
+            self._add(
+                f"{base}/{name}",
+                self.scene.add_box,
+                color=RED,
+                dimensions=tuple(s * 1.15 + 0.004 for s in b.size),
+                opacity=0.5,
+                position=b.position,
+                wxyz=_wxyz(b.orientation),
+                cast_shadow=False,
+            )
+        at = self._top(bodies[0]) if bodies else None
+        if at is not None:
+            text = f"failed: action {index + 1} {action}" + (f" ({stream})" if stream else "")
+            self._add(f"{base}/label", self.scene.add_label, text=text, position=at)
+
+
+# ---------------------------------------------------------------------- event handlers
+def _on_expanded(rec: _Recorded, row: Row) -> None:
+    rec.counters.expansions += 1
+
+
+def _on_skeleton(rec: _Recorded, row: Row) -> None:
+    rec.counters.skeletons += 1
+    if rec.skeleton_dirty:
+        rec.counters.skipped += 1  # the previous skeleton was never drawn
+    rec.skeleton = row
+    rec.skeleton_dirty = True
+
+
+def _on_refinement(rec: _Recorded, row: Row) -> None:
+    rec.counters.skipped += len(rec.ghost_dirty)
+    rec.ghost_rows.clear()
+    rec.ghost_dirty.clear()
+    rec.ghosts_reset = True
+    rec.last_failed = None
+
+
+def _on_stream(rec: _Recorded, row: Row) -> None:
+    rec.counters.evaluations += 1
+    outputs = row.get("outputs")
+    if outputs is None:
+        rec.last_failed = row
+        return
+    if not outputs:  # a test that passed: nothing sampled
+        return
+    key = str(row.get("cg_key"))
+    rows = rec.ghost_rows
+    if rows.pop(key, None) is not None and key in rec.ghost_dirty:
+        rec.counters.skipped += 1
+    rows[key] = row
+    rec.ghost_dirty.add(key)
+    if len(rows) > MAX_GHOSTS:
+        oldest = next(iter(rows))
+        del rows[oldest]
+        if oldest in rec.ghost_dirty:
+            rec.ghost_dirty.discard(oldest)
+            rec.counters.skipped += 1
+
+
+def _on_failed(rec: _Recorded, row: Row) -> None:
+    rec.counters.failures += 1
+    rec.failures.append((row, rec.last_failed))
+
+
+def _on_feasibility(rec: _Recorded, row: Row) -> None:
+    rec.tally[str(row.get("cg_key"))] = (int(row["attempts"]), int(row["successes"]))
+    rec.tally_dirty = True
+
+
+def _on_solved(rec: _Recorded, row: Row) -> None:
+    rec.counters.solved = True
+
+
+# ---------------------------------------------------------------------- the panel
+class _Panel:
+    """The GUI side: counters, the skeleton's actions, failures, the tally (markdown)."""
+
+    def __init__(self, gui: Any) -> None:
+        self.folder = gui.add_folder("Live run")
+        with self.folder:
+            self.counters = gui.add_markdown("waiting for events")
+            self.skeleton = gui.add_markdown("")
+            self.failures = gui.add_markdown("")
+            self.tally = gui.add_markdown("")
+        self._texts: dict[str, str] = {}
+        self._failures_shown = -1
+
+    def _set(self, handle: Any, key: str, text: str) -> None:
+        if self._texts.get(key) != text:
+            self._texts[key] = text
+            handle.content = text
+
+    def update(
+        self,
+        c: Counters,
+        skeleton: tuple[int, list[str]] | None,
+        failures: list[Failure],
+        tally: dict[str, tuple[int, int]] | None,
+    ) -> None:
+        status = "solved" if c.solved else "running"
+        lines = [
+            f"**{status}** · {c.elapsed:.1f} s",
+            f"expansions {c.expansions} · skeletons {c.skeletons} ·"
+            f" stream evaluations {c.evaluations} · failed refinements {c.failures}",
+        ]
+        if c.skipped:
+            lines.append(f"*{c.skipped} events superseded before they were drawn (throttled)*")
+        self._set(self.counters, "counters", "  \n".join(lines))
+        if skeleton is not None:
+            sid, actions = skeleton
+            text = f"**skeleton {sid}**\n\n" + "\n".join(
+                f"{i + 1}. `{a}`" for i, a in enumerate(actions)
+            )
+            self._set(self.skeleton, "skeleton", text)
+        if len(failures) != self._failures_shown:
+            self._failures_shown = len(failures)
+            rows = [
+                f"- skeleton {f.skeleton_id}, action {f.action_index + 1}:"
+                f" {f.stream or 'no stream'} ({', '.join(f.bodies) or '-'})"
+                for f in failures[-MAX_FAILURES_DRAWN:]
+            ]
+            self._set(self.failures, "failures", "**failed refinements**\n\n" + "\n".join(rows))
+        if tally is not None:
+            worst = sorted(
+                ((a - s, k) for k, (a, s) in tally.items() if a > s), key=lambda x: (-x[0], x[1])
+            )[:TALLY_ROWS]
+            text = "**failures per CG key**\n\n" + "\n".join(f"- {n} × `{k}`" for n, k in worst)
+            self._set(self.tally, "tally", text)
+
+    def remove(self) -> None:
+        self.folder.remove()
