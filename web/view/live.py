@@ -188,6 +188,14 @@ class LiveView:
             self._panel.update(self.counters, self.skeleton, self.failures, tally)
             self.drawn_t = self.counters.last_t
 
+    def ghost_nodes(self, cg_key: str) -> list[str]:
+        """The scene nodes drawn for the ghosts of ``cg_key`` (none when it is not drawn)."""
+        slot = self._ghost_slots.get(cg_key)
+        if slot is None:
+            return []
+        base = f"{self.prefix}/ghosts/{slot}/"
+        return sorted(n for n in self.nodes if n.startswith(base))
+
     def remove(self) -> None:
         """Remove everything this view drew (scene nodes and panel)."""
         with self._flush_lock:

@@ -1,0 +1,253 @@
+"""The live view (web/view/live.py) fed a recorded Clutter run's events, as the server stores
+them, draws the ghosts and red highlights those events call for; its throttle keeps it within
+1 s of a synthetic 10,000-events-per-second stream.  A real viser server, no browser."""
+
+from __future__ import annotations
+
+import json
+import re
+import threading
+import time
+from collections import Counter
+from collections.abc import Iterator
+from typing import Any
+
+import pytest
+import viser
+
+from lazytamp.domains.rearrangement.plugin import PLUGIN
+from lazytamp.domains.solve import solve_document
+from lazytamp.domains.view import GhostConf, GhostPath, GhostPose
+from lazytamp.planner.events import event_row, row_to_dict
+from lazytamp.planner.structs import LazyConfig
+from lazytamp.web.view.live import MAX_FAILURES_DRAWN, MAX_GHOSTS, RED, LiveView
+
+PLACEMENTS = ("sample-table-place", "sample-block-place")
+MOTIONS = ("plan-pick-motion", "plan-place-motion")
+
+
+@pytest.fixture(scope="module")
+def server() -> Iterator[Any]:
+    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    yield srv
+    srv.stop()
+
+
+@pytest.fixture(scope="module")
+def run() -> tuple[Any, list[dict[str, Any]]]:
+    """A small Clutter problem solved with one failed refinement on the way; its events as the
+    server stores them (``row_to_dict`` of each ``event_row``, through JSON)."""
+    docs = PLUGIN.generate("clutter", "train", 8, 0)
+    doc = sorted(docs, key=lambda d: (len(d.scene["blocks"]), len(d.goal)))[1]
+    events: list[Any] = []
+    result, _ = solve_document(
+        doc.model_dump(mode="json"),
+        LazyConfig(priority="astar", heuristic="hadd"),
+        seed=1,
+        time_limit=30,
+        on_event=events.append,
+    )
+    assert result.solved
+    rows = [json.loads(json.dumps(row_to_dict(event_row(e)))) for e in events]
+    assert any(r["kind"] == "refinement_failed" for r in rows)
+    return PLUGIN.check(doc), rows
+
+
+def _view(server: Any, checked: Any) -> LiveView:
+    return LiveView(server.scene, server.gui, PLUGIN.draw(checked), PLUGIN, checked)
+
+
+def _replay(view: LiveView, rows: list[dict[str, Any]], chunk: int = 40) -> None:
+    for i in range(0, len(rows), chunk):
+        view.feed(rows[i : i + chunk])
+        view.flush()
+
+
+def _position(pose: str) -> tuple[float, ...]:
+    """The position in ``repr(Pose)`` (independently of the plugin's parser)."""
+    m = re.search(r"pos=\(([^)]*)\)", pose)
+    assert m is not None, pose
+    return tuple(float(x) for x in m.group(1).split(","))
+
+
+def _last_refinement(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """cg key -> the latest successful, value-producing evaluation since the last refinement
+    started."""
+    start = max(i for i, r in enumerate(rows) if r["kind"] == "refinement_started")
+    latest: dict[str, dict[str, Any]] = {}
+    for r in rows[start:]:
+        if r["kind"] == "stream_evaluated" and r["outputs"]:
+            latest.pop(r["cg_key"], None)
+            latest[r["cg_key"]] = r
+    return dict(list(latest.items())[-MAX_GHOSTS:])
+
+
+def test_replayed_run_draws_the_ghosts_its_events_sample(server: Any, run: Any) -> None:
+    checked, rows = run
+    view = _view(server, checked)
+    try:
+        _replay(view, rows)
+        expected = _last_refinement(rows)
+        placements = {k: r for k, r in expected.items() if r["stream"] in PLACEMENTS}
+        iks = {k: r for k, r in expected.items() if r["stream"] == "inverse-kinematics"}
+        motions = {k: r for k, r in expected.items() if r["stream"] in MOTIONS}
+        assert placements and iks and motions
+        drawn = {k: g for k, g in view.ghosts.items() if g}
+        assert set(drawn) == set(placements) | set(iks) | set(motions)
+        for key, r in placements.items():
+            (ghost,) = view.ghosts[key]
+            assert isinstance(ghost, GhostPose) and ghost.body == r["inputs"][0]
+            assert ghost.position == pytest.approx(_position(r["outputs"][0]))
+            (name,) = view.ghost_nodes(key)
+            assert tuple(view.nodes[name].position) == pytest.approx(ghost.position, abs=1e-6)
+            assert view.nodes[name].opacity < 1
+        for key, r in iks.items():
+            (ghost,) = view.ghosts[key]
+            assert isinstance(ghost, GhostConf)
+            assert ghost.joints == pytest.approx(r["outputs"][1])
+            assert len(view.ghost_nodes(key)) == 2  # the stick arm and the hand frame
+        for key in motions:
+            (ghost,) = view.ghosts[key]
+            assert isinstance(ghost, GhostPath) and len(ghost.points) >= 2
+        boxes = [n for n in view.nodes if n.startswith("/live/ghosts/") and n.count("/") == 4]
+        assert len(boxes) == len(placements)
+    finally:
+        view.remove()
+
+
+def _expected_failures(rows: list[dict[str, Any]]) -> list[tuple[int, int, str, set[str]]]:
+    """Per failed refinement: skeleton, action index, the last failed stream before it and the
+    bodies involved (the action's block and the stream's object inputs)."""
+    out = []
+    last: dict[str, Any] | None = None
+    for r in rows:
+        if r["kind"] == "refinement_started":
+            last = None
+        elif r["kind"] == "stream_evaluated" and r["outputs"] is None:
+            last = r
+        elif r["kind"] == "refinement_failed":
+            assert last is not None
+            block = r["action"].strip("()").split()[1]
+            objects = {v for v in last["inputs"] if isinstance(v, str) and not v.startswith("#")}
+            out.append((r["skeleton_id"], r["action_index"], last["stream"], {block} | objects))
+    return out
+
+
+def test_replayed_run_draws_each_failed_refinement_in_red(server: Any, run: Any) -> None:
+    checked, rows = run
+    view = _view(server, checked)
+    try:
+        _replay(view, rows)
+        scene_objects = {b.name for b in checked.scene.blocks} | {
+            t.name for t in checked.scene.tables
+        }
+        expected = [
+            (s, a, stream, bodies & scene_objects)
+            for s, a, stream, bodies in _expected_failures(rows)
+        ]
+        got = [(f.skeleton_id, f.action_index, f.stream, set(f.bodies)) for f in view.failures]
+        assert got == expected
+        drawing = PLUGIN.draw(checked)
+        for i, (_, _, _, bodies) in enumerate(expected[-MAX_FAILURES_DRAWN:]):
+            n = len(expected) - min(len(expected), MAX_FAILURES_DRAWN) + i
+            red = {
+                name.rsplit("/", 1)[1]
+                for name in view.nodes
+                if name.startswith(f"/live/failures/{n}/") and not name.endswith("/label")
+            }
+            assert red == bodies
+            for body in bodies:
+                handle = view.nodes[f"/live/failures/{n}/{body}"]
+                assert tuple(handle.color) == RED
+                assert tuple(handle.position) == pytest.approx(drawing.body(body).position)
+        assert "failed refinements" in view._panel._texts["failures"]
+    finally:
+        view.remove()
+
+
+def test_replayed_run_counts_and_lists_the_latest_skeleton(server: Any, run: Any) -> None:
+    checked, rows = run
+    view = _view(server, checked)
+    try:
+        _replay(view, rows)
+        kinds = Counter(r["kind"] for r in rows)
+        c = view.counters
+        assert (c.expansions, c.skeletons, c.evaluations, c.failures) == (
+            kinds["node_expanded"],
+            kinds["skeleton_found"],
+            kinds["stream_evaluated"],
+            kinds["refinement_failed"],
+        )
+        assert c.solved and c.elapsed == pytest.approx(rows[-1]["t"] - rows[0]["t"])
+        last = [r for r in rows if r["kind"] == "skeleton_found"][-1]
+        assert view.skeleton == (last["skeleton_id"], last["actions"])
+        text = view._panel._texts["skeleton"]
+        assert all(a in text for a in last["actions"])
+        places = [a for a in last["actions"] if a.split()[0] in ("(place", "(stack")]
+        assert len(view.nodes["/live/skeleton/arrows"].points) == len(places)
+        tally = view._panel._texts["tally"]
+        worst: Counter[str] = Counter()
+        for r in rows:
+            if r["kind"] == "feasibility_updated":
+                worst[r["cg_key"]] = r["attempts"] - r["successes"]
+        assert worst.most_common(1)[0][0] in tally
+    finally:
+        view.remove()
+
+
+def _synthetic(rows: list[dict[str, Any]], n: int, offset: int) -> list[dict[str, Any]]:
+    """``n`` rows cycled from a recorded run, stamped now; value-producing evaluations get fresh
+    CG keys so that ghosts keep being superseded."""
+    now = time.time()
+    out = []
+    for i in range(n):
+        r = dict(rows[(offset + i) % len(rows)])
+        r["t"] = now
+        if r["kind"] == "stream_evaluated" and r["outputs"]:
+            r["cg_key"] = f"{r['cg_key']}#{(offset + i) % 500}"
+        out.append(r)
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(60)
+def test_throttle_keeps_within_one_second_of_10000_events_per_second(server: Any, run: Any) -> None:
+    checked, rows = run
+    view = _view(server, checked)
+    rate, seconds, tick = 10_000, 3.0, 0.02
+    fed = 0
+    done = threading.Event()
+
+    def feeder() -> None:
+        nonlocal fed
+        start = time.perf_counter()
+        while (elapsed := time.perf_counter() - start) < seconds:
+            due = int(elapsed * rate) - fed
+            if due > 0:
+                view.feed(_synthetic(rows, due, fed))
+                fed += due
+            time.sleep(tick)
+        done.set()
+
+    lags, sizes = [], []
+    thread = threading.Thread(target=feeder)
+    try:
+        thread.start()
+        while not done.is_set():
+            time.sleep(0.05)  # a 20 Hz timer
+            view.flush()
+            if view.drawn_t is not None:
+                lags.append(time.time() - view.drawn_t)
+                sizes.append(len(view.nodes))
+        thread.join()
+        view.flush()
+        assert fed >= 0.9 * rate * seconds
+        assert view.counters.events == fed
+        assert lags and max(lags) < 1.0, f"max lag {max(lags):.3f} s"
+        assert max(sizes) <= 3 * MAX_GHOSTS + 4 * MAX_FAILURES_DRAWN + 40
+        assert view.counters.skipped > 0
+        assert "superseded" in view._panel._texts["counters"]
+    finally:
+        done.set()
+        thread.join()
+        view.remove()
