@@ -12,7 +12,8 @@ facts against the domain, into a ``CheckedDocument`` that carries the parsed sce
 other hook takes that checked document: ``build`` (the planner's input), ``solution_to_json``,
 ``validate`` (replay a plan, a ``Verdict`` naming the first violation), ``draw`` (a plain-data
 ``Drawing`` for a 3-D view; ``bodies_of_stream``, ``ghosts_of_stream`` and ``moved_by_action``
-say what a run's events mean in that view), ``encode`` (the policy's ``GraphEncoding``) and ``summarize`` (a
+say what a run's events mean in that view, ``plan_motion`` and ``held_pose`` how a solved plan
+plays back in it), ``encode`` (the policy's ``GraphEncoding``) and ``summarize`` (a
 ``ProblemSummary``: object counts and the goal in words, for a list of problems).  A problem
 editor learns the domain from data alone (``describe``): the JSON schema of its scene model, its
 goal predicates with their parameter types, where the objects of each type are in a scene
@@ -33,8 +34,8 @@ from typing import Any, Generic, Literal, TypeVar, get_args
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from lazytamp.domains.hooks import Drawing, GraphEncoding
-from lazytamp.domains.view import Ghost, Move
+from lazytamp.domains.hooks import Drawing, GraphEncoding, Quat, Vec3
+from lazytamp.domains.view import Ghost, Move, PlanMotion
 from lazytamp.planner.pddl.model import Atom
 from lazytamp.planner.registry import Registry
 from lazytamp.planner.structs import LazyResult, PDDLStreamProblem
@@ -239,6 +240,19 @@ class DomainPlugin(ABC, Generic[S]):
         """What the abstract action ``action`` (as a skeleton lists it: "(place b1 #o3 red
         ...)") does to the scene's bodies; None when it moves nothing.  Default: None."""
         return None
+
+    def plan_motion(self, checked: CheckedDocument[S], plan: Any) -> PlanMotion:
+        """A solved plan (the JSON of ``solution_to_json``) as motion to play back: each
+        action's joint trajectory segments, gripper and held body; ``PlanError`` naming the
+        field for a malformed plan."""
+        raise UnsupportedHook(self.name, "plan playback")
+
+    def held_pose(
+        self, checked: CheckedDocument[S], robot: str, joints: Sequence[float], grasp: Any
+    ) -> tuple[Vec3, Quat]:
+        """Where a body held with ``grasp`` (a ``MotionSegment``'s) is when ``robot``'s arm is
+        at ``joints``: (position, quaternion x, y, z, w)."""
+        raise UnsupportedHook(self.name, "plan playback")
 
     def encode(
         self, checked: CheckedDocument[S], state: Iterable[Atom] | None = None

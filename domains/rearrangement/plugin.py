@@ -15,7 +15,8 @@ pose, the grasp and the joint trajectory segments), ``validate`` replays one in 
 (``validator.py``), ``draw`` describes the scene for a 3-D view and ``encode`` gives the
 policy's graph (paper, Section "Architecture and Training of the Skeleton Search Policy");
 ``bodies_of_stream``, ``ghosts_of_stream`` and ``moved_by_action`` say what a run's events
-mean in the 3-D view (``view_events.py``).
+mean in the 3-D view, ``plan_motion`` and ``held_pose`` how a plan plays back there
+(``view_events.py``).
 For a problem editor: the scene's model, the one goal predicate ``on(block, block or table)``
 (a blocker "at home" is on its ``home`` table), ``summarize`` (blocks, blockers, the goal in
 words) and ``place`` (``placing.py``).
@@ -43,6 +44,7 @@ from lazytamp.domains.hooks import (
     GraphEncoding,
     GraphObject,
     Quat,
+    Vec3,
     encode_graph,
 )
 from lazytamp.domains.rearrangement import generators, view_events
@@ -71,7 +73,7 @@ from lazytamp.domains.registry import (
     ProblemSummary,
     Verdict,
 )
-from lazytamp.domains.view import Ghost, Move
+from lazytamp.domains.view import Ghost, Move, PlanMotion
 from lazytamp.planner.pddl.model import And, Atom, Domain, StreamFile
 from lazytamp.planner.pddl.parser import parse_domain, parse_streams
 from lazytamp.planner.structs import BoundAction, LazyResult, PDDLStreamProblem
@@ -369,6 +371,18 @@ class RearrangementPlugin(DomainPlugin[RearrangementScene]):
     def moved_by_action(self, checked: Checked, action: str) -> Move | None:
         """pick / unstack lift their block; place / stack put it on their table or block."""
         return view_events.moved_by_action(_body_names(checked), action)
+
+    def plan_motion(self, checked: Checked, plan: Any) -> PlanMotion:
+        """The plan document's segments; fingers open, or closed on the held block."""
+        return view_events.plan_motion({b.name: b.dims for b in checked.scene.blocks}, plan)
+
+    def held_pose(
+        self, checked: Checked, robot: str, joints: Sequence[float], grasp: Any
+    ) -> tuple[Vec3, Quat]:
+        """The grasp target's pose at ``joints`` (forward kinematics) times the grasp."""
+        if not isinstance(grasp, Pose):
+            raise TypeError(f"a rearrangement grasp is a Pose, got {type(grasp).__name__}")
+        return view_events.KINEMATICS.held(joints, grasp)
 
     def encode(self, checked: Checked, state: Iterable[Atom] | None = None) -> GraphEncoding:
         """A node per table (the centre of its top, its extents) and per block (its initial

@@ -8,7 +8,9 @@ its 7-list, a grasp ``{"pose", "k"}``, a conf its 7 joint values, a trajectory i
 (``{"kind", "holding", "gripper", "path"}``).  Sampled placements become ghost blocks, IK
 solutions ghost arms (forward kinematics in a robot-only pybullet world, one per process,
 behind a lock), planned motions the path of the grasp target along the trajectory's waypoints,
-joint-space interpolated.
+joint-space interpolated.  A solved plan plays back from its plan document (``plan_format``):
+each segment's waypoints with the fingers open (``FINGER_OPEN``) or closed on the held block,
+the held block placed by forward kinematics of the grasp target and the action's grasp.
 """
 
 from __future__ import annotations
@@ -22,9 +24,18 @@ from typing import Any
 import pybullet as pb
 
 from lazytamp.domains.hooks import Quat, Vec3
-from lazytamp.domains.rearrangement.constants import GRASP_TARGET_LINK, HAND_LINK
-from lazytamp.domains.rearrangement.scene import World
-from lazytamp.domains.view import Ghost, GhostConf, GhostPath, GhostPose, Move
+from lazytamp.domains.rearrangement.constants import FINGER_OPEN, GRASP_TARGET_LINK, HAND_LINK
+from lazytamp.domains.rearrangement.plan_format import load_plan
+from lazytamp.domains.rearrangement.scene import Pose, World
+from lazytamp.domains.view import (
+    Ghost,
+    GhostConf,
+    GhostPath,
+    GhostPose,
+    MotionSegment,
+    Move,
+    PlanMotion,
+)
 
 ROBOT = "panda"  # the robot's body name in the plugin's Drawing
 PLACEMENT_STREAMS = ("sample-table-place", "sample-block-place")
@@ -95,8 +106,17 @@ class Kinematics:
             points = tuple(self._links(q, (GRASP_TARGET_LINK,))[0][0] for q in confs)
         return GhostPath(ROBOT, points)
 
+    def held(self, q: Sequence[float], grasp: Pose) -> tuple[Vec3, Quat]:
+        """The held block's world pose: the grasp target's pose at ``q`` times the grasp (the
+        block's pose in the grasp-target frame)."""
+        with self._lock:
+            ((p, o),) = self._links(q, (GRASP_TARGET_LINK,))
+        block = Pose(p, o).multiply(grasp)
+        return block.pos, block.quat
+
 
 KINEMATICS = Kinematics()
+PLAY_SPEED = 1.0  # rad/s of the fastest joint when a plan plays at real speed
 
 
 def interpolate_path(waypoints: Sequence[Sequence[float]]) -> list[tuple[float, ...]]:
@@ -158,3 +178,26 @@ def moved_by_action(bodies: set[str], action: str) -> Move | None:
         return Move(words[1], None)
     target = words[index] if len(words) > index else None
     return Move(words[1], target if target in bodies else None)
+
+
+def plan_motion(sizes: dict[str, tuple[float, float, float]], plan: Any) -> PlanMotion:
+    """The plan document's actions as motion (``sizes``: each block's extents, for the width
+    the fingers close to)."""
+    doc = load_plan(plan)
+    actions = []
+    for action in doc.actions:
+        grasp = Pose.from_list(action.grasp)
+        block = action.args[0]
+        closed = min(sizes.get(block, (2 * FINGER_OPEN,) * 3)[:2]) / 2
+        segments = tuple(
+            MotionSegment(
+                ROBOT,
+                tuple(tuple(float(x) for x in q) for q in seg.path),
+                (FINGER_OPEN if seg.gripper == "open" else min(closed, FINGER_OPEN),),
+                seg.holding,
+                grasp if seg.holding else None,
+            )
+            for seg in action.segments
+        )
+        actions.append((action.label(), segments))
+    return PlanMotion(tuple(actions), PLAY_SPEED)
