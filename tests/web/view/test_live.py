@@ -4,53 +4,26 @@ them, draws the ghosts and red highlights those events call for; its throttle ke
 
 from __future__ import annotations
 
-import json
 import re
 import threading
 import time
 from collections import Counter
-from collections.abc import Iterator
 from typing import Any
 
 import pytest
-import viser
 
 from lazytamp.domains.rearrangement.plugin import PLUGIN
-from lazytamp.domains.solve import solve_document
 from lazytamp.domains.view import GhostConf, GhostPath, GhostPose
-from lazytamp.planner.events import event_row, row_to_dict
-from lazytamp.planner.structs import LazyConfig
 from lazytamp.web.view.live import MAX_FAILURES_DRAWN, MAX_GHOSTS, RED, LiveView
+from tests.web.view.conftest import Recorded
 
 PLACEMENTS = ("sample-table-place", "sample-block-place")
 MOTIONS = ("plan-pick-motion", "plan-place-motion")
 
 
 @pytest.fixture(scope="module")
-def server() -> Iterator[Any]:
-    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    yield srv
-    srv.stop()
-
-
-@pytest.fixture(scope="module")
-def run() -> tuple[Any, list[dict[str, Any]]]:
-    """A small Clutter problem solved with one failed refinement on the way; its events as the
-    server stores them (``row_to_dict`` of each ``event_row``, through JSON)."""
-    docs = PLUGIN.generate("clutter", "train", 8, 0)
-    doc = sorted(docs, key=lambda d: (len(d.scene["blocks"]), len(d.goal)))[1]
-    events: list[Any] = []
-    result, _ = solve_document(
-        doc.model_dump(mode="json"),
-        LazyConfig(priority="astar", heuristic="hadd"),
-        seed=1,
-        time_limit=30,
-        on_event=events.append,
-    )
-    assert result.solved
-    rows = [json.loads(json.dumps(row_to_dict(event_row(e)))) for e in events]
-    assert any(r["kind"] == "refinement_failed" for r in rows)
-    return PLUGIN.check(doc), rows
+def run(clutter_run: Recorded) -> tuple[Any, list[dict[str, Any]]]:
+    return clutter_run.checked, clutter_run.rows
 
 
 def _view(server: Any, checked: Any) -> LiveView:

@@ -6,21 +6,19 @@ A real viser server for the GUI, no browser."""
 from __future__ import annotations
 
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 import pytest
-import viser
 
 from lazytamp.domains.hooks import Quat, Vec3
 from lazytamp.domains.rearrangement.constants import FINGER_OPEN
 from lazytamp.domains.rearrangement.kinematics import fk
 from lazytamp.domains.rearrangement.plugin import PLUGIN
 from lazytamp.domains.rearrangement.scene import Pose, World
-from lazytamp.domains.solve import solve_document
-from lazytamp.planner.structs import LazyConfig
 from lazytamp.web.view.playback import GRIPPER_SECONDS, Playback, Timeline
+from tests.web.view.conftest import Recorded
 
 
 class Recorder:
@@ -38,24 +36,8 @@ class Recorder:
 
 
 @pytest.fixture(scope="module")
-def server() -> Iterator[Any]:
-    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    yield srv
-    srv.stop()
-
-
-@pytest.fixture(scope="module")
-def solved() -> tuple[Any, dict[str, Any]]:
-    docs = PLUGIN.generate("clutter", "train", 8, 0)
-    doc = sorted(docs, key=lambda d: (len(d.scene["blocks"]), len(d.goal)))[1]
-    result, solution = solve_document(
-        doc.model_dump(mode="json"),
-        LazyConfig(priority="astar", heuristic="hadd"),
-        seed=1,
-        time_limit=30,
-    )
-    assert result.solved and solution is not None
-    return PLUGIN.check(doc), solution
+def solved(clutter_run: Recorded) -> tuple[Any, dict[str, Any]]:
+    return clutter_run.checked, clutter_run.solution
 
 
 def _knots(solution: dict[str, Any], speed: float) -> tuple[np.ndarray, np.ndarray]:
