@@ -130,6 +130,7 @@ class LiveView:
         self.failures: list[Failure] = []  # every failed refinement, in order
         self.skeleton: tuple[int, list[str]] | None = None  # the drawn skeleton
         self.moves: list[Move | None] = []  # what each of its actions moves
+        self.landings: dict[int, Vec3] = {}  # action index -> where it puts its body's centre
         self.counters = Counters()  # as of the last flush
         self.drawn_t: float | None = None  # the newest event's time the last flush drew
         self._ghost_slots: dict[str, int] = {}
@@ -232,6 +233,7 @@ class LiveView:
         actions = [str(a) for a in row.get("actions", [])]
         self.skeleton = (int(row.get("skeleton_id", -1)), actions)
         self.moves = [self.plugin.moved_by_action(self.checked, a) for a in actions]
+        self.landings = {}
         where = {n: b.position for n, b in self._bodies.items()}
         arrows: list[tuple[Vec3, Vec3]] = []
         for i, move in enumerate(self.moves):
@@ -242,6 +244,7 @@ class LiveView:
                 continue
             arrows.append((where[move.body], end))
             where[move.body] = end
+            self.landings[i] = end
             self._add(f"{base}/label_{i}", self.scene.add_label, text=str(i + 1), position=end)
         if arrows:
             self._add(
@@ -357,6 +360,19 @@ class LiveView:
                 opacity=0.5,
                 position=b.position,
                 wxyz=_wxyz(b.orientation),
+                cast_shadow=False,
+            )
+        landing = self.landings.get(index)
+        drawn = self.skeleton is not None and self.skeleton[0] == failure.skeleton_id
+        if move is not None and landing is not None and drawn and move.body in self._bodies:
+            b = self._bodies[move.body]  # where the failing action was to put its body
+            self._add(
+                f"{base}/target",
+                self.scene.add_box,
+                color=RED,
+                dimensions=b.size,
+                opacity=0.3,
+                position=landing,
                 cast_shadow=False,
             )
         at = self._top(bodies[0]) if bodies else None

@@ -126,7 +126,8 @@ def test_replayed_run_draws_each_failed_refinement_in_red(server: Any, run: Any)
             red = {
                 name.rsplit("/", 1)[1]
                 for name in view.nodes
-                if name.startswith(f"/live/failures/{n}/") and not name.endswith("/label")
+                if name.startswith(f"/live/failures/{n}/")
+                and not name.endswith(("/label", "/target"))
             }
             assert red == bodies
             for body in bodies:
@@ -223,4 +224,70 @@ def test_throttle_keeps_within_one_second_of_10000_events_per_second(server: Any
     finally:
         done.set()
         thread.join()
+        view.remove()
+
+
+def test_a_failed_place_is_red_where_the_skeleton_puts_the_block(server: Any, run: Any) -> None:
+    """Synthetic rows: a one-block skeleton whose place fails at its table; the next
+    refinement drops the first one's ghosts."""
+    checked, _ = run
+    block = checked.scene.blocks[0]
+    table = checked.scene.tables[1]
+    place = f"(place {block.name} #o4 {table.name} #o0 #o1 #o5 #o6 #o7)"
+    pose = "Pose(pos=(0.1, 0.2, 0.3), quat=(0.0, 0.0, 0.0, 1.0))"
+    rows = [
+        {
+            "kind": "skeleton_found",
+            "t": 1.0,
+            "skeleton_id": 0,
+            "node_id": 3,
+            "cg": [],
+            "actions": [f"(pick {block.name} p_{block.name} red #o0 q_init #o1 #o2 #o3)", place],
+        },
+        {"kind": "refinement_started", "t": 1.1, "skeleton_id": 0},
+        {
+            "kind": "stream_evaluated",
+            "t": 1.2,
+            "skeleton_id": 0,
+            "stream": "sample-table-place",
+            "cg_key": "k1",
+            "inputs": [block.name, table.name],
+            "outputs": [pose],
+            "error": None,
+        },
+        {
+            "kind": "stream_evaluated",
+            "t": 1.3,
+            "skeleton_id": 0,
+            "stream": "test-cfree-pose",
+            "cg_key": "k2",
+            "inputs": [block.name, pose, "x9", pose],
+            "outputs": None,
+            "error": None,
+        },
+        {
+            "kind": "refinement_failed",
+            "t": 1.4,
+            "skeleton_id": 0,
+            "action_index": 1,
+            "action": place,
+        },
+    ]
+    view = _view(server, checked)
+    try:
+        view.feed(rows)
+        view.flush()
+        assert view.ghost_nodes("k1")
+        (failure,) = view.failures
+        assert (failure.stream, failure.bodies) == ("test-cfree-pose", (block.name,))
+        drawing = PLUGIN.draw(checked)
+        top = drawing.body(table.name)
+        expected_z = top.position[2] + top.size[2] / 2 + block.dims[2] / 2
+        target = view.nodes["/live/failures/0/target"]
+        assert tuple(target.color) == RED
+        assert tuple(target.position) == pytest.approx((*top.position[:2], expected_z))
+        view.feed([{"kind": "refinement_started", "t": 2.0, "skeleton_id": 1}])
+        view.flush()
+        assert view.ghost_nodes("k1") == [] and not view.ghosts
+    finally:
         view.remove()
