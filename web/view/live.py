@@ -4,12 +4,13 @@ carries) into a viser scene and GUI under the prefix ``/live``.
 
 What it draws: the latest skeleton candidate (its actions in the panel, the moves it makes as
 arrows from each block to where the skeleton puts it); during refinement, the values sampled so
-far where they live (a placement as a translucent ghost block, an IK conf as a stick arm and its
-hand frame, a motion as the end effector's path: the plugin's ``ghosts_of_stream``); each failed
-refinement in red at the failing action, with the failing stream and the objects it involved
-(``bodies_of_stream``: the blocker a grasp or path collides with) highlighted; a tally of
-failures per CG key (Φ's counts, from ``feasibility_updated``); counters (expansions, skeletons,
-stream evaluations, elapsed).
+far where they live (the plugin's ``ghosts_of_stream``): a placement as a translucent ghost
+block, an IK conf as a stick arm with its hand frame (and the newest conf on a translucent copy
+of the robot where the server gives one: ``GhostArm``), a motion as the end effector's path;
+each failed refinement in red at the failing action (where it was to put its block), with the
+failing stream and the objects it involved (``bodies_of_stream``: the blocker a grasp or path
+collides with) highlighted; a tally of failures per CG key (the counts of Φ, from
+``feasibility_updated``); counters (expansions, skeletons, stream evaluations, elapsed).
 
 A run can emit 10,000 events a second, so drawing is throttled: ``feed`` only records (an O(1)
 update per row, under a lock), ``flush`` (called by a timer, ~20 Hz) draws the latest state:
@@ -18,14 +19,17 @@ one ghost per CG key (a re-sampled key supersedes its ghost), at most ``MAX_GHOS
 latest ``MAX_FAILURES_DRAWN`` failures in the scene; the panel says how many events were
 superseded before they were drawn.  What events mean in 3-D comes from the domain plugin's hooks
 only; viser is imported by the caller (the scene and GUI objects are passed in).
+
+Use: ``view = LiveView(client.scene, client.gui, plugin.draw(checked), plugin, checked)``, then
+``view.feed(rows)`` as rows arrive and ``view.flush()`` on a timer; ``view.remove()`` at the end.
 """
 
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -53,6 +57,15 @@ def _rgb(c: RGB) -> tuple[int, int, int]:
 def _wxyz(q: Quat) -> tuple[float, float, float, float]:
     """Drawing quaternions are (x, y, z, w); viser's are (w, x, y, z)."""
     return (q[3], q[0], q[1], q[2])
+
+
+class GhostArm(Protocol):
+    """A translucent copy of a robot (the server's: it loads the robot's model once) that
+    shows the newest sampled conf; ``joints`` as a ``GhostConf`` has them (the arm's)."""
+
+    def show(self, robot: str, joints: Sequence[float]) -> None: ...
+
+    def hide(self) -> None: ...
 
 
 @dataclass(frozen=True)
@@ -115,8 +128,11 @@ class LiveView:
         checked: CheckedDocument[Any],
         *,
         prefix: str = PREFIX,
+        ghost_arm: GhostArm | None = None,
     ) -> None:
         self.scene = scene_api
+        self.ghost_arm = ghost_arm
+        self.arm_conf: GhostConf | None = None  # the conf ``ghost_arm`` shows
         self.drawing = drawing
         self.plugin = plugin
         self.checked = checked
@@ -289,6 +305,24 @@ class LiveView:
             self.ghosts[key] = ghosts
             for j, ghost in enumerate(ghosts):
                 self._draw_ghost(f"{where}/{j}", ghost)
+        self._show_arm(reset, dirty)
+
+    def _show_arm(self, reset: bool, dirty: dict[str, Row]) -> None:
+        """The newest sampled conf on ``ghost_arm`` (hidden when a refinement starts)."""
+        if self.ghost_arm is None:
+            return
+        newest: tuple[float, GhostConf] | None = None
+        for key, row in dirty.items():
+            for ghost in self.ghosts.get(key, ()):
+                t = float(row.get("t") or 0.0)
+                if isinstance(ghost, GhostConf) and (newest is None or t >= newest[0]):
+                    newest = (t, ghost)
+        if newest is not None:
+            self.arm_conf = newest[1]
+            self.ghost_arm.show(newest[1].robot, newest[1].joints)
+        elif reset and self.arm_conf is not None:
+            self.arm_conf = None
+            self.ghost_arm.hide()
 
     def _draw_ghost(self, name: str, ghost: Ghost) -> None:
         if isinstance(ghost, GhostPose):

@@ -291,3 +291,36 @@ def test_a_failed_place_is_red_where_the_skeleton_puts_the_block(server: Any, ru
         assert view.ghost_nodes("k1") == [] and not view.ghosts
     finally:
         view.remove()
+
+
+class FakeArm:
+    def __init__(self) -> None:
+        self.shown: list[tuple[str, tuple[float, ...]]] = []
+        self.hidden = 0
+
+    def show(self, robot: str, joints: Any) -> None:
+        self.shown.append((robot, tuple(joints)))
+
+    def hide(self) -> None:
+        self.hidden += 1
+
+
+def test_the_ghost_arm_shows_the_newest_sampled_conf(server: Any, run: Any) -> None:
+    checked, rows = run
+    arm = FakeArm()
+    view = LiveView(server.scene, server.gui, PLUGIN.draw(checked), PLUGIN, checked, ghost_arm=arm)
+    try:
+        _replay(view, rows)
+        start = max(i for i, r in enumerate(rows) if r["kind"] == "refinement_started")
+        iks = [
+            r
+            for r in rows[start:]
+            if r["kind"] == "stream_evaluated" and r["stream"] == "inverse-kinematics"
+            if r["outputs"]
+        ]
+        assert arm.shown and arm.shown[-1] == ("panda", pytest.approx(tuple(iks[-1]["outputs"][1])))
+        view.feed([{"kind": "refinement_started", "t": rows[-1]["t"] + 1, "skeleton_id": 9}])
+        view.flush()
+        assert arm.hidden == 1 and view.arm_conf is None
+    finally:
+        view.remove()
