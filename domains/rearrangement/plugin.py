@@ -13,7 +13,10 @@ lives; ``build_streams`` also hands the streams (their counters) to the caller.
 ``solution_to_json`` writes the plan document of ``plan_format.py`` (per action the block's
 pose, the grasp and the joint trajectory segments), ``validate`` replays one in a fresh world
 (``validator.py``), ``draw`` describes the scene for a 3-D view and ``encode`` gives the
-policy's graph (paper, Section "Architecture and Training of the Skeleton Search Policy").
+policy's graph (paper, Section "Architecture and Training of the Skeleton Search Policy");
+``bodies_of_stream``, ``ghosts_of_stream`` and ``moved_by_action`` say what a run's events
+mean in the 3-D view, ``plan_motion`` and ``held_pose`` how a plan plays back there
+(``view_events.py``).
 For a problem editor: the scene's model, the one goal predicate ``on(block, block or table)``
 (a blocker "at home" is on its ``home`` table), ``summarize`` (blocks, blockers, the goal in
 words) and ``place`` (``placing.py``).
@@ -24,7 +27,7 @@ from __future__ import annotations
 import functools
 import math
 import os
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -41,9 +44,10 @@ from lazytamp.domains.hooks import (
     GraphEncoding,
     GraphObject,
     Quat,
+    Vec3,
     encode_graph,
 )
-from lazytamp.domains.rearrangement import generators
+from lazytamp.domains.rearrangement import generators, view_events
 from lazytamp.domains.rearrangement.constants import PANDA_URDF
 from lazytamp.domains.rearrangement.document import (
     Block,
@@ -69,6 +73,7 @@ from lazytamp.domains.registry import (
     ProblemSummary,
     Verdict,
 )
+from lazytamp.domains.view import Ghost, Move, PlanMotion
 from lazytamp.planner.pddl.model import And, Atom, Domain, StreamFile
 from lazytamp.planner.pddl.parser import parse_domain, parse_streams
 from lazytamp.planner.structs import BoundAction, LazyResult, PDDLStreamProblem
@@ -197,6 +202,11 @@ def _block_body(b: Block) -> Body:
         label=b.name,
         kind=b.kind,
     )
+
+
+def _body_names(checked: Checked) -> set[str]:
+    """The names of the scene's blocks and tables (bodies of ``draw``)."""
+    return {b.name for b in checked.scene.blocks} | {t.name for t in checked.scene.tables}
 
 
 ON = GoalPredicate(
@@ -341,6 +351,38 @@ class RearrangementPlugin(DomainPlugin[RearrangementScene]):
             color = COLOURS.get(below, (1.0, 0.85, 0.0))
             goals.append(GoalMarker(top, below, where, " ".join(fact), color))
         return Drawing(tuple(bodies), tuple(goals), title=checked.name)
+
+    def bodies_of_stream(
+        self, checked: Checked, stream: str, inputs: Sequence[Any]
+    ) -> tuple[str, ...]:
+        """The blocks and tables among the inputs (a failed collision test: the block moved
+        and the object it hits)."""
+        names = _body_names(checked)
+        return tuple(dict.fromkeys(v for v in inputs if isinstance(v, str) and v in names))
+
+    def ghosts_of_stream(
+        self, checked: Checked, stream: str, inputs: Sequence[Any], outputs: Sequence[Any]
+    ) -> tuple[Ghost, ...]:
+        """A sampled placement as its block at the pose, an IK solution as the arm at the grasp
+        conf, a planned motion as the grasp target's path (``view_events.ghosts``)."""
+        blocks = {b.name for b in checked.scene.blocks}
+        return view_events.ghosts(blocks, stream, inputs, outputs)
+
+    def moved_by_action(self, checked: Checked, action: str) -> Move | None:
+        """pick / unstack lift their block; place / stack put it on their table or block."""
+        return view_events.moved_by_action(_body_names(checked), action)
+
+    def plan_motion(self, checked: Checked, plan: Any) -> PlanMotion:
+        """The plan document's segments; fingers open, or closed on the held block."""
+        return view_events.plan_motion({b.name: b.dims for b in checked.scene.blocks}, plan)
+
+    def held_pose(
+        self, checked: Checked, robot: str, joints: Sequence[float], grasp: Any
+    ) -> tuple[Vec3, Quat]:
+        """The grasp target's pose at ``joints`` (forward kinematics) times the grasp."""
+        if not isinstance(grasp, Pose):
+            raise TypeError(f"a rearrangement grasp is a Pose, got {type(grasp).__name__}")
+        return view_events.KINEMATICS.held(joints, grasp)
 
     def encode(self, checked: Checked, state: Iterable[Atom] | None = None) -> GraphEncoding:
         """A node per table (the centre of its top, its extents) and per block (its initial
