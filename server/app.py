@@ -32,6 +32,7 @@ from lazytamp.server.routes import (
 )
 from lazytamp.server.scheduler import Scheduler
 from lazytamp.server.sse import EventHub
+from lazytamp.web.view.server import start_view
 
 ROUTERS = (
     health,
@@ -59,9 +60,12 @@ def create_app(config: ServerConfig | None = None) -> FastAPI:
         scheduler = Scheduler(db, hub, config)
         scheduler.start()
         app.state.db, app.state.hub, app.state.scheduler = db, hub, scheduler
+        view = app.state.view = None if config.headless else start_view(db, config.viser_port)
         try:
             yield
         finally:
+            if view is not None:
+                view.stop()
             scheduler.stop()
             db.close()
 
@@ -74,6 +78,7 @@ def create_app(config: ServerConfig | None = None) -> FastAPI:
         redoc_url=None,
     )
     app.state.config = config
+    app.state.view = None  # the 3D view (web/view/server.py) while the server runs
     app.add_middleware(BodyLimit, max_body=config.max_body_bytes)
     install_error_handlers(app)
     for module in ROUTERS:

@@ -23,7 +23,8 @@ class ServerConfig:
     port: int = 8000
     workers: int = field(default_factory=lambda: os.cpu_count() or 1)
     token: str | None = field(default_factory=_default_token)
-    headless: bool = False
+    headless: bool = False  # no 3D view: viser is neither started nor imported
+    viser_port: int = 0  # the 3D view's port (0: a free one)
     # bounds on what a client may send
     max_body_bytes: int = 4 * 1024 * 1024
     max_batch_runs: int = 2000
@@ -52,5 +53,7 @@ class ServerConfig:
             raise ValueError(f"workers must be >= 1, got {self.workers}")
         if self.start_method not in ("spawn", "forkserver"):
             raise ValueError(f"start_method must be spawn or forkserver, got {self.start_method!r}")
+        if not 0 <= self.viser_port <= 65535:
+            raise ValueError(f"viser_port must be in 0..65535, got {self.viser_port}")
         if self.runs_per_process < 1:
             raise ValueError(f"runs_per_process must be >= 1, got {self.runs_per_process}")

@@ -1,7 +1,9 @@
 """``lazytamp serve``: the REST API, the run scheduler and its worker processes in one command.
 
 The workbench page is served at ``/``; its log line says where (``workbench: http://...``).
-``--headless`` serves the same page without the 3D view.
+``--headless`` serves the same page without the 3D view; otherwise the 3D view (viser) listens
+on 127.0.0.1 on a free port, or ``--viser-port``, and its log line says where
+(``3D view: http://127.0.0.1:PORT/``).
 
 A database the server cannot write is refused before it starts (exit 2, naming the file), and
 so is a non-loopback ``--host`` without ``LAZYTAMP_TOKEN`` unless ``--insecure`` is given.
@@ -34,6 +36,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--headless", action="store_true", help="the workbench page without the 3D view (no viser)"
+    )
+    parser.add_argument(
+        "--viser-port",
+        type=int,
+        default=0,
+        help="port of the 3D view on 127.0.0.1 (default 0: a free one; the log says which)",
     )
     parser.add_argument(
         "--runs-per-process",
@@ -84,6 +92,7 @@ def run(args: argparse.Namespace) -> int:
             port=args.port,
             workers=args.workers,
             headless=args.headless,
+            viser_port=getattr(args, "viser_port", 0),
             runs_per_process=args.runs_per_process,
             max_requeues=args.max_requeues,
             start_method=args.start_method,

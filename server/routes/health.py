@@ -1,6 +1,7 @@
 """``GET /health``: the server answers, its version, database and schema version, the
 scheduler's state.  With a token set (``LAZYTAMP_TOKEN``), a request without it gets only
-the status and the version: the database's path and the worker pids are for its holders."""
+the status and the version: the database's path, the worker pids and the 3D view's port
+(``viser_port``, null when headless) are for its holders."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from fastapi import APIRouter, Request
 
 from lazytamp.db.schema import SCHEMA_VERSION
 from lazytamp.server.deps import Config, Queue, Trusted
+from lazytamp.server.routes.workbench import viser_port
 
 router = APIRouter(tags=["health"])
 
@@ -24,4 +26,5 @@ def health(request: Request, config: Config, scheduler: Queue, trusted: Trusted)
         "db": str(config.db_path),
         "schema_version": SCHEMA_VERSION,
         "scheduler": scheduler.status(),
+        "viser_port": viser_port(request),
     }

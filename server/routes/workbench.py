@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Request
 from fastapi.responses import FileResponse
 
 from lazytamp.server.deps import Config
@@ -21,7 +21,13 @@ def page() -> FileResponse:
 
 
 @router.get("/workbench/config")
-def workbench_config(config: Config) -> dict[str, Any]:
+def workbench_config(request: Request, config: Config) -> dict[str, Any]:
     """``headless``: the server was started with ``--headless`` (no 3D view);
     ``viser_port``: the port of the 3D view, or null when there is none."""
-    return {"headless": config.headless, "viser_port": None}
+    return {"headless": config.headless, "viser_port": viser_port(request)}
+
+
+def viser_port(request: Request) -> int | None:
+    """The port the running 3D view listens on (None: headless, or not started)."""
+    view = getattr(request.app.state, "view", None)
+    return None if view is None else int(view.port)

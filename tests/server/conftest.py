@@ -169,6 +169,7 @@ def make_config(tmp_path):
         kw.setdefault("db_path", tmp_path / "lazytamp.db")
         kw.setdefault("workers", 2)
         kw.setdefault("token", None)
+        kw.setdefault("headless", True)  # no 3D view unless a test asks for one
         return ServerConfig(**kw)
 
     return make

@@ -21,6 +21,7 @@ def server_config(tmp_path: Path, **kw: Any) -> ServerConfig:
     kw.setdefault("db_path", tmp_path / "lazytamp.db")
     kw.setdefault("workers", 1)
     kw.setdefault("token", None)
+    kw.setdefault("headless", True)  # no 3D view unless a test asks for one
     return ServerConfig(**kw)
 
 

@@ -24,7 +24,7 @@ EMPTY_PANEL = "export function mount() {}\n"
 @contextlib.contextmanager
 def workbench(tmp_path: Path) -> Iterator[tuple[str, httpx.Client]]:
     """A live server (one worker process, a temp database) and a REST client of it."""
-    config = ServerConfig(db_path=tmp_path / "workbench.db", workers=1, token=None)
+    config = ServerConfig(db_path=tmp_path / "workbench.db", workers=1, token=None, headless=True)
     with live_server(config) as url, httpx.Client(base_url=url, timeout=30) as client:
         yield url, client
 

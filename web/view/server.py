@@ -1,0 +1,317 @@
+"""The 3D view's server: one viser server beside the REST API, a scene per browser tab.
+
+viser runs its own HTTP + websocket server on its own port (bound to 127.0.0.1; port 0 takes
+a free one); the workbench page embeds it in an iframe.  Each tab is one viser client with its
+own scene: the page asks for a problem or a run through the websocket's path, since viser's
+client sends the server nothing of its own URL but connects to the websocket its ``websocket``
+query parameter names.  ``view_url`` builds such an address
+(``http://H:P/?websocket=ws://H:P/run/7``); a tab opened without one (or to switch) chooses with
+the "Show" controls in its panel.
+
+A run's tab draws the run's problem and hands the client to the live view
+(``lazytamp.web.view.live.LiveView``: ``feed(rows)`` records event rows, ``flush()`` draws);
+one timer thread reads each watched run's new events from the store and feeds and flushes
+every live view about 20 times a second.  Without that module the panel says the live view is
+not available.  viser's GUI callbacks run on a thread pool, so a client's state is changed
+under its lock only.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import logging
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Literal, Protocol
+from urllib.parse import parse_qs, urlsplit
+
+from lazytamp.domains.hooks import Drawing
+from lazytamp.domains.registry import CheckedDocument, DomainPlugin, UnsupportedHook, load_document
+from lazytamp.web.view.scene import SceneHandles, build_scene
+
+if TYPE_CHECKING:
+    import viser
+
+    from lazytamp.db.connection import Database
+
+log = logging.getLogger("lazytamp.view")
+
+Kind = Literal["problem", "run"]
+TICK = 0.05  # s between live-view flushes (about 20 a second)
+EVENTS_PER_TICK = 20_000  # most stored events read for one run in one tick
+LIVE_MODULE = "lazytamp.web.view.live"
+
+
+class SceneSource(Protocol):
+    """Where the view reads problems and runs: the store, or a file for ``lazytamp view``."""
+
+    def problem(self, problem_id: int) -> dict[str, Any] | None:
+        """The problem document, None when there is none."""
+        ...
+
+    def run_problem(self, run_id: int) -> int | None:
+        """The id of the run's problem, None when there is no such run."""
+        ...
+
+    def events(self, run_id: int, since: int, limit: int) -> list[dict[str, Any]]:
+        """Stored event rows with ``seq >= since``, oldest first (each with ``kind`` and
+        ``seq``)."""
+        ...
+
+
+class LiveHook(Protocol):
+    """What the view server asks of a live view."""
+
+    def feed(self, rows: list[dict[str, Any]]) -> None: ...
+
+    def flush(self) -> None: ...
+
+
+@dataclass
+class DatabaseSource:
+    """The store of a running server (each thread reads on its own connection)."""
+
+    db: Database
+
+    def problem(self, problem_id: int) -> dict[str, Any] | None:
+        from lazytamp.db import queries
+
+        row = queries.get_problem(self.db.read(), problem_id)
+        return None if row is None else dict(row["document"])
+
+    def run_problem(self, run_id: int) -> int | None:
+        from lazytamp.db import queries
+
+        row = queries.get_run(self.db.read(), run_id)
+        return None if row is None else int(row["problem_id"])
+
+    def events(self, run_id: int, since: int, limit: int) -> list[dict[str, Any]]:
+        from lazytamp.db import queries
+
+        out = []
+        for seq, kind, payload in queries.events_since(self.db.read(), run_id, since, limit):
+            row = json.loads(payload)
+            row["kind"], row["seq"] = kind, seq
+            out.append(row)
+        return out
+
+
+def view_url(host: str, port: int, kind: Kind | None = None, ident: int | None = None) -> str:
+    """The address of the view; with ``kind``/``ident``, one that shows that problem or run."""
+    base = f"http://{host}:{port}/"
+    if kind is None or ident is None:
+        return base
+    return f"{base}?websocket=ws://{host}:{port}/{kind}/{ident}"
+
+
+def requested_view(path: str | None) -> tuple[Kind, int] | None:
+    """What a websocket path asks to show: ``/run/7``, ``/problem/3``, ``/?run=7`` or
+    ``/?problem=3``; None for anything else."""
+    if not path:
+        return None
+    parts = urlsplit(path)
+    query = parse_qs(parts.query)
+    segments = [s for s in parts.path.split("/") if s]
+    for kind in ("run", "problem"):
+        values = query.get(kind) or (
+            segments[1:2] if len(segments) == 2 and segments[0] == kind else []
+        )
+        if values and values[0].isdigit():
+            return ("run" if kind == "run" else "problem"), int(values[0])
+    return None
+
+
+@dataclass
+class ClientView:
+    """One browser tab: what it shows and its live view."""
+
+    client: viser.ClientHandle
+    lock: threading.Lock = field(default_factory=threading.Lock)
+    handles: SceneHandles | None = None
+    drawing: Drawing | None = None
+    showing: tuple[Kind, int] | None = None
+    live: LiveHook | None = None
+    run_id: int | None = None
+    seq: int = 0  # the next event to read
+    note: Any = None  # the panel's markdown line
+    text: str = ""  # what it says
+
+    def say(self, text: str) -> None:
+        self.text = text
+        if self.note is not None:
+            self.note.content = text
+
+    def note_text(self) -> str:
+        return self.text
+
+
+def _client_path(server: viser.ViserServer, client: viser.ClientHandle) -> str | None:
+    """The path the client's websocket connected to (None when viser hides it)."""
+    try:
+        connection = server._websock_server._live_connections[client.client_id]
+        return str(connection.request.path)
+    except (AttributeError, KeyError):
+        return None
+
+
+class ViewServer:
+    """One viser server and its clients, each showing a problem or a run from ``source``."""
+
+    def __init__(self, source: SceneSource, port: int = 0, host: str = "127.0.0.1") -> None:
+        import viser
+
+        self.source = source
+        self.host = host
+        self.server = viser.ViserServer(host=host, port=port, label="lazytamp", verbose=False)
+        self.port = int(self.server.get_port())
+        self._clients: dict[int, ClientView] = {}
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self.server.on_client_connect(self._connect)
+        self.server.on_client_disconnect(self._disconnect)
+        self._timer = threading.Thread(target=self._run_timer, name="view-timer", daemon=True)
+        self._timer.start()
+
+    @property
+    def url(self) -> str:
+        return view_url(self.host, self.port)
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._timer.join(timeout=2)
+        self.server.stop()
+
+    def clients(self) -> list[ClientView]:
+        with self._lock:
+            return list(self._clients.values())
+
+    # -- clients --------------------------------------------------------------------------
+
+    def _connect(self, client: viser.ClientHandle) -> None:
+        view = ClientView(client)
+        with self._lock:
+            self._clients[client.client_id] = view
+        self._add_controls(view)
+        wanted = requested_view(_client_path(self.server, client))
+        if wanted is None:
+            view.say("Choose a problem or a run to show.")
+        else:
+            self.show(view, *wanted)
+
+    def _disconnect(self, client: viser.ClientHandle) -> None:
+        with self._lock:
+            self._clients.pop(client.client_id, None)
+
+    def _add_controls(self, view: ClientView) -> None:
+        gui = view.client.gui
+        with gui.add_folder("Show"):
+            kind = gui.add_dropdown("what", ("problem", "run"), initial_value="problem")
+            ident = gui.add_number("id", initial_value=1, min=1, step=1)
+            button = gui.add_button("show")
+        view.note = gui.add_markdown("")
+
+        @button.on_click
+        def _(_: Any) -> None:
+            self.show(view, "run" if kind.value == "run" else "problem", int(ident.value))
+
+    def show(self, view: ClientView, kind: Kind, ident: int) -> None:
+        """Make ``view``'s tab show problem or run ``ident`` (a note when there is none)."""
+        problem_id = ident if kind == "problem" else self.source.run_problem(ident)
+        document = None if problem_id is None else self.source.problem(problem_id)
+        if document is None:
+            view.say(f"There is no {kind} {ident}.")
+            return
+        try:
+            checked, plugin = load_document(document)
+        except ValueError as exc:
+            view.say(f"Problem {problem_id} cannot be drawn: {exc}")
+            return
+        view.showing = (kind, ident)
+        if self.show_problem(view.client, checked, plugin) and kind == "run":
+            self.attach_live(view.client, ident, plugin)
+
+    def _view_of(self, client: viser.ClientHandle) -> ClientView:
+        with self._lock:
+            view = self._clients.get(client.client_id)
+            if view is None:  # a client this server did not see connect (tests)
+                view = self._clients[client.client_id] = ClientView(client)
+            return view
+
+    def show_problem(
+        self, client: viser.ClientHandle, checked: CheckedDocument[Any], plugin: DomainPlugin[Any]
+    ) -> bool:
+        """Draw the problem in ``client``'s scene (replacing what it showed, live view
+        included); False, with a note, when its domain draws nothing."""
+        view = self._view_of(client)
+        try:
+            drawing = plugin.draw(checked)
+        except UnsupportedHook:
+            drawing = None
+        with view.lock:
+            view.live, view.run_id, view.seq = None, None, 0
+            if view.handles is not None:
+                view.handles.remove()
+                view.handles = None
+            view.drawing = drawing
+            if drawing is None:
+                view.say(f"Domain {plugin.name!r} has no 3D drawing.")
+                return False
+            view.handles = build_scene(client, drawing)
+            view.say(f"**{drawing.title or checked.name}** ({plugin.name})")
+        return True
+
+    def attach_live(
+        self, client: viser.ClientHandle, run_id: int, plugin: DomainPlugin[Any] | None = None
+    ) -> bool:
+        """Follow run ``run_id``'s events in ``client``'s live view (drawn over the scene
+        ``show_problem`` drew); False, with a note, when there is no live view module."""
+        view = self._view_of(client)
+        factory = live_view_factory()
+        with view.lock:
+            if factory is None:
+                view.say(f"Run {run_id}: live view not available.")
+                return False
+            view.live = factory(client.scene, client.gui, view.drawing, plugin)
+            view.run_id, view.seq = run_id, 0
+        return True
+
+    # -- the timer ------------------------------------------------------------------------
+
+    def _run_timer(self) -> None:
+        while not self._stop.wait(TICK):
+            for view in self.clients():
+                try:
+                    self.tick(view)
+                except Exception:  # a broken view must not stop the others
+                    log.exception("live view of run %s failed", view.run_id)
+
+    def tick(self, view: ClientView) -> int:
+        """Feed ``view``'s live view the run's new events and let it draw; how many it got."""
+        with view.lock:
+            if view.live is None or view.run_id is None:
+                return 0
+            rows = self.source.events(view.run_id, view.seq, EVENTS_PER_TICK)
+            if rows:
+                view.seq = int(rows[-1]["seq"]) + 1
+                view.live.feed(rows)
+            view.live.flush()
+            return len(rows)
+
+
+def live_view_factory() -> Callable[..., LiveHook] | None:
+    """``LiveView`` of the live-view module, None when that module is not installed."""
+    try:
+        module = importlib.import_module(LIVE_MODULE)
+    except ImportError:
+        return None
+    factory: Callable[..., LiveHook] = module.LiveView
+    return factory
+
+
+def start_view(db: Database, port: int = 0) -> ViewServer:
+    """The server's 3D view over its store, on ``port`` (0: a free one); logs its address."""
+    view = ViewServer(DatabaseSource(db), port)
+    log.info("3D view: %s", view.url)
+    return view
