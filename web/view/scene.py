@@ -17,7 +17,7 @@ import os
 import threading
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -101,7 +101,7 @@ def load_urdf(path: str) -> Any:
     """A URDF with its meshes (yourdfpy), loaded once per path (meshes take seconds);
     ``package://`` mesh paths resolve against the URDF's own folder, as ROS packages would.
     Its kinematic state is shared: change it only under ``_URDF_LOCK``."""
-    import yourdfpy
+    import yourdfpy  # type: ignore[import-untyped]  # the package ships no type information
 
     folder = os.path.dirname(os.path.abspath(path))
 
@@ -144,21 +144,24 @@ def _add_body(
 ) -> None:
     scene = target.scene
     path = f"{handles.root}/bodies/{body.name}"
-    pose = {"position": body.position, "wxyz": to_wxyz(body.orientation)}
+    position, wxyz = body.position, to_wxyz(body.orientation)
     top = body.size[2] / 2
+    node: Any
     if body.shape == "box":
-        node = scene.add_box(path, color=body.color, dimensions=body.size, **pose)
+        node = scene.add_box(
+            path, color=body.color, dimensions=body.size, position=position, wxyz=wxyz
+        )
     elif body.shape == "mesh":
         import trimesh
 
         assert body.path is not None, f"mesh body {body.name!r} has no path"
-        mesh = trimesh.load(body.path, force="mesh")
-        node = scene.add_mesh_trimesh(path, mesh, scale=body.size, **pose)
+        mesh = cast("trimesh.Trimesh", trimesh.load(body.path, force="mesh"))
+        node = scene.add_mesh_trimesh(path, mesh, scale=body.size, position=position, wxyz=wxyz)
     else:
         from viser.extras import ViserUrdf
 
         assert body.path is not None, f"URDF body {body.name!r} has no path"
-        node = scene.add_frame(path, show_axes=False, **pose)
+        node = scene.add_frame(path, show_axes=False, position=position, wxyz=wxyz)
         urdf = load_urdf(body.path)
         with _URDF_LOCK:
             robot = ViserUrdf(target, urdf_or_path=urdf, root_node_name=path)

@@ -27,6 +27,8 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal, Protocol
 from urllib.parse import parse_qs, urlsplit
 
+import numpy as np
+
 from lazytamp.domains.hooks import Drawing
 from lazytamp.domains.registry import CheckedDocument, DomainPlugin, UnsupportedHook, load_document
 from lazytamp.web.view.scene import SceneHandles, build_scene
@@ -150,10 +152,10 @@ class ClientView:
 def _client_path(server: viser.ViserServer, client: viser.ClientHandle) -> str | None:
     """The path the client's websocket connected to (None when viser hides it)."""
     try:
-        connection = server._websock_server._live_connections[client.client_id]
-        return str(connection.request.path)
+        request = server._websock_server._live_connections[client.client_id].request
     except (AttributeError, KeyError):
         return None
+    return None if request is None else str(request.path)
 
 
 class ViewServer:
@@ -259,6 +261,7 @@ class ViewServer:
                 view.say(f"Domain {plugin.name!r} has no 3D drawing.")
                 return False
             view.handles = build_scene(client, drawing)
+            aim_camera(client, drawing)
             view.say(f"**{drawing.title or checked.name}** ({plugin.name})")
         return True
 
@@ -298,6 +301,21 @@ class ViewServer:
                 view.live.feed(rows)
             view.live.flush()
             return len(rows)
+
+
+def aim_camera(client: viser.ClientHandle, drawing: Drawing) -> None:
+    """Point ``client``'s camera at the drawing's bodies from above one corner, far enough
+    back to see them all."""
+    camera = getattr(client, "camera", None)
+    if camera is None or not drawing.bodies:
+        return
+    points = np.array([b.position for b in drawing.bodies], dtype=float)
+    half = np.array([b.size if b.shape == "box" else (0, 0, 0) for b in drawing.bodies]) / 2
+    low, high = (points - half).min(axis=0), (points + half).max(axis=0)
+    centre = (low + high) / 2
+    reach = max(float(np.linalg.norm(high - low)), 0.5)
+    camera.position = tuple(centre + reach * np.array([0.55, -0.55, 0.45]))
+    camera.look_at = tuple(centre)  # after the position, which moves look_at along
 
 
 def live_view_factory() -> Callable[..., LiveHook] | None:
