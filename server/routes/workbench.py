@@ -1,15 +1,18 @@
 """The browser workbench: its page at ``/`` (static files of ``lazytamp.web``, plain ES modules
-with no build step) and ``GET /workbench/config``, what the page needs to know of this server
-(headless or not, and where its 3D view is)."""
+with no build step), ``GET /workbench/config``, what the page needs to know of this server
+(headless or not, and where its 3D view is), and ``GET /runs/{id}/recording``, a run's 3D view
+as one HTML file that plays offline."""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Annotated, Any
 
-from fastapi import APIRouter, Request
-from fastapi.responses import FileResponse
+from fastapi import APIRouter, HTTPException, Request
+from fastapi import Path as PathParam
+from fastapi.responses import FileResponse, HTMLResponse
 
-from lazytamp.server.deps import Config
+from lazytamp.server.bounds import INT64_MAX
+from lazytamp.server.deps import DB, Config
 from lazytamp.web import assets
 
 router = APIRouter(tags=["workbench"])
@@ -31,3 +34,25 @@ def viser_port(request: Request) -> int | None:
     """The port the running 3D view listens on (None: headless, or not started)."""
     view = getattr(request.app.state, "view", None)
     return None if view is None else int(view.port)
+
+
+@router.get("/runs/{run_id}/recording", response_class=HTMLResponse)
+def run_recording(
+    run_id: Annotated[int, PathParam(ge=0, le=INT64_MAX)], db: DB, config: Config
+) -> HTMLResponse:
+    """The run's 3D view (its scene and, with the live view, its events replayed at the
+    run's pace) as one self-contained HTML file that plays offline; 409 on a headless
+    server (no 3D view) or for a domain that draws nothing."""
+    if config.headless:
+        raise HTTPException(409, "this server runs headless (--headless): it has no 3D view")
+    from lazytamp.web.view.recording import NotRecordable, record_run
+    from lazytamp.web.view.server import DatabaseSource
+
+    try:
+        html = record_run(DatabaseSource(db), run_id)
+    except NotRecordable as exc:
+        raise HTTPException(409, f"run {run_id} cannot be recorded: {exc}") from exc
+    if html is None:
+        raise HTTPException(404, f"unknown run id {run_id}")
+    disposition = f'attachment; filename="run-{run_id}.html"'
+    return HTMLResponse(html, headers={"Content-Disposition": disposition})

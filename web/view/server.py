@@ -29,7 +29,7 @@ from urllib.parse import parse_qs, urlsplit
 
 import numpy as np
 
-from lazytamp.domains.hooks import Drawing
+from lazytamp.domains.hooks import Drawing, Vec3
 from lazytamp.domains.registry import CheckedDocument, DomainPlugin, UnsupportedHook, load_document
 from lazytamp.web.view.scene import SceneHandles, build_scene
 
@@ -213,10 +213,34 @@ class ViewServer:
             ident = gui.add_number("id", initial_value=1, min=1, step=1)
             button = gui.add_button("show")
         view.note = gui.add_markdown("")
+        record = gui.add_button("download recording")
 
         @button.on_click
         def _(_: Any) -> None:
             self.show(view, "run" if kind.value == "run" else "problem", int(ident.value))
+
+        @record.on_click
+        def _(_: Any) -> None:
+            self.send_recording(view)
+
+    def send_recording(self, view: ClientView) -> None:
+        """Send the tab the recording of the run it shows (a note when it shows none)."""
+        from lazytamp.web.view.recording import NotRecordable, record_run
+
+        if view.showing is None or view.showing[0] != "run":
+            view.say("Show a run to record it.")
+            return
+        run_id = view.showing[1]
+        try:
+            html = record_run(self.source, run_id)
+        except NotRecordable as exc:
+            html, why = None, str(exc)
+        else:
+            why = "no such run"
+        if html is None:
+            view.say(f"Run {run_id} cannot be recorded: {why}.")
+            return
+        view.client.send_file_download(f"run-{run_id}.html", html.encode())
 
     def show(self, view: ClientView, kind: Kind, ident: int) -> None:
         """Make ``view``'s tab show problem or run ``ident`` (a note when there is none)."""
@@ -303,19 +327,32 @@ class ViewServer:
             return len(rows)
 
 
-def aim_camera(client: viser.ClientHandle, drawing: Drawing) -> None:
-    """Point ``client``'s camera at the drawing's bodies from above one corner, far enough
-    back to see them all."""
-    camera = getattr(client, "camera", None)
-    if camera is None or not drawing.bodies:
-        return
+def camera_pose(drawing: Drawing) -> tuple[Vec3, Vec3] | None:
+    """A camera (position, look-at point) above one corner of the drawing's bodies, far
+    enough back to see them all; None for an empty drawing."""
+    if not drawing.bodies:
+        return None
     points = np.array([b.position for b in drawing.bodies], dtype=float)
     half = np.array([b.size if b.shape == "box" else (0, 0, 0) for b in drawing.bodies]) / 2
     low, high = (points - half).min(axis=0), (points + half).max(axis=0)
     centre = (low + high) / 2
     reach = max(float(np.linalg.norm(high - low)), 0.5)
-    camera.position = tuple(centre + reach * np.array([0.55, -0.55, 0.45]))
-    camera.look_at = tuple(centre)  # after the position, which moves look_at along
+    position = centre + reach * np.array([0.55, -0.55, 0.45])
+    return _vec(position), _vec(centre)
+
+
+def _vec(v: np.ndarray) -> Vec3:
+    return (float(v[0]), float(v[1]), float(v[2]))
+
+
+def aim_camera(client: viser.ClientHandle, drawing: Drawing) -> None:
+    """Point ``client``'s camera at the drawing (``camera_pose``)."""
+    camera = getattr(client, "camera", None)
+    pose = camera_pose(drawing)
+    if camera is None or pose is None:
+        return
+    camera.position = pose[0]
+    camera.look_at = pose[1]  # after the position, which moves look_at along
 
 
 def live_view_factory() -> Callable[..., LiveHook] | None:
