@@ -33,9 +33,10 @@ def record_html(
     """The HTML page replaying ``drawing`` and, through the live view, ``events``."""
     import viser
 
-    from lazytamp.web.view.server import camera_pose, live_view_factory
+    from lazytamp.web.view.server import camera_pose, live_view_factory, quiet
 
-    server = viser.ViserServer(host="127.0.0.1", port=0, label="lazytamp recording")
+    with quiet():
+        server = viser.ViserServer(host="127.0.0.1", port=0, label="lazytamp recording")
     try:
         serializer = server.get_scene_serializer()
         build_scene(server, drawing)
@@ -51,7 +52,8 @@ def record_html(
                 serializer.insert_sleep(pause)
         return serializer.as_html()
     finally:
-        server.stop()
+        with quiet():
+            server.stop()
 
 
 class NotRecordable(ValueError):

@@ -18,7 +18,9 @@ under its lock only.
 
 from __future__ import annotations
 
+import contextlib
 import importlib
+import io
 import json
 import logging
 import threading
@@ -149,6 +151,12 @@ class ClientView:
         return self.text
 
 
+def quiet() -> contextlib.redirect_stdout[io.StringIO]:
+    """Swallow what viser prints on start and stop (a banner on stdout; the server logs its
+    own line instead)."""
+    return contextlib.redirect_stdout(io.StringIO())
+
+
 def _client_path(server: viser.ViserServer, client: viser.ClientHandle) -> str | None:
     """The path the client's websocket connected to (None when viser hides it)."""
     try:
@@ -166,7 +174,8 @@ class ViewServer:
 
         self.source = source
         self.host = host
-        self.server = viser.ViserServer(host=host, port=port, label="lazytamp", verbose=False)
+        with quiet():
+            self.server = viser.ViserServer(host=host, port=port, label="lazytamp", verbose=False)
         self.port = int(self.server.get_port())
         self._clients: dict[int, ClientView] = {}
         self._lock = threading.Lock()
@@ -183,7 +192,8 @@ class ViewServer:
     def stop(self) -> None:
         self._stop.set()
         self._timer.join(timeout=2)
-        self.server.stop()
+        with quiet():
+            self.server.stop()
 
     def clients(self) -> list[ClientView]:
         with self._lock:
