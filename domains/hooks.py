@@ -5,6 +5,10 @@ extents, a mesh file or a URDF), pose, colour and label, plus one marker per goa
 no viewer: the browser side turns it into its own calls.  Frames are z-up, in metres;
 quaternions are ``(x, y, z, w)``; colours are RGB in [0, 1].
 
+``StreamView`` says what one stream evaluation (its JSON inputs and outputs, as the planner's
+events carry them) is in that view: the bodies it involves and, per output, a placement pose, a
+robot configuration or a joint path (``ValueView``).
+
 ``GraphEncoding`` is the input of the learned skeleton-search policy (paper, Section
 "Architecture and Training of the Skeleton Search Policy", "State and Goal Representation"):
 the state and the goal as one graph, a node per object (block or table) and an edge between
@@ -75,6 +79,30 @@ class Drawing:
         if not found:
             raise KeyError(name)
         return found[0]
+
+
+@dataclass(frozen=True)
+class ValueView:
+    """What one stream output value is in a 3-D view: a ``pose`` of body ``body`` (a placement:
+    a ghost of it there), a ``conf`` of the robot ``body`` (``joints``: a ghost arm), or a
+    ``path`` of the robot ``body`` (``path``: joint values along a motion, whose end effector
+    traces a line)."""
+
+    kind: Literal["pose", "conf", "path"]
+    body: str
+    position: Vec3 = (0.0, 0.0, 0.0)
+    orientation: Quat = IDENTITY
+    joints: tuple[float, ...] = ()
+    path: tuple[tuple[float, ...], ...] = ()
+
+
+@dataclass(frozen=True)
+class StreamView:
+    """One stream evaluation as a 3-D view shows it: the bodies its inputs name (highlighted
+    when it fails: a blocker a path collides with) and what its outputs are (``ValueView``)."""
+
+    bodies: tuple[str, ...] = ()
+    values: tuple[ValueView, ...] = ()
 
 
 NODE_FEATURES = ("x", "y", "z", "size_x", "size_y", "size_z", "held", "is_table", "is_block")

@@ -11,7 +11,8 @@ A domain is a ``DomainPlugin``.  It checks a document once (``check``: the envel
 facts against the domain, into a ``CheckedDocument`` that carries the parsed scene), and every
 other hook takes that checked document: ``build`` (the planner's input), ``solution_to_json``,
 ``validate`` (replay a plan, a ``Verdict`` naming the first violation), ``draw`` (a plain-data
-``Drawing`` for a 3-D view), ``encode`` (the policy's ``GraphEncoding``) and ``summarize`` (a
+``Drawing`` for a 3-D view), ``stream_view`` (what a stream evaluation of the planner's events
+is in that view: the bodies it involves, the poses, confs and paths it produced), ``encode`` (the policy's ``GraphEncoding``) and ``summarize`` (a
 ``ProblemSummary``: object counts and the goal in words, for a list of problems).  A problem
 editor learns the domain from data alone (``describe``): the JSON schema of its scene model, its
 goal predicates with their parameter types, where the objects of each type are in a scene
@@ -32,7 +33,7 @@ from typing import Any, Generic, Literal, TypeVar, get_args
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from lazytamp.domains.hooks import Drawing, GraphEncoding
+from lazytamp.domains.hooks import Drawing, GraphEncoding, StreamView
 from lazytamp.planner.pddl.model import Atom
 from lazytamp.planner.registry import Registry
 from lazytamp.planner.structs import LazyResult, PDDLStreamProblem
@@ -211,6 +212,20 @@ class DomainPlugin(ABC, Generic[S]):
     def draw(self, checked: CheckedDocument[S]) -> Drawing:
         """The scene as plain data for a 3-D view (bodies and goal markers)."""
         raise UnsupportedHook(self.name, "drawing")
+
+    def stream_view(
+        self,
+        checked: CheckedDocument[S],
+        stream: str,
+        inputs: list[Any],
+        outputs: list[Any] | None,
+    ) -> StreamView:
+        """What an evaluation of ``stream`` (inputs and outputs as JSON, outputs None when it
+        failed) is in a 3-D view.  The default: the inputs that name an object of the scene
+        (``object_types``), and no output drawn."""
+        scene = checked.document.scene
+        names = {n for srcs in self.object_types.values() for s in srcs for n in s.names(scene)}
+        return StreamView(bodies=tuple(v for v in inputs if isinstance(v, str) and v in names))
 
     def encode(
         self, checked: CheckedDocument[S], state: Iterable[Atom] | None = None

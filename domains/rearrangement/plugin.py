@@ -41,6 +41,8 @@ from lazytamp.domains.hooks import (
     GraphEncoding,
     GraphObject,
     Quat,
+    StreamView,
+    ValueView,
     encode_graph,
 )
 from lazytamp.domains.rearrangement import generators
@@ -183,6 +185,42 @@ def _table_body(t: Table) -> Body:
     )
 
 
+PLACE_STREAMS = ("sample-table-place", "sample-block-place")
+MOTION_STREAMS = ("plan-pick-motion", "plan-place-motion")
+ROBOT = "panda"  # the robot's body in ``draw``
+
+
+def _output_views(stream: str, inputs: list[Any], outputs: list[Any]) -> tuple[ValueView, ...]:
+    """What the outputs of one evaluation of ``stream`` (as JSON) are in a 3-D view."""
+    if stream in PLACE_STREAMS and inputs and outputs and _floats(outputs[0], 7):
+        x, y, z, qx, qy, qz, qw = (float(v) for v in outputs[0])
+        return (
+            ValueView("pose", str(inputs[0]), position=(x, y, z), orientation=(qx, qy, qz, qw)),
+        )
+    if stream == "inverse-kinematics":
+        confs = [tuple(float(v) for v in q) for q in outputs if _floats(q)]
+        return tuple(ValueView("conf", ROBOT, joints=q) for q in confs)
+    if stream in MOTION_STREAMS and outputs and isinstance(outputs[0], list):
+        path = tuple(
+            tuple(float(v) for v in q)
+            for segment in outputs[0]
+            if isinstance(segment, dict)
+            for q in segment.get("path", [])
+            if _floats(q)
+        )
+        return (ValueView("path", ROBOT, path=path),) if path else ()
+    return ()
+
+
+def _floats(value: Any, n: int | None = None) -> bool:
+    """``value`` is a list of numbers (of ``n`` of them, when given)."""
+    return (
+        isinstance(value, list)
+        and (n is None or len(value) == n)
+        and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+    )
+
+
 def _block_body(b: Block) -> Body:
     x, y, z, yaw = b.pose
     sx, sy, sz = b.dims
@@ -312,12 +350,20 @@ class RearrangementPlugin(DomainPlugin[RearrangementScene]):
     ) -> Iterator[ProblemDocument]:
         return generators.iter_problems(family, split, count, seed)
 
+    def stream_view(
+        self, checked: Checked, stream: str, inputs: list[Any], outputs: list[Any] | None
+    ) -> StreamView:
+        """The blocks and tables its inputs name; a placement's pose of its block, the
+        inverse kinematics' two arm confs, a motion's joint path (its segments joined)."""
+        involved = super().stream_view(checked, stream, inputs, outputs).bodies
+        return StreamView(involved, _output_views(stream, inputs, outputs or []))
+
     def draw(self, checked: Checked) -> Drawing:
         """The Panda (its URDF at the origin, at the scene's start conf), the table tops and the
         blocks as boxes; a marker above each goal support's top face."""
         scene = checked.scene
         robot = Body(
-            name="panda",
+            name=ROBOT,
             shape="urdf",
             position=(0.0, 0.0, 0.0),
             path=os.path.join(pybullet_data.getDataPath(), PANDA_URDF),

@@ -108,6 +108,10 @@ class Pose:
     def to_list(self) -> list[float]:
         return [*self.pos, *self.quat]
 
+    def to_json(self) -> list[float]:
+        """``to_list``: how the planner's events carry a pose (x, y, z, qx, qy, qz, qw)."""
+        return self.to_list()
+
     def multiply(self, other: Pose) -> Pose:
         return Pose.of(*pb.multiplyTransforms(self.pos, self.quat, other.pos, other.quat))
 
