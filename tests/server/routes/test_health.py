@@ -16,6 +16,7 @@ def test_health_reports_the_store_and_the_scheduler(make_client, tmp_path):
         "db": str(tmp_path / "routes.db"),
         "schema_version": SCHEMA_VERSION,
         "scheduler": {"workers": 0, "busy": 0},
+        "viser_port": None,  # no 3D view in a bare app
     }
 
 
