@@ -11,8 +11,17 @@ from lazytamp.server.cli import COMMANDS, build_parser, main
 
 
 def test_every_command_is_registered_and_listed():
-    assert COMMANDS.names() == ["plan", "solve", "generate", "validate", "serve", "submit", "runs"]
-    assert "{plan,solve,generate,validate,serve,submit,runs}" in build_parser().format_help()
+    assert COMMANDS.names() == [
+        "plan",
+        "solve",
+        "generate",
+        "validate",
+        "serve",
+        "submit",
+        "runs",
+        "view",
+    ]
+    assert "{plan,solve,generate,validate,serve,submit,runs,view}" in build_parser().format_help()
 
 
 def test_running_one_command_imports_no_other():
