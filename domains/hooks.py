@@ -5,6 +5,9 @@ extents, a mesh file or a URDF), pose, colour and label, plus one marker per goa
 no viewer: the browser side turns it into its own calls.  Frames are z-up, in metres;
 quaternions are ``(x, y, z, w)``; colours are RGB in [0, 1].
 
+What a run's events mean in that view (ghosts of sampled values, moves of an action) is in
+``lazytamp.domains.view``.
+
 ``GraphEncoding`` is the input of the learned skeleton-search policy (paper, Section
 "Architecture and Training of the Skeleton Search Policy", "State and Goal Representation"):
 the state and the goal as one graph, a node per object (block or table) and an edge between

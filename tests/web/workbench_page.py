@@ -28,8 +28,9 @@ READY = "body[data-ready=true]"
 
 
 def server_config(tmp_path: Path) -> ServerConfig:
-    """The test server's settings: a temp database in ``tmp_path``, one worker, no token."""
-    return ServerConfig(db_path=tmp_path / "lazytamp.db", workers=1, token=None)
+    """The test server's settings: a temp database in ``tmp_path``, one worker, no token, no
+    3D view (a test that wants one replaces ``headless``)."""
+    return ServerConfig(db_path=tmp_path / "lazytamp.db", workers=1, token=None, headless=True)
 
 
 @contextlib.contextmanager

@@ -4,7 +4,6 @@ them, draws the ghosts and red highlights those events call for; its throttle ke
 
 from __future__ import annotations
 
-import re
 import threading
 import time
 from collections import Counter
@@ -36,11 +35,11 @@ def _replay(view: LiveView, rows: list[dict[str, Any]], chunk: int = 40) -> None
         view.flush()
 
 
-def _position(pose: str) -> tuple[float, ...]:
-    """The position in ``repr(Pose)`` (independently of the plugin's parser)."""
-    m = re.search(r"pos=\(([^)]*)\)", pose)
-    assert m is not None, pose
-    return tuple(float(x) for x in m.group(1).split(","))
+def _position(pose: list[float]) -> tuple[float, ...]:
+    """The position of a pose as the events carry it, ``[x, y, z, qx, qy, qz, qw]``
+    (independently of the plugin's parser)."""
+    assert isinstance(pose, list) and len(pose) == 7, pose
+    return tuple(float(x) for x in pose[:3])
 
 
 def _last_refinement(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
