@@ -64,7 +64,7 @@ The same holds for Φ shared by different problems (goals) of one scene.
 from __future__ import annotations
 
 from collections.abc import Iterable, Iterator, Sequence
-from typing import TYPE_CHECKING, Protocol, cast, runtime_checkable
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 if TYPE_CHECKING:  # only the .key attribute of a stream instance is used
     from lazytamp.planner.lazy.cg import StreamInstance
@@ -82,6 +82,11 @@ class Feasibility(Protocol):
 
     def items(self) -> Iterable[tuple[str, int, int]]:
         """Every (key, attempts, successes) recorded so far."""
+        ...
+
+    def phi(self, key: str) -> float:
+        """φ of ``key``: ``phi_of_counts`` of the run's counts, with a warm start's prior
+        counts as bounded pseudo-counts (``phi_with_prior``)."""
         ...
 
 
@@ -167,7 +172,7 @@ class InMemoryFeasibility:
         return {k: {"attempts": a, "successes": s} for k, a, s in self.items()}
 
 
-def phi_of_counts(attempts: int, successes: int) -> float:
+def phi_of_counts(attempts: float, successes: float) -> float:
     """φ of one stream instance from its counts: (N_success + 1) / (N_attempts + 1), the paper's
     estimate with one optimistic success before any attempt (1.0 when never attempted)."""
     return (successes + 1) / (attempts + 1)
@@ -186,7 +191,7 @@ def phi_with_prior(
     if prior_attempts <= 0:
         return phi_of_counts(attempts, successes)
     lam = min(1.0, strength / prior_attempts)
-    return (successes + lam * prior_successes + 1) / (attempts + lam * prior_attempts + 1)
+    return phi_of_counts(attempts + lam * prior_attempts, successes + lam * prior_successes)
 
 
 def prior_cost_cap(strength: float = PRIOR_STRENGTH) -> float:
@@ -194,18 +199,10 @@ def prior_cost_cap(strength: float = PRIOR_STRENGTH) -> float:
     return strength + 1.0
 
 
-class PhiTable(Protocol):
-    """A Φ that computes φ per key itself (a warm start's prior rule)."""
-
-    def phi(self, key: str) -> float: ...
-
-
 def stream_feasibility(key: str, table: Feasibility) -> float:
-    """φ of one stream-instance key in ``table``: the table's own ``phi`` where it has one (a
-    warm start's rule, ``phi_with_prior``), else ``phi_of_counts`` of its counts."""
-    if hasattr(table, "phi"):
-        return cast(PhiTable, table).phi(key)
-    return phi_of_counts(table.attempts(key), table.successes(key))
+    """φ of one stream-instance key in ``table`` (its ``phi``: ``phi_of_counts``, with a warm
+    start's prior through ``phi_with_prior``)."""
+    return table.phi(key)
 
 
 def phi_of_streams(streams: Iterable[StreamInstance], table: Feasibility) -> float:
