@@ -37,6 +37,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from lazytamp.domains.hooks import Drawing, GraphEncoding, Quat, Vec3
 from lazytamp.domains.view import Ghost, Move, PlanMotion
 from lazytamp.planner.pddl.model import Atom
+from lazytamp.planner.policy.graph import StateEncoder
 from lazytamp.planner.registry import Registry
 from lazytamp.planner.structs import LazyResult, PDDLStreamProblem
 
@@ -259,6 +260,17 @@ class DomainPlugin(ABC, Generic[S]):
     ) -> GraphEncoding:
         """The policy's graph of ``state`` (logical facts; None: the initial state) and the goal."""
         raise UnsupportedHook(self.name, "graph encoding")
+
+    def encoder(self, checked: CheckedDocument[S]) -> StateEncoder | None:
+        """``encode`` bound to ``checked`` (what ``PDDLStreamProblem.encoder`` carries to a
+        learned policy); None when this domain has no graph encoding."""
+        if type(self).encode is DomainPlugin.encode:
+            return None
+
+        def encode_state(state: frozenset[Atom]) -> GraphEncoding:
+            return self.encode(checked, state)
+
+        return encode_state
 
     def check_document(self, doc: ProblemDocument) -> ProblemDocument:
         """The checked envelope alone (what a store keeps)."""

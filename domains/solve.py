@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import threading
 import time
+from dataclasses import replace
 from typing import Any
 
 from pydantic import ValidationError
@@ -63,7 +64,7 @@ def solve_document(
     """Validate, build and solve one problem document; the result and the solution JSON."""
     started = time.perf_counter()  # building the problem counts against the time limit
     checked, plugin = load(data)
-    problem = plugin.build(checked, seed=seed)
+    problem = replace(plugin.build(checked, seed=seed), encoder=plugin.encoder(checked))
     result = lazy(
         problem,
         config,

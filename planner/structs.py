@@ -19,10 +19,13 @@ these types without loading the search (and numba).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from lazytamp.planner.pddl.model import Atom, Condition, Domain, StreamFile
 from lazytamp.planner.samplers import StreamMap
+
+if TYPE_CHECKING:
+    from lazytamp.planner.policy.graph import StateEncoder
 
 
 @dataclass
@@ -34,6 +37,8 @@ class PDDLStreamProblem:
     goal: Condition
     values: dict[str, Any] = field(default_factory=dict)
     name: str = "problem"
+    # the learned policy's state encoder (the domain's graph encoding; None: the domain has none)
+    encoder: StateEncoder | None = None
 
     def value(self, name: str) -> Any:
         return self.values.get(name, name)
@@ -52,6 +57,7 @@ class LazyConfig:
     n_max: int = 10  # refinement passes per skeleton (Algorithm "Skeleton Refinement")
     max_skeletons: int | None = None
     policy: str | None = None  # LevinTS policy: None = uniform
+    model: str | None = None  # a learned policy's checkpoint: a name ("default") or a file path
     # A*: where the feedback costs c = 1/φ go: "unit" = in g only, h on unit costs (the paper's
     # rule); "feedback" = in g and in h's relaxed operators (lazytamp.planner.lazy.optimistic.
     # FeedbackCostHeuristic; with h_add / h_max / h_ff on the optimistic problem, else as unit)

@@ -272,7 +272,9 @@ class Clock:
 
 def policy_for(config: LazyConfig, problem: PDDLStreamProblem) -> Policy | None:
     """LevinTS's policy π (``POLICIES``, by ``config.policy``); None for A*."""
-    return get_policy(config.policy, problem) if config.priority == "levints" else None
+    return (
+        get_policy(config.policy, problem, config.model) if config.priority == "levints" else None
+    )
 
 
 def feedback_cost_heuristic(

@@ -7,8 +7,10 @@ problem's) and the node's children (one per applicable ground action) to a proba
 distribution over those children.  LevinTS (``lazytamp.planner.lazy.priority``) multiplies
 these by φ and renormalises (Section "Feedback in LevinTS Priority").  ``UniformPolicy`` is the
 uninformed policy.  ``POLICIES`` is the registry of policies chosen by name: each entry is a
-factory that takes the problem being solved (a learned policy encodes its objects) and returns
-the policy; a learned policy is registered there beside the uniform one.
+factory that takes the problem being solved (a learned policy encodes its states with the
+problem's ``encoder``) and the model to load (``LazyConfig.model``: a checkpoint's name or
+path; None for a policy without one) and returns the policy; a learned policy is registered
+there beside the uniform one.
 """
 
 from __future__ import annotations
@@ -39,19 +41,21 @@ class UniformPolicy:
         return [1.0 / n] * n if n else []
 
 
-PolicyFactory = Callable[["PDDLStreamProblem | None"], Policy]
-"""Builds the policy for one problem (None: no problem at hand)."""
+PolicyFactory = Callable[["PDDLStreamProblem | None", "str | None"], Policy]
+"""Builds the policy for one problem (None: no problem at hand) from a model (None: none)."""
 
 POLICIES: Registry[PolicyFactory] = Registry("policy")
 
 
 @POLICIES.register("uniform")
-def uniform_policy(problem: PDDLStreamProblem | None = None) -> Policy:
-    """The uniform policy (it reads nothing of the problem)."""
+def uniform_policy(problem: PDDLStreamProblem | None = None, model: str | None = None) -> Policy:
+    """The uniform policy (it reads nothing of the problem and has no model)."""
     return UniformPolicy()
 
 
-def get_policy(name: str | None, problem: PDDLStreamProblem | None = None) -> Policy:
-    """The policy registered under ``name`` for ``problem`` (``None`` means uniform);
-    ValueError listing the registered names for an unknown one."""
-    return POLICIES.get("uniform" if name is None else name)(problem)
+def get_policy(
+    name: str | None, problem: PDDLStreamProblem | None = None, model: str | None = None
+) -> Policy:
+    """The policy registered under ``name`` for ``problem`` with ``model`` (``None`` means
+    uniform); ValueError listing the registered names for an unknown one."""
+    return POLICIES.get("uniform" if name is None else name)(problem, model)
