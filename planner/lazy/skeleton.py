@@ -154,6 +154,7 @@ class SkeletonNode:
         "_goal",
         "_state",
         "_universe",
+        "_dup",
     )
 
     def __init__(
@@ -182,6 +183,9 @@ class SkeletonNode:
         self._goal: bool | None = None
         self._state: frozenset[Atom] | None = None
         self._universe: tuple[str, ...] | None = None
+        # some object of this node's path shares its CG key with an earlier one of the path
+        # (``SkeletonSpace.duplicate_ids``): its state key must tell them apart
+        self._dup: bool = False if parent is None else parent._dup
 
     @property
     def facts(self) -> frozenset[Fact]:
@@ -339,6 +343,13 @@ class SkeletonSpace:
         self.expansions = 0
         self.generated = 0
         self._h_cache: dict[Hashable, float] = {}
+        # Two optimistic objects of one skeleton may share a CG key (two samples of a stream on
+        # the same inputs): Φ shares its counts between them (Section "Computation Graph Keys"),
+        # but they are distinct objects of the skeleton's states.  The k-th (k >= 1) object of
+        # a path whose CG key an earlier object of the path has is entered here with
+        # ``duplicate_key(key, k)``: sibling signatures read it, and a node whose path has one
+        # gets a state key that tells apart the same-key objects its facts mention.
+        self.duplicate_ids: dict[str, str] = {}
         # fact -> the fact with optimistic objects replaced by CG keys (an object's key never
         # changes once given, so this is computed once per distinct fact)
         self._fact_keys = _FactKeys(self.object_keys)
@@ -488,8 +499,34 @@ class SkeletonSpace:
         if node._key is None:
             # a sorted tuple of the distinct key facts: equal iff the sets are equal, and a
             # fifth of a frozenset's memory (one is kept per generated node)
-            node._key = tuple(sorted(set(map(self._fact_keys.__getitem__, node.facts))))
+            if node._dup:
+                node._key = self._distinct_key(node.facts)
+            else:
+                node._key = tuple(sorted(set(map(self._fact_keys.__getitem__, node.facts))))
         return node._key
+
+    def _distinct_key(self, facts: frozenset[Fact]) -> Hashable:
+        """The state key of ``facts`` when they may mention two optimistic objects with one CG
+        key: those are told apart by creation order (``duplicate_key``), so two skeletons'
+        states are still equal when they differ by a renaming of their sampled objects."""
+        keys = self.object_keys
+        groups: dict[str, list[str]] = {}
+        for o in {a for _p, args in facts for a in args if a in keys}:
+            groups.setdefault(keys[o], []).append(o)
+        rename = {
+            o: duplicate_key(k, i)
+            for k, objs in groups.items()
+            if len(objs) > 1
+            for i, o in enumerate(sorted(objs, key=_object_number))
+            if i
+        }
+        if not rename:
+            return tuple(sorted(set(map(self._fact_keys.__getitem__, facts))))
+        return tuple(
+            sorted(
+                {(p, tuple([rename.get(a) or keys.get(a, a) for a in args])) for p, args in facts}
+            )
+        )
 
     def heuristic(self, node: SkeletonNode) -> float:
         """h on the optimistic problem (``lazytamp.planner.lazy.optimistic``), memoised per state key."""
@@ -578,6 +615,7 @@ class SkeletonSpace:
         keys = self.object_keys
         children: list[SkeletonNode] = []
         seen: set[Hashable] = set()
+        path_keys: dict[str, int] | None = None  # CG key -> objects of the path with it
         plan_slots = self.planner.plan_slots
         cache: IndexCache = {}  # fact indexes of kb for the compiled joins
         stop = self.should_stop
@@ -602,8 +640,10 @@ class SkeletonSpace:
                     objs, plans = [], self._no_streams
                 okeys = list(map(keys.get, objs, objs))
                 for plan in plans:
+                    if path_keys is None and plan.instances:
+                        path_keys = _key_counts(universe, keys)
                     child = self._make_child(
-                        node, ac, binding, plan, objs, okeys, kb, universe, seen
+                        node, ac, binding, plan, objs, okeys, kb, universe, seen, path_keys
                     )
                     if child is not None:
                         children.append(child)
@@ -674,6 +714,7 @@ class SkeletonSpace:
         kb: KB,
         universe: tuple[str, ...],
         seen: set[Hashable],
+        path_keys: dict[str, int] | None = None,
     ) -> SkeletonNode | None:
         recipe = plan.recipes.get(ac.name)
         if recipe is None:
@@ -683,6 +724,13 @@ class SkeletonSpace:
         # Structural CG keys of the plan's instances and outputs, before any name is given.
         keys = self.object_keys
         sig, inst_keys, out_keys = recipe.keys(okeys, binding, keys)
+        dup = self.duplicate_ids
+        if dup:
+            marks = tuple([dup.get(o, "") for o in objs]) + tuple(
+                [dup.get(v, "") for v in binding.values()]
+            )
+            if any(marks):
+                sig = (sig, marks)
         if sig in seen:
             return None
         # One string per distinct CG key in the whole tree: keys are structural, so the same
@@ -719,6 +767,10 @@ class SkeletonSpace:
         seen.add(sig)
         if n_out:
             keys.update(zip(new_names, out_keys, strict=True))
+            if path_keys:
+                self._name_duplicates(new_names, out_keys, path_keys)
+            elif len(set(out_keys)) < n_out:
+                self._name_duplicates(new_names, out_keys, {})
             if self._heuristic is not None:
                 ph = self._heuristic.placeholder
                 origin = self.object_origin
@@ -738,9 +790,24 @@ class SkeletonSpace:
         )
         child = SkeletonNode(self._new_node_id(), node, action, frozenset(facts))
         child._delta = (tuple(adds), tuple(dels))
+        if n_out and not child._dup and self.duplicate_ids:
+            child._dup = any([nm in self.duplicate_ids for nm in new_names])
         if new_cert:
             child._new_cert = (recipe, nvec)  # rebuilt on demand (SkeletonNode.new_certified)
         return child
+
+    def _name_duplicates(
+        self, names: list[str], out_keys: tuple[str, ...], path_keys: dict[str, int]
+    ) -> None:
+        """Enter in ``duplicate_ids`` each new object whose CG key an object of its path (or an
+        earlier new object) already has, with its occurrence index."""
+        seen: dict[str, int] = {}
+        dup = self.duplicate_ids
+        for name, key in zip(names, out_keys, strict=True):
+            k = path_keys.get(key, 0) + seen.get(key, 0)
+            seen[key] = seen.get(key, 0) + 1
+            if k:
+                dup[name] = duplicate_key(key, k)
 
     def _effects(
         self,
@@ -784,6 +851,26 @@ def _goals_fn(atoms: tuple[GoalAtom, ...]) -> _GoalsFn:
 def _substituted_srcs(args: tuple[str, ...]) -> list[str]:
     """Expressions of ``substitute(args, b)``: a variable is read from the binding ``b``."""
     return [f"b.get({t!r}, {t!r})" if t[:1] == "?" else repr(t) for t in args]
+
+
+def duplicate_key(key: str, k: int) -> str:
+    """The state identity of the k-th (k >= 1) object of a path whose CG key is ``key``."""
+    return f"{key}~{k}"
+
+
+def _key_counts(universe: tuple[str, ...], cg_keys: dict[str, str]) -> dict[str, int]:
+    """CG key -> how many optimistic objects of ``universe`` (a node's path) have it."""
+    counts: dict[str, int] = {}
+    for o in universe:
+        key = cg_keys.get(o)
+        if key is not None:
+            counts[key] = counts.get(key, 0) + 1
+    return counts
+
+
+def _object_number(name: str) -> int:
+    """k of the optimistic object ``#o<k>`` (creation order)."""
+    return int(name[2:])
 
 
 class _FactKeys(dict[Fact, Fact]):
