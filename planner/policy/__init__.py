@@ -10,7 +10,8 @@ uninformed policy.  ``POLICIES`` is the registry of policies chosen by name: eac
 factory that takes the problem being solved (a learned policy encodes its states with the
 problem's ``encoder``) and the model to load (``LazyConfig.model``: a checkpoint's name or
 path; None for a policy without one) and returns the policy; a learned policy is registered
-there beside the uniform one.
+there beside the uniform one: "gat" (``lazytamp.planner.policy.learned``), by import path so
+that torch is loaded only when it is chosen.
 """
 
 from __future__ import annotations
@@ -51,6 +52,10 @@ POLICIES: Registry[PolicyFactory] = Registry("policy")
 def uniform_policy(problem: PDDLStreamProblem | None = None, model: str | None = None) -> Policy:
     """The uniform policy (it reads nothing of the problem and has no model)."""
     return UniformPolicy()
+
+
+# the learned policy (lazytamp.planner.policy.learned), imported, with torch, when first chosen
+POLICIES.add_path("gat", "lazytamp.planner.policy.learned:gat_policy")
 
 
 def get_policy(

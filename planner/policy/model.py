@@ -189,19 +189,20 @@ class PolicyNetwork(nn.Module):
         return torch.relu(self.action_mlp(torch.cat(parts, dim=1)))
 
     def attend(self, batch: PolicyBatch, actions: Tensor, objects: Tensor) -> Tensor:
-        """Each action's read-out (A x hidden) of multi-head attention over its graph's objects."""
-        heads = self.shape.heads
+        """Each action's read-out (A x hidden) of multi-head attention over its graph's objects
+        (actions and objects padded per graph, so that one batched product covers them all)."""
+        b, heads = batch.num_graphs, self.shape.heads
         d = self.shape.hidden // heads
-        keys, mask = _dense(self.key(objects), batch.node_graph, batch.num_graphs, 0.0)
-        values, _ = _dense(self.value(objects), batch.node_graph, batch.num_graphs, 0.0)
-        g = batch.action_graph
-        k = keys[g].view(len(g), -1, heads, d)  # A x Nmax x heads x d
-        v = values[g].view(len(g), -1, heads, d)
-        q = self.query(actions).view(-1, heads, d)
-        scores = torch.einsum("ahd,anhd->ahn", q, k) / math.sqrt(d)
-        scores = scores.masked_fill(~mask[g].unsqueeze(1), -math.inf)
-        weights = torch.softmax(scores, dim=-1)
-        read = torch.einsum("ahn,anhd->ahd", weights, v).reshape(len(g), -1)
+        q, action_mask = _dense(self.query(actions), batch.action_graph, b, 0.0)
+        k, object_mask = _dense(self.key(objects), batch.node_graph, b, 0.0)
+        v, _ = _dense(self.value(objects), batch.node_graph, b, 0.0)
+        q = q.view(b, -1, heads, d).transpose(1, 2)  # B x heads x Amax x d
+        k = k.view(b, -1, heads, d).transpose(1, 2)  # B x heads x Nmax x d
+        v = v.view(b, -1, heads, d).transpose(1, 2)
+        scores = torch.matmul(q, k.transpose(-1, -2)) / math.sqrt(d)  # B x heads x Amax x Nmax
+        scores = scores.masked_fill(~object_mask[:, None, None, :], -math.inf)
+        read = torch.matmul(torch.softmax(scores, dim=-1), v)  # B x heads x Amax x d
+        read = read.transpose(1, 2).reshape(b, -1, heads * d)[action_mask]
         return torch.relu(self.attention_out(read))
 
     def logits(self, batch: PolicyBatch) -> Tensor:
@@ -222,3 +223,9 @@ def log_softmax_per_graph(logits: Tensor, graph: Tensor, groups: int) -> Tensor:
     dense, mask = _dense(logits, graph, groups, -math.inf)
     out: Tensor = torch.log_softmax(dense, dim=1)[mask]
     return out
+
+
+def best_actions(log_p: Tensor, graph: Tensor, groups: int) -> Tensor:
+    """The index (within its graph's actions) of each graph's most probable action (groups)."""
+    dense, _ = _dense(log_p, graph, groups, -math.inf)
+    return dense.argmax(dim=1)

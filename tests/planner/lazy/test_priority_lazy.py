@@ -120,8 +120,8 @@ def test_lazy_priorities_and_policies_are_registries():
     # every priority LazyConfig accepts is registered, and nothing else
     allowed = typing.get_args(typing.get_type_hints(LazyConfig)["priority"])
     assert LAZY_PRIORITIES.names() == list(allowed) == ["astar", "levints"]
-    assert POLICIES.names() == ["uniform"]
+    assert POLICIES.names() == ["uniform", "gat"]
     assert isinstance(get_policy(None), UniformPolicy)
     assert isinstance(get_policy("uniform"), UniformPolicy)
-    with pytest.raises(ValueError, match="unknown policy 'learned'; choose one of uniform"):
+    with pytest.raises(ValueError, match="unknown policy 'learned'; choose one of uniform, gat"):
         get_policy("learned")
