@@ -938,23 +938,82 @@ def phi_scene_rows(conn: sqlite3.Connection, scene: str) -> list[tuple[str, int,
     ]
 
 
-# ---------------------------------------------------------------- trained models (later issues)
+# ---------------------------------------------------------------- trained models
 
 
 def add_model(
-    conn: sqlite3.Connection, name: str, kind: str, path: str, metadata: dict[str, Any]
+    conn: sqlite3.Connection,
+    name: str,
+    kind: str,
+    path: str,
+    metadata: dict[str, Any],
+    status: str = "ready",
 ) -> int:
+    """A model row (``sqlite3.IntegrityError`` when the name is taken)."""
     cur = conn.execute(
-        "INSERT INTO models (name, kind, path, metadata, created) VALUES (?, ?, ?, ?, ?)",
-        (name, kind, path, dumps(metadata), time.time()),
+        "INSERT INTO models (name, kind, path, metadata, created, status)"
+        " VALUES (?, ?, ?, ?, ?, ?)",
+        (name, kind, path, dumps(metadata), time.time(), status),
     )
     return _lastrowid(cur)
+
+
+def _model_row(r: sqlite3.Row) -> dict[str, Any]:
+    return {**dict(r), "metadata": json.loads(r["metadata"])}
 
 
 def list_models(conn: sqlite3.Connection, kind: str | None = None) -> list[dict[str, Any]]:
     where, params = _where(kind=kind)
     rows = conn.execute(f"SELECT * FROM models{where} ORDER BY id", params).fetchall()
-    return [{**dict(r), "metadata": json.loads(r["metadata"])} for r in rows]
+    return [_model_row(r) for r in rows]
+
+
+def get_model(conn: sqlite3.Connection, model_id: int) -> dict[str, Any] | None:
+    r = conn.execute("SELECT * FROM models WHERE id = ?", (model_id,)).fetchone()
+    return None if r is None else _model_row(r)
+
+
+def model_by_name(conn: sqlite3.Connection, name: str) -> dict[str, Any] | None:
+    r = conn.execute("SELECT * FROM models WHERE name = ?", (name,)).fetchone()
+    return None if r is None else _model_row(r)
+
+
+def update_model(
+    conn: sqlite3.Connection,
+    model_id: int,
+    *,
+    status: str | None = None,
+    message: str | None = None,
+    metadata: dict[str, Any] | None = None,
+    path: str | None = None,
+    worker_pid: int | None = None,
+) -> None:
+    """Set the given columns of a model row (None: left as is)."""
+    sets, params = [], []
+    for column, value in (
+        ("status", status),
+        ("message", message),
+        ("metadata", None if metadata is None else dumps(metadata)),
+        ("path", path),
+        ("worker_pid", worker_pid),
+    ):
+        if value is not None:
+            sets.append(f"{column} = ?")
+            params.append(value)
+    if sets:
+        conn.execute(f"UPDATE models SET {', '.join(sets)} WHERE id = ?", (*params, model_id))
+
+
+def delete_model(conn: sqlite3.Connection, model_id: int) -> bool:
+    return conn.execute("DELETE FROM models WHERE id = ?", (model_id,)).rowcount > 0
+
+
+def fail_unfinished_trainings(conn: sqlite3.Connection, message: str) -> int:
+    """Mark every model still "training" as failed (its process ended with the server)."""
+    cur = conn.execute(
+        "UPDATE models SET status = 'failed', message = ? WHERE status = 'training'", (message,)
+    )
+    return cur.rowcount
 
 
 # ---------------------------------------------------------------- internal

@@ -5,7 +5,7 @@ configuration, seed, time limit, status, timings, statistics, plan), nodes (the 
 tree of a run: the paper's tree over action skeletons, Section "Lazy Bi-Level Search"),
 events (the planner's typed events, planner/events.py), the feasibility database Φ of
 Section "Incorporating Feedback" (attempts / successes per CG key, per run and aggregated
-per scene), and trained models (metadata + file path).
+per scene), and trained models (metadata + file path, and a training job's state).
 
 Migrations are a list of SQL scripts; ``PRAGMA user_version`` is the number applied.  Each
 runs in one transaction together with the version bump, so a crash never leaves a
@@ -23,6 +23,7 @@ from __future__ import annotations
 import re
 import sqlite3
 
+MODEL_STATUSES = ("training", "ready", "failed")
 RUN_STATUSES = ("queued", "running", "solved", "failed", "cancelled", "interrupted")
 TERMINAL_STATUSES = ("solved", "failed", "cancelled", "interrupted")
 NODE_STATUSES = ("expanded", "skeleton", "refined", "failed")
@@ -174,7 +175,17 @@ _V3 = "\n".join(
     ]
 )
 
-MIGRATIONS: list[str] = [_V1, _V2, _V3]
+# Version 4: a trained model's state (a training job is "training" until it is "ready" or
+# "failed", with its message and the pid of the process training it) and unique model names.
+_V4 = """
+ALTER TABLE models ADD COLUMN status TEXT NOT NULL DEFAULT 'ready'
+    CHECK (status IN ('training', 'ready', 'failed'));
+ALTER TABLE models ADD COLUMN message TEXT;
+ALTER TABLE models ADD COLUMN worker_pid INTEGER;
+CREATE UNIQUE INDEX models_name ON models (name);
+"""
+
+MIGRATIONS: list[str] = [_V1, _V2, _V3, _V4]
 SCHEMA_VERSION = len(MIGRATIONS)
 
 

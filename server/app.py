@@ -24,6 +24,7 @@ from lazytamp.server.routes import (
     events,
     feasibility,
     health,
+    models,
     problems,
     runs,
     solver_config,
@@ -32,6 +33,7 @@ from lazytamp.server.routes import (
 )
 from lazytamp.server.scheduler import Scheduler
 from lazytamp.server.sse import EventHub
+from lazytamp.server.training_jobs import TrainingJobs
 from lazytamp.web.view.server import start_view
 
 ROUTERS = (
@@ -42,6 +44,7 @@ ROUTERS = (
     tree,
     solver_config,
     feasibility,
+    models,
     events,
     batches,
     docs,
@@ -60,12 +63,14 @@ def create_app(config: ServerConfig | None = None) -> FastAPI:
         scheduler = Scheduler(db, hub, config)
         scheduler.start()
         app.state.db, app.state.hub, app.state.scheduler = db, hub, scheduler
+        app.state.training = TrainingJobs(db, config.db_path)
         view = app.state.view = None if config.headless else start_view(db, config.viser_port)
         try:
             yield
         finally:
             if view is not None:
                 view.stop()
+            app.state.training.close()
             scheduler.stop()
             db.close()
 

@@ -41,7 +41,11 @@ _FIELD_DETAILS: dict[str, dict[str, Any]] = {
     },
     "n_max": {"description": "N_max: refinement passes per skeleton", "ge": 1},
     "max_skeletons": {"description": "stop after this many skeletons (none: no bound)", "ge": 1},
-    "policy": {"description": "LevinTS policy (none: uniform)"},
+    "policy": {"description": "LevinTS policy (none: uniform; gat: the learned policy)"},
+    "model": {
+        "description": "the learned policy's checkpoint: a packaged model's name (none: default)"
+        " or a stored model's name (GET /models); on the command line also a file path"
+    },
     "heuristic_costs": {
         "description": "A*: feedback costs 1/φ in g only, h on unit costs (unit: the paper's"
         " rule), or in h's relaxed operators too (feedback)"
@@ -140,3 +144,30 @@ class GenerateRequest(BaseModel):
     count: int = Field(1, ge=1, le=INT64_MAX)
     seed: Seed = 0
     domain: str | None = Field(None, description="the domain; found from the family if omitted")
+
+
+class GenerateSource(BaseModel):
+    """Problems a training job generates and solves with LAZY(h_add) for its demonstrations."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    domain: str | None = Field(None, description="the domain (none: the default one)")
+    families: list[str] = Field(min_length=1, description="problem families")
+    split: str = Field("train", description="the split to generate from")
+    count: int = Field(10, ge=1, le=1000, description="problems per family")
+    seed: Seed = 0
+    time_limit: float = Field(30.0, gt=0, le=3600, allow_inf_nan=False, description="s per problem")
+
+
+class TrainRequest(BaseModel):
+    """A training job: behaviour cloning on the store's solved runs (no ``generate``) or on
+    generated problems."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    name: str = Field(description="the new model's name")
+    generate: GenerateSource | None = Field(
+        None, description="problems to generate and solve (none: every solved run of the store)"
+    )
+    epochs: int = Field(100, ge=1, le=100_000, description="at most this many epochs")
+    seed: Seed = 0

@@ -37,6 +37,7 @@ from lazytamp.db.connection import Database
 from lazytamp.planner.events import row_to_dict
 from lazytamp.server.config import ServerConfig
 from lazytamp.server.lock import SchedulerLock
+from lazytamp.server.model_store import ModelStore, models_dir
 from lazytamp.server.models import SolverConfig
 from lazytamp.server.sse import EventHub
 from lazytamp.server.worker import RunSpec, worker_main
@@ -301,6 +302,10 @@ class Scheduler:
         if config is None:
             self.hub.end(claimed.id, "failed")
             return True
+        model = config.lazy_config().model
+        if model is not None:  # a stored model's name -> its file (the worker loads it)
+            path = ModelStore(self.db, models_dir(self.config.db_path)).resolve(model)
+            config = config.model_copy(update={"model": path})
         spec = RunSpec(
             id=claimed.id,
             config=config,

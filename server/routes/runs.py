@@ -17,6 +17,7 @@ from lazytamp.db.schema import RUN_STATUSES
 from lazytamp.server.config import ServerConfig
 from lazytamp.server.deps import DB, Authorized, Config, Limit, Offset, Queue
 from lazytamp.server.errors import BadInput
+from lazytamp.server.model_store import ModelError, ModelStore, models_dir
 from lazytamp.server.models import RunRequest, SolverConfig
 
 router = APIRouter(tags=["runs"], dependencies=[Authorized])
@@ -59,6 +60,12 @@ def expand(
 @router.post("/runs", status_code=201)
 def post_runs(req: RunRequest, db: DB, config: Config, scheduler: Queue) -> dict[str, Any]:
     problems, configs, seeds = expand(req, config)
+    store = ModelStore(db, models_dir(config.db_path))
+    for i, c in enumerate(configs):
+        try:
+            store.check_usable(c.lazy_config().model)
+        except ModelError as exc:
+            raise BadInput(f"configs[{i}].{exc}") from None
     stored = [c.model_dump_json() for c in configs]
     with db.write() as conn:
         missing = sorted(set(problems) - queries.existing_problem_ids(conn, problems))
