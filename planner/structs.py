@@ -6,7 +6,8 @@
   each initial object name to its Python value (a pose, a configuration, ...); purely symbolic
   objects map to themselves.
 * ``LazyConfig``: a configuration of LAZY (Algorithm 1): the skeleton search routine (best-first
-  or Beam_W, appendix), the priority (A* or LevinTS, Section "Skeleton Search Routines and their
+  or Beam_W, appendix; or "policy_only", the experiments' ablation that refines the one skeleton
+  of a greedy policy rollout for the whole run), the priority (A* or LevinTS, Section "Skeleton Search Routines and their
   Priority Functions"), the heuristic, feedback on or off, N_max (Algorithm "Skeleton
   Refinement").
 * ``LazyResult``, ``LazyStats``, ``BoundAction``: a run's outcome and its solution, each action
@@ -49,7 +50,9 @@ LazyStatus = Literal["solved", "no_skeleton", "deadline", "cancelled", "max_skel
 
 @dataclass(frozen=True)
 class LazyConfig:
-    search: Literal["bfs", "beam"] = "bfs"
+    # "policy_only": the ablation "policy-only" (Section "Results and Discussion"): one greedy rollout of
+    # LevinTS's π̄ (Beam_1) gives the skeleton, refined again and again for the rest of the run
+    search: Literal["bfs", "beam", "policy_only"] = "bfs"
     beam_width: int = 1
     priority: Literal["astar", "levints"] = "astar"
     heuristic: Literal["hadd", "hmax", "hff", "goalcount", "zero"] = "hadd"

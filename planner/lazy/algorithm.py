@@ -20,7 +20,16 @@ deadline check and the relay of node expansions to events.
 One ``SkeletonSpace`` (the search tree) lives for the whole run: its children are memoised, so
 each iteration reruns the search routine (best-first or Beam_W, ``lazytamp.planner.search``)
 from the root over the cached tree and only the priorities (``lazytamp.planner.lazy.priority``),
-recomputed from the updated Φ, differ.  Refinement is ``lazytamp.planner.lazy.refine``; Φ is
+recomputed from the updated Φ, differ.  With LevinTS the space is built without h (its
+priority d0/π̄ reads none, so the optimistic relaxed problem is not built; ``space_heuristic``).
+
+The experiments' ablation "policy-only" (Section "Results and Discussion": the policy "used
+greedily to find a single plan skeleton which it tries to refine for the remainder of the
+time") is ``search="policy_only"`` (``PolicyOnlySearch``): the first search is one Beam_1 pass
+under LevinTS, i.e. from the root the child of largest π̄(a|s) at each step, no backtracking;
+every later search returns that same skeleton, so the loop refines it again and again (new
+samples each pass, Φ updated) until it is solved or time runs out.  "search-only" needs no
+code of its own: LevinTS with the uniform policy (``lazytamp.planner.configs``).  Refinement is ``lazytamp.planner.lazy.refine``; Φ is
 ``lazytamp.planner.lazy.feasibility``.
 
 Deadline and cancel flag: the time limit runs from ``started`` (default: the call; a caller
@@ -160,6 +169,13 @@ def _stop_reason(
     return "deadline", f"time limit of {time_limit:g} s reached {during}{after}"
 
 
+def space_heuristic(config: LazyConfig) -> str:
+    """The h the search space is built with: ``config.heuristic`` for A*, "zero" for LevinTS
+    (f = d0/π̄ reads no h; building the optimistic relaxed problem would only spend the time
+    limit, half a second on a problem with fifty objects)."""
+    return "zero" if config.priority == "levints" else config.heuristic
+
+
 def lazy(
     problem: PDDLStreamProblem,
     config: LazyConfig = LazyConfig(),
@@ -183,7 +199,7 @@ def lazy(
 
     try:
         space = SkeletonSpace(
-            problem, heuristic=config.heuristic, on_expand=relay, should_stop=should_stop
+            problem, heuristic=space_heuristic(config), on_expand=relay, should_stop=should_stop
         )
     except Interrupted:
         stats = LazyStats(total_seconds=time.perf_counter() - started)
@@ -298,8 +314,37 @@ def feedback_cost_heuristic(
     return None
 
 
+class PolicyOnlySearch:
+    """The ablation "policy-only" (module docstring): the first call is one Beam_1 pass (the
+    argmax-π̄ child at each step, no backtracking); every later call returns the same result
+    at no cost, so Algorithm 1 refines that one skeleton for the rest of the run.  A pass that
+    was stopped is not kept (the run ends anyway)."""
+
+    def __init__(self, space: Any, priority: LazyPriority) -> None:
+        self.space = space
+        self.priority = priority
+        self.rollout: SearchResult[Any] | None = None
+
+    def __call__(self, should_stop: Callable[[], bool]) -> SearchResult[Any]:
+        if self.rollout is None:
+            res = beam_search(self.space, self.priority, 1, should_stop=should_stop)
+            if res.status == "stopped":
+                return res
+            self.rollout = res
+            return res
+        return SearchResult(self.rollout.node, self.rollout.status, 0, 0, 0.0)
+
+
 def search_routine(config: LazyConfig, space: Any, priority: LazyPriority) -> SearchRoutine:
-    """The skeleton search routine of ``config.search``: best-first ("bfs") or Beam_W ("beam")."""
+    """The skeleton search routine of ``config.search``: best-first ("bfs"), Beam_W ("beam") or
+    the policy-only rollout ("policy_only", LevinTS only)."""
+    if config.search == "policy_only":
+        if config.priority != "levints":
+            raise ValueError(
+                "search 'policy_only' follows LevinTS's policy π̄: it needs priority levints, "
+                f"got {config.priority!r}"
+            )
+        return PolicyOnlySearch(space, priority)
     if config.search == "beam":
         width = config.beam_width
 
@@ -312,7 +357,9 @@ def search_routine(config: LazyConfig, space: Any, priority: LazyPriority) -> Se
             return best_first_search(space, priority, should_stop=should_stop)
 
     else:
-        raise ValueError(f"unknown search routine {config.search!r}; choose bfs or beam")
+        raise ValueError(
+            f"unknown search routine {config.search!r}; choose bfs, beam or policy_only"
+        )
     return search
 
 

@@ -1,0 +1,211 @@
+"""Policy-guided LAZY: LevinTS under Beam_W and best-first search with feedback
+(π̄ ∝ π φ, paper Section "Feedback in LevinTS Priority"), the ablations policy-only and
+search-only (Section "Results and Discussion"), and the LevinTS space built without h."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from lazytamp.planner.configs import named_config
+from lazytamp.planner.lazy.algorithm import lazy, lazy_on_space, policy_for, space_heuristic
+from lazytamp.planner.lazy.feasibility import InMemoryFeasibility
+from lazytamp.planner.lazy.priority import LevinTSPriority
+from lazytamp.planner.lazy.skeleton import SkeletonSpace
+from lazytamp.planner.pddl.model import And, Atom
+from lazytamp.planner.policy import UniformPolicy
+from lazytamp.planner.structs import LazyConfig
+from tests.planner.lazy.test_lazy import GRAPH, _problem
+from tests.planner.lazy_fake_space import FakeSpace
+from tests.planner.pickplace_problem import make_problem
+from tests.planner.registered_policy import FixedPolicy, register_policies
+
+BEAM1 = LazyConfig(search="beam", beam_width=1, priority="levints", policy="test-policy")
+
+
+def _fake_run(config, policy, *, monkeypatch, table=None, time_limit=2.0):
+    """LAZY on the hand-built space of test_lazy (direct: never refines; up, down: refine)
+    with ``policy`` registered as "test-policy"; the result, the space and the skeletons."""
+    register_policies(monkeypatch, **{"test-policy": lambda problem, model: policy})
+    space = FakeSpace(GRAPH, "s0", {"goal"}, h={"s0": 1.0, "m": 1.0})
+    found = []
+
+    def on_event(e):
+        if e.kind == "skeleton_found":
+            found.append(tuple(e.actions))
+
+    res = lazy_on_space(
+        space,
+        _problem(),
+        config,
+        time_limit=time_limit,
+        feasibility=table,
+        on_event=on_event,
+    )
+    return res, space, found
+
+
+# ---------------------------------------------------------------------------
+# LAZY(beam_1) follows a policy that knows the demonstration
+
+
+def _canonical(space, action):
+    """An action with its objects named by CG key: the same in every space of the problem."""
+    return (action.name, tuple(space.key_of(a) for a in action.args))
+
+
+def _demonstration(problem):
+    """A solution skeleton of ``problem`` (LAZY(h_add)), as canonical actions."""
+    space = SkeletonSpace(problem)
+    res = lazy_on_space(space, problem, LazyConfig(), time_limit=20.0)
+    assert res.status == "solved", res.message
+    node = space.root()
+    demo = []
+    for a in res.plan:  # walk the tree along the plan to read each action's keys
+        node = next(c for c in space.children(node) if c.action.args == a.args)
+        demo.append(_canonical(space, node.action))
+    return demo
+
+
+class DemonstrationPolicy:
+    """All mass on the demonstrated action at the node's depth (none on anything else)."""
+
+    def __init__(self, space, demo):
+        self.space, self.demo = space, demo
+
+    def probabilities(self, node, children):
+        want = self.demo[node.depth] if node.depth < len(self.demo) else None
+        hits = [_canonical(self.space, c.action) == want for c in children]
+        assert any(hits), f"the demonstrated action {want} is not a child at depth {node.depth}"
+        return [1.0 if h else 0.0 for h in hits]
+
+
+def test_beam1_follows_a_demonstration_in_exactly_its_length_in_expansions(monkeypatch):
+    goal = And(tuple(Atom("on", (b, "blue")) for b in ("b1", "b2", "b3")))
+    problem = make_problem(3, locked=(), goal=goal)
+    demo = _demonstration(problem)
+    assert len(demo) >= 6
+    space = SkeletonSpace(problem, heuristic=space_heuristic(BEAM1))
+    policy = DemonstrationPolicy(space, demo)
+    register_policies(monkeypatch, **{"test-policy": lambda problem, model: policy})
+    res = lazy_on_space(space, problem, BEAM1, time_limit=20.0)
+    assert res.status == "solved", res.message
+    assert res.stats.skeletons == 1
+    assert res.stats.expansions == len(demo)  # the root and each demonstrated node but the last
+    node = space.root()
+    found = []
+    for a in res.plan:
+        node = next(c for c in space.children(node) if c.action.args == a.args)
+        found.append(_canonical(space, node.action))
+    assert found == demo
+
+
+def test_levints_space_is_built_without_h():
+    assert space_heuristic(LazyConfig(priority="levints", heuristic="hadd")) == "zero"
+    assert space_heuristic(LazyConfig(heuristic="hmax")) == "hmax"
+    # LevinTS still solves on the real space (h "zero" is never read by its priority)
+    res = lazy(make_problem(2, locked=()), LazyConfig(priority="levints"), time_limit=10.0)
+    assert res.status == "solved", res.message
+
+
+# ---------------------------------------------------------------------------
+# feedback in LevinTS: π̄ ∝ π φ
+
+
+def test_feedback_lowers_pi_bar_of_the_failing_action():
+    space = FakeSpace(GRAPH, "s0", {"goal"})
+    root = space.root()
+    direct, up, loop = space.children(root)
+    table = InMemoryFeasibility()
+    policy = FixedPolicy({"direct": 8.0, "up": 1.0, "loop": 1.0})
+    f = LevinTSPriority(space, table, policy)
+    before = f.conditional(root)
+    assert before[direct.node_id] == pytest.approx(0.8)
+    for _ in range(9):
+        table.record("narrow(x)", False)  # φ(direct) = 1/10
+    f.invalidate(["narrow(x)"])
+    after = f.conditional(root)
+    z = 0.8 / 10 + 0.1 + 0.1
+    assert after[direct.node_id] == pytest.approx(0.08 / z)
+    assert after[up.node_id] == pytest.approx(0.1 / z) and after[up.node_id] > before[up.node_id]
+    assert f(direct) > f(up)  # the failing action now comes after its sibling
+    assert f(direct) == pytest.approx(math.log(1) - math.log(0.08 / z))
+
+
+def test_beam1_switches_away_from_the_failing_action(monkeypatch):
+    policy = FixedPolicy({"direct": 8.0, "up": 1.0, "loop": 1.0})
+    res, space, found = _fake_run(BEAM1, policy, monkeypatch=monkeypatch)
+    assert res.status == "solved", res.message
+    assert [a.name for a in res.plan] == ["up", "down"]
+    # first the policy's favourite, then (φ(direct) = 1/11 after N_max = 10 failed passes) up
+    assert [len(s) for s in found] == [1, 2] and found[0][0].startswith("(direct")
+    # the tree is kept: root, then up's node; nothing expanded twice
+    assert space.expansions == 2 == len(set(space.expanded_ids))
+
+
+def test_beam1_without_feedback_keeps_the_failing_action(monkeypatch):
+    policy = FixedPolicy({"direct": 8.0, "up": 1.0, "loop": 1.0})
+    cfg = LazyConfig(
+        search="beam", priority="levints", policy="test-policy", feedback=False, max_skeletons=4
+    )
+    res, _, found = _fake_run(cfg, policy, monkeypatch=monkeypatch)
+    assert res.status == "max_skeletons"
+    assert len(found) == 4 and len(set(found)) == 1 and found[0][0].startswith("(direct")
+
+
+# ---------------------------------------------------------------------------
+# the ablations
+
+
+POLICY_ONLY = LazyConfig(search="policy_only", priority="levints", policy="test-policy", n_max=3)
+
+
+def test_policy_only_follows_the_argmax_and_keeps_refining_that_skeleton(monkeypatch):
+    policy = FixedPolicy({"direct": 8.0, "up": 1.0, "loop": 1.0})
+    cfg = LazyConfig(**{**POLICY_ONLY.__dict__, "max_skeletons": 5})
+    table = InMemoryFeasibility()
+    res, space, found = _fake_run(cfg, policy, monkeypatch=monkeypatch, table=table)
+    # where LAZY(beam_1) switches to up after feedback, policy-only stays with direct
+    assert res.status == "max_skeletons", res.message
+    assert len(found) == 5 and set(found) == {found[0]} and found[0][0].startswith("(direct")
+    assert table.attempts("narrow(x)") == 5 * 3  # N_max passes each time, new samples each
+    assert space.expansions == 1  # one rollout: the root only (direct's node is the goal)
+    assert res.stats.search_seconds >= 0.0
+
+
+def test_policy_only_solves_when_the_argmax_rollout_refines(monkeypatch):
+    policy = FixedPolicy({"direct": 1.0, "up": 8.0, "loop": 1.0})
+    res, space, found = _fake_run(POLICY_ONLY, policy, monkeypatch=monkeypatch)
+    assert res.status == "solved" and [a.name for a in res.plan] == ["up", "down"]
+    assert res.stats.skeletons == 1 and space.expansions == 2
+
+
+def test_policy_only_until_the_deadline(monkeypatch):
+    policy = FixedPolicy({"direct": 8.0})
+    res, _, found = _fake_run(POLICY_ONLY, policy, monkeypatch=monkeypatch, time_limit=0.3)
+    assert res.status == "deadline" and len(found) > 5 and len(set(found)) == 1
+
+
+def test_policy_only_needs_levints():
+    with pytest.raises(ValueError, match="policy_only.*needs priority levints"):
+        lazy_on_space(
+            FakeSpace(GRAPH, "s0", {"goal"}), _problem(), LazyConfig(search="policy_only")
+        )
+
+
+def test_search_only_is_levints_with_the_uniform_policy_and_feedback():
+    cfg = named_config("search-only")
+    assert cfg.priority == "levints" and cfg.feedback
+    assert isinstance(policy_for(cfg, _problem()), UniformPolicy)
+    space = FakeSpace(GRAPH, "s0", {"goal"}, h={"s0": 1.0, "m": 1.0})
+    res = lazy_on_space(space, _problem(), cfg, time_limit=2.0)
+    # uniform π̄ pops direct first (depth 1); its failure lowers its π̄ until up, down comes
+    assert res.status == "solved" and [a.name for a in res.plan] == ["up", "down"]
+    assert res.stats.skeletons == 2
+    nofb = lazy_on_space(
+        FakeSpace(GRAPH, "s0", {"goal"}),
+        _problem(),
+        LazyConfig(**{**cfg.__dict__, "feedback": False, "max_skeletons": 3}),
+    )
+    assert nofb.status == "max_skeletons"  # without feedback uniform LevinTS stays on direct
