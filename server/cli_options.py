@@ -4,8 +4,11 @@
 A field ``beam_width: int = 1`` becomes ``--beam-width N`` (type and default from the field,
 help from its description); a ``Literal`` field gives the choices; ``X | None`` a flag that
 may be left out; a ``bool`` field a switch, ``--name`` when it defaults to off and
-``--no-name`` when it defaults to on.  The values are checked by the model itself, and an
-error names the flag.
+``--no-name`` when it defaults to on.  A flag that is not given leaves its field out of the
+parsed namespace (``argparse.SUPPRESS``; the help still shows the model's default), so the model
+fills it in: from its default, or from a named configuration the command line chose
+(``lazytamp solve --config beam1 --beam-width 3``).  The values are checked by the model
+itself, and an error names the flag.
 """
 
 from __future__ import annotations
@@ -41,18 +44,21 @@ def _inner(annotation: Any) -> Any:
 def add_model_arguments(
     parser: argparse.ArgumentParser, model: type[BaseModel], names: Iterable[str]
 ) -> None:
-    """One option per field in ``names`` of ``model`` (destination: the field's name)."""
+    """One option per field in ``names`` of ``model`` (destination: the field's name; left out
+    of the namespace when not given)."""
     for name in names:
         field = model.model_fields[name]
         flag = _flag(name, field)
-        description = field.description or name.replace("_", " ")
+        description = (field.description or name.replace("_", " ")).replace("%", "%%")
         if field.annotation is bool:
             action = "store_false" if field.default is True else "store_true"
             help_text = f"off (default on): {description}" if field.default is True else description
-            parser.add_argument(flag, dest=name, action=action, help=help_text)
+            parser.add_argument(
+                flag, dest=name, action=action, default=argparse.SUPPRESS, help=help_text
+            )
             continue
         kind = _inner(field.annotation)
-        options: dict[str, Any] = {"dest": name, "default": field.default}
+        options: dict[str, Any] = {"dest": name, "default": argparse.SUPPRESS}
         if typing.get_origin(kind) is Literal:
             choices = typing.get_args(kind)
             options["choices"] = list(choices)
@@ -60,14 +66,16 @@ def add_model_arguments(
         else:
             options["type"] = kind
             options["metavar"] = name.upper().replace("_", "-")
-        parser.add_argument(flag, help=f"{description} (default: %(default)s)", **options)
+        default = str(field.default).replace("%", "%%")
+        parser.add_argument(flag, help=f"{description} (default: {default})", **options)
 
 
 def model_from_arguments(model: type[M], args: argparse.Namespace, names: Iterable[str]) -> M:
-    """The model of the parsed options; ``ValueError`` naming the flag of a bad value."""
+    """The model of the options given (the others from the model); ``ValueError`` naming the
+    flag of a bad value."""
     names = list(names)
     try:
-        return model.model_validate({name: getattr(args, name) for name in names})
+        return model.model_validate({name: getattr(args, name) for name in names if name in args})
     except pydantic.ValidationError as exc:
         errors = []
         for err in exc.errors():

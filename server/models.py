@@ -3,7 +3,9 @@
 ``SolverConfig`` is the one definition of a run's solver configuration, from the request
 through the queue to the planner: LAZY's configuration (``planner.structs.LazyConfig``,
 Algorithm 1) field for field, derived from the dataclass so the two never drift, plus the run
-options the server adds: ``warm_start`` (start Φ from the scene's aggregated Φ, paper Section
+options the server adds: ``name`` (a named configuration of ``planner.configs.NAMED_CONFIGS``,
+one per method of the paper's result tables, that the fields given beside it override; a bare
+string ``"beam1"`` stands for ``{"name": "beam1"}``), ``warm_start`` (start Φ from the scene's aggregated Φ, paper Section
 "Incorporating Feedback") and ``record_events`` (store the event stream and search tree; off
 for bulk batches).  It is validated at the API edge (``RunRequest``), stored in SQLite as its
 JSON, rebuilt once in the scheduler (``model_validate_json``) and handed to the planner as a
@@ -17,8 +19,17 @@ import dataclasses
 import typing
 from typing import TYPE_CHECKING, Any
 
-from pydantic import BaseModel, ConfigDict, Field, create_model, field_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationInfo,
+    create_model,
+    field_validator,
+    model_validator,
+)
 
+from lazytamp.planner.configs import NAMED_CONFIGS, named_config
 from lazytamp.planner.policy import POLICIES
 from lazytamp.planner.structs import LazyConfig
 from lazytamp.server.bounds import INT64_MAX, Int64, Seed, holds_int
@@ -26,13 +37,11 @@ from lazytamp.server.bounds import INT64_MAX, Int64, Seed, holds_int
 # What the dataclass cannot say about its fields: a description (the CLI help and the JSON
 # schema of the browser form) and bounds.  A LazyConfig field without an entry is still derived.
 _FIELD_DETAILS: dict[str, dict[str, Any]] = {
-    "search": {
-        "description": "skeleton search routine: best-first (bfs) or Beam_W (beam; appendix)"
-    },
     "beam_width": {"description": "W of Beam_W", "ge": 1},
     "priority": {
         "description": "priority of the skeleton search: A* or LevinTS (paper, Section"
-        ' "Skeleton Search Routines and their Priority Functions")'
+        ' "Skeleton Search Routines and their Priority Functions")',
+        "validate_default": True,  # checked against search (policy_only) when left out too
     },
     "heuristic": {"description": "h of the priority, on the optimistic problem"},
     "feedback": {
@@ -41,7 +50,15 @@ _FIELD_DETAILS: dict[str, dict[str, Any]] = {
     },
     "n_max": {"description": "N_max: refinement passes per skeleton", "ge": 1},
     "max_skeletons": {"description": "stop after this many skeletons (none: no bound)", "ge": 1},
+    "search": {
+        "description": "skeleton search routine: best-first (bfs), Beam_W (beam; appendix), or"
+        " policy_only (the ablation: one greedy rollout of the policy, refined for the whole run)"
+    },
     "policy": {"description": "LevinTS policy (none: uniform)"},
+    "model": {
+        "description": 'the learned policy\'s model: a checkpoint name ("default": the'
+        " packaged one) or a file path (none: a policy without a model)"
+    },
     "heuristic_costs": {
         "description": "A*: feedback costs 1/φ in g only, h on unit costs (unit: the paper's"
         " rule), or in h's relaxed operators too (feedback)"
@@ -66,10 +83,22 @@ def _lazy_field(field: dataclasses.Field[Any]) -> tuple[Any, Any]:
 _lazy_fields: dict[str, Any] = {f.name: _lazy_field(f) for f in dataclasses.fields(LazyConfig)}
 
 
+if TYPE_CHECKING:
+    ConfigName = str
+else:  # the names of NAMED_CONFIGS, so the JSON schema (and the browser form) lists them
+    ConfigName = typing.Literal[tuple(NAMED_CONFIGS.names())]
+
+
 class SolverBase(BaseModel):
     """The run options; ``SolverConfig`` adds LazyConfig's fields to them."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+    name: ConfigName | None = Field(
+        default=None,
+        description="a named configuration (a method of the paper's tables) that the other"
+        " fields given override (none: LAZY's defaults)",
+    )
 
     warm_start: bool = Field(
         default=False, description="start Φ from the aggregated Φ of earlier runs on the same scene"
@@ -77,6 +106,30 @@ class SolverBase(BaseModel):
     record_events: bool = Field(
         default=True, description="store the run's events and search tree (and stream them live)"
     )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _start_from_named(cls, data: Any) -> Any:
+        """A bare name is ``{"name": name}``; a known name's configuration fills the LazyConfig
+        fields not given (an unknown one is left for the ``name`` field to refuse)."""
+        if isinstance(data, str):
+            data = {"name": data}
+        if isinstance(data, dict):
+            name = data.get("name")
+            if isinstance(name, str) and name in NAMED_CONFIGS:
+                return {**dataclasses.asdict(named_config(name)), **data}
+        return data
+
+    @field_validator("priority", check_fields=False)
+    @classmethod
+    def _policy_only_needs_levints(cls, value: str, info: ValidationInfo) -> str:
+        """search "policy_only" follows LevinTS's π̄ (``planner.lazy.algorithm``)."""
+        if info.data.get("search") == "policy_only" and value != "levints":
+            raise ValueError(
+                f"search 'policy_only' follows LevinTS's policy: needs priority levints, not"
+                f" {value!r}"
+            )
+        return value
 
     @field_validator("policy", check_fields=False)
     @classmethod
@@ -109,10 +162,21 @@ else:
 
 
 def solver_config_schema() -> dict[str, Any]:
-    """The JSON schema of ``SolverConfig`` and its defaults (for a configuration form)."""
+    """The JSON schema of ``SolverConfig``, its defaults and the named configurations (each
+    with its description and fields), for a configuration form."""
+    defaults = SolverConfig().model_dump(mode="json")
     return {
         "schema": SolverConfig.model_json_schema(),
-        "defaults": SolverConfig().model_dump(mode="json"),
+        "defaults": defaults,
+        # each with its fields as a form fills them (not validated here: a named policy may not
+        # be registered in this installation, which a run of it then reports)
+        "named": {
+            name: {
+                "description": entry.description,
+                "config": {**defaults, **dataclasses.asdict(entry.config), "name": name},
+            }
+            for name, entry in ((n, NAMED_CONFIGS.get(n)) for n in NAMED_CONFIGS)
+        },
     }
 
 
@@ -123,8 +187,12 @@ class RunRequest(BaseModel):
 
     problem: Int64 | None = Field(None, description="one problem id (same as problems=[id])")
     problems: list[Int64] | None = Field(None, description="problem ids")
-    config: SolverConfig | None = Field(None, description="one solver configuration")
-    configs: list[SolverConfig] | None = Field(None, description="solver configurations")
+    config: SolverConfig | None = Field(
+        None, description='one solver configuration (an object, or a named one: "beam1")'
+    )
+    configs: list[SolverConfig] | None = Field(
+        None, description="solver configurations (objects or names)"
+    )
     seed: Seed | None = Field(None, description="one seed, 0 <= seed < 2^63")
     seeds: list[Seed] | None = Field(None, description="seeds, each 0 <= seed < 2^63")
     time_limit: float = Field(

@@ -515,10 +515,17 @@ class Run:
         if res.status == "stopped":
             return self.stopped("search")
         if res.node is None:
+            where = "the search space is exhausted"
+            if self.config.search != "bfs":  # Beam_W prunes: its pass died, the tree may not be
+                width = 1 if self.config.search == "policy_only" else self.config.beam_width
+                where = (
+                    f"the Beam_{width} pass ended without a goal (at a dead end or at states"
+                    " it had expanded)"
+                )
             return self.finish(
                 "no_skeleton",
                 None,
-                f"no (further) action skeleton: the search space is exhausted after "
+                f"no (further) action skeleton: {where} after "
                 f"{stats.skeletons} skeleton(s){self.last_failure}",
             )
         node = res.node

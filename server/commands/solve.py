@@ -1,6 +1,8 @@
 """``lazytamp solve PROBLEM.json``: solve a problem document with LAZY (Algorithm 1).
 
-Prints the plan (one action per line with its bound values) and one statistics line;
+``--config NAME`` starts from a named configuration (``planner.configs.NAMED_CONFIGS``: one per
+method of the paper's result tables, e.g. ``beam1``); the configuration flags given beside it
+override its fields.  Prints the plan (one action per line with its bound values) and one statistics line;
 ``--json OUT`` writes the domain's solution document (the input of ``lazytamp validate``)
 with status, statistics, configuration and seed under ``stats``.  Exit codes:
 0 solved, 1 not solved (the reason is printed), 2 bad input (the message names the file
@@ -20,10 +22,22 @@ HELP = "solve a problem document (JSON) with LAZY"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from lazytamp.planner.configs import NAMED_CONFIGS
     from lazytamp.server.cli_options import add_model_arguments
     from lazytamp.server.models import LAZY_FIELDS, SolverConfig
 
     parser.add_argument("problem", help="problem document (JSON), e.g. a file of examples/")
+    parser.add_argument(
+        "--config",
+        dest="name",
+        choices=NAMED_CONFIGS.names(),
+        default=argparse.SUPPRESS,
+        metavar="NAME",
+        help="start from a named configuration (the flags below override its fields): "
+        + "; ".join(f"{n}: {NAMED_CONFIGS.get(n).description}" for n in NAMED_CONFIGS).replace(
+            "%", "%%"
+        ),
+    )
     add_model_arguments(parser, SolverConfig, LAZY_FIELDS)
     parser.add_argument("--time-limit", type=float, default=60.0, metavar="S")
     parser.add_argument("--seed", type=int, default=0, metavar="N")
@@ -59,7 +73,8 @@ def run(args: argparse.Namespace) -> int:
     from lazytamp.server.models import LAZY_FIELDS, SolverConfig
 
     try:
-        config = model_from_arguments(SolverConfig, args, LAZY_FIELDS).lazy_config()
+        solver = model_from_arguments(SolverConfig, args, ("name", *LAZY_FIELDS))
+        config = solver.lazy_config()
     except ValueError as exc:
         return _error(str(exc))
     if args.time_limit <= 0:
@@ -99,6 +114,7 @@ def run(args: argparse.Namespace) -> int:
             "message": result.message,
             **to_jsonable(vars(s)),
             "config": to_jsonable(asdict(config)),
+            "config_name": solver.name,
             "seed": args.seed,
         }
         if solution is not None:

@@ -86,15 +86,99 @@ def test_every_lazy_config_field_is_a_flag_with_its_default():
     import dataclasses
 
     from lazytamp.planner.structs import LazyConfig
+    from lazytamp.server.cli_options import model_from_arguments
     from lazytamp.server.commands import solve
+    from lazytamp.server.models import LAZY_FIELDS, SolverConfig
 
     parser = argparse.ArgumentParser()
     solve.add_arguments(parser)
     args = parser.parse_args(["p.json"])
-    assert {f.name: getattr(args, f.name) for f in dataclasses.fields(LazyConfig)} == (
-        dataclasses.asdict(LazyConfig())
-    )
+    # a flag not given stays out of the namespace; the model gives LazyConfig's default
+    assert not any(f.name in args for f in dataclasses.fields(LazyConfig))
+    assert model_from_arguments(SolverConfig, args, LAZY_FIELDS).lazy_config() == LazyConfig()
     flags = {a.dest: a.option_strings for a in parser._actions}
+    for f in dataclasses.fields(LazyConfig):
+        action = parser._option_string_actions[flags[f.name][0]]
+        assert f"default: {f.default}" in action.help or "default on" in action.help, f.name
     assert flags["feedback"] == ["--no-feedback"] and flags["n_max"] == ["--n-max"]
     assert parser.parse_args(["p.json", "--no-feedback"]).feedback is False
     assert parser._option_string_actions["--priority"].choices == ["astar", "levints"]
+
+
+def _spy_configs(monkeypatch):
+    import lazytamp.domains.solve as solve_mod
+
+    seen = []
+    real = solve_mod.solve_document
+
+    def spy(data, config, **kw):
+        seen.append(config)
+        return real(data, config, **kw)
+
+    monkeypatch.setattr(solve_mod, "solve_document", spy)
+    return seen
+
+
+def test_named_configuration_with_overrides(tmp_path, capsys, monkeypatch):
+    from lazytamp.planner.configs import named_config
+    from lazytamp.planner.structs import LazyConfig
+
+    seen = _spy_configs(monkeypatch)
+    ex = str(EXAMPLES / "pickplace2d.json")
+    out = tmp_path / "out.json"
+    assert main(["solve", ex, "--config", "search-only", "--json", str(out)]) == 0
+    assert (
+        main(["solve", ex, "--config", "search-only", "--n-max", "4", "--max-skeletons", "99"]) == 0
+    )
+    assert main(["solve", ex, "--config", "lazy-hadd-unit"]) == 0
+    # a flag equal to LazyConfig's default still overrides the named configuration
+    assert main(["solve", ex, "--config", "search-only", "--priority", "astar"]) == 0
+    assert main(["solve", ex]) == 0
+    so = named_config("search-only")
+    assert seen == [
+        so,
+        LazyConfig(**{**so.__dict__, "n_max": 4, "max_skeletons": 99}),
+        LazyConfig(heuristic_costs="unit"),
+        LazyConfig(**{**so.__dict__, "priority": "astar"}),
+        LazyConfig(),
+    ]
+    stats = json.loads(out.read_text())["stats"]
+    assert stats["config_name"] == "search-only"
+    assert stats["config"]["policy"] == "uniform" and stats["config"]["priority"] == "levints"
+    capsys.readouterr()
+    try:
+        rc = main(["solve", ex, "--config", "beam2"])
+    except SystemExit as exc:  # argparse refuses the choice, listing the names
+        rc = exc.code
+    err = capsys.readouterr().err
+    assert rc == 2 and "--config" in err and "beam1" in err and "search-only" in err
+
+
+def test_named_configuration_with_the_learned_policy(capsys, monkeypatch):
+    """``beam1`` names the policy "gat"; a hand-built stand-in is registered under that name
+    (the learned policy's own tests are its module's)."""
+    from tests.planner.registered_policy import FixedPolicy, register_policies
+
+    made = []
+
+    def factory(problem, model):
+        made.append(model)
+        return FixedPolicy({})
+
+    register_policies(monkeypatch, gat=factory)
+    seen = _spy_configs(monkeypatch)
+    ex = str(EXAMPLES / "pickplace2d.json")
+    assert main(["solve", ex, "--config", "beam1"]) == 0
+    # (Beam_10 over this two-block scene is breadth-first: the run only has to start)
+    assert main(["solve", ex, "--config", "beam10", "--model", "o.pt", "--time-limit", "0.3"]) in (
+        0,
+        1,
+    )
+    assert [(c.search, c.beam_width, c.policy, c.model) for c in seen] == [
+        ("beam", 1, "gat", "default"),
+        ("beam", 10, "gat", "o.pt"),
+    ]
+    assert made == ["default", "o.pt"]
+    capsys.readouterr()
+    assert main(["solve", ex, "--config", "policy-only", "--priority", "astar"]) == 2
+    assert "--priority: " in capsys.readouterr().err

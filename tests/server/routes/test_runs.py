@@ -40,6 +40,55 @@ def test_a_batch_stores_each_config_as_the_models_json(client, db, scheduler):
     assert run["config"]["beam_width"] == 3 and run["status"] == "running"
 
 
+def test_named_configurations_queue_and_show_policy_and_model(client, db, monkeypatch):
+    """A run's stored configuration names its policy and model (and the named configuration it
+    started from), and GET /runs/{id} shows them.  "gat" is stood in for by a hand-built
+    policy registered under that name (the learned policy registers itself elsewhere)."""
+    from tests.planner.registered_policy import FixedPolicy, register_policies
+
+    register_policies(monkeypatch, gat=lambda problem, model: FixedPolicy({}))
+    pid = add_problem(db)
+    body = {
+        "problems": [pid],
+        "configs": [
+            "beam1",
+            {"name": "beam10", "model": "ckpt.pt"},
+            {"name": "search-only", "n_max": 3},
+            {"priority": "levints", "policy": "gat", "model": "default"},
+        ],
+    }
+    r = client.post("/runs", json=body)
+    assert r.status_code == 201, r.json()
+    runs_ = [client.get(f"/runs/{i}").json()["config"] for i in r.json()["runs"]]
+    shown = [(c["name"], c["search"], c["beam_width"], c["policy"], c["model"]) for c in runs_]
+    assert shown == [
+        ("beam1", "beam", 1, "gat", "default"),
+        ("beam10", "beam", 10, "gat", "ckpt.pt"),
+        ("search-only", "bfs", 1, "uniform", None),
+        (None, "bfs", 1, "gat", "default"),
+    ]
+    assert runs_[2]["n_max"] == 3 and runs_[2]["priority"] == "levints"
+    one = client.post("/runs", json={"problem": pid, "config": "policy-only"})
+    assert one.status_code == 201
+    cfg = client.get(f"/runs/{one.json()['runs'][0]}").json()["config"]
+    assert (cfg["search"], cfg["policy"], cfg["model"]) == ("policy_only", "gat", "default")
+
+
+def test_unknown_named_configuration_is_a_422_naming_the_field(client, db):
+    pid = add_problem(db)
+    for body, where in (
+        ({"problem": pid, "config": "beam2"}, "config.name"),
+        ({"problem": pid, "configs": ["beam1", {"name": "nope"}]}, "configs[1].name"),
+    ):
+        r = client.post("/runs", json=body)
+        assert r.status_code == 422, r.json()
+        detail = r.json()["detail"]
+        assert f"{where}: " in detail and "'lazy-hadd'" in detail and "'search-only'" in detail
+    r = client.post("/runs", json={"problem": pid, "config": {"search": "policy_only"}})
+    assert r.status_code == 422 and "config.priority: " in r.json()["detail"]
+    assert client.get("/runs").json()["total"] == 0
+
+
 def test_bad_requests_name_the_field(client, db):
     pid = add_problem(db)
     cases = [
