@@ -163,17 +163,17 @@ else:
 
 def solver_config_schema() -> dict[str, Any]:
     """The JSON schema of ``SolverConfig``, its defaults and the named configurations (each
-    with its description and fields), for a configuration form."""
+    with its description and LazyConfig fields), for a configuration form."""
     defaults = SolverConfig().model_dump(mode="json")
     return {
         "schema": SolverConfig.model_json_schema(),
         "defaults": defaults,
-        # each with its fields as a form fills them (not validated here: a named policy may not
-        # be registered in this installation, which a run of it then reports)
+        # each with its LazyConfig fields, as a form fills them (not validated here: a named
+        # policy may not be registered in this installation, which a run of it then reports)
         "named": {
             name: {
                 "description": entry.description,
-                "config": {**defaults, **dataclasses.asdict(entry.config), "name": name},
+                "config": {"name": name, **dataclasses.asdict(entry.config)},
             }
             for name, entry in ((n, NAMED_CONFIGS.get(n)) for n in NAMED_CONFIGS)
         },

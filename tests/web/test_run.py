@@ -50,6 +50,43 @@ def test_the_form_has_an_input_per_config_field(browser, tmp_path):
         p.shot("form")
 
 
+def test_a_named_configuration_fills_the_form_and_is_sent_by_name(browser, tmp_path):
+    with (
+        workbench_server(tmp_path) as (url, client),
+        open_page(browser, url, tmp_path / "screens") as p,
+    ):
+        (problem,) = small_problems(client, 1)
+        named = client.get("/solver-config").json()["named"]
+        p.tab("run")
+        fieldset = p.page.locator("fieldset[data-config='0']")
+        chooser = fieldset.locator("[data-testid=named-config]")
+        chooser.wait_for()
+        options = chooser.locator("option").evaluate_all("os => os.map(o => o.value)")
+        assert options == ["", *named]
+        # choosing a name fills the fields it sets; (none) puts the defaults back
+        chooser.select_option("beam10")
+        assert fieldset.locator("[name=search]").input_value() == "beam"
+        assert fieldset.locator("[name=beam_width]").input_value() == "10"
+        assert fieldset.locator("[name=policy]").input_value() == "gat"
+        assert fieldset.locator("[name=model]").input_value() == "default"
+        assert chooser.get_attribute("title") == named["beam10"]["description"]
+        chooser.select_option("")
+        assert fieldset.locator("[name=priority]").input_value() == "astar"
+        assert fieldset.locator("[name=beam_width]").input_value() == "1"
+        chooser.select_option("search-only")
+        fieldset.locator("[name=n_max]").fill("4")  # a field changed after the name
+        p.emit("problem", problem)
+        p.page.click("[data-testid=launch-run]")
+        p.page.locator("[data-testid=launch-message]").filter(has_text="queued").wait_for()
+        (listed,) = client.get("/runs").json()["runs"]
+        config = client.get(f"/runs/{listed['id']}").json()["config"]
+        assert config["name"] == "search-only" and config["n_max"] == 4
+        assert (config["priority"], config["policy"]) == ("levints", "uniform")
+        # the run view sums the configuration up relative to its name
+        p.page.locator("p.run-info").filter(has_text="· search-only, n_max=4").wait_for()
+        p.shot("named-config")
+
+
 def test_launch_lazy_follow_it_live_and_see_the_plan(browser, tmp_path):
     with (
         workbench_server(tmp_path) as (url, client),

@@ -6,6 +6,11 @@
 //
 // Each input's name is the config field; its data-field is the path the server's 422 names
 // (`configs[0].search`), so showFieldErrors puts a message next to it.
+//
+// Named configurations (the `named` of GET /solver-config: one per method of the paper's
+// result tables, e.g. "beam1"): the `name` field is a select of them; choosing one fills the
+// configuration's fields with that configuration's values ("(none)": the defaults), which the
+// user may then change; the request sends the name with every field, the fields winning.
 
 import { get } from "./api.js";
 import { h } from "./dom.js";
@@ -18,11 +23,14 @@ export function solverConfig() {
   return cached;
 }
 
-// "search=beam, beam_width=3": the fields that differ from the defaults ("default" if none)
-export function configSummary(config, defaults) {
-  const parts = [];
+// "search=beam, beam_width=3": the fields that differ from the defaults ("default" if none);
+// a configuration started from a named one: "beam1" and the fields that differ from it
+export function configSummary(config, defaults, named) {
+  const name = config && config.name;
+  const base = name && named && named[name] ? { ...defaults, ...named[name].config } : defaults;
+  const parts = name ? [name] : [];
   for (const [k, v] of Object.entries(config || {})) {
-    if (defaults && JSON.stringify(defaults[k]) === JSON.stringify(v)) continue;
+    if (k === "name" || (base && JSON.stringify(base[k]) === JSON.stringify(v))) continue;
     parts.push(`${k}=${v === null ? "none" : typeof v === "object" ? JSON.stringify(v) : v}`);
   }
   return parts.length ? parts.join(", ") : "default";
@@ -94,6 +102,13 @@ function inputFor(name, spec, value, path) {
   return h("input", { ...common, type: "text", placeholder: spec.optional ? "none" : null, value: text ?? "" });
 }
 
+// Show `value` in an input made by inputFor.
+function writeInput(input, spec, value) {
+  if (spec.kind === "checkbox") input.checked = !!value;
+  else if (value === null || value === undefined) input.value = "";
+  else input.value = spec.kind === "json" ? JSON.stringify(value) : String(value);
+}
+
 // The value an input stands for; what cannot be read is sent as typed, for the server to name.
 function readInput(input, spec) {
   if (spec.kind === "checkbox") return input.checked;
@@ -116,17 +131,36 @@ function readInput(input, spec) {
 // renumber(i)} (renumber: the inputs now stand for `configs[i]`).
 export function configFields(config, values, index) {
   const { schema, defaults } = config;
+  const named = config.named || {};
   const defs = schema.$defs || schema.definitions || {};
   const specs = {};
+  const inputs = {};
   const grid = h("div", { class: "grid config-grid" });
   for (const [name, prop] of Object.entries(schema.properties || {})) {
     const spec = (specs[name] = fieldSpec(prop, defs));
     const value = name in values ? values[name] : defaults[name];
-    const input = inputFor(name, spec, value, `configs[${index}].${name}`);
+    const input = (inputs[name] = inputFor(name, spec, value, `configs[${index}].${name}`));
     grid.append(
       h("label", { title: spec.description }, spec.title || name),
       h("div", { class: "cell" }, input),
     );
+  }
+  const chooser = inputs.name;
+  if (chooser && chooser.tagName === "SELECT") {
+    for (const option of chooser.options) {
+      if (named[option.value]) option.title = named[option.value].description;
+    }
+    chooser.dataset.testid = "named-config";
+    chooser.addEventListener("change", () => {
+      const chosen = named[chooser.value];
+      chooser.title = chosen ? chosen.description : specs.name.description;
+      // the fields a named configuration sets; "(none)": those fields back to their defaults
+      const fields = Object.keys(Object.values(named)[0]?.config || {});
+      for (const field of fields) {
+        if (field === "name" || !inputs[field]) continue;
+        writeInput(inputs[field], specs[field], chosen ? chosen.config[field] : defaults[field]);
+      }
+    });
   }
   const read = () => {
     const out = {};

@@ -292,9 +292,9 @@ function renderRun(run) {
   view.status.className = `badge ${run.status}`;
   clear(view.cancel);
   if (ACTIVE.has(run.status)) view.cancel.append(cancelButton(run.id));
-  solverConfig().then(({ defaults }) => {
+  solverConfig().then(({ defaults, named }) => {
     view.info.textContent = `problem #${run.problem_id} · seed ${run.seed} · time limit ${fmt(run.time_limit)} s` +
-      ` · ${configSummary(run.config, defaults)}${run.batch_id != null ? ` · batch #${run.batch_id}` : ""}`;
+      ` · ${configSummary(run.config, defaults, named)}${run.batch_id != null ? ` · batch #${run.batch_id}` : ""}`;
   }).catch(() => {});
   view.message.textContent = run.message || (ACTIVE.has(run.status) ? `${run.status}…` : "");
   if (!ACTIVE.has(run.status)) {

@@ -16,13 +16,14 @@ const COLORS = ["#2f6fdf", "#d0462f", "#1f8a4c", "#b7791f", "#7a4fc2", "#14879a"
 const SVG = "http://www.w3.org/2000/svg";
 
 let defaults = null;
+let named = null;
 
 export function mount(el) {
   const runs = h("section", { class: "runs-list" });
   const batches = h("section", { class: "batches-list" });
   const batch = h("section", { class: "batch-view", dataset: { testid: "batch-view" } });
   el.append(batch, runs, batches);
-  solverConfig().then((c) => { defaults = c.defaults; }).catch(() => {}).finally(() => {
+  solverConfig().then((c) => { defaults = c.defaults; named = c.named; }).catch(() => {}).finally(() => {
     const reloadRuns = mountRuns(runs);
     const reloadBatches = mountBatches(batches);
     const showBatch = mountBatchView(batch);
@@ -32,7 +33,7 @@ export function mount(el) {
   });
 }
 
-const summary = (config) => configSummary(config, defaults);
+const summary = (config) => configSummary(config, defaults, named);
 
 // ---------------------------------------------------------------- runs
 
