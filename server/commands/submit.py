@@ -23,7 +23,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--config",
         action="append",
         default=None,
-        help="solver configuration: JSON text or a JSON file (repeatable; default {} = LAZY(A*, h_add))",
+        help="solver configuration: JSON text, a JSON file or the name of a named configuration"
+        " (beam1, search-only, ...; repeatable; default {} = LAZY(A*, h_add))",
     )
     parser.add_argument("--seeds", type=int, nargs="+", default=[0], help="seeds (default 0)")
     parser.add_argument("--time-limit", type=float, default=60.0, help="seconds per run")
@@ -50,17 +51,26 @@ def _load_json(text: str, what: str) -> Any:
         ) from None
 
 
+def _load_config(text: str) -> Any:
+    """A ``--config``: a JSON object (text or file), or a bare name, sent as it is (the server
+    knows the named configurations and refuses an unknown name, naming the field)."""
+    if not text.lstrip().startswith("{") and text.isprintable() and not text.endswith(".json"):
+        if not Path(text).exists():
+            return text
+    return _load_json(text, "--config")
+
+
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from lazytamp.server.client import DEFAULT_SERVER, Client, ClientError
 
     try:
-        configs = [_load_json(c, "--config") for c in (args.config or ["{}"])]
+        configs = [_load_config(c) for c in (args.config or ["{}"])]
         for i, c in enumerate(configs):
-            if not isinstance(c, dict):
+            if not isinstance(c, (dict, str)):
                 raise ValueError(
-                    f"--config #{i + 1}: must be a JSON object, got {type(c).__name__}"
+                    f"--config #{i + 1}: must be a JSON object or a name, got {type(c).__name__}"
                 )
         uploads: list[tuple[str, Any]] = []
         ids: list[int | None] = []

@@ -68,6 +68,17 @@ def test_serve_submit_runs(tmp_path):
         assert r.returncode == 2 and "malformed JSON" in r.stderr
         r = lazytamp("submit", "1", "--config", '{"search": "dfs"}', "--server", url)
         assert r.returncode == 2 and "configs[0].search" in r.stderr
+        # named configurations by name; an unknown one is refused naming the field
+        r = lazytamp(
+            "submit", "1", "--config", "search-only", "--config", '{"name": "lazy-hadd-unit"}',
+            "--no-wait", "--server", url,
+        )  # fmt: skip
+        assert r.returncode == 0 and "2 runs" in r.stdout, r.stdout + r.stderr
+        r = lazytamp("runs", "--json", "--server", url)
+        names = [run["config"]["name"] for run in json.loads(r.stdout)["runs"]]
+        assert names[-2:] == ["search-only", "lazy-hadd-unit"]
+        r = lazytamp("submit", "1", "--config", "beam2", "--server", url)
+        assert r.returncode == 2 and "configs[0].name" in r.stderr and "beam1" in r.stderr
         r = lazytamp("runs", "77", "--server", url)
         assert r.returncode == 1 and "unknown run id 77" in r.stderr
     finally:
