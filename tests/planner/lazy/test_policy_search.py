@@ -81,15 +81,27 @@ class DemonstrationPolicy:
         return [1.0 if h else 0.0 for h in hits]
 
 
-def test_beam1_follows_a_demonstration_in_exactly_its_length_in_expansions(monkeypatch):
+@pytest.mark.parametrize(
+    "config",
+    [
+        BEAM1,
+        LazyConfig(search="beam", beam_width=10, priority="levints", policy="test-policy"),
+        LazyConfig(search="bfs", priority="levints", policy="test-policy"),
+        LazyConfig(search="policy_only", priority="levints", policy="test-policy"),
+    ],
+    ids=["beam1", "beam10", "bfs", "policy_only"],
+)
+def test_a_policy_on_the_demonstration_finds_it_in_exactly_its_length_in_expansions(
+    monkeypatch, config
+):
     goal = And(tuple(Atom("on", (b, "blue")) for b in ("b1", "b2", "b3")))
     problem = make_problem(3, locked=(), goal=goal)
     demo = _demonstration(problem)
     assert len(demo) >= 6
-    space = SkeletonSpace(problem, heuristic=space_heuristic(BEAM1))
+    space = SkeletonSpace(problem, heuristic=space_heuristic(config))
     policy = DemonstrationPolicy(space, demo)
     register_policies(monkeypatch, **{"test-policy": lambda problem, model: policy})
-    res = lazy_on_space(space, problem, BEAM1, time_limit=20.0)
+    res = lazy_on_space(space, problem, config, time_limit=20.0)
     assert res.status == "solved", res.message
     assert res.stats.skeletons == 1
     assert res.stats.expansions == len(demo)  # the root and each demonstrated node but the last
