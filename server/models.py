@@ -5,9 +5,9 @@ through the queue to the planner: LAZY's configuration (``planner.structs.LazyCo
 Algorithm 1) field for field, derived from the dataclass so the two never drift, plus the run
 options the server adds: ``name`` (a named configuration of ``planner.configs.NAMED_CONFIGS``,
 one per method of the paper's result tables, that the fields given beside it override; a bare
-string ``"beam1"`` stands for ``{"name": "beam1"}``), ``warm_start`` (start Φ from the scene's aggregated Φ, paper Section
-"Incorporating Feedback") and ``record_events`` (store the event stream and search tree; off
-for bulk batches).  It is validated at the API edge (``RunRequest``), stored in SQLite as its
+string ``"beam1"`` stands for ``{"name": "beam1"}``), ``warm_start`` (start Φ from the scene's
+aggregated Φ, paper Section "Incorporating Feedback") and ``record_events`` (store the event
+stream and search tree; off for bulk batches).  It is validated at the API edge (``RunRequest``), stored in SQLite as its
 JSON, rebuilt once in the scheduler (``model_validate_json``) and handed to the planner as a
 ``LazyConfig`` (``lazy_config()``).  The ``lazytamp solve`` flags are generated from its
 fields (server/cli_options.py), so a new LazyConfig field is one edit.

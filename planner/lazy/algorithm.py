@@ -22,6 +22,11 @@ each iteration reruns the search routine (best-first or Beam_W, ``lazytamp.plann
 from the root over the cached tree and only the priorities (``lazytamp.planner.lazy.priority``),
 recomputed from the updated Φ, differ.  With LevinTS the space is built without h (its
 priority d0/π̄ reads none, so the optimistic relaxed problem is not built; ``space_heuristic``).
+Refinement is ``lazytamp.planner.lazy.refine``; Φ is ``lazytamp.planner.lazy.feasibility``.
+
+Beam_W is the appendix listing as it stands (``lazytamp.planner.search.beam``): a pass that ends
+without a goal (the beam reached dead ends, or only states it had already expanded) is π = null,
+which ends the run ("no_skeleton") although the tree may hold other skeletons.
 
 The experiments' ablation "policy-only" (Section "Results and Discussion": the policy "used
 greedily to find a single plan skeleton which it tries to refine for the remainder of the
@@ -29,8 +34,7 @@ time") is ``search="policy_only"`` (``PolicyOnlySearch``): the first search is o
 under LevinTS, i.e. from the root the child of largest π̄(a|s) at each step, no backtracking;
 every later search returns that same skeleton, so the loop refines it again and again (new
 samples each pass, Φ updated) until it is solved or time runs out.  "search-only" needs no
-code of its own: LevinTS with the uniform policy (``lazytamp.planner.configs``).  Refinement is ``lazytamp.planner.lazy.refine``; Φ is
-``lazytamp.planner.lazy.feasibility``.
+code of its own: LevinTS with the uniform policy (``lazytamp.planner.configs``).
 
 Deadline and cancel flag: the time limit runs from ``started`` (default: the call; a caller
 that builds the problem first passes the moment it began) and covers building the search

@@ -221,3 +221,17 @@ def test_search_only_is_levints_with_the_uniform_policy_and_feedback():
         LazyConfig(**{**cfg.__dict__, "feedback": False, "max_skeletons": 3}),
     )
     assert nofb.status == "max_skeletons"  # without feedback uniform LevinTS stays on direct
+
+
+def test_a_beam_pass_without_a_goal_is_pi_null_and_ends_the_run(monkeypatch):
+    # the policy's favourite, loop, leads to a dead end (s1 -> s2 -> s3); Beam_1 does not
+    # backtrack, so the pass returns null (appendix listing) and Algorithm 1 stops
+    policy = FixedPolicy({"loop": 8.0})
+    res, space, found = _fake_run(BEAM1, policy, monkeypatch=monkeypatch)
+    assert res.status == "no_skeleton" and found == []
+    assert "the Beam_1 pass ended without a goal" in res.message
+    assert space.expansions == 4  # root, s1, s2, s3
+    # best-first LevinTS with the same policy backtracks and solves
+    bfs = LazyConfig(priority="levints", policy="test-policy")
+    res, _, _ = _fake_run(bfs, policy, monkeypatch=monkeypatch)
+    assert res.status == "solved"
