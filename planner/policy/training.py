@@ -133,10 +133,12 @@ def train(
     datasets: Sequence[str] = (),
     sources: Sequence[dict[str, Any]] = (),
     shape: NetworkShape | None = None,
+    threads: int | None = 1,
 ) -> TrainingReport:
     """Train a ``PolicyNetwork`` over ``operators`` on ``examples`` and save it at ``out_path``
     (see the module docstring); ``patience`` None never stops early; ``datasets`` and
-    ``sources`` are recorded in the checkpoint as the data it saw."""
+    ``sources`` are recorded in the checkpoint as the data it saw; ``threads`` is torch's
+    thread count while training (None: torch's default; one is fastest on a shared machine)."""
     if epochs < 1 or batch_size < 1:
         raise ValueError(f"epochs ({epochs}) and batch size ({batch_size}) must be positive")
     arity = _check(examples, operators)
@@ -149,6 +151,9 @@ def train(
     val_set = [examples[i] for i in validation]
     deterministic = torch.are_deterministic_algorithms_enabled()
     torch.use_deterministic_algorithms(True)
+    previous_threads = torch.get_num_threads()
+    if threads is not None:
+        torch.set_num_threads(threads)
     try:
         torch.manual_seed(seed)
         model = PolicyNetwork(tuple(operators), shape)
@@ -157,6 +162,7 @@ def train(
         )
     finally:
         torch.use_deterministic_algorithms(deterministic)
+        torch.set_num_threads(previous_threads)
     model.load_state_dict(best_state)
     model.eval()
     best = history[best_epoch - 1]
@@ -222,7 +228,7 @@ def _fit(
             loss, h = _batch_loss(model, part)
             loss.backward()  # type: ignore[no-untyped-call]  # torch's backward is untyped
             optimiser.step()
-            total += float(loss) * len(part)
+            total += float(loss.detach()) * len(part)
             hits += h
         val_loss, val_top1 = evaluate(model, val_set) if val_set else (None, None)
         figures = EpochFigures(
