@@ -23,9 +23,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import sqlite3
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
@@ -51,11 +52,13 @@ class Subcommand(Protocol):
     def run(self, args: argparse.Namespace) -> int: ...
 
 
-@dataclass(frozen=True)
+@dataclass
 class _Entry:
+    """A sub-command defined by functions of this module."""
+
     HELP: str
-    add: Any
-    go: Any
+    add: Callable[[argparse.ArgumentParser], None]
+    go: Callable[[argparse.Namespace], int]
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
         self.add(parser)
@@ -290,10 +293,14 @@ def _from_db(args: argparse.Namespace, done: dict[str, dict[str, Any]]) -> int:
     from lazytamp.db.connection import connect
     from lazytamp.db.schema import user_version
 
-    conn = connect(args.from_db)
     try:
-        if user_version(conn) == 0:
-            raise ValueError(f"--from-db {args.from_db}: not a lazytamp store")
+        conn = connect(args.from_db)
+        version = user_version(conn)
+    except sqlite3.DatabaseError as exc:
+        raise ValueError(f"--from-db {args.from_db}: not a lazytamp store ({exc})") from None
+    try:
+        if version == 0:
+            raise ValueError(f"--from-db {args.from_db}: not a lazytamp store (no schema)")
         runs = _solved_runs(conn, queries)
         solved = attempted = 0
         with tqdm(runs, desc="runs", unit="run", disable=args.quiet, file=sys.stderr) as bar:
