@@ -79,13 +79,17 @@ def demonstration_examples(
     object_keys: Mapping[str, str] | None = None,
     *,
     require_goal: bool = True,
+    space: SkeletonSpace | None = None,
 ) -> list[PolicyExample]:
     """One ``PolicyExample`` per step of ``skeleton`` (see the module docstring); the last node
-    must satisfy the goal unless ``require_goal`` is False."""
+    must satisfy the goal unless ``require_goal`` is False.  ``space``: the fresh search space
+    of ``problem`` to walk (default: a new ``SkeletonSpace``, without h, which plays no part in
+    which children a node has)."""
     encoder = problem.encoder
     if encoder is None:
         raise DemonstrationError(f"problem {problem.name!r} has no state encoder (graph encoding)")
-    space = SkeletonSpace(problem, heuristic="zero")  # h plays no part in which children exist
+    if space is None:
+        space = SkeletonSpace(problem, heuristic="zero")
     path = _Walk(space, list(skeleton), dict(object_keys or {}), require_goal).run()
     examples = []
     for node, chosen in zip(path, path[1:], strict=False):

@@ -5,13 +5,15 @@ reproducible but not LAZY's, so steps are matched by initial objects and CG keys
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from types import SimpleNamespace
+from typing import Any
 
 import pytest
 
 from lazytamp.domains.registry import get_domain
 from lazytamp.domains.solve import load
 from lazytamp.planner.lazy.algorithm import lazy_on_space
-from lazytamp.planner.lazy.cg import is_optimistic
+from lazytamp.planner.lazy.cg import instance_key, is_optimistic, output_key
 from lazytamp.planner.lazy.skeleton import SkeletonSpace
 from lazytamp.planner.policy.demonstrations import (
     DemonstrationError,
@@ -21,7 +23,9 @@ from lazytamp.planner.policy.demonstrations import (
     parse_step,
 )
 from lazytamp.planner.policy.examples import action_choice
+from lazytamp.planner.policy.graph import GraphObject, encode_graph
 from lazytamp.planner.structs import BoundAction, LazyConfig, PDDLStreamProblem
+from tests.planner.lazy_fake_space import FakeSpace
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -148,3 +152,62 @@ def test_parse_step() -> None:
     assert parse_step(str(step)) == step
     with pytest.raises(DemonstrationError, match="empty action"):
         parse_step("()")
+
+
+class _KeyedFakeSpace(FakeSpace):
+    """The hand-built space with the real space's ``object_keys`` (name -> CG key)."""
+
+    def __init__(self, *args: Any, **kw: Any) -> None:
+        super().__init__(*args, **kw)
+        self.object_keys: dict[str, str] = {}
+
+    def children(self, node: Any) -> Any:
+        kids = super().children(node)
+        for k in kids:
+            for inst in k.action.streams:
+                for i, o in enumerate(inst.outputs):
+                    self.object_keys[o] = output_key(inst.key, i)
+        return kids
+
+
+# two picks of "a" differ only in how the grasp is sampled; only the second one's place reaches
+# the goal
+_TIES = {
+    "s0": [
+        ("pick", ("a",), [("grasp-x", ("a",), 1)], "s1"),
+        ("pick", ("a",), [("grasp-y", ("a",), 1)], "s2"),
+    ],
+    "s1": [("place", ("a",), [("pose", ("^0",), 1)], "dead")],
+    "s2": [("place", ("a",), [("pose", ("^0",), 1)], "goal")],
+}
+_TIED_SKELETON = [
+    DemonstrationStep("pick", ("a", "#o50")),
+    DemonstrationStep("place", ("a", "#o51")),
+]
+
+
+def _fake_problem() -> Any:
+    graph = encode_graph(
+        [GraphObject("a", "block", (0.0, 0.0, 0.0), (1.0, 1.0, 1.0))], set(), set()
+    )
+    return SimpleNamespace(name="fake", encoder=lambda state: graph)
+
+
+@pytest.mark.parametrize("grasp_stream", [None, "grasp-y"])
+def test_ties_are_resolved_by_backtracking_or_by_cg_key(grasp_stream: str | None) -> None:
+    """Without keys the first pick is tried, leads away from the goal and is backtracked; with
+    the grasp's CG key the second pick is matched at once."""
+    space = _KeyedFakeSpace(_TIES, "s0", {"goal"})
+    keys = None
+    if grasp_stream is not None:
+        keys = {"#o50": output_key(instance_key(grasp_stream, ["a"]), 0)}
+    examples = demonstration_examples(_fake_problem(), _TIED_SKELETON, keys, space=space)
+    assert [e.target for e in examples] == [1, 0]
+    assert [len(e.actions) for e in examples] == [2, 1]
+
+
+def test_a_cg_key_that_leads_away_from_the_goal() -> None:
+    space = _KeyedFakeSpace(_TIES, "s0", {"goal"})
+    keys = {"#o50": output_key(instance_key("grasp-x", ["a"]), 0)}
+    with pytest.raises(DemonstrationError, match="does not reach the goal"):
+        demonstration_examples(_fake_problem(), _TIED_SKELETON, keys, space=space)
