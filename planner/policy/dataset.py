@@ -5,7 +5,9 @@ action) tuples along the solutions LAZY(h_add) found on the training problems).
 A ``Dataset`` is its ``PolicyExample``s, the operator vocabulary (the domain's action names,
 sorted: what the policy's action encoder one-hot encodes) and where the examples came from
 (``sources``: one JSON-able dict per demonstration, e.g. the problem's family, split and seed,
-or the run it was read from).
+or the run it was read from; where each source has an ``"examples"`` count, as those
+``lazytamp policy dataset`` writes do, the examples are the sources' in order, so a training
+split by problem takes whole sources).
 
 On disk a dataset is one ``.npz`` file (``save_dataset`` / ``load_dataset``; never a pickle):
 the examples' arrays concatenated, with offsets into them, and a JSON metadata entry carrying
