@@ -101,6 +101,22 @@ def merge_datasets(datasets: Iterable[Dataset]) -> Dataset:
     )
 
 
+def by_source(dataset: Dataset) -> list[tuple[dict[str, Any], tuple[PolicyExample, ...]]]:
+    """Each source with its examples (its ``"examples"`` count of them, in order); ValueError
+    when the sources do not count the examples exactly."""
+    out = []
+    i = 0
+    for source in dataset.sources:
+        n = source.get("examples")
+        if not isinstance(n, int) or n < 0:
+            raise ValueError(f"source {source} has no example count")
+        out.append((source, dataset.examples[i : i + n]))
+        i += n
+    if i != len(dataset.examples):
+        raise ValueError(f"the sources count {i} examples, the dataset has {len(dataset.examples)}")
+    return out
+
+
 def save_dataset(path: str | os.PathLike[str], dataset: Dataset) -> Path:
     """Write ``dataset`` to ``path`` (``.npz``; the suffix is added when missing) atomically (a
     temporary file renamed into place) and return the path written."""
@@ -261,6 +277,7 @@ __all__ = [
     "FORMAT_VERSION",
     "Dataset",
     "DatasetError",
+    "by_source",
     "load_dataset",
     "load_datasets",
     "merge_datasets",

@@ -13,6 +13,7 @@ import pytest
 from lazytamp.planner.policy.dataset import (
     Dataset,
     DatasetError,
+    by_source,
     load_dataset,
     load_datasets,
     merge_datasets,
@@ -140,3 +141,16 @@ def test_missing_array(tmp_path: Path) -> None:
                 zout.writestr(item, zin.read(item.filename))
     with pytest.raises(DatasetError, match="missing targets"):
         load_dataset(bad)
+
+
+def test_by_source() -> None:
+    exs = (_example(2, 0), _example(3, 1), _example(1, 0))
+    ds = Dataset(exs, ("pick", "place"), ({"p": "a", "examples": 2}, {"p": "b", "examples": 1}))
+    parts = by_source(ds)
+    assert [s["p"] for s, _ in parts] == ["a", "b"]
+    assert [e for _, es in parts for e in es] == list(exs)
+    assert len(parts[0][1]) == 2
+    with pytest.raises(ValueError, match="count 2 examples"):
+        by_source(Dataset(exs, ("pick", "place"), ({"examples": 2},)))
+    with pytest.raises(ValueError, match="no example count"):
+        by_source(Dataset(exs, ("pick", "place"), ({},)))
