@@ -75,14 +75,25 @@ def _check(examples: Sequence[PolicyExample], operators: Sequence[str]) -> int:
     return arity
 
 
-def split(n: int, fraction: float, seed: int) -> tuple[list[int], list[int]]:
-    """A seeded split of ``range(n)`` into (training, validation); the validation part holds
-    ``round(n * fraction)`` indices, leaving at least one for training."""
+def split(
+    n: int, fraction: float, seed: int, groups: Sequence[int] | None = None
+) -> tuple[list[int], list[int]]:
+    """A seeded split of ``range(n)`` into (training, validation) indices.  With ``groups``
+    (a group id per index, e.g. the problem each example comes from) whole groups go to one
+    side; the validation side takes ``round(groups * fraction)`` of them (of the indices
+    without), leaving at least one for training."""
     if not 0.0 <= fraction < 1.0:
         raise ValueError(f"validation fraction must be in [0, 1), not {fraction}")
-    order = np.random.default_rng(seed).permutation(n).tolist()
-    size = min(round(n * fraction), n - 1)
-    return sorted(order[size:]), sorted(order[:size])
+    if groups is None:
+        groups = list(range(n))
+    elif len(groups) != n:
+        raise ValueError(f"{len(groups)} group ids for {n} examples")
+    ids = sorted(set(groups))
+    order = np.random.default_rng(seed).permutation(len(ids)).tolist()
+    size = min(round(len(ids) * fraction), len(ids) - 1)
+    held_out = {ids[k] for k in order[:size]}
+    training = [i for i in range(n) if groups[i] not in held_out]
+    return training, [i for i in range(n) if groups[i] in held_out]
 
 
 def _batch_loss(
@@ -134,11 +145,14 @@ def train(
     sources: Sequence[dict[str, Any]] = (),
     shape: NetworkShape | None = None,
     threads: int | None = 1,
+    groups: Sequence[int] | None = None,
 ) -> TrainingReport:
     """Train a ``PolicyNetwork`` over ``operators`` on ``examples`` and save it at ``out_path``
     (see the module docstring); ``patience`` None never stops early; ``datasets`` and
     ``sources`` are recorded in the checkpoint as the data it saw; ``threads`` is torch's
-    thread count while training (None: torch's default; one is fastest on a shared machine)."""
+    thread count while training (None: torch's default; one is fastest on a shared machine);
+    ``groups`` (a group id per example, e.g. its problem) keeps each group on one side of the
+    validation split."""
     if epochs < 1 or batch_size < 1:
         raise ValueError(f"epochs ({epochs}) and batch size ({batch_size}) must be positive")
     arity = _check(examples, operators)
@@ -146,7 +160,7 @@ def train(
         shape = NetworkShape(max_arity=max(2, arity))
     elif shape.max_arity < arity:
         raise ValueError(f"an example has {arity} object arguments; max_arity is {shape.max_arity}")
-    training, validation = split(len(examples), validation_fraction, seed)
+    training, validation = split(len(examples), validation_fraction, seed, groups)
     train_set = [examples[i] for i in training]
     val_set = [examples[i] for i in validation]
     deterministic = torch.are_deterministic_algorithms_enabled()
@@ -176,6 +190,7 @@ def train(
             "validation_fraction": validation_fraction,
             "patience": patience,
             "max_epochs": epochs,
+            "split": "by example" if groups is None else "by group",
         },
         data=DataSummary(
             datasets=tuple(datasets),

@@ -39,7 +39,10 @@ if TYPE_CHECKING:
     from lazytamp.planner.policy.examples import PolicyExample
     from lazytamp.planner.structs import LazyConfig, PDDLStreamProblem
 
-HELP = "the learned skeleton-search policy: build its training set (dataset)"
+HELP = (
+    "the learned skeleton-search policy: build its training set (dataset), train its network "
+    "(train), describe a checkpoint (info)"
+)
 
 INDEX = "index.jsonl"
 
@@ -388,3 +391,6 @@ def _refined_skeleton(conn: Any, queries: Any, run_id: int) -> Any:
 
 
 SUBCOMMANDS.add("dataset", _Entry(DATASET_HELP, dataset_arguments, run_dataset))
+# the model's sub-commands (lazytamp.server.commands.policy_model): train, info
+SUBCOMMANDS.add_path("train", "lazytamp.server.commands.policy_model:TRAIN")
+SUBCOMMANDS.add_path("info", "lazytamp.server.commands.policy_model:INFO")

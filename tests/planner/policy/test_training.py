@@ -19,13 +19,13 @@ ROOT = Path(__file__).resolve().parents[3]
 
 
 def test_overfitting_twenty_tuples_reaches_full_top1(tmp_path: Path) -> None:
-    data = examples(20, seed=0)
+    data = examples(20, seed=0, blocks=(2, 3))  # 2..6 actions each, a random one demonstrated
     report = train(
         data,
         OPERATORS,
-        epochs=150,
+        epochs=60,
         seed=0,
-        lr=1e-2,
+        lr=5e-3,
         batch_size=20,
         validation_fraction=0.0,
         patience=None,
@@ -114,7 +114,7 @@ def test_bad_training_input_is_refused(tmp_path: Path) -> None:
 def test_importing_the_planner_does_not_import_torch() -> None:
     script = (
         "import sys\n"
-        "import lazytamp.planner, lazytamp.planner.policy, lazytamp.planner.lazy.algorithm\n"
+        "import lazytamp.planner, lazytamp.planner.policy, lazytamp.planner.lazy.priority\n"
         "import lazytamp.planner.policy.checkpoint, lazytamp.planner.policy.examples\n"
         "print(sorted(m for m in ('torch', 'torch_geometric') if m in sys.modules))\n"
     )
