@@ -13,6 +13,7 @@ several on the machine.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -62,7 +63,9 @@ class GATPolicy:
         flat = log_p.double().exp().tolist()
         out, start = [], 0
         for _, actions in items:
-            out.append(flat[start : start + len(actions)])
+            p = flat[start : start + len(actions)]
+            z = math.fsum(p)  # renormalised in double precision: the float32 sum is 1 +- 1e-7
+            out.append([x / z for x in p])
             start += len(actions)
         return out
 
