@@ -172,10 +172,10 @@ class PolicyNetwork(nn.Module):
 
     def embed_objects(self, batch: PolicyBatch) -> Tensor:
         """The contextual object embeddings (N x hidden) after the two GATv2 layers."""
-        h = self.node_mlp(batch.x)
-        e = self.edge_mlp(batch.edge_attr)
+        h: Tensor = self.node_mlp(batch.x)
+        e: Tensor = self.edge_mlp(batch.edge_attr)
         for conv in self.gat:
-            h = h + torch.nn.functional.elu(conv(h, batch.edge_index, edge_attr=e))
+            h = h + nn.functional.elu(conv(h, batch.edge_index, edge_attr=e))
         return h
 
     def embed_actions(self, batch: PolicyBatch, objects: Tensor) -> Tensor:
