@@ -37,6 +37,7 @@ with warnings.catch_warnings():
     # torch_geometric's import calls the deprecated torch.jit.script (a FutureWarning per run)
     warnings.simplefilter("ignore", FutureWarning)
     from torch_geometric.nn import GATv2Conv
+    from torch_geometric.utils import add_self_loops
 
 
 @dataclass(frozen=True)
@@ -136,6 +137,8 @@ def _mlp(inputs: int, hidden: int, outputs: int) -> nn.Sequential:
 def _dense(values: Tensor, index: Tensor, groups: int, fill: float) -> tuple[Tensor, Tensor]:
     """Rows of ``values`` grouped by the non-decreasing ``index`` into a padded
     (groups x longest x ...) tensor, and the (groups x longest) mask of real rows."""
+    if groups == 1:  # one graph (a single expansion): nothing to pad
+        return values.unsqueeze(0), torch.ones((1, len(values)), dtype=torch.bool)
     counts = torch.bincount(index, minlength=groups)
     longest = int(counts.max()) if counts.numel() else 0
     starts = torch.cumsum(counts, 0) - counts
@@ -160,7 +163,10 @@ class PolicyNetwork(nn.Module):
         self.node_mlp = _mlp(shape.node_features, h, h)
         self.edge_mlp = _mlp(shape.edge_features, h, h)
         self.gat = nn.ModuleList(
-            [GATv2Conv(h, h // heads, heads=heads, edge_dim=h, concat=True) for _ in range(2)]
+            [
+                GATv2Conv(h, h // heads, heads=heads, edge_dim=h, add_self_loops=False)
+                for _ in range(2)
+            ]
         )
         slot = h + shape.node_features + 1  # argument embedding, raw features, presence
         self.action_mlp = _mlp(len(self.operators) + shape.max_arity * slot, h, h)
@@ -174,8 +180,11 @@ class PolicyNetwork(nn.Module):
         """The contextual object embeddings (N x hidden) after the two GATv2 layers."""
         h: Tensor = self.node_mlp(batch.x)
         e: Tensor = self.edge_mlp(batch.edge_attr)
+        # a self-loop per node, its edge attribute the mean of the node's incoming edges' (what
+        # GATv2Conv's add_self_loops does), added once for both layers
+        edge_index, e = add_self_loops(batch.edge_index, e, fill_value="mean", num_nodes=len(h))
         for conv in self.gat:
-            h = h + nn.functional.elu(conv(h, batch.edge_index, edge_attr=e))
+            h = h + nn.functional.elu(conv(h, edge_index, edge_attr=e))
         return h
 
     def embed_actions(self, batch: PolicyBatch, objects: Tensor) -> Tensor:
