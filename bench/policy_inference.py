@@ -11,8 +11,9 @@ initialised (or ``--model``): its weights do not change its cost.
 
     .venv/bin/python bench/policy_inference.py [--objects 20] [--nodes 30] [--repeat 20] [--json OUT]
 
-Each node's figures are the median of ``--repeat`` calls; the report gives the median and the
-90th percentile over the nodes, and the ratio policy / h_add per expansion.
+Each node's figures are the median and the fastest of ``--repeat`` calls (on a shared machine
+the median includes time the process was descheduled); the report gives the median and the 90th
+percentile of each over the nodes, and the ratio policy / h_add per expansion.
 """
 
 from __future__ import annotations
@@ -55,12 +56,14 @@ def _nodes(space: Any, count: int) -> list[tuple[Any, list[Any]]]:
     return out
 
 
-def _median_ms(fn: Any, repeat: int) -> float:
+def _median_ms(fn: Any, repeat: int, fastest: dict[str, float], key: str) -> float:
+    """The median of ``repeat`` calls of ``fn`` in ms; the fastest call goes to ``fastest``."""
     times = []
     for _ in range(repeat):
         t = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t)
+    fastest[key.replace("_ms", "_fastest_ms")] = 1e3 * min(times)
     return 1e3 * statistics.median(times)
 
 
@@ -112,22 +115,18 @@ def main(argv: list[str] | None = None) -> int:
             with torch.inference_mode():
                 model(batch)
 
-        rows.append(
-            {
-                "children": len(children),
-                "encode_ms": _median_ms(lambda n=node: problem.encoder(n.state), args.repeat),
-                "collate_ms": _median_ms(
-                    lambda g=graph, a=actions: collate(
-                        [(g, a)], model.operators, model.shape.max_arity
-                    ),
-                    args.repeat,
-                ),
-                "forward_ms": _median_ms(forward, args.repeat),
-                "policy_ms": _median_ms(
-                    lambda n=node, c=children: policy.probabilities(n, c), args.repeat
-                ),
-            }
-        )
+        row: dict[str, float] = {"children": len(children)}
+        timed = {
+            "encode_ms": lambda n=node: problem.encoder(n.state),
+            "collate_ms": lambda g=graph, a=actions: collate(
+                [(g, a)], model.operators, model.shape.max_arity
+            ),
+            "forward_ms": forward,
+            "policy_ms": lambda n=node, c=children: policy.probabilities(n, c),
+        }
+        for key, fn in timed.items():
+            row[key] = _median_ms(fn, args.repeat, row, key)
+        rows.append(row)
     # the baseline: h_add of every child at the same expansions, in a fresh space (first
     # evaluation of each state; h is memoised per state after that)
     space = SkeletonSpace(problem)
@@ -146,7 +145,8 @@ def main(argv: list[str] | None = None) -> int:
         "torch_threads": torch.get_num_threads(),
         "children": _summary([float(r["children"]) for r in rows]),
     }
-    for key in ("encode_ms", "collate_ms", "forward_ms", "policy_ms", "hadd_ms"):
+    keys = ("encode", "collate", "forward", "policy")
+    for key in [*(f"{k}_ms" for k in keys), *(f"{k}_fastest_ms" for k in keys), "hadd_ms"]:
         report[key] = _summary([r[key] for r in rows if key in r])
     ratios = [r["policy_ms"] / r["hadd_ms"] for r in rows if r.get("hadd_ms")]
     report["policy_over_hadd"] = _summary(ratios) if ratios else None
