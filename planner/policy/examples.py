@@ -11,7 +11,7 @@ action encoder reads.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 from lazytamp.planner.policy.graph import GraphEncoding
@@ -43,5 +43,12 @@ class PolicyExample:
 def action_choice(graph: GraphEncoding, operator: str, args: Sequence[str]) -> ActionChoice:
     """The ``ActionChoice`` of a ground action ``operator(args)`` in ``graph``: the arguments
     that name graph nodes, by index."""
+    return action_choices(graph, [(operator, args)])[0]
+
+
+def action_choices(
+    graph: GraphEncoding, actions: Iterable[tuple[str, Sequence[str]]]
+) -> list[ActionChoice]:
+    """``action_choice`` of each ``(operator, args)`` in ``graph`` (the name index built once)."""
     index = {name: i for i, name in enumerate(graph.names)}
-    return ActionChoice(operator, tuple(index[a] for a in args if a in index))
+    return [ActionChoice(op, tuple(index[a] for a in args if a in index)) for op, args in actions]

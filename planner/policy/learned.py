@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 import torch
 
 from lazytamp.planner.policy.checkpoint import CheckpointInfo, load_model, resolve_model
-from lazytamp.planner.policy.examples import ActionChoice, action_choice
+from lazytamp.planner.policy.examples import ActionChoice, action_choices
 from lazytamp.planner.policy.graph import GraphEncoding, StateEncoder
 from lazytamp.planner.policy.model import PolicyNetwork, collate
 
@@ -74,7 +74,7 @@ class GATPolicy:
         if not children:
             return []
         graph = self.encoder(node.state)
-        actions = [action_choice(graph, c.action.name, c.action.args) for c in children]
+        actions = action_choices(graph, [(c.action.name, c.action.args) for c in children])
         return self.distributions([(graph, actions)])[0]
 
 
