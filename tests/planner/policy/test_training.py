@@ -121,3 +121,16 @@ def test_importing_the_planner_does_not_import_torch() -> None:
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=ROOT)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "[]"
+
+
+def test_the_split_keeps_groups_whole_and_is_seeded() -> None:
+    groups = [0, 0, 0, 1, 1, 2, 2, 2, 2, 3]
+    training, validation = split(10, 0.5, 7, groups)
+    assert sorted(training + validation) == list(range(10))
+    held = {groups[i] for i in validation}
+    assert len(held) == 2 and not held & {groups[i] for i in training}
+    assert split(10, 0.5, 7, groups) == (training, validation)
+    assert len({tuple(split(10, 0.5, s, groups)[1]) for s in range(10)}) > 1
+    assert len(split(3, 0.9, 0)[1]) == 2  # at least one example stays for training
+    with pytest.raises(ValueError, match="2 group ids for 3 examples"):
+        split(3, 0.5, 0, [0, 1])
