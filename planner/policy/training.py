@@ -2,8 +2,8 @@
 the Skeleton Search Policy", "Training and Data Collection"): minimise the cross-entropy between
 the policy's distribution over each example's applicable actions and the demonstrated action.
 
-``train`` splits the examples (seeded) into a training and a validation part, runs Adam (lr
-1e-4, batches of 32 (goal, state, action) tuples, as in the paper) for up to ``epochs`` epochs,
+``train`` splits the examples (seeded) into a training and a validation part, runs Adam (by
+default lr 1e-4 and batches of 32 (goal, state, action) tuples) for up to ``epochs`` epochs,
 stops early once the validation loss has not improved for ``patience`` epochs and keeps the
 weights of the best epoch.  It writes the checkpoint (``lazytamp.planner.policy.checkpoint``,
 with the data it saw and its validation figures) and, beside it, a plot of the loss and top-1
