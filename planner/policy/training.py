@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import copy
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -146,13 +146,14 @@ def train(
     shape: NetworkShape | None = None,
     threads: int | None = 1,
     groups: Sequence[int] | None = None,
+    on_epoch: Callable[[EpochFigures], None] | None = None,
 ) -> TrainingReport:
     """Train a ``PolicyNetwork`` over ``operators`` on ``examples`` and save it at ``out_path``
     (see the module docstring); ``patience`` None never stops early; ``datasets`` and
     ``sources`` are recorded in the checkpoint as the data it saw; ``threads`` is torch's
     thread count while training (None: torch's default; one is fastest on a shared machine);
     ``groups`` (a group id per example, e.g. its problem) keeps each group on one side of the
-    validation split."""
+    validation split; ``on_epoch`` is called with each epoch's figures (progress reports)."""
     if epochs < 1 or batch_size < 1:
         raise ValueError(f"epochs ({epochs}) and batch size ({batch_size}) must be positive")
     arity = _check(examples, operators)
@@ -172,7 +173,7 @@ def train(
         torch.manual_seed(seed)
         model = PolicyNetwork(tuple(operators), shape)
         history, best_epoch, best_state = _fit(
-            model, train_set, val_set, epochs, seed, batch_size, lr, patience, progress
+            model, train_set, val_set, epochs, seed, batch_size, lr, patience, progress, on_epoch
         )
     finally:
         torch.use_deterministic_algorithms(deterministic)
@@ -224,6 +225,7 @@ def _fit(
     lr: float,
     patience: int | None,
     progress: bool,
+    on_epoch: Callable[[EpochFigures], None] | None = None,
 ) -> tuple[list[EpochFigures], int, dict[str, torch.Tensor]]:
     """The epochs of ``train``: the figures per epoch, the best epoch (1-based, by validation
     loss, or by training loss without a validation split) and that epoch's weights."""
@@ -255,6 +257,8 @@ def _fit(
             best_loss, best_epoch = watched, epoch
             best_state = copy.deepcopy(model.state_dict())
         bar.set_postfix(_postfix(figures))
+        if on_epoch is not None:
+            on_epoch(figures)
         if patience is not None and epoch - best_epoch >= patience:
             break
     bar.close()

@@ -12,7 +12,7 @@ import torch
 
 from lazytamp.planner.policy.checkpoint import load_model, read_checkpoint_info
 from lazytamp.planner.policy.graph import ENCODING_VERSION
-from lazytamp.planner.policy.training import evaluate, split, train
+from lazytamp.planner.policy.training import EpochFigures, evaluate, split, train
 from tests.planner.policy.synthetic import OPERATORS, examples
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -42,13 +42,14 @@ def test_overfitting_twenty_tuples_reaches_full_top1(tmp_path: Path) -> None:
 def test_the_same_seed_gives_the_same_weights(tmp_path: Path) -> None:
     data = examples(24, seed=1)
     kwargs = dict(epochs=2, batch_size=8, progress=False)
-    a = train(data, OPERATORS, seed=5, out_path=tmp_path / "a.pt", **kwargs)
+    seen: list[EpochFigures] = []
+    a = train(data, OPERATORS, seed=5, out_path=tmp_path / "a.pt", on_epoch=seen.append, **kwargs)
     b = train(data, OPERATORS, seed=5, out_path=tmp_path / "b.pt", **kwargs)
     c = train(data, OPERATORS, seed=6, out_path=tmp_path / "c.pt", **kwargs)
     wa, wb, wc = (load_model(r.checkpoint)[0].state_dict() for r in (a, b, c))
     assert all(torch.equal(wa[k], wb[k]) for k in wa)
     assert not all(torch.equal(wa[k], wc[k]) for k in wa)
-    assert a.history == b.history
+    assert a.history == b.history and tuple(seen) == a.history  # on_epoch saw every epoch
 
 
 def test_the_checkpoint_records_the_data_and_the_validation_figures(tmp_path: Path) -> None:
