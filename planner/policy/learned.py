@@ -13,6 +13,7 @@ several on the machine.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -20,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 import torch
 
 from lazytamp.planner.policy.checkpoint import CheckpointInfo, load_model, resolve_model
-from lazytamp.planner.policy.examples import ActionChoice, action_choice
+from lazytamp.planner.policy.examples import ActionChoice, action_choices
 from lazytamp.planner.policy.graph import GraphEncoding, StateEncoder
 from lazytamp.planner.policy.model import PolicyNetwork, collate
 
@@ -62,7 +63,9 @@ class GATPolicy:
         flat = log_p.double().exp().tolist()
         out, start = [], 0
         for _, actions in items:
-            out.append(flat[start : start + len(actions)])
+            p = flat[start : start + len(actions)]
+            z = math.fsum(p)  # renormalised in double precision: the float32 sum is 1 +- 1e-7
+            out.append([x / z for x in p])
             start += len(actions)
         return out
 
@@ -71,7 +74,7 @@ class GATPolicy:
         if not children:
             return []
         graph = self.encoder(node.state)
-        actions = [action_choice(graph, c.action.name, c.action.args) for c in children]
+        actions = action_choices(graph, [(c.action.name, c.action.args) for c in children])
         return self.distributions([(graph, actions)])[0]
 
 

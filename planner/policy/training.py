@@ -2,8 +2,8 @@
 the Skeleton Search Policy", "Training and Data Collection"): minimise the cross-entropy between
 the policy's distribution over each example's applicable actions and the demonstrated action.
 
-``train`` splits the examples (seeded) into a training and a validation part, runs Adam (lr
-1e-4, batches of 32 (goal, state, action) tuples, as in the paper) for up to ``epochs`` epochs,
+``train`` splits the examples (seeded) into a training and a validation part, runs Adam (by
+default lr 1e-4 and batches of 32 (goal, state, action) tuples) for up to ``epochs`` epochs,
 stops early once the validation loss has not improved for ``patience`` epochs and keeps the
 weights of the best epoch.  It writes the checkpoint (``lazytamp.planner.policy.checkpoint``,
 with the data it saw and its validation figures) and, beside it, a plot of the loss and top-1
@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import copy
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -75,14 +75,25 @@ def _check(examples: Sequence[PolicyExample], operators: Sequence[str]) -> int:
     return arity
 
 
-def split(n: int, fraction: float, seed: int) -> tuple[list[int], list[int]]:
-    """A seeded split of ``range(n)`` into (training, validation); the validation part holds
-    ``round(n * fraction)`` indices, leaving at least one for training."""
+def split(
+    n: int, fraction: float, seed: int, groups: Sequence[int] | None = None
+) -> tuple[list[int], list[int]]:
+    """A seeded split of ``range(n)`` into (training, validation) indices.  With ``groups``
+    (a group id per index, e.g. the problem each example comes from) whole groups go to one
+    side; the validation side takes ``round(groups * fraction)`` of them (of the indices
+    without), leaving at least one for training."""
     if not 0.0 <= fraction < 1.0:
         raise ValueError(f"validation fraction must be in [0, 1), not {fraction}")
-    order = np.random.default_rng(seed).permutation(n).tolist()
-    size = min(round(n * fraction), n - 1)
-    return sorted(order[size:]), sorted(order[:size])
+    if groups is None:
+        groups = list(range(n))
+    elif len(groups) != n:
+        raise ValueError(f"{len(groups)} group ids for {n} examples")
+    ids = sorted(set(groups))
+    order = np.random.default_rng(seed).permutation(len(ids)).tolist()
+    size = min(round(len(ids) * fraction), len(ids) - 1)
+    held_out = {ids[k] for k in order[:size]}
+    training = [i for i in range(n) if groups[i] not in held_out]
+    return training, [i for i in range(n) if groups[i] in held_out]
 
 
 def _batch_loss(
@@ -133,10 +144,16 @@ def train(
     datasets: Sequence[str] = (),
     sources: Sequence[dict[str, Any]] = (),
     shape: NetworkShape | None = None,
+    threads: int | None = 1,
+    groups: Sequence[int] | None = None,
+    on_epoch: Callable[[EpochFigures], None] | None = None,
 ) -> TrainingReport:
     """Train a ``PolicyNetwork`` over ``operators`` on ``examples`` and save it at ``out_path``
     (see the module docstring); ``patience`` None never stops early; ``datasets`` and
-    ``sources`` are recorded in the checkpoint as the data it saw."""
+    ``sources`` are recorded in the checkpoint as the data it saw; ``threads`` is torch's
+    thread count while training (None: torch's default; one is fastest on a shared machine);
+    ``groups`` (a group id per example, e.g. its problem) keeps each group on one side of the
+    validation split; ``on_epoch`` is called with each epoch's figures (progress reports)."""
     if epochs < 1 or batch_size < 1:
         raise ValueError(f"epochs ({epochs}) and batch size ({batch_size}) must be positive")
     arity = _check(examples, operators)
@@ -144,19 +161,23 @@ def train(
         shape = NetworkShape(max_arity=max(2, arity))
     elif shape.max_arity < arity:
         raise ValueError(f"an example has {arity} object arguments; max_arity is {shape.max_arity}")
-    training, validation = split(len(examples), validation_fraction, seed)
+    training, validation = split(len(examples), validation_fraction, seed, groups)
     train_set = [examples[i] for i in training]
     val_set = [examples[i] for i in validation]
     deterministic = torch.are_deterministic_algorithms_enabled()
     torch.use_deterministic_algorithms(True)
+    previous_threads = torch.get_num_threads()
+    if threads is not None:
+        torch.set_num_threads(threads)
     try:
         torch.manual_seed(seed)
         model = PolicyNetwork(tuple(operators), shape)
         history, best_epoch, best_state = _fit(
-            model, train_set, val_set, epochs, seed, batch_size, lr, patience, progress
+            model, train_set, val_set, epochs, seed, batch_size, lr, patience, progress, on_epoch
         )
     finally:
         torch.use_deterministic_algorithms(deterministic)
+        torch.set_num_threads(previous_threads)
     model.load_state_dict(best_state)
     model.eval()
     best = history[best_epoch - 1]
@@ -170,6 +191,7 @@ def train(
             "validation_fraction": validation_fraction,
             "patience": patience,
             "max_epochs": epochs,
+            "split": "by example" if groups is None else "by group",
         },
         data=DataSummary(
             datasets=tuple(datasets),
@@ -203,6 +225,7 @@ def _fit(
     lr: float,
     patience: int | None,
     progress: bool,
+    on_epoch: Callable[[EpochFigures], None] | None = None,
 ) -> tuple[list[EpochFigures], int, dict[str, torch.Tensor]]:
     """The epochs of ``train``: the figures per epoch, the best epoch (1-based, by validation
     loss, or by training loss without a validation split) and that epoch's weights."""
@@ -222,7 +245,7 @@ def _fit(
             loss, h = _batch_loss(model, part)
             loss.backward()  # type: ignore[no-untyped-call]  # torch's backward is untyped
             optimiser.step()
-            total += float(loss) * len(part)
+            total += float(loss.detach()) * len(part)
             hits += h
         val_loss, val_top1 = evaluate(model, val_set) if val_set else (None, None)
         figures = EpochFigures(
@@ -234,6 +257,8 @@ def _fit(
             best_loss, best_epoch = watched, epoch
             best_state = copy.deepcopy(model.state_dict())
         bar.set_postfix(_postfix(figures))
+        if on_epoch is not None:
+            on_epoch(figures)
         if patience is not None and epoch - best_epoch >= patience:
             break
     bar.close()
