@@ -4,10 +4,12 @@ model's JSON; cancel goes to the scheduler."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
 from lazytamp.db import queries
+from lazytamp.server import model_store
 from lazytamp.server.models import SolverConfig
 from lazytamp.server.routes import runs
 
@@ -47,12 +49,16 @@ def test_named_configurations_queue_and_show_policy_and_model(client, db, monkey
     from tests.planner.registered_policy import FixedPolicy, register_policies
 
     register_policies(monkeypatch, gat=lambda problem, model: FixedPolicy({}))
+    # a REST config may name a packaged or stored model only (never a server path)
+    monkeypatch.setattr(
+        model_store, "packaged_models", lambda: {"default": Path("d.pt"), "other": Path("o.pt")}
+    )
     pid = add_problem(db)
     body = {
         "problems": [pid],
         "configs": [
             "beam1",
-            {"name": "beam10", "model": "ckpt.pt"},
+            {"name": "beam10", "model": "other"},
             {"name": "search-only", "n_max": 3},
             {"priority": "levints", "policy": "gat", "model": "default"},
         ],
@@ -63,7 +69,7 @@ def test_named_configurations_queue_and_show_policy_and_model(client, db, monkey
     shown = [(c["name"], c["search"], c["beam_width"], c["policy"], c["model"]) for c in runs_]
     assert shown == [
         ("beam1", "beam", 1, "gat", "default"),
-        ("beam10", "beam", 10, "gat", "ckpt.pt"),
+        ("beam10", "beam", 10, "gat", "other"),
         ("search-only", "bfs", 1, "uniform", None),
         (None, "bfs", 1, "gat", "default"),
     ]
