@@ -15,6 +15,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import re
+import shutil
 import sqlite3
 import tempfile
 from pathlib import Path
@@ -162,6 +163,9 @@ class ModelStore:
         for path in (Path(row["path"]), Path(row["path"]).with_suffix(".png")):
             if path.parent == self.folder and path.exists():
                 path.unlink()
+        data = self.folder / f"{row['name']}.data"  # a training job's demonstrations
+        if data.is_dir():
+            shutil.rmtree(data)
         return row
 
     def names(self) -> list[str]:
