@@ -24,9 +24,10 @@ recomputed from the updated Φ, differ.  With LevinTS the space is built without
 priority d0/π̄ reads none, so the optimistic relaxed problem is not built; ``space_heuristic``).
 Refinement is ``lazytamp.planner.lazy.refine``; Φ is ``lazytamp.planner.lazy.feasibility``.
 
-Beam_W is the appendix listing as it stands (``lazytamp.planner.search.beam``): a pass that ends
-without a goal (the beam reached dead ends, or only states it had already expanded) is π = null,
-which ends the run ("no_skeleton") although the tree may hold other skeletons.
+Beam_W is the appendix listing with its beam filled by open nodes only
+(``lazytamp.planner.search.beam``): a pass that ends without a goal (every child of the beam a
+dead end or a state already expanded) is π = null, which ends the run ("no_skeleton") although
+the tree may hold other skeletons.
 
 The experiments' ablation "policy-only" (Section "Results and Discussion": the policy "used
 greedily to find a single plan skeleton which it tries to refine for the remainder of the

@@ -1,8 +1,14 @@
-"""Beam_W, exactly as the paper's appendix listing "Beam Search".
+"""Beam_W, the paper's appendix listing "Beam Search", with one change.
 
-The listing is kept literally: closed children are pushed and take a place in the beam, and
-its ``Q_W := Q ∪ {n}`` is read as the evident ``Q_W := Q_W ∪ {n}``.  Ties in priority are
-broken first-in first-out.
+The listing fills the beam Q_W with the W best nodes of the fringe and then skips those whose
+state is closed, so a closed child takes a beam place it can never use: under Beam_1 a node
+whose best child returns to an expanded state (in a rearrangement, picking a block placed
+back is the state of the first pick: a held block's pose is no fluent) ends the pass, although
+its other children are open.  Here the beam is filled with the W best nodes whose state is not
+closed (a goal node always qualifies, as the listing tests the goal first), so a pass ends
+only when every child of the beam is closed or a dead end.  Where no beam place goes to a
+closed state, the search is the listing's.  Its ``Q_W := Q ∪ {n}`` is read as the evident
+``Q_W := Q_W ∪ {n}``.  Ties in priority are broken first-in first-out.
 """
 
 from __future__ import annotations
@@ -23,7 +29,7 @@ def beam_search(
     *,
     should_stop: Callable[[], bool] | None = None,
 ) -> SearchResult[N]:
-    """Appendix listing "Beam Search" (Beam_W): keep the W best of each layer's children."""
+    """Appendix listing "Beam Search" (Beam_W): keep the W best open children of each layer."""
     if width < 1:
         raise ValueError(f"beam width must be at least 1, got {width}")
     start = time.perf_counter()
@@ -37,7 +43,13 @@ def beam_search(
     expansions = generated = 0
     state_key, is_goal, children = space.state_key, space.is_goal, space.children
     while fringe:
-        beam = heapq.nsmallest(width, fringe)
+        heapq.heapify(fringe)
+        beam = []
+        while fringe and len(beam) < width:
+            entry = heapq.heappop(fringe)
+            node = entry[2]
+            if state_key(node) not in closed or is_goal(node):
+                beam.append(entry)
         fringe = []
         for _, _, node in beam:
             if should_stop is not None and should_stop():

@@ -64,6 +64,16 @@ def test_beam_1_follows_the_best_child_and_fails_on_a_closed_dead_end():
     assert dict(space.expanded) == {"r": 1, "a": 1}
 
 
+def test_beam_1_passes_over_a_closed_child_to_an_open_sibling():
+    # a's best child is the closed root; its other child c leads to the goal
+    edges = {"r": ["a"], "a": ["r", "c"], "c": ["g"]}
+    h = {"r": 0.5, "a": 1, "c": 2, "g": 0}
+    space = GraphSpace(edges, {"g"})
+    result = beam_search(space, f_of(h), 1)
+    assert result.status == "solved" and result.node.path() == ["r", "a", "c", "g"]
+    assert dict(space.expanded) == {"r": 1, "a": 1, "c": 1}
+
+
 def test_greedy_best_first_backtracks_where_beam_1_fails():
     space = GraphSpace(DEAD_END, {"g"})
     result = best_first_search(space, f_of(H))
