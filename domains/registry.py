@@ -18,7 +18,8 @@ plays back in it), ``encode`` (the policy's ``GraphEncoding``) and ``summarize``
 editor learns the domain from data alone (``describe``): the JSON schema of its scene model, its
 goal predicates with their parameter types, where the objects of each type are in a scene
 (``ObjectSource``), an empty scene (``new_scene``) and, where the domain can place an object on
-a support (``place``), which objects it places on what (``Placement``).  A hook a domain
+a support (``place``), which objects it places on what (``Placement``); a 3-D view poses an
+object by dragging it (``place_at``: the object at a point, on the support under it).  A hook a domain
 does not offer raises ``UnsupportedHook`` ("domain 'x' has no plan validator").  The CLI, the
 server and the benchmarks find domains by name through ``DOMAINS`` / ``get_domain``; each
 plugin module is imported when first chosen, so choosing a 2-D domain does not load pybullet.
@@ -303,6 +304,15 @@ class DomainPlugin(ABC, Generic[S]):
         """``scene`` with the object ``obj`` moved to rest on ``support`` (see ``placement``);
         ``ValueError`` naming the field when it cannot be."""
         raise UnsupportedHook(self.name, "placement")
+
+    def place_at(
+        self, scene: dict[str, Any], obj: str, x: float, y: float, yaw: float
+    ) -> dict[str, Any]:
+        """``scene`` with the object ``obj`` (of ``placement``'s array) standing at ``(x, y)``
+        turned ``yaw`` about z, resting on the support under that point (its height from that
+        support): what a 3-D view makes of dragging the object there.  ``ValueError`` naming
+        the field and the reason (nothing under it, an overlap) when it cannot stand there."""
+        raise UnsupportedHook(self.name, "placement at a point")
 
     def supports(self, scene: dict[str, Any]) -> dict[str, str | None]:
         """What each object of ``placement``'s array rests on in ``scene`` (None: nothing);

@@ -57,7 +57,7 @@ from lazytamp.domains.rearrangement.document import (
     parse_fields,
     supports,
 )
-from lazytamp.domains.rearrangement.placing import place_block
+from lazytamp.domains.rearrangement.placing import place_block, place_block_at
 from lazytamp.domains.rearrangement.plan_format import load_plan
 from lazytamp.domains.rearrangement.scene import Pose, World
 from lazytamp.domains.rearrangement.streams import Conf, Grasp, RearrangementStreams, Trajectory
@@ -254,6 +254,18 @@ class RearrangementPlugin(DomainPlugin[RearrangementScene]):
         assert self.placement is not None
         placed = place_block(parse_fields(scene), obj, support, self.placement.field)
         # the scene as given, but for the block's new pose (a size left out stays left out)
+        blocks = [
+            {**raw, "pose": list(b.pose)} if b.name == obj else raw
+            for raw, b in zip(scene["blocks"], placed.blocks, strict=True)
+        ]
+        return {**scene, "blocks": blocks}
+
+    def place_at(
+        self, scene: dict[str, Any], obj: str, x: float, y: float, yaw: float
+    ) -> dict[str, Any]:
+        """``scene`` with block ``obj`` at ``(x, y, yaw)`` on the table or block under it
+        (``placing.place_block_at``)."""
+        placed = place_block_at(parse_fields(scene), obj, x, y, yaw)
         blocks = [
             {**raw, "pose": list(b.pose)} if b.name == obj else raw
             for raw, b in zip(scene["blocks"], placed.blocks, strict=True)
