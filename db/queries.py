@@ -149,6 +149,39 @@ def active_runs_of_problem(conn: sqlite3.Connection, problem_id: int) -> int:
     )
 
 
+def runs_of_problem(conn: sqlite3.Connection, problem_id: int) -> int:
+    """How many runs (of any status) were made on the problem."""
+    return int(
+        conn.execute("SELECT count(*) FROM runs WHERE problem_id = ?", (problem_id,)).fetchone()[0]
+    )
+
+
+def edit_problem(conn: sqlite3.Connection, problem_id: int, document: dict[str, Any]) -> int | None:
+    """Store an edit of problem ``problem_id`` (a validated document); the id that holds it,
+    None when there is no such problem.  A problem no run was made on is changed in place; one
+    with runs keeps the document its runs were made on (their events, plans, trees and Φ
+    rows stay true to it), and the edit becomes a new problem, as "save as new" would."""
+    if conn.execute("SELECT 1 FROM problems WHERE id = ?", (problem_id,)).fetchone() is None:
+        return None
+    if runs_of_problem(conn, problem_id):
+        return insert_problem(conn, document)
+    conn.execute(
+        "UPDATE problems SET name = ?, domain = ?, family = ?, split = ?, seed = ?,"
+        " scene_key = ?, document = ? WHERE id = ?",
+        (
+            document.get("name", "problem"),
+            document["domain"],
+            document.get("family"),
+            document.get("split"),
+            document.get("seed"),
+            scene_key(document["domain"], document.get("scene", {})),
+            dumps(document),
+            problem_id,
+        ),
+    )
+    return problem_id
+
+
 def delete_problem(conn: sqlite3.Connection, problem_id: int) -> bool:
     """Delete a problem and (by cascade) its finished runs, their events, trees and Φ rows."""
     return conn.execute("DELETE FROM problems WHERE id = ?", (problem_id,)).rowcount > 0

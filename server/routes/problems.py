@@ -5,6 +5,9 @@ supplies the streams; nothing executable is ever taken from a request.  ``POST
 /problems/generate`` draws documents from a domain's generator (``generate(family, split,
 count, seed)``).  Each listed problem carries its domain's ``summary`` (object counts and the
 goal in words, ``DomainPlugin.summarize``), so a client needs no domain knowledge to show it.
+``PUT /problems/{id}`` edits a document (the 3D view's posing saves through the same store
+query): in place while no run was made on it, else as a new problem, so no run loses the
+document it was made on.
 """
 
 from __future__ import annotations
@@ -80,8 +83,8 @@ def check_document(doc: ProblemDocument) -> dict[str, Any]:
 
 @functools.lru_cache(maxsize=512)  # a few pages of a listing
 def _summary(document_json: str) -> dict[str, Any] | None:
-    """The summary of a stored document (its JSON text: documents are never changed in
-    place); None when its domain is not installed or no longer accepts it."""
+    """The summary of a stored document (keyed by its JSON text, so an edited document gets
+    its own); None when its domain is not installed or no longer accepts it."""
     try:
         checked, plugin = load_document(json.loads(document_json))
         return asdict(plugin.summarize(checked))
@@ -151,6 +154,19 @@ def get_problem(problem_id: int, db: DB) -> dict[str, Any]:
     if problem is None:
         raise HTTPException(404, f"unknown problem id {problem_id}")
     return problem
+
+
+@router.put("/problems/{problem_id}")
+def put_problem(problem_id: int, document: ProblemDocument, db: DB) -> dict[str, Any]:
+    """Replace the problem's document (checked as ``POST /problems`` checks one).  A problem
+    that has runs keeps the document they were made on: the edit is stored as a new problem
+    (``copied``: true); ``id`` says which problem holds the edit."""
+    checked = check_document(document)
+    with db.write() as conn:
+        saved = queries.edit_problem(conn, problem_id, checked)
+    if saved is None:
+        raise HTTPException(404, f"unknown problem id {problem_id}")
+    return {"id": saved, "copied": saved != problem_id}
 
 
 @router.delete("/problems/{problem_id}")

@@ -90,3 +90,36 @@ def test_listed_problems_carry_their_domains_summary(client, db):
     assert summary["objects"]["blockers"] > 0  # sorting has blockers, each with a home
     assert "at home" in summary["goal_text"] and " on red" in summary["goal_text"]
     assert rows[broken]["summary"] is None
+
+
+def test_put_edits_a_problem_without_runs_in_place(client, db):
+    pid = client.post("/problems", json=_doc()).json()["id"]
+    doc = client.get(f"/problems/{pid}").json()["document"]
+    before = client.get(f"/problems/{pid}").json()["scene_key"]
+    edited = {**doc, "name": "edited", "goal": doc["goal"][:1]}
+    r = client.put(f"/problems/{pid}", json=edited)
+    assert r.status_code == 200 and r.json() == {"id": pid, "copied": False}
+    got = client.get(f"/problems/{pid}").json()
+    assert got["name"] == "edited" and got["document"]["goal"] == doc["goal"][:1]
+    assert got["scene_key"] == before  # the scene did not change
+    assert client.get("/problems").json()["total"] == 1
+
+
+def test_put_keeps_the_document_runs_were_made_on(client, db):
+    pid = client.post("/problems", json=_doc()).json()["id"]
+    add_runs(db, pid)
+    doc = client.get(f"/problems/{pid}").json()["document"]
+    r = client.put(f"/problems/{pid}", json={**doc, "name": "edited"})
+    assert r.status_code == 200 and r.json()["copied"] is True
+    new = r.json()["id"]
+    assert new != pid and client.get(f"/problems/{new}").json()["name"] == "edited"
+    assert client.get(f"/problems/{pid}").json()["document"] == doc
+
+
+def test_put_checks_the_document_and_the_id(client, db):
+    pid = client.post("/problems", json=_doc()).json()["id"]
+    doc = client.get(f"/problems/{pid}").json()["document"]
+    r = client.put(f"/problems/{pid}", json={**doc, "goal": [["on", "nothing", "green"]]})
+    assert r.status_code == 422 and "goal" in r.json()["detail"]
+    assert client.get(f"/problems/{pid}").json()["document"] == doc
+    assert client.put("/problems/999", json=doc).status_code == 404
