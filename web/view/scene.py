@@ -72,6 +72,16 @@ class SceneHandles:
         with _URDF_LOCK:
             robot.update_cfg(full_configuration(robot, joints))
 
+    def follow(self, drawing: Drawing) -> None:
+        """Move the drawn bodies and goal outlines to where ``drawing`` (the same problem with
+        its objects moved) has them; a body this scene lacks is skipped."""
+        for body in drawing.bodies:
+            if body.name in self.nodes and body.name not in self.robots:
+                self.set_pose(body.name, body.position, body.orientation)
+        sizes = {b.name: b.size for b in drawing.bodies if b.shape == "box"}
+        for handle, marker in zip(self.goals, drawing.goals, strict=False):
+            handle.position = goal_position(marker, sizes)
+
     def remove(self) -> None:
         """Take every node of this scene out of the viser scene (a node's children, its label
         and a robot's links, go with it)."""
@@ -182,15 +192,20 @@ def _add_goal(
     sizes: dict[str, Vec3],
 ) -> Any:
     """A faint outline of ``marker.body`` standing on ``marker.position`` (a top face)."""
-    size = sizes.get(marker.body, MARKER_SIZE)
-    x, y, z = marker.position
     return target.scene.add_box(
         path,
         color=marker.color,
-        dimensions=size,
+        dimensions=sizes.get(marker.body, MARKER_SIZE),
         wireframe=True,
         opacity=GOAL_OPACITY,
-        position=(x, y, z + size[2] / 2),
+        position=goal_position(marker, sizes),
         cast_shadow=False,
         receive_shadow=False,
     )
+
+
+def goal_position(marker: GoalMarker, sizes: dict[str, Vec3]) -> Vec3:
+    """The centre of a goal outline: the body's box standing on ``marker.position``."""
+    size = sizes.get(marker.body, MARKER_SIZE)
+    x, y, z = marker.position
+    return (x, y, z + size[2] / 2)

@@ -12,8 +12,11 @@ A run's tab draws the run's problem and hands the client to the live view
 (``lazytamp.web.view.live.LiveView``: ``feed(rows)`` records event rows, ``flush()`` draws);
 one timer thread reads each watched run's new events from the store and feeds and flushes
 every live view about 20 times a second.  Without that module the panel says the live view is
-not available.  viser's GUI callbacks run on a thread pool, so a client's state is changed
-under its lock only.
+not available.  A problem's tab (not a run's) can pose the problem by dragging its objects
+(``lazytamp.web.view.posing``) when the source can store an edit (``ProblemStore``); each
+stored edit goes to ``edits``, which the page polls, and redraws the other tabs that show the
+problem.  viser's GUI callbacks run on a thread pool, so a client's state is changed under its
+lock only.
 """
 
 from __future__ import annotations
@@ -26,13 +29,14 @@ import logging
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Literal, Protocol
+from typing import TYPE_CHECKING, Any, Literal, Protocol, runtime_checkable
 from urllib.parse import parse_qs, urlsplit
 
 import numpy as np
 
 from lazytamp.domains.hooks import Drawing, Vec3
 from lazytamp.domains.registry import CheckedDocument, DomainPlugin, UnsupportedHook, load_document
+from lazytamp.web.view.posing import EditLog, Posing, movable
 from lazytamp.web.view.scene import SceneHandles, build_scene
 
 if TYPE_CHECKING:
@@ -65,6 +69,16 @@ class SceneSource(Protocol):
         ...
 
 
+@runtime_checkable
+class ProblemStore(Protocol):
+    """A source that can store an edited problem document (the 3D view's posing)."""
+
+    def save_problem(self, problem_id: int, document: dict[str, Any]) -> int:
+        """Store a checked edit of problem ``problem_id``; the id of the problem holding it
+        (a new one when ``problem_id`` keeps the document its runs were made on)."""
+        ...
+
+
 class LiveHook(Protocol):
     """What the view server asks of a live view."""
 
@@ -90,6 +104,15 @@ class DatabaseSource:
 
         row = queries.get_run(self.db.read(), run_id)
         return None if row is None else int(row["problem_id"])
+
+    def save_problem(self, problem_id: int, document: dict[str, Any]) -> int:
+        from lazytamp.db import queries
+
+        with self.db.write() as conn:
+            saved = queries.edit_problem(conn, problem_id, document)
+        if saved is None:
+            raise LookupError(f"problem {problem_id} is gone")
+        return saved
 
     def events(self, run_id: int, since: int, limit: int) -> list[dict[str, Any]]:
         from lazytamp.db import queries
@@ -138,6 +161,7 @@ class ClientView:
     checked: CheckedDocument[Any] | None = None
     showing: tuple[Kind, int] | None = None
     live: LiveHook | None = None
+    posing: Posing | None = None  # the drag controls of a problem's tab
     run_id: int | None = None
     seq: int = 0  # the next event to read
     note: Any = None  # the panel's markdown line
@@ -179,6 +203,7 @@ class ViewServer:
             self.server = viser.ViserServer(host=host, port=port, label="lazytamp", verbose=False)
         self.port = int(self.server.get_port())
         self._clients: dict[int, ClientView] = {}
+        self.edits = EditLog()  # the posing's stored edits, for the page to follow
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self.server.on_client_connect(self._connect)
@@ -266,8 +291,11 @@ class ViewServer:
             view.say(f"Problem {problem_id} cannot be drawn: {exc}")
             return
         view.showing = (kind, ident)
-        if self.show_problem(view.client, checked, plugin) and kind == "run":
-            self.attach_live(view.client, ident, plugin)
+        if self.show_problem(view.client, checked, plugin):
+            if kind == "run":
+                self.attach_live(view.client, ident, plugin)
+            elif problem_id is not None:
+                self.attach_posing(view.client, problem_id, plugin)
 
     def _view_of(self, client: viser.ClientHandle) -> ClientView:
         with self._lock:
@@ -288,6 +316,9 @@ class ViewServer:
             drawing = None
         with view.lock:
             view.live, view.run_id, view.seq = None, None, 0
+            if view.posing is not None:
+                view.posing.remove()
+                view.posing = None
             if view.handles is not None:
                 view.handles.remove()
                 view.handles = None
@@ -314,6 +345,47 @@ class ViewServer:
             view.live = factory(client.scene, client.gui, view.drawing, plugin, view.checked)
             view.run_id, view.seq = run_id, 0
         return True
+
+    def attach_posing(
+        self, client: viser.ClientHandle, problem_id: int, plugin: DomainPlugin[Any]
+    ) -> bool:
+        """Let ``client``'s tab pose problem ``problem_id`` (drawn by ``show_problem``) by
+        dragging its objects; False when the source stores no edits or the domain has no
+        object to drag."""
+        view = self._view_of(client)
+        source = self.source
+        with view.lock:
+            if not isinstance(source, ProblemStore) or view.handles is None:
+                return False
+            if view.checked is None or not movable(plugin, view.checked):
+                return False
+            view.posing = Posing(
+                client,
+                view.handles,
+                problem_id,
+                view.checked,
+                plugin,
+                source.save_problem,
+                view.say,
+                view.lock,
+                lambda problem, saved: self._saved(view, problem, saved),
+            )
+            view.say(f"{view.text}  \nDrag an object to pose it; each drop is saved.")
+        return True
+
+    def _saved(self, view: ClientView, problem: int, saved: int) -> None:
+        """After ``view`` stored an edit of ``problem`` (in ``saved``): log it, and redraw the
+        other tabs that show the problem when it was changed in place."""
+        self.edits.add(problem, saved)
+        with view.lock:
+            view.showing = ("problem", saved)
+            if view.posing is not None:
+                view.checked = view.posing.checked
+        if saved != problem:
+            return
+        for other in self.clients():
+            if other is not view and other.showing == ("problem", problem):
+                self.show(other, "problem", problem)
 
     # -- the timer ------------------------------------------------------------------------
 
