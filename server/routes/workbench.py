@@ -1,13 +1,14 @@
 """The browser workbench: its page at ``/`` (static files of ``lazytamp.web``, plain ES modules
 with no build step), ``GET /workbench/config``, what the page needs to know of this server
-(headless or not, and where its 3D view is), and ``GET /runs/{id}/recording``, a run's 3D view
-as one HTML file that plays offline."""
+(headless or not, and where its 3D view is), ``GET /workbench/edits``, the problems the 3D
+view's posing stored since the page last asked (the page reloads them in its editor), and
+``GET /runs/{id}/recording``, a run's 3D view as one HTML file that plays offline."""
 
 from __future__ import annotations
 
 from typing import Annotated, Any
 
-from fastapi import APIRouter, HTTPException, Request
+from fastapi import APIRouter, HTTPException, Query, Request
 from fastapi import Path as PathParam
 from fastapi.responses import FileResponse, HTMLResponse
 
@@ -34,6 +35,24 @@ def viser_port(request: Request) -> int | None:
     """The port the running 3D view listens on (None: headless, or not started)."""
     view = getattr(request.app.state, "view", None)
     return None if view is None else int(view.port)
+
+
+@router.get("/workbench/edits")
+def view_edits(
+    request: Request, since: Annotated[int, Query(ge=0, le=INT64_MAX)] = 0
+) -> dict[str, Any]:
+    """The 3D view's stored drags numbered above ``since``, oldest first: each names the
+    ``problem`` edited and the problem ``saved`` that holds the edit (``problem`` itself, or a
+    new one when ``problem`` has runs); ``seq``: the number of the latest (ask with it next;
+    after a restart of the server it starts again from 0)."""
+    view = getattr(request.app.state, "view", None)
+    if view is None:
+        return {"seq": 0, "edits": []}
+    edits, seq = view.edits.read(since)
+    return {
+        "seq": seq,
+        "edits": [{"seq": e.seq, "problem": e.problem, "saved": e.saved} for e in edits],
+    }
 
 
 @router.get("/runs/{run_id}/recording", response_class=HTMLResponse)

@@ -79,8 +79,12 @@ class EditLog:
 
     def since(self, seq: int) -> list[Edit]:
         """The edits numbered above ``seq``, oldest first."""
+        return self.read(seq)[0]
+
+    def read(self, seq: int) -> tuple[list[Edit], int]:
+        """The edits numbered above ``seq`` and the number of the latest, read together."""
         with self.lock:
-            return [e for e in self.edits if e.seq > seq]
+            return [e for e in self.edits if e.seq > seq], self.seq
 
 
 @dataclass

@@ -206,3 +206,28 @@ def test_a_runs_tab_has_no_drag_controls(view, store):
     state = view._view_of(FakeClient(view.server, 78))  # type: ignore[arg-type]  # a stand-in
     view.show(state, "run", run)
     assert state.handles is not None and state.posing is None
+
+
+def test_the_page_reads_the_stored_drags_from_the_api(tmp_path):
+    from fastapi.testclient import TestClient
+
+    from lazytamp.server.app import create_app
+    from lazytamp.server.config import ServerConfig
+
+    config = ServerConfig(db_path=tmp_path / "app.db", workers=1, token=None)
+    with TestClient(create_app(config)) as c:
+        assert c.get("/workbench/edits").json() == {"seq": 0, "edits": []}
+        pid = c.post("/problems", json=document()).json()["id"]
+        view = c.app.state.view  # type: ignore[attr-defined]  # the app's 3D view
+        state = shown(view, pid)
+        green = parse_scene(document()["scene"]).table("green")
+        assert green is not None
+        drag(state, "b1", (green.center_xy[0] + 0.1, green.center_xy[1], 1.0), (1, 0, 0, 0))
+        assert c.get("/workbench/edits").json() == {
+            "seq": 1,
+            "edits": [{"seq": 1, "problem": pid, "saved": pid}],
+        }
+        assert c.get("/workbench/edits", params={"since": 1}).json() == {"seq": 1, "edits": []}
+        assert c.get("/workbench/edits", params={"since": -1}).status_code == 422
+        got = c.get(f"/problems/{pid}").json()["document"]["scene"]["blocks"][0]["pose"]
+        assert got[0] == pytest.approx(green.center_xy[0] + 0.1)
