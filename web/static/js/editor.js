@@ -7,12 +7,15 @@
 // object on a support, a choice per row that asks the server to place it
 // (POST /domains/{name}/place).  "Save as new problem" posts the document (POST /problems);
 // every input carries data-field = the path the server's messages name
-// ("scene.blocks[0].pose"), so each message appears next to its field.
+// ("scene.blocks[0].pose"), so each message appears next to its field.  A drag in the 3D view
+// stores an edit of the document ("problem-edited" {problem, saved}, from view3d.js): the
+// form reloads it (changes not yet saved here give way to it), or, when the edit was stored
+// as a new problem (the edited one has runs), that problem is selected.
 
 import { get, post } from "./api.js";
 import { clear, h, showFieldErrors } from "./dom.js";
 import { choices, loadDomains } from "./problems.js";
-import { emit, on } from "./state.js";
+import { emit, on, state } from "./state.js";
 
 let domains = [];
 let doc = null; // the document being edited
@@ -338,19 +341,27 @@ async function save(ev) {
   }
 }
 
-async function open(id) {
-  if (id === null || id === undefined || id === source) return;
+async function open(id, reload = false) {
+  if (id === null || id === undefined || (id === source && !reload)) return;
   try {
     const problem = await pending(get(`/problems/${id}`));
     doc = copy(problem.document);
     source = id;
     supportChoice = {};
-    ui.message.textContent = "";
+    ui.message.textContent = reload ? `problem ${id} was changed in the 3D view` : "";
     render();
     refreshSupports();
   } catch (err) {
     ui.message.textContent = `cannot open problem ${id}: ${err.message}`;
   }
+}
+
+// a drag in the 3D view stored an edit of problem `problem` in problem `saved`
+function edited({ problem, saved }) {
+  emit("problems-changed");
+  if (source !== problem && state.problem !== problem) return;
+  if (saved !== problem) emit("problem", saved);
+  else open(saved, true);
 }
 
 export async function mount(el) {
@@ -365,7 +376,8 @@ export async function mount(el) {
   const newDomain = h("select", { dataset: { testid: "editor-domain" } });
   const start = h("button", { type: "button", dataset: { testid: "editor-new" }, onclick: () => { doc = fresh(newDomain.value); source = null; supportChoice = {}; ui.message.textContent = ""; render(); } }, "New problem");
   el.append(h("div", { class: "row" }, ui.title, h("span", { class: "spacer" }), newDomain, start), ui.form, ui.message);
-  on("problem", open);
+  on("problem", (id) => open(id));
+  on("problem-edited", edited);
   render();
   try {
     domains = await loadDomains();

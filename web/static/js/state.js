@@ -2,7 +2,8 @@
 //
 // Topics: "problem" (a problem id was selected), "problems-changed" (the list must reload),
 // "run" (a run id was selected), "runs-changed", "batch" (a batch id), "tab" (a tab name),
-// "failure" (a refinement failure {run, cg_keys} was selected, for the Φ panel).
+// "failure" (a refinement failure {run, cg_keys} was selected, for the Φ panel),
+// "problem-edited" (the 3D view stored an edit {problem, saved} of a problem).
 
 const listeners = new Map();
 
