@@ -86,7 +86,9 @@ def _support_under(
 ) -> tuple[str, float] | None:
     """The highest table or block (of ``others``) whose top face holds ``(x, y)``: its name
     and the height of that face."""
-    found = [(t.top_z, t.name) for t in scene.tables if t.contains_xy(x, y)]
+    found: list[tuple[float, str]] = [
+        (t.top_z, t.name) for t in scene.tables if t.contains_xy(x, y)
+    ]
     found += [(o.top, o.name) for o in others if rect_contains(o, x, y)]
     if not found:
         return None
