@@ -117,6 +117,8 @@ class Posing:
         self.save, self.say, self.lock, self.on_saved = save, say, lock, on_saved
         self.controls: dict[str, Any] = {}
         self.poses: dict[str, Pose] = {}
+        self.dragging: set[str] = set()  # between a drag's start and its end
+        self.drawing = plugin.draw(checked)
         self.removed = False
         for name in movable(plugin, checked):
             node = handles.nodes.get(name)
@@ -145,17 +147,22 @@ class Posing:
         return next((n for n, c in self.controls.items() if c is control), None)
 
     def on_event(self, event: Any) -> None:
-        """A control's handler (``on_update``): an ``update`` moves the body along, the ``end``
-        of a drag stands it on its support or springs it back."""
+        """A control's handler (``on_update``): an ``update`` during a drag moves the body
+        along, the ``end`` of the drag stands it on its support or springs it back.  viser
+        runs handlers on a thread pool, maybe out of order: an update that comes after its
+        drag's end is dropped."""
         saved: tuple[int, int] | None = None
         with self.lock:
             name = None if self.removed else self.name_of(event.target)
             if name is None:
                 return
             position, wxyz = _vec(event.target.position), _quat(event.target.wxyz)
-            if event.phase == "update":
+            if event.phase == "start":
+                self.dragging.add(name)
+            elif event.phase == "update" and name in self.dragging:
                 self.handles.set_pose(name, position, _xyzw(yaw_wxyz(yaw_of(wxyz))))
             elif event.phase == "end":
+                self.dragging.discard(name)
                 saved = self.drop(name, position, wxyz)
         if saved is not None and self.on_saved is not None:
             self.on_saved(*saved)
@@ -181,7 +188,8 @@ class Posing:
             self.spring_back(name, f"{name} not moved: the edit was not saved ({exc})")
             return None
         edited_id, self.problem_id, self.checked = self.problem_id, saved, checked
-        self.handles.follow(self.plugin.draw(checked))
+        self.drawing = self.plugin.draw(checked)
+        self.handles.follow(self.drawing)
         for other, control in self.controls.items():
             node = self.handles.nodes[other]
             pose = self.poses[other] = Pose(_vec(node.position), _quat(node.wxyz))

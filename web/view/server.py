@@ -380,7 +380,7 @@ class ViewServer:
         with view.lock:
             view.showing = ("problem", saved)
             if view.posing is not None:
-                view.checked = view.posing.checked
+                view.checked, view.drawing = view.posing.checked, view.posing.drawing
         if saved != problem:
             return
         for other in self.clients():

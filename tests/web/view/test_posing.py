@@ -231,3 +231,15 @@ def test_the_page_reads_the_stored_drags_from_the_api(tmp_path):
         assert c.get("/workbench/edits", params={"since": -1}).status_code == 422
         got = c.get(f"/problems/{pid}").json()["document"]["scene"]["blocks"][0]["pose"]
         assert got[0] == pytest.approx(green.center_xy[0] + 0.1)
+
+
+def test_an_update_that_comes_after_its_drags_end_is_dropped(view, store):
+    db, pid = store
+    state = shown(view, pid)
+    assert state.posing is not None and state.handles is not None
+    drag(state, "b1", (5.0, 5.0, 0.5), (1.0, 0.0, 0.0, 0.0))  # refused: back where it was
+    home = np.array(state.handles.nodes["b1"].position)
+    control = state.posing.controls["b1"]
+    control.position = (4.0, 4.0, 0.5)
+    state.posing.on_event(SimpleNamespace(target=control, phase="update"))  # a late one
+    assert np.allclose(state.handles.nodes["b1"].position, home)
