@@ -15,10 +15,11 @@ from __future__ import annotations
 import functools
 import json
 from dataclasses import asdict
-from typing import Any
+from typing import Annotated, Any
 
 import pydantic
 from fastapi import APIRouter, HTTPException
+from fastapi import Path as PathParam
 
 from lazytamp.db import queries
 from lazytamp.domains.registry import (
@@ -29,6 +30,7 @@ from lazytamp.domains.registry import (
     get_domain,
     load_document,
 )
+from lazytamp.server.bounds import INT64_MAX
 from lazytamp.server.deps import DB, Authorized, Config, Limit, Offset
 from lazytamp.server.errors import BadInput, validation_error
 from lazytamp.server.models import GenerateRequest
@@ -157,7 +159,9 @@ def get_problem(problem_id: int, db: DB) -> dict[str, Any]:
 
 
 @router.put("/problems/{problem_id}")
-def put_problem(problem_id: int, document: ProblemDocument, db: DB) -> dict[str, Any]:
+def put_problem(
+    problem_id: Annotated[int, PathParam(ge=0, le=INT64_MAX)], document: ProblemDocument, db: DB
+) -> dict[str, Any]:
     """Replace the problem's document (checked as ``POST /problems`` checks one).  A problem
     that has runs keeps the document they were made on: the edit is stored as a new problem
     (``copied``: true); ``id`` says which problem holds the edit."""

@@ -168,7 +168,8 @@ def test_an_update_moves_the_body_along_but_stores_nothing(view, store):
     assert state.posing is not None and state.handles is not None
     control = state.posing.controls["b2"]
     control.position, control.wxyz = (0.1, 0.2, 0.3), tilted(0.2, 0.5)
-    state.posing.on_event(SimpleNamespace(target=control, phase="update"))
+    for phase in ("start", "update"):  # a drag under way
+        state.posing.on_event(SimpleNamespace(target=control, phase=phase))
     node = state.handles.nodes["b2"]
     assert np.allclose(node.position, (0.1, 0.2, 0.3)) and abs(yaw_of(node.wxyz) - 0.2) < 1e-9
     assert abs(node.wxyz[1]) < 1e-9 and stored(db, pid) == before
