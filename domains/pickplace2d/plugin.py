@@ -8,6 +8,7 @@ and per region (the regions are this domain's tables) and the ``on`` facts as it
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from pathlib import Path
 from types import MappingProxyType
@@ -24,7 +25,13 @@ from lazytamp.domains.hooks import (
 )
 from lazytamp.domains.pickplace2d import generator
 from lazytamp.domains.pickplace2d.samplers import stream_map
-from lazytamp.domains.pickplace2d.scene import Scene, check_plan, region_of, validate_scene
+from lazytamp.domains.pickplace2d.scene import (
+    RegionModel,
+    Scene,
+    check_plan,
+    region_of,
+    validate_scene,
+)
 from lazytamp.domains.registry import (
     CheckedDocument,
     GoalParameter,
@@ -34,8 +41,10 @@ from lazytamp.domains.registry import (
 )
 from lazytamp.domains.toy2d import (
     DEPTH,
+    BlockModel,
     PlanValues,
     Toy2DPlugin,
+    contained,
     draw_block,
     draw_box,
     draw_interval,
@@ -85,6 +94,38 @@ class PickPlace2D(Toy2DPlugin[Scene]):
             if fact[2].lower() not in regions:
                 raise ValueError(f"goal.{i}: unknown region {fact[2]!r}")
         return CheckedDocument(doc, scene)
+
+    def supports(self, scene: dict[str, Any]) -> dict[str, str | None]:
+        """The region each block stands in (None: in none); ``{}`` for a scene without lists of
+        regions and blocks."""
+        raw_regions, raw_blocks = scene.get("regions"), scene.get("blocks")
+        if not isinstance(raw_regions, list) or not isinstance(raw_blocks, list):
+            return {}
+        regions = [RegionModel.model_validate(r) for r in raw_regions]
+        blocks = [BlockModel.model_validate(b) for b in raw_blocks]
+        return {
+            b.name: next((r.name for r in regions if contained(b.width, b.x, r.lo, r.hi)), None)
+            for b in blocks
+        }
+
+    def place_at(
+        self, scene: dict[str, Any], obj: str, x: float, y: float, yaw: float
+    ) -> dict[str, Any]:
+        """``scene`` with block ``obj`` centred at ``x`` on the line (blocks stand on the floor
+        and do not turn: ``y`` and ``yaw`` are dropped); the scene check names the field when
+        it lies in no region or overlaps another block."""
+        blocks = scene.get("blocks", [])
+        index = next(
+            (i for i, b in enumerate(blocks) if isinstance(b, dict) and b.get("name") == obj), None
+        )
+        if index is None:
+            raise ValueError(f"object: no block named {obj!r} in the scene")
+        if not math.isfinite(x):
+            raise ValueError(f"scene.blocks.{index}.x: {obj!r} cannot stand at x={x}")
+        moved = [{**b, "x": float(x)} if i == index else b for i, b in enumerate(blocks)]
+        placed = {**scene, "blocks": moved}
+        validate_scene(placed)
+        return placed
 
     def initial_facts(self, scene: Scene) -> tuple[set[Atom], dict[str, Any]]:
         """The initial state implied by the scene, and the values of its named objects."""

@@ -104,3 +104,25 @@ def test_a_domain_without_the_hook_says_so() -> None:
 
     with pytest.raises(UnsupportedHook, match="has no placement at a point"):
         Plain().place_at({}, "k", 0.0, 0.0, 0.0)
+
+
+def test_a_2d_block_moves_along_its_line_into_a_region() -> None:
+    plugin = get_domain("pickplace2d")
+    doc = plugin.generate("growing", "test", 2, 3)[1]  # two blocks
+    scene = doc.scene
+    supports = plugin.supports(scene)
+    assert set(supports) == {b["name"] for b in scene["blocks"]} and None not in supports.values()
+    name = scene["blocks"][0]["name"]
+    target = next(r for r in scene["regions"] if r["name"] != supports[name])
+    middle = (target["lo"] + target["hi"]) / 2
+    moved = plugin.place_at(scene, name, middle, 0.3, 1.0)  # no y, no turn on a line
+    assert moved["blocks"][0]["x"] == middle and plugin.supports(moved)[name] == target["name"]
+    assert moved["blocks"][1:] == scene["blocks"][1:]
+    with pytest.raises(ValueError, match=r"scene\.blocks\.0\.x: .*lies in no region"):
+        plugin.place_at(scene, name, -50.0, 0.0, 0.0)
+    other = scene["blocks"][1]
+    with pytest.raises(ValueError, match=r"scene\.blocks\.\d\.x: .*overlaps"):
+        plugin.place_at(scene, name, other["x"], 0.0, 0.0)
+    with pytest.raises(ValueError, match="no block named 'zz'"):
+        plugin.place_at(scene, "zz", middle, 0.0, 0.0)
+    assert plugin.supports({"blocks": 3}) == {}

@@ -244,3 +244,30 @@ def test_an_update_that_comes_after_its_drags_end_is_dropped(view, store):
     control.position = (4.0, 4.0, 0.5)
     state.posing.on_event(SimpleNamespace(target=control, phase="update"))  # a late one
     assert np.allclose(state.handles.nodes["b1"].position, home)
+
+
+def test_a_2d_domains_blocks_are_dragged_along_their_line(tmp_path):
+    plugin = get_domain("pickplace2d")
+    doc = plugin.generate("growing", "test", 1, 3)[0].model_dump(mode="json")
+    db = Database(tmp_path / "line.db")
+    with db.write() as conn:
+        pid = queries.insert_problem(conn, doc)
+    view = ViewServer(DatabaseSource(db), port=0)
+    try:
+        state = shown(view, pid)
+        assert state.posing is not None and set(state.posing.controls) == {
+            b["name"] for b in doc["scene"]["blocks"]
+        }
+        red = next(r for r in doc["scene"]["regions"] if r["name"] == "red")
+        middle = (red["lo"] + red["hi"]) / 2
+        name = doc["scene"]["blocks"][0]["name"]
+        drag(state, name, (middle, 0.4, 0.9), tilted(0.5, 0.0))
+        assert stored(db, pid)["scene"]["blocks"][0]["x"] == pytest.approx(middle)
+        assert state.handles is not None
+        node = state.handles.nodes[name]
+        height = doc["scene"]["blocks"][0]["height"]
+        assert np.allclose(node.position, (middle, 0.0, height / 2))  # on the floor, no y
+        assert abs(yaw_of(node.wxyz)) < 1e-9
+    finally:
+        view.stop()
+        db.close()
