@@ -34,7 +34,7 @@ class TrainingJobs:
     def __init__(self, db: Database, db_path: Path, start_method: str = "spawn") -> None:
         self.db = db
         self.db_path = db_path
-        self._context = multiprocessing.get_context(start_method)
+        self._context: Any = multiprocessing.get_context(start_method)  # typed BaseContext
         self._processes: dict[int, BaseProcess] = {}
         with db.write() as conn:
             queries.fail_unfinished_trainings(conn, INTERRUPTED)

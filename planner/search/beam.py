@@ -44,7 +44,7 @@ def beam_search(
     state_key, is_goal, children = space.state_key, space.is_goal, space.children
     while fringe:
         heapq.heapify(fringe)
-        beam = []
+        beam: list[tuple[Any, int, N]] = []
         while fringe and len(beam) < width:
             entry = heapq.heappop(fringe)
             node = entry[2]
