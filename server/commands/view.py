@@ -1,7 +1,9 @@
 """``lazytamp view PROBLEM.json [PLAN.json]``: the workbench's 3D view of a problem file, with
 no server, database or planner: it prints the view's address (``3D view: http://...``) and
-serves it until interrupted (Ctrl-C).  With a plan, the plan is checked as JSON and its actions
-counted; playing it back needs the view's playback module.
+serves it until interrupted (Ctrl-C).  With a plan (a plan document, or the output of
+``lazytamp solve --json``), the view's panel plays it back: play / pause, a time slider, steps
+to the next / previous action; a domain without playback hooks shows the problem alone, with a
+note.
 
 Exit 0 after an interrupt; 2 for an unreadable or invalid problem or plan (the message names
 the file and the field).
@@ -46,9 +48,12 @@ class FileSource:
     def events(self, run_id: int, since: int, limit: int) -> list[dict[str, Any]]:
         return []
 
+    def run_result(self, run_id: int) -> None:
+        return None
+
 
 def run(args: argparse.Namespace) -> int:
-    from lazytamp.domains.registry import load_document
+    from lazytamp.domains.registry import PlanError, UnsupportedHook, load_document
     from lazytamp.server.commands.validate import read_json, unwrap_solution
 
     try:
@@ -56,10 +61,19 @@ def run(args: argparse.Namespace) -> int:
         if not isinstance(document, dict):
             raise ValueError(f"{args.problem}: a problem document is a JSON object")
         try:
-            load_document(document)
+            checked, plugin = load_document(document)
         except ValueError as exc:
             raise ValueError(f"{args.problem}: {exc}") from None
         plan = None if args.plan is None else unwrap_solution(read_json(args.plan), args.plan)
+        actions = 0
+        if plan is not None:
+            try:
+                actions = len(plugin.plan_motion(checked, plan).actions)
+            except UnsupportedHook as exc:
+                print(f"lazytamp view: {exc}: showing the problem alone", file=sys.stderr)
+                plan = None
+            except PlanError as exc:
+                raise ValueError(f"{args.plan}: {exc}") from None
     except ValueError as exc:  # pydantic's ValidationError is one
         print(f"lazytamp view: {exc}", file=sys.stderr)
         return 2
@@ -68,11 +82,11 @@ def run(args: argparse.Namespace) -> int:
         return 2
     from lazytamp.web.view.server import ViewServer, view_url
 
-    view = ViewServer(FileSource(document), args.port)
+    plans = {} if plan is None else {PROBLEM_ID: plan}
+    view = ViewServer(FileSource(document), args.port, plans=plans)
     print(f"3D view: {view_url(view.host, view.port, 'problem', PROBLEM_ID)}", flush=True)
     if plan is not None:
-        actions = plan.get("actions", []) if isinstance(plan, dict) else []
-        print(f"plan: {len(actions)} actions (playback is not part of this view yet)", flush=True)
+        print(f"plan: {actions} actions, played back in the view's panel", flush=True)
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     try:

@@ -9,7 +9,8 @@ each edge between two waypoints lasts ``max |dq| / speed`` (the fastest joint mo
 ``held_pose``: forward kinematics and the grasp) and stays where the hand lets it go.
 ``Playback`` drives a target with the methods of the scene's handles (``set_robot_joints``,
 ``set_pose``) from a GUI panel; it runs its own thread while playing (GUI callbacks run on a
-thread pool: state is guarded by a lock).  Poses are the Drawing's: z-up, metres, quaternions
+thread pool: state is guarded by a lock).  ``plan_playback`` builds one for a domain's solved
+plan (``PlaybackUnavailable`` saying why not: no playback hook, a malformed or motionless plan).  Poses are the Drawing's: z-up, metres, quaternions
 ``(x, y, z, w)``; a robot's joints are its arm joints followed by its fingers.
 """
 
@@ -23,6 +24,7 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 from lazytamp.domains.hooks import Drawing, Quat, Vec3
+from lazytamp.domains.registry import CheckedDocument, DomainPlugin, PlanError, UnsupportedHook
 from lazytamp.domains.view import PlanMotion
 
 GRIPPER_SECONDS = 0.3  # a gripper opening or closing
@@ -199,13 +201,13 @@ class Playback:
         self.play_button.on_click(lambda _: self.toggle())
         self.prev_button.on_click(lambda _: self.step(-1))
         self.next_button.on_click(lambda _: self.step(1))
-        self.slider.on_update(lambda _: self._slider_moved())
+        self.slider.on_update(lambda event: self._slider_moved(event.client_id))
         self.seek(0.0)
 
-    def _slider_moved(self) -> None:
+    def _slider_moved(self, client_id: int | None) -> None:
         value = float(self.slider.value)
-        if self._setting_slider or abs(value - round(self.t, 2)) < 0.006:
-            return  # our own update (callbacks may arrive late, on the GUI's thread pool)
+        if client_id is None or self._setting_slider or abs(value - round(self.t, 2)) < 0.006:
+            return  # our own update (viser calls back on assignment, with no client)
         self.pause()
         self.seek(value)
 
@@ -287,3 +289,28 @@ class Playback:
     def remove(self) -> None:
         self.pause()
         self.folder.remove()
+
+
+class PlaybackUnavailable(ValueError):
+    """Why a plan cannot play back: its domain has no playback hooks, or the plan is malformed
+    or has no motion."""
+
+
+def plan_playback(
+    gui_api: Any,
+    target: PlaybackTarget,
+    drawing: Drawing,
+    plugin: DomainPlugin[Any],
+    checked: CheckedDocument[Any],
+    plan: Any,
+) -> Playback:
+    """The playback of ``plan`` (the plan document of ``checked``'s problem) on ``target``,
+    with its panel in ``gui_api``; ``PlaybackUnavailable`` when there is none to offer."""
+    try:
+        motion = plugin.plan_motion(checked, plan)
+    except (UnsupportedHook, PlanError) as exc:
+        raise PlaybackUnavailable(str(exc)) from exc
+    timeline = Timeline(motion, lambda robot, q, grasp: plugin.held_pose(checked, robot, q, grasp))
+    if not timeline.edges:
+        raise PlaybackUnavailable("the plan has no motion")
+    return Playback(gui_api, target, drawing, timeline)

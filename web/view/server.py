@@ -12,8 +12,10 @@ A run's tab draws the run's problem and hands the client to the live view
 (``lazytamp.web.view.live.LiveView``: ``feed(rows)`` records event rows, ``flush()`` draws);
 one timer thread reads each watched run's new events from the store and feeds and flushes
 every live view about 20 times a second.  Without that module the panel says the live view is
-not available.  viser's GUI callbacks run on a thread pool, so a client's state is changed
-under its lock only.
+not available.  Once the run is solved (live, when it finishes, or at once for a finished run)
+the tab's panel offers the plan's playback (``lazytamp.web.view.playback``); a problem shown
+with a plan (``plans``: ``lazytamp view PROBLEM PLAN``) offers it too.  viser's GUI callbacks
+run on a thread pool, so a client's state is changed under its lock only.
 """
 
 from __future__ import annotations
@@ -24,7 +26,8 @@ import io
 import json
 import logging
 import threading
-from collections.abc import Callable
+import time
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal, Protocol
 from urllib.parse import parse_qs, urlsplit
@@ -46,6 +49,16 @@ Kind = Literal["problem", "run"]
 TICK = 0.05  # s between live-view flushes (about 20 a second)
 EVENTS_PER_TICK = 20_000  # most stored events read for one run in one tick
 LIVE_MODULE = "lazytamp.web.view.live"
+RESULT_POLL = 0.5  # s between looks at whether a watched run has finished
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """Where a run stands for the view: ``finished`` (no more events will come) and, for a
+    solved run, its ``plan`` (the domain's plan document; None otherwise)."""
+
+    finished: bool
+    plan: Any = None
 
 
 class SceneSource(Protocol):
@@ -62,6 +75,11 @@ class SceneSource(Protocol):
     def events(self, run_id: int, since: int, limit: int) -> list[dict[str, Any]]:
         """Stored event rows with ``seq >= since``, oldest first (each with ``kind`` and
         ``seq``)."""
+        ...
+
+    def run_result(self, run_id: int) -> RunResult | None:
+        """Whether the run has finished and its plan when solved; None when there is no
+        such run."""
         ...
 
 
@@ -101,6 +119,16 @@ class DatabaseSource:
             out.append(row)
         return out
 
+    def run_result(self, run_id: int) -> RunResult | None:
+        from lazytamp.db import queries
+        from lazytamp.db.schema import TERMINAL_STATUSES
+
+        row = queries.get_run(self.db.read(), run_id)
+        if row is None:
+            return None
+        solved = row["status"] == "solved"
+        return RunResult(row["status"] in TERMINAL_STATUSES, row.get("plan") if solved else None)
+
 
 def view_url(host: str, port: int, kind: Kind | None = None, ident: int | None = None) -> str:
     """The address of the view; with ``kind``/``ident``, one that shows that problem or run."""
@@ -136,10 +164,13 @@ class ClientView:
     handles: SceneHandles | None = None
     drawing: Drawing | None = None
     checked: CheckedDocument[Any] | None = None
+    plugin: DomainPlugin[Any] | None = None
     showing: tuple[Kind, int] | None = None
     live: LiveHook | None = None
     run_id: int | None = None
     seq: int = 0  # the next event to read
+    playback: Any = None  # the plan's playback (``lazytamp.web.view.playback.Playback``)
+    next_poll: float | None = None  # when to look whether the run finished (None: done)
     note: Any = None  # the panel's markdown line
     text: str = ""  # what it says
 
@@ -170,10 +201,17 @@ def _client_path(server: viser.ViserServer, client: viser.ClientHandle) -> str |
 class ViewServer:
     """One viser server and its clients, each showing a problem or a run from ``source``."""
 
-    def __init__(self, source: SceneSource, port: int = 0, host: str = "127.0.0.1") -> None:
+    def __init__(
+        self,
+        source: SceneSource,
+        port: int = 0,
+        host: str = "127.0.0.1",
+        plans: Mapping[int, Any] | None = None,
+    ) -> None:
         import viser
 
         self.source = source
+        self.plans = dict(plans or {})  # problem id -> a plan to play back with it
         self.host = host
         with quiet():
             self.server = viser.ViserServer(host=host, port=port, label="lazytamp", verbose=False)
@@ -215,7 +253,9 @@ class ViewServer:
 
     def _disconnect(self, client: viser.ClientHandle) -> None:
         with self._lock:
-            self._clients.pop(client.client_id, None)
+            view = self._clients.pop(client.client_id, None)
+        if view is not None and view.playback is not None:
+            view.playback.pause()
 
     def _add_controls(self, view: ClientView) -> None:
         gui = view.client.gui
@@ -266,8 +306,14 @@ class ViewServer:
             view.say(f"Problem {problem_id} cannot be drawn: {exc}")
             return
         view.showing = (kind, ident)
-        if self.show_problem(view.client, checked, plugin) and kind == "run":
+        if not self.show_problem(view.client, checked, plugin):
+            return
+        if kind == "run":
             self.attach_live(view.client, ident, plugin)
+            with view.lock:
+                view.next_poll = time.monotonic()
+        elif ident in self.plans:
+            self.attach_playback(view.client, self.plans[ident], plugin)
 
     def _view_of(self, client: viser.ClientHandle) -> ClientView:
         with self._lock:
@@ -287,11 +333,14 @@ class ViewServer:
         except UnsupportedHook:
             drawing = None
         with view.lock:
-            view.live, view.run_id, view.seq = None, None, 0
+            view.live, view.run_id, view.seq, view.next_poll = None, None, 0, None
+            if view.playback is not None:
+                view.playback.remove()
+                view.playback = None
             if view.handles is not None:
                 view.handles.remove()
                 view.handles = None
-            view.drawing, view.checked = drawing, checked
+            view.drawing, view.checked, view.plugin = drawing, checked, plugin
             if drawing is None:
                 view.say(f"Domain {plugin.name!r} has no 3D drawing.")
                 return False
@@ -308,11 +357,34 @@ class ViewServer:
         view = self._view_of(client)
         factory = live_view_factory()
         with view.lock:
+            view.run_id, view.seq = run_id, 0
             if factory is None:
                 view.say(f"Run {run_id}: live view not available.")
                 return False
             view.live = factory(client.scene, client.gui, view.drawing, plugin, view.checked)
-            view.run_id, view.seq = run_id, 0
+        return True
+
+    def attach_playback(
+        self, client: viser.ClientHandle, plan: Any, plugin: DomainPlugin[Any]
+    ) -> bool:
+        """Offer ``plan``'s playback in ``client``'s panel, over the scene ``show_problem``
+        drew; False, with a note, when it cannot play back."""
+        from lazytamp.web.view.playback import PlaybackUnavailable, plan_playback
+
+        view = self._view_of(client)
+        with view.lock:
+            if view.handles is None or view.drawing is None or view.checked is None:
+                return False
+            if view.playback is not None:
+                view.playback.remove()
+            try:
+                view.playback = plan_playback(
+                    client.gui, view.handles, view.drawing, plugin, view.checked, plan
+                )
+            except PlaybackUnavailable as exc:
+                view.playback = None
+                view.say(f"{view.text}  \nNo playback: {exc}")
+                return False
         return True
 
     # -- the timer ------------------------------------------------------------------------
@@ -326,16 +398,36 @@ class ViewServer:
                     log.exception("live view of run %s failed", view.run_id)
 
     def tick(self, view: ClientView) -> int:
-        """Feed ``view``'s live view the run's new events and let it draw; how many it got."""
+        """Feed ``view``'s live view the run's new events and let it draw (and, now and then,
+        look whether the run has finished); how many events it got."""
         with view.lock:
-            if view.live is None or view.run_id is None:
-                return 0
-            rows = self.source.events(view.run_id, view.seq, EVENTS_PER_TICK)
-            if rows:
-                view.seq = int(rows[-1]["seq"]) + 1
-                view.live.feed(rows)
-            view.live.flush()
-            return len(rows)
+            rows: list[dict[str, Any]] = []
+            if view.live is not None and view.run_id is not None:
+                rows = self.source.events(view.run_id, view.seq, EVENTS_PER_TICK)
+                if rows:
+                    view.seq = int(rows[-1]["seq"]) + 1
+                    view.live.feed(rows)
+                view.live.flush()
+            due = view.next_poll is not None and time.monotonic() >= view.next_poll
+        if due:
+            self._poll_result(view)
+        return len(rows)
+
+    def _poll_result(self, view: ClientView) -> None:
+        """Look whether ``view``'s run has finished; once it has, stop looking and, when it
+        is solved, offer its playback."""
+        run_id = view.run_id
+        result = None if run_id is None else self.source.run_result(run_id)
+        with view.lock:
+            if view.run_id != run_id or view.next_poll is None:
+                return  # the tab moved on meanwhile
+            if result is not None and not result.finished:
+                view.next_poll = time.monotonic() + RESULT_POLL
+                return
+            view.next_poll = None
+            plugin = view.plugin
+        if result is not None and result.plan is not None and plugin is not None:
+            self.attach_playback(view.client, result.plan, plugin)
 
 
 def camera_pose(drawing: Drawing) -> tuple[Vec3, Vec3] | None:

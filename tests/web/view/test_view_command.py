@@ -64,3 +64,33 @@ def test_a_bad_file_exits_2_naming_it(tmp_path: Path):
         timeout=60,
     )
     assert missing.returncode == 2 and "none.json" in missing.stderr
+
+
+def test_with_a_plan_it_offers_its_playback(tmp_path: Path, clutter_run):
+    problem, plan = tmp_path / "problem.json", tmp_path / "plan.json"
+    problem.write_text(json.dumps(clutter_run.checked.document.model_dump(mode="json")))
+    plan.write_text(json.dumps({"status": "solved", "solution": clutter_run.solution}))
+    proc = subprocess.Popen(
+        cli("view", str(problem), str(plan)),
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert proc.stdout is not None
+        assert proc.stdout.readline().startswith("3D view: http://127.0.0.1:")
+        n = len(clutter_run.solution["actions"])
+        assert (
+            proc.stdout.readline().strip() == f"plan: {n} actions, played back in the view's panel"
+        )
+    finally:
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0, err[-2000:]
+    bad = tmp_path / "bad_plan.json"
+    bad.write_text(json.dumps({"actions": [{"name": "fly"}]}))
+    out = subprocess.run(
+        cli("view", str(problem), str(bad)), cwd=REPO, capture_output=True, text=True, timeout=60
+    )
+    assert out.returncode == 2 and "bad_plan.json" in out.stderr and "actions" in out.stderr
