@@ -11,10 +11,11 @@ A domain is a ``DomainPlugin``.  It checks a document once (``check``: the envel
 facts against the domain, into a ``CheckedDocument`` that carries the parsed scene), and every
 other hook takes that checked document: ``build`` (the planner's input), ``solution_to_json``,
 ``validate`` (replay a plan, a ``Verdict`` naming the first violation), ``draw`` (a plain-data
-``Drawing`` for a 3-D view; ``bodies_of_stream``, ``ghosts_of_stream`` and ``moved_by_action``
-say what a run's events mean in that view, ``plan_motion`` and ``held_pose`` how a solved plan
-plays back in it), ``encode`` (the policy's ``GraphEncoding``) and ``summarize`` (a
-``ProblemSummary``: object counts and the goal in words, for a list of problems).  A problem
+``Drawing`` for a 3-D view, whose model files ``drawing_models`` lists; ``bodies_of_stream``,
+``ghosts_of_stream`` and ``moved_by_action`` say what a run's events mean in that view,
+``plan_motion`` and ``held_pose`` how a solved plan plays back in it), ``encode`` (the
+policy's ``GraphEncoding``) and ``summarize`` (a ``ProblemSummary``: object counts and the goal
+in words, for a list of problems).  A problem
 editor learns the domain from data alone (``describe``): the JSON schema of its scene model, its
 goal predicates with their parameter types, where the objects of each type are in a scene
 (``ObjectSource``), an empty scene (``new_scene``) and, where the domain can place an object on
@@ -215,6 +216,11 @@ class DomainPlugin(ABC, Generic[S]):
     def draw(self, checked: CheckedDocument[S]) -> Drawing:
         """The scene as plain data for a 3-D view (bodies and goal markers)."""
         raise UnsupportedHook(self.name, "drawing")
+
+    def drawing_models(self) -> tuple[str, ...]:
+        """The model files (URDF) that ``draw``'s bodies use, for a 3-D view to load ahead of
+        its first drawing.  Default: none."""
+        return ()
 
     def bodies_of_stream(
         self, checked: CheckedDocument[S], stream: str, inputs: Sequence[Any]

@@ -330,7 +330,7 @@ class RearrangementPlugin(DomainPlugin[RearrangementScene]):
             name="panda",
             shape="urdf",
             position=(0.0, 0.0, 0.0),
-            path=os.path.join(pybullet_data.getDataPath(), PANDA_URDF),
+            path=self.drawing_models()[0],
             joints=tuple(scene.arm.conf),
             label="panda",
             kind="robot",
@@ -351,6 +351,10 @@ class RearrangementPlugin(DomainPlugin[RearrangementScene]):
             color = COLOURS.get(below, (1.0, 0.85, 0.0))
             goals.append(GoalMarker(top, below, where, " ".join(fact), color))
         return Drawing(tuple(bodies), tuple(goals), title=checked.name)
+
+    def drawing_models(self) -> tuple[str, ...]:
+        """The Panda's URDF (pybullet's data)."""
+        return (os.path.join(pybullet_data.getDataPath(), PANDA_URDF),)
 
     def bodies_of_stream(
         self, checked: Checked, stream: str, inputs: Sequence[Any]

@@ -17,6 +17,7 @@ plan (``PlaybackUnavailable`` saying why not: no playback hook, a malformed or m
 from __future__ import annotations
 
 import bisect
+import math
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -175,7 +176,13 @@ class Playback:
     """Plays a ``Timeline`` on ``target`` with a GUI panel (play / pause, time slider, steps)."""
 
     def __init__(
-        self, gui_api: Any, target: PlaybackTarget, drawing: Drawing, timeline: Timeline
+        self,
+        gui_api: Any,
+        target: PlaybackTarget,
+        drawing: Drawing,
+        timeline: Timeline,
+        *,
+        order: float | None = None,
     ) -> None:
         self.target = target
         self.timeline = timeline
@@ -189,11 +196,15 @@ class Playback:
         self.playing = False
         self.frame: Frame | None = None
         self._setting_slider = False
-        self.folder = gui_api.add_folder("Playback")
+        self.folder = gui_api.add_folder("Playback", order=order)  # order: its place in the panel
         with self.folder:
             self.play_button = gui_api.add_button("Play")
             self.slider = gui_api.add_slider(
-                "time (s)", min=0.0, max=max(timeline.duration, 0.01), step=0.01, initial_value=0.0
+                "time (s)",
+                min=0.0,
+                max=max(math.ceil(timeline.duration * 100) / 100, 0.01),  # a whole step
+                step=0.01,
+                initial_value=0.0,
             )
             self.prev_button = gui_api.add_button("Previous action")
             self.next_button = gui_api.add_button("Next action")
@@ -303,9 +314,12 @@ def plan_playback(
     plugin: DomainPlugin[Any],
     checked: CheckedDocument[Any],
     plan: Any,
+    *,
+    order: float | None = None,
 ) -> Playback:
     """The playback of ``plan`` (the plan document of ``checked``'s problem) on ``target``,
-    with its panel in ``gui_api``; ``PlaybackUnavailable`` when there is none to offer."""
+    with its panel in ``gui_api`` (at ``order`` among the panel's items: viser's smallest
+    first); ``PlaybackUnavailable`` when there is none to offer."""
     try:
         motion = plugin.plan_motion(checked, plan)
     except (UnsupportedHook, PlanError) as exc:
@@ -313,4 +327,4 @@ def plan_playback(
     timeline = Timeline(motion, lambda robot, q, grasp: plugin.held_pose(checked, robot, q, grasp))
     if not timeline.edges:
         raise PlaybackUnavailable("the plan has no motion")
-    return Playback(gui_api, target, drawing, timeline)
+    return Playback(gui_api, target, drawing, timeline, order=order)

@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any, cast
 import numpy as np
 
 from lazytamp.domains.hooks import Body, Drawing, GoalMarker, Quat, Vec3
+from lazytamp.web.view.models import cached_meshes
 
 if TYPE_CHECKING:
     import viser
@@ -96,11 +97,20 @@ def full_configuration(robot: ViserUrdf, joints: Sequence[float]) -> np.ndarray:
 _URDF_LOCK = threading.Lock()  # a cached URDF is shared by every scene that draws it
 
 
-@functools.lru_cache(maxsize=8)
+_LOAD_LOCK = threading.Lock()  # one load of a model at a time (a preload and a tab wait in turn)
+
+
 def load_urdf(path: str) -> Any:
-    """A URDF with its meshes (yourdfpy), loaded once per path (meshes take seconds);
-    ``package://`` mesh paths resolve against the URDF's own folder, as ROS packages would.
-    Its kinematic state is shared: change it only under ``_URDF_LOCK``."""
+    """A URDF with its meshes (yourdfpy), loaded once per path (meshes take seconds; the view
+    server loads its domains' models ahead: ``lazytamp.web.view.models``); ``package://`` mesh
+    paths resolve against the URDF's own folder, as ROS packages would.  Its kinematic state is
+    shared: change it only under ``_URDF_LOCK``."""
+    with _LOAD_LOCK:
+        return _load_urdf(path)
+
+
+@functools.lru_cache(maxsize=8)
+def _load_urdf(path: str) -> Any:
     import yourdfpy  # type: ignore[import-untyped]  # the package ships no type information
 
     folder = os.path.dirname(os.path.abspath(path))
@@ -164,7 +174,9 @@ def _add_body(
         node = scene.add_frame(path, show_axes=False, position=position, wxyz=wxyz)
         urdf = load_urdf(body.path)
         with _URDF_LOCK:
-            robot = ViserUrdf(target, urdf_or_path=urdf, root_node_name=path)
+            robot = ViserUrdf(
+                cached_meshes(target, body.path, path), urdf_or_path=urdf, root_node_name=path
+            )
             robot.update_cfg(full_configuration(robot, body.joints))
         handles.robots[body.name] = robot
         top = ROBOT_LABEL_HEIGHT

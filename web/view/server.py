@@ -377,9 +377,10 @@ class ViewServer:
                 return False
             if view.playback is not None:
                 view.playback.remove()
-            try:
+            order = None if view.note is None else float(view.note.order) + 0.5
+            try:  # right below the tab's title line, above the live view's panel
                 view.playback = plan_playback(
-                    client.gui, view.handles, view.drawing, plugin, view.checked, plan
+                    client.gui, view.handles, view.drawing, plugin, view.checked, plan, order=order
                 )
             except PlaybackUnavailable as exc:
                 view.playback = None
@@ -469,7 +470,11 @@ def live_view_factory() -> Callable[..., LiveHook] | None:
 
 
 def start_view(db: Database, port: int = 0) -> ViewServer:
-    """The server's 3D view over its store, on ``port`` (0: a free one); logs its address."""
+    """The server's 3D view over its store, on ``port`` (0: a free one); logs its address and
+    loads the domains' models on a background thread."""
+    from lazytamp.web.view.models import start_preload
+
     view = ViewServer(DatabaseSource(db), port)
     log.info("3D view: %s", view.url)
+    start_preload()  # the domains' robot models, before the first tab asks
     return view
