@@ -167,6 +167,7 @@ class ClientView:
     plugin: DomainPlugin[Any] | None = None
     showing: tuple[Kind, int] | None = None
     live: LiveHook | None = None
+    ghost_arm: Any = None  # the live view's translucent robot (``ghost.UrdfGhostArm``)
     run_id: int | None = None
     seq: int = 0  # the next event to read
     playback: Any = None  # the plan's playback (``lazytamp.web.view.playback.Playback``)
@@ -334,6 +335,9 @@ class ViewServer:
             drawing = None
         with view.lock:
             view.live, view.run_id, view.seq, view.next_poll = None, None, 0, None
+            if view.ghost_arm is not None:
+                view.ghost_arm.remove()
+                view.ghost_arm = None
             if view.playback is not None:
                 view.playback.remove()
                 view.playback = None
@@ -361,7 +365,14 @@ class ViewServer:
             if factory is None:
                 view.say(f"Run {run_id}: live view not available.")
                 return False
-            view.live = factory(client.scene, client.gui, view.drawing, plugin, view.checked)
+            kwargs: dict[str, Any] = {}
+            if view.drawing is not None and any(b.shape == "urdf" for b in view.drawing.bodies):
+                from lazytamp.web.view.ghost import UrdfGhostArm
+
+                view.ghost_arm = kwargs["ghost_arm"] = UrdfGhostArm(client, view.drawing)
+            view.live = factory(
+                client.scene, client.gui, view.drawing, plugin, view.checked, **kwargs
+            )
         return True
 
     def attach_playback(

@@ -293,6 +293,9 @@ def test_a_run_tab_offers_playback_once_the_run_is_solved(tmp_path: Any, solved:
         view.show(tab, "run", solved_run)  # running: no playback yet
         time.sleep(0.3)
         assert tab.playback is None and tab.next_poll is not None
+        from lazytamp.web.view.ghost import UrdfGhostArm
+
+        assert isinstance(tab.ghost_arm, UrdfGhostArm)  # the live view's translucent Panda
         with db.write() as conn:
             queries.finish_run(conn, solved_run, status="solved", message="ok", plan=solution)
         assert _wait(lambda: tab.playback is not None), tab.note_text()
