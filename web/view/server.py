@@ -90,6 +90,10 @@ class LiveHook(Protocol):
 
     def flush(self) -> None: ...
 
+    def remove(self) -> None:
+        """Take what it drew out of the scene and the panel."""
+        ...
+
 
 @dataclass
 class DatabaseSource:
@@ -334,6 +338,8 @@ class ViewServer:
         except UnsupportedHook:
             drawing = None
         with view.lock:
+            if view.live is not None:
+                view.live.remove()  # the previous run's ghosts and panel
             view.live, view.run_id, view.seq, view.next_poll = None, None, 0, None
             if view.ghost_arm is not None:
                 view.ghost_arm.remove()

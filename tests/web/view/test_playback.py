@@ -267,6 +267,12 @@ class _Client:
         return self.server.gui
 
 
+def _folders(server: Any, label: str) -> int:
+    """How many GUI folders labelled ``label`` the server's panel holds."""
+    containers = server.gui._container_handle_from_uuid.values()
+    return sum(getattr(h, "label", None) == label for h in containers)
+
+
 def _wait(predicate: Any, timeout: float = 10.0) -> bool:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -309,8 +315,11 @@ def test_a_run_tab_offers_playback_once_the_run_is_solved(tmp_path: Any, solved:
         with db.write() as conn:
             queries.claim_next_run(conn)
             queries.finish_run(conn, failed_run, status="failed", message="no")
+        folders = _folders(view.server, "Live run")
         view.show(other, "run", failed_run)
         assert other.playback is None  # the old one went with the old scene
+        assert _folders(view.server, "Live run") == folders  # and so did its live view
+        assert _folders(view.server, "Playback") == 1  # the first tab's
         assert _wait(lambda: other.next_poll is None) and other.playback is None
     finally:
         view.stop()

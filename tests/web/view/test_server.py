@@ -58,6 +58,9 @@ class RecordingLive:
     def flush(self) -> None:
         self.flushes += 1
 
+    def remove(self) -> None:
+        pass
+
 
 @pytest.fixture
 def store(tmp_path):
