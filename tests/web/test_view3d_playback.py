@@ -27,17 +27,42 @@ def moved(a: np.ndarray, b: np.ndarray) -> float:
     return float((np.abs(a - b).max(axis=-1) > 24).mean())
 
 
-def settled(canvas, timeout: float) -> np.ndarray:
+def shot(page, canvas) -> np.ndarray:
+    """A picture of ``canvas``: the page's pixels in its box (no wait for a still element, which
+    a slow software-rendered canvas may never be)."""
+    box = canvas.bounding_box()
+    assert box is not None, "the scene canvas is not on the page"
+    return picture(page.screenshot(clip=box))
+
+
+def settled(page, canvas, timeout: float) -> np.ndarray:
     """A picture of ``canvas`` once two in a row (half a second apart) are alike."""
     deadline = time.monotonic() + timeout
-    last = picture(canvas.screenshot())
+    last = shot(page, canvas)
     while time.monotonic() < deadline:
         time.sleep(0.5)
-        img = picture(canvas.screenshot())
+        img = shot(page, canvas)
         if img.shape == last.shape and moved(img, last) < 0.001:
             return img
         last = img
     return last
+
+
+TAG_LARGEST = """cs => {
+  const big = cs.filter((c) => c.width * c.height > 0)
+    .sort((a, b) => b.width * b.height - a.width * a.height)[0];
+  if (big) big.dataset.testid = "scene-canvas";
+  return Boolean(big);
+}"""
+
+
+def scene_canvas(view, timeout: float = 30.0):
+    """The embedded view's scene canvas: its largest (viser's GUI has a 0 x 0 one too)."""
+    deadline = time.monotonic() + timeout
+    while not view.locator("canvas").evaluate_all(TAG_LARGEST):
+        assert time.monotonic() < deadline, "the view has no scene canvas"
+        time.sleep(0.2)
+    return view.locator("canvas[data-testid=scene-canvas]")
 
 
 def test_moving_the_time_slider_moves_the_arm(browser, tmp_path: Path) -> None:
@@ -67,16 +92,17 @@ def test_moving_the_time_slider_moves_the_arm(browser, tmp_path: Path) -> None:
             )
             view = page.frame_locator("[data-testid=viser-frame]")
             view.locator("text=Next action").wait_for(timeout=60000)  # playback offered
-            canvas = view.locator("canvas >> visible=true").first  # not the GUI's 0 x 0 one
-            before = settled(canvas, DRAW_WITHIN)
+            canvas = scene_canvas(view)
+            before = settled(page, canvas, DRAW_WITHIN)
             thumb = view.locator("[role=slider]").first
             thumb.scroll_into_view_if_needed()
             track = thumb.locator("xpath=..").bounding_box()
             assert track is not None
             page.mouse.click(track["x"] + 0.55 * track["width"], track["y"] + track["height"] / 2)
-            after = settled(canvas, DRAW_WITHIN)
+            after = settled(page, canvas, DRAW_WITHIN)
             share = moved(after, before)
-            page.locator("[data-testid=viser-frame]").screenshot(path=tmp_path / "playback.png")
+            frame = page.locator("[data-testid=viser-frame]").bounding_box()
+            page.screenshot(path=str(tmp_path / "playback.png"), clip=frame)
             print(f"{share:.4f} of the canvas changed")
             assert share > 0.003, f"the picture did not change: {share:.4f} of the pixels"
             assert float(thumb.get_attribute("aria-valuenow") or 0) > 0

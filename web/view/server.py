@@ -403,6 +403,8 @@ class ViewServer:
                 view.playback = None
                 view.say(f"{view.text}  \nNo playback: {exc}")
                 return False
+            if view.ghost_arm is not None:
+                view.ghost_arm.hide()  # the last sampled conf would stand in the plan's way
         return True
 
     # -- the timer ------------------------------------------------------------------------

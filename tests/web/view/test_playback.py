@@ -306,6 +306,7 @@ def test_a_run_tab_offers_playback_once_the_run_is_solved(tmp_path: Any, solved:
             queries.finish_run(conn, solved_run, status="solved", message="ok", plan=solution)
         assert _wait(lambda: tab.playback is not None), tab.note_text()
         assert tab.next_poll is None  # it stops looking
+        assert tab.ghost_arm.shown is None  # the live view's ghost arm makes way
         frame = tab.playback.seek(tab.playback.timeline.duration / 2)
         assert scene_arm(tab.handles)[0] == pytest.approx(frame.arm, abs=1e-6)
         # opened on a finished run: at once; a failed run offers none
