@@ -14,7 +14,9 @@ other hook takes that checked document: ``build`` (the planner's input), ``solut
 ``Drawing`` for a 3-D view; ``bodies_of_stream``, ``ghosts_of_stream`` and ``moved_by_action``
 say what a run's events mean in that view, ``plan_motion`` and ``held_pose`` how a solved plan
 plays back in it), ``encode`` (the policy's ``GraphEncoding``) and ``summarize`` (a
-``ProblemSummary``: object counts and the goal in words, for a list of problems).  A problem
+``ProblemSummary``: object counts and the goal in words, for a list of problems); a domain
+from a paper may carry the paper's solve rates on its families (``reference``, a
+``ReferenceTable``) for an evaluation's report.  A problem
 editor learns the domain from data alone (``describe``): the JSON schema of its scene model, its
 goal predicates with their parameter types, where the objects of each type are in a scene
 (``ObjectSource``), an empty scene (``new_scene``) and, where the domain can place an object on
@@ -166,6 +168,20 @@ class Placement:
     field: str = "support"
 
 
+@dataclass(frozen=True)
+class ReferenceTable:
+    """Published solve rates of a domain's families, for an evaluation to print beside its
+    own: ``rows`` maps a method's row name (as ``planner.configs.NamedConfig.row`` names it)
+    to family -> (percent solved, its standard deviation over seeds); ``source`` says where
+    the numbers are from, ``time_limit`` and ``seeds`` how they were measured."""
+
+    source: str
+    rows: Mapping[str, Mapping[str, tuple[float, float]]]
+    time_limit: float | None = None
+    seeds: int | None = None
+    problems_per_family: int | None = None
+
+
 def _fact_words(predicates: Mapping[str, GoalPredicate], fact: Fact) -> str:
     if not fact:
         return "()"
@@ -182,6 +198,7 @@ class DomainPlugin(ABC, Generic[S]):
     goal_predicates: tuple[GoalPredicate, ...] = ()
     object_types: Mapping[str, tuple[ObjectSource, ...]] = MappingProxyType({})
     placement: Placement | None = None
+    reference: ReferenceTable | None = None  # published results on its families, if any
 
     @abstractmethod
     def check(self, doc: ProblemDocument) -> CheckedDocument[S]:

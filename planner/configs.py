@@ -42,6 +42,7 @@ class NamedConfig:
     name: str
     config: LazyConfig
     description: str
+    row: str | None = None  # the paper's row it reproduces, as the tables name it
 
 
 NAMED_CONFIGS: Registry[NamedConfig] = Registry("named configuration")
@@ -50,8 +51,8 @@ DEFAULT_CONFIG = "lazy-hadd"
 """The name of ``LazyConfig()``."""
 
 
-def _add(name: str, description: str, config: LazyConfig) -> None:
-    NAMED_CONFIGS.add(name, NamedConfig(name, config, description))
+def _add(name: str, description: str, config: LazyConfig, row: str) -> None:
+    NAMED_CONFIGS.add(name, NamedConfig(name, config, description, row))
 
 
 _add(
@@ -59,39 +60,46 @@ _add(
     'Table "LAZY(h_add)": A* with h_add and feedback costs 1/φ (in g and in h\'s relaxed'
     " operators); the default configuration",
     LazyConfig(),
+    "LAZY(h_add)",
 )
 _add(
     "lazy-hadd-unit",
     'Table "LAZY(h_add)" read literally: A* with h_add, feedback costs 1/φ in g only, h on'
     " unit costs",
     LazyConfig(heuristic_costs="unit"),
+    "LAZY(h_add)",
 )
 _add(
     "beam1",
     'Table "LAZY(beam_1)": LevinTS with the learned GATv2 policy (default model), Beam_1',
     LazyConfig(search="beam", beam_width=1, priority="levints", policy="gat", model="default"),
+    "LAZY(beam_1)",
 )
 _add(
     "beam10",
     'Table "LAZY(beam_10)": LevinTS with the learned GATv2 policy (default model), Beam_10',
     LazyConfig(search="beam", beam_width=10, priority="levints", policy="gat", model="default"),
+    "LAZY(beam_10)",
 )
 _add(
     "bfs",
     'Table "LAZY(bfs)": LevinTS with the learned GATv2 policy (default model), best-first search',
     LazyConfig(search="bfs", priority="levints", policy="gat", model="default"),
+    "LAZY(bfs)",
 )
 _add(
     "policy-only",
     'Table "policy-only" (ablation): the learned policy followed greedily (argmax π̄) to one'
     " skeleton, refined for the rest of the time",
     LazyConfig(search="policy_only", priority="levints", policy="gat", model="default"),
+    "policy-only",
 )
 _add(
     "search-only",
     'Table "search-only" (ablation): lazy search with feedback and no policy: LevinTS with the'
     " uniform π, best-first search",
     LazyConfig(search="bfs", priority="levints", policy="uniform"),
+    "search-only",
 )
 
 

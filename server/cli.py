@@ -26,7 +26,17 @@ class Command(Protocol):
 
 
 COMMANDS: Registry[Command] = Registry("command")
-for _name in ("plan", "solve", "generate", "validate", "serve", "submit", "runs", "view"):
+for _name in (
+    "plan",
+    "solve",
+    "generate",
+    "validate",
+    "serve",
+    "submit",
+    "runs",
+    "view",
+    "evaluate",
+):
     COMMANDS.add_path(_name, f"lazytamp.server.commands:{_name}")
 
 

@@ -19,7 +19,8 @@ mean in the 3-D view, ``plan_motion`` and ``held_pose`` how a plan plays back th
 (``view_events.py``).
 For a problem editor: the scene's model, the one goal predicate ``on(block, block or table)``
 (a blocker "at home" is on its ``home`` table), ``summarize`` (blocks, blockers, the goal in
-words) and ``place`` (``placing.py``).
+words) and ``place`` (``placing.py``); ``reference`` the paper's solve rates on the families
+(``paper_results.py``).
 """
 
 from __future__ import annotations
@@ -57,6 +58,7 @@ from lazytamp.domains.rearrangement.document import (
     parse_fields,
     supports,
 )
+from lazytamp.domains.rearrangement.paper_results import PAPER
 from lazytamp.domains.rearrangement.placing import place_block
 from lazytamp.domains.rearrangement.plan_format import load_plan
 from lazytamp.domains.rearrangement.scene import Pose, World
@@ -238,6 +240,7 @@ class RearrangementPlugin(DomainPlugin[RearrangementScene]):
         {"block": (ObjectSource("blocks"),), "table": (ObjectSource("tables"),)}
     )
     placement = Placement("blocks", ("table", "block"), field="table")
+    reference = PAPER
 
     def check(self, doc: ProblemDocument) -> Checked:
         doc, scene = check_problem(doc)

@@ -1,0 +1,361 @@
+"""``lazytamp evaluate``: the paper's evaluation (Section "Experimental Results") as a command.
+
+Every (problem, configuration, seed) of the chosen families' split is solved under one time
+limit, ``--workers`` runs at a time, by an executor (``--executor``: ``local`` does each run in
+its own process on this machine; ``lazytamp.server.evaluation.executor``).  The problems are
+the domain plugin's (``DomainPlugin.iter_problems``: problems ``--problem-seed``,
+``--problem-seed + 1``, ... of the split), written to ``OUT/problems/FAMILY/NAME.json`` and
+reused from there by name on a rerun.  A configuration is a named one
+(``planner.configs.NAMED_CONFIGS``, e.g. ``beam1``; the table calls it by its name) or a
+``SolverConfig`` as inline JSON (called by its short hash, ``custom-1a2b3c4d`` or
+``beam1-1a2b3c4d`` when it starts from a name).
+
+``OUT`` receives ``results.csv`` (the ledger a rerun resumes from: only the runs without a
+row are done, see ``lazytamp.server.evaluation.runs``) and ``results.json`` (one row per
+run), ``report.md`` with its plots (``lazytamp.server.evaluation.report``), the plans of the
+solved runs under ``plans/`` and ``evaluation.json`` (the time limit, split, configurations
+and problems, which a rerun must agree with).  Exit codes: 0 done, 2 bad input, 130
+interrupted (the rows finished so far are kept and reported).
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import shlex
+import sys
+import time
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from lazytamp.domains.registry import DomainPlugin
+    from lazytamp.server.evaluation.runs import RunTask
+    from lazytamp.server.models import SolverConfig
+
+HELP = "evaluate configurations on generated problem families (the paper's tables)"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--families", nargs="+", required=True, metavar="FAMILY")
+    parser.add_argument("--split", choices=("train", "test"), default="test")
+    parser.add_argument("--count", type=int, default=100, help="problems per family (default 100)")
+    parser.add_argument(
+        "--configs",
+        nargs="+",
+        default=["lazy-hadd"],
+        metavar="NAME_OR_JSON",
+        help="named configurations (lazy-hadd, beam1, ...) or SolverConfig objects as JSON",
+    )
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0], metavar="S")
+    parser.add_argument("--time-limit", type=float, default=90.0, metavar="T", help="s per run")
+    parser.add_argument("--workers", type=int, default=2, help="runs at a time (default 2)")
+    parser.add_argument("--executor", default="local", help="where runs are done (default local)")
+    parser.add_argument(
+        "--domain",
+        default=None,
+        help="the families' domain (default: the paper's domain, then any that has the family)",
+    )
+    parser.add_argument(
+        "--problem-seed", type=int, default=0, help="generator seed of the first problem"
+    )
+    parser.add_argument("--out", type=Path, required=True, metavar="DIR")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+class BadInput(ValueError):
+    pass
+
+
+@dataclass(frozen=True)
+class Configuration:
+    name: str  # as the table names it
+    solver: SolverConfig
+    row: str | None  # the paper's row it reproduces (a named configuration's)
+
+    @property
+    def json(self) -> str:
+        return self.solver.model_dump_json()
+
+
+def parse_configuration(text: str) -> Configuration:
+    """A named configuration or a SolverConfig as JSON; BadInput naming the problem."""
+    import pydantic
+
+    from lazytamp.domains.solve import validation_message
+    from lazytamp.planner.configs import NAMED_CONFIGS
+    from lazytamp.server.models import SolverConfig
+
+    stripped = text.strip()
+    if not stripped.startswith("{"):
+        if stripped not in NAMED_CONFIGS:
+            raise BadInput(
+                f"--configs: unknown configuration {text!r}; named: {', '.join(NAMED_CONFIGS)}"
+                " (or a SolverConfig as JSON)"
+            )
+        solver = SolverConfig.model_validate(stripped).model_copy(update={"record_events": False})
+        return Configuration(stripped, solver, NAMED_CONFIGS.get(stripped).row)
+    try:
+        solver = SolverConfig.model_validate_json(stripped)
+    except pydantic.ValidationError as exc:
+        raise BadInput(f"--configs {text}: {validation_message(exc)}") from None
+    if solver.warm_start:
+        raise BadInput(f"--configs {text}: warm_start needs a server's store of earlier runs")
+    solver = solver.model_copy(update={"record_events": False})
+    canonical = json.dumps(json.loads(solver.model_dump_json()), sort_keys=True)
+    digest = hashlib.sha1(canonical.encode()).hexdigest()[:8]
+    return Configuration(f"{solver.name or 'custom'}-{digest}", solver, None)
+
+
+def plugin_for(family: str, domain: str | None) -> DomainPlugin[Any]:
+    """The plugin generating ``family``: ``domain``'s, else the default domain's, else the first
+    installed domain that has it."""
+    from lazytamp.domains.registry import DEFAULT_DOMAIN, DOMAINS, get_domain
+
+    names = [domain] if domain else [DEFAULT_DOMAIN, *(n for n in DOMAINS if n != DEFAULT_DOMAIN)]
+    known = []
+    for name in names:
+        try:
+            plugin = get_domain(name)
+        except ImportError:
+            continue
+        except ValueError as exc:
+            raise BadInput(f"--domain: {exc}") from None
+        if family in plugin.families:
+            return plugin
+        known += [f"{f} ({name})" for f in plugin.families]
+    raise BadInput(f"--families: unknown family {family!r}; known: {', '.join(known) or 'none'}")
+
+
+@dataclass(frozen=True)
+class Problem:
+    family: str
+    name: str
+    path: Path
+    size: int  # objects in the scene
+
+
+def _size(plugin: DomainPlugin[Any], data: dict[str, Any]) -> int:
+    from lazytamp.domains.registry import ProblemDocument
+
+    summary = plugin.summarize(plugin.check(ProblemDocument.model_validate(data)))
+    return sum(summary.objects.values())
+
+
+def family_problems(
+    plugin: DomainPlugin[Any], family: str, args: argparse.Namespace, known: dict[str, Any]
+) -> list[Problem]:
+    """The family's problems in ``OUT/problems/FAMILY``: those the manifest lists when all
+    their files are there, else generated (an existing file of a problem's name is reused)."""
+    folder = args.out / "problems" / family
+    entry = known.get(family)
+    names: list[str] = []
+    if (
+        entry
+        and entry.get("problem_seed") == args.problem_seed
+        and entry.get("domain") == plugin.name
+    ):
+        names = list(entry.get("problems", []))[: args.count]
+    if len(names) < args.count or not all((folder / f"{n}.json").is_file() for n in names):
+        folder.mkdir(parents=True, exist_ok=True)
+        names = []
+        try:
+            docs = plugin.iter_problems(family, args.split, args.count, args.problem_seed)
+            for doc in docs:
+                path = folder / f"{doc.name}.json"
+                if not path.is_file():
+                    path.write_text(doc.model_dump_json(indent=1) + "\n", encoding="utf-8")
+                names.append(doc.name)
+        except ValueError as exc:
+            raise BadInput(f"{family}: {exc}") from None
+    known[family] = {"domain": plugin.name, "problem_seed": args.problem_seed, "problems": names}
+    problems = []
+    for name in names:
+        path = folder / f"{name}.json"
+        data = json.loads(path.read_text(encoding="utf-8"))
+        problems.append(Problem(family, name, path, _size(plugin, data)))
+    return problems
+
+
+def _manifest(args: argparse.Namespace, configs: list[Configuration]) -> dict[str, Any]:
+    """``OUT/evaluation.json`` as a rerun finds it, checked against this evaluation."""
+    path = args.out / "evaluation.json"
+    manifest: dict[str, Any] = {}
+    if path.is_file():
+        try:
+            manifest = json.loads(path.read_text(encoding="utf-8"))
+        except json.JSONDecodeError as exc:
+            raise BadInput(f"{path}:{exc.lineno}:{exc.colno}: invalid JSON: {exc.msg}") from None
+    limit = manifest.get("time_limit")
+    if limit is not None and float(limit) != args.time_limit:
+        raise BadInput(
+            f"{args.out} holds an evaluation with --time-limit {limit:g}; give that limit or"
+            " another --out"
+        )
+    split = manifest.get("split")
+    if split is not None and split != args.split:
+        raise BadInput(f"{args.out} holds an evaluation of the {split} split; use another --out")
+    stored = manifest.setdefault("configs", {})
+    for c in configs:
+        if stored.get(c.name, c.json) != c.json:
+            raise BadInput(
+                f"configuration {c.name!r} differs from the one {args.out} was evaluated with"
+                f" ({stored[c.name]}); use another --out"
+            )
+        stored[c.name] = c.json
+    manifest.update(time_limit=args.time_limit, split=args.split)
+    manifest.setdefault("families", {})
+    return manifest
+
+
+def _preload(plugins: list[DomainPlugin[Any]], configs: list[Configuration]) -> list[str]:
+    """Modules for the run processes to import once: the domains and the configured policies."""
+    from lazytamp.planner.policy import POLICIES
+
+    modules = ["lazytamp.server.models", "lazytamp.planner.lazy.skeleton"]
+    modules += [type(p).__module__ for p in plugins]
+    for c in configs:
+        policy = c.solver.lazy_config().policy
+        try:
+            modules.append(POLICIES.get(policy or "uniform").__module__)
+        except (ValueError, ImportError):
+            pass  # each run of it says why
+    return list(dict.fromkeys(modules))
+
+
+def _check_args(args: argparse.Namespace) -> None:
+    from lazytamp.server.evaluation.executor import EXECUTORS
+
+    if args.count < 1:
+        raise BadInput(f"--count must be >= 1, got {args.count}")
+    if not args.time_limit > 0 or args.time_limit == float("inf"):
+        raise BadInput(f"--time-limit must be a positive number of seconds, got {args.time_limit}")
+    if args.workers < 1:
+        raise BadInput(f"--workers must be >= 1, got {args.workers}")
+    if any(s < 0 for s in args.seeds) or args.problem_seed < 0:
+        raise BadInput("seeds must be >= 0")
+    if args.executor not in EXECUTORS:
+        raise BadInput(
+            f"--executor: unknown executor {args.executor!r}; known: {', '.join(EXECUTORS)}"
+        )
+    if args.out.exists() and not args.out.is_dir():
+        raise BadInput(f"--out {args.out} exists and is not a directory")
+
+
+def _paper(
+    configs: list[Configuration], families: dict[str, DomainPlugin[Any]]
+) -> tuple[dict[tuple[str, str], tuple[float, float]], list[str]]:
+    """The paper's number per (family, configuration) and the sources quoted."""
+    paper: dict[tuple[str, str], tuple[float, float]] = {}
+    sources: list[str] = []
+    for family, plugin in families.items():
+        ref = plugin.reference
+        if ref is None:
+            continue
+        for c in configs:
+            cell = ref.rows.get(c.row or "", {}).get(family)
+            if cell is not None:
+                paper[(family, c.name)] = cell
+                how = f"{ref.problems_per_family} problems per family, {ref.time_limit:g} s, {ref.seeds} seeds"
+                sources.append(f"{plugin.name}: {ref.source} ({how}); {c.name} is row {c.row!r}")
+    return paper, list(dict.fromkeys(sources))
+
+
+def _tasks(
+    problems: list[Problem], configs: list[Configuration], args: argparse.Namespace
+) -> list[RunTask]:
+    from lazytamp.server.evaluation.runs import RunTask
+
+    return [
+        RunTask(
+            p.family,
+            p.name,
+            p.size,
+            c.name,
+            c.json,
+            seed,
+            args.time_limit,
+            str(p.path),
+            str(args.out / "plans" / p.family / f"{p.name}.{c.name}.{seed}.json"),
+        )
+        for p in problems
+        for c in configs
+        for seed in args.seeds
+    ]
+
+
+def _execute(
+    args: argparse.Namespace, tasks: list[RunTask], ledger: Any, preload: list[str]
+) -> bool:
+    """Do the tasks with the chosen executor, a row appended as each finishes; False when
+    interrupted."""
+    from tqdm import tqdm
+
+    from lazytamp.server.evaluation.executor import EXECUTORS
+
+    executor = EXECUTORS.get(args.executor)(workers=args.workers, preload=preload)
+    solved: Counter[str] = Counter()
+    done: Counter[str] = Counter()
+    bar = tqdm(total=len(tasks), unit="run", disable=args.quiet, file=sys.stderr, desc="evaluate")
+    try:
+        for row in executor.run(tasks):
+            ledger.append(row)
+            done[row.config] += 1
+            solved[row.config] += row.solved
+            bar.set_postfix_str(", ".join(f"{c} {solved[c]}/{done[c]} solved" for c in done))
+            bar.update()
+    except KeyboardInterrupt:
+        return False
+    finally:
+        bar.close()
+    return True
+
+
+def run(args: argparse.Namespace) -> int:
+    from lazytamp.server.evaluation.report import summarize, write_report
+    from lazytamp.server.evaluation.runs import Ledger, pending
+
+    started = time.perf_counter()
+    try:
+        _check_args(args)
+        configs = list({c.name: c for c in map(parse_configuration, args.configs)}.values())
+        plugins = {f: plugin_for(f, args.domain) for f in dict.fromkeys(args.families)}
+        args.out.mkdir(parents=True, exist_ok=True)
+        manifest = _manifest(args, configs)
+        problems = [
+            p
+            for f, plugin in plugins.items()
+            for p in family_problems(plugin, f, args, manifest["families"])
+        ]
+    except BadInput as exc:
+        print(f"lazytamp evaluate: {exc}", file=sys.stderr)
+        return 2
+    (args.out / "evaluation.json").write_text(json.dumps(manifest, indent=1) + "\n", "utf-8")
+    tasks = _tasks(problems, configs, args)
+    ledger = Ledger(args.out / "results.csv")
+    todo = list(pending(tasks, ledger.rows))
+    print(f"{len(tasks)} runs: {len(tasks) - len(todo)} done already, {len(todo)} to do")
+    preload = _preload(list(plugins.values()), configs)
+    finished = _execute(args, todo, ledger, preload) if todo else True
+    rows = ledger.finish()
+    paper, sources = _paper(configs, plugins)
+    meta = {
+        "time_limit": args.time_limit,
+        "split": args.split,
+        "seeds": sorted({r.seed for r in rows}),
+        "configs": manifest["configs"],
+        "command": "lazytamp " + shlex.join(sys.argv[1:]) if sys.argv[1:2] == ["evaluate"] else "",
+    }
+    report = write_report(args.out, rows, paper, meta, sources)
+    for cell in summarize(rows):
+        print(
+            f"{cell.family:>14} {cell.config:>16}: {cell.solved}/{cell.runs} solved ({cell.percent:.1f} %)"
+        )
+    print(f"wrote {args.out / 'results.csv'}, {report} ({time.perf_counter() - started:.1f} s)")
+    if not finished:
+        print("interrupted: rerun the same command to do the rest", file=sys.stderr)
+        return 130
+    return 0
