@@ -314,6 +314,20 @@ def _execute(
     return True
 
 
+def _in_order(rows: list[Any], families: list[str], configs: list[str]) -> list[Any]:
+    """The rows with the families and configurations in the order given (any others after)."""
+    rank = {name: i for i, name in enumerate(families + configs)}
+    return sorted(
+        rows,
+        key=lambda r: (
+            rank.get(r.family, len(rank)),
+            r.family,
+            rank.get(r.config, len(rank)),
+            r.config,
+        ),
+    )
+
+
 def run(args: argparse.Namespace) -> int:
     from lazytamp.server.evaluation.report import summarize, write_report
     from lazytamp.server.evaluation.runs import Ledger, pending
@@ -340,7 +354,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"{len(tasks)} runs: {len(tasks) - len(todo)} done already, {len(todo)} to do")
     preload = _preload(list(plugins.values()), configs)
     finished = _execute(args, todo, ledger, preload) if todo else True
-    rows = ledger.finish()
+    rows = _in_order(ledger.finish(), list(plugins), [c.name for c in configs])
     paper, sources = _paper(configs, plugins)
     meta = {
         "time_limit": args.time_limit,

@@ -151,6 +151,11 @@ def _slug(text: str) -> str:
     return "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in text)
 
 
+def _colours(rows: Sequence[RunRow]) -> dict[str, str]:
+    """One colour per configuration, the same in every plot."""
+    return {c: f"C{i % 10}" for i, c in enumerate(dict.fromkeys(r.config for r in rows))}
+
+
 def plot_solve_rate(rows: Sequence[RunRow], family: str, time_limit: float, out: Path) -> None:
     """Solve rate against planner time for ``family``: one step curve per configuration."""
     import matplotlib
@@ -159,14 +164,16 @@ def plot_solve_rate(rows: Sequence[RunRow], family: str, time_limit: float, out:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6, 4))
-    configs = list(dict.fromkeys(r.config for r in rows if r.family == family))
-    for config in configs:
+    colours = _colours(rows)
+    for config in colours:
         group = [r for r in rows if r.family == family and r.config == config]
+        if not group:
+            continue
         times = solved_times(group)
         xs = [0.0, *times, time_limit]
         ys = [0.0, *(100.0 * (i + 1) / len(group) for i in range(len(times)))]
         ys.append(ys[-1])
-        ax.step(xs, ys, where="post", label=config)
+        ax.step(xs, ys, where="post", label=config, color=colours[config])
     ax.set_xlim(0, time_limit)
     ax.set_ylim(0, 100)
     ax.set_xlabel("planner time t (s)")
@@ -188,18 +195,18 @@ def plot_time_vs_size(rows: Sequence[RunRow], out: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6, 4))
-    for config in dict.fromkeys(r.config for r in rows):
+    colours = _colours(rows)
+    for config, colour in colours.items():
         solved = [r for r in rows if r.config == config and r.solved]
         if not solved:
             continue
-        points = ax.scatter(
-            [r.size for r in solved], [r.planner_seconds for r in solved], s=12, alpha=0.5
-        )
+        sizes_, times_ = [r.size for r in solved], [r.planner_seconds for r in solved]
+        ax.scatter(sizes_, times_, s=12, alpha=0.4, color=colour)
         sizes = sorted({r.size for r in solved})
         medians = [
             statistics.median(r.planner_seconds for r in solved if r.size == s) for s in sizes
         ]
-        ax.plot(sizes, medians, color=points.get_facecolor()[0], label=config)
+        ax.plot(sizes, medians, color=colour, label=config)
     ax.set_xlabel("problem size (objects)")
     ax.set_ylabel("planner time of solved runs (s)")
     ax.set_title("planner time vs problem size")
