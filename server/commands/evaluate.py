@@ -246,22 +246,35 @@ def _check_args(args: argparse.Namespace) -> None:
 
 
 def _paper(
-    configs: list[Configuration], families: dict[str, DomainPlugin[Any]]
+    configs: list[Configuration], families: dict[str, DomainPlugin[Any]], args: argparse.Namespace
 ) -> tuple[dict[tuple[str, str], tuple[float, float]], list[str]]:
-    """The paper's number per (family, configuration) and the sources quoted."""
+    """The paper's number per (family, configuration) and what the report says of them."""
     paper: dict[tuple[str, str], tuple[float, float]] = {}
-    sources: list[str] = []
+    sources: dict[str, str] = {}
     for family, plugin in families.items():
         ref = plugin.reference
         if ref is None:
             continue
         for c in configs:
             cell = ref.rows.get(c.row or "", {}).get(family)
-            if cell is not None:
-                paper[(family, c.name)] = cell
-                how = f"{ref.problems_per_family} problems per family, {ref.time_limit:g} s, {ref.seeds} seeds"
-                sources.append(f"{plugin.name}: {ref.source} ({how}); {c.name} is row {c.row!r}")
-    return paper, list(dict.fromkeys(sources))
+            if cell is None:
+                continue
+            paper[(family, c.name)] = cell
+            how = (
+                f"{ref.problems_per_family} problems per family, {ref.time_limit:g} s,"
+                f" {ref.seeds} seeds"
+            )
+            sources[plugin.name] = f"{plugin.name}: {ref.source} ({how})"
+            if ref.time_limit != args.time_limit or ref.problems_per_family != args.count:
+                sources[plugin.name] += (
+                    f"; this evaluation: {args.count} problems per family, {args.time_limit:g} s,"
+                    f" {len(args.seeds)} seed(s), so not comparable as it stands"
+                )
+    rows = [f"{c.name} = {c.row}" for c in configs if any(k[1] == c.name for k in paper)]
+    lines = list(sources.values())
+    if rows:
+        lines.append("configurations and the paper's rows: " + ", ".join(rows))
+    return paper, lines
 
 
 def _tasks(
@@ -355,7 +368,7 @@ def run(args: argparse.Namespace) -> int:
     preload = _preload(list(plugins.values()), configs)
     finished = _execute(args, todo, ledger, preload) if todo else True
     rows = _in_order(ledger.finish(), list(plugins), [c.name for c in configs])
-    paper, sources = _paper(configs, plugins)
+    paper, sources = _paper(configs, plugins, args)
     meta = {
         "time_limit": args.time_limit,
         "split": args.split,

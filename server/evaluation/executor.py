@@ -34,12 +34,15 @@ EXECUTORS: Registry[ExecutorFactory] = Registry("executor")
 
 
 def _child(task: RunTask, conn: Connection) -> None:
-    """A run's process: one run, its row sent back, then exit."""
+    """A run's process: one run, its row sent back, then exit.  Ctrl-C is the evaluation's to
+    handle (it stops the runs and keeps the rows so far), so the run ignores it."""
+    import signal
     import sys
 
     from lazytamp.server.worker import _die_with_parent
 
     _die_with_parent()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     if "torch" in sys.modules:
         sys.modules["torch"].set_num_threads(1)
     row = execute(task)
