@@ -11,7 +11,8 @@ reused from there by name on a rerun.  A configuration is a named one
 ``beam1-1a2b3c4d`` when it starts from a name).
 
 ``OUT`` receives ``results.csv`` (the ledger a rerun resumes from: only the runs without a
-row are done, see ``lazytamp.server.evaluation.runs``) and ``results.json`` (one row per
+row are done, and with ``--redo-errors`` those whose row is an error; see
+``lazytamp.server.evaluation.runs``) and ``results.json`` (one row per
 run), ``report.md`` with its plots (``lazytamp.server.evaluation.report``), the plans of the
 solved runs under ``plans/`` and ``evaluation.json`` (the time limit, split, configurations
 and problems, which a rerun must agree with).  Exit codes: 0 done, 2 bad input, 130
@@ -63,6 +64,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--problem-seed", type=int, default=0, help="generator seed of the first problem"
     )
     parser.add_argument("--out", type=Path, required=True, metavar="DIR")
+    parser.add_argument(
+        "--redo-errors",
+        action="store_true",
+        help="also do again the runs whose row is an error, killed or crashed (e.g. after"
+        " training the checkpoint a configuration lacked)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -363,7 +370,7 @@ def run(args: argparse.Namespace) -> int:
     (args.out / "evaluation.json").write_text(json.dumps(manifest, indent=1) + "\n", "utf-8")
     tasks = _tasks(problems, configs, args)
     ledger = Ledger(args.out / "results.csv")
-    todo = list(pending(tasks, ledger.rows))
+    todo = list(pending(tasks, ledger.rows, args.redo_errors))
     print(f"{len(tasks)} runs: {len(tasks) - len(todo)} done already, {len(todo)} to do")
     preload = _preload(list(plugins.values()), configs)
     finished = _execute(args, todo, ledger, preload) if todo else True

@@ -14,6 +14,7 @@ killed and recorded as ``killed``; a process that dies without a result as ``cra
 from __future__ import annotations
 
 import multiprocessing
+import os
 import time
 from collections.abc import Callable, Iterator, Sequence
 from multiprocessing.connection import Connection, wait
@@ -24,7 +25,8 @@ from lazytamp.server.evaluation.runs import RunRow, RunTask, execute, failed_row
 
 
 class Executor(Protocol):
-    """Does runs; yields each one's row as it finishes."""
+    """Does runs; yields each one's row as it finishes.  Made by its factory in ``EXECUTORS``
+    with ``workers`` (runs at a time) and ``preload`` (modules a run needs, to import once)."""
 
     def run(self, tasks: Sequence[RunTask]) -> Iterator[RunRow]: ...
 
@@ -43,6 +45,7 @@ def _child(task: RunTask, conn: Connection) -> None:
 
     _die_with_parent()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    os.environ["OMP_NUM_THREADS"] = "1"  # for a torch this run imports itself
     if "torch" in sys.modules:
         sys.modules["torch"].set_num_threads(1)
     row = execute(task)
@@ -59,10 +62,14 @@ def _grace(time_limit: float) -> float:
 class LocalExecutor:
     """Runs on this machine, ``workers`` processes at a time, one process per run."""
 
-    def __init__(self, workers: int = 2, preload: Sequence[str] = ()) -> None:
+    def __init__(
+        self, workers: int = 2, preload: Sequence[str] = (), grace: float | None = None
+    ) -> None:
+        """``grace``: seconds a run may go past its limit (None: ``_grace`` of the limit)."""
         if workers < 1:
             raise ValueError(f"workers must be >= 1, got {workers}")
         self.workers = workers
+        self.grace = grace
         self.context: Any = multiprocessing.get_context("forkserver")
         # takes effect when this interpreter's forkserver starts (the first run)
         self.context.set_forkserver_preload(
@@ -77,7 +84,12 @@ class LocalExecutor:
                 while queue and len(live) < self.workers:
                     task = queue.pop()
                     receiver, sender = self.context.Pipe(duplex=False)
-                    process = self.context.Process(target=_child, args=(task, sender), daemon=True)
+                    process = self.context.Process(
+                        target=_child,
+                        args=(task, sender),
+                        name=f"evaluate-run {task.problem} {task.config} {task.seed}",
+                        daemon=True,
+                    )
                     process.start()
                     sender.close()
                     live[receiver] = (task, process, time.monotonic())
@@ -111,11 +123,11 @@ class LocalExecutor:
         process.join(30)
         return row
 
-    @staticmethod
-    def _kill_overdue(live: dict[Connection, tuple[RunTask, Any, float]]) -> Iterator[RunRow]:
+    def _kill_overdue(self, live: dict[Connection, tuple[RunTask, Any, float]]) -> Iterator[RunRow]:
         now = time.monotonic()
         for conn, (task, process, started) in list(live.items()):
-            if now - started > task.time_limit + _grace(task.time_limit):
+            grace = _grace(task.time_limit) if self.grace is None else self.grace
+            if now - started > task.time_limit + grace:
                 process.kill()
                 process.join(5)
                 conn.close()

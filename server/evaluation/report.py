@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from lazytamp.server.evaluation.runs import RunRow
+from lazytamp.server.evaluation.runs import FAILURES, RunRow
 
 Paper = Mapping[tuple[str, str], tuple[float, float]]  # (family, configuration) -> mean, std
 
@@ -42,9 +42,6 @@ class Cell:
     median_seconds: float | None  # of the solved runs' planner times
     p90_seconds: float | None
     errors: int  # rows with status error, killed or crashed
-
-
-FAILURES = ("error", "killed", "crashed")
 
 
 def percent_of(rows: Sequence[RunRow]) -> float:

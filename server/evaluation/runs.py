@@ -264,6 +264,14 @@ class Ledger:
         return rows
 
 
-def pending(tasks: Iterable[RunTask], done: dict[RunKey, RunRow]) -> Iterator[RunTask]:
-    """The tasks without a row."""
-    return (t for t in tasks if t.key not in done)
+FAILURES = ("error", "killed", "crashed")  # statuses of runs that produced no planner result
+
+
+def pending(
+    tasks: Iterable[RunTask], done: dict[RunKey, RunRow], redo_failures: bool = False
+) -> Iterator[RunTask]:
+    """The tasks without a row (and, with ``redo_failures``, those whose row is a failure:
+    a configuration that could not run then, a killed or crashed run)."""
+    return (
+        t for t in tasks if t.key not in done or (redo_failures and done[t.key].status in FAILURES)
+    )

@@ -20,8 +20,12 @@ def test_every_command_is_registered_and_listed():
         "submit",
         "runs",
         "view",
+        "evaluate",
     ]
-    assert "{plan,solve,generate,validate,serve,submit,runs,view}" in build_parser().format_help()
+    assert (
+        "{plan,solve,generate,validate,serve,submit,runs,view,evaluate}"
+        in build_parser().format_help()
+    )
 
 
 def test_running_one_command_imports_no_other():

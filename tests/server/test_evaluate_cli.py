@@ -155,6 +155,20 @@ def test_evaluate_writes_every_row_and_the_report_and_resumes(tmp_path, capsys):
     assert all(after[k]["finished"] > old[k]["finished"] for k in redone)
     assert _report_table((out / "report.md").read_text()) == _expected_table(_rows(out))
 
+    # a row that is an error is kept, unless --redo-errors asks to do it again
+    text = (out / "results.csv").read_text().splitlines()
+    first = next(csv.DictReader(io.StringIO("\n".join(text[:2]))))
+    text[1] = text[1].replace(f",{first['status']},", ",error,", 1)
+    (out / "results.csv").write_text("\n".join(text) + "\n")
+    assert _evaluate(out) == 0
+    assert "16 done already, 0 to do" in capsys.readouterr().out
+    assert _rows(out)[0]["status"] == "error"
+    assert _evaluate(out, "--redo-errors") == 0
+    assert "16 runs: 15 done already, 1 to do" in capsys.readouterr().out
+    again = {_key(r): r for r in _rows(out)}
+    assert len(again) == 16 and again[_key(first)]["status"] == first["status"]
+    assert again[_key(first)]["finished"] > first["finished"]
+
 
 def test_bad_input_exits_2_naming_the_problem(tmp_path, capsys):
     out = tmp_path / "eval"
