@@ -84,7 +84,7 @@ class Configuration:
     row: str | None  # the paper's row it reproduces (a named configuration's)
 
     @property
-    def json(self) -> str:
+    def config_json(self) -> str:
         return self.solver.model_dump_json()
 
 
@@ -157,6 +157,8 @@ def family_problems(
 ) -> list[Problem]:
     """The family's problems in ``OUT/problems/FAMILY``: those the manifest lists when all
     their files are there, else generated (an existing file of a problem's name is reused)."""
+    from tqdm import tqdm
+
     folder = args.out / "problems" / family
     entry = known.get(family)
     names: list[str] = []
@@ -171,7 +173,15 @@ def family_problems(
         names = []
         try:
             docs = plugin.iter_problems(family, args.split, args.count, args.problem_seed)
-            for doc in docs:
+            bar = tqdm(
+                docs,
+                total=args.count,
+                desc=f"problems {family}/{args.split}",
+                unit="problem",
+                disable=args.quiet,
+                file=sys.stderr,
+            )
+            for doc in bar:
                 path = folder / f"{doc.name}.json"
                 if not path.is_file():
                     path.write_text(doc.model_dump_json(indent=1) + "\n", encoding="utf-8")
@@ -182,8 +192,13 @@ def family_problems(
     problems = []
     for name in names:
         path = folder / f"{name}.json"
-        data = json.loads(path.read_text(encoding="utf-8"))
-        problems.append(Problem(family, name, path, _size(plugin, data)))
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+            problems.append(Problem(family, name, path, _size(plugin, data)))
+        except json.JSONDecodeError as exc:
+            raise BadInput(f"{path}:{exc.lineno}:{exc.colno}: invalid JSON: {exc.msg}") from None
+        except ValueError as exc:  # pydantic's ValidationError too
+            raise BadInput(f"{path}: {exc}") from None
     return problems
 
 
@@ -207,12 +222,12 @@ def _manifest(args: argparse.Namespace, configs: list[Configuration]) -> dict[st
         raise BadInput(f"{args.out} holds an evaluation of the {split} split; use another --out")
     stored = manifest.setdefault("configs", {})
     for c in configs:
-        if stored.get(c.name, c.json) != c.json:
+        if stored.get(c.name, c.config_json) != c.config_json:
             raise BadInput(
                 f"configuration {c.name!r} differs from the one {args.out} was evaluated with"
                 f" ({stored[c.name]}); use another --out"
             )
-        stored[c.name] = c.json
+        stored[c.name] = c.config_json
     manifest.update(time_limit=args.time_limit, split=args.split)
     manifest.setdefault("families", {})
     return manifest
@@ -295,7 +310,7 @@ def _tasks(
             p.name,
             p.size,
             c.name,
-            c.json,
+            c.config_json,
             seed,
             args.time_limit,
             str(p.path),

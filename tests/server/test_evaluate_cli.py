@@ -191,3 +191,16 @@ def test_bad_input_exits_2_naming_the_problem(tmp_path, capsys):
     assert main([*base, "--families", "growing", "--time-limit", "6"]) == 2
     assert "--time-limit 5" in capsys.readouterr().err
     assert not (out / "results.csv").exists()
+    # a problem file of the folder that no longer reads
+    family = {"domain": "pickplace2d", "problem_seed": 0, "problems": ["x"]}
+    manifest = {"time_limit": 5.0, "split": "test", "families": {"growing": family}}
+    (out / "evaluation.json").write_text(json.dumps(manifest))
+    (out / "problems" / "growing").mkdir(parents=True)
+    bad = out / "problems" / "growing" / "x.json"
+    bad.write_text('{"domain": "pickplace2d",\n oops}')
+    assert main([*base, "--families", "growing", "--time-limit", "5"]) == 2
+    assert f"{bad}:2:2: invalid JSON" in capsys.readouterr().err
+    bad.write_text('{"domain": "pickplace2d", "scene": {}, "goal": []}')
+    assert main([*base, "--families", "growing", "--time-limit", "5"]) == 2
+    err = capsys.readouterr().err
+    assert f"{bad}: " in err and "Traceback" not in err
