@@ -21,9 +21,10 @@ def test_every_command_is_registered_and_listed():
         "runs",
         "view",
         "policy",
+        "evaluate",
     ]
     assert (
-        "{plan,solve,generate,validate,serve,submit,runs,view,policy}"
+        "{plan,solve,generate,validate,serve,submit,runs,view,policy,evaluate}"
         in build_parser().format_help()
     )
 
