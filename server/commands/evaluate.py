@@ -374,10 +374,17 @@ def run(args: argparse.Namespace) -> int:
         plugins = {f: plugin_for(f, args.domain) for f in dict.fromkeys(args.families)}
         args.out.mkdir(parents=True, exist_ok=True)
         manifest = _manifest(args, configs)
+        per_family = [
+            family_problems(plugin, f, args, manifest["families"]) for f, plugin in plugins.items()
+        ]
+        # the k-th problem of every family before the (k+1)-th of any: a stopped evaluation's
+        # rows cover every family alike
         problems = [
             p
-            for f, plugin in plugins.items()
-            for p in family_problems(plugin, f, args, manifest["families"])
+            for k in range(max(map(len, per_family), default=0))
+            for ps in per_family
+            if k < len(ps)
+            for p in ps[k : k + 1]
         ]
     except BadInput as exc:
         print(f"lazytamp evaluate: {exc}", file=sys.stderr)
