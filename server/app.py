@@ -60,7 +60,9 @@ def create_app(config: ServerConfig | None = None) -> FastAPI:
         scheduler = Scheduler(db, hub, config)
         scheduler.start()
         app.state.db, app.state.hub, app.state.scheduler = db, hub, scheduler
-        view = app.state.view = None if config.headless else start_view(db, config.viser_port)
+        view = app.state.view = (
+            None if config.headless else start_view(db, config.viser_port, config.view_metrics)
+        )
         try:
             yield
         finally:

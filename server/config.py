@@ -25,6 +25,7 @@ class ServerConfig:
     token: str | None = field(default_factory=_default_token)
     headless: bool = False  # no 3D view: viser is neither started nor imported
     viser_port: int = 0  # the 3D view's port (0: a free one)
+    view_metrics: bool = False  # the 3D view measures itself (GET /view/metrics; benchmarks)
     # bounds on what a client may send
     max_body_bytes: int = 4 * 1024 * 1024
     max_batch_runs: int = 2000

@@ -44,6 +44,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="port of the 3D view on 127.0.0.1 (default 0: a free one; the log says which)",
     )
     parser.add_argument(
+        "--view-metrics",
+        action="store_true",
+        help="the 3D view measures its latency and CPU time (GET /view/metrics; for benchmarks)",
+    )
+    parser.add_argument(
         "--runs-per-process",
         type=int,
         default=1,
@@ -93,6 +98,7 @@ def run(args: argparse.Namespace) -> int:
             workers=args.workers,
             headless=args.headless,
             viser_port=getattr(args, "viser_port", 0),
+            view_metrics=getattr(args, "view_metrics", False),
             runs_per_process=args.runs_per_process,
             max_requeues=args.max_requeues,
             start_method=args.start_method,

@@ -1,13 +1,14 @@
 """The browser workbench: its page at ``/`` (static files of ``lazytamp.web``, plain ES modules
 with no build step), ``GET /workbench/config``, what the page needs to know of this server
-(headless or not, and where its 3D view is), and ``GET /runs/{id}/recording``, a run's 3D view
-as one HTML file that plays offline."""
+(headless or not, and where its 3D view is), ``GET /runs/{id}/recording``, a run's 3D view
+as one HTML file that plays offline, and ``GET /view/metrics``, what the 3D view measured of
+itself on a server started with ``--view-metrics``."""
 
 from __future__ import annotations
 
 from typing import Annotated, Any
 
-from fastapi import APIRouter, HTTPException, Request
+from fastapi import APIRouter, HTTPException, Query, Request
 from fastapi import Path as PathParam
 from fastapi.responses import FileResponse, HTMLResponse
 
@@ -34,6 +35,23 @@ def viser_port(request: Request) -> int | None:
     """The port the running 3D view listens on (None: headless, or not started)."""
     view = getattr(request.app.state, "view", None)
     return None if view is None else int(view.port)
+
+
+@router.get("/view/metrics")
+def view_metrics(
+    request: Request, since: Annotated[int, Query(ge=0, le=INT64_MAX)] = 0
+) -> dict[str, Any]:
+    """The 3D view's measurements (``lazytamp.web.view.metrics``): flushes, events drawn,
+    latencies (s, event creation to the end of the flush that drew it) from index ``since``,
+    CPU seconds of its threads, the runs its tabs follow; 404 unless the server was started
+    with ``--view-metrics`` (and not ``--headless``)."""
+    view = getattr(request.app.state, "view", None)
+    snapshot = None if view is None else view.metrics_snapshot(since)
+    if snapshot is None:
+        raise HTTPException(
+            404, "the 3D view is not measured: start the server with --view-metrics"
+        )
+    return dict(snapshot)
 
 
 @router.get("/runs/{run_id}/recording", response_class=HTMLResponse)

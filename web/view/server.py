@@ -13,7 +13,8 @@ A run's tab draws the run's problem and hands the client to the live view
 one timer thread reads each watched run's new events from the store and feeds and flushes
 every live view about 20 times a second.  Without that module the panel says the live view is
 not available.  viser's GUI callbacks run on a thread pool, so a client's state is changed
-under its lock only.
+under its lock only.  Given a ``ViewMetrics`` (``lazytamp.web.view.metrics``), every tick
+records what it drew and when (``metrics_snapshot``).
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ import io
 import json
 import logging
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal, Protocol
@@ -33,6 +35,7 @@ import numpy as np
 
 from lazytamp.domains.hooks import Drawing, Vec3
 from lazytamp.domains.registry import CheckedDocument, DomainPlugin, UnsupportedHook, load_document
+from lazytamp.web.view.metrics import ViewMetrics
 from lazytamp.web.view.scene import SceneHandles, build_scene
 
 if TYPE_CHECKING:
@@ -170,10 +173,17 @@ def _client_path(server: viser.ViserServer, client: viser.ClientHandle) -> str |
 class ViewServer:
     """One viser server and its clients, each showing a problem or a run from ``source``."""
 
-    def __init__(self, source: SceneSource, port: int = 0, host: str = "127.0.0.1") -> None:
+    def __init__(
+        self,
+        source: SceneSource,
+        port: int = 0,
+        host: str = "127.0.0.1",
+        metrics: ViewMetrics | None = None,
+    ) -> None:
         import viser
 
         self.source = source
+        self.metrics = metrics
         self.host = host
         with quiet():
             self.server = viser.ViserServer(host=host, port=port, label="lazytamp", verbose=False)
@@ -199,6 +209,18 @@ class ViewServer:
     def clients(self) -> list[ClientView]:
         with self._lock:
             return list(self._clients.values())
+
+    def metrics_snapshot(self, since: int = 0) -> dict[str, Any] | None:
+        """What ``metrics`` measured (latencies from index ``since``), the CPU time of the
+        threads that draw (this timer, viser's websocket thread) and the runs each tab
+        follows; None without metrics."""
+        if self.metrics is None:
+            return None
+        ws = getattr(self.server, "_websock_server", None)
+        threads = [self._timer, getattr(ws, "_server_thread", None)]
+        out = self.metrics.snapshot(since, [t for t in threads if t is not None])
+        out["watching"] = [v.run_id for v in self.clients() if v.live is not None]
+        return out
 
     # -- clients --------------------------------------------------------------------------
 
@@ -327,6 +349,7 @@ class ViewServer:
 
     def tick(self, view: ClientView) -> int:
         """Feed ``view``'s live view the run's new events and let it draw; how many it got."""
+        started = time.time()
         with view.lock:
             if view.live is None or view.run_id is None:
                 return 0
@@ -335,7 +358,9 @@ class ViewServer:
                 view.seq = int(rows[-1]["seq"]) + 1
                 view.live.feed(rows)
             view.live.flush()
-            return len(rows)
+        if self.metrics is not None:
+            self.metrics.record(rows, started, time.time())
+        return len(rows)
 
 
 def camera_pose(drawing: Drawing) -> tuple[Vec3, Vec3] | None:
@@ -376,8 +401,9 @@ def live_view_factory() -> Callable[..., LiveHook] | None:
     return factory
 
 
-def start_view(db: Database, port: int = 0) -> ViewServer:
-    """The server's 3D view over its store, on ``port`` (0: a free one); logs its address."""
-    view = ViewServer(DatabaseSource(db), port)
+def start_view(db: Database, port: int = 0, metrics: bool = False) -> ViewServer:
+    """The server's 3D view over its store, on ``port`` (0: a free one), measuring itself
+    with ``metrics``; logs its address."""
+    view = ViewServer(DatabaseSource(db), port, metrics=ViewMetrics() if metrics else None)
     log.info("3D view: %s", view.url)
     return view
