@@ -142,6 +142,7 @@ class LiveView:
         self._flush_lock = threading.Lock()
         self._rec = _Recorded()
         self.nodes: dict[str, Any] = {}  # scene node name -> viser handle (what is drawn now)
+        self._made: dict[str, tuple[str, dict[str, Any]]] = {}  # name -> its make and arguments
         self.ghosts: dict[str, tuple[Ghost, ...]] = {}  # cg key -> its drawn ghosts
         self.failures: list[Failure] = []  # every failed refinement, in order
         self.skeleton: tuple[int, list[str]] | None = None  # the drawn skeleton
@@ -151,6 +152,9 @@ class LiveView:
         self.drawn_t: float | None = None  # the newest event's time the last flush drew
         self._ghost_slots: dict[str, int] = {}
         self._next_slot = 0
+        self._spare: dict[str, Any] = {}  # hidden nodes of unused slots, drawn over later
+        self._spare_slots: set[int] = set()
+        self._slot_layout: dict[int, tuple[tuple[str, str], ...]] = {}  # slot -> its nodes
         self._handlers: dict[str, Callable[[_Recorded, Row], None]] = {
             "node_expanded": _on_expanded,
             "skeleton_found": _on_skeleton,
@@ -216,7 +220,7 @@ class LiveView:
     def remove(self) -> None:
         """Remove everything this view drew (scene nodes and panel)."""
         with self._flush_lock:
-            for name in list(self.nodes):
+            for name in [*self.nodes, *self._spare]:
                 self._remove(name)
             self._panel.remove()
 
@@ -225,12 +229,56 @@ class LiveView:
         self._remove(name)
         handle = make(name, **kwargs)
         self.nodes[name] = handle
+        self._made[name] = (getattr(make, "__name__", ""), kwargs)
+        return handle
+
+    def _put(self, name: str, make: Callable[..., Any], **kwargs: Any) -> Any:
+        """Like ``_add``, but a node ``name`` already drawn by the same ``make`` (or hidden as
+        a spare) is changed in place: only the arguments that differ are set on it (far
+        cheaper, for viser and for the browser, than a new node)."""
+        spare = self._spare.pop(name, None)
+        if spare is not None:
+            self.nodes[name] = spare
+            spare.visible = True
+        handle = self.nodes.get(name)
+        made = self._made.get(name)
+        if handle is None or made is None or made[0] != getattr(make, "__name__", ""):
+            return self._add(name, make, **kwargs)
+        old = made[1]
+        changed = {k: v for k, v in kwargs.items() if not _same(old.get(k), v)}
+        if set(kwargs) != set(old):
+            return self._add(name, make, **kwargs)
+        for key, value in changed.items():
+            setattr(handle, key, value)
+        self._made[name] = (made[0], kwargs)
         return handle
 
     def _remove(self, name: str) -> None:
-        handle = self.nodes.pop(name, None)
+        handle = self.nodes.pop(name, None) or self._spare.pop(name, None)
+        self._made.pop(name, None)
         if handle is not None:
             handle.remove()
+
+    def _hide(self, name: str) -> None:
+        """Hide a drawn node and keep it as a spare (``_put`` shows it again)."""
+        handle = self.nodes.pop(name)
+        handle.visible = False
+        self._spare[name] = handle
+
+    def _free_slot(self, freed: list[int], layout: tuple[tuple[str, str], ...]) -> int:
+        """A ghost slot for a new key whose nodes are ``layout``: one given up in this flush
+        or a spare one that has the same nodes (drawn over in place), else one given up in
+        this flush, else a new one."""
+        same = [s for s in freed if self._slot_layout.get(s) == layout]
+        spare = sorted(s for s in self._spare_slots if self._slot_layout.get(s) == layout)
+        if same or spare or freed:
+            slot = same[-1] if same else spare[0] if spare else freed[-1]
+            if slot in freed:
+                freed.remove(slot)
+            self._spare_slots.discard(slot)
+            return slot
+        self._next_slot += 1
+        return self._next_slot - 1
 
     def _remove_under(self, prefix: str) -> None:
         for name in [n for n in self.nodes if n.startswith(prefix)]:
@@ -284,27 +332,42 @@ class LiveView:
 
     # ------------------------------------------------------------------ ghosts
     def _draw_ghosts(self, reset: bool, dirty: dict[str, Row], live: set[str]) -> None:
+        """Draw the dirty keys' ghosts, each key in a slot (``ghosts/<slot>/``).  A slot given
+        up (its key dropped, or a new refinement) is drawn over by the next new key; one left
+        over at the end of the flush is hidden, kept for a later key (``_spare``), so that
+        the scene mostly changes nodes in place instead of making new ones."""
         base = f"{self.prefix}/ghosts"
+        freed: list[int] = []  # slots given up in this flush (their nodes still shown)
         if reset:
-            self._remove_under(base + "/")
+            freed += self._ghost_slots.values()
             self.ghosts.clear()
             self._ghost_slots.clear()
         for key in [k for k in self._ghost_slots if k not in live]:
-            self._remove_under(f"{base}/{self._ghost_slots.pop(key)}/")
+            freed.append(self._ghost_slots.pop(key))
             self.ghosts.pop(key, None)
+        freed.sort(reverse=True)
         for key, row in dirty.items():
-            slot = self._ghost_slots.get(key)
-            if slot is None:
-                slot = self._ghost_slots[key] = self._next_slot
-                self._next_slot += 1
-            where = f"{base}/{slot}"
-            self._remove_under(where + "/")
             ghosts = self.plugin.ghosts_of_stream(
                 self.checked, str(row.get("stream")), row.get("inputs", []), row["outputs"]
             )
             self.ghosts[key] = ghosts
-            for j, ghost in enumerate(ghosts):
-                self._draw_ghost(f"{where}/{j}", ghost)
+            nodes = [n for j, g in enumerate(ghosts) for n in self._ghost_nodes(str(j), g)]
+            layout = tuple((name, getattr(make, "__name__", "")) for name, make, _ in nodes)
+            slot = self._ghost_slots.get(key)
+            if slot is None:
+                slot = self._ghost_slots[key] = self._free_slot(freed, layout)
+            self._slot_layout[slot] = layout
+            where = f"{base}/{slot}/"
+            drawn = {where + name for name, _ in layout}
+            for name in [n for n in [*self.nodes, *self._spare] if n.startswith(where)]:
+                if name not in drawn:  # before drawing: a node takes its children along
+                    self._remove(name)
+            for name, make, kwargs in nodes:
+                self._put(where + name, make, **kwargs)
+        for slot in freed:
+            for name in [n for n in self.nodes if n.startswith(f"{base}/{slot}/")]:
+                self._hide(name)
+            self._spare_slots.add(slot)
         self._show_arm(reset, dirty)
 
     def _show_arm(self, reset: bool, dirty: dict[str, Row]) -> None:
@@ -324,39 +387,34 @@ class LiveView:
             self.arm_conf = None
             self.ghost_arm.hide()
 
-    def _draw_ghost(self, name: str, ghost: Ghost) -> None:
+    def _ghost_nodes(self, name: str, ghost: Ghost) -> list[tuple[str, Callable[..., Any], Row]]:
+        """The scene nodes that draw one ghost at ``name`` (relative to its slot): (node,
+        make, its arguments)."""
         if isinstance(ghost, GhostPose):
             body = self._bodies.get(ghost.body)
             if body is None:
-                return
-            self._add(
-                name,
-                self.scene.add_box,
-                color=_rgb(body.color),
-                dimensions=body.size,
-                opacity=GHOST_OPACITY,
-                position=ghost.position,
-                wxyz=_wxyz(ghost.orientation),
-                cast_shadow=False,
-            )
-        elif isinstance(ghost, GhostConf):
+                return []
+            box = {
+                "color": _rgb(body.color),
+                "dimensions": body.size,
+                "opacity": GHOST_OPACITY,
+                "position": ghost.position,
+                "wxyz": _wxyz(ghost.orientation),
+                "cast_shadow": False,
+            }
+            return [(name, self.scene.add_box, box)]
+        if isinstance(ghost, GhostConf):
             pos, quat = ghost.hand
-            self._add(
-                name + "/hand",
-                self.scene.add_frame,
-                axes_length=0.06,
-                axes_radius=0.004,
-                position=pos,
-                wxyz=_wxyz(quat),
-            )
+            frame = {"axes_length": 0.06, "axes_radius": 0.004, "position": pos}
+            out = [(name + "/hand", self.scene.add_frame, {**frame, "wxyz": _wxyz(quat)})]
             if len(ghost.links) >= 2:
-                pts = np.array(ghost.links, dtype=np.float32)
-                segs = np.stack([pts[:-1], pts[1:]], axis=1)
-                self._add(name + "/arm", self.scene.add_line_segments, points=segs, colors=ARM)
-        elif isinstance(ghost, GhostPath) and len(ghost.points) >= 2:
-            pts = np.array(ghost.points, dtype=np.float32)
-            segs = np.stack([pts[:-1], pts[1:]], axis=1)
-            self._add(name + "/path", self.scene.add_line_segments, points=segs, colors=PATH)
+                segs = _segments(ghost.links)
+                out.append((name + "/arm", self.scene.add_line_segments, _lines(segs, ARM)))
+            return out
+        if isinstance(ghost, GhostPath) and len(ghost.points) >= 2:
+            segs = _segments(ghost.points)
+            return [(name + "/path", self.scene.add_line_segments, _lines(segs, PATH))]
+        return []
 
     # ------------------------------------------------------------------ failures
     def _draw_failure(self, row: Row, failed: Row | None) -> None:
@@ -413,6 +471,24 @@ class LiveView:
         if at is not None:
             text = f"failed: action {index + 1} {action}" + (f" ({stream})" if stream else "")
             self._add(f"{base}/label", self.scene.add_label, text=text, position=at)
+
+
+def _segments(points: Sequence[Vec3]) -> np.ndarray:
+    pts = np.array(points, dtype=np.float32)
+    return np.stack([pts[:-1], pts[1:]], axis=1)
+
+
+def _lines(segments: np.ndarray, color: tuple[int, int, int]) -> Row:
+    """Line segments in one colour (one RGB for all: a node drawn over with another number of
+    segments needs only its points set)."""
+    return {"points": segments, "colors": color}
+
+
+def _same(a: Any, b: Any) -> bool:
+    """Whether two arguments of a scene node are equal (arrays and tuples by value)."""
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return bool(np.shape(a) == np.shape(b) and np.array_equal(a, b))
+    return bool(a == b)
 
 
 # ---------------------------------------------------------------------- event handlers

@@ -357,7 +357,9 @@ class ViewServer:
             if rows:
                 view.seq = int(rows[-1]["seq"]) + 1
                 view.live.feed(rows)
-            view.live.flush()
+            atomic = getattr(view.client, "atomic", None)  # one window of messages per flush
+            with contextlib.nullcontext() if atomic is None else atomic():
+                view.live.flush()
         if self.metrics is not None:
             self.metrics.record(rows, started, time.time())
         return len(rows)

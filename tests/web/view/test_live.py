@@ -323,3 +323,70 @@ def test_the_ghost_arm_shows_the_newest_sampled_conf(server: Any, run: Any) -> N
         assert arm.hidden == 1 and view.arm_conf is None
     finally:
         view.remove()
+
+
+class CountingScene:
+    """The server's scene API, counting the ghost nodes it makes (``add_*`` calls)."""
+
+    def __init__(self, scene: Any) -> None:
+        self.scene = scene
+        self.made: Counter[str] = Counter()
+
+    def __getattr__(self, name: str) -> Any:
+        make = getattr(self.scene, name)
+        if not name.startswith("add_"):
+            return make
+
+        def counted(node: str, **kwargs: Any) -> Any:
+            if "/ghosts/" in node:
+                self.made[node] += 1
+            return make(node, **kwargs)
+
+        counted.__name__ = name
+        return counted
+
+
+class CountingView(LiveView):
+    """A live view that counts the ghost nodes it draws (made or drawn over)."""
+
+    ghost_draws = 0
+
+    def _put(self, name: str, make: Any, **kwargs: Any) -> Any:
+        self.ghost_draws += 1
+        return super()._put(name, make, **kwargs)
+
+
+def _drawn_ghosts(view: LiveView) -> dict[str, list[tuple[str, tuple[float, ...]]]]:
+    """cg key -> its drawn nodes (relative to the slot) and their positions."""
+    out = {}
+    for key in view.ghosts:
+        names = view.ghost_nodes(key)
+        rel = [n.split("/", 4)[-1] for n in names]
+        out[key] = [(r, tuple(view.nodes[n].position)) for r, n in zip(rel, names, strict=True)]
+    return out
+
+
+def test_ghosts_are_drawn_over_in_place_and_end_as_drawn_afresh(server: Any, run: Any) -> None:
+    checked, rows = run
+    scene = CountingScene(server.scene)
+    view = CountingView(scene, server.gui, PLUGIN.draw(checked), PLUGIN, checked, prefix="/a")
+    fresh = LiveView(server.scene, server.gui, PLUGIN.draw(checked), PLUGIN, checked, prefix="/b")
+    try:
+        _replay(view, rows, chunk=5)
+        _replay(fresh, rows, chunk=len(rows))
+        made, drawn = sum(scene.made.values()), view.ghost_draws
+        assert made > 0 and made < drawn / 2, (made, drawn)  # most draws change nodes in place
+        got, want = _drawn_ghosts(view), _drawn_ghosts(fresh)
+        assert got.keys() == want.keys()
+        for key in want:
+            assert [r for r, _ in got[key]] == [r for r, _ in want[key]]
+            for (_, p), (_, q) in zip(got[key], want[key], strict=True):
+                assert p == pytest.approx(q, abs=1e-6)
+        ghosts = [n for n in view.nodes if "/ghosts/" in n]
+        assert all(view.nodes[n].visible for n in ghosts)
+        assert all(not h.visible for h in view._spare.values())
+        assert not set(view._spare) & set(view.nodes)
+    finally:
+        view.remove()
+        fresh.remove()
+    assert not view.nodes and not view._spare
