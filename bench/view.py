@@ -48,6 +48,7 @@ import httpx
 REPO = Path(__file__).resolve().parents[1]
 TARGETS = {"latency_ms_median": 100.0, "latency_ms_p90": 250.0, "planner_ratio": 1.05}
 ATTACH_TIMEOUT = 300.0  # s for the clients' tabs to be drawn (each builds its scene)
+NO_SAMPLES = {"since": 1 << 60, "ticks_since": 1 << 60}  # counters only
 SETTLE = 0.5  # s after a run ends for the view's last ticks
 
 
@@ -221,17 +222,14 @@ def measure_run(
     if n_clients:
         ctx["clients"].connect(f"ws://127.0.0.1:{ctx['viser_port']}/run/{run}", n_clients)
         deadline = time.monotonic() + ATTACH_TIMEOUT
-        while (
-            c.get("/view/metrics", params={"since": 1 << 60}).json()["watching"].count(run)
-            < n_clients
-        ):
+        while c.get("/view/metrics", params=NO_SAMPLES).json()["watching"].count(run) < n_clients:
             if time.monotonic() > deadline:
                 raise RuntimeError("the clients did not attach to the run")
             time.sleep(0.05)
     attach = time.perf_counter() - attach
     time.sleep(0.3)
     rss_clients = process_rss_mb(ctx["pid"])
-    m0 = c.get("/view/metrics", params={"since": 1 << 60}).json()
+    m0 = c.get("/view/metrics", params=NO_SAMPLES).json()
     cpu0 = process_cpu(ctx["pid"])
     if c.get(f"/runs/{run}").json()["status"] != "queued":
         raise RuntimeError(f"run {run} started before its clients were attached")
@@ -239,7 +237,8 @@ def measure_run(
     row = wait_status(c, run, done=True)
     time.sleep(SETTLE)
     cpu1 = process_cpu(ctx["pid"])
-    m1 = c.get("/view/metrics", params={"since": m0["samples"]}).json()
+    since = {"since": m0["samples"], "ticks_since": m0["tick_count"]}
+    m1 = c.get("/view/metrics", params=since).json()
     rss_end = process_rss_mb(ctx["pid"])
     if n_clients:
         ctx["clients"].disconnect()
@@ -256,6 +255,8 @@ def measure_run(
         "events": m1["events"] - m0["events"],
         "updates": m1["updates"] - m0["updates"],
         "latencies": m1["latencies"],
+        "ticks": m1["ticks"],
+        "loadavg": os.getloadavg()[0],
         "view_thread_cpu_s": threads,
         "process_cpu_s": cpu1 - cpu0,
         "rss_mb": {"before": rss_before, "clients": rss_clients, "end": rss_end},
@@ -273,13 +274,15 @@ def summarize(runs: list[dict[str, Any]], n_clients: int) -> dict[str, Any]:
     with_c = [r for r in runs if r["clients"]]
     none = [r for r in runs if not r["clients"]]
     lat = [1000 * x for r in with_c for x in r["latencies"]]
+    ticks = [1000 * x for r in with_c for x in r["ticks"]]
     wall_c = sum(r["wall_seconds"] for r in with_c)
     wall_n = sum(r["wall_seconds"] for r in none)
     pairs = [
         (a, b)
         for a in none
         for b in with_c
-        if a["problem"] == b["problem"] and a["status"] == b["status"] == "solved"
+        if (a["problem"], a["rep"]) == (b["problem"], b["rep"])
+        and a["status"] == b["status"] == "solved"
     ]
     plan_n = sum(r["planner_seconds"] for r in none if r["status"] == "solved")
     plan_c = sum(r["planner_seconds"] for r in with_c if r["status"] == "solved")
@@ -293,6 +296,8 @@ def summarize(runs: list[dict[str, Any]], n_clients: int) -> dict[str, Any]:
         "latency_ms_p99": None if not lat else round(percentile(lat, 0.99) or 0.0, 2),
         "latency_ms_max": None if not lat else round(max(lat), 2),
         "latency_samples": len(lat),
+        "tick_ms_median": None if not ticks else round(statistics.median(ticks), 2),
+        "tick_ms_p90": None if not ticks else round(percentile(ticks, 0.9) or 0.0, 2),
         "events_per_s_of_run": round(
             sum(r["events"] for r in with_c) / max(n_clients, 1) / max(wall_c, 1e-9), 1
         ),
@@ -307,6 +312,12 @@ def summarize(runs: list[dict[str, Any]], n_clients: int) -> dict[str, Any]:
         "planner_seconds_none": round(plan_n, 4),
         "planner_seconds_clients": round(plan_c, 4),
         "planner_ratio": None if not pairs or plan_n <= 0 else round(plan_c / plan_n, 4),
+        "planner_ratio_pairs_median": None
+        if not pairs
+        else round(
+            statistics.median(b["planner_seconds"] / a["planner_seconds"] for a, b in pairs), 4
+        ),
+        "loadavg_1min_median": round(statistics.median(r["loadavg"] for r in runs), 2),
         "runs_per_condition": len(with_c),
     }
 
@@ -354,6 +365,7 @@ def main(argv: list[str] | None = None) -> int:
                     for problem in problems:
                         for n in order:
                             m = measure_run(c, ctx, problem, args.seed, n)
+                            m["rep"] = rep
                             runs.append(m)
                             print(
                                 f"problem {problem} clients {n}: {m['status']},"
@@ -363,7 +375,7 @@ def main(argv: list[str] | None = None) -> int:
         finally:
             clients.close()
     out.update(summarize(runs, args.clients))
-    out["runs"] = [{k: v for k, v in r.items() if k != "latencies"} for r in runs]
+    out["runs"] = [{k: v for k, v in r.items() if k not in ("latencies", "ticks")} for r in runs]
     out["targets"] = {k: f"<= {v:g}" for k, v in TARGETS.items()}
     for name, target in TARGETS.items():
         value = out.get(name)

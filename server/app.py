@@ -61,7 +61,7 @@ def create_app(config: ServerConfig | None = None) -> FastAPI:
         scheduler.start()
         app.state.db, app.state.hub, app.state.scheduler = db, hub, scheduler
         view = app.state.view = (
-            None if config.headless else start_view(db, config.viser_port, config.view_metrics)
+            None if config.headless else start_view(db, config.viser_port, config.view_metrics, hub)
         )
         try:
             yield

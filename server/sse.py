@@ -17,12 +17,16 @@ The fan-out never blocks the event loop nor the threads that publish:
   the event loop per subscriber and wake-up, not one per batch);
 - a stream writes one chunk per page or batch (not one per event), so the loop gets back
   control between writes and sees a client that left before it writes again.
+
+Listeners (``add_listener``) hear of each publication by run id only: the 3D view uses this to
+draw a watched run's events as soon as they are stored, reading them from the store.
 """
 
 from __future__ import annotations
 
 import asyncio
 import json
+import logging
 import threading
 from collections import deque
 from collections.abc import AsyncIterator, Callable, Sequence
@@ -31,6 +35,8 @@ from typing import Any
 from lazytamp.db import queries
 from lazytamp.db.connection import Database
 from lazytamp.db.schema import TERMINAL_STATUSES
+
+log = logging.getLogger("lazytamp.sse")
 
 Frame = tuple[int, bytes]
 """One stored event as an SSE frame: its sequence number and its bytes."""
@@ -125,6 +131,25 @@ class EventHub:
         self._subs: dict[int, set[Subscription]] = {}
         self._lock = threading.Lock()
         self.max_pending = max_pending
+        self._listeners: tuple[Callable[[int], None], ...] = ()
+
+    def add_listener(self, listener: Callable[[int], None]) -> None:
+        """Call ``listener(run_id)`` after each publication (new stored events of the run, or
+        its end), in the publishing thread: it must only take note, never block (the 3D view
+        wakes its timer with it and reads the events from the store)."""
+        with self._lock:
+            self._listeners = (*self._listeners, listener)
+
+    def remove_listener(self, listener: Callable[[int], None]) -> None:
+        with self._lock:
+            self._listeners = tuple(x for x in self._listeners if x != listener)
+
+    def _notify(self, run_id: int) -> None:
+        for listener in self._listeners:
+            try:
+                listener(run_id)
+            except Exception:  # a listener's fault must not stop the events
+                log.exception("event listener failed")
 
     def subscribe(self, run_id: int, loop: asyncio.AbstractEventLoop) -> Subscription:
         sub = Subscription(self, run_id, loop, self.max_pending)
@@ -150,6 +175,8 @@ class EventHub:
     def publish(self, run_id: int, events: list[tuple[int, str, str]]) -> None:
         """Stored events (seq, kind, JSON) of a run, after their commit: formatted once here
         (in the publishing thread), handed to every subscriber without waiting for any."""
+        if events and self._listeners:
+            self._notify(run_id)
         subs = self._subscribers(run_id)
         if not subs or not events:
             return
@@ -159,6 +186,8 @@ class EventHub:
 
     def end(self, run_id: int, status: str) -> None:
         """The run reached a final status: subscribers finish their streams."""
+        if self._listeners:
+            self._notify(run_id)
         for sub in self._subscribers(run_id):
             sub.finish()
 

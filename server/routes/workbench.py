@@ -39,14 +39,17 @@ def viser_port(request: Request) -> int | None:
 
 @router.get("/view/metrics")
 def view_metrics(
-    request: Request, since: Annotated[int, Query(ge=0, le=INT64_MAX)] = 0
+    request: Request,
+    since: Annotated[int, Query(ge=0, le=INT64_MAX)] = 0,
+    ticks_since: Annotated[int, Query(ge=0, le=INT64_MAX)] = 0,
 ) -> dict[str, Any]:
     """The 3D view's measurements (``lazytamp.web.view.metrics``): flushes, events drawn,
     latencies (s, event creation to the end of the flush that drew it) from index ``since``,
-    CPU seconds of its threads, the runs its tabs follow; 404 unless the server was started
-    with ``--view-metrics`` (and not ``--headless``)."""
+    durations of the ticks that drew from index ``ticks_since``, CPU seconds of its threads,
+    the runs its tabs follow; 404 unless the server was started with ``--view-metrics`` (and
+    not ``--headless``)."""
     view = getattr(request.app.state, "view", None)
-    snapshot = None if view is None else view.metrics_snapshot(since)
+    snapshot = None if view is None else view.metrics_snapshot(since, ticks_since)
     if snapshot is None:
         raise HTTPException(
             404, "the 3D view is not measured: start the server with --view-metrics"

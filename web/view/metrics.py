@@ -31,6 +31,7 @@ class ViewMetrics:
     tick_seconds: float = 0.0  # wall time of the ticks that fed events (read, feed, flush)
     dropped: int = 0  # latency samples dropped (beyond ``max_samples``)
     latencies: list[float] = field(default_factory=list)  # s, event creation -> flush done
+    ticks: list[float] = field(default_factory=list)  # s, duration of each tick that drew
     _lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
 
     def record(self, rows: Sequence[dict[str, Any]], started: float, done: float) -> None:
@@ -43,6 +44,8 @@ class ViewMetrics:
             self.updates += 1
             self.events += len(rows)
             self.tick_seconds += done - started
+            if len(self.ticks) < self.max_samples:
+                self.ticks.append(done - started)
             room = self.max_samples - len(self.latencies)
             times = [done - t for t in (row.get("t") for row in rows) if t is not None]
             if len(times) > room:
@@ -50,11 +53,16 @@ class ViewMetrics:
                 times = times[: max(room, 0)]
             self.latencies.extend(times)
 
-    def snapshot(self, since: int = 0, threads: Iterable[threading.Thread] = ()) -> dict[str, Any]:
+    def snapshot(
+        self, since: int = 0, threads: Iterable[threading.Thread] = (), ticks_since: int = 0
+    ) -> dict[str, Any]:
         """The counters, the latency samples from index ``since`` on (``samples`` says how many
-        there are in all), and the CPU seconds of ``threads`` by name."""
+        there are in all), the tick durations from ``ticks_since`` on (``tick_count`` in all),
+        and the CPU seconds of ``threads`` by name."""
         with self._lock:
             return {
+                "tick_count": len(self.ticks),
+                "ticks": self.ticks[max(ticks_since, 0) :],
                 "flushes": self.flushes,
                 "updates": self.updates,
                 "events": self.events,

@@ -11,7 +11,9 @@ the "Show" controls in its panel.
 A run's tab draws the run's problem and hands the client to the live view
 (``lazytamp.web.view.live.LiveView``: ``feed(rows)`` records event rows, ``flush()`` draws);
 one timer thread reads each watched run's new events from the store and feeds and flushes
-every live view about 20 times a second.  Without that module the panel says the live view is
+the live views, at most 20 times a second: at once when the server's event hub announces that
+a watched run's events were stored (``EventHub.add_listener``), and every ``POLL`` seconds
+for every tab in any case (catch-up; every ``TICK`` when there is no hub, as for a file).  Without that module the panel says the live view is
 not available.  viser's GUI callbacks run on a thread pool, so a client's state is changed
 under its lock only.  Given a ``ViewMetrics`` (``lazytamp.web.view.metrics``), every tick
 records what it drew and when (``metrics_snapshot``).
@@ -46,7 +48,8 @@ if TYPE_CHECKING:
 log = logging.getLogger("lazytamp.view")
 
 Kind = Literal["problem", "run"]
-TICK = 0.05  # s between live-view flushes (about 20 a second)
+TICK = 0.05  # s: the shortest gap between two rounds of live-view flushes (20 a second)
+POLL = 0.5  # s between reads of the store for every tab when a hub announces new events
 EVENTS_PER_TICK = 20_000  # most stored events read for one run in one tick
 LIVE_MODULE = "lazytamp.web.view.live"
 
@@ -66,6 +69,14 @@ class SceneSource(Protocol):
         """Stored event rows with ``seq >= since``, oldest first (each with ``kind`` and
         ``seq``)."""
         ...
+
+
+class Announcer(Protocol):
+    """What announces a run's newly stored events (the server's ``EventHub``)."""
+
+    def add_listener(self, listener: Callable[[int], None]) -> None: ...
+
+    def remove_listener(self, listener: Callable[[int], None]) -> None: ...
 
 
 class LiveHook(Protocol):
@@ -179,11 +190,16 @@ class ViewServer:
         port: int = 0,
         host: str = "127.0.0.1",
         metrics: ViewMetrics | None = None,
+        hub: Announcer | None = None,
     ) -> None:
         import viser
 
         self.source = source
         self.metrics = metrics
+        self.hub = hub
+        self._wake = threading.Event()
+        self._published: set[int] = set()  # runs with new stored events since the last round
+        self._published_lock = threading.Lock()
         self.host = host
         with quiet():
             self.server = viser.ViserServer(host=host, port=port, label="lazytamp", verbose=False)
@@ -195,13 +211,18 @@ class ViewServer:
         self.server.on_client_disconnect(self._disconnect)
         self._timer = threading.Thread(target=self._run_timer, name="view-timer", daemon=True)
         self._timer.start()
+        if hub is not None:
+            hub.add_listener(self._on_published)
 
     @property
     def url(self) -> str:
         return view_url(self.host, self.port)
 
     def stop(self) -> None:
+        if self.hub is not None:
+            self.hub.remove_listener(self._on_published)
         self._stop.set()
+        self._wake.set()
         self._timer.join(timeout=2)
         with quiet():
             self.server.stop()
@@ -210,15 +231,15 @@ class ViewServer:
         with self._lock:
             return list(self._clients.values())
 
-    def metrics_snapshot(self, since: int = 0) -> dict[str, Any] | None:
-        """What ``metrics`` measured (latencies from index ``since``), the CPU time of the
-        threads that draw (this timer, viser's websocket thread) and the runs each tab
-        follows; None without metrics."""
+    def metrics_snapshot(self, since: int = 0, ticks_since: int = 0) -> dict[str, Any] | None:
+        """What ``metrics`` measured (latencies from index ``since``, tick durations from
+        ``ticks_since``), the CPU time of the threads that draw (this timer, viser's websocket
+        thread) and the runs each tab follows; None without metrics."""
         if self.metrics is None:
             return None
         ws = getattr(self.server, "_websock_server", None)
         threads = [self._timer, getattr(ws, "_server_thread", None)]
-        out = self.metrics.snapshot(since, [t for t in threads if t is not None])
+        out = self.metrics.snapshot(since, [t for t in threads if t is not None], ticks_since)
         out["watching"] = [v.run_id for v in self.clients() if v.live is not None]
         return out
 
@@ -339,13 +360,32 @@ class ViewServer:
 
     # -- the timer ------------------------------------------------------------------------
 
+    def _on_published(self, run_id: int) -> None:
+        """The hub stored events of ``run_id`` (called in its thread: only takes note)."""
+        with self._published_lock:
+            self._published.add(run_id)
+        self._wake.set()
+
     def _run_timer(self) -> None:
-        while not self._stop.wait(TICK):
+        poll = TICK if self.hub is None else POLL
+        last_round = last_poll = 0.0
+        while True:
+            self._wake.wait(max(0.0, poll - (time.monotonic() - last_poll)))
+            if self._stop.wait(max(0.0, TICK - (time.monotonic() - last_round))):
+                return
+            self._wake.clear()
+            with self._published_lock:
+                runs, self._published = self._published, set()
+            last_round = time.monotonic()
+            everyone = last_round - last_poll >= poll
+            if everyone:
+                last_poll = last_round
             for view in self.clients():
-                try:
-                    self.tick(view)
-                except Exception:  # a broken view must not stop the others
-                    log.exception("live view of run %s failed", view.run_id)
+                if everyone or view.run_id in runs:
+                    try:
+                        self.tick(view)
+                    except Exception:  # a broken view must not stop the others
+                        log.exception("live view of run %s failed", view.run_id)
 
     def tick(self, view: ClientView) -> int:
         """Feed ``view``'s live view the run's new events and let it draw; how many it got."""
@@ -403,9 +443,12 @@ def live_view_factory() -> Callable[..., LiveHook] | None:
     return factory
 
 
-def start_view(db: Database, port: int = 0, metrics: bool = False) -> ViewServer:
-    """The server's 3D view over its store, on ``port`` (0: a free one), measuring itself
-    with ``metrics``; logs its address."""
-    view = ViewServer(DatabaseSource(db), port, metrics=ViewMetrics() if metrics else None)
+def start_view(
+    db: Database, port: int = 0, metrics: bool = False, hub: Announcer | None = None
+) -> ViewServer:
+    """The server's 3D view over its store, on ``port`` (0: a free one), woken by ``hub``'s
+    announcements, measuring itself with ``metrics``; logs its address."""
+    measure = ViewMetrics() if metrics else None
+    view = ViewServer(DatabaseSource(db), port, metrics=measure, hub=hub)
     log.info("3D view: %s", view.url)
     return view
