@@ -16,9 +16,13 @@ steps; their order alternates (ABBA).  Figures:
 - scene updates per second (flushes that drew new events), per tab and in all, over the run;
 - CPU seconds per second of run spent in the view: the thread clocks of the view's timer and
   viser's websocket thread, and the server process's CPU with clients minus without;
-- the server's RSS with no client and with the clients connected;
-- the run's planner time without vs with clients (same problems and seeds): the ratio
-  (target: the view costs <= 5 % of planner time, ratio <= 1.05).
+- the server's RSS before any client connected and with the clients connected (it stays up
+  after they leave);
+- the run's planner time without vs with clients (same problems and seeds, paired by
+  repetition): the ratio of the sums (target: the view costs <= 5 % of planner time, ratio
+  <= 1.05), of wall-clock planner time and of the planner thread's CPU time (the worker's
+  ``stats.planner_cpu_seconds``: on a loaded machine the wall clock also counts the waits for a
+  CPU that other processes cause).
 
     .venv/bin/python bench/view.py [--problems 3] [--reps 2] [--clients 5] [--json out.json]
     .venv/bin/python bench/view.py --quick   # one problem, one repetition (a smoke test)
@@ -46,10 +50,16 @@ from typing import Any
 import httpx
 
 REPO = Path(__file__).resolve().parents[1]
-TARGETS = {"latency_ms_median": 100.0, "latency_ms_p90": 250.0, "planner_ratio": 1.05}
+TARGETS = {
+    "latency_ms_median": 100.0,
+    "latency_ms_p90": 250.0,
+    "planner_ratio": 1.05,
+    "planner_cpu_ratio": 1.05,
+}
 ATTACH_TIMEOUT = 300.0  # s for the clients' tabs to be drawn (each builds its scene)
 NO_SAMPLES = {"since": 1 << 60, "ticks_since": 1 << 60}  # counters only
-SETTLE = 0.5  # s after a run ends for the view's last ticks
+SETTLE = 0.5
+POLL = 0.2  # s between the benchmark's own requests (each costs the server CPU time)  # s after a run ends for the view's last ticks
 
 
 def _repository_on_path() -> None:
@@ -197,7 +207,7 @@ def wait_status(c: httpx.Client, run: int, done: bool, timeout: float = 120.0) -
         row = c.get(f"/runs/{run}").json()
         if row["status"] != "queued" and (not done or row["status"] != "running"):
             return dict(row)
-        time.sleep(0.02)
+        time.sleep(POLL)
     raise RuntimeError(f"run {run} did not {'end' if done else 'start'} in {timeout} s")
 
 
@@ -225,7 +235,7 @@ def measure_run(
         while c.get("/view/metrics", params=NO_SAMPLES).json()["watching"].count(run) < n_clients:
             if time.monotonic() > deadline:
                 raise RuntimeError("the clients did not attach to the run")
-            time.sleep(0.05)
+            time.sleep(POLL)
     attach = time.perf_counter() - attach
     time.sleep(0.3)
     rss_clients = process_rss_mb(ctx["pid"])
@@ -244,12 +254,14 @@ def measure_run(
         ctx["clients"].disconnect()
     wall = float(row["wall_seconds"] or 0.0)
     threads = sum(m1["thread_cpu"].values()) - sum(m0["thread_cpu"].values())
+    by_thread = {k: round(v - m0["thread_cpu"].get(k, 0.0), 4) for k, v in m1["thread_cpu"].items()}
     return {
         "run": run,
         "problem": problem,
         "clients": n_clients,
         "status": row["status"],
         "planner_seconds": row["planner_seconds"],
+        "planner_cpu_seconds": (row.get("stats") or {}).get("planner_cpu_seconds"),
         "wall_seconds": wall,
         "attach_seconds": round(attach, 3),
         "events": m1["events"] - m0["events"],
@@ -258,6 +270,7 @@ def measure_run(
         "ticks": m1["ticks"],
         "loadavg": os.getloadavg()[0],
         "view_thread_cpu_s": threads,
+        "view_thread_cpu_s_by_thread": by_thread,
         "process_cpu_s": cpu1 - cpu0,
         "rss_mb": {"before": rss_before, "clients": rss_clients, "end": rss_end},
     }
@@ -284,8 +297,9 @@ def summarize(runs: list[dict[str, Any]], n_clients: int) -> dict[str, Any]:
         if (a["problem"], a["rep"]) == (b["problem"], b["rep"])
         and a["status"] == b["status"] == "solved"
     ]
-    plan_n = sum(r["planner_seconds"] for r in none if r["status"] == "solved")
-    plan_c = sum(r["planner_seconds"] for r in with_c if r["status"] == "solved")
+    plan_n = sum(a["planner_seconds"] for a, _ in pairs)
+    plan_c = sum(b["planner_seconds"] for _, b in pairs)
+    cpu = [(a, b) for a, b in pairs if a["planner_cpu_seconds"] and b["planner_cpu_seconds"]]
     cpu_c = sum(r["process_cpu_s"] for r in with_c) / max(wall_c, 1e-9)
     cpu_n = sum(r["process_cpu_s"] for r in none) / max(wall_n, 1e-9)
     updates = sum(r["updates"] for r in with_c) / max(wall_c, 1e-9)
@@ -307,11 +321,20 @@ def summarize(runs: list[dict[str, Any]], n_clients: int) -> dict[str, Any]:
         "process_cpu_s_per_s_clients": round(cpu_c, 4),
         "process_cpu_s_per_s_none": round(cpu_n, 4),
         "process_cpu_s_per_s_view": round(cpu_c - cpu_n, 4),
-        "rss_mb_none": round(max(r["rss_mb"]["clients"] for r in none), 1) if none else None,
+        "rss_mb_none": round(min(r["rss_mb"]["clients"] for r in none), 1) if none else None,
         "rss_mb_clients": round(max(r["rss_mb"]["end"] for r in with_c), 1) if with_c else None,
         "planner_seconds_none": round(plan_n, 4),
         "planner_seconds_clients": round(plan_c, 4),
         "planner_ratio": None if not pairs or plan_n <= 0 else round(plan_c / plan_n, 4),
+        "planner_cpu_seconds_none": round(sum(a["planner_cpu_seconds"] for a, _ in cpu), 4),
+        "planner_cpu_seconds_clients": round(sum(b["planner_cpu_seconds"] for _, b in cpu), 4),
+        "planner_cpu_ratio": None
+        if not cpu
+        else round(
+            sum(b["planner_cpu_seconds"] for _, b in cpu)
+            / sum(a["planner_cpu_seconds"] for a, _ in cpu),
+            4,
+        ),
         "planner_ratio_pairs_median": None
         if not pairs
         else round(
@@ -375,7 +398,12 @@ def main(argv: list[str] | None = None) -> int:
         finally:
             clients.close()
     out.update(summarize(runs, args.clients))
-    out["runs"] = [{k: v for k, v in r.items() if k not in ("latencies", "ticks")} for r in runs]
+    for r in runs:
+        lat = [1000 * x for x in r.pop("latencies")]
+        r.pop("ticks")
+        r["latency_ms_median"] = round(statistics.median(lat), 2) if lat else None
+        r["latency_ms_p90"] = round(percentile(lat, 0.9) or 0.0, 2) if lat else None
+    out["runs"] = runs
     out["targets"] = {k: f"<= {v:g}" for k, v in TARGETS.items()}
     for name, target in TARGETS.items():
         value = out.get(name)

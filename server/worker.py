@@ -336,7 +336,7 @@ class _Worker:
                 conn_lock=self.send_lock,
             )
         out: dict[str, Any]
-        t0 = time.perf_counter()
+        t0, cpu0 = time.perf_counter(), time.thread_time()
         try:
             result, solution = solve_document(
                 spec.document,
@@ -384,6 +384,9 @@ class _Worker:
         out["phi"] = list(table.items())
         out["phi_delta"] = table.delta()
         out["events_sent"] = batcher.sent if batcher is not None else 0
+        if out.get("stats") is not None:
+            # the planner thread's CPU time: its share of the machine, unlike planner_seconds
+            out["stats"]["planner_cpu_seconds"] = time.thread_time() - cpu0
         if batcher is not None and out.get("stats") is not None:
             out["stats"]["events_dropped"] = batcher.dropped
         self.current = None

@@ -110,6 +110,7 @@ def test_batch_of_20_events_tree_phi_and_plans(server):
         steps = [(a["action"], a["values"]) for a in plan["plan"]]
         assert check_plan(validate_scene(doc["scene"]), doc["goal"], steps) == []
         assert run["stats"]["expansions"] > 0 and run["planner_seconds"] > 0
+        assert 0 < run["stats"]["planner_cpu_seconds"] <= run["planner_seconds"] + 0.05
 
     final = c.get(f"/runs/{followed}").json()
     assert events[-1][2]["status"] == final["status"]

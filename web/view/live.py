@@ -26,7 +26,9 @@ Use: ``view = LiveView(client.scene, client.gui, plugin.draw(checked), plugin, c
 
 from __future__ import annotations
 
+import json
 import threading
+from collections import OrderedDict
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -41,6 +43,7 @@ PREFIX = "/live"
 MAX_GHOSTS = 24  # ghost values drawn at once (the most recent CG keys)
 MAX_FAILURES_DRAWN = 3  # failed refinements drawn in the scene (the latest)
 TALLY_ROWS = 8  # CG keys listed in the failure tally
+GHOSTS_CACHED = 4096  # stream evaluations whose ghosts are kept for the other tabs
 GHOST_OPACITY = 0.35
 RED = (230, 30, 30)
 ARROW = (40, 90, 220)
@@ -138,6 +141,7 @@ class LiveView:
         self.checked = checked
         self.prefix = prefix
         self._bodies = {b.name: b for b in drawing.bodies}
+        self._doc_key = _document_key(checked)
         self._lock = threading.Lock()
         self._flush_lock = threading.Lock()
         self._rec = _Recorded()
@@ -347,9 +351,7 @@ class LiveView:
             self.ghosts.pop(key, None)
         freed.sort(reverse=True)
         for key, row in dirty.items():
-            ghosts = self.plugin.ghosts_of_stream(
-                self.checked, str(row.get("stream")), row.get("inputs", []), row["outputs"]
-            )
+            ghosts = self._ghosts_of(row)
             self.ghosts[key] = ghosts
             nodes = [n for j, g in enumerate(ghosts) for n in self._ghost_nodes(str(j), g)]
             layout = tuple((name, getattr(make, "__name__", "")) for name, make, _ in nodes)
@@ -386,6 +388,23 @@ class LiveView:
         elif reset and self.arm_conf is not None:
             self.arm_conf = None
             self.ghost_arm.hide()
+
+    def _ghosts_of(self, row: Row) -> tuple[Ghost, ...]:
+        """The plugin's ghosts of a stream evaluation, shared by the views of equal documents
+        (the tabs that watch one run: the hook's kinematics are computed once for all)."""
+        stream, inputs, outputs = str(row.get("stream")), row.get("inputs", []), row["outputs"]
+        key = (id(self.plugin), self._doc_key, stream, _key(inputs), _key(outputs))
+        with _GHOSTS_LOCK:
+            ghosts = _GHOSTS.get(key)
+            if ghosts is not None:
+                _GHOSTS.move_to_end(key)
+                return ghosts
+        ghosts = self.plugin.ghosts_of_stream(self.checked, stream, inputs, outputs)
+        with _GHOSTS_LOCK:
+            _GHOSTS[key] = ghosts
+            while len(_GHOSTS) > GHOSTS_CACHED:
+                _GHOSTS.popitem(last=False)
+        return ghosts
 
     def _ghost_nodes(self, name: str, ghost: Ghost) -> list[tuple[str, Callable[..., Any], Row]]:
         """The scene nodes that draw one ghost at ``name`` (relative to its slot): (node,
@@ -471,6 +490,22 @@ class LiveView:
         if at is not None:
             text = f"failed: action {index + 1} {action}" + (f" ({stream})" if stream else "")
             self._add(f"{base}/label", self.scene.add_label, text=text, position=at)
+
+
+_GHOSTS: OrderedDict[tuple[Any, ...], tuple[Ghost, ...]] = OrderedDict()  # _ghosts_of's
+_GHOSTS_LOCK = threading.Lock()
+
+
+def _key(value: Any) -> str:
+    return json.dumps(value, separators=(",", ":"), default=repr)
+
+
+def _document_key(checked: CheckedDocument[Any]) -> str:
+    """The checked document's identity for the ghost cache (its JSON; a stand-in without a
+    pydantic document is its own)."""
+    document = getattr(checked, "document", None)
+    dump = getattr(document, "model_dump_json", None)
+    return f"id:{id(checked)}" if dump is None else str(dump())
 
 
 def _segments(points: Sequence[Vec3]) -> np.ndarray:

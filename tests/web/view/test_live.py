@@ -390,3 +390,38 @@ def test_ghosts_are_drawn_over_in_place_and_end_as_drawn_afresh(server: Any, run
         view.remove()
         fresh.remove()
     assert not view.nodes and not view._spare
+
+
+class CountingPlugin:
+    """The rearrangement plugin, counting its ``ghosts_of_stream`` calls."""
+
+    def __init__(self) -> None:
+        self.calls = 0
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(PLUGIN, name)
+
+    def ghosts_of_stream(self, *args: Any) -> Any:
+        self.calls += 1
+        return PLUGIN.ghosts_of_stream(*args)
+
+
+def test_tabs_of_one_run_compute_each_ghost_once(server: Any, run: Any) -> None:
+    checked, rows = run
+    plugin = CountingPlugin()
+    again = PLUGIN.check(checked.document.model_copy(deep=True))  # an equal document, reloaded
+    views = [
+        LiveView(server.scene, server.gui, PLUGIN.draw(c), plugin, c, prefix=f"/tab{i}")  # type: ignore[arg-type]  # a stand-in
+        for i, c in enumerate((checked, again))
+    ]
+    try:
+        _replay(views[0], rows)
+        first = plugin.calls
+        _replay(views[1], rows)
+        assert first > 0 and plugin.calls == first
+        assert views[0].ghosts.keys() == views[1].ghosts.keys()
+        for key, ghosts in views[0].ghosts.items():
+            assert views[1].ghosts[key] == ghosts
+    finally:
+        for view in views:
+            view.remove()
