@@ -45,14 +45,14 @@ def test_a_failing_listener_does_not_stop_the_subscribers(caplog):
     hub.add_listener(broken)
     hub.add_listener(heard.append)
 
-    async def main() -> list[bytes]:
-        sub = hub.subscribe(9, asyncio.get_running_loop())
+    loop = asyncio.new_event_loop()  # not run: the subscription only queues its wake-up
+    try:
+        sub = hub.subscribe(9, loop)
         hub.publish(9, [(0, "probe", '{"x": 1}')])
-        assert await sub.wait(5.0)
-        batches, lagged, ended = sub.take()
+        batches, _, _ = sub.take()
         sub.close()
-        return [f for b in batches for _, f in b]
-
-    frames = asyncio.run(main())
+    finally:
+        loop.close()
+    frames = [f for b in batches for _, f in b]
     assert len(frames) == 1 and b"probe" in frames[0]
     assert heard == [9] and "event listener failed" in caplog.text

@@ -17,7 +17,10 @@ update per row, under a lock), ``flush`` (called by a timer, ~20 Hz) draws the l
 one ghost per CG key (a re-sampled key supersedes its ghost), at most ``MAX_GHOSTS`` ghosts
 (oldest dropped), the ghosts of a skeleton dropped when the next one's refinement starts, the
 latest ``MAX_FAILURES_DRAWN`` failures in the scene; the panel says how many events were
-superseded before they were drawn.  What events mean in 3-D comes from the domain plugin's hooks
+superseded before they were drawn.  Drawing is kept cheap for viser and the browser: a ghost's
+scene nodes are drawn over in place (only the changed arguments are set; the nodes of a slot
+given up are hidden and reused by a later key), and the ghosts of one stream evaluation are
+computed once for all tabs of equal documents (the tabs watching one run).  What events mean in 3-D comes from the domain plugin's hooks
 only; viser is imported by the caller (the scene and GUI objects are passed in).
 
 Use: ``view = LiveView(client.scene, client.gui, plugin.draw(checked), plugin, checked)``, then

@@ -13,9 +13,10 @@ A run's tab draws the run's problem and hands the client to the live view
 one timer thread reads each watched run's new events from the store and feeds and flushes
 the live views, at most 20 times a second: at once when the server's event hub announces that
 a watched run's events were stored (``EventHub.add_listener``), and every ``POLL`` seconds
-for every tab in any case (catch-up; every ``TICK`` when there is no hub, as for a file).  Without that module the panel says the live view is
-not available.  viser's GUI callbacks run on a thread pool, so a client's state is changed
-under its lock only.  Given a ``ViewMetrics`` (``lazytamp.web.view.metrics``), every tick
+for every tab in any case (catch-up; every ``TICK`` when there is no hub, as for a file); a
+flush's messages go to the client as one window.  Without that module the panel says the live
+view is not available.  viser's GUI callbacks run on a thread pool, so a client's state is
+changed under its lock only.  Given a ``ViewMetrics`` (``lazytamp.web.view.metrics``), every tick
 records what it drew and when (``metrics_snapshot``).
 """
 
