@@ -162,8 +162,8 @@ def _add_body(
 
         assert body.path is not None, f"URDF body {body.name!r} has no path"
         node = scene.add_frame(path, show_axes=False, position=position, wxyz=wxyz)
-        urdf = load_urdf(body.path)
-        with _URDF_LOCK:
+        with _URDF_LOCK:  # also the first load: tabs opened at once load the meshes once
+            urdf = load_urdf(body.path)
             robot = ViserUrdf(target, urdf_or_path=urdf, root_node_name=path)
             robot.update_cfg(full_configuration(robot, body.joints))
         handles.robots[body.name] = robot
