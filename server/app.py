@@ -64,7 +64,9 @@ def create_app(config: ServerConfig | None = None) -> FastAPI:
         scheduler.start()
         app.state.db, app.state.hub, app.state.scheduler = db, hub, scheduler
         app.state.training = TrainingJobs(db, config.db_path)
-        view = app.state.view = None if config.headless else start_view(db, config.viser_port)
+        view = app.state.view = (
+            None if config.headless else start_view(db, config.viser_port, config.view_metrics, hub)
+        )
         try:
             yield
         finally:

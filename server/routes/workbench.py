@@ -1,8 +1,10 @@
 """The browser workbench: its page at ``/`` (static files of ``lazytamp.web``, plain ES modules
 with no build step), ``GET /workbench/config``, what the page needs to know of this server
 (headless or not, and where its 3D view is), ``GET /workbench/edits``, the problems the 3D
-view's posing stored since the page last asked (the page reloads them in its editor), and
-``GET /runs/{id}/recording``, a run's 3D view as one HTML file that plays offline."""
+view's posing stored since the page last asked (the page reloads them in its editor),
+``GET /runs/{id}/recording``, a run's 3D view as one HTML file that plays offline, and
+``GET /view/metrics``, what the 3D view measured of itself on a server started with
+``--view-metrics``."""
 
 from __future__ import annotations
 
@@ -53,6 +55,26 @@ def view_edits(
         "seq": seq,
         "edits": [{"seq": e.seq, "problem": e.problem, "saved": e.saved} for e in edits],
     }
+
+
+@router.get("/view/metrics")
+def view_metrics(
+    request: Request,
+    since: Annotated[int, Query(ge=0, le=INT64_MAX)] = 0,
+    ticks_since: Annotated[int, Query(ge=0, le=INT64_MAX)] = 0,
+) -> dict[str, Any]:
+    """The 3D view's measurements (``lazytamp.web.view.metrics``): flushes, events drawn,
+    latencies (s, event creation to the end of the flush that drew it) from index ``since``,
+    durations of the ticks that drew from index ``ticks_since``, CPU seconds of its threads,
+    the runs its tabs follow; 404 unless the server was started with ``--view-metrics`` (and
+    not ``--headless``)."""
+    view = getattr(request.app.state, "view", None)
+    snapshot = None if view is None else view.metrics_snapshot(since, ticks_since)
+    if snapshot is None:
+        raise HTTPException(
+            404, "the 3D view is not measured: start the server with --view-metrics"
+        )
+    return dict(snapshot)
 
 
 @router.get("/runs/{run_id}/recording", response_class=HTMLResponse)

@@ -182,7 +182,7 @@ def _add_body(
 
         assert body.path is not None, f"URDF body {body.name!r} has no path"
         node = scene.add_frame(path, show_axes=False, position=position, wxyz=wxyz)
-        urdf = load_urdf(body.path)
+        urdf = load_urdf(body.path)  # once per path (_LOAD_LOCK: tabs opened at once wait)
         with _URDF_LOCK:
             robot = ViserUrdf(
                 cached_meshes(target, body.path, path), urdf_or_path=urdf, root_node_name=path
