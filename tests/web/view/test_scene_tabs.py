@@ -21,7 +21,7 @@ def test_scenes_built_at_once_load_the_robot_one_at_a_time(monkeypatch):
     plugin = get_domain("rearrangement")
     drawing = plugin.draw(plugin.check(plugin.generate("clutter", "test", 1, seed=3)[0]))
     assert any(b.shape == "urdf" for b in drawing.bodies)
-    real = scene.load_urdf
+    real = scene._load_urdf
     inside, most = 0, 0
     count = threading.Lock()
 
@@ -37,7 +37,7 @@ def test_scenes_built_at_once_load_the_robot_one_at_a_time(monkeypatch):
             with count:
                 inside -= 1
 
-    monkeypatch.setattr(scene, "load_urdf", load)
+    monkeypatch.setattr(scene, "_load_urdf", load)
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
         threads = [
