@@ -13,7 +13,10 @@ PDDLStream's names so that a PDDLStream user recognises them:
 
 Samples are drawn with replacement: each ``next()`` of an instance is one
 evaluation.  A sampler that raises is a failed evaluation whose ``error`` holds the
-message; it never crashes the planner.
+exception's type and message (``raised``); one that returns a bare value instead of a tuple
+of outputs (``3.0`` for ``(3.0,)``) is one whose ``error`` says what it returned.  Neither
+crashes the planner; LAZY names the first such error in its result
+(``LazyConfig.max_sampler_errors``).
 
 **Deadline of a long sampler.**  One evaluation may take long (a motion planner's RRT).  While
 refinement (``lazytamp.planner.lazy.refine``) evaluates a stream it makes the run's deadline / cancel flag
@@ -61,8 +64,9 @@ class Outcome:
     """The result of one evaluation of a stream instance."""
 
     outputs: list[tuple[Any, ...]]  # empty list: this attempt failed
-    error: str | None = None  # the exception message when the sampler raised
+    error: str | None = None  # "Type: message" when the sampler raised; see ``raised``
     exhausted: bool = False  # no further evaluation can succeed
+    raised: bool = False  # the sampler raised (else ``error`` says what it returned instead)
 
     @property
     def success(self) -> bool:
@@ -92,7 +96,7 @@ class SamplerInstance:
                     if kind == "test":
                         outs = [()] if value else []
                     else:
-                        outs = [] if value is None else [tuple(value)]
+                        outs = [] if value is None else [output_tuple(value)]
                     # Functions and tests are deterministic: one evaluation decides.
                     self._cached = Outcome(outs, exhausted=not outs)
                     self.exhausted = not outs
@@ -105,12 +109,36 @@ class SamplerInstance:
                 self.exhausted = True
                 return Outcome([], exhausted=True)
             if kind == "gen":
-                outs = [] if item is None else [tuple(item)]
+                outs = [] if item is None else [output_tuple(item)]
             else:
-                outs = [tuple(t) for t in (item or [])]
+                if item is not None and not isinstance(item, (list, tuple)):
+                    raise BadOutput(f"yielded {_short(item)}, not a list of output tuples")
+                outs = [output_tuple(t) for t in (item or [])]
             return Outcome(outs)
+        except BadOutput as bad:
+            return Outcome([], error=str(bad))
         except Exception as exc:  # noqa: BLE001 - a failing sampler is data, not a crash
-            return Outcome([], error=f"{type(exc).__name__}: {exc}")
+            return Outcome([], error=f"{type(exc).__name__}: {exc}", raised=True)
+
+
+class BadOutput(Exception):
+    """What a sampler returned is not an output tuple (a bare value instead of ``(value,)``)."""
+
+
+def _short(value: Any, limit: int = 80) -> str:
+    """``value``'s type and a shortened repr, for messages."""
+    text = repr(value)
+    if len(text) > limit:
+        text = text[: limit - 3] + "..."
+    return f"a {type(value).__name__} {text}"
+
+
+def output_tuple(value: Any) -> tuple[Any, ...]:
+    """One output tuple of a sampler: a tuple or list of values (PDDLStream's convention); a
+    bare value (a number, an array, a string) is a ``BadOutput``."""
+    if isinstance(value, (tuple, list)):
+        return tuple(value)
+    raise BadOutput(f"returned {_short(value)}, not a tuple of output values")
 
 
 @dataclass(frozen=True)
@@ -183,7 +211,7 @@ class PooledInstance:
         outcome = self.instance.next()
         if len(outcome.outputs) > 1 and self.instance.sampler.kind == "list_gen":
             self._buffer.extend(outcome.outputs[1:])
-            return Outcome(outcome.outputs[:1], outcome.error, outcome.exhausted)
+            return Outcome(outcome.outputs[:1], outcome.error, outcome.exhausted, outcome.raised)
         return outcome
 
 

@@ -45,7 +45,11 @@ class PDDLStreamProblem:
         return self.values.get(name, name)
 
 
-LazyStatus = Literal["solved", "no_skeleton", "deadline", "cancelled", "max_skeletons"]
+# "sampler_error": more sampler errors (a sampler raised, or returned no tuple of the stream's
+# arity) than LazyConfig.max_sampler_errors tolerates; the message names the stream and the error
+LazyStatus = Literal[
+    "solved", "no_skeleton", "deadline", "cancelled", "max_skeletons", "sampler_error"
+]
 
 
 @dataclass(frozen=True)
@@ -65,6 +69,10 @@ class LazyConfig:
     # rule); "feedback" = in g and in h's relaxed operators (lazytamp.planner.lazy.optimistic.
     # FeedbackCostHeuristic; with h_add / h_max / h_ff on the optimistic problem, else as unit)
     heuristic_costs: Literal["unit", "feedback"] = "feedback"
+    # sampler errors (a sampler raised, or returned a bare value / a tuple of the wrong arity)
+    # tolerated, each a failed evaluation, before the run stops with "sampler_error" naming the
+    # first; 0: stop at the first; None: never stop for them (the message still names the first)
+    max_sampler_errors: int | None = 0
 
 
 @dataclass(frozen=True)

@@ -60,6 +60,12 @@ _FIELD_DETAILS: dict[str, dict[str, Any]] = {
         " also when none is given) or a stored model's name (GET /models); on the command line"
         " also a file path"
     },
+    "max_sampler_errors": {
+        "description": "sampler errors (a sampler raised or returned a bare value / the wrong"
+        " number of outputs) tolerated before the run stops naming the first (0: stop at the"
+        " first; none: never stop for them)",
+        "ge": 0,
+    },
     "heuristic_costs": {
         "description": "A*: feedback costs 1/φ in g only, h on unit costs (unit: the paper's"
         " rule), or in h's relaxed operators too (feedback)"

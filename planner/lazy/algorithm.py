@@ -11,7 +11,10 @@ The paper's pseudocode, and the functions of this module that carry out each lin
         if x ≠ null: return π(x)               # Run.solved (bind_plan)
         use Φ to update f                      # Run.feedback
 
-(Run.failed notes where a refinement failed; ``LazyConfig.max_skeletons`` bounds the loop.)
+(Run.failed notes where a refinement failed; ``LazyConfig.max_skeletons`` bounds the loop.  A
+sampler that raises or returns no output tuple of its stream's arity is a user's bug, not a
+refutation: past ``LazyConfig.max_sampler_errors`` of them (default: the first) the run ends
+with status "sampler_error", its message naming the stream and the error; Run.sampler_failed.)
 
 ``set_up`` builds what the loop reads (a ``Run``): Φ, the sampler pool, the LevinTS policy, the
 priority f (``LAZY_PRIORITIES``), A*'s heuristic with feedback costs, the search routine, the
@@ -83,7 +86,7 @@ from lazytamp.planner.lazy.feasibility import Feasibility, InMemoryFeasibility
 from lazytamp.planner.lazy.lifted import Interrupted
 from lazytamp.planner.lazy.optimistic import FeedbackCostHeuristic
 from lazytamp.planner.lazy.priority import LazyPriority, make_lazy_priority
-from lazytamp.planner.lazy.refine import RefinementResult, refine_detailed
+from lazytamp.planner.lazy.refine import RefinementResult, SamplerErrors, refine_detailed
 from lazytamp.planner.lazy.skeleton import SkeletonSpace
 from lazytamp.planner.policy import Policy, get_policy
 from lazytamp.planner.samplers import SamplerPool
@@ -252,6 +255,8 @@ def lazy_on_space(
             if isinstance(found, LazyResult):  # stopped, or π = null
                 return found
             rr = run.refine(found)  # x := refine(π, N_max, Φ)
+            if rr.sampler_error is not None:
+                return run.sampler_failed()
             if rr.stopped:
                 return run.stopped("refinement")
             if rr.bindings is not None:  # x ≠ null: return π(x)
@@ -436,6 +441,7 @@ def set_up(
         freezer=freezer,
         should_stop=stop_check(clock, freezer),
         relay=relay,
+        errors=SamplerErrors(limit=config.max_sampler_errors),
     )
 
 
@@ -467,6 +473,7 @@ class Run:
     relay: ExpansionRelay | None
     stats: LazyStats = field(default_factory=LazyStats)
     last_failure: str = ""  # "; the last refinement failed at action ..." for the messages
+    errors: SamplerErrors = field(default_factory=SamplerErrors)  # the run's sampler errors
     has_stop: bool = False  # whether the space polls should_stop within expansions
 
     def attach(self) -> None:
@@ -496,7 +503,23 @@ class Run:
         stats.expansions = int(getattr(self.space, "expansions", 0))
         stats.generated = int(getattr(self.space, "generated", 0))
         stats.total_seconds = time.perf_counter() - self.clock.start
+        errors = self.errors
+        if errors.count and status not in ("solved", "sampler_error"):
+            message += f"; {errors.count} sampler error(s), the first: {errors.first}"
         return LazyResult(status, plan, stats, message)
+
+    def sampler_failed(self) -> LazyResult:
+        """The result of a run stopped by more sampler errors than the config tolerates."""
+        errors = self.errors
+        tolerated = self.config.max_sampler_errors
+        if errors.count > 1:
+            message = (
+                f"stopped after {errors.count} sampler errors (max_sampler_errors={tolerated});"
+                f" the first: {errors.first}"
+            )
+        else:
+            message = f"sampler error: {errors.first}"
+        return self.finish("sampler_error", None, message)
 
     def stopped(self, where: str) -> LazyResult:
         """The result of a run cancelled or out of time during ``where``."""
@@ -562,6 +585,7 @@ class Run:
             should_stop=self.should_stop,
             emitter=self.emitter,
             skeleton_id=skeleton.skeleton_id,
+            errors=self.errors,
         )
         self.stats.refine_seconds += time.perf_counter() - t0
         self.stats.stream_evaluations += rr.evaluations

@@ -21,7 +21,11 @@ evaluated in CG order on *concrete* inputs (an initial object's value from
 taken from the reused partial grounding).  Φ is updated on every attempt under the
 instance's CG key.  Sampler instances come from a ``SamplerPool`` that the caller
 keeps across refinements (one instance per stream and concrete inputs: samples with
-replacement).  A sampler that raises is a failed evaluation.  ``should_stop`` (deadline,
+replacement).  A sampler that raises, or returns something other than an output tuple of the
+stream's arity, is a failed evaluation and a *sampler error*: ``SamplerErrors`` counts them
+over a run with the stream's name and what went wrong, and once more than its ``limit`` have
+occurred refinement returns at once with ``sampler_error`` set (LAZY then ends the run with
+that message: a user's bug is named, not retried until the deadline).  ``should_stop`` (deadline,
 cancel) is checked between evaluations and is what ``lazytamp.planner.samplers.stop_requested()``
 answers during one, so that a long sampler (a motion planner) can give up early; a failed
 evaluation after which ``should_stop`` holds is not recorded in Φ (it was cut short, not
@@ -44,12 +48,55 @@ from lazytamp.planner.structs import PDDLStreamProblem
 
 
 @dataclass
+class SamplerErrors:
+    """The sampler errors of one run: how many, the first (for the message), and how many are
+    tolerated (``limit``; None: any number, each only a failed evaluation)."""
+
+    limit: int | None = None
+    count: int = 0
+    first: str | None = None
+
+    def note(self, message: str) -> bool:
+        """Count one error; True when the run is now over its limit."""
+        self.count += 1
+        if self.first is None:
+            self.first = message
+        return self.limit is not None and self.count > self.limit
+
+
+def sampler_error_message(
+    inst: Any, outcome: Any, out: tuple[Any, ...] | None, problem: PDDLStreamProblem
+) -> str | None:
+    """What went wrong in one evaluation of ``inst`` (None: nothing, a plain failure)."""
+    if outcome.error is None and (out is None or len(out) == len(inst.outputs)):
+        return None
+    try:
+        declared = " ".join(problem.streams.stream(inst.stream).outputs)
+    except KeyError:
+        declared = " ".join(inst.outputs)
+    where = f"the sampler of stream {inst.stream!r} (instance {inst.key})"
+    if out is not None and len(out) != len(inst.outputs):
+        text = repr(out)
+        text = text if len(text) <= 80 else text[:77] + "..."
+        return (
+            f"{where} returned {len(out)} values, expected {len(inst.outputs)} "
+            f"(:outputs ({declared})): {text}"
+        )
+    if outcome.error is None:
+        return None
+    if outcome.raised:
+        return f"{where} raised {outcome.error}"
+    return f"{where} {outcome.error}; expected a tuple of {len(inst.outputs)} value(s)"
+
+
+@dataclass
 class RefinementResult:
     bindings: dict[str, Any] | None  # optimistic object -> concrete value; None on failure
     failed_index: int | None  # deepest action index where a pass hit a dead end
     evaluations: int  # stream evaluations performed
     passes: int  # passes started
     stopped: bool = False  # interrupted by should_stop (deadline / cancel)
+    sampler_error: str | None = None  # set when the run's sampler errors went over their limit
 
     @property
     def success(self) -> bool:
@@ -67,6 +114,7 @@ def refine_detailed(
     should_stop: Callable[[], bool] | None = None,
     emitter: Emitter | None = None,
     skeleton_id: int = 0,
+    errors: SamplerErrors | None = None,
 ) -> RefinementResult:
     """Algorithm "Skeleton Refinement" on a list of GroundActions; see the module docstring."""
     if n_max < 1:
@@ -102,16 +150,10 @@ def refine_detailed(
                 if not outcome.outputs and should_stop is not None and should_stop():
                     # cut short by the deadline / cancel flag: not a refutation, keep Φ as is
                     return RefinementResult(None, deepest, evaluations, d + 1, stopped=True)
-                error = outcome.error
-                out: tuple[Any, ...] | None = None
-                if outcome.outputs:
-                    out = outcome.outputs[0]
-                    if len(out) != len(inst.outputs):
-                        error = (
-                            f"stream {inst.stream} returned {len(out)} values, "
-                            f"expected {len(inst.outputs)}"
-                        )
-                        out = None
+                out: tuple[Any, ...] | None = outcome.outputs[0] if outcome.outputs else None
+                error = sampler_error_message(inst, outcome, out, problem)
+                if error is not None:
+                    out = None
                 record(inst.key, out is not None)
                 if em is not None:
                     em.emit(
@@ -130,6 +172,10 @@ def refine_detailed(
                             attempts=table.attempts(inst.key),
                             successes=table.successes(inst.key),
                         )
+                    )
+                if error is not None and errors is not None and errors.note(error):
+                    return RefinementResult(
+                        None, deepest, evaluations, d + 1, sampler_error=errors.first
                     )
                 if out is None:
                     ok = False

@@ -143,7 +143,8 @@ def test_initial_objects_enter_as_values_and_sampler_errors_are_failed_evaluatio
     assert res.bindings is None
     assert seen == [(1.0, 2.0)] * 2  # a raising sampler is retried on the next pass
     ev = [e for e in events if e.kind == "stream_evaluated"]
-    assert ev[0].error == "RuntimeError: no IK" and ev[0].outputs is None
+    assert ev[0].error == "the sampler of stream 'ik' (instance ik(p1)) raised RuntimeError: no IK"
+    assert ev[0].outputs is None
     assert ev[0].skeleton_id == 3 and ev[0].inputs == ((1.0, 2.0),) and ev[0].cg_key == "ik(p1)"
     assert ev[0].to_dict()["inputs"] == [[1.0, 2.0]]
     assert table.attempts("ik(p1)") == 2
