@@ -68,7 +68,7 @@ import math
 import random
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
@@ -88,6 +88,7 @@ from lazytamp.planner.lazy.optimistic import FeedbackCostHeuristic
 from lazytamp.planner.lazy.priority import LazyPriority, make_lazy_priority
 from lazytamp.planner.lazy.refine import RefinementResult, SamplerErrors, refine_detailed
 from lazytamp.planner.lazy.skeleton import SkeletonSpace
+from lazytamp.planner.pddl.model import And, Atom, Condition, Exists, Forall, Imply, Not, Or
 from lazytamp.planner.policy import Policy, get_policy
 from lazytamp.planner.samplers import SamplerPool
 from lazytamp.planner.search import SearchResult, beam_search, best_first_search
@@ -154,6 +155,71 @@ def check_stream_map(problem: PDDLStreamProblem) -> None:
         )
 
 
+def declared_arities(problem: PDDLStreamProblem) -> dict[str, set[int]]:
+    """Each predicate the problem may state, with its arities: the domain's :predicates and
+    derived predicates, and those the stream file uses (:domain, :certified, :predicate)."""
+    out: dict[str, set[int]] = {}
+    for name, decl in problem.domain.predicates.items():
+        out.setdefault(name, set()).add(decl.arity)
+    for ax in problem.domain.axioms:
+        out.setdefault(ax.predicate, set()).add(len(ax.parameters))
+    sf = problem.streams
+    for atom in (
+        *(a for s in sf.streams for a in (*s.domain, *s.certified)),
+        *(p.head for p in sf.predicates),
+        *(a for p in sf.predicates for a in p.domain),
+        *(a for f in sf.functions for a in f.domain),
+    ):
+        out.setdefault(atom.predicate, set()).add(len(atom.args))
+    return out
+
+
+def _condition_atoms(cond: Condition) -> Iterator[Atom]:
+    if isinstance(cond, Atom):
+        yield cond
+    elif isinstance(cond, (And, Or)):
+        for part in cond.parts:
+            yield from _condition_atoms(part)
+    elif isinstance(cond, Not):
+        yield from _condition_atoms(cond.part)
+    elif isinstance(cond, Imply):
+        yield from _condition_atoms(cond.antecedent)
+        yield from _condition_atoms(cond.consequent)
+    elif isinstance(cond, (Exists, Forall)):
+        yield from _condition_atoms(cond.body)
+
+
+def check_facts(problem: PDDLStreamProblem) -> None:
+    """Every initial fact and goal atom uses a predicate the domain or the stream file declares,
+    with its arity (a ValueError naming the fact otherwise): a misspelt or mis-cased predicate
+    would otherwise only make the goal unreachable."""
+    arities = declared_arities(problem)
+    problems: list[str] = []
+    facts = [("initial fact", a) for a in sorted(problem.init, key=str)]
+    facts += [("goal atom", a) for a in _condition_atoms(problem.goal)]
+    for what, atom in facts:
+        pred = atom.predicate
+        if pred == "=":
+            continue
+        known = arities.get(pred)
+        if known is None:
+            hint = " (predicate names are lower-case)" if pred.lower() in arities else ""
+            problems.append(
+                f"{what} {atom}: unknown predicate {pred!r}, declared neither in the domain's"
+                f" :predicates nor in the stream file{hint}"
+            )
+        elif len(atom.args) not in known:
+            expected = " or ".join(str(n) for n in sorted(known))
+            problems.append(
+                f"{what} {atom}: predicate {pred!r} takes {expected} argument(s), "
+                f"given {len(atom.args)}"
+            )
+        if len(problems) >= 5:
+            break
+    if problems:
+        raise ValueError(f"problem {problem.name!r}: " + "; ".join(problems))
+
+
 def bind_plan(
     skeleton: list[Any], bindings: dict[str, Any], problem: PDDLStreamProblem
 ) -> list[BoundAction]:
@@ -199,6 +265,7 @@ def lazy(
     if started is None:
         started = time.perf_counter()  # the time limit includes building the search space
     check_stream_map(problem)
+    check_facts(problem)
     relay = ExpansionRelay() if on_event is not None else None
     deadline = started + time_limit
 
