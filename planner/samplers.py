@@ -130,7 +130,8 @@ def _short(value: Any, limit: int = 80) -> str:
     text = repr(value)
     if len(text) > limit:
         text = text[: limit - 3] + "..."
-    return f"a {type(value).__name__} {text}"
+    kind = type(value).__name__
+    return f"{'an' if kind[:1] in 'aeiou' else 'a'} {kind} {text}"
 
 
 def output_tuple(value: Any) -> tuple[Any, ...]:

@@ -84,7 +84,11 @@ from lazytamp.planner.events import (
 from lazytamp.planner.lazy.cg import is_optimistic
 from lazytamp.planner.lazy.feasibility import Feasibility, InMemoryFeasibility
 from lazytamp.planner.lazy.lifted import Interrupted
-from lazytamp.planner.lazy.optimistic import FeedbackCostHeuristic
+from lazytamp.planner.lazy.optimistic import (
+    FeedbackCostHeuristic,
+    OptimisticHeuristic,
+    unreachable_goals,
+)
 from lazytamp.planner.lazy.priority import LazyPriority, make_lazy_priority
 from lazytamp.planner.lazy.refine import RefinementResult, SamplerErrors, refine_detailed
 from lazytamp.planner.lazy.skeleton import SkeletonSpace
@@ -621,7 +625,7 @@ class Run:
                 "no_skeleton",
                 None,
                 f"no (further) action skeleton: {where} after "
-                f"{stats.skeletons} skeleton(s){self.last_failure}",
+                f"{stats.skeletons} skeleton(s){self.last_failure}{self.unreachable()}",
             )
         node = res.node
         found = Skeleton(node, node.skeleton(), stats.skeletons)
@@ -638,6 +642,28 @@ class Run:
             )
             em.emit(RefinementStarted(skeleton_id=found.skeleton_id))
         return found
+
+    def unreachable(self) -> str:
+        """For the no_skeleton message: the goal facts that no action or stream plan achieves
+        even in the optimistic relaxed problem (built now when the space has none: LevinTS);
+        "" when each is reached, the space is not a skeleton space or time ran out."""
+        if not hasattr(self.space, "optimistic"):
+            return ""
+        optimistic = self.space.optimistic
+        try:
+            if optimistic is None:
+                optimistic = OptimisticHeuristic(self.problem, "goalcount", self.should_stop)
+        except Interrupted:
+            return ""
+        missing = unreachable_goals(optimistic, self.problem.goal)
+        if not missing:
+            return ""
+        shown = " ".join(str(a) for a in missing[:5])
+        more = f" and {len(missing) - 5} more" if len(missing) > 5 else ""
+        return (
+            f"; no action or stream plan achieves the goal fact(s) {shown}{more}, not even in"
+            " the optimistic relaxed problem (delete effects and negative preconditions ignored)"
+        )
 
     def refine(self, skeleton: Skeleton) -> RefinementResult:
         """x := refine(π, N_max, Φ) (Algorithm "Skeleton Refinement"), counted in the stats."""

@@ -56,7 +56,15 @@ from lazytamp.planner.lazy.lifted import (
     solve,
     substitute,
 )
-from lazytamp.planner.pddl.model import TRUE, ActionSchema, Domain, StreamSchema
+from lazytamp.planner.pddl.model import (
+    TRUE,
+    ActionSchema,
+    And,
+    Atom,
+    Condition,
+    Domain,
+    StreamSchema,
+)
 from lazytamp.planner.structs import PDDLStreamProblem
 
 if TYPE_CHECKING:  # skeleton imports this module
@@ -140,6 +148,8 @@ class OptimisticHeuristic:
         self._stream_closure(_needed_streams(rules, streams), reached, universe, stop)
         self.static = {p: frozenset(rows) for p, rows in reached.items() if p not in self.dynamic}
         ground = _ground_rules(rules, reached, universe, self.dynamic, stop)
+        # every fact of the relaxed problem's fixpoint, by predicate (for unreachable_goals)
+        self.reached = reached
         self.fact_ids = ground.fact_ids
         self.action_ops = ground.action_ops  # action name -> [(operator index, its arguments)]
         self.task = RelaxedTask(len(ground.fact_ids), ground.ops, (ground.goal_id,))
@@ -241,6 +251,24 @@ class OptimisticHeuristic:
 
 
 _TRUE = TRUE  # the model's trivial condition (an empty And)
+
+
+def unreachable_goals(optimistic: OptimisticHeuristic, goal: Condition) -> list[Atom]:
+    """The ground atoms of the goal's conjunction that the optimistic relaxed problem never
+    reaches (no action, axiom or stream plan achieves them even with delete effects, negative
+    and universal preconditions ignored); an empty list when every one is reached (or the goal
+    is not a conjunction of ground atoms)."""
+    parts = goal.parts if isinstance(goal, And) else (goal,)
+    out = []
+    for part in parts:
+        if (
+            isinstance(part, Atom)
+            and part.predicate != "="
+            and all(a[:1] != "?" for a in part.args)
+        ):
+            if part.args not in optimistic.reached.get(part.predicate, {}):
+                out.append(part)
+    return out
 
 
 def _initial_facts(problem: PDDLStreamProblem) -> tuple[Reached, tuple[str, ...]]:
