@@ -21,13 +21,19 @@ Validation performed:
   predicates, functions, actions and axioms not declared twice; every atom in a
   precondition, effect or axiom uses a declared predicate with the right arity;
   every variable is bound by the action's parameters or an enclosing quantifier;
-  every constant is declared; derived predicates are never action effects.
+  every constant is declared; derived predicates are never action effects.  A function in
+  ``(increase (total-cost) (f ...))`` needs no ``:functions`` declaration (PDDLStream's
+  domains leave their cost functions undeclared): it is declared by its first use, and
+  every use has that arity.
 * problem: domain name matches; objects' types exist; init facts and goal use
   declared predicates with the right arity and known objects / constants; numeric
   init values only for declared functions.
 * streams: inputs / outputs are distinct variables; ``:domain`` mentions only
-  inputs, ``:certified`` only inputs and outputs; with a domain, predicates exist
-  with the right arity and certified facts are not fluent (not in an action effect).
+  inputs, ``:certified`` only inputs and outputs; with a domain, predicates it declares
+  are used with its arity and certified facts are not fluent (not in an action effect).
+  As in PDDLStream, a predicate the domain does not declare (one only the streams and the
+  problem use) and a ``:function`` the domain does not declare are accepted, each used
+  with one arity throughout the stream file.
 """
 
 from __future__ import annotations
@@ -842,10 +848,16 @@ class _DomainParser(_Reader):
             fname = value.items[0]
             decl = self.functions.get(fname.text)
             args = tuple(self.term(a, scope, what) for a in value.items[1:])
-            if decl is None:
-                raise self.error(
-                    f"unknown function '{fname.text}' (arity {len(args)}) in {what}", fname
+            if decl is None and fname.text != "total-cost":
+                # PDDLStream's domains use cost functions (evaluated by the stream file's
+                # :function) without declaring them in :functions: declare it implicitly, with
+                # the arity of this first use
+                decl = self.functions[fname.text] = FunctionDecl(
+                    fname.text,
+                    tuple(Parameter(f"?x{i}") for i in range(len(args))),
+                    self.loc(fname),
                 )
+            assert decl is not None  # (total-cost) was declared above
             if fname.text == "total-cost":
                 raise self.error(f"'total-cost' cannot be used as an action cost in {what}", fname)
             if len(decl.parameters) != len(args):
@@ -1117,6 +1129,34 @@ class _StreamParser(_Reader):
         super().__init__(text, file)
         self.domain = domain
         self.fluent = domain.fluent_predicates if domain is not None else frozenset()
+        # predicates the domain does not declare, used by the streams only: name -> arity, where
+        self.stream_predicates: dict[str, tuple[int, Location]] = {}
+        # :function heads the domain does not declare: name -> arity, where
+        self.stream_functions: dict[str, tuple[int, Location]] = {}
+
+    def stream_only(self, pred: str, arity: int, at: Sym, what: str) -> None:
+        """A predicate the domain does not declare (PDDLStream lets streams use their own, e.g.
+        a :domain fact only the problem states): every use in the stream file has one arity."""
+        self.consistent(self.stream_predicates, "predicate", pred, arity, at, what)
+
+    def consistent(
+        self,
+        seen: dict[str, tuple[int, Location]],
+        kind: str,
+        name: str,
+        arity: int,
+        at: Sym,
+        what: str,
+    ) -> None:
+        first = seen.get(name)
+        if first is None:
+            seen[name] = (arity, self.loc(at))
+        elif first[0] != arity:
+            raise self.error(
+                f"{kind} '{name}' is used with {arity} arguments in {what} but with {first[0]}"
+                f" at {first[1]} (it is not declared in the domain)",
+                at,
+            )
 
     def parse(self) -> StreamFile:
         define = self.top("stream")
@@ -1203,8 +1243,8 @@ class _StreamParser(_Reader):
         if self.domain is not None:
             decl = self.domain.predicates.get(pred)
             if decl is None:
-                raise self.error(f"unknown predicate '{pred}' (arity {len(args)}) in {what}", head)
-            if decl.arity != len(args):
+                self.stream_only(pred, len(args), head, what)
+            elif decl.arity != len(args):
                 raise self.error(
                     f"predicate '{pred}' has arity {decl.arity} but is used with {len(args)} arguments in {what}",
                     head,
@@ -1300,12 +1340,11 @@ class _StreamParser(_Reader):
         if self.domain is not None:
             if kind == "function":
                 decl = self.domain.functions.get(fname.text)
-                if decl is None:
-                    raise self.error(
-                        f"unknown function '{fname.text}' (arity {arity}); declare it in the domain's :functions",
-                        fname,
+                if decl is None:  # PDDLStream needs no :functions declaration in the domain
+                    self.consistent(
+                        self.stream_functions, "function", fname.text, arity, fname, what
                     )
-                if len(decl.parameters) != arity:
+                elif len(decl.parameters) != arity:
                     raise self.error(
                         f"function '{fname.text}' has arity {len(decl.parameters)} in the domain but {arity} here",
                         fname,
@@ -1313,11 +1352,8 @@ class _StreamParser(_Reader):
             else:
                 pdecl = self.domain.predicates.get(fname.text)
                 if pdecl is None:
-                    raise self.error(
-                        f"unknown predicate '{fname.text}' (arity {arity}); declare it in the domain's :predicates",
-                        fname,
-                    )
-                if pdecl.arity != arity:
+                    self.stream_only(fname.text, arity, fname, what)
+                elif pdecl.arity != arity:
                     raise self.error(
                         f"predicate '{fname.text}' has arity {pdecl.arity} in the domain but {arity} here",
                         fname,

@@ -320,9 +320,11 @@ STREAM = """(define (stream pick)
 
 STREAM_CASES = [
     (
-        "unknown-predicate",
-        STREAM.replace("(conf ?q)", "(config ?q)"),
-        "unknown predicate 'config' (arity 1) in :certified of stream 'sample-kin'",
+        # a predicate the domain does not declare is the stream file's own: one arity throughout
+        "stream-only-predicate-arity",
+        STREAM.replace("(conf ?q)", "(config ?q)").replace("(pose ?o ?p)", "(config ?o ?p)"),
+        "predicate 'config' is used with 1 arguments in :certified of stream 'sample-kin' but"
+        " with 2 at stream.pddl:4:14 (it is not declared in the domain)",
         6,
         22,
     ),
@@ -377,10 +379,18 @@ STREAM_CASES = [
     ),
     ("unknown-field", STREAM.replace(":domain", ":domian"), "unknown stream field ':domian'", 4, 5),
     (
-        "unknown-function",
-        STREAM[: STREAM.rindex(")")] + "\n  (:function (distance ?a ?b)))",
-        "unknown function 'distance' (arity 2)",
+        "function-arity",
+        STREAM[: STREAM.rindex(")")] + "\n  (:function (dist ?a)))",
+        "function 'dist' has arity 2 in the domain but 1 here",
         7,
+        15,
+    ),
+    (
+        "stream-only-function-arity",
+        STREAM[: STREAM.rindex(")")]
+        + "\n  (:function (distance ?a ?b))\n  (:function (distance ?a)))",
+        "function 'distance' is used with 1 arguments in function 'distance' but with 2 at",
+        8,
         15,
     ),
     (
