@@ -169,6 +169,9 @@ def from_test(fn: Callable[..., bool]) -> Sampler:
 
 StreamMap = dict[str, Sampler]
 
+# the sampler of a PDDLStream ``:rule``: a test that always holds
+RULE_SAMPLER = from_test(lambda *_inputs: True)
+
 
 # ---------------------------------------------------------------------------
 # One sampler instance per (stream, concrete inputs), kept across refinements

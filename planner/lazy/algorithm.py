@@ -94,7 +94,7 @@ from lazytamp.planner.lazy.refine import RefinementResult, SamplerErrors, refine
 from lazytamp.planner.lazy.skeleton import SkeletonSpace
 from lazytamp.planner.pddl.model import And, Atom, Condition, Exists, Forall, Imply, Not, Or
 from lazytamp.planner.policy import Policy, get_policy
-from lazytamp.planner.samplers import SamplerPool
+from lazytamp.planner.samplers import RULE_SAMPLER, SamplerPool, StreamMap
 from lazytamp.planner.search import SearchResult, beam_search, best_first_search
 from lazytamp.planner.structs import (
     BoundAction,
@@ -151,12 +151,33 @@ def _finite(value: float) -> float | None:
 
 
 def check_stream_map(problem: PDDLStreamProblem) -> None:
-    """Every declared stream has a sampler (a ValueError naming the missing ones otherwise)."""
-    missing = [s.name for s in problem.streams.streams if s.name not in problem.stream_map]
+    """Every declared stream has a sampler (rules need none), and none is a fluent stream (a
+    ValueError naming them otherwise)."""
+    streams = problem.streams.streams
+    fluent = [s for s in streams if s.fluents]
+    if fluent:
+        where = ", ".join(f"{s.name!r}" + (f" at {s.loc}" if s.loc else "") for s in fluent)
+        raise ValueError(
+            f"fluent streams (:fluents) are not supported by LAZY: stream(s) {where} of "
+            f"{problem.name!r}"
+        )
+    missing = [s.name for s in streams if not s.rule and s.name not in problem.stream_map]
     if missing:
         raise ValueError(
             f"stream map of {problem.name!r} has no sampler for stream(s): {', '.join(missing)}"
         )
+
+
+def run_stream_map(problem: PDDLStreamProblem) -> StreamMap:
+    """The problem's stream map with the always-true test of each ``:rule`` (its certified
+    facts hold wherever its domain does)."""
+    rules = [s.name for s in problem.streams.streams if s.rule]
+    if not rules:
+        return problem.stream_map
+    out = dict(problem.stream_map)
+    for name in rules:
+        out.setdefault(name, RULE_SAMPLER)
+    return out
 
 
 def declared_arities(problem: PDDLStreamProblem) -> dict[str, set[int]]:
@@ -489,7 +510,7 @@ def set_up(
     table = feasibility if feasibility is not None else InMemoryFeasibility()
     emitter = Emitter(on_event)
     rng = random.Random(seed)
-    pool = SamplerPool(problem.stream_map)
+    pool = SamplerPool(run_stream_map(problem))
     policy = policy_for(config, problem)
     costed_h = feedback_cost_heuristic(config, space, table)
     priority = make_lazy_priority(

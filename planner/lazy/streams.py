@@ -405,7 +405,16 @@ class _Search:
             if any(x in names for x in tpl if x.__class__ is int):
                 atoms.append((p, tuple(_fill(x, names, vec) for x in tpl)))
         seen: set[tuple[str, ...]] = set()
-        for b in solve(conjunction_node(atoms), {}, self.facts, self.universe):
+        bindings = list(solve(conjunction_node(atoms), {}, self.facts, self.universe))
+        if not bindings:
+            # a domain fact over a plan variable (one another instance of the plan will produce)
+            # is no fact yet: bind the missing inputs by the other domain facts, else over the
+            # universe (a PDDLStream :rule from a stream's certified fact, Kin -> Conf), and let
+            # that fact be a subgoal
+            free = [a for a in atoms if not any(t in self.plan_vars for t in a[1])]
+            if len(free) < len(atoms):
+                bindings = list(solve(conjunction_node(free), {}, self.facts, self.universe))
+        for b in bindings:
             rest = [i for i in missing if names[i] not in b]
             for vals in product(tuple(self.universe), repeat=len(rest)) if rest else [()]:
                 full = cast(list[str], list(vec))  # every missing input is set below

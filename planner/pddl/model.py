@@ -277,6 +277,11 @@ class StreamSchema:
 
     A stream without outputs is a test.  ``domain`` and ``certified`` are
     conjunctions of atoms over ``inputs`` (and, for certified, ``outputs``).
+
+    A PDDLStream ``(:rule :inputs ... :domain ... :certified ...)`` is a stream with
+    ``rule`` set: no outputs and no sampler, its certified facts hold wherever its domain
+    does (named ``rule-<k>``, the k-th rule of the file).  ``fluents`` are the predicates
+    of a ``:fluents`` field (a fluent stream: its sampler reads the state's facts on them).
     """
 
     name: str
@@ -285,6 +290,8 @@ class StreamSchema:
     outputs: tuple[str, ...]
     certified: tuple[Atom, ...]
     loc: Location | None = field(default=None, compare=False, hash=False, repr=False)
+    rule: bool = False
+    fluents: tuple[str, ...] = ()
 
     @property
     def is_test(self) -> bool:

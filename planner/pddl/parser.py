@@ -1167,8 +1167,8 @@ class _StreamParser(_Reader):
         names: set[str] = set()
         for key, node in self.sections(define):
             k = key.text
-            if k == ":stream":
-                s = self.stream(node)
+            if k in (":stream", ":rule"):
+                s = self.stream(node, rules=sum(1 for x in streams if x.rule))
                 if s.name in names:
                     raise self.error(f"duplicate stream '{s.name}'", node.items[1])
                 names.add(s.name)
@@ -1179,11 +1179,11 @@ class _StreamParser(_Reader):
             elif k == ":predicate":
                 head, dom = self.external(node, "predicate")
                 predicates.append(StreamPredicate(head, dom, self.loc(node)))
-            elif k in (":rule", ":optimizer", ":wild-stream", ":wild"):
+            elif k in (":optimizer", ":wild-stream", ":wild"):
                 raise self.error(f"unsupported stream declaration '{k}'", key)
             else:
                 raise self.error(
-                    f"unknown stream declaration '{k}' (expected :stream, :function or :predicate)",
+                    f"unknown stream declaration '{k}' (expected :stream, :rule, :function or :predicate)",
                     key,
                 )
         return StreamFile(
@@ -1256,21 +1256,29 @@ class _StreamParser(_Reader):
                 )
         return Atom(pred, tuple(args), self.loc(node))
 
-    def stream(self, node: SList) -> StreamSchema:
+    def stream(self, node: SList, rules: int = 0) -> StreamSchema:
+        """A ``(:stream NAME field ...)``, or a ``(:rule field ...)`` (``rules``: how many rules
+        came before it)."""
         items = node.items
-        sname = self.name(items[1] if len(items) > 1 else None, "a stream name", node.end)
-        what = f"stream '{sname.text}'"
+        head = items[0]
+        rule = isinstance(head, Sym) and head.text == ":rule"
+        if rule:
+            sname = Sym(f"rule-{rules + 1}", head.pos)
+            what = f"rule {rules + 1} (:rule)"
+            i = 1
+            keys: tuple[str, ...] = (":inputs", ":domain", ":certified")
+        else:
+            sname = self.name(items[1] if len(items) > 1 else None, "a stream name", node.end)
+            what = f"stream '{sname.text}'"
+            i = 2
+            keys = (":inputs", ":domain", ":outputs", ":certified", ":fluents")
         fields: dict[str, tuple[Sym, Node]] = {}
-        i = 2
-        keys = (":inputs", ":domain", ":outputs", ":certified")
         while i < len(items):
             key = items[i]
             if not isinstance(key, Sym) or not key.text.startswith(":"):
                 raise self.error(
                     f"expected one of {', '.join(keys)} in {what}, found {_describe(key)}", key
                 )
-            if key.text == ":fluents":
-                raise self.error(f"fluent streams (':fluents') are not supported in {what}", key)
             if key.text not in keys:
                 raise self.error(
                     f"unknown stream field '{key.text}' in {what} (expected one of {', '.join(keys)})",
@@ -1314,6 +1322,7 @@ class _StreamParser(_Reader):
             if ":certified" in fields
             else ()
         )
+        fluents = self.fluent_list(fields[":fluents"][1], what) if ":fluents" in fields else ()
         return StreamSchema(
             name=sname.text,
             inputs=tuple(v.text for v in inputs),
@@ -1321,7 +1330,25 @@ class _StreamParser(_Reader):
             outputs=tuple(v.text for v in outputs),
             certified=certified,
             loc=self.loc(sname),
+            rule=rule,
+            fluents=fluents,
         )
+
+    def fluent_list(self, node: Node, what: str) -> tuple[str, ...]:
+        """``:fluents (P ...)``: predicate names, each a fluent of the domain when it has one."""
+        if not isinstance(node, SList):
+            raise self.error(
+                f"expected a predicate list '(P ...)' for :fluents of {what}, found "
+                f"{_describe(node)}",
+                node,
+            )
+        out = []
+        for p in node.items:
+            name = self.name(p, f"a predicate in :fluents of {what}")
+            if self.domain is not None and name.text not in self.domain.predicates:
+                raise self.error(f"unknown predicate '{name.text}' in :fluents of {what}", name)
+            out.append(name.text)
+        return tuple(out)
 
     def external(self, node: SList, kind: str) -> tuple[Atom, tuple[Atom, ...]]:
         items = node.items
