@@ -25,8 +25,10 @@ Expansion of a node, per action schema (everything precompiled per schema):
 
 Limits: parameter types are not checked (a PDDLStreamProblem carries no object types;
 parameters are bound by the atoms they occur in, as PDDLStream domains are written);
-stream-certified predicates may appear only as positive preconditions or as consequents
-of the universal pattern above (anything else is a ``PDDLError`` naming the action);
+stream-certified predicates may appear only as positive preconditions, as consequents
+of the universal pattern above or as positive atoms of its antecedent's conjunction (matched
+against the node's facts, as PDDLStream's ``(and (Pose ?b2 ?p2) (AtPose ?b2 ?p2))``; anything
+else is a ``PDDLError`` naming the action);
 action costs are ignored here (LAZY's A* uses c = 1/φ).
 
 Deadline: ``should_stop`` (given to the constructor or set as the attribute by LAZY) is polled
@@ -1078,7 +1080,11 @@ def _stream_forall(
     atoms = [c for c in cons if isinstance(c, Atom) and c.predicate in certified]
     if not cons or len(atoms) != len(cons):
         return None
-    if _predicates(cond.body.antecedent) & certified:
+    # certified facts may restrict the antecedent as positive atoms of its conjunction (PDDLStream's
+    # (imply (and (Pose ?b2 ?p2) (AtPose ?b2 ?p2)) ...)): they are matched against the node's fact
+    # base, which holds the initial facts and those certified in its CG
+    ante = list(_conjuncts(cond.body.antecedent))
+    if any(not isinstance(a, Atom) and _predicates(a) & certified for a in ante):
         return None
     return (
         tuple(p.name for p in cond.parameters),
