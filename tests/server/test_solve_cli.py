@@ -182,3 +182,28 @@ def test_named_configuration_with_the_learned_policy(capsys, monkeypatch):
     capsys.readouterr()
     assert main(["solve", ex, "--config", "policy-only", "--priority", "astar"]) == 2
     assert "--priority: " in capsys.readouterr().err
+
+
+def test_a_raising_sampler_is_named_in_the_output(capsys, monkeypatch):
+    from lazytamp.domains.registry import get_domain
+    from lazytamp.planner.samplers import from_fn
+
+    plugin = get_domain("pickplace2d")
+    real = type(plugin).build
+
+    def broken(self, checked, seed=0):
+        problem = real(self, checked, seed)
+        for name in problem.stream_map:
+
+            def boom(*_args, _name=name):
+                raise RuntimeError(f"no solver for {_name}")
+
+            problem.stream_map[name] = from_fn(boom)
+        return problem
+
+    monkeypatch.setattr(type(plugin), "build", broken)
+    rc = main(["solve", str(EXAMPLES / "pickplace2d.json"), "--time-limit", "20"])
+    out = capsys.readouterr().out
+    assert rc == 1
+    assert "not solved (sampler_error): sampler error: the sampler of stream '" in out
+    assert "raised RuntimeError: no solver for " in out
