@@ -30,7 +30,9 @@ Use: ``view = LiveView(client.scene, client.gui, plugin.draw(checked), plugin, c
 from __future__ import annotations
 
 import json
+import math
 import threading
+import time
 from collections import OrderedDict
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
@@ -48,6 +50,7 @@ MAX_FAILURES_DRAWN = 3  # failed refinements drawn in the scene (the latest)
 TALLY_ROWS = 8  # CG keys listed in the failure tally
 GHOSTS_CACHED = 4096  # stream evaluations whose ghosts are kept for the other tabs
 GHOST_OPACITY = 0.35
+GHOST_ARM_INTERVAL = 0.25  # s: the ghost arm is re-posed at most this often per tab
 RED = (230, 30, 30)
 ARROW = (40, 90, 220)
 ARM = (120, 120, 140)
@@ -138,7 +141,9 @@ class LiveView:
     ) -> None:
         self.scene = scene_api
         self.ghost_arm = ghost_arm
-        self.arm_conf: GhostConf | None = None  # the conf ``ghost_arm`` shows
+        self.arm_conf: GhostConf | None = None  # the newest sampled conf, for ``ghost_arm``
+        self._arm_posed: GhostConf | None = None  # the conf ``ghost_arm`` shows
+        self._arm_posed_at = -math.inf  # when it was posed (time.monotonic)
         self.drawing = drawing
         self.plugin = plugin
         self.checked = checked
@@ -211,6 +216,7 @@ class LiveView:
             if skeleton is not None:
                 self._draw_skeleton(skeleton)
             self._draw_ghosts(reset, dirty, live_keys)
+            self._pose_arm()
             for row, failed in failures:
                 self._draw_failure(row, failed)
             self._panel.update(self.counters, self.skeleton, self.failures, tally)
@@ -387,10 +393,22 @@ class LiveView:
                     newest = (t, ghost)
         if newest is not None:
             self.arm_conf = newest[1]
-            self.ghost_arm.show(newest[1].robot, newest[1].joints)
         elif reset and self.arm_conf is not None:
-            self.arm_conf = None
+            self.arm_conf = self._arm_posed = None
             self.ghost_arm.hide()
+
+    def _pose_arm(self) -> None:
+        """Pose ``ghost_arm`` at ``arm_conf`` when it shows another one and it was last posed
+        ``GHOST_ARM_INTERVAL`` ago or more (each pose is a forward-kinematics pass and a
+        transform per link; between poses the stick figure shows the newest conf)."""
+        conf = self.arm_conf
+        if self.ghost_arm is None or conf is None or conf is self._arm_posed:
+            return
+        now = time.monotonic()
+        if now - self._arm_posed_at < GHOST_ARM_INTERVAL:
+            return
+        self.ghost_arm.show(conf.robot, conf.joints)
+        self._arm_posed, self._arm_posed_at = conf, now
 
     def _ghosts_of(self, row: Row) -> tuple[Ghost, ...]:
         """The plugin's ghosts of a stream evaluation, shared by the views of equal documents

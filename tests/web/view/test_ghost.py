@@ -13,7 +13,7 @@ import pytest
 
 from lazytamp.domains.rearrangement.plugin import PLUGIN
 from lazytamp.web.view.ghost import GHOST_ARM_OPACITY, UrdfGhostArm
-from lazytamp.web.view.live import LiveView
+from lazytamp.web.view.live import GHOST_ARM_INTERVAL, LiveView
 from tests.web.view.conftest import Recorded
 from tests.web.view.test_live import _replay, _synthetic
 from tests.web.view.test_playback import handle_joints
@@ -29,6 +29,12 @@ def _arm_joints(arm: UrdfGhostArm) -> list[float]:
     return [values[n] for n in urdf.get_actuated_joint_names()[:7]]
 
 
+def _settle(view: LiveView) -> None:
+    """One flush after the ghost arm's interval: it then shows the newest conf."""
+    time.sleep(GHOST_ARM_INTERVAL + 0.05)
+    view.flush()
+
+
 def test_the_newest_ik_conf_poses_a_translucent_panda(server: Any, clutter_run: Recorded) -> None:
     checked, rows = clutter_run.checked, clutter_run.rows
     drawing = PLUGIN.draw(checked)
@@ -36,6 +42,7 @@ def test_the_newest_ik_conf_poses_a_translucent_panda(server: Any, clutter_run: 
     view = LiveView(server.scene, server.gui, drawing, PLUGIN, checked, ghost_arm=arm)
     try:
         _replay(view, rows)
+        _settle(view)
         start = max(i for i, r in enumerate(rows) if r["kind"] == "refinement_started")
         iks = [
             r["outputs"][1]
@@ -52,6 +59,7 @@ def test_the_newest_ik_conf_poses_a_translucent_panda(server: Any, clutter_run: 
         view.flush()
         assert arm.shown is None and not arm.frames["panda"].visible
         _replay(view, rows[start:])  # shown again: the same copy, no new nodes
+        _settle(view)
         assert arm.frames["panda"].visible and _nodes(server, "/ghost_test") == made
         assert _arm_joints(arm) == pytest.approx(iks[-1], abs=1e-6)
     finally:

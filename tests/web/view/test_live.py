@@ -13,7 +13,7 @@ import pytest
 
 from lazytamp.domains.rearrangement.plugin import PLUGIN
 from lazytamp.domains.view import GhostConf, GhostPath, GhostPose
-from lazytamp.web.view.live import MAX_FAILURES_DRAWN, MAX_GHOSTS, RED, LiveView
+from lazytamp.web.view.live import GHOST_ARM_INTERVAL, MAX_FAILURES_DRAWN, MAX_GHOSTS, RED, LiveView
 from tests.web.view.conftest import Recorded
 
 PLACEMENTS = ("sample-table-place", "sample-block-place")
@@ -310,6 +310,8 @@ def test_the_ghost_arm_shows_the_newest_sampled_conf(server: Any, run: Any) -> N
     view = LiveView(server.scene, server.gui, PLUGIN.draw(checked), PLUGIN, checked, ghost_arm=arm)
     try:
         _replay(view, rows)
+        time.sleep(GHOST_ARM_INTERVAL + 0.05)  # re-posed at most this often: then the newest
+        view.flush()
         start = max(i for i, r in enumerate(rows) if r["kind"] == "refinement_started")
         iks = [
             r
