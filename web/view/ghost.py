@@ -11,6 +11,7 @@ confs costs one model upload per tab and one joint update per live-view flush at
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Sequence
 from typing import Any
 
@@ -36,11 +37,29 @@ class UrdfGhostArm:
         self.robots: dict[str, Any] = {}  # robot -> its ViserUrdf
         self.shown: str | None = None  # the robot whose copy is visible
         self.joints: tuple[float, ...] = ()  # what it shows
+        self._making = threading.Lock()  # held while copies are made (``prepare``)
+
+    def prepare(self) -> None:
+        """Make every robot's copy now (hidden): uploading a translucent URDF to a tab takes
+        about a second, which ``show`` on the live view's timer thread must not wait for.  The
+        server calls this on a thread of its own when a tab starts following a run."""
+        with self._making:
+            for robot in self._bodies:
+                if robot not in self.robots and self._make(robot) is not None:
+                    self.frames[robot].visible = False
 
     def show(self, robot: str, joints: Sequence[float]) -> None:
         """Show ``robot``'s copy at ``joints`` (its arm's; the rest at their upper limit); a
-        robot the drawing has no URDF for is ignored."""
-        urdf = self.robots.get(robot) or self._make(robot)
+        robot the drawing has no URDF for is ignored, and so is a call while ``prepare`` is
+        still making the copies (a later call shows the newest conf)."""
+        urdf = self.robots.get(robot)
+        if urdf is None:
+            if not self._making.acquire(blocking=False):
+                return
+            try:
+                urdf = self.robots.get(robot) or self._make(robot)
+            finally:
+                self._making.release()
         if urdf is None:
             return
         if self.shown is not None and self.shown != robot:
@@ -56,6 +75,10 @@ class UrdfGhostArm:
             self.shown = None
 
     def remove(self) -> None:
+        with self._making:  # a copy being made by ``prepare`` is removed too
+            self._remove()
+
+    def _remove(self) -> None:
         for frame in self.frames.values():
             frame.remove()
         self.frames.clear()

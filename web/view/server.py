@@ -445,7 +445,8 @@ class ViewServer:
             if view.drawing is not None and any(b.shape == "urdf" for b in view.drawing.bodies):
                 from lazytamp.web.view.ghost import UrdfGhostArm
 
-                view.ghost_arm = kwargs["ghost_arm"] = UrdfGhostArm(client, view.drawing)
+                arm = view.ghost_arm = kwargs["ghost_arm"] = UrdfGhostArm(client, view.drawing)
+                threading.Thread(target=arm.prepare, name="view-ghost-arm", daemon=True).start()
             view.live = factory(
                 client.scene, client.gui, view.drawing, plugin, view.checked, **kwargs
             )
@@ -582,7 +583,14 @@ class ViewServer:
             view.next_poll = None
             plugin = view.plugin
         if result is not None and result.plan is not None and plugin is not None:
-            self.attach_playback(view.client, result.plan, plugin)
+            # building the timeline takes a while (the plan's trajectories, forward kinematics):
+            # off the timer thread, so that the other tabs' live views keep being drawn
+            threading.Thread(
+                target=self.attach_playback,
+                args=(view.client, result.plan, plugin),
+                name="view-playback",
+                daemon=True,
+            ).start()
 
 
 def camera_pose(drawing: Drawing) -> tuple[Vec3, Vec3] | None:
