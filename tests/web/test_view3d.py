@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from tests.server.conftest import live_server
-from tests.web.workbench_page import server_config
+from tests.web.workbench_page import loopback_only, server_config
 
 pytest.importorskip("viser")
 
@@ -53,14 +53,7 @@ def test_the_embedded_view_draws_the_problem(browser, tmp_path: Path) -> None:
             )
             (problem,) = r.json()["ids"]
         context = browser.new_context(viewport={"width": 1200, "height": 900})
-        context.route(
-            "**/*",
-            lambda route: (
-                route.continue_()
-                if route.request.url.startswith("http://127.0.0.1")
-                else route.abort()
-            ),
-        )
+        context.route("**/*", loopback_only)
         try:
             page = context.new_page()
             page.goto(url + "/")

@@ -15,7 +15,7 @@ import pytest
 
 from tests.server.conftest import live_server, wait_runs
 from tests.web.test_view3d import STATE_JS, picture
-from tests.web.workbench_page import generate, server_config
+from tests.web.workbench_page import generate, loopback_only, server_config
 
 pytest.importorskip("viser")
 
@@ -74,14 +74,7 @@ def test_moving_the_time_slider_moves_the_arm(browser, tmp_path: Path) -> None:
             (done,) = wait_runs(c, [run])
             assert done["status"] == "solved", done
         context = browser.new_context(viewport={"width": 1400, "height": 900})
-        context.route(
-            "**/*",
-            lambda route: (
-                route.continue_()
-                if route.request.url.startswith("http://127.0.0.1")
-                else route.abort()
-            ),
-        )
+        context.route("**/*", loopback_only)
         try:
             page = context.new_page()
             page.goto(url + "/")

@@ -17,7 +17,8 @@ from lazytamp.domains.rearrangement.document import parse_scene
 from lazytamp.domains.registry import ProblemDocument, get_domain
 from lazytamp.server.app import create_app
 from tests.server.conftest import serve_app
-from tests.web.workbench_page import open_page, server_config
+from tests.web.view.conftest import FakeClient
+from tests.web.workbench_page import loopback_only, open_page, server_config
 
 pytest.importorskip("viser")
 
@@ -49,10 +50,6 @@ def nodes_when(tab: Any, node: str) -> set[str]:
     return set(tab.evaluate(f"() => {tree}"))
 
 
-def only_local(url: str) -> Any:
-    return lambda route: route.continue_() if route.request.url.startswith(url) else route.abort()
-
-
 def test_two_tabs_each_see_only_their_own_scene(browser, tmp_path: Path) -> None:
     config = dataclasses.replace(server_config(tmp_path), headless=False)
     app = create_app(config)
@@ -65,7 +62,7 @@ def test_two_tabs_each_see_only_their_own_scene(browser, tmp_path: Path) -> None
         (run,) = r.json()["runs"]
         base = f"http://127.0.0.1:{port}/?websocket=ws://127.0.0.1:{port}"
         context = browser.new_context(viewport={"width": 1000, "height": 700})
-        context.route("**/*", only_local("http://127.0.0.1"))
+        context.route("**/*", loopback_only)
         try:
             problem_tab, run_tab = context.new_page(), context.new_page()
             problem_tab.goto(f"{base}/problem/{alpha}")
@@ -99,22 +96,6 @@ def test_two_tabs_each_see_only_their_own_scene(browser, tmp_path: Path) -> None
             context.close()
 
 
-@dataclasses.dataclass
-class FakeClient:
-    """A stand-in viser client (the view's own scene): the drag happens server-side."""
-
-    server: Any
-    client_id: int = 4242
-
-    @property
-    def scene(self) -> Any:
-        return self.server.scene
-
-    @property
-    def gui(self) -> Any:
-        return self.server.gui
-
-
 def test_a_drag_in_the_view_reaches_the_pages_editor(browser, tmp_path: Path) -> None:
     config = dataclasses.replace(server_config(tmp_path), headless=False)
     app = create_app(config)
@@ -127,7 +108,7 @@ def test_a_drag_in_the_view_reaches_the_pages_editor(browser, tmp_path: Path) ->
             x_field.wait_for(timeout=20_000)
             before = float(x_field.input_value())
             view = app.state.view
-            state = view._view_of(FakeClient(view.server))
+            state = view._view_of(FakeClient(view.server, 4242))
             view.show(state, "problem", pid)
             green = parse_scene(doc["scene"]).table("green")
             assert green is not None

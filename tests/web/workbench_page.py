@@ -196,6 +196,18 @@ class WorkbenchPage:
         return error.text_content() or ""
 
 
+LOOPBACK = "http://127.0.0.1"
+
+
+def loopback_only(route: Route) -> None:
+    """A route handler that lets a page reach loopback only: the server and the 3D view's
+    frame (served on a port of its own); every other request is aborted."""
+    if route.request.url.startswith(LOOPBACK):
+        route.continue_()
+    else:
+        route.abort()
+
+
 @contextlib.contextmanager
 def open_page(browser: Browser, url: str, screens: Path) -> Iterator[WorkbenchPage]:
     """The workbench at ``url`` once it is usable, in a fresh context. On a failure the page is

@@ -5,7 +5,6 @@ replayed run's newest IK conf poses (read back from the viser scene), made once 
 
 from __future__ import annotations
 
-import threading
 import time
 from typing import Any
 
@@ -15,7 +14,7 @@ from lazytamp.domains.rearrangement.plugin import PLUGIN
 from lazytamp.web.view.ghost import GHOST_ARM_OPACITY, UrdfGhostArm
 from lazytamp.web.view.live import GHOST_ARM_INTERVAL, LiveView
 from tests.web.view.conftest import Recorded
-from tests.web.view.test_live import _replay, _synthetic
+from tests.web.view.test_live import _replay, feed_and_flush
 from tests.web.view.test_playback import handle_joints
 
 
@@ -75,9 +74,8 @@ def test_with_the_ghost_arm_the_live_view_keeps_up(server: Any, clutter_run: Rec
     drawing = PLUGIN.draw(checked)
     arm = UrdfGhostArm(server, drawing, root="/ghost_throttle")
     view = LiveView(server.scene, server.gui, drawing, PLUGIN, checked, ghost_arm=arm)
-    rate, seconds, tick = 10_000, 3.0, 0.02
-    fed, shows = 0, 0
-    done = threading.Event()
+    rate, seconds = 10_000, 3.0
+    shows = 0
     show = arm.show
 
     def counted(robot: str, joints: Any) -> None:
@@ -86,35 +84,12 @@ def test_with_the_ghost_arm_the_live_view_keeps_up(server: Any, clutter_run: Rec
         show(robot, joints)
 
     arm.show = counted  # type: ignore[method-assign]  # counts the joint updates
-
-    def feeder() -> None:
-        nonlocal fed
-        begin = time.perf_counter()
-        while (elapsed := time.perf_counter() - begin) < seconds:
-            due = int(elapsed * rate) - fed
-            if due > 0:
-                view.feed(_synthetic(rows, due, fed))
-                fed += due
-            time.sleep(tick)
-        done.set()
-
-    lags, flushes = [], 0
-    thread = threading.Thread(target=feeder)
     try:
-        thread.start()
-        while not done.is_set():
-            time.sleep(0.05)  # a 20 Hz timer
-            view.flush()
-            flushes += 1
-            if view.drawn_t is not None:
-                lags.append(time.time() - view.drawn_t)
-        thread.join()
-        assert fed >= 0.9 * rate * seconds
-        assert lags and max(lags) < 1.0, f"max lag {max(lags):.3f} s"
-        assert 0 < shows <= flushes  # one joint update per flush at most
+        run = feed_and_flush(view, rows, rate, seconds)
+        assert run.fed >= 0.9 * rate * seconds
+        assert run.lags and max(run.lags) < 1.0, f"max lag {max(run.lags):.3f} s"
+        assert 0 < shows <= run.flushes  # one joint update per flush at most
         assert len(arm.robots) == 1
     finally:
-        done.set()
-        thread.join()
         view.remove()
         arm.remove()

@@ -7,6 +7,7 @@ from __future__ import annotations
 import threading
 import time
 from collections import Counter
+from dataclasses import dataclass, field
 from typing import Any
 
 import pytest
@@ -182,47 +183,69 @@ def _synthetic(rows: list[dict[str, Any]], n: int, offset: int) -> list[dict[str
     return out
 
 
-@pytest.mark.slow
-@pytest.mark.timeout(60)
-def test_throttle_keeps_within_one_second_of_10000_events_per_second(server: Any, run: Any) -> None:
-    checked, rows = run
-    view = _view(server, checked)
-    rate, seconds, tick = 10_000, 3.0, 0.02
-    fed = 0
+@dataclass
+class Throttled:
+    """What ``feed_and_flush`` saw: the events fed, the flushes, and after each flush that had
+    drawn something the lag behind the newest event drawn and the scene's node count."""
+
+    fed: int = 0
+    flushes: int = 0
+    lags: list[float] = field(default_factory=list)
+    sizes: list[int] = field(default_factory=list)
+
+
+def feed_and_flush(
+    view: LiveView, rows: list[dict[str, Any]], rate: int, seconds: float, tick: float = 0.02
+) -> Throttled:
+    """Feed ``view`` synthetic rows at ``rate`` events per second for ``seconds`` on a thread
+    of its own while a 20 Hz timer flushes it, then flush once more."""
+    out = Throttled()
     done = threading.Event()
 
     def feeder() -> None:
-        nonlocal fed
         start = time.perf_counter()
         while (elapsed := time.perf_counter() - start) < seconds:
-            due = int(elapsed * rate) - fed
+            due = int(elapsed * rate) - out.fed
             if due > 0:
-                view.feed(_synthetic(rows, due, fed))
-                fed += due
+                view.feed(_synthetic(rows, due, out.fed))
+                out.fed += due
             time.sleep(tick)
         done.set()
 
-    lags, sizes = [], []
     thread = threading.Thread(target=feeder)
     try:
         thread.start()
         while not done.is_set():
             time.sleep(0.05)  # a 20 Hz timer
             view.flush()
+            out.flushes += 1
             if view.drawn_t is not None:
-                lags.append(time.time() - view.drawn_t)
-                sizes.append(len(view.nodes))
+                out.lags.append(time.time() - view.drawn_t)
+                out.sizes.append(len(view.nodes))
         thread.join()
         view.flush()
-        assert fed >= 0.9 * rate * seconds
-        assert view.counters.events == fed
-        assert lags and max(lags) < 1.0, f"max lag {max(lags):.3f} s"
-        assert max(sizes) <= 3 * MAX_GHOSTS + 4 * MAX_FAILURES_DRAWN + 40
-        assert view.counters.skipped > 0
-        assert "superseded" in view._panel._texts["counters"]
+        out.flushes += 1
     finally:
         done.set()
         thread.join()
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(60)
+def test_throttle_keeps_within_one_second_of_10000_events_per_second(server: Any, run: Any) -> None:
+    checked, rows = run
+    view = _view(server, checked)
+    rate, seconds = 10_000, 3.0
+    try:
+        run_ = feed_and_flush(view, rows, rate, seconds)
+        assert run_.fed >= 0.9 * rate * seconds
+        assert view.counters.events == run_.fed
+        assert run_.lags and max(run_.lags) < 1.0, f"max lag {max(run_.lags):.3f} s"
+        assert max(run_.sizes) <= 3 * MAX_GHOSTS + 4 * MAX_FAILURES_DRAWN + 40
+        assert view.counters.skipped > 0
+        assert "superseded" in view._panel._texts["counters"]
+    finally:
         view.remove()
 
 

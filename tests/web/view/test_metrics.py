@@ -3,26 +3,21 @@ snapshot with its threads' CPU time, and ``GET /view/metrics`` behind ``--view-m
 
 from __future__ import annotations
 
-import json
 import threading
 import time
-from pathlib import Path
-from typing import Any
 
 import pytest
 from fastapi.testclient import TestClient
 
 from lazytamp.db import queries
-from lazytamp.db.connection import Database
 from lazytamp.server.app import create_app
 from lazytamp.server.config import ServerConfig
 from lazytamp.web.view import server as view_server
 from lazytamp.web.view.metrics import ViewMetrics, thread_cpu
 from lazytamp.web.view.server import DatabaseSource, ViewServer
+from tests.web.view.conftest import FakeClient, RecordingLive
 
 pytest.importorskip("viser")
-
-EXAMPLE = Path(__file__).resolve().parents[3] / "examples" / "pickplace2d.json"
 
 
 def test_a_flush_records_each_events_latency_to_its_end():
@@ -75,36 +70,8 @@ def test_thread_cpu_reads_a_busy_threads_clock():
     assert thread_cpu([busy]) == {}  # an ended thread has no clock
 
 
-class RecordingLive:
-    def __init__(self, *args: Any) -> None:
-        self.rows: list[dict[str, Any]] = []
-
-    def feed(self, rows: list[dict[str, Any]]) -> None:
-        self.rows += rows
-
-    def flush(self) -> None:
-        pass
-
-
-class FakeClient:
-    client_id = 7
-
-    def __init__(self, server: Any) -> None:
-        self.scene, self.gui = server.scene, server.gui
-
-
-@pytest.fixture
-def store(tmp_path):
-    db = Database(tmp_path / "view.db")
-    with db.write() as conn:
-        pid = queries.insert_problem(conn, json.loads(EXAMPLE.read_text()))
-        _, (run,) = queries.create_batch(conn, [(pid, "{}", 0)], 60.0)
-    yield db, run
-    db.close()
-
-
-def test_the_view_server_measures_its_ticks(store, monkeypatch):
-    db, run = store
+def test_the_view_server_measures_its_ticks(example_store, monkeypatch):
+    db, _, run = example_store
     monkeypatch.setattr(view_server, "live_view_factory", lambda: RecordingLive)
     view = ViewServer(DatabaseSource(db), port=0, metrics=ViewMetrics())
     try:
@@ -125,8 +92,8 @@ def test_the_view_server_measures_its_ticks(store, monkeypatch):
         view.stop()
 
 
-def test_without_metrics_nothing_is_measured(store):
-    view = ViewServer(DatabaseSource(store[0]), port=0)
+def test_without_metrics_nothing_is_measured(example_store):
+    view = ViewServer(DatabaseSource(example_store[0]), port=0)
     try:
         assert view.metrics is None and view.metrics_snapshot() is None
     finally:

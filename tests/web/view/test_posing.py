@@ -7,7 +7,6 @@ and leaves the store as it was; a problem with runs keeps its document."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from types import SimpleNamespace
 from typing import Any
 
@@ -20,26 +19,11 @@ from lazytamp.domains.rearrangement.document import parse_scene
 from lazytamp.domains.registry import ProblemDocument, get_domain
 from lazytamp.web.view.posing import yaw_of
 from lazytamp.web.view.server import ClientView, DatabaseSource, ViewServer
+from tests.web.view.conftest import FakeClient
 
 pytest.importorskip("viser")
 
 PLUGIN = get_domain("rearrangement")
-
-
-@dataclass
-class FakeClient:
-    """A stand-in for one viser client that draws into the server's shared scene."""
-
-    server: Any
-    client_id: int = 77
-
-    @property
-    def scene(self) -> Any:
-        return self.server.scene
-
-    @property
-    def gui(self) -> Any:
-        return self.server.gui
 
 
 def document() -> dict[str, Any]:
@@ -77,7 +61,7 @@ def view(store):
 
 
 def shown(view: ViewServer, pid: int) -> ClientView:
-    state = view._view_of(FakeClient(view.server))  # type: ignore[arg-type]  # a stand-in
+    state = view._view_of(FakeClient(view.server, 77))  # type: ignore[arg-type]  # a stand-in
     view.show(state, "problem", pid)
     assert state.posing is not None, state.note_text()
     return state

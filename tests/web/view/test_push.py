@@ -4,9 +4,7 @@ on the slow catch-up poll; the listener goes when the view stops."""
 
 from __future__ import annotations
 
-import json
 import time
-from pathlib import Path
 from typing import Any
 
 import pytest
@@ -16,38 +14,9 @@ from lazytamp.db.connection import Database
 from lazytamp.server.sse import EventHub
 from lazytamp.web.view import server as view_server
 from lazytamp.web.view.server import DatabaseSource, ViewServer
+from tests.web.view.conftest import FakeClient, RecordingLive
 
 pytest.importorskip("viser")
-
-EXAMPLE = Path(__file__).resolve().parents[3] / "examples" / "pickplace2d.json"
-
-
-class RecordingLive:
-    def __init__(self, *args: Any) -> None:
-        self.rows: list[dict[str, Any]] = []
-
-    def feed(self, rows: list[dict[str, Any]]) -> None:
-        self.rows += rows
-
-    def flush(self) -> None:
-        pass
-
-
-class FakeClient:
-    client_id = 11
-
-    def __init__(self, server: Any) -> None:
-        self.scene, self.gui = server.scene, server.gui
-
-
-@pytest.fixture
-def store(tmp_path):
-    db = Database(tmp_path / "view.db")
-    with db.write() as conn:
-        pid = queries.insert_problem(conn, json.loads(EXAMPLE.read_text()))
-        _, (run,) = queries.create_batch(conn, [(pid, "{}", 0)], 60.0)
-    yield db, run
-    db.close()
 
 
 def _store(db: Database, run: int, seq: int, n: int) -> list[tuple[int, str, str]]:
@@ -65,8 +34,10 @@ def _until(check: Any, timeout: float) -> float | None:
     return None
 
 
-def test_an_announced_run_is_drawn_at_once_and_the_rest_waits_for_the_poll(store, monkeypatch):
-    db, run = store
+def test_an_announced_run_is_drawn_at_once_and_the_rest_waits_for_the_poll(
+    example_store, monkeypatch
+):
+    db, _, run = example_store
     monkeypatch.setattr(view_server, "live_view_factory", lambda: RecordingLive)
     monkeypatch.setattr(view_server, "POLL", 3600.0)  # no catch-up poll within this test
     hub = EventHub()
@@ -90,8 +61,8 @@ def test_an_announced_run_is_drawn_at_once_and_the_rest_waits_for_the_poll(store
     assert hub._listeners == ()
 
 
-def test_without_a_hub_the_store_is_polled_every_tick(store, monkeypatch):
-    db, run = store
+def test_without_a_hub_the_store_is_polled_every_tick(example_store, monkeypatch):
+    db, _, run = example_store
     monkeypatch.setattr(view_server, "live_view_factory", lambda: RecordingLive)
     view = ViewServer(DatabaseSource(db), port=0)
     try:

@@ -9,72 +9,25 @@ import logging
 import subprocess
 import sys
 import textwrap
-from dataclasses import dataclass
-from pathlib import Path
-from typing import Any
 
 import httpx
 import pytest
 from fastapi.testclient import TestClient
 
 from lazytamp.db import queries
-from lazytamp.db.connection import Database
 from lazytamp.domains.registry import load_document
 from lazytamp.server.app import create_app
 from lazytamp.server.config import ServerConfig
 from lazytamp.web.view import server as view_server
 from lazytamp.web.view.server import DatabaseSource, ViewServer, requested_view, view_url
+from tests.web.view.conftest import EXAMPLE, FakeClient, RecordingLive
 
 pytest.importorskip("viser")
 
-EXAMPLE = Path(__file__).resolve().parents[3] / "examples" / "pickplace2d.json"
-
-
-@dataclass
-class FakeClient:
-    """A stand-in for one viser client that draws into the server's shared scene."""
-
-    server: Any
-    client_id: int = 99
-
-    @property
-    def scene(self) -> Any:
-        return self.server.scene
-
-    @property
-    def gui(self) -> Any:
-        return self.server.gui
-
-
-class RecordingLive:
-    def __init__(self, scene: Any, gui: Any, drawing: Any, plugin: Any, checked: Any) -> None:
-        self.drawing = drawing
-        self.rows: list[dict[str, Any]] = []
-        self.flushes = 0
-
-    def feed(self, rows: list[dict[str, Any]]) -> None:
-        self.rows += rows
-
-    def flush(self) -> None:
-        self.flushes += 1
-
-    def remove(self) -> None:
-        pass
-
 
 @pytest.fixture
-def store(tmp_path):
-    db = Database(tmp_path / "view.db")
-    with db.write() as conn:
-        pid = queries.insert_problem(conn, json.loads(EXAMPLE.read_text()))
-        _, (run,) = queries.create_batch(conn, [(pid, "{}", 0)], 60.0)
-    yield db, pid, run
-    db.close()
-
-
-@pytest.fixture
-def view(store):
-    v = ViewServer(DatabaseSource(store[0]), port=0)
+def view(example_store):
+    v = ViewServer(DatabaseSource(example_store[0]), port=0)
     yield v
     v.stop()
 
@@ -106,17 +59,17 @@ def test_show_problem_draws_the_documents_bodies(view):
     assert set(state.handles.nodes) == {b.name for b in plugin.draw(checked).bodies}
 
 
-def test_without_the_live_module_the_panel_says_so(view, store, monkeypatch):
+def test_without_the_live_module_the_panel_says_so(view, example_store, monkeypatch):
     monkeypatch.setattr(view_server, "LIVE_MODULE", "lazytamp.web.view.no_such_module")
     client = FakeClient(view.server)
-    _, _, run = store
+    _, _, run = example_store
     view.show(view._view_of(client), "run", run)  # type: ignore[arg-type]  # a stand-in
     state = view._view_of(client)  # type: ignore[arg-type]  # a stand-in
     assert state.live is None and "live view not available" in state.note_text()
 
 
-def test_the_live_view_is_fed_the_runs_events_and_flushed(view, store, monkeypatch):
-    db, _, run = store
+def test_the_live_view_is_fed_the_runs_events_and_flushed(view, example_store, monkeypatch):
+    db, _, run = example_store
     monkeypatch.setattr(view_server, "live_view_factory", lambda: RecordingLive)
     client = FakeClient(view.server)
     view.show(view._view_of(client), "run", run)  # type: ignore[arg-type]  # a stand-in
