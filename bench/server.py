@@ -29,6 +29,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from contextlib import closing, contextmanager
 from pathlib import Path
 from typing import Any
@@ -54,29 +55,14 @@ def _die_with_parent() -> None:
 
 
 @contextmanager
-def serve(db: Path, workers: int, runs_per_process: int = 1, start_method: str = "forkserver"):
+def serve_process(db: Path, *args: str) -> Iterator[tuple[str, int]]:
+    """``lazytamp serve --db DB --port P ARGS...`` on a free port, without the token, until it
+    answers ``/health``: (its URL, its pid); stopped with SIGINT (killed after 30 s)."""
     port = _free_port()
     env = {k: v for k, v in os.environ.items() if k != "LAZYTAMP_TOKEN"}
+    command = ["serve", "--db", str(db), "--port", str(port), *args, "--log-level", "warning"]
     proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "lazytamp.server.cli",
-            "serve",
-            "--headless",
-            "--db",
-            str(db),
-            "--port",
-            str(port),
-            "--workers",
-            str(workers),
-            "--runs-per-process",
-            str(runs_per_process),
-            "--start-method",
-            start_method,
-            "--log-level",
-            "warning",
-        ],
+        [sys.executable, "-m", "lazytamp.server.cli", *command],
         cwd=REPO,
         env=env,
         preexec_fn=_die_with_parent,
@@ -91,13 +77,23 @@ def serve(db: Path, workers: int, runs_per_process: int = 1, start_method: str =
                 time.sleep(0.1)
         else:
             raise RuntimeError("server did not start")
-        yield url
+        yield url, proc.pid
     finally:
         proc.send_signal(signal.SIGINT)
         try:
             proc.wait(30)
         except subprocess.TimeoutExpired:
             proc.kill()
+
+
+@contextmanager
+def serve(
+    db: Path, workers: int, runs_per_process: int = 1, start_method: str = "forkserver"
+) -> Iterator[str]:
+    """A headless server with ``workers`` worker processes: its URL."""
+    args = ["--headless", "--workers", str(workers), "--runs-per-process", str(runs_per_process)]
+    with serve_process(db, *args, "--start-method", start_method) as (url, _pid):
+        yield url
 
 
 def wait_batch(c: httpx.Client, batch: int, timeout: float) -> dict[str, Any]:

@@ -35,9 +35,7 @@ import asyncio
 import importlib.metadata
 import json
 import os
-import signal
 import statistics
-import subprocess
 import sys
 import tempfile
 import threading
@@ -71,34 +69,10 @@ def _repository_on_path() -> None:
 def serve(db: Path) -> Iterator[tuple[str, int]]:
     """``lazytamp serve`` with the 3D view measured: (its URL, its pid)."""
     _repository_on_path()
-    from bench.server import _die_with_parent, _free_port
+    from bench.server import serve_process
 
-    port = _free_port()
-    env = {k: v for k, v in os.environ.items() if k != "LAZYTAMP_TOKEN"}
-    args = ["--db", str(db), "--port", str(port), "--workers", "1", "--view-metrics"]
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "lazytamp.server.cli", "serve", *args, "--log-level", "warning"],
-        cwd=REPO,
-        env=env,
-        preexec_fn=_die_with_parent,
-    )
-    url = f"http://127.0.0.1:{port}"
-    try:
-        for _ in range(600):
-            try:
-                if httpx.get(url + "/health", timeout=1).status_code == 200:
-                    break
-            except httpx.HTTPError:
-                time.sleep(0.1)
-        else:
-            raise RuntimeError("server did not start")
-        yield url, proc.pid
-    finally:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(30)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+    with serve_process(db, "--workers", "1", "--view-metrics") as served:
+        yield served
 
 
 def process_cpu(pid: int) -> float:
