@@ -769,10 +769,8 @@ class SkeletonSpace:
         seen.add(sig)
         if n_out:
             keys.update(zip(new_names, out_keys, strict=True))
-            if path_keys:
-                self._name_duplicates(new_names, out_keys, path_keys)
-            elif len(set(out_keys)) < n_out:
-                self._name_duplicates(new_names, out_keys, {})
+            if path_keys or len(set(out_keys)) < n_out:
+                self._name_duplicates(new_names, out_keys, path_keys or {})
             if self._heuristic is not None:
                 ph = self._heuristic.placeholder
                 origin = self.object_origin

@@ -25,6 +25,7 @@ from lazytamp.server.deps import DB, Authorized, Config
 from lazytamp.server.errors import BadInput
 from lazytamp.server.model_store import ModelError, ModelStore, models_dir
 from lazytamp.server.models import TrainRequest
+from lazytamp.server.sse import format_sse
 from lazytamp.server.training_jobs import TrainingJobs
 
 router = APIRouter(tags=["models"], dependencies=[Authorized])
@@ -111,14 +112,14 @@ async def model_events(
         while not await request.is_disconnected():
             row = await run_in_threadpool(store.get, model_id)
             if row is None:
-                yield b'event: end\ndata: {"status": "deleted"}\n\n'
+                yield format_sse(None, "end", json.dumps({"status": "deleted"}))
                 return
             record = store.record(row)
             if record["progress"] != last:
                 last = record["progress"]
-                yield f"event: progress\ndata: {json.dumps(record)}\n\n".encode()
+                yield format_sse(None, "progress", json.dumps(record))
             if record["status"] != "training":
-                yield f"event: end\ndata: {json.dumps(record)}\n\n".encode()
+                yield format_sse(None, "end", json.dumps(record))
                 return
             await asyncio.sleep(interval)
 

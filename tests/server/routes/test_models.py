@@ -5,11 +5,13 @@ run's configuration may name only a usable model; delete removes the row and the
 from __future__ import annotations
 
 import dataclasses
+import json
 from pathlib import Path
 
 import pytest
 import torch
 
+from lazytamp.db import queries
 from lazytamp.planner.policy.checkpoint import CheckpointInfo, save_checkpoint
 from lazytamp.planner.policy.graph import ENCODING_VERSION
 from lazytamp.planner.policy.model import NetworkShape, PolicyNetwork
@@ -134,3 +136,23 @@ def test_a_run_may_name_only_a_usable_model(make_client, client, db, tmp_path):
     body["config"]["model"] = "busy"
     r = run_client.post("/runs", json=body)
     assert r.status_code == 422 and "'busy' is training" in r.json()["detail"]
+
+
+def test_a_models_events_end_with_its_status(client, db, tmp_path):
+    record = client.post("/models?name=mine", content=checkpoint_bytes(tmp_path)).json()
+
+    def frames() -> list[list[str]]:
+        r = client.get(f"/models/{record['id']}/events")
+        assert r.status_code == 200 and r.headers["content-type"].startswith("text/event-stream")
+        return [f.splitlines() for f in r.text.split("\n\n") if f]
+
+    (end,) = frames()  # an upload has no training progress: its status at once
+    assert end[0] == "event: end" and json.loads(end[1].removeprefix("data: "))["status"] == "ready"
+    with db.write() as conn:
+        row = queries.get_model(conn, record["id"])
+        metadata = {**row["metadata"], "progress": {"phase": "training", "epoch": 3}}
+        queries.update_model(conn, record["id"], metadata=metadata)
+    progress, end = frames()
+    assert progress[0] == "event: progress" and end[0] == "event: end"
+    assert json.loads(progress[1].removeprefix("data: "))["progress"]["epoch"] == 3
+    assert client.get("/models/999/events").status_code == 404
