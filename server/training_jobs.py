@@ -92,7 +92,6 @@ def collect_demonstrations(db_path: Path, request: dict[str, Any], out: Path) ->
     solved run of the store."""
     from lazytamp.server.commands import policy
 
-    out.mkdir(parents=True, exist_ok=True)
     generate = request.get("generate")
     if generate:
         for family in generate["families"]:
@@ -103,13 +102,13 @@ def collect_demonstrations(db_path: Path, request: dict[str, Any], out: Path) ->
                 count=generate["count"],
                 seed=generate["seed"],
                 time_limit=generate["time_limit"],
+                from_db=None,
                 out=out,
                 quiet=True,
             )
-            policy._from_family(args, policy._read_index(out / policy.INDEX))
+            policy.collect(args)
     else:
-        args = argparse.Namespace(from_db=db_path, out=out, quiet=True)
-        policy._from_db(args, policy._read_index(out / policy.INDEX))
+        policy.collect(argparse.Namespace(from_db=db_path, out=out, quiet=True))
 
 
 def run_job(db_path: str, model_id: int, request: dict[str, Any]) -> None:

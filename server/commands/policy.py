@@ -143,14 +143,21 @@ def _check_args(args: argparse.Namespace) -> None:
 def run_dataset(args: argparse.Namespace) -> int:
     try:
         _check_args(args)
-        args.out.mkdir(parents=True, exist_ok=True)
-        done = _read_index(args.out / INDEX)
-        if args.from_db is not None:
-            return _from_db(args, done)
-        return _from_family(args, done)
+        return collect(args)
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+
+
+def collect(args: argparse.Namespace) -> int:
+    """Write the demonstrations ``args`` asks for into ``args.out``, resuming from its index:
+    the store's solved runs (``args.from_db``) or the family's generated problems, solved;
+    ValueError for input that cannot be used.  The training jobs of the REST API call it too."""
+    args.out.mkdir(parents=True, exist_ok=True)
+    done = _read_index(args.out / INDEX)
+    if args.from_db is not None:
+        return _from_db(args, done)
+    return _from_family(args, done)
 
 
 def _read_index(path: Path) -> dict[str, dict[str, Any]]:

@@ -84,3 +84,19 @@ def test_a_stopped_job_is_failed_and_a_restart_fails_leftovers(tmp_path):
     TrainingJobs(db, path)
     assert queries.get_model(db.read(), model_id)["status"] == "failed"
     db.close()
+
+
+def test_a_job_learns_from_generated_problems(tmp_path):
+    path = tmp_path / "fresh.db"
+    db = Database(path)
+    store = ModelStore(db, models_dir(path))
+    source = {"domain": "pickplace2d", "families": ["growing"], "count": 2, "time_limit": 20}
+    request = TrainRequest(name="gen", epochs=2, generate=source).model_dump(mode="json")
+    model_id = store.start_training("gen", request)
+    run_job(str(path), model_id, request)
+    row = queries.get_model(db.read(), model_id)
+    assert row["status"] == "ready", row["message"]
+    _, info = load_model(row["path"])
+    assert {s["family"] for s in info.data.sources} == {"growing"}
+    assert len(info.data.sources) == 2 and info.data.examples > 0
+    db.close()
