@@ -380,11 +380,10 @@ def run(args: argparse.Namespace) -> int:
         # the k-th problem of every family before the (k+1)-th of any: a stopped evaluation's
         # rows cover every family alike
         problems = [
-            p
+            ps[k]
             for k in range(max(map(len, per_family), default=0))
             for ps in per_family
             if k < len(ps)
-            for p in ps[k : k + 1]
         ]
     except BadInput as exc:
         print(f"lazytamp evaluate: {exc}", file=sys.stderr)
