@@ -84,12 +84,12 @@ def run(args: argparse.Namespace) -> int:
 
     plans = {} if plan is None else {PROBLEM_ID: plan}
     view = ViewServer(FileSource(document), args.port, plans=plans)
-    print(f"3D view: {view_url(view.host, view.port, 'problem', PROBLEM_ID)}", flush=True)
-    if plan is not None:
-        print(f"plan: {actions} actions, played back in the view's panel", flush=True)
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    try:
+    try:  # from here on Ctrl-C stops the view cleanly, also while the lines below are printed
+        print(f"3D view: {view_url(view.host, view.port, 'problem', PROBLEM_ID)}", flush=True)
+        if plan is not None:
+            print(f"plan: {actions} actions, played back in the view's panel", flush=True)
         stop.wait()
     except KeyboardInterrupt:
         pass
