@@ -29,13 +29,14 @@ plugin module is imported when first chosen, so choosing a 2-D domain does not l
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from types import MappingProxyType
 from typing import Any, Generic, Literal, TypeVar, get_args
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from lazytamp.domains.hooks import Drawing, GraphEncoding, Quat, Vec3
 from lazytamp.domains.view import Ghost, Move, PlanMotion
@@ -49,8 +50,36 @@ S = TypeVar("S")  # a domain's parsed scene
 Split = Literal["train", "test"]
 
 
+def non_finite_number(data: Any, where: str = "") -> tuple[str, float] | None:
+    """The path (``scene.tables[0].yaw``) and value of the first NaN or infinite number in JSON
+    data (as Python's ``json`` reads ``NaN``, ``Infinity`` and ``1e999``), or None."""
+    if isinstance(data, float):
+        return None if math.isfinite(data) else (where, data)
+    if isinstance(data, Mapping):
+        for key, value in data.items():
+            found = non_finite_number(value, f"{where}.{key}" if where else str(key))
+            if found is not None:
+                return found
+    elif isinstance(data, (list, tuple)):
+        for i, value in enumerate(data):
+            found = non_finite_number(value, f"{where}[{i}]")
+            if found is not None:
+                return found
+    return None
+
+
 class ProblemDocument(BaseModel):
     model_config = ConfigDict(extra="forbid")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _finite_numbers(cls, data: Any) -> Any:
+        """A NaN or infinite number anywhere in the document is refused, naming its field
+        (a scene's own checks would otherwise misread it, e.g. as a block off its table)."""
+        found = non_finite_number(data)
+        if found is not None:
+            raise ValueError(f"{found[0]}: must be a finite number, got {found[1]}")
+        return data
 
     domain: str = Field(description="name of an installed domain, e.g. 'rearrangement'")
     name: str = "problem"

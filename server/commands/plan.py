@@ -41,14 +41,17 @@ def run(args: argparse.Namespace) -> int:
     from lazytamp.planner.classical.grounding import ground
     from lazytamp.planner.classical.planning import search_task
     from lazytamp.planner.pddl import PDDLError, load_domain, load_problem
+    from lazytamp.server.commands.arguments import input_problem, output_problem, time_limit_problem
 
     if args.beam_width < 1:
         return _error(f"--beam-width must be at least 1, got {args.beam_width}")
-    if args.time_limit is not None and args.time_limit <= 0:
-        return _error(f"--time-limit must be positive, got {args.time_limit}")
-    for path in (args.domain, args.problem):
-        if not Path(path).is_file():
-            return _error(f"no such file: {path}")
+    problems = [time_limit_problem(args.time_limit)]
+    problems += [input_problem(path) for path in (args.domain, args.problem)]
+    if args.json:
+        problems.append(output_problem(args.json))
+    for problem in problems:
+        if problem is not None:
+            return _error(problem)
     start = time.perf_counter()
     try:
         domain = load_domain(args.domain)

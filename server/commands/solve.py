@@ -70,6 +70,7 @@ def run(args: argparse.Namespace) -> int:
     from lazytamp.domains.solve import DocumentError, solve_document
     from lazytamp.planner.events import to_jsonable
     from lazytamp.server.cli_options import model_from_arguments
+    from lazytamp.server.commands.arguments import input_problem, output_problem, time_limit_problem
     from lazytamp.server.models import LAZY_FIELDS, SolverConfig
 
     try:
@@ -77,11 +78,13 @@ def run(args: argparse.Namespace) -> int:
         config = solver.lazy_config()
     except ValueError as exc:
         return _error(str(exc))
-    if args.time_limit <= 0:
-        return _error(f"--time-limit must be positive, got {args.time_limit}")
     path = Path(args.problem)
-    if not path.is_file():
-        return _error(f"no such file: {path}")
+    problems = [time_limit_problem(args.time_limit), input_problem(path)]
+    if args.json:
+        problems.append(output_problem(args.json))
+    for problem in problems:
+        if problem is not None:
+            return _error(problem)
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
     except json.JSONDecodeError as exc:

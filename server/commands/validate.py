@@ -26,9 +26,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def read_json(path: Path) -> Any:
     """Parse a JSON file; ``ValueError`` naming file:line:col on bad input."""
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ValueError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ValueError(
+            f"{path}: not a JSON text file (byte 0x{exc.object[exc.start]:02x} at offset "
+            f"{exc.start} is not UTF-8)"
+        ) from None
     try:
         return json.loads(text)
     except json.JSONDecodeError as exc:
@@ -47,6 +52,18 @@ def unwrap_solution(data: Any, path: Path) -> Any:
     return data
 
 
+def check_plan_is_for(plan: Any, problem: dict[str, Any], plan_path: Path) -> None:
+    """A plan document that names its problem (``problem``) or domain (``domain``) must name
+    the problem document's (``name``, ``domain``): a plan made for another problem is refused as such, rather than
+    replayed into a violation; ``ValueError`` naming both."""
+    if not isinstance(plan, dict):
+        return
+    for field, ours in (("domain", problem.get("domain")), ("problem", problem.get("name"))):
+        theirs = plan.get(field)
+        if isinstance(theirs, str) and isinstance(ours, str) and theirs != ours:
+            raise ValueError(f"{plan_path}: {field}: this plan is for {theirs!r}, not {ours!r}")
+
+
 def run(args: argparse.Namespace) -> int:
     from lazytamp.domains.registry import PlanError
     from lazytamp.domains.solve import load
@@ -57,6 +74,7 @@ def run(args: argparse.Namespace) -> int:
         if not isinstance(prob_data, dict):
             raise ValueError(f"{args.problem}: a problem document is a JSON object")
         plan_data = unwrap_solution(plan_data, args.plan)
+        check_plan_is_for(plan_data, prob_data, args.plan)
         try:
             checked, plugin = load(prob_data)
         except ValueError as exc:
