@@ -135,19 +135,37 @@ def _rank(node: CNode) -> int:
 
 
 def _order(parts: list[CNode]) -> list[CNode]:
-    """Positive atoms first, greedily so that each shares variables with the ones before it."""
+    """Positive atoms first, greedily so that each shares variables with the ones before it:
+    next, the atom with the most variables bound so far, then the fewest arguments, then the
+    first given.  A ground atom's score never changes, so the ground atoms (all of a large
+    goal) wait in one sorted queue and each step compares only the atoms with variables with
+    its head: O(v^2 + g log g), not O((v + g)^2)."""
     atoms = [p for p in parts if _rank(p) == 0]
     rest = sorted((p for p in parts if _rank(p) != 0), key=_rank)
+    lifted = [(i, a) for i, a in enumerate(atoms) if any(is_var(t) for t in a[2])]
+    ground = sorted(
+        ((i, a) for i, a in enumerate(atoms) if not any(is_var(t) for t in a[2])),
+        key=lambda ia: (len(ia[1][2]), ia[0]),
+    )
     ordered: list[CNode] = []
     bound: set[str] = set()
-    while atoms:
-        best = max(
-            atoms,
-            key=lambda a: (sum(1 for t in a[2] if is_var(t) and t in bound), -len(a[2])),
-        )
-        atoms.remove(best)
-        ordered.append(best)
-        bound.update(t for t in best[2] if is_var(t))
+    g = 0  # the head of the ground queue
+    while lifted or g < len(ground):
+        best_key: tuple[int, int, int] | None = None
+        best = -1
+        for k, (i, a) in enumerate(lifted):
+            key = (sum(1 for t in a[2] if is_var(t) and t in bound), -len(a[2]), -i)
+            if best_key is None or key > best_key:
+                best_key, best = key, k
+        if g < len(ground):
+            i, a = ground[g]
+            if best_key is None or (0, -len(a[2]), -i) > best_key:
+                ordered.append(a)
+                g += 1
+                continue
+        _, a = lifted.pop(best)
+        ordered.append(a)
+        bound.update(t for t in a[2] if is_var(t))
     return ordered + rest
 
 
@@ -282,9 +300,33 @@ def solve(
     raise ValueError(f"unknown condition node {kind!r}")
 
 
+def _test(node: CNode, binding: Binding, facts: FactBase) -> bool | None:
+    """Whether an atom or negated atom whose variables ``binding`` binds all holds; None for
+    any other part (one that may bind variables)."""
+    kind = node[0]
+    if kind != "atom" and kind != "natom":
+        return None
+    args = node[2]
+    for t in args:
+        if t[:1] == "?" and t not in binding:
+            return None
+    holds_ = _holds(node[1], substitute(args, binding), facts)
+    return holds_ if kind == "atom" else not holds_
+
+
 def _solve_and(
     parts: tuple[CNode, ...], i: int, binding: Binding, facts: FactBase, universe: Collection[str]
 ) -> Iterator[Binding]:
+    # the parts that only test the binding are checked in a loop, not one generator each: a
+    # conjunction of thousands of ground atoms (a large goal) stays within the recursion limit
+    n = len(parts)
+    while i < n:
+        ok = _test(parts[i], binding, facts)
+        if ok is None:
+            break
+        if not ok:
+            return
+        i += 1
     if i == len(parts):
         yield binding
         return
@@ -368,13 +410,25 @@ class _CodeGen:
         self.depth = 1
         self.rows: dict[str, str] = {}
         self.n = 0
+        self.open_test = False  # the last line is an ``if`` test with nothing after it yet
 
     def emit(self, line: str) -> None:
         self.lines.append("    " * self.depth + line)
+        self.open_test = False
 
     def nest(self, line: str) -> None:
         self.emit(line)
         self.depth += 1
+
+    def test(self, condition: str) -> None:
+        """``if condition:`` around what follows; a test right after another one joins it
+        (``if a and b:``), so a conjunction of many ground atoms (a large goal) stays one
+        level deep instead of nesting past the compiler's limit of indentation."""
+        if self.open_test:
+            self.lines[-1] = self.lines[-1][:-1] + f" and {condition}:"
+            return
+        self.nest(f"if {condition}:")
+        self.open_test = True
 
     def rows_of(self, pred: str) -> str:
         name = self.rows.get(pred)
@@ -407,13 +461,13 @@ class _CodeGen:
             a, b = self.term(node[2][0]), self.term(node[2][1])
             if a is None or b is None:
                 return False
-            self.nest(f"if {a} {'==' if kind == 'atom' else '!='} {b}:")
+            self.test(f"{a} {'==' if kind == 'atom' else '!='} {b}")
             return True
         if kind == "natom":
             exprs = self.terms(node[2])
             if exprs is None:
                 return False
-            self.nest(f"if {tuple_src(exprs)} not in {self.rows_of(node[1])}:")
+            self.test(f"{tuple_src(exprs)} not in {self.rows_of(node[1])}")
             return True
         if kind != "atom":
             return False
@@ -431,7 +485,7 @@ class _CodeGen:
             else:
                 free[t] = i
         if not free:
-            self.nest(f"if {tuple_src([e for _, e in fixed])} in {rows}:")
+            self.test(f"{tuple_src([e for _, e in fixed])} in {rows}")
             return True
         k = self.n
         self.n += 1
@@ -451,7 +505,7 @@ class _CodeGen:
             self.emit(f"{name} = {row}[{i}]")
             self.env[v] = name
         for i, j in repeats:
-            self.nest(f"if {row}[{i}] == {row}[{j}]:")
+            self.test(f"{row}[{i}] == {row}[{j}]")
         return True
 
     def source(self, header: str, tail: str = "return None") -> str:
