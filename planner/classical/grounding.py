@@ -46,6 +46,7 @@ from collections import defaultdict
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 
+from lazytamp.planner.deadline import Poll, StopCheck
 from lazytamp.planner.pddl.model import (
     OBJECT_TYPE,
     ActionSchema,
@@ -172,9 +173,10 @@ def _subst_condition(c: Condition, sub: Binding) -> Condition:
 class _Normaliser:
     """Turns conditions into DNF over a fixed, typed object universe."""
 
-    def __init__(self, universe: _Universe) -> None:
+    def __init__(self, universe: _Universe, poll: Poll | None = None) -> None:
         self.universe = universe
         self.counter = 0
+        self.poll = poll if poll is not None else Poll(None)
 
     def fresh(self, p: Parameter) -> Parameter:
         self.counter += 1
@@ -231,6 +233,7 @@ class _Normaliser:
             domains = [self.objects(p.type) for p in c.parameters]
             parts = []
             for combo in itertools.product(*domains):
+                self.poll()
                 sub = {p.name: o for p, o in zip(c.parameters, combo, strict=True)}
                 parts.append(self._dnf(_subst_condition(c.body, sub), negated))
             return self._product(parts, c.loc)
@@ -285,8 +288,9 @@ class _Facts:
 
 
 class _Joiner:
-    def __init__(self, universe: _Universe) -> None:
+    def __init__(self, universe: _Universe, poll: Poll | None = None) -> None:
         self.universe = universe
+        self.poll = poll if poll is not None else Poll(None)  # the deadline, in the joins
 
     def _ok_type(self, var_type: str, obj: str) -> bool:
         if var_type == OBJECT_TYPE:
@@ -355,7 +359,9 @@ class _Joiner:
         if not atoms:
             unbound = [v for v in rule.variables if v not in b]
             domains = [self.universe.objects(rule.variables[v]) for v in unbound]
+            poll = self.poll
             for combo in itertools.product(*domains):
+                poll()
                 full = dict(b)
                 full.update(zip(unbound, combo, strict=True))
                 if self.constraints_ok(rule, full):
@@ -378,7 +384,9 @@ class _Joiner:
         assert best_cands is not None  # atoms is not empty
         pred, args = atoms[best_i]
         rest = atoms[:best_i] + atoms[best_i + 1 :]
+        poll = self.poll
         for values in best_cands:  # facts do not change during a join
+            poll()
             nb = self.unify(rule, args, values, b)
             if nb is None or not self.constraints_ok(rule, nb):
                 continue
@@ -411,7 +419,9 @@ def _reachability(rules: list[_Rule], init: set[Fact], joiner: _Joiner) -> _Fact
         for i, (pred, _) in enumerate(rule.body):
             triggers[pred].append((rule, i))
     head = 0
+    poll = joiner.poll
     while head < len(queue):
+        poll()
         pred, values = queue[head]
         head += 1
         facts.add(pred, values)
@@ -800,7 +810,9 @@ class _Instantiator:
             names = list(var.variables)
             schema_params = [p.name for p in var.schema.parameters]
             plans = _effect_plans(var)
+            poll = self.joiner.poll
             for values in self.facts.by_pred.get(var.pred, ()):
+                poll()
                 b = dict(zip(names, values, strict=True))
                 pre = self.ground_lits(var.lits, b)
                 if pre is None:
@@ -879,6 +891,7 @@ class _Instantiator:
         for rule, lits, stratum in axiom_rules:
             pred, hargs = rule.head
             for b in self.joiner.join(rule, rule.body, {}, self.facts):
+                self.joiner.poll()
                 body = self.ground_lits(lits, b)
                 if body is None:
                     continue
@@ -936,17 +949,23 @@ class _Instantiator:
         )
 
 
-def ground(domain: Domain, problem: Problem) -> GroundTask:
+def ground(domain: Domain, problem: Problem, *, should_stop: StopCheck | None = None) -> GroundTask:
     """Ground ``problem`` over ``domain`` with relaxed-reachability pruning: normalise into
-    rules (step 1), compute the reachable facts (step 2), instantiate (step 3)."""
+    rules (step 1), compute the reachable facts (step 2), instantiate (step 3).
+    ``should_stop`` (a deadline) is polled in every step's loops:
+    ``lazytamp.planner.deadline.Interrupted`` when it returns True."""
     start = time.perf_counter()
+    poll = Poll(should_stop, 1024)
     universe = _Universe(type_closure(domain, problem))
     strata = _stratify(domain)
-    program = _normalise(domain, problem, _Normaliser(universe), strata)
-    joiner = _Joiner(universe)
+    program = _normalise(domain, problem, _Normaliser(universe, poll), strata)
+    poll.now()
+    joiner = _Joiner(universe, poll)
     init_atoms = {(a.predicate, a.args) for a in problem.init}
     facts = _reachability(program.rules, init_atoms, joiner)
+    poll.now()
     inst = _Instantiator(domain, problem, init_atoms, facts, joiner)
+    poll.now()
     operators = inst.operators(program.variants)
     axioms = inst.axioms(program.axiom_rules)
     return inst.task(operators, axioms, inst.goal(program), start)

@@ -21,6 +21,7 @@ from typing import Literal
 from lazytamp.planner.classical.grounding import GroundTask, ground
 from lazytamp.planner.classical.state import State
 from lazytamp.planner.classical.successors import CompiledOperator, Successors
+from lazytamp.planner.deadline import Interrupted, Poll, StopCheck, time_limit_check
 from lazytamp.planner.heuristics.relaxed import make_state_heuristic
 from lazytamp.planner.pddl.model import Domain, Problem
 from lazytamp.planner.search import SEARCH_ROUTINES, SearchStatus
@@ -83,16 +84,20 @@ class ClassicalSpace:
 
 
 def cached_state_heuristic(
-    h: Callable[[State], float],
+    h: Callable[[State], float], should_stop: StopCheck | None = None
 ) -> tuple[Callable[[Node], float], dict[State, float]]:
-    """h on nodes, evaluated once per state, and its cache (its size: the evaluations)."""
+    """h on nodes, evaluated once per state, and its cache (its size: the evaluations).
+    ``should_stop`` is asked every few evaluations (``Interrupted``): one expansion with
+    thousands of children on a large task evaluates h thousands of times."""
     cache: dict[State, float] = {}
     get = cache.get
+    poll = Poll(should_stop, 16)
 
     def hn(node: Node) -> float:
         s = node.state
         v = get(s)
         if v is None:
+            poll()
             v = cache[s] = h(s)
         return v
 
@@ -100,6 +105,7 @@ def cached_state_heuristic(
 
 
 Status = Literal["solved", "exhausted", "time-limit"]
+Phase = Literal["parsing", "grounding", "heuristic", "search"]
 _STATUS: dict[SearchStatus, Status] = {
     "solved": "solved",
     "exhausted": "exhausted",
@@ -119,6 +125,12 @@ class ClassicalResult:
     num_operators: int = 0
     num_facts: int = 0
     extra: dict[str, int] = field(default_factory=dict)  # "evaluations": of the heuristic
+    phase: Phase | None = None  # where the time limit was reached (status "time-limit")
+
+
+def out_of_time(phase: Phase, start: float) -> ClassicalResult:
+    """The result of a run whose time limit was reached during ``phase``."""
+    return ClassicalResult(None, "time-limit", 0, 0, time.perf_counter() - start, phase=phase)
 
 
 def search_task(
@@ -130,24 +142,26 @@ def search_task(
     heuristic: str = "hadd",
     weight: float = 2.0,
     time_limit: float | None = None,
+    should_stop: StopCheck | None = None,
 ) -> ClassicalResult:
-    """Search a grounded task (see ``plan``)."""
+    """Search a grounded task (see ``plan``); ``time_limit`` seconds from now, or
+    ``should_stop`` (a deadline set before, e.g. when parsing began), bound building the
+    heuristic and the search."""
+    start = time.perf_counter()
+    if should_stop is None:
+        should_stop = time_limit_check(time_limit)
     space = ClassicalSpace(task)
-    h, evaluated = cached_state_heuristic(make_state_heuristic(heuristic, task))
+    try:
+        state_h = make_state_heuristic(heuristic, task, should_stop)
+    except Interrupted:
+        return out_of_time("heuristic", start)
+    h, evaluated = cached_state_heuristic(state_h, should_stop)
     f = make_priority(priority, h, weight=weight)
-    should_stop = None
-    if time_limit is not None:
-        deadline = time.perf_counter() + time_limit
-        counter = [0]
-
-        def should_stop() -> bool:
-            counter[0] += 1
-            if counter[0] & 63:
-                return False
-            return time.perf_counter() > deadline
-
     routine = SEARCH_ROUTINES.get(search)
-    result = routine(space, f, beam_width=beam_width, should_stop=should_stop)
+    try:
+        result = routine(space, f, beam_width=beam_width, should_stop=should_stop)
+    except Interrupted:  # within one expansion, evaluating h on its children
+        return out_of_time("search", start)
     status = _STATUS[result.status]
     plan_names = cost = None
     if result.node is not None:
@@ -165,6 +179,7 @@ def search_task(
         len(task.operators),
         task.num_facts,
         {"evaluations": len(evaluated)},
+        "search" if status == "time-limit" else None,
     )
 
 
@@ -178,13 +193,17 @@ def plan(
     time_limit: float | None = None,
     *,
     weight: float = 2.0,
+    should_stop: StopCheck | None = None,
 ) -> ClassicalResult:
-    """Ground ``problem`` and search it; ``plan`` is the IPC action list or None."""
+    """Ground ``problem`` and search it; ``plan`` is the IPC action list or None.  The time
+    limit (or ``should_stop``) covers grounding, building the heuristic and the search."""
     start = time.perf_counter()
-    task = ground(domain, problem)
-    remaining = None
-    if time_limit is not None:
-        remaining = max(0.0, time_limit - (time.perf_counter() - start))
+    if should_stop is None:
+        should_stop = time_limit_check(time_limit, start)
+    try:
+        task = ground(domain, problem, should_stop=should_stop)
+    except Interrupted:
+        return out_of_time("grounding", start)
     return search_task(
         task,
         search=search,
@@ -192,5 +211,5 @@ def plan(
         priority=priority,
         heuristic=heuristic,
         weight=weight,
-        time_limit=remaining,
+        should_stop=should_stop,
     )

@@ -31,6 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lazytamp.planner.classical.state import State, num_bytes
+from lazytamp.planner.deadline import Poll, StopCheck
 from lazytamp.planner.heuristics import HEURISTICS, MODE_ADD, MODE_FF, MODE_MAX
 
 if TYPE_CHECKING:
@@ -235,49 +236,61 @@ def _pack_ids(ids: NDArray[np.int64], nbytes: int) -> Bits:
 class CompiledRelaxedTask:
     """A ``RelaxedTask`` as flat CSR arrays for the numba kernels."""
 
-    def __init__(self, task: RelaxedTask) -> None:
+    def __init__(self, task: RelaxedTask, should_stop: StopCheck | None = None) -> None:
+        """One pass over the operators fills the arrays; ``should_stop`` (a deadline) is asked
+        every few thousand operators: ``lazytamp.planner.deadline.Interrupted`` when True."""
+        poll = Poll(should_stop, 4096)
         n = task.num_facts
-        for i, o in enumerate(task.operators):
-            for f in (*o.pre, *o.add):
-                if not 0 <= f < n:
-                    raise ValueError(f"relaxed operator {i}: fact id {f} outside 0..{n - 1}")
         for f in task.goal:
             if not 0 <= f < n:
                 raise ValueError(f"goal fact id {f} outside 0..{n - 1}")
-        ops = [
-            RelaxedOperator(
-                tuple(dict.fromkeys(o.pre)), tuple(dict.fromkeys(o.add)), o.cost, o.origin
+        npre: list[int] = []
+        pre_flat: list[int] = []
+        nadd: list[int] = []
+        add_flat: list[int] = []
+        costs: list[float] = []
+        origin_ids: list[int] = []
+        free: list[int] = []
+        by_fact: list[list[int]] = [[] for _ in range(n)]
+        origins: dict[int, int] = {}
+        for i, o in enumerate(task.operators):
+            poll()
+            pre, add = tuple(dict.fromkeys(o.pre)), tuple(dict.fromkeys(o.add))
+            for f in (*pre, *add):
+                if not 0 <= f < n:
+                    raise ValueError(f"relaxed operator {i}: fact id {f} outside 0..{n - 1}")
+            npre.append(len(pre))
+            pre_flat.extend(pre)
+            nadd.append(len(add))
+            add_flat.extend(add)
+            costs.append(float(o.cost))
+            origin_ids.append(
+                origins.setdefault(o.origin if o.origin >= 0 else -1 - i, len(origins))
             )
-            for o in task.operators
-        ]
+            if not pre:
+                free.append(i)
+            for f in pre:
+                by_fact[f].append(i)
+        poll.now()
+        n_ops = len(npre)
         self.num_facts = n
         self.nbytes = num_bytes(n)
-        self.op_npre = np.array([len(o.pre) for o in ops], dtype=np.int32)
-        self.op_pre_start = np.zeros(len(ops) + 1, dtype=np.int32)
+        self.op_npre = np.array(npre, dtype=np.int32)
+        self.op_pre_start = np.zeros(n_ops + 1, dtype=np.int32)
         self.op_pre_start[1:] = np.cumsum(self.op_npre)
-        self.op_pre = np.array([f for o in ops for f in o.pre], dtype=np.int32)
-        self.op_add_start = np.zeros(len(ops) + 1, dtype=np.int32)
-        self.op_add_start[1:] = np.cumsum([len(o.add) for o in ops])
-        self.op_add = np.array([f for o in ops for f in o.add], dtype=np.int32)
-        self.op_cost = np.array([float(o.cost) for o in ops], dtype=np.float64)
+        self.op_pre = np.array(pre_flat, dtype=np.int32)
+        self.op_add_start = np.zeros(n_ops + 1, dtype=np.int32)
+        self.op_add_start[1:] = np.cumsum(np.array(nadd, dtype=np.int64))
+        self.op_add = np.array(add_flat, dtype=np.int32)
+        self.op_cost = np.array(costs, dtype=np.float64)
         if np.any(self.op_cost < 0):
             raise ValueError("relaxed operators must have non-negative costs")
-        origins: dict[int, int] = {}
-        self.op_origin = np.array(
-            [
-                origins.setdefault(o.origin if o.origin >= 0 else -1 - i, len(origins))
-                for i, o in enumerate(ops)
-            ],
-            dtype=np.int32,
-        )
-        by_fact: list[list[int]] = [[] for _ in range(n)]
-        for i, o in enumerate(ops):
-            for f in o.pre:
-                by_fact[f].append(i)
+        self.op_origin = np.array(origin_ids, dtype=np.int32)
         self.fact_ops_start = np.zeros(n + 1, dtype=np.int32)
-        self.fact_ops_start[1:] = np.cumsum([len(x) for x in by_fact])
+        self.fact_ops_start[1:] = np.cumsum(np.array([len(x) for x in by_fact], dtype=np.int64))
+        poll.now()
         self.fact_ops = np.array([i for x in by_fact for i in x], dtype=np.int32)
-        self.free_ops = np.array([i for i, o in enumerate(ops) if not o.pre], dtype=np.int32)
+        self.free_ops = np.array(free, dtype=np.int32)
         self.goal = np.array(sorted(set(task.goal)), dtype=np.int32)
 
     def evaluate_packed(self, packed: Bits, mode: int) -> float:
@@ -381,10 +394,12 @@ def make_heuristic(name: str, task: RelaxedTask) -> Callable[[Iterable[int]], fl
 # Classical entry point on bitset states
 
 
-def relaxed_task_of(task: GroundTask) -> RelaxedTask:
+def relaxed_task_of(task: GroundTask, should_stop: StopCheck | None = None) -> RelaxedTask:
     """The delete relaxation of a ``lazytamp.planner.classical.grounding.GroundTask``."""
     ops: list[RelaxedOperator] = []
+    poll = Poll(should_stop, 4096)
     for i, op in enumerate(task.operators):
+        poll()
         if op.add or not op.cond_effects:
             ops.append(RelaxedOperator(op.pre, op.add, op.cost, i))
         for ce in op.cond_effects:
@@ -395,9 +410,11 @@ def relaxed_task_of(task: GroundTask) -> RelaxedTask:
     return RelaxedTask(task.num_facts, ops, task.goal)
 
 
-def make_state_heuristic(name: str, task: GroundTask) -> Callable[[State], float]:
+def make_state_heuristic(
+    name: str, task: GroundTask, should_stop: StopCheck | None = None
+) -> Callable[[State], float]:
     """Heuristic ``name`` on the bitset states (``lazytamp.planner.classical.state``) of a
-    ground task."""
+    ground task; building it polls ``should_stop`` (``Interrupted``)."""
     mode = HEURISTICS.get(name)
     if mode is None:
         gmask = 0
@@ -411,7 +428,7 @@ def make_state_heuristic(name: str, task: GroundTask) -> Callable[[State], float
             return float((gmask & ~state).bit_count() + (nmask & state).bit_count())
 
         return goal_count
-    compiled = CompiledRelaxedTask(relaxed_task_of(task))
+    compiled = CompiledRelaxedTask(relaxed_task_of(task, should_stop), should_stop)
     kernel = compiled.kernel(mode)
     nbytes = compiled.nbytes
     frombuffer, uint8 = np.frombuffer, np.uint8

@@ -44,7 +44,7 @@ Deadline and cancel flag: the time limit runs from ``started`` (default: the cal
 that builds the problem first passes the moment it began) and covers building the search
 space.  ``should_stop`` is polled between search steps and refinement evaluations, inside
 the construction of the optimistic relaxed task and within each node expansion (once per
-action binding: ``lazytamp.planner.lazy.lifted.Interrupted``), and a long sampler can poll it
+action binding: ``lazytamp.planner.deadline.Interrupted``), and a long sampler can poll it
 through ``lazytamp.planner.samplers.stop_requested()``; so a run ends within a fraction of a
 second of its deadline unless one sampler call ignores it.
 
@@ -72,6 +72,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
+from lazytamp.planner.deadline import Interrupted
 from lazytamp.planner.events import (
     Emitter,
     EventCallback,
@@ -83,7 +84,6 @@ from lazytamp.planner.events import (
 )
 from lazytamp.planner.lazy.cg import is_optimistic
 from lazytamp.planner.lazy.feasibility import Feasibility, InMemoryFeasibility
-from lazytamp.planner.lazy.lifted import Interrupted
 from lazytamp.planner.lazy.optimistic import (
     FeedbackCostHeuristic,
     OptimisticHeuristic,

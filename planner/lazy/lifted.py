@@ -56,11 +56,6 @@ TRUE_NODE: CNode = ("true",)
 FALSE_NODE: CNode = ("false",)
 
 
-class Interrupted(Exception):
-    """A long computation (building LAZY's search space, one node expansion) stopped because
-    its ``should_stop`` callback (the run's deadline / cancel flag) returned True."""
-
-
 def is_var(term: str) -> bool:
     return term[:1] == "?"
 

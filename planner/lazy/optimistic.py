@@ -37,6 +37,7 @@ from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
+from lazytamp.planner.deadline import Interrupted
 from lazytamp.planner.heuristics.relaxed import (
     RelaxedHeuristic,
     RelaxedOperator,
@@ -48,7 +49,6 @@ from lazytamp.planner.lazy.lifted import (
     Binding,
     CNode,
     FactBase,
-    Interrupted,
     compile_condition,
     compile_join,
     conjunction_node,
@@ -124,7 +124,7 @@ class OptimisticHeuristic:
         should_stop: Callable[[], bool] | None = None,
     ) -> None:
         """``should_stop`` (the run's deadline / cancel flag) is polled in the fixpoint loops;
-        when it returns True construction raises ``lazytamp.planner.lazy.lifted.Interrupted``.
+        when it returns True construction raises ``lazytamp.planner.deadline.Interrupted``.
 
         The steps: the initial facts and objects; the relaxed rules of the actions, axioms and
         goal; the streams whose facts those rules need; the optimistic closure of the initial

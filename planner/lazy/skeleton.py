@@ -33,7 +33,7 @@ action costs are ignored here (LAZY's A* uses c = 1/φ).
 
 Deadline: ``should_stop`` (given to the constructor or set as the attribute by LAZY) is polled
 while the optimistic relaxed task is built and once per action binding of an expansion; when it
-returns True, ``lazytamp.planner.lazy.lifted.Interrupted`` is raised and the node stays unexpanded (its
+returns True, ``lazytamp.planner.deadline.Interrupted`` is raised and the node stays unexpanded (its
 partial children are dropped; names already handed out are not reused, so a space interrupted
 once should not be searched again for reproducible results).
 
@@ -63,6 +63,7 @@ from itertools import product
 from typing import cast
 
 from lazytamp.planner.codegen import define, define_all, fact_src, function_src, list_src, tuple_src
+from lazytamp.planner.deadline import Interrupted
 from lazytamp.planner.lazy.cg import (
     KEY_SCOPE,
     ComputationGraph,
@@ -79,7 +80,6 @@ from lazytamp.planner.lazy.lifted import (
     DerivedEvaluator,
     ForallGoalsFn,
     IndexCache,
-    Interrupted,
     JoinFn,
     compile_check,
     compile_condition,

@@ -14,6 +14,7 @@ from __future__ import annotations
 import re
 from bisect import bisect_left
 
+from lazytamp.planner.deadline import Interrupted, StopCheck
 from lazytamp.planner.pddl.model import Location, PDDLError
 
 # One alternative per token kind: parenthesis, comment (skipped), any other run of
@@ -70,11 +71,12 @@ class Source:
         return self.loc(len(self.text))
 
 
-def read(source: Source) -> list[Node]:
+def read(source: Source, should_stop: StopCheck | None = None) -> list[Node]:
     """Read every top-level S-expression of ``source``.
 
     Raises ``PDDLError`` for a ')' without a matching '(' (at that ')') and for a
-    '(' that is never closed (at that '(').
+    '(' that is never closed (at that '('); ``Interrupted`` when ``should_stop`` (asked every
+    few thousand tokens) returns True.
     """
     top: list[Node] = []
     items = top
@@ -83,7 +85,9 @@ def read(source: Source) -> list[Node]:
     folded = text.lower()
     # a few non-ASCII letters change length when lowered: then lower per token
     lowered = folded if len(folded) == len(text) else None
-    for m in _TOKEN_RE.finditer(text if lowered is None else lowered):
+    for k, m in enumerate(_TOKEN_RE.finditer(text if lowered is None else lowered)):
+        if not k & 8191 and should_stop is not None and should_stop():
+            raise Interrupted("reading PDDL text")
         tok = m.group()
         c = tok[0]
         if c == "(":

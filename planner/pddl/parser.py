@@ -43,6 +43,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TypeVar
 
+from lazytamp.planner.deadline import Poll, StopCheck
 from lazytamp.planner.pddl.lexer import Node, SList, Source, Sym, read
 from lazytamp.planner.pddl.model import (
     OBJECT_TYPE,
@@ -139,8 +140,10 @@ def _describe(node: Node | None) -> str:
 class _Reader:
     """Shared helpers: locations, errors, typed lists, terms."""
 
-    def __init__(self, text: str, file: str) -> None:
+    def __init__(self, text: str, file: str, should_stop: StopCheck | None = None) -> None:
         self.src = Source(text, file)
+        self.should_stop = should_stop
+        self.poll = Poll(should_stop, 512)  # in the loops over a file's elements
 
     # -- locations and errors ----------------------------------------------
     def loc(self, node: Node | int) -> Location:
@@ -152,7 +155,7 @@ class _Reader:
     # -- structure -------------------------------------------------------------
     def top(self, kind: str) -> SList:
         """The single ``(define (KIND name) ...)`` form of the file."""
-        nodes = read(self.src)
+        nodes = read(self.src, self.should_stop)
         if not nodes:
             raise PDDLError(
                 f"unexpected end of file: expected '(define ({kind} ...) ...)'",
@@ -280,6 +283,7 @@ class _Reader:
                 continue
             pending.append(element(node))
             i += 1
+            self.poll()
         out.extend((p, OBJECT_TYPE) for p in pending)
         return out
 
@@ -289,8 +293,8 @@ class _Reader:
 
 
 class _DomainParser(_Reader):
-    def __init__(self, text: str, file: str) -> None:
-        super().__init__(text, file)
+    def __init__(self, text: str, file: str, should_stop: StopCheck | None = None) -> None:
+        super().__init__(text, file, should_stop)
         self.requirements: set[str] = set()
         self.types: dict[str, str | None] = {OBJECT_TYPE: None}
         self.constants: dict[str, str] = {}
@@ -660,6 +664,7 @@ class _DomainParser(_Reader):
         return params, inner, items[2]
 
     def condition(self, node: Node, scope: dict[str, Parameter], what: str) -> Condition:
+        self.poll()
         if not isinstance(node, SList):
             raise self.error(
                 f"expected a condition '(...)' in {what}, found {_describe(node)}", node
@@ -895,8 +900,10 @@ def _requirements(reader: _Reader, node: SList) -> set[str]:
 class _ProblemParser(_DomainParser):
     """Reuses the domain parser's condition code with the objects as constants."""
 
-    def __init__(self, text: str, file: str, domain: Domain | None) -> None:
-        super().__init__(text, file)
+    def __init__(
+        self, text: str, file: str, domain: Domain | None, should_stop: StopCheck | None = None
+    ) -> None:
+        super().__init__(text, file, should_stop)
         self.domain = domain
         if domain is not None:
             self.types = dict(domain.types)
@@ -1002,7 +1009,9 @@ class _ProblemParser(_DomainParser):
         objects = self.constants
         derived = self.derived
         loc = self.src.loc
+        poll = self.poll
         for fact in node.items[1:]:
+            poll()
             # Fast path for the common case: a declared, non-derived predicate over known
             # objects with the right arity.  Anything else takes the checked path below.
             if known_preds and type(fact) is SList:
@@ -1125,8 +1134,10 @@ class _ProblemParser(_DomainParser):
 
 
 class _StreamParser(_Reader):
-    def __init__(self, text: str, file: str, domain: Domain | None) -> None:
-        super().__init__(text, file)
+    def __init__(
+        self, text: str, file: str, domain: Domain | None, should_stop: StopCheck | None = None
+    ) -> None:
+        super().__init__(text, file, should_stop)
         self.domain = domain
         self.fluent = domain.fluent_predicates if domain is not None else frozenset()
         # predicates the domain does not declare, used by the streams only: name -> arity, where
@@ -1416,19 +1427,34 @@ def _guard(parse: Callable[[], _T], file: str) -> _T:
         raise PDDLError("expressions are nested too deeply", Location(file, 1, 1)) from None
 
 
-def parse_domain(text: str, file: str = "<string>") -> Domain:
-    """Parse and validate a PDDL domain."""
-    return _guard(lambda: _DomainParser(text, file).parse(), file)
+def parse_domain(
+    text: str, file: str = "<string>", *, should_stop: StopCheck | None = None
+) -> Domain:
+    """Parse and validate a PDDL domain; ``should_stop`` (a deadline) is polled as it reads,
+    ``lazytamp.planner.deadline.Interrupted`` when it returns True."""
+    return _guard(lambda: _DomainParser(text, file, should_stop).parse(), file)
 
 
-def parse_problem(text: str, file: str = "<string>", domain: Domain | None = None) -> Problem:
+def parse_problem(
+    text: str,
+    file: str = "<string>",
+    domain: Domain | None = None,
+    *,
+    should_stop: StopCheck | None = None,
+) -> Problem:
     """Parse a PDDL problem; with ``domain``, validate it against that domain."""
-    return _guard(lambda: _ProblemParser(text, file, domain).parse_problem(), file)
+    return _guard(lambda: _ProblemParser(text, file, domain, should_stop).parse_problem(), file)
 
 
-def parse_streams(text: str, file: str = "<string>", domain: Domain | None = None) -> StreamFile:
+def parse_streams(
+    text: str,
+    file: str = "<string>",
+    domain: Domain | None = None,
+    *,
+    should_stop: StopCheck | None = None,
+) -> StreamFile:
     """Parse PDDLStream stream declarations; with ``domain``, validate them against it."""
-    return _guard(lambda: _StreamParser(text, file, domain).parse(), file)
+    return _guard(lambda: _StreamParser(text, file, domain, should_stop).parse(), file)
 
 
 def _read(path: str | Path) -> tuple[str, str]:
@@ -1439,16 +1465,20 @@ def _read(path: str | Path) -> tuple[str, str]:
         raise PDDLError(f"cannot read {p}: {exc}") from None
 
 
-def load_domain(path: str | Path) -> Domain:
+def load_domain(path: str | Path, *, should_stop: StopCheck | None = None) -> Domain:
     text, file = _read(path)
-    return parse_domain(text, file)
+    return parse_domain(text, file, should_stop=should_stop)
 
 
-def load_problem(path: str | Path, domain: Domain | None = None) -> Problem:
+def load_problem(
+    path: str | Path, domain: Domain | None = None, *, should_stop: StopCheck | None = None
+) -> Problem:
     text, file = _read(path)
-    return parse_problem(text, file, domain)
+    return parse_problem(text, file, domain, should_stop=should_stop)
 
 
-def load_streams(path: str | Path, domain: Domain | None = None) -> StreamFile:
+def load_streams(
+    path: str | Path, domain: Domain | None = None, *, should_stop: StopCheck | None = None
+) -> StreamFile:
     text, file = _read(path)
-    return parse_streams(text, file, domain)
+    return parse_streams(text, file, domain, should_stop=should_stop)

@@ -11,7 +11,9 @@ import argparse
 import json
 import sys
 import time
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 from lazytamp.planner.heuristics import HEURISTICS
 from lazytamp.planner.search import SEARCH_ROUTINES
@@ -39,7 +41,8 @@ def _error(message: str) -> int:
 
 def run(args: argparse.Namespace) -> int:
     from lazytamp.planner.classical.grounding import ground
-    from lazytamp.planner.classical.planning import search_task
+    from lazytamp.planner.classical.planning import Phase, search_task
+    from lazytamp.planner.deadline import Interrupted, time_limit_check
     from lazytamp.planner.pddl import PDDLError, load_domain, load_problem
     from lazytamp.server.commands.arguments import input_problem, output_problem, time_limit_problem
 
@@ -49,23 +52,26 @@ def run(args: argparse.Namespace) -> int:
     problems += [input_problem(path) for path in (args.domain, args.problem)]
     if args.json:
         problems.append(output_problem(args.json))
-    for problem in problems:
-        if problem is not None:
-            return _error(problem)
+    for why in problems:
+        if why is not None:
+            return _error(why)
     start = time.perf_counter()
+    # the time limit runs from here: parsing and grounding count against it
+    should_stop = time_limit_check(args.time_limit, start)
+    phase: Phase = "parsing"
     try:
-        domain = load_domain(args.domain)
-        problem = load_problem(args.problem, domain)
+        domain = load_domain(args.domain, should_stop=should_stop)
+        problem = load_problem(args.problem, domain, should_stop=should_stop)
         parsed = time.perf_counter()
-        task = ground(domain, problem)
+        phase = "grounding"
+        task = ground(domain, problem, should_stop=should_stop)
+    except Interrupted:
+        return _out_of_time(args, phase, start)
     except PDDLError as exc:
         return _error(str(exc))
     except (OSError, UnicodeDecodeError) as exc:
         return _error(f"cannot read input: {exc}")
     grounded = time.perf_counter()
-    limit = None
-    if args.time_limit is not None:
-        limit = max(0.0, args.time_limit - (grounded - start))
     result = search_task(
         task,
         search=args.search,
@@ -73,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
         priority=args.priority,
         heuristic=args.heuristic,
         weight=args.weight,
-        time_limit=limit,
+        should_stop=should_stop,
     )
     if result.plan is not None:
         for step in result.plan:
@@ -103,11 +109,27 @@ def run(args: argparse.Namespace) -> int:
         line += f", length {len(result.plan)}, cost {result.cost:g}"
     print(line)
     if result.plan is None:
-        reason = "time limit reached" if result.status == "time-limit" else "search space exhausted"
+        reason = "search space exhausted"
+        if result.status == "time-limit":
+            reason = f"time limit reached during {result.phase or 'search'}"
         print(f"lazytamp plan: no plan found ({reason})", file=sys.stderr)
+    stats["phase"] = result.phase
+    return _write_json(args, stats, 0 if result.plan is not None else 1)
+
+
+def _out_of_time(args: argparse.Namespace, phase: str, start: float) -> int:
+    """Exit 1 for a time limit reached before the search (parsing or grounding)."""
+    seconds = time.perf_counter() - start
+    print(f"; status time-limit, during {phase}, seconds {seconds:.3f}")
+    print(f"lazytamp plan: no plan found (time limit reached during {phase})", file=sys.stderr)
+    stats = {"status": "time-limit", "phase": phase, "plan": None, "seconds": round(seconds, 6)}
+    return _write_json(args, stats, 1)
+
+
+def _write_json(args: argparse.Namespace, stats: Mapping[str, Any], code: int) -> int:
     if args.json:
         try:
             Path(args.json).write_text(json.dumps(stats, indent=2) + "\n")
         except OSError as exc:
             return _error(f"cannot write {args.json}: {exc}")
-    return 0 if result.plan is not None else 1
+    return code

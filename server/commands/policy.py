@@ -265,8 +265,8 @@ def _solve(
 ) -> tuple[_Outcome, tuple[str, ...]]:
     """LAZY on one problem document in a space of our own (its CG keys name the solution's
     sampled objects), then the demonstration along the solution."""
+    from lazytamp.planner.deadline import Interrupted
     from lazytamp.planner.lazy.algorithm import lazy_on_space
-    from lazytamp.planner.lazy.lifted import Interrupted
     from lazytamp.planner.lazy.skeleton import SkeletonSpace
     from lazytamp.planner.policy.demonstrations import (
         DemonstrationError,

@@ -82,9 +82,9 @@ def run(args: argparse.Namespace) -> int:
     problems = [time_limit_problem(args.time_limit), input_problem(path)]
     if args.json:
         problems.append(output_problem(args.json))
-    for problem in problems:
-        if problem is not None:
-            return _error(problem)
+    for why in problems:
+        if why is not None:
+            return _error(why)
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
     except json.JSONDecodeError as exc:

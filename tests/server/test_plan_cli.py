@@ -89,7 +89,9 @@ def test_time_limit_exits_1_and_says_so(files, capsys, monkeypatch):
             return node.state
 
     monkeypatch.setattr(classical, "ClassicalSpace", lambda task: Endless())
-    monkeypatch.setattr(classical, "make_state_heuristic", lambda name, task: lambda s: 1.0)
+    monkeypatch.setattr(
+        classical, "make_state_heuristic", lambda name, task, should_stop=None: lambda s: 1.0
+    )
     dom, prob = files("d.pddl", ROADS_DOMAIN), files("p.pddl", ROADS_PROBLEM)
     assert main(["plan", dom, prob, "--time-limit", "0.2"]) == 1
     assert "time limit reached" in capsys.readouterr().err
