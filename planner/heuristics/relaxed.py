@@ -342,8 +342,8 @@ class RelaxedHeuristic:
     ``math.inf`` on a (relaxed) dead end.
     """
 
-    def __init__(self, mode: int, task: RelaxedTask) -> None:
-        compiled = CompiledRelaxedTask(task)
+    def __init__(self, mode: int, task: RelaxedTask, should_stop: StopCheck | None = None) -> None:
+        compiled = CompiledRelaxedTask(task, should_stop)
         self._op_cost = compiled.op_cost
         self._kernel = compiled.kernel(mode)
         self._costed = compiled.costed_kernel(mode)
@@ -378,8 +378,11 @@ def _goal_count(goal: Sequence[int]) -> Callable[[Iterable[int]], float]:
     return h
 
 
-def make_heuristic(name: str, task: RelaxedTask) -> Callable[[Iterable[int]], float]:
-    """The heuristic ``name`` (hadd, hmax, hff, goalcount) on ``task``.
+def make_heuristic(
+    name: str, task: RelaxedTask, should_stop: StopCheck | None = None
+) -> Callable[[Iterable[int]], float]:
+    """The heuristic ``name`` (hadd, hmax, hff, goalcount) on ``task``; building it polls
+    ``should_stop`` (``lazytamp.planner.deadline.Interrupted``).
 
     The callable takes the ids of the facts true in a state and returns the
     estimate, ``math.inf`` on a (relaxed) dead end.
@@ -387,7 +390,7 @@ def make_heuristic(name: str, task: RelaxedTask) -> Callable[[Iterable[int]], fl
     mode = HEURISTICS.get(name)
     if mode is None:
         return _goal_count(task.goal)
-    return RelaxedHeuristic(mode, task)
+    return RelaxedHeuristic(mode, task, should_stop)
 
 
 # ---------------------------------------------------------------------------

@@ -137,11 +137,11 @@ def _order(parts: list[CNode]) -> list[CNode]:
     its head: O(v^2 + g log g), not O((v + g)^2)."""
     atoms = [p for p in parts if _rank(p) == 0]
     rest = sorted((p for p in parts if _rank(p) != 0), key=_rank)
-    lifted = [(i, a) for i, a in enumerate(atoms) if any(is_var(t) for t in a[2])]
-    ground = sorted(
-        ((i, a) for i, a in enumerate(atoms) if not any(is_var(t) for t in a[2])),
-        key=lambda ia: (len(ia[1][2]), ia[0]),
-    )
+    lifted: list[tuple[int, CNode]] = []
+    ground: list[tuple[int, CNode]] = []
+    for i, a in enumerate(atoms):
+        (lifted if any(t[:1] == "?" for t in a[2]) else ground).append((i, a))
+    ground.sort(key=lambda ia: len(ia[1][2]))  # stable: the first given first among equals
     ordered: list[CNode] = []
     bound: set[str] = set()
     g = 0  # the head of the ground queue
@@ -619,7 +619,11 @@ def positive_disjuncts(node: CNode) -> list[list[tuple[str, tuple[str, ...]]]]:
         out: list[list[tuple[str, tuple[str, ...]]]] = [[]]
         for p in node[1]:
             sub = positive_disjuncts(p)
-            out = [a + b for a in out for b in sub]
+            if len(sub) == 1:  # the common case: extend each disjunct in place, not copy it
+                for a in out:  # (copying made a conjunction of n atoms O(n^2))
+                    a.extend(sub[0])
+            else:
+                out = [a + b for a in out for b in sub]
         return out
     if kind == "or":
         res: list[list[tuple[str, tuple[str, ...]]]] = []

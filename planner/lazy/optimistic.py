@@ -114,6 +114,12 @@ class _Grounding:
     goal_id: int
 
 
+def _check(stop: Callable[[], bool], during: str) -> None:
+    """Between two steps of building the relaxed problem: ``Interrupted`` once ``stop()``."""
+    if stop():
+        raise Interrupted(during)
+
+
 class OptimisticHeuristic:
     """A heuristic on the optimistic relaxed problem of one PDDLStream problem."""
 
@@ -135,8 +141,11 @@ class OptimisticHeuristic:
         self.dynamic = domain.fluent_predicates | domain.derived_predicates
         reached, universe = _initial_facts(problem)
         self.universe = universe  # placeholders are bound by the stream facts, never enumerated
+        _check(stop, "reading the initial state")
         goal_node = compile_condition(problem.goal)
+        _check(stop, "compiling the goal")
         rules = _relaxed_rules(domain, goal_node)
+        _check(stop, "building the relaxed rules")
         streams = list(problem.streams.streams)
         # A stream keeps its initial-object inputs in its placeholders only when its facts
         # feed derived predicates or the goal (e.g. a pose sampled in a region, for On).
@@ -145,6 +154,7 @@ class OptimisticHeuristic:
         self.keep_inputs = {
             st.name: any(c.predicate in feeds for c in st.certified) for st in streams
         }
+        _check(stop, "building the relaxed rules")
         self._stream_closure(_needed_streams(rules, streams), reached, universe, stop)
         self.static = {p: frozenset(rows) for p, rows in reached.items() if p not in self.dynamic}
         ground = _ground_rules(rules, reached, universe, self.dynamic, stop)
@@ -153,7 +163,7 @@ class OptimisticHeuristic:
         self.fact_ids = ground.fact_ids
         self.action_ops = ground.action_ops  # action name -> [(operator index, its arguments)]
         self.task = RelaxedTask(len(ground.fact_ids), ground.ops, (ground.goal_id,))
-        self._h = make_heuristic(name, self.task) if ground.ops else None
+        self._h = make_heuristic(name, self.task, should_stop) if ground.ops else None
 
     def placeholder(self, stream: str, inputs: Iterable[str], index: int) -> str:
         """The placeholder of output ``index`` of ``stream(inputs)`` in this relaxed problem."""

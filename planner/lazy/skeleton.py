@@ -63,7 +63,7 @@ from itertools import product
 from typing import cast
 
 from lazytamp.planner.codegen import define, define_all, fact_src, function_src, list_src, tuple_src
-from lazytamp.planner.deadline import Interrupted
+from lazytamp.planner.deadline import Interrupted, Poll
 from lazytamp.planner.lazy.cg import (
     KEY_SCOPE,
     ComputationGraph,
@@ -318,7 +318,9 @@ class SkeletonSpace:
         init_fluent: set[Fact] = set()
         base: dict[str, dict[tuple[str, ...], None]] = {}
         objects: dict[str, None] = {}
+        poll = Poll(should_stop, 4096)  # a huge initial state or goal: the deadline holds
         for atom in sorted(problem.init, key=str):
+            poll()
             for a in atom.args:
                 objects.setdefault(a, None)
             if atom.predicate in self.fluent_predicates:
@@ -334,8 +336,11 @@ class SkeletonSpace:
         self.objects: tuple[str, ...] = tuple(objects)
         self._base = base
         self._init_cert = {p: s for p, s in self._base.items() if p in self.certified_predicates}
+        poll.now()
         self.goal = compile_condition(problem.goal)
+        poll.now()
         self.actions = tuple(self._compile(a) for a in domain.actions)
+        poll.now()
 
         # Optimistic objects: name -> CG key, and -> optimistic placeholder of the relaxed problem.
         self.object_keys: dict[str, str] = {}
