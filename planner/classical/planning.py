@@ -60,9 +60,9 @@ class Node:
 class ClassicalSpace:
     """The ``SearchSpace`` of a grounded task; ``state_key`` is the (bitset) state itself."""
 
-    def __init__(self, task: GroundTask) -> None:
+    def __init__(self, task: GroundTask, should_stop: StopCheck | None = None) -> None:
         self.task = task
-        self.successors = Successors(task)
+        self.successors = Successors(task, should_stop)
 
     def root(self) -> Node:
         return Node(self.successors.initial_state, None, None, 0.0, 0)
@@ -105,7 +105,7 @@ def cached_state_heuristic(
 
 
 Status = Literal["solved", "exhausted", "time-limit"]
-Phase = Literal["parsing", "grounding", "heuristic", "search"]
+Phase = Literal["parsing", "grounding", "heuristic", "successors", "search"]
 _STATUS: dict[SearchStatus, Status] = {
     "solved": "solved",
     "exhausted": "exhausted",
@@ -150,11 +150,14 @@ def search_task(
     start = time.perf_counter()
     if should_stop is None:
         should_stop = time_limit_check(time_limit)
-    space = ClassicalSpace(task)
     try:
         state_h = make_state_heuristic(heuristic, task, should_stop)
     except Interrupted:
         return out_of_time("heuristic", start)
+    try:
+        space = ClassicalSpace(task, should_stop)
+    except Interrupted:
+        return out_of_time("successors", start)
     h, evaluated = cached_state_heuristic(state_h, should_stop)
     f = make_priority(priority, h, weight=weight)
     routine = SEARCH_ROUTINES.get(search)

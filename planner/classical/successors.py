@@ -21,6 +21,7 @@ from collections.abc import Callable
 from lazytamp.planner.classical.axioms import AxiomEvaluator
 from lazytamp.planner.classical.grounding import GroundOperator, GroundTask
 from lazytamp.planner.classical.state import State, mask, state_from_facts
+from lazytamp.planner.deadline import Poll, StopCheck
 
 
 class CompiledOperator:
@@ -53,11 +54,17 @@ _Node = tuple[
 class SuccessorGenerator:
     """Decision tree over precondition facts giving the operators applicable in a state."""
 
-    def __init__(self, operators: list[CompiledOperator]) -> None:
+    def __init__(
+        self, operators: list[CompiledOperator], should_stop: StopCheck | None = None
+    ) -> None:
+        """``should_stop`` (a deadline) is polled per few thousand operators (``Interrupted``)."""
+        poll = self._poll = Poll(should_stop, 4096)
         freq: Counter[int] = Counter(f for o in operators for f in o.op.pre)
+        poll.now()
         order = {f: (-n, f) for f, n in freq.items()}
         root: _BuildNode = ([], {})
         for o in operators:
+            poll()
             node = root
             for f in sorted(o.op.pre, key=order.__getitem__):
                 children = node[1]
@@ -69,6 +76,7 @@ class SuccessorGenerator:
         self.root = self._freeze(root)
 
     def _freeze(self, node: _BuildNode) -> _Node:
+        self._poll()
         ops, children = node
         no_neg = tuple(o for o in ops if not o.neg)
         with_neg = tuple(o for o in ops if o.neg)
@@ -120,10 +128,15 @@ def make_apply(task: GroundTask) -> Callable[[State, CompiledOperator], State]:
 class Successors:
     """T for a grounded task: initial state, applicable operators, successor states."""
 
-    def __init__(self, task: GroundTask) -> None:
+    def __init__(self, task: GroundTask, should_stop: StopCheck | None = None) -> None:
+        """Building it polls ``should_stop`` (``lazytamp.planner.deadline.Interrupted``)."""
         self.task = task
-        self.operators = [CompiledOperator(op, i) for i, op in enumerate(task.operators)]
-        self.generator = SuccessorGenerator(self.operators)
+        poll = Poll(should_stop, 4096)
+        self.operators: list[CompiledOperator] = []
+        for i, op in enumerate(task.operators):
+            poll()
+            self.operators.append(CompiledOperator(op, i))
+        self.generator = SuccessorGenerator(self.operators, should_stop)
         self.apply = make_apply(task)
         self.evaluate = (
             AxiomEvaluator(task.axioms, sorted(task.derived), task.num_facts)

@@ -219,28 +219,41 @@ def check_facts(problem: PDDLStreamProblem) -> None:
     with its arity (a ValueError naming the fact otherwise): a misspelt or mis-cased predicate
     would otherwise only make the goal unreachable."""
     arities = declared_arities(problem)
-    problems: list[str] = []
-    facts = [("initial fact", a) for a in sorted(problem.init, key=str)]
-    facts += [("goal atom", a) for a in _condition_atoms(problem.goal)]
-    for what, atom in facts:
+
+    def problem_of(what: str, atom: Atom) -> str | None:
         pred = atom.predicate
         if pred == "=":
-            continue
+            return None
         known = arities.get(pred)
         if known is None:
             hint = " (predicate names are lower-case)" if pred.lower() in arities else ""
-            problems.append(
+            return (
                 f"{what} {atom}: unknown predicate {pred!r}, declared neither in the domain's"
                 f" :predicates nor in the stream file{hint}"
             )
-        elif len(atom.args) not in known:
+        if len(atom.args) not in known:
             expected = " or ".join(str(n) for n in sorted(known))
-            problems.append(
+            return (
                 f"{what} {atom}: predicate {pred!r} takes {expected} argument(s), "
                 f"given {len(atom.args)}"
             )
+        return None
+
+    # only the bad initial facts are sorted (for a message that is the same in every run):
+    # sorting a large initial state by name took longer than checking it
+    bad = []
+    for a in problem.init:
+        known = arities.get(a.predicate)
+        if (known is None or len(a.args) not in known) and a.predicate != "=":
+            bad.append(a)
+    bad.sort(key=str)
+    problems = [p for a in bad[:5] if (p := problem_of("initial fact", a)) is not None]
+    for atom in _condition_atoms(problem.goal):
         if len(problems) >= 5:
             break
+        p = problem_of("goal atom", atom)
+        if p is not None:
+            problems.append(p)
     if problems:
         raise ValueError(f"problem {problem.name!r}: " + "; ".join(problems))
 

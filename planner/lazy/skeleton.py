@@ -319,8 +319,12 @@ class SkeletonSpace:
         base: dict[str, dict[tuple[str, ...], None]] = {}
         objects: dict[str, None] = {}
         poll = Poll(should_stop, 4096)  # a huge initial state or goal: the deadline holds
-        for atom in sorted(problem.init, key=str):
+
+        def by_name(atom: Atom) -> str:
             poll()
+            return str(atom)
+
+        for atom in sorted(problem.init, key=by_name):
             for a in atom.args:
                 objects.setdefault(a, None)
             if atom.predicate in self.fluent_predicates:

@@ -88,7 +88,7 @@ def test_time_limit_exits_1_and_says_so(files, capsys, monkeypatch):
         def state_key(node):
             return node.state
 
-    monkeypatch.setattr(classical, "ClassicalSpace", lambda task: Endless())
+    monkeypatch.setattr(classical, "ClassicalSpace", lambda task, should_stop=None: Endless())
     monkeypatch.setattr(
         classical, "make_state_heuristic", lambda name, task, should_stop=None: lambda s: 1.0
     )
@@ -121,3 +121,23 @@ def test_console_script_end_to_end(files):
     assert proc.stdout.splitlines()[0] == "(drive s x)"
     bad = lazytamp("plan", dom, dom)
     assert bad.returncode == 2 and "Traceback" not in bad.stderr
+
+
+def test_the_time_limit_covers_parsing_and_grounding(files, capsys, tmp_path):
+    import time
+
+    from tests.planner.deadline_inputs import TRI_DOMAIN, tri_problem
+
+    dom = files("tri.pddl", TRI_DOMAIN)
+    out_json = tmp_path / "o.json"
+    for problem, phase in (
+        (tri_problem(3, links=150_000), "parsing"),
+        (tri_problem(150), "grounding"),
+    ):
+        prob = files("p.pddl", problem)
+        t0 = time.perf_counter()
+        assert main(["plan", dom, prob, "--time-limit", "0.3", "--json", str(out_json)]) == 1
+        assert time.perf_counter() - t0 <= 0.3 + 0.5
+        assert f"time limit reached during {phase}" in capsys.readouterr().err
+        data = json.loads(out_json.read_text())
+        assert data["status"] == "time-limit" and data["phase"] == phase

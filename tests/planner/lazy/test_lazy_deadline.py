@@ -10,6 +10,7 @@ import time
 
 from lazytamp.planner.lazy.algorithm import lazy
 from lazytamp.planner.lazy.feasibility import InMemoryFeasibility
+from lazytamp.planner.pddl.model import And, Atom
 from lazytamp.planner.pddl.parser import parse_domain, parse_problem, parse_streams
 from lazytamp.planner.samplers import from_gen_fn, stop_requested
 from lazytamp.planner.structs import LazyConfig, PDDLStreamProblem
@@ -127,3 +128,41 @@ def test_quick_problem_still_solves() -> None:
     res, _ = _timed(_problem(3, _quick), LazyConfig(), 10.0)
     assert res.status == "solved", res.message
     assert [a.name for a in res.plan] == ["finish"]
+
+
+GOAL_DOMAIN = """
+(define (domain many)
+  (:requirements :strips)
+  (:predicates (item ?x) (ok ?x ?q) (reached))
+  (:action finish
+    :parameters (?x ?q)
+    :precondition (and (item ?x) (ok ?x ?q))
+    :effect (reached)))
+"""
+
+
+def _goal_problem(n: int) -> PDDLStreamProblem:
+    """A goal of n + 1 facts: every (item i_k), which the initial state holds, and (reached)."""
+    domain = parse_domain(GOAL_DOMAIN, "many-domain.pddl")
+    streams = parse_streams(STREAMS.replace("wide", "many"), "many-stream.pddl", domain)
+    init = frozenset(Atom("item", (f"i{k}",)) for k in range(n))
+    goal = And((*(Atom("item", (f"i{k}",)) for k in range(n)), Atom("reached", ())))
+    values = {f"i{k}": k for k in range(n)}
+    samplers = {"sample-ok": from_gen_fn(_quick)}
+    return PDDLStreamProblem(domain, streams, samplers, init, goal, values, "many")
+
+
+def test_a_goal_of_5000_facts_is_solved_well_within_its_limit() -> None:
+    for heuristic in ("hadd", "zero"):
+        res, elapsed = _timed(_goal_problem(5000), LazyConfig(heuristic=heuristic), 3.0)
+        assert res.status == "solved", res.message
+        assert [a.name for a in res.plan] == ["finish"]
+        assert elapsed <= 3.0, elapsed
+
+
+def test_a_goal_of_50000_facts_stops_at_the_deadline() -> None:
+    problem = _goal_problem(50_000)
+    for heuristic in ("hadd", "zero"):
+        res, elapsed = _timed(problem, LazyConfig(heuristic=heuristic), 0.3)
+        assert res.status in ("deadline", "solved"), res.message
+        assert elapsed <= 0.3 + SLACK, (heuristic, elapsed)
