@@ -21,6 +21,7 @@ from lazytamp.planner.pddl.model import Location, PDDLError
 # non-space, non-paren, non-';' characters.
 _TOKEN_RE = re.compile(r"[()]|;[^\n]*|[^\s();]+")
 _NEWLINE_RE = re.compile(r"\n")
+_BLANK_RE = re.compile(r"[^\S\n]*")  # white space within a line
 
 
 class Sym:
@@ -124,21 +125,24 @@ def read(source: Source, should_stop: StopCheck | None = None) -> list[Node]:
 
 def _likely_unclosed(source: Source, stack: list[tuple[list[Node], SList]]) -> SList | None:
     """Guess which list lost its ')': the first list below the outermost open one that
-    swallowed a list beginning a line at an indentation not deeper than its own."""
+    swallowed a list beginning a line at an indentation not deeper than its own.  Linear in
+    the lists read (a text of 100,000 unclosed '(' on one line took seconds when each
+    indentation sliced its line)."""
     text = source.text
 
     def indent(pos: int) -> tuple[int, bool]:
-        line_start = text.rfind("\n", 0, pos) + 1
-        return pos - line_start, text[line_start:pos].strip() == ""
+        col = source.loc(pos).col - 1  # characters before pos on its line
+        start = pos - col
+        return col, _BLANK_RE.match(text, start, pos).end() == pos  # type: ignore[union-attr]  # the pattern matches the empty string
 
-    todo = [c for c in stack[0][1].items if isinstance(c, SList)]
-    while todo:
-        node = todo.pop(0)
+    todo = [c for c in reversed(stack[0][1].items) if isinstance(c, SList)]
+    while todo:  # depth first, in text order
+        node = todo.pop()
         col, _ = indent(node.pos)
         for child in node.items:
             if isinstance(child, SList):
                 ccol, starts_line = indent(child.pos)
                 if starts_line and ccol <= col:
                     return node
-        todo[:0] = [c for c in node.items if isinstance(c, SList)]
+        todo.extend(c for c in reversed(node.items) if isinstance(c, SList))
     return None
