@@ -8,6 +8,8 @@ warm from the Φ its cold run left, once per ``--rules`` entry:
   ``lazytamp.planner.lazy.feasibility.phi_with_prior``: the prior's counts weigh at most
   ``PRIOR_STRENGTH`` attempts per key);
 - ``prior@M``: the same with strength M instead (e.g. ``prior@0.1,prior@1`` side by side);
+- ``prior-g``: the prior in g only: the feedback-cost heuristic does not learn the prior's
+  failures (``FeedbackCostHeuristic``), as before h learned them;
 - ``raw``: the Φ as this run's own counts (the rule before the prior, for comparison).
 
 Every run is one spawned process (pybullet worlds never share a process), one at a time, the
@@ -34,6 +36,18 @@ from pathlib import Path
 from typing import Any
 
 
+def _g_only() -> type:
+    """``InMemoryFeasibility`` whose prior the feedback-cost heuristic never learns (rule
+    ``prior-g``: the prior in g only, the rule before h learned it)."""
+    from lazytamp.planner.lazy.feasibility import InMemoryFeasibility
+
+    class GOnly(InMemoryFeasibility):
+        def prior_failures(self) -> frozenset[str]:
+            return frozenset()
+
+    return GOnly
+
+
 def solve_one(doc_json: dict[str, Any], time_limit: float, prior: Any, rule: str, out: Any) -> None:
     """Worker process: plan one problem cold (``prior`` None) or warm; put a result dict."""
     from lazytamp.domains.rearrangement.plugin import PLUGIN
@@ -46,6 +60,7 @@ def solve_one(doc_json: dict[str, Any], time_limit: float, prior: Any, rule: str
     )
     from lazytamp.planner.structs import LazyConfig
 
+    _GOnly = _g_only()
     doc = ProblemDocument.model_validate(doc_json)
     res: dict[str, Any] = {"name": doc.name, "rule": rule}
     try:
@@ -56,7 +71,8 @@ def solve_one(doc_json: dict[str, Any], time_limit: float, prior: Any, rule: str
             table = InMemoryFeasibility({k: (a, s) for k, a, s in prior})
         else:
             strength = float(rule.partition("@")[2] or PRIOR_STRENGTH)
-            table = InMemoryFeasibility(prior=[tuple(r) for r in prior], prior_strength=strength)
+            kind = InMemoryFeasibility if rule.startswith("prior@") or rule == "prior" else _GOnly
+            table = kind(prior=[tuple(r) for r in prior], prior_strength=strength)
         if prior:
             res["prior_keys"] = len(prior)
             res["prior_failing"] = sum(1 for _, a, s in prior if s < a)
@@ -143,7 +159,9 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=7000)
     ap.add_argument("--count", type=int, default=10)
     ap.add_argument("--time-limit", type=float, default=30.0)
-    ap.add_argument("--rules", default="prior", help="comma-separated: prior, prior@M, raw")
+    ap.add_argument(
+        "--rules", default="prior", help="comma-separated: prior, prior@M, prior-g, raw"
+    )
     ap.add_argument("--goal-edit", action="store_true", help="also cold vs warm after a goal edit")
     ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args()

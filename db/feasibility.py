@@ -25,15 +25,19 @@ import sqlite3
 from collections.abc import Iterable, Iterator
 
 from lazytamp.db import queries
-from lazytamp.planner.lazy.feasibility import PRIOR_STRENGTH, phi_with_prior
+from lazytamp.planner.lazy.feasibility import PRIOR_STRENGTH, phi_with_prior, prior_failures_of
 
 
 class SQLiteFeasibility:
     """Attempts / successes per CG key, starting from ``base`` rows (key, attempts, successes)."""
 
     def __init__(
-        self, base: Iterable[tuple[str, int, int]] = (), *, prior_strength: float = PRIOR_STRENGTH
+        self,
+        base: Iterable[tuple[str, int, int]] = (),
+        *,
+        prior_strength: float | None = None,
     ) -> None:
+        """``prior_strength``: m of ``phi_with_prior``; None lets the run choose it."""
         self._attempts: dict[str, int] = {}
         self._successes: dict[str, int] = {}
         for key, attempts, successes in base:
@@ -41,7 +45,8 @@ class SQLiteFeasibility:
             self._successes[key] = int(successes)
         self._base = {k: (self._attempts[k], self._successes[k]) for k in self._attempts}
         self._dirty: set[str] = set()
-        self._strength = prior_strength
+        self._explicit = prior_strength is not None
+        self._strength = prior_strength if prior_strength is not None else PRIOR_STRENGTH
 
     # -- the planner's Feasibility protocol
     def attempts(self, key: str) -> int:
@@ -68,6 +73,13 @@ class SQLiteFeasibility:
         a0, s0 = self._base.get(key, (0, 0))
         a, s = self.attempts(key) - a0, self.successes(key) - s0
         return phi_with_prior(a, s, a0, s0, self._strength)
+
+    def prior_failures(self) -> frozenset[str]:
+        return prior_failures_of(self._base)
+
+    def resolve_prior_strength(self, strength: float) -> None:
+        if not self._explicit:
+            self._strength = strength
 
     def __len__(self) -> int:
         return len(self._attempts)

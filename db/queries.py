@@ -930,6 +930,47 @@ def upsert_phi_run(
     )
 
 
+def record_phi_prior(
+    conn: sqlite3.Connection, run_id: int, rows: Iterable[tuple[str, int, int]]
+) -> None:
+    """A warm run's starting Φ (key, attempts, successes): its ``phi_run`` rows start from these
+    counts and keep them as the run's prior (``phi_run_deltas`` subtracts them)."""
+    conn.executemany(
+        "INSERT INTO phi_run (run_id, key, attempts, successes, prior_attempts, prior_successes)"
+        " VALUES (?, ?, ?, ?, ?, ?) ON CONFLICT (run_id, key) DO UPDATE SET"
+        " prior_attempts = excluded.prior_attempts, prior_successes = excluded.prior_successes",
+        [(run_id, k, a, s, a, s) for k, a, s in rows],
+    )
+
+
+def phi_run_deltas(conn: sqlite3.Connection, run_id: int) -> list[tuple[str, int, int]]:
+    """What the run itself added to Φ: (key, attempts, successes) minus its prior, nonzero rows."""
+    return [
+        (str(r[0]), int(r[1]), int(r[2]))
+        for r in conn.execute(
+            "SELECT key, attempts - prior_attempts, successes - prior_successes FROM phi_run"
+            " WHERE run_id = ? AND attempts > prior_attempts ORDER BY key",
+            (run_id,),
+        )
+    ]
+
+
+def phi_scene_history(conn: sqlite3.Connection, scene: str) -> list[tuple[int, str, int, int]]:
+    """Every finished run's own evidence on a scene, oldest run first: (run id, key, attempts,
+    successes) after its prior; the scene's Φ is their sum (for the runs still stored), and
+    another prior rule (a discount of older runs, say) can be computed from them."""
+    return [
+        (int(r[0]), str(r[1]), int(r[2]), int(r[3]))
+        for r in conn.execute(
+            "SELECT f.run_id, f.key, f.attempts - f.prior_attempts, f.successes - f.prior_successes"
+            " FROM phi_run f JOIN runs r ON r.id = f.run_id JOIN problems p ON p.id = r.problem_id"
+            " WHERE p.scene_key = ? AND r.status NOT IN ('queued', 'running')"
+            " AND f.attempts > f.prior_attempts ORDER BY f.run_id, f.key",
+            (scene,),
+        )
+    ]
+
+
 def phi_run_rows(conn: sqlite3.Connection, run_id: int) -> list[tuple[str, int, int]]:
     return [
         (str(r[0]), int(r[1]), int(r[2]))

@@ -185,7 +185,17 @@ ALTER TABLE models ADD COLUMN worker_pid INTEGER;
 CREATE UNIQUE INDEX models_name ON models (name);
 """
 
-MIGRATIONS: list[str] = [_V1, _V2, _V3, _V4]
+# Version 5: a warm run's starting Φ beside its counts (``prior_attempts`` / ``prior_successes``
+# of ``phi_run``; 0 for a cold run), so a run's own evidence (counts minus prior) is kept per run
+# and a scene's prior can be recomputed from its runs under another rule.
+_V5 = """
+ALTER TABLE phi_run ADD COLUMN prior_attempts INTEGER NOT NULL DEFAULT 0
+    CHECK (prior_attempts >= 0);
+ALTER TABLE phi_run ADD COLUMN prior_successes INTEGER NOT NULL DEFAULT 0
+    CHECK (prior_successes >= 0 AND prior_successes <= prior_attempts);
+"""
+
+MIGRATIONS: list[str] = [_V1, _V2, _V3, _V4, _V5]
 SCHEMA_VERSION = len(MIGRATIONS)
 
 

@@ -299,6 +299,8 @@ class Scheduler:
             else:
                 warm = config.warm_start
                 phi_base = queries.phi_scene_rows(conn, claimed.scene_key) if warm else []
+                # the run's prior beside its counts: its own evidence stays separable
+                queries.record_phi_prior(conn, claimed.id, phi_base)
         if config is None:
             self.hub.end(claimed.id, "failed")
             return True

@@ -82,7 +82,12 @@ from lazytamp.planner.events import (
     Solved,
 )
 from lazytamp.planner.lazy.cg import is_optimistic
-from lazytamp.planner.lazy.feasibility import Feasibility, InMemoryFeasibility
+from lazytamp.planner.lazy.feasibility import (
+    PRIOR_STRENGTH,
+    PRIOR_STRENGTH_SEEN,
+    Feasibility,
+    InMemoryFeasibility,
+)
 from lazytamp.planner.lazy.lifted import Interrupted
 from lazytamp.planner.lazy.optimistic import (
     FeedbackCostHeuristic,
@@ -513,6 +518,8 @@ def set_up(
     pool = SamplerPool(run_stream_map(problem))
     policy = policy_for(config, problem)
     costed_h = feedback_cost_heuristic(config, space, table)
+    # a warm start's prior weighs more where h learns it (``phi_with_prior``)
+    table.resolve_prior_strength(PRIOR_STRENGTH_SEEN if costed_h is not None else PRIOR_STRENGTH)
     priority = make_lazy_priority(
         config.priority, space, table, feedback=config.feedback, policy=policy, heuristic=costed_h
     )

@@ -32,29 +32,32 @@ skeleton.  Measured on a Clutter problem solved cold in 4 skeletons: the raw pri
 cost was only 7 (12 of 199 keys below φ = 1), yet the warm search expanded 1282 nodes in 30 s
 and found no skeleton; with the rule below it solved in 2 skeletons and half the CPU time.
 
-The rule here (``phi_with_prior``): the prior's counts (A0, S0) of a key are scaled by
-λ = min(1, m / A0), m = ``PRIOR_STRENGTH``, and added as pseudo-counts to the run's own
-(a, s):
+The rule here (``phi_with_prior``), measured on held-out Clutter problems:
 
-    φ(σ) = (s + λ·S0 + 1) / (a + λ·A0 + 1)
+- **A prior key that ever succeeded carries no penalty.**  In one scene a CG key names the same
+  stream instance (the same object, pose or grasp made the same way), so a success proves that
+  instance feasible; its failures were sampling luck (an IK or motion sample that missed).
+  Priced as counts, they made the known solution's keys dearer than untried alternatives
+  (φ = 1): on one problem the warm run refined 8 skeletons where the cold run refined 3.
+- **A prior key that never succeeded** (A0 attempts, S0 = 0) is a likely infeasibility (a grasp
+  blocked by its neighbour): its counts are scaled by λ = min(1, m / A0) and added as
+  pseudo-counts to the run's own (a, s):
 
-- With no prior (A0 = 0, every cold run) this is the paper's (s + 1) / (a + 1), computed by
-  the same ``phi_of_counts``: cold runs are unchanged.
-- The prior keeps its mean S0 / A0 but weighs at most m attempts, so by itself it prices an
-  action at no more than m + 1 (``prior_cost_cap``).  With m = 1 a prior penalty never exceeds
-  one unit action: the warm search, whose h does not see the prior, expands at most the states
-  whose unit-cost f lies within one unit per penalised action of the cold search's, while
-  among skeletons of equal length it tries those the prior trusts first.
-- The run's own attempts enter at full weight, so the prior fades as the run gathers its own
-  evidence (after a own attempts it is m / (a + m) of the estimate), and a key that fails
-  again in this run is penalised by the paper's rule as if the prior were not there.
+      φ(σ) = (s + 1) / (a + λ·A0 + 1)
 
-What the bound does not do: h still does not see the prior, so a warm run can expand more
-than a cold one (on held-out Clutter problems up to about 3x the CPU time on a few, as often
-faster on others).  It removes the blocking (with raw counts 6 of 10 warm runs found no
-skeleton in 30 s; at m = 1, 1 of 20, on a problem cold did not solve either), not the
-mismatch.  Giving the feedback-cost
-heuristic entries from the prior would need the skeletons that earned them.
+  so by itself the prior prices an action at most m + 1 (``prior_cost_cap``), and the run's own
+  attempts enter at full weight (a key that fails again is penalised by the paper's rule).
+- **h sees the prior.**  With feedback costs in h (``FeedbackCostHeuristic``), the first time
+  the search generates an action whose instance the prior saw fail, the instance becomes an
+  entry of the heuristic, with the state it is applied in as its conditions, as a failure of
+  this run does after its refinement.  Then m = ``PRIOR_STRENGTH_SEEN`` (3): on Clutter
+  problems solved cold in 6 and 7 skeletons the warm run refined 1, in a fifth of the CPU time;
+  with m = 1 it refined 5 and 7.  Where h cannot see the prior (h on unit costs, LevinTS), a
+  penalty that only g knows makes A* exhaust every state below it first, so m =
+  ``PRIOR_STRENGTH`` (1): a prior penalty never exceeds one unit action.  ``lazy`` chooses
+  between the two (``resolve_prior_strength``) unless the table was given a strength.
+- With no prior (every cold run) φ is the paper's (s + 1) / (a + 1), computed by the same
+  ``phi_of_counts``: cold runs are unchanged.
 
 The store keeps raw counts (per run and per scene, ``lazytamp.db``); the rule is applied when a
 run reads its starting Φ, so a prior can be recomputed under another rule without rerunning.
@@ -89,9 +92,23 @@ class Feasibility(Protocol):
         counts as bounded pseudo-counts (``phi_with_prior``)."""
         ...
 
+    def prior_failures(self) -> frozenset[str]:
+        """The keys a warm start's prior priced: attempted, never succeeded (empty for a cold
+        run); the feedback-cost heuristic learns them when the search first meets them."""
+        ...
+
+    def resolve_prior_strength(self, strength: float) -> None:
+        """The run's choice of m for the prior (``lazy``: by whether h sees it); kept only if the
+        table was made without an explicit ``prior_strength``."""
+        ...
+
 
 PRIOR_STRENGTH = 1.0
-"""m: the most attempts a warm start's prior counts weigh per key (``phi_with_prior``)."""
+"""m: the most attempts a warm start's prior counts weigh per key (``phi_with_prior``) when h
+does not see the prior."""
+
+PRIOR_STRENGTH_SEEN = 3.0
+"""m when the feedback-cost heuristic learns the prior's failures (module docstring)."""
 
 
 def _check_counts(key: str, attempts: int, successes: int) -> None:
@@ -106,15 +123,17 @@ class InMemoryFeasibility:
     from other runs (a warm start), read through ``phi_with_prior``.  ``attempts`` / ``successes``
     / ``items`` report prior and own together; ``own_items`` what this run recorded."""
 
-    __slots__ = ("_counts", "_prior", "_strength")
+    __slots__ = ("_counts", "_explicit", "_prior", "_strength")
 
     def __init__(
         self,
         counts: dict[str, tuple[int, int]] | None = None,
         *,
         prior: Iterable[tuple[str, int, int]] = (),
-        prior_strength: float = PRIOR_STRENGTH,
+        prior_strength: float | None = None,
     ) -> None:
+        """``prior_strength``: m of ``phi_with_prior``; None lets the run choose it
+        (``resolve_prior_strength``; ``PRIOR_STRENGTH`` until then)."""
         self._counts: dict[str, list[int]] = {}
         for key, (attempts, successes) in (counts or {}).items():
             _check_counts(key, attempts, successes)
@@ -123,7 +142,12 @@ class InMemoryFeasibility:
         for key, attempts, successes in prior:
             _check_counts(key, attempts, successes)
             self._prior[key] = (int(attempts), int(successes))
-        self._strength = prior_strength
+        self._explicit = prior_strength is not None
+        self._strength = prior_strength if prior_strength is not None else PRIOR_STRENGTH
+
+    def resolve_prior_strength(self, strength: float) -> None:
+        if not self._explicit:
+            self._strength = strength
 
     def phi(self, key: str) -> float:
         """φ of ``key``: own counts with the prior's as bounded pseudo-counts (``phi_with_prior``)."""
@@ -133,6 +157,9 @@ class InMemoryFeasibility:
         if p is None:  # every key of a cold run
             return phi_of_counts(a, s)
         return phi_with_prior(a, s, p[0], p[1], self._strength)
+
+    def prior_failures(self) -> frozenset[str]:
+        return prior_failures_of(self._prior)
 
     def attempts(self, key: str) -> int:
         c = self._counts.get(key)
@@ -178,6 +205,12 @@ def phi_of_counts(attempts: float, successes: float) -> float:
     return (successes + 1) / (attempts + 1)
 
 
+def prior_failures_of(prior: dict[str, tuple[int, int]]) -> frozenset[str]:
+    """The keys of a prior (key -> (attempts, successes)) that ``phi_with_prior`` prices:
+    attempted and never successful."""
+    return frozenset(k for k, (a, s) in prior.items() if a > 0 and s == 0)
+
+
 def phi_with_prior(
     attempts: int,
     successes: int,
@@ -185,10 +218,10 @@ def phi_with_prior(
     prior_successes: int,
     strength: float = PRIOR_STRENGTH,
 ) -> float:
-    """φ of one key from this run's counts and a warm start's prior counts:
-    (s + λ·S0 + 1) / (a + λ·A0 + 1) with λ = min(1, strength / A0) (the module docstring);
-    ``phi_of_counts(attempts, successes)`` when there is no prior."""
-    if prior_attempts <= 0:
+    """φ of one key from this run's counts and a warm start's prior counts: (s + 1) /
+    (a + λ·A0 + 1) with λ = min(1, strength / A0) for a prior that never succeeded (the module
+    docstring); ``phi_of_counts(attempts, successes)`` when there is no prior or it succeeded."""
+    if prior_attempts <= 0 or prior_successes > 0:
         return phi_of_counts(attempts, successes)
     lam = min(1.0, strength / prior_attempts)
     return phi_of_counts(attempts + lam * prior_attempts, successes + lam * prior_successes)

@@ -518,56 +518,79 @@ class FeedbackCostHeuristic:
         self._epoch = 0  # bumped whenever Φ may have changed (``refresh``)
         self._entry_costs: dict[int, float] = {}  # entry -> 1/φ, this epoch
         self._arrays: dict[_Signature, np.ndarray] = {}  # signature -> operator costs
+        # a warm start's prior failures not yet met by the search (``_learn_prior``)
+        self._prior_pending: set[str] = set(table.prior_failures())
 
     def register(self, goal_node: SkeletonNode) -> int:
         """Add the entries of the skeleton ending at ``goal_node`` (after its refinement
         updated Φ); returns how many were new."""
-        space, table = self.space, self.table
-        origin, key_of = space.object_origin, space.key_of
         added = 0
-        steps: list[tuple[GroundAction, SkeletonNode]] = []  # (action, the node it applies in)
         n = goal_node
         while n.action is not None and n.parent is not None:  # up to the root
-            steps.append((n.action, n.parent))
+            added += self._register_step(n.action, n.parent)
             n = n.parent
-        for action, parent in steps:
-            failing = [i for i in action.streams if stream_feasibility(i.key, table) < 1.0]
-            if not failing:
-                continue
-            producer = {o: inst for inst in action.streams for o in inst.outputs}
-            relaxed_args = tuple(origin.get(a, a) for a in action.args)
-            state = _key_facts(space, parent)
-            for inst in failing:
-                deps = set(inst.inputs) | set(inst.outputs)
-                todo = list(inst.inputs)
-                while todo:
-                    src = producer.get(todo.pop())
-                    if src is not None:
-                        for o in src.inputs:
-                            if o not in deps:
-                                deps.add(o)
-                                todo.append(o)
-                pattern = tuple(
-                    r if a in deps else None for a, r in zip(action.args, relaxed_args, strict=True)
-                )
-                ops = tuple(self.optimistic.matching_ops(action.name, pattern))
-                if not ops:
-                    continue
-                dep_keys = {key_of(o) for o in deps}
-                requires = frozenset(f for f in state if f[1] and all(x in dep_keys for x in f[1]))
-                sig = (inst.key, ops, requires)
-                if sig in self._seen:
-                    continue
-                self._seen.add(sig)
-                idx = len(self.entries)
-                self.entries.append(_CostEntry(inst.key, ops, requires))
-                if requires:
-                    self._by_fact.setdefault(min(requires), []).append(idx)
-                else:
-                    self._always.append(idx)
-                added += 1
         self.refresh()
         return added
+
+    def _register_step(self, action: GroundAction, parent: SkeletonNode) -> int:
+        """Add an entry for each stream instance of ``action`` (applied in ``parent``'s state)
+        with φ < 1; returns how many were new."""
+        table = self.table
+        failing = [i for i in action.streams if stream_feasibility(i.key, table) < 1.0]
+        if not failing:
+            return 0
+        space = self.space
+        origin, key_of = space.object_origin, space.key_of
+        added = 0
+        producer = {o: inst for inst in action.streams for o in inst.outputs}
+        relaxed_args = tuple(origin.get(a, a) for a in action.args)
+        state = _key_facts(space, parent)
+        for inst in failing:
+            deps = set(inst.inputs) | set(inst.outputs)
+            todo = list(inst.inputs)
+            while todo:
+                src = producer.get(todo.pop())
+                if src is not None:
+                    for o in src.inputs:
+                        if o not in deps:
+                            deps.add(o)
+                            todo.append(o)
+            pattern = tuple(
+                r if a in deps else None for a, r in zip(action.args, relaxed_args, strict=True)
+            )
+            ops = tuple(self.optimistic.matching_ops(action.name, pattern))
+            if not ops:
+                continue
+            dep_keys = {key_of(o) for o in deps}
+            requires = frozenset(f for f in state if f[1] and all(x in dep_keys for x in f[1]))
+            sig = (inst.key, ops, requires)
+            if sig in self._seen:
+                continue
+            self._seen.add(sig)
+            idx = len(self.entries)
+            self.entries.append(_CostEntry(inst.key, ops, requires))
+            if requires:
+                self._by_fact.setdefault(min(requires), []).append(idx)
+            else:
+                self._always.append(idx)
+            added += 1
+        return added
+
+    def _learn_prior(self, node: SkeletonNode) -> None:
+        """A warm start: the first time the search generates an action whose stream instances
+        the prior saw fail, those instances become entries, with the facts of the state the
+        action is applied in as their conditions (what ``register`` does after a refinement of
+        this run).  Later states in which the conditions still hold price the action at its
+        prior cost in h as well as in g, so h sees the prior instead of only g."""
+        action, parent = node.action, node.parent
+        if action is None or parent is None:
+            return
+        pending = self._prior_pending
+        hit = [i.key for i in action.streams if i.key in pending]
+        if hit and self._register_step(action, parent):
+            self.refresh()
+        # an entry's conditions come from the first state met: a key is learned once
+        pending.difference_update(hit)
 
     def refresh(self) -> None:
         """Φ changed (a refinement ran): re-read φ of the entries at the next evaluations
@@ -586,6 +609,8 @@ class FeedbackCostHeuristic:
 
     def __call__(self, node: SkeletonNode) -> float:
         space = self.space
+        if self._prior_pending:
+            self._learn_prior(node)
         if not self.entries:
             return space.heuristic(node)
         h = self._value(node)

@@ -1,7 +1,8 @@
 """The feasibility database Φ (paper, Section "Incorporating Feedback") as stored: the
 attempts and successes per CG key of one run, or aggregated over the runs on one scene, each
 with its estimate φ (``lazytamp.planner.lazy.feasibility.phi_of_counts``) and the stream of
-its stream instance (read from the key by ``lazytamp.planner.lazy.cg.stream_of_key``)."""
+its stream instance (read from the key by ``lazytamp.planner.lazy.cg.stream_of_key``).  A warm
+run's ``rows`` include the scene's Φ it started from; ``own`` is what the run itself added."""
 
 from __future__ import annotations
 
@@ -38,7 +39,14 @@ def get_run_feasibility(run_id: int, db: DB) -> dict[str, Any]:
     conn = db.read()
     rows = queries.phi_run_rows(conn, run_id)
     scene = queries.run_scene_key(conn, run_id)
-    return {"run": run_id, "scene": scene, "rows": phi_json(rows), "total": len(rows)}
+    own = queries.phi_run_deltas(conn, run_id)
+    return {
+        "run": run_id,
+        "scene": scene,
+        "rows": phi_json(rows),
+        "total": len(rows),
+        "own": phi_json(own),
+    }
 
 
 @router.get("/scenes/{scene_key}/feasibility")

@@ -55,8 +55,8 @@ def test_roundtrip_through_sqlite(tmp_path):
     class Inst:  # phi over a CG's stream instances, as the planner computes it
         key = "grasp(b1)"
 
-    # the scene's rows are a prior (weighing at most PRIOR_STRENGTH attempts), not own counts
-    assert phi_of_streams([Inst()], warm) == phi_with_prior(0, 0, 2, 1) == (0.5 + 1) / (1 + 1)
+    # the scene's rows are a prior, not own counts: a key that succeeded carries no penalty
+    assert phi_of_streams([Inst()], warm) == phi_with_prior(0, 0, 2, 1) == 1.0
     warm.record("grasp(b1)", False)
     with db.write() as conn:
         warm.merge_into_scene(conn, "scene")  # only this run's own attempt is added
@@ -77,3 +77,44 @@ def test_a_scene_prior_is_bounded_and_this_runs_failures_count_in_full():
     for ok in (False, False, True):
         cold.record("k", ok)
     assert cold.phi("k") == phi_of_counts(3, 1)
+
+
+def test_a_warm_runs_own_evidence_is_kept_apart_from_its_prior(tmp_path):
+    """phi_run keeps a warm run's starting counts beside its totals: the run's own evidence
+    (``phi_run_deltas``) and the scene's history per run (``phi_scene_history``) come back, and
+    their sum is the scene's Φ."""
+    db = Database(tmp_path / "h.db")
+    with db.write() as conn:
+        pid = q.insert_problem(conn, {"domain": "d", "scene": {"n": 1}, "goal": []})
+        scene = q.get_problem(conn, pid)["scene_key"]
+        _, (cold, warm) = q.create_batch(conn, [(pid, "{}", 0), (pid, "{}", 1)], 1.0)
+    for run, base, outcomes in (
+        (cold, [], [("g", False), ("g", False), ("t", True)]),
+        (warm, None, [("g", True), ("u", False)]),
+    ):
+        with db.write() as conn:
+            claimed = q.claim_next_run(conn, 1)
+            assert claimed is not None and claimed.id == run
+            if base is None:
+                base = q.phi_scene_rows(conn, scene)
+            q.record_phi_prior(conn, run, base)
+        table = SQLiteFeasibility(base)
+        for key, ok in outcomes:
+            table.record(key, ok)
+        with db.write() as conn:
+            table.flush(conn, run)
+            table.merge_into_scene(conn, scene)
+            q.finish_run(conn, run, status="solved", message="solved")
+    conn = db.read()
+    assert q.phi_run_rows(conn, warm) == [("g", 3, 1), ("t", 1, 1), ("u", 1, 0)]  # totals
+    assert q.phi_run_deltas(conn, cold) == [("g", 2, 0), ("t", 1, 1)]
+    assert q.phi_run_deltas(conn, warm) == [("g", 1, 1), ("u", 1, 0)]  # without its prior
+    history = q.phi_scene_history(conn, scene)
+    assert [r[0] for r in history] == [cold, cold, warm, warm]
+    summed: dict[str, list[int]] = {}
+    for _, key, a, s in history:
+        summed.setdefault(key, [0, 0])
+        summed[key][0] += a
+        summed[key][1] += s
+    assert sorted((k, a, s) for k, (a, s) in summed.items()) == q.phi_scene_rows(conn, scene)
+    db.close()

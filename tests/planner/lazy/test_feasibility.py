@@ -7,6 +7,8 @@ import pytest
 from lazytamp.db.feasibility import SQLiteFeasibility
 from lazytamp.planner.lazy.cg import ComputationGraph
 from lazytamp.planner.lazy.feasibility import (
+    PRIOR_STRENGTH,
+    PRIOR_STRENGTH_SEEN,
     Feasibility,
     InMemoryFeasibility,
     phi,
@@ -96,7 +98,9 @@ def test_a_prior_weighs_at_most_its_strength_and_fades_with_own_evidence():
     assert 1 / phi_with_prior(0, 0, 50, 0) == prior_cost_cap() == 2.0
     assert 1 / phi_with_prior(0, 0, 50, 0, strength=3.0) == prior_cost_cap(3.0) == 4.0
     assert phi_with_prior(0, 0, 1, 0) == phi_of_counts(1, 0)  # a small prior counts in full
-    assert phi_with_prior(0, 0, 40, 20) == pytest.approx(0.75)  # its mean is kept
+    # a key that ever succeeded is proven feasible: its failures carry no penalty
+    assert phi_with_prior(0, 0, 40, 1) == 1.0
+    assert phi_with_prior(2, 1, 40, 20) == phi_of_counts(2, 1)  # its own counts: the paper's rule
     assert phi_with_prior(3, 1, 0, 0) == phi_of_counts(3, 1)  # no prior: the paper's rule
     # this run's own failures count in full on top of the prior
     assert phi_with_prior(4, 0, 50, 0) == pytest.approx(1 / 6)
@@ -113,3 +117,20 @@ def test_in_memory_prior_is_kept_apart_from_own_counts():
     assert t.phi("k") == phi_with_prior(1, 1, 9, 0)
     with pytest.raises(ValueError):
         InMemoryFeasibility(prior=[("k", 1, 2)])
+
+
+def test_the_run_chooses_the_priors_strength_unless_it_was_given():
+    """``resolve_prior_strength`` (called by ``lazy``: m = 3 where h learns the prior, else 1)
+    sets m of a table made without one; an explicit ``prior_strength`` stands."""
+    for make in (
+        lambda **k: InMemoryFeasibility(prior=[("k", 50, 0), ("ok", 5, 1)], **k),
+        lambda **k: SQLiteFeasibility([("k", 50, 0), ("ok", 5, 1)], **k),
+    ):
+        auto, fixed = make(), make(prior_strength=1.0)
+        assert auto.prior_failures() == fixed.prior_failures() == frozenset({"k"})
+        assert 1 / auto.phi("k") == prior_cost_cap(PRIOR_STRENGTH) == 2.0
+        auto.resolve_prior_strength(PRIOR_STRENGTH_SEEN)
+        fixed.resolve_prior_strength(PRIOR_STRENGTH_SEEN)
+        assert 1 / auto.phi("k") == prior_cost_cap(PRIOR_STRENGTH_SEEN) == 4.0
+        assert 1 / fixed.phi("k") == 2.0
+        assert auto.phi("ok") == fixed.phi("ok") == 1.0
