@@ -5,11 +5,12 @@ is solved cold by LAZY(A*, h_add) with feedback (the default ``LazyConfig``), th
 warm from the Φ its cold run left, once per ``--rules`` entry:
 
 - ``prior``: the Φ as a prior (``InMemoryFeasibility(prior=...)``, read through
-  ``lazytamp.planner.lazy.feasibility.phi_with_prior``: the prior's counts weigh at most
-  ``PRIOR_STRENGTH`` attempts per key);
+  ``lazytamp.planner.lazy.feasibility.phi_with_prior``: keys that ever succeeded carry no
+  penalty, the others weigh at most m attempts, m as the run chooses it: 3 where the
+  feedback-cost heuristic learns the prior, else 1);
 - ``prior@M``: the same with strength M instead (e.g. ``prior@0.1,prior@1`` side by side);
-- ``prior-g``: the prior in g only: the feedback-cost heuristic does not learn the prior's
-  failures (``FeedbackCostHeuristic``), as before h learned them;
+- ``prior-g``: the prior in g only, m = 1: the feedback-cost heuristic does not learn the
+  prior's failures (``FeedbackCostHeuristic``), the ablation of h learning them;
 - ``raw``: the Φ as this run's own counts (the rule before the prior, for comparison).
 
 Every run is one spawned process (pybullet worlds never share a process), one at a time, the
@@ -22,7 +23,8 @@ the summary gives solved counts, medians and the warm / cold CPU ratio per probl
 goal atom dropped, or a single atom's table moved to the next table), cold and warm from the
 *original* problem's Φ: Φ shared by different problems of one scene (``"edit"`` in the JSON).
 
-    .venv/bin/python bench/warm_start.py --count 10 --seed 7000 --time-limit 30 --json OUT
+    .venv/bin/python bench/warm_start.py --family clutter,stacking --count 20 --seed 7200 \
+        --time-limit 30 --rules prior,prior-g --goal-edit --json OUT [--resume]
 """
 
 from __future__ import annotations
@@ -30,7 +32,6 @@ from __future__ import annotations
 import argparse
 import json
 import multiprocessing as mp
-import statistics
 import time
 from pathlib import Path
 from typing import Any
@@ -70,8 +71,10 @@ def solve_one(doc_json: dict[str, Any], time_limit: float, prior: Any, rule: str
         elif rule == "raw":
             table = InMemoryFeasibility({k: (a, s) for k, a, s in prior})
         else:
-            strength = float(rule.partition("@")[2] or PRIOR_STRENGTH)
-            kind = InMemoryFeasibility if rule.startswith("prior@") or rule == "prior" else _GOnly
+            # "prior": m as the run chooses it; "prior@M": M; "prior-g": m = 1, h never told
+            given = rule.partition("@")[2]
+            strength = float(given) if given else (PRIOR_STRENGTH if rule == "prior-g" else None)
+            kind = _GOnly if rule == "prior-g" else InMemoryFeasibility
             table = kind(prior=[tuple(r) for r in prior], prior_strength=strength)
         if prior:
             res["prior_keys"] = len(prior)
@@ -127,35 +130,92 @@ def edit_goal(doc: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def _quantile(values: list[float], q: float) -> float | None:
+    """The q-quantile of ``values`` (nearest rank), None for none."""
+    if not values:
+        return None
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, max(0, round(q * (len(ordered) - 1))))]
+
+
+def _runs(rows: list[dict[str, Any]], key: str, field: str) -> list[float]:
+    return [float(r[key][field]) for r in rows if r[key].get(field) is not None]
+
+
 def summarize(rows: list[dict[str, Any]], rules: list[str]) -> dict[str, Any]:
-    out: dict[str, Any] = {"cold_solved": sum(r["cold"]["solved"] for r in rows)}
+    """Per rule: solved counts and sets against cold, CPU time (median, p90) of the runs both
+    solved, the warm / cold CPU ratio per problem (median, p90, max), skeletons and stream
+    evaluations (medians over the problems both solved)."""
+    cold_solved = [r for r in rows if r["cold"]["solved"]]
+    out: dict[str, Any] = {
+        "problems": len(rows),
+        "cold_solved": len(cold_solved),
+        "cold_cpu_median": _quantile(_runs(cold_solved, "cold", "cpu_seconds"), 0.5),
+        "cold_cpu_p90": _quantile(_runs(cold_solved, "cold", "cpu_seconds"), 0.9),
+    }
     for rule in rules:
         both = [r for r in rows if r["cold"]["solved"] and r[rule]["solved"]]
         ratios = [r[rule]["cpu_seconds"] / max(r["cold"]["cpu_seconds"], 1e-9) for r in both]
-        lost = [r["name"] for r in rows if r["cold"]["solved"] and not r[rule]["solved"]]
-        gained = [r["name"] for r in rows if r[rule]["solved"] and not r["cold"]["solved"]]
+        wall = [r[rule]["seconds"] / max(r["cold"]["seconds"], 1e-9) for r in both]
         out[rule] = {
             "solved": sum(r[rule]["solved"] for r in rows),
-            "lost": lost,
-            "gained": gained,
-            "cpu_ratio_median": statistics.median(ratios) if ratios else None,
+            "lost": [r["name"] for r in rows if r["cold"]["solved"] and not r[rule]["solved"]],
+            "gained": [r["name"] for r in rows if r[rule]["solved"] and not r["cold"]["solved"]],
+            "cpu_median": _quantile(_runs(both, rule, "cpu_seconds"), 0.5),
+            "cpu_p90": _quantile(_runs(both, rule, "cpu_seconds"), 0.9),
+            "cold_cpu_median_on_both": _quantile(_runs(both, "cold", "cpu_seconds"), 0.5),
+            "cold_cpu_p90_on_both": _quantile(_runs(both, "cold", "cpu_seconds"), 0.9),
+            "cpu_ratio_median": _quantile(ratios, 0.5),
+            "cpu_ratio_p90": _quantile(ratios, 0.9),
             "cpu_ratio_max": max(ratios) if ratios else None,
-            "skeletons_cold_median": statistics.median([r["cold"]["skeletons"] for r in both])
+            "cpu_ratio_worst": max(
+                both, key=lambda r: r[rule]["cpu_seconds"] / max(r["cold"]["cpu_seconds"], 1e-9)
+            )["name"]
             if both
             else None,
-            "skeletons_warm_median": statistics.median([r[rule]["skeletons"] for r in both])
-            if both
-            else None,
+            "wall_ratio_median": _quantile(wall, 0.5),
+            "wall_ratio_max": max(wall) if wall else None,
+            "skeletons_cold_median": _quantile(_runs(both, "cold", "skeletons"), 0.5),
+            "skeletons_warm_median": _quantile(_runs(both, rule, "skeletons"), 0.5),
+            "stream_evaluations_cold_median": _quantile(
+                _runs(both, "cold", "stream_evaluations"), 0.5
+            ),
+            "stream_evaluations_warm_median": _quantile(
+                _runs(both, rule, "stream_evaluations"), 0.5
+            ),
             "zero_skeleton_runs": sum(1 for r in rows if r[rule].get("skeletons", 0) == 0),
         }
     return out
+
+
+def _line(row: dict[str, Any], keys: list[str]) -> str:
+    return "  ".join(
+        f"{k}: {row[k]['status']} {row[k].get('skeletons')}sk {row[k].get('cpu_seconds', 0):.2f}s"
+        for k in keys
+    )
+
+
+def _report(rows: list[dict[str, Any]], rules: list[str], goal_edit: bool) -> dict[str, Any]:
+    """The summary per family and over all, with the goal edits' apart."""
+    families = sorted({r["family"] for r in rows})
+    summary: dict[str, Any] = {"all": summarize(rows, rules)}
+    for family in families:
+        summary[family] = summarize([r for r in rows if r["family"] == family], rules)
+    if goal_edit:
+        edits = [r["edit"] for r in rows if "edit" in r]
+        summary["edit"] = {"all": summarize(edits, rules)}
+        for family in families:
+            summary["edit"][family] = summarize(
+                [r["edit"] for r in rows if "edit" in r and r["family"] == family], rules
+            )
+    return summary
 
 
 def main() -> None:
     from lazytamp.domains.rearrangement.generators import generate_problem
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--family", default="clutter")
+    ap.add_argument("--family", default="clutter", help="comma-separated families, interleaved")
     ap.add_argument("--seed", type=int, default=7000)
     ap.add_argument("--count", type=int, default=10)
     ap.add_argument("--time-limit", type=float, default=30.0)
@@ -164,44 +224,47 @@ def main() -> None:
     )
     ap.add_argument("--goal-edit", action="store_true", help="also cold vs warm after a goal edit")
     ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument(
+        "--resume", action="store_true", help="keep the problems already in --json, do the rest"
+    )
     args = ap.parse_args()
     rules = [r for r in args.rules.split(",") if r]
+    families = [f for f in args.family.split(",") if f]
     rows: list[dict[str, Any]] = []
+    done: set[str] = set()
+    if args.json is not None and args.json.exists() and args.resume:
+        rows = json.loads(args.json.read_text())["problems"]
+        done = {r["name"] for r in rows}
     for seed in range(args.seed, args.seed + args.count):
-        doc = generate_problem(args.family, "test", seed).model_dump(mode="json")
-        cold = run(doc, args.time_limit, None, "cold")
-        row: dict[str, Any] = {"name": doc["name"], "cold": cold}
-        prior = cold.pop("phi", [])
-        for rule in rules:
-            row[rule] = run(doc, args.time_limit, prior, rule)
-        if args.goal_edit:
-            edited = edit_goal(doc)
-            edit: dict[str, Any] = {"name": edited["name"], "goal": edited["goal"]}
-            edit["cold"] = run(edited, args.time_limit, None, "cold")
-            edit["cold"].pop("phi", None)
+        for family in families:  # interleaved: each family's problem of this seed in turn
+            doc = generate_problem(family, "test", seed).model_dump(mode="json")
+            if doc["name"] in done:
+                continue
+            cold = run(doc, args.time_limit, None, "cold")
+            row: dict[str, Any] = {"name": doc["name"], "family": family, "cold": cold}
+            prior = cold.pop("phi", [])
             for rule in rules:
-                edit[rule] = run(edited, args.time_limit, prior, rule)
-            row["edit"] = edit
-        rows.append(row)
-        line = "  ".join(
-            f"{k}: {row[k]['status']} {row[k].get('skeletons')}sk {row[k].get('cpu_seconds', 0):.2f}s"
-            for k in ["cold", *rules]
-        )
-        print(f"{doc['name']}  {line}", flush=True)
-        if args.goal_edit:
-            e = row["edit"]
-            line = "  ".join(
-                f"{k}: {e[k]['status']} {e[k].get('skeletons')}sk {e[k].get('cpu_seconds', 0):.2f}s"
-                for k in ["cold", *rules]
-            )
-            print(f"  goal edit {e['goal']}  {line}", flush=True)
-        if args.json is not None:  # written after every problem: a cut-short run keeps its rows
-            summary = summarize(rows, rules)
+                row[rule] = run(doc, args.time_limit, prior, rule)
+            print(f"{doc['name']}  {_line(row, ['cold', *rules])}", flush=True)
             if args.goal_edit:
-                summary["edit"] = summarize([r["edit"] for r in rows], rules)
-            report = {"time_limit": args.time_limit, "summary": summary, "problems": rows}
-            args.json.write_text(json.dumps(report, indent=1))
-    print(json.dumps(summarize(rows, rules), indent=1))
+                edited = edit_goal(doc)
+                edit: dict[str, Any] = {"name": edited["name"], "goal": edited["goal"]}
+                edit["cold"] = run(edited, args.time_limit, None, "cold")
+                edit["cold"].pop("phi", None)
+                for rule in rules:
+                    edit[rule] = run(edited, args.time_limit, prior, rule)
+                row["edit"] = edit
+                print(f"  goal edit {edit['goal']}  {_line(edit, ['cold', *rules])}", flush=True)
+            rows.append(row)
+            if args.json is not None:  # written after every problem: a cut-short run keeps rows
+                report = {
+                    "time_limit": args.time_limit,
+                    "rules": rules,
+                    "summary": _report(rows, rules, args.goal_edit),
+                    "problems": rows,
+                }
+                args.json.write_text(json.dumps(report, indent=1))
+    print(json.dumps(_report(rows, rules, args.goal_edit), indent=1))
 
 
 if __name__ == "__main__":
