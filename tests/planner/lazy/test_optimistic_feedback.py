@@ -152,5 +152,26 @@ def test_a_warm_start_with_the_prior_in_h_expands_less_than_with_it_in_g_only():
     }
     assert all(r.solved for r in runs.values())
     learned, g_only = runs["InMemoryFeasibility"], runs["_PriorInGOnly"]
-    assert learned.stats.skeletons <= cold.stats.skeletons
+    # the obstruction is still there: the warm run goes round it at once
+    assert learned.stats.skeletons < cold.stats.skeletons
     assert learned.stats.expansions < g_only.stats.expansions
+
+
+def test_a_prior_failure_whose_cause_is_gone_costs_the_warm_run_no_skeleton():
+    """The prior of the obstructed problem given to the same scene where the pick of b1 now
+    succeeds (its blockers' collision tests pass): priced at m + 1 = 4 in g and h, it may make
+    the warm run move blockers first, but that skeleton refines too, so the warm run needs no
+    more skeletons than the cold one, and its search stays within a few expansions of it."""
+    obstructed = _obstructed(4)
+    table = InMemoryFeasibility()
+    assert lazy(obstructed, LazyConfig(), time_limit=60, seed=0, feasibility=table).solved
+    prior = [tuple(r) for r in table.items()]
+    assert any(s == 0 for _, _, s in prior)  # the blocked tests never succeeded
+    free = make_problem(4, locked=(), goal=And((atom("on", "b1", "blue"),)))
+    cold = lazy(free, LazyConfig(), time_limit=60, seed=0)
+    warm = lazy(
+        free, LazyConfig(), time_limit=60, seed=0, feasibility=InMemoryFeasibility(prior=prior)
+    )
+    assert cold.solved and warm.solved
+    assert warm.stats.skeletons <= cold.stats.skeletons == 1
+    assert warm.stats.expansions <= cold.stats.expansions + 10
