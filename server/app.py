@@ -3,7 +3,8 @@ run scheduler: one router per resource (server/routes/), assembled here.
 
 Every error a client can cause is a 4xx with a message naming the field, never a 500
 (server/errors.py); request bodies are bounded (server/guard.py); with a token set, every
-request but a read needs it (server/deps.py).
+request but a read needs it (server/deps.py); the OpenAPI document says all of it, and HEAD
+is answered for the GETs (server/openapi.py).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from lazytamp.db.connection import Database
 from lazytamp.server.config import ServerConfig
 from lazytamp.server.errors import install_error_handlers
 from lazytamp.server.guard import BodyLimit
+from lazytamp.server.openapi import allow_head, document
 from lazytamp.server.routes import (
     batches,
     docs,
@@ -89,6 +91,9 @@ def create_app(config: ServerConfig | None = None) -> FastAPI:
     app.add_middleware(BodyLimit, max_body=config.max_body_bytes)
     install_error_handlers(app)
     for module in ROUTERS:
+        allow_head(module.router)
         app.include_router(module.router)
+    # /openapi.json: every status and error body the server answers
+    document(app, config, [module.router for module in ROUTERS])
     docs.mount_static(app)
     return app

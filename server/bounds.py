@@ -28,10 +28,11 @@ INT64_MIN = -(2**63)
 INT64_MAX = 2**63 - 1
 INT64_RANGE = f"{INT64_MIN} .. {INT64_MAX}"
 
-Int64 = Annotated[int, Field(ge=INT64_MIN, le=INT64_MAX)]
-"""An integer SQLite can store."""
+Int64 = Annotated[int, Field(ge=INT64_MIN, le=INT64_MAX, strict=True)]
+"""An integer SQLite can store (a JSON integer: ``true`` or ``"5"`` is refused, as the
+schema says)."""
 
-Seed = Annotated[int, Field(ge=0, le=INT64_MAX)]
+Seed = Annotated[int, Field(ge=0, le=INT64_MAX, strict=True)]
 """A random seed: ``numpy.random.default_rng`` takes non-negative integers only (the
 planner's ``random.Random`` takes any), and SQLite stores up to ``2**63 - 1``."""
 

@@ -5,6 +5,11 @@ A bug of ours is a 500 whose body says only ``internal error`` and a request id 
 ``X-Request-ID`` header); the exception and its traceback go to the server's log under that
 id.  The 500 is answered by ``CatchAll`` inside the app, so the connection stays usable: the
 next request a client sends on the same keep-alive connection is served as usual.
+
+Every error the server answers has one body, ``ErrorBody``: ``detail``, a string naming the
+problem; ``errors``, one entry per field, on a 422 of the request's validation; ``request_id``
+where the server logged the request.  A body that is no JSON (bad syntax, not UTF-8, nested
+too deeply for the parser) is a 422 ``malformed JSON: ...`` like any other invalid input.
 """
 
 from __future__ import annotations
@@ -16,8 +21,11 @@ from typing import Any
 
 import pydantic
 from fastapi import FastAPI, HTTPException, Request
+from fastapi.exception_handlers import http_exception_handler
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from pydantic import BaseModel, ConfigDict, Field
+from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from lazytamp.server.bounds import INT64_RANGE, out_of_range
@@ -25,6 +33,31 @@ from lazytamp.server.bounds import INT64_RANGE, out_of_range
 log = logging.getLogger("lazytamp.server")
 
 REQUEST_ID_HEADER = "X-Request-ID"
+
+
+class FieldError(BaseModel):
+    """One field of a refused request: where (``["body", "configs", "0", "search"]``), what."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    loc: list[str] = Field(description="the field's path: its location, then names and indices")
+    msg: str = Field(description="what is wrong with it")
+    type: str = Field(description="the kind of error (pydantic's error type)")
+
+
+class ErrorBody(BaseModel):
+    """The body of every error the server answers (4xx, and a 500 of a bug of ours)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    detail: str = Field(description="what is wrong, naming the field: ``field: message; ...``")
+    errors: list[FieldError] = Field(
+        default_factory=list,
+        description="on a 422 of the request's validation: one entry per field (at most 50)",
+    )
+    request_id: str = Field(
+        default="", description="the id under which the server logged the request"
+    )
 
 
 class BadInput(HTTPException):
@@ -81,12 +114,38 @@ def validation_error(exc: pydantic.ValidationError, prefix: str = "") -> BadInpu
     return BadInput(describe(exc.errors(), prefix))
 
 
-async def _on_validation(request: Request, exc: Exception) -> JSONResponse:
-    assert isinstance(exc, RequestValidationError)
-    errors = list(exc.errors())
+def _validation_response(errors: Sequence[Mapping[str, Any]]) -> JSONResponse:
     return JSONResponse(
         status_code=422, content={"detail": describe(errors), "errors": _errors_json(errors)}
     )
+
+
+async def _on_validation(request: Request, exc: Exception) -> JSONResponse:
+    assert isinstance(exc, RequestValidationError)
+    return _validation_response(list(exc.errors()))
+
+
+def unparsable_body(cause: BaseException | None) -> str | None:
+    """Why a JSON body could not be parsed, for an error other than bad syntax (which FastAPI
+    reports itself): ``not UTF-8 ...`` or ``nested too deeply``; None for any other cause."""
+    if isinstance(cause, UnicodeDecodeError):
+        return f"not UTF-8 (byte 0x{cause.object[cause.start]:02x} at position {cause.start})"
+    if isinstance(cause, RecursionError):
+        return "nested too deeply"
+    if isinstance(cause, ValueError):
+        return str(cause)[:200] or type(cause).__name__
+    return None
+
+
+async def _on_http_error(request: Request, exc: Exception) -> Any:
+    """An ``HTTPException`` as ``{"detail": ...}``; FastAPI's 400 for a JSON body its parser
+    refused otherwise than for its syntax (not UTF-8, too deep) as the 422 of a syntax error."""
+    assert isinstance(exc, StarletteHTTPException)
+    reason = unparsable_body(exc.__cause__) if exc.status_code == 400 else None
+    if reason is not None:
+        error = {"type": "json_invalid", "loc": ("body",), "msg": "JSON decode error"}
+        return _validation_response([{**error, "ctx": {"error": reason}}])
+    return await http_exception_handler(request, exc)
 
 
 def error_body(exc: BaseException, scope: Scope) -> tuple[int, dict[str, Any], str]:
@@ -151,5 +210,6 @@ def install_error_handlers(app: FastAPI) -> None:
     ``CatchAll``: an integer beyond 64 bits as the client's error, a bug as a 500 with a
     request id."""
     app.add_exception_handler(RequestValidationError, _on_validation)
+    app.add_exception_handler(StarletteHTTPException, _on_http_error)
     app.add_exception_handler(Exception, _on_error)
     app.add_middleware(CatchAll)

@@ -84,6 +84,7 @@ def _lazy_field(field: dataclasses.Field[Any]) -> tuple[Any, Any]:
     hint = _lazy_hints[field.name]
     if holds_int(hint):
         details.setdefault("le", INT64_MAX)
+        details.setdefault("strict", True)  # a JSON integer, not ``true`` nor ``"5"``
     return hint, Field(field.default, **details)
 
 
@@ -203,7 +204,7 @@ class RunRequest(BaseModel):
     seed: Seed | None = Field(None, description="one seed, 0 <= seed < 2^63")
     seeds: list[Seed] | None = Field(None, description="seeds, each 0 <= seed < 2^63")
     time_limit: float = Field(
-        60.0, gt=0, allow_inf_nan=False, description="seconds per run (finite)"
+        60.0, gt=0, allow_inf_nan=False, strict=True, description="seconds per run (finite)"
     )
 
 
@@ -212,7 +213,7 @@ class GenerateRequest(BaseModel):
 
     family: str
     split: str = "train"
-    count: int = Field(1, ge=1, le=INT64_MAX)
+    count: int = Field(1, ge=1, le=INT64_MAX, strict=True)
     seed: Seed = 0
     domain: str | None = Field(None, description="the domain; found from the family if omitted")
 
@@ -225,9 +226,11 @@ class GenerateSource(BaseModel):
     domain: str | None = Field(None, description="the domain (none: the default one)")
     families: list[str] = Field(min_length=1, description="problem families")
     split: str = Field("train", description="the split to generate from")
-    count: int = Field(10, ge=1, le=1000, description="problems per family")
+    count: int = Field(10, ge=1, le=1000, strict=True, description="problems per family")
     seed: Seed = 0
-    time_limit: float = Field(30.0, gt=0, le=3600, allow_inf_nan=False, description="s per problem")
+    time_limit: float = Field(
+        30.0, gt=0, le=3600, allow_inf_nan=False, strict=True, description="s per problem"
+    )
 
 
 class TrainRequest(BaseModel):
@@ -240,5 +243,5 @@ class TrainRequest(BaseModel):
     generate: GenerateSource | None = Field(
         None, description="problems to generate and solve (none: every solved run of the store)"
     )
-    epochs: int = Field(100, ge=1, le=100_000, description="at most this many epochs")
+    epochs: int = Field(100, ge=1, le=100_000, strict=True, description="at most this many epochs")
     seed: Seed = 0

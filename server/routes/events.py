@@ -22,6 +22,7 @@ from lazytamp.db import queries
 from lazytamp.server.bounds import INT64_MAX
 from lazytamp.server.deps import DB, Config, Hub
 from lazytamp.server.errors import BadInput
+from lazytamp.server.openapi import refusals
 from lazytamp.server.sse import event_stream
 
 router = APIRouter(tags=["events"])
@@ -43,7 +44,14 @@ def resume_after(last_event_id: str | None) -> int | None:
     return int(text)
 
 
-@router.get("/runs/{run_id}/events")
+@router.get(
+    "/runs/{run_id}/events",
+    response_class=StreamingResponse,
+    responses={
+        200: {"content": {"text/event-stream": {}}, "description": "the run's events"},
+        **refusals(503, s503="too many event streams open"),
+    },
+)
 async def get_events(
     request: Request,
     run_id: int,
@@ -53,7 +61,13 @@ async def get_events(
     since: Annotated[
         int, Query(ge=0, le=INT64_MAX, description="first sequence number to replay")
     ] = 0,
-    last_event_id: Annotated[str | None, Header()] = None,
+    last_event_id: Annotated[
+        str | None,
+        Header(
+            description="the last event id received (a reconnect resumes after it)",
+            json_schema_extra={"pattern": "^[0-9]{0,19}$"},
+        ),
+    ] = None,
 ) -> StreamingResponse:
     resumed = resume_after(last_event_id)
     if resumed is not None:

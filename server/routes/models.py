@@ -7,7 +7,8 @@ the checkpoint's own message (a 422 naming ``body``) when it is no checkpoint th
 use, e.g. one trained on another encoding version; ``POST /models/train`` starts a training
 job in a worker process (behaviour cloning on the store's solved runs or on generated
 problems), whose progress ``GET /models/{id}/events`` streams; ``DELETE /models/{id}`` removes a
-stored model (stopping its training job first).
+stored model (stopping its training job first).  A model's id in a path is digits
+(``{model_id:int}``), so that ``GET /models/train`` is the 405 of ``/models/train``.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from lazytamp.server.deps import DB, Authorized, Config
 from lazytamp.server.errors import BadInput
 from lazytamp.server.model_store import ModelError, ModelStore, models_dir
 from lazytamp.server.models import TrainRequest
+from lazytamp.server.routes.problems import plugin_for_family
 from lazytamp.server.sse import format_sse
 from lazytamp.server.training_jobs import TrainingJobs
 
@@ -55,12 +57,18 @@ def list_models(store: Store) -> dict[str, Any]:
     return {"models": store.listing()}
 
 
-@router.get("/models/{model_id}")
+@router.get("/models/{model_id:int}")
 def get_model(model_id: int, store: Store) -> dict[str, Any]:
     return store.record(_or_404(store, model_id))
 
 
-@router.post("/models", status_code=201)
+CHECKPOINT_BODY = {
+    "required": True,
+    "content": {"application/octet-stream": {"schema": {"type": "string", "format": "binary"}}},
+}
+
+
+@router.post("/models", status_code=201, openapi_extra={"requestBody": CHECKPOINT_BODY})
 async def upload_model(
     request: Request,
     store: Store,
@@ -79,6 +87,12 @@ async def upload_model(
 @router.post("/models/train", status_code=202)
 def train_model(req: TrainRequest, store: Store, jobs: Jobs) -> dict[str, Any]:
     """Start a training job; the model is "training" until it is "ready" or "failed"."""
+    if req.generate is not None:  # refused here, naming the field, not later in the job
+        for family in req.generate.families:
+            try:
+                plugin_for_family(family, req.generate.domain)
+            except BadInput as exc:
+                raise BadInput(f"generate.{exc.detail}") from None
     try:
         model_id = store.start_training(req.name, req.model_dump(mode="json"))
     except ModelError as exc:
@@ -87,7 +101,7 @@ def train_model(req: TrainRequest, store: Store, jobs: Jobs) -> dict[str, Any]:
     return store.record(_or_404(store, model_id))
 
 
-@router.delete("/models/{model_id}")
+@router.delete("/models/{model_id:int}")
 def delete_model(model_id: int, store: Store, jobs: Jobs) -> dict[str, Any]:
     _or_404(store, model_id)
     jobs.stop(model_id)
@@ -95,7 +109,11 @@ def delete_model(model_id: int, store: Store, jobs: Jobs) -> dict[str, Any]:
     return {"id": model_id, "deleted": row is not None}
 
 
-@router.get("/models/{model_id}/events")
+@router.get(
+    "/models/{model_id:int}/events",
+    response_class=StreamingResponse,
+    responses={200: {"content": {"text/event-stream": {}}, "description": "the job's progress"}},
+)
 async def model_events(
     request: Request,
     model_id: int,

@@ -7,7 +7,8 @@ count, seed)``).  Each listed problem carries its domain's ``summary`` (object c
 goal in words, ``DomainPlugin.summarize``), so a client needs no domain knowledge to show it.
 ``PUT /problems/{id}`` edits a document (the 3D view's posing saves through the same store
 query): in place while no run was made on it, else as a new problem, so no run loses the
-document it was made on.
+document it was made on.  A problem's id in a path is digits (``{problem_id:int}``), so that
+``PUT /problems/generate`` is the 405 of ``/problems/generate``, not a 422 of an id.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from lazytamp.server.bounds import INT64_MAX
 from lazytamp.server.deps import DB, Authorized, Config, Limit, Offset
 from lazytamp.server.errors import BadInput, validation_error
 from lazytamp.server.models import GenerateRequest
+from lazytamp.server.openapi import refusals
 
 router = APIRouter(tags=["problems"], dependencies=[Authorized])
 
@@ -150,7 +152,7 @@ def generate(req: GenerateRequest, db: DB, config: Config) -> dict[str, Any]:
     return {"ids": ids}
 
 
-@router.get("/problems/{problem_id}")
+@router.get("/problems/{problem_id:int}")
 def get_problem(problem_id: int, db: DB) -> dict[str, Any]:
     problem = queries.get_problem(db.read(), problem_id)
     if problem is None:
@@ -158,7 +160,7 @@ def get_problem(problem_id: int, db: DB) -> dict[str, Any]:
     return problem
 
 
-@router.put("/problems/{problem_id}")
+@router.put("/problems/{problem_id:int}")
 def put_problem(
     problem_id: Annotated[int, PathParam(ge=0, le=INT64_MAX)], document: ProblemDocument, db: DB
 ) -> dict[str, Any]:
@@ -173,7 +175,10 @@ def put_problem(
     return {"id": saved, "copied": saved != problem_id}
 
 
-@router.delete("/problems/{problem_id}")
+@router.delete(
+    "/problems/{problem_id:int}",
+    responses=refusals(409, s409="the problem has queued or running runs"),
+)
 def delete_problem(problem_id: int, db: DB) -> dict[str, Any]:
     with db.write() as conn:
         if queries.get_problem(conn, problem_id) is None:

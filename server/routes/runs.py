@@ -7,7 +7,7 @@ A run's solver configuration is a ``SolverConfig``, checked by pydantic as the b
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from fastapi import APIRouter, HTTPException, Query
 
@@ -21,6 +21,11 @@ from lazytamp.server.model_store import ModelError, ModelStore, models_dir
 from lazytamp.server.models import RunRequest, SolverConfig
 
 router = APIRouter(tags=["runs"], dependencies=[Authorized])
+
+if TYPE_CHECKING:
+    RunStatus = str
+else:  # the statuses of RUN_STATUSES, so the schema lists them (an enum)
+    RunStatus = Literal[RUN_STATUSES]
 
 
 def run_or_404(db: Database, run_id: int) -> dict[str, Any]:
@@ -82,15 +87,13 @@ def get_runs(
     db: DB,
     limit: Limit,
     offset: Offset = 0,
-    status: str | None = None,
+    status: Annotated[RunStatus | None, Query(description="only the runs of this status")] = None,
     batch: int | None = None,
     problem: int | None = None,
     order: Annotated[
         Literal["asc", "desc"], Query(description="by run id: oldest (asc) or newest (desc) first")
     ] = "asc",
 ) -> dict[str, Any]:
-    if status is not None and status not in RUN_STATUSES:
-        raise BadInput(f"status: unknown status {status!r}; one of {', '.join(RUN_STATUSES)}")
     rows, total = queries.list_runs(
         db.read(),
         status=status,

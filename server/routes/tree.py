@@ -12,7 +12,7 @@ or the action where it failed and the failing stream instance).
 from __future__ import annotations
 
 from dataclasses import asdict
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, HTTPException, Query
 
@@ -29,7 +29,9 @@ def get_tree(
     db: DB,
     limit: Limit,
     offset: Offset = 0,
-    format: Annotated[str, Query(pattern="^(flat|nested)$")] = "flat",
+    format: Annotated[
+        Literal["flat", "nested"], Query(description="a page of nodes, or nested to a depth")
+    ] = "flat",
     depth: Annotated[int, Query(ge=0, le=200)] = 3,
 ) -> dict[str, Any]:
     run_or_404(db, run_id)

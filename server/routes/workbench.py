@@ -16,6 +16,7 @@ from fastapi.responses import FileResponse, HTMLResponse
 
 from lazytamp.server.bounds import INT64_MAX
 from lazytamp.server.deps import DB, Config
+from lazytamp.server.openapi import refusals
 from lazytamp.web import assets
 
 router = APIRouter(tags=["workbench"])
@@ -57,7 +58,10 @@ def view_edits(
     }
 
 
-@router.get("/view/metrics")
+@router.get(
+    "/view/metrics",
+    responses=refusals(404, s404="the server was not started with --view-metrics"),
+)
 def view_metrics(
     request: Request,
     since: Annotated[int, Query(ge=0, le=INT64_MAX)] = 0,
@@ -77,7 +81,11 @@ def view_metrics(
     return dict(snapshot)
 
 
-@router.get("/runs/{run_id}/recording", response_class=HTMLResponse)
+@router.get(
+    "/runs/{run_id}/recording",
+    response_class=HTMLResponse,
+    responses=refusals(409, s409="a headless server, or a run of a domain that draws nothing"),
+)
 def run_recording(
     run_id: Annotated[int, PathParam(ge=0, le=INT64_MAX)], db: DB, config: Config
 ) -> HTMLResponse:

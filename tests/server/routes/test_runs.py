@@ -121,7 +121,7 @@ def test_list_filter_and_cancel(client, db, scheduler):
     page = client.get("/runs", params={"batch": batch, "limit": 2, "offset": 1}).json()
     assert page["total"] == 3 and [r["id"] for r in page["runs"]] == ids[1:]
     r = client.get("/runs", params={"status": "sleeping"})
-    assert r.status_code == 422 and "unknown status 'sleeping'" in r.json()["detail"]
+    assert r.status_code == 422 and r.json()["detail"].startswith("query.status: Input should be")
     assert client.get("/runs", params={"limit": 51}).status_code == 422
     assert client.post(f"/runs/{ids[0]}/cancel").json() == {"id": ids[0], "status": "cancelled"}
     assert scheduler.cancelled == [ids[0]]
