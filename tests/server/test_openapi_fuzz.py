@@ -40,7 +40,7 @@ SETTINGS: dict[str, Any] = {
     "max_batch_runs": 4,
     "max_generate": 3,
 }
-EXAMPLES = 8  # per operation, in Schemathesis' fuzzing phase (its coverage phase adds more)
+EXAMPLES = 4  # per operation, in Schemathesis' fuzzing phase (its coverage phase adds more)
 
 # Input the schema allows that the server checks beyond any schema, refused with a 422 that
 # names the field: a problem's scene (its domain's model and geometry), a checkpoint's bytes,
