@@ -140,8 +140,8 @@ def installed_domains() -> list[str]:
 def _close_strings(schema: dict[str, Any]) -> None:
     """The string fields whose values are a closed set (a domain's name) or a pattern (a
     model's name), which the server checks itself, say so in the document."""
-    domains = {"enum": installed_domains()}
-    model_name = {"pattern": f"^{NAME_PATTERN.pattern}$"}
+    domains: dict[str, Any] = {"enum": installed_domains()}
+    model_name: dict[str, Any] = {"pattern": f"^{NAME_PATTERN.pattern}$"}
     components = schema["components"]["schemas"]
     fields = [("ProblemDocument", "domain", domains), ("GenerateRequest", "domain", domains)]
     fields += [("GenerateSource", "domain", domains), ("TrainRequest", "name", model_name)]
@@ -179,7 +179,7 @@ def _complete(schema: dict[str, Any], routers: Sequence[APIRouter], config: Serv
         if not isinstance(route, APIRoute) or not route.include_in_schema:
             continue
         item = schema["paths"].get(route.path_format, {})
-        for method in sorted(route.methods):
+        for method in sorted(route.methods or ()):
             operation = item.get(method.lower())
             if operation is None:
                 continue
@@ -238,7 +238,7 @@ def document(app: FastAPI, config: ServerConfig, routers: Sequence[APIRouter]) -
         allowed: set[str] = set()
         for route in (r for router in routers for r in router.routes):
             if isinstance(route, APIRoute) and route.matches(request.scope)[0] != Match.NONE:
-                allowed |= route.methods
+                allowed |= route.methods or set()
         headers = dict(exc.headers or {})
         if allowed:
             headers["Allow"] = ", ".join(sorted(allowed))
@@ -259,7 +259,9 @@ def allow_head(router: APIRouter) -> None:
     """A HEAD route, left out of the document, beside every GET route of ``router`` that does
     not stream (before ``router`` is included); the server sends no body to a HEAD."""
     for route in list(router.routes):
-        if not isinstance(route, APIRoute) or "GET" not in route.methods or _streams(route):
+        if not isinstance(route, APIRoute) or "GET" not in (route.methods or ()):
+            continue
+        if _streams(route):
             continue
         router.add_api_route(
             route.path,
