@@ -16,8 +16,9 @@ from typing import Any
 from fastapi import APIRouter
 from pydantic import BaseModel, ConfigDict, Field
 
-from lazytamp.domains.registry import DEFAULT_DOMAIN, DOMAINS, get_domain
+from lazytamp.domains.registry import DEFAULT_DOMAIN, get_domain
 from lazytamp.server.errors import BadInput
+from lazytamp.server.openapi import installed_domains
 from lazytamp.server.routes.problems import domain_plugin
 
 router = APIRouter(tags=["domains"])
@@ -38,13 +39,7 @@ class PlaceRequest(SceneRequest):
 def get_domains() -> dict[str, Any]:
     """Every installed domain (a registered one whose code cannot be imported is left out) and
     the name of the default one."""
-    out = []
-    for name in sorted(DOMAINS.names()):
-        try:
-            plugin = get_domain(name)
-        except ImportError:
-            continue
-        out.append(plugin.describe())
+    out = [get_domain(name).describe() for name in installed_domains()]
     return {"domains": out, "default": DEFAULT_DOMAIN}
 
 

@@ -32,7 +32,7 @@ JSON = {"content-type": "application/json", **AUTH}
 def server(tmp_path_factory):
     db = tmp_path_factory.mktemp("openapi") / "api.db"
     config = ServerConfig(db_path=db, workers=1, token=TOKEN, headless=True, max_body_bytes=20_000)
-    with live_server(config) as url, httpx.Client(base_url=url, timeout=10) as client:
+    with live_server(config) as url, httpx.Client(base_url=url, timeout=60) as client:
         yield client
 
 

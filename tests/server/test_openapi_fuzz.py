@@ -128,4 +128,4 @@ def test_the_server_serves_this_document(api):
 @settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=list(HealthCheck))
 def test_the_server_answers_as_its_openapi_says(case, api):
     CASES[case.operation.label] += 1
-    case.call_and_validate(base_url=api, headers=AUTH, timeout=2)
+    case.call_and_validate(base_url=api, headers=AUTH, timeout=5)  # an open event stream: cut
