@@ -257,11 +257,12 @@ def _streams(route: APIRoute) -> bool:
 
 def allow_head(router: APIRouter) -> None:
     """A HEAD route, left out of the document, beside every GET route of ``router`` that does
-    not stream (before ``router`` is included); the server sends no body to a HEAD."""
-    for route in list(router.routes):
-        if not isinstance(route, APIRoute) or "GET" not in (route.methods or ()):
-            continue
-        if _streams(route):
+    not stream (before ``router`` is included, once: a router is a module's, shared by every
+    app); the server sends no body to a HEAD."""
+    routes = [r for r in router.routes if isinstance(r, APIRoute)]
+    done = {r.path for r in routes if "HEAD" in (r.methods or ())}
+    for route in routes:
+        if route.path in done or "GET" not in (route.methods or ()) or _streams(route):
             continue
         router.add_api_route(
             route.path,

@@ -213,3 +213,13 @@ def test_a_training_job_of_an_unknown_domain_is_refused_at_once(server):
     body = {"name": "m", "generate": {"domain": "nowhere", "families": ["growing"]}}
     r = server.post("/models/train", json=body, headers=AUTH)
     assert r.status_code == 422 and r.json()["detail"].startswith("generate.domain: ")
+
+
+def test_a_second_app_adds_no_second_head_route():
+    from lazytamp.server.routes import runs
+
+    create_app(ServerConfig(db_path=Path("unused.db")))
+    before = len(runs.router.routes)
+    create_app(ServerConfig(db_path=Path("unused.db")))
+    assert len(runs.router.routes) == before
+    assert sum("HEAD" in r.methods for r in runs.router.routes if r.path == "/runs") == 1
