@@ -124,12 +124,27 @@ def test_console_script_end_to_end(files):
 
 
 def test_the_time_limit_covers_parsing_and_grounding(files, capsys, tmp_path):
-    import time
+    import gc
 
-    from tests.planner.deadline_inputs import TRI_DOMAIN, tri_problem
+    from tests.planner.deadline_inputs import TRI_DOMAIN
 
     dom = files("tri.pddl", TRI_DOMAIN)
     out_json = tmp_path / "o.json"
+    # what the earlier tests of a suite left stays out of the collector's full passes (a
+    # command runs in a fresh process)
+    gc.collect()
+    gc.freeze()
+    try:
+        _time_limit_cases(files, capsys, dom, out_json)
+    finally:
+        gc.unfreeze()
+
+
+def _time_limit_cases(files, capsys, dom, out_json):
+    import time
+
+    from tests.planner.deadline_inputs import tri_problem
+
     for problem, phase in (
         (tri_problem(3, links=150_000), "parsing"),
         (tri_problem(150), "grounding"),
