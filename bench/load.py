@@ -309,9 +309,12 @@ class KeepBusy:
     def _loop(self) -> None:
         with httpx.Client(base_url=self.url, timeout=60) as c:
             while not self._stop.is_set():
-                queued = c.get("/runs", params={"status": "queued", "limit": 1}).json()["total"]
-                if queued < 4:
-                    self.batches.append(submit(c, self.problems, {}, self.time_limit)["batch"])
+                try:
+                    r = c.get("/runs", params={"status": "queued", "limit": 1})
+                    if r.json()["total"] < 4:
+                        self.batches.append(submit(c, self.problems, {}, self.time_limit)["batch"])
+                except httpx.HTTPError as exc:  # a slow reply under load: try again
+                    print(f"keeping the workers busy: {type(exc).__name__}: {exc}", flush=True)
                 self._stop.wait(1.0)
 
 
@@ -338,7 +341,9 @@ def measure_latency(url: str, pid: int, s: Settings) -> dict[str, Any]:
             "probe"
         ],
         "server_threads": threads(pid),
-        "running_runs": httpx.get(url + "/runs", params={"status": "running"}).json()["total"],
+        "running_runs": httpx.get(url + "/runs", params={"status": "running"}, timeout=60).json()[
+            "total"
+        ],
     }
 
 

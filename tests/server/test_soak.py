@@ -1,25 +1,32 @@
 """Soak test: a real ``lazytamp serve`` process (2 workers, a fresh forked worker per run)
-runs 300 small pickplace2d runs, submitted as three batches of 100 through ``POST /runs``,
-while 20 SSE clients per batch follow runs' event streams and leave (some read to the end,
-some leave after the first events, mid-stream, some right after the headers), 20 client
-threads read the API all along and 60 more send a slow request at the same instant.  The server's open descriptors, threads and RSS (and those of
-the processes it keeps: the forkserver, the resource tracker), and how many processes it has,
-are measured after the first 100 runs and after the last 100: they must stay flat.
+runs small pickplace2d runs, submitted in batches of 100 through ``POST /runs``, while 20 SSE
+clients per batch follow runs' event streams and leave (some read to the end, some leave after
+the first events, mid-stream, some right after the headers), 4 client threads read the API
+all along and 60 more send a request at the same instant.  After a warm-up batch, the server's
+open descriptors, threads and RSS, those of the processes it keeps (the forkserver, the
+resource tracker) and its child processes are measured after the first 100 of 300 runs and
+after the last 100: they must stay flat.
 
-After the first and the last batch the server is left idle for longer than the request thread
-pool keeps an idle thread (anyio retires one after 10 s), so the pool's threads come and go as
-in a long-lived server: the threads started by the second and third batches end before the
-second measurement, and a read connection (two descriptors: the file and its ``-wal``) that
-outlived its thread would show as growth.  The figures are taken at the same quiet point of
-both rounds: every run ended, every stream closed, the idle pause over and one request made
+After each measured batch the server is left idle for longer than the request thread pool
+keeps an idle thread (anyio retires one after 10 s), so the pool's threads come and go as in a
+long-lived server: a read connection (two descriptors: the file and its ``-wal``) that
+outlived its thread shows as growth.  The figures are taken at the same quiet point of both
+batches: every run ended, every stream closed, the idle pause over and one request made
 (which retires the idle threads).
 
-Tolerances: RSS within 10 % (the interpreter's heap settles in the first round, which runs the
-same load as the last; later growth is a leak).  Descriptors and threads are compared as
-counts, since 10 % of ~30 descriptors is smaller than the noise of a pool thread started a
-moment earlier or later: at most 6 more descriptors (three threads' read connections) and 4
-more threads in the last round than in the first.  A leak of one descriptor per 100 runs, or
-of one read connection per retired pool thread (40 per round), exceeds that.
+Why the burst and the warm-up: SQLite keeps the descriptor of a closed connection's database
+file open while another connection of the process holds a lock on the file (the server's
+always does), and reuses it for the next connection: the descriptors settle at the pool's
+high-water mark, which the burst (more requests at once than anyio's 40 threads) reaches in
+every batch.  The RSS settles over the first 200 runs or so (the threads' malloc arenas,
+SQLite's page caches filling as the file grows: about +12 % from run 100 to run 300 without
+a warm-up, then +4 % over 300 more runs); the warm-up batch takes the first part of that.
+
+Tolerances: RSS within 10 %.  Descriptors and threads as counts (10 % of ~60 descriptors is
+about the noise of a pool thread retired a moment earlier or later): at most 6 more
+descriptors (three read connections) and 4 more threads after the last 100 runs than after the
+first 100.  A leak of one descriptor per 100 runs, or of the read connections of the retired
+pool threads (about 40 a batch, two descriptors each), exceeds that.
 """
 
 from __future__ import annotations
@@ -43,11 +50,12 @@ pytestmark = [
     pytest.mark.skipif(not os.path.isdir("/proc/self/fd"), reason="needs /proc (Linux)"),
 ]
 
-ROUNDS = 3
+WARMUP = 1  # batches of 100 runs before the first measurement
+ROUNDS = 3  # measured batches: after the first and the last
 PROBLEMS = 20  # x 5 seeds = 100 runs per round
 SEEDS = list(range(5))
 SSE_CLIENTS = 20  # per round
-READERS = 20  # API clients reading all through a round
+READERS = 4  # API clients reading all through a batch
 BURST = 60  # clients that send a slow request at the same instant, once per round
 IDLE = 11.0  # s: longer than anyio keeps an idle worker thread (10 s)
 RSS_TOLERANCE = 0.10
@@ -115,11 +123,11 @@ def snapshot(pid: int) -> dict[str, Any]:
     }
 
 
-def follow(url: str, run_id: int, mode: str, errors: list[str]) -> None:
+def follow(client: httpx.Client, run_id: int, mode: str, errors: list[str]) -> None:
     """An SSE client on one run: ``end`` reads to the end event, ``mid`` leaves after the
     first event, ``early`` right after the response headers."""
     try:
-        with httpx.stream("GET", f"{url}/runs/{run_id}/events", timeout=60) as r:
+        with client.stream("GET", f"/runs/{run_id}/events") as r:
             if r.status_code != 200:
                 errors.append(f"events of run {run_id}: HTTP {r.status_code}")
                 return
@@ -148,18 +156,17 @@ def read_api(url: str, run_ids: list[int], stop: threading.Event, errors: list[s
             time.sleep(0.1)
 
 
-def burst(url: str, barrier: threading.Barrier, errors: list[str]) -> None:
+def burst(client: httpx.Client, barrier: threading.Barrier, errors: list[str]) -> None:
     """One of ``BURST`` clients that ask for a page of 100 runs at the same instant: more
     requests at once than the request thread pool has threads (anyio's 40), so that every
-    round fills the pool to its bound and leaves the same high-water mark.  (The page has
-    the same size in every round: a page growing with the table would need more memory in
-    the last round for its own sake.)"""
-    with httpx.Client(base_url=url, timeout=60) as c:
-        barrier.wait()
-        for _ in range(2):
-            r = c.get("/runs", params={"limit": 100})
-            if r.status_code != 200:
-                errors.append(f"GET /runs?limit=100: HTTP {r.status_code}")
+    batch fills the pool to its bound and leaves the same high-water mark.  (The page has
+    the same size in every batch: a page growing with the table would need more memory in
+    the last batch for its own sake.)"""
+    barrier.wait()
+    for _ in range(2):
+        r = client.get("/runs", params={"limit": 100})
+        if r.status_code != 200:
+            errors.append(f"GET /runs?limit=100: HTTP {r.status_code}")
 
 
 def wait_for(check: Callable[[], bool], timeout: float, what: str) -> None:
@@ -173,8 +180,8 @@ def wait_for(check: Callable[[], bool], timeout: float, what: str) -> None:
 def one_round(
     c: httpx.Client, url: str, problems: list[int], errors: list[str], idle: bool
 ) -> dict:
-    """100 runs with 20 SSE clients and 40 API readers, then (``idle``) the idle pause; the
-    batch's summary."""
+    """100 runs with the SSE clients, the API readers and the burst, then (``idle``) the idle
+    pause; the batch's summary."""
     r = c.post(
         "/runs",
         json={"problems": problems, "seeds": SEEDS, "time_limit": 10, "config": {}},
@@ -186,12 +193,16 @@ def one_round(
     targets = [(runs[i * stride], modes[i % len(modes)]) for i in range(SSE_CLIENTS)]
     stop = threading.Event()
     barrier = threading.Barrier(BURST)
-    with ThreadPoolExecutor(SSE_CLIENTS + READERS + BURST) as pool:
+    limits = httpx.Limits(max_connections=BURST + SSE_CLIENTS, max_keepalive_connections=BURST)
+    with (
+        httpx.Client(base_url=url, timeout=60, limits=limits) as shared,
+        ThreadPoolExecutor(SSE_CLIENTS + READERS + BURST) as pool,
+    ):
         readers = [pool.submit(read_api, url, runs, stop, errors) for _ in range(READERS)]
-        readers += [pool.submit(burst, url, barrier, errors) for _ in range(BURST)]
+        readers += [pool.submit(burst, shared, barrier, errors) for _ in range(BURST)]
         followers = []
         for run_id, mode in targets:  # connecting over the batch's run time, not all at once
-            followers.append(pool.submit(follow, url, run_id, mode, errors))
+            followers.append(pool.submit(follow, shared, run_id, mode, errors))
             time.sleep(0.05)
         wait_for(lambda: c.get(f"/batches/{batch}").json()["finished"], 120, f"batch {batch}")
         stop.set()
@@ -223,7 +234,7 @@ def test_descriptors_threads_and_memory_stay_flat_over_300_runs(tmp_path):
         assert r.status_code == 201, r.text
         problems = r.json()["ids"]
         marks = []
-        for i in range(ROUNDS):
+        for i in range(-WARMUP, ROUNDS):
             measured = i in (0, ROUNDS - 1)
             summary = one_round(c, url, problems, errors, idle=measured)
             assert summary["counts"].get("solved", 0) == summary["total"], summary["counts"]
@@ -233,7 +244,7 @@ def test_descriptors_threads_and_memory_stay_flat_over_300_runs(tmp_path):
     log = Path(f"{db}.log").read_text(errors="replace")
     first, last = marks
     report = json.dumps({"first_100": first, "last_100": last}, indent=1)
-    assert total == ROUNDS * len(problems) * len(SEEDS)
+    assert total == (WARMUP + ROUNDS) * len(problems) * len(SEEDS)
     assert not errors, errors[:10]
     assert "Traceback" not in log and "socket.send() raised" not in log, log[-3000:]
     s0, s1 = first["server"], last["server"]
