@@ -11,7 +11,7 @@ a Clutter batch (rearrangement family "clutter", test split) all along:
 - ``/health`` probed by one client while the 200 clients read ``GET /runs`` (with the 50
   subscribers): what a health check sees on a busy server;
 - the server process's open descriptors before and after each of 10 load cycles (300
-  parallel ``GET /problems/{id}`` and 200 ``GET /runs``, then 11 s idle, longer than the
+  parallel ``GET /problems/{id}``, then 11 s idle, longer than the
   request thread pool keeps an idle thread, so its threads come and go);
 - the bytes stored per run: in a database of its own (SQLite's ``dbstat``: the pages of the
   events and search-tree tables and their indexes, and the whole file) for one bottleneck run
@@ -59,7 +59,7 @@ IDLE = 11.0  # s: longer than the request thread pool (anyio) keeps an idle thre
 @dataclass
 class Settings:
     clients: int = 200
-    requests: int = 10  # per client and scenario
+    requests: int = 3  # per client and measurement (600 samples at 200 clients)
     subscribers: int = 50
     cycles: int = 10
     idle: float = IDLE
@@ -383,7 +383,8 @@ def latency_scenarios(url: str, pid: int, s: Settings) -> dict[str, Any]:
     return out
 
 
-async def _cycle(url: str, problems: list[int], clients: int) -> dict[str, int]:
+async def _cycle(url: str, problems: list[int]) -> dict[str, int]:
+    """300 parallel ``GET /problems/{id}``: the replies by status (or error)."""
     errors: dict[str, int] = {}
     limits = httpx.Limits(max_connections=350, max_keepalive_connections=0)
     async with httpx.AsyncClient(base_url=url, timeout=60, limits=limits) as ac:
@@ -396,22 +397,22 @@ async def _cycle(url: str, problems: list[int], clients: int) -> dict[str, int]:
                 key = type(exc).__name__
             errors[key] = errors.get(key, 0) + 1
 
-        await asyncio.gather(
-            *(get(f"/problems/{problems[i % len(problems)]}") for i in range(300)),
-            *(get("/runs") for _ in range(clients)),
-        )
+        await asyncio.gather(*(get(f"/problems/{problems[i % len(problems)]}") for i in range(300)))
     return errors
 
 
 def descriptor_cycles(url: str, pid: int, problems: list[int], s: Settings) -> dict[str, Any]:
     """Server descriptors before and after each cycle (taken after the idle pause and one
-    request, which retires the idle pool threads)."""
+    request, which retires the idle pool threads); "before" after the same pause."""
+    time.sleep(s.idle)
+    httpx.get(url + "/health", timeout=30)
+    time.sleep(0.3)
     before = {"fds": open_fds(pid), "threads": threads(pid), "kinds": fd_kinds(pid)}
     after: list[int] = []
     thread_counts: list[int] = []
     replies: dict[str, int] = {}
     for i in range(s.cycles):
-        for k, v in asyncio.run(_cycle(url, problems, s.clients)).items():
+        for k, v in asyncio.run(_cycle(url, problems)).items():
             replies[k] = replies.get(k, 0) + v
         time.sleep(s.idle)
         httpx.get(url + "/health", timeout=30)

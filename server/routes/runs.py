@@ -100,7 +100,9 @@ def get_runs(
         offset=offset,
         descending=order == "desc",
     )
-    return {"runs": [queries.finite(r) for r in rows], "total": total}
+    # No ``finite`` copy here: the response is serialised by pydantic, which writes a
+    # non-finite float as null; the walk over every value was a quarter of this route's time.
+    return {"runs": rows, "total": total}
 
 
 @router.get("/runs/{run_id}")

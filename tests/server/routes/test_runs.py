@@ -151,3 +151,19 @@ def test_list_newest_first(client, db):
     assert [r["id"] for r in client.get("/runs").json()["runs"]] == ids  # oldest first by default
     r = client.get("/runs", params={"order": "sideways"})
     assert r.status_code == 422 and "order" in r.json()["detail"]
+
+
+def test_a_listed_run_with_a_non_finite_time_reads_null(client, db):
+    pid = add_problem(db)
+    _, ids = add_runs(db, pid, n=1)
+    with db.write() as conn:
+        queries.finish_run(
+            conn,
+            ids[0],
+            status="failed",
+            message="x",
+            planner_seconds=float("inf"),
+        )
+    r = client.get("/runs")
+    assert r.status_code == 200 and "Infinity" not in r.text and "NaN" not in r.text
+    assert r.json()["runs"][0]["planner_seconds"] is None
