@@ -407,6 +407,39 @@ def recover_interrupted(
     return requeued, interrupted
 
 
+def requeue_lost_run(
+    conn: sqlite3.Connection, run_id: int, max_requeues: int, reason: str
+) -> str | None:
+    """A running run whose worker died with its machine (not killed by the server): queued
+    again when interrupted fewer than ``max_requeues`` times so far, else ``interrupted``;
+    ``cancelled`` when a cancel was requested.  Returns the run's status after the call."""
+    row = conn.execute(
+        "SELECT status, interruptions, cancel_requested FROM runs WHERE id = ?", (run_id,)
+    ).fetchone()
+    if row is None or row["status"] != "running":
+        return None if row is None else str(row["status"])
+    now = time.time()
+    if row["cancel_requested"]:
+        conn.execute(
+            "UPDATE runs SET status = 'cancelled', finished = ?, message = ? WHERE id = ?",
+            (now, f"cancelled ({reason})", run_id),
+        )
+        return "cancelled"
+    n = int(row["interruptions"]) + 1
+    if n <= max_requeues:
+        conn.execute(
+            "UPDATE runs SET status = 'queued', interruptions = ?, message = ? WHERE id = ?",
+            (n, f"{reason} ({n}x); queued again", run_id),
+        )
+        return "queued"
+    conn.execute(
+        "UPDATE runs SET status = 'interrupted', interruptions = ?, finished = ?, message = ?"
+        " WHERE id = ?",
+        (n, now, f"{reason} ({n}x); not queued again", run_id),
+    )
+    return "interrupted"
+
+
 def batch_summary(conn: sqlite3.Connection, batch_id: int) -> dict[str, Any] | None:
     batch = conn.execute("SELECT * FROM batches WHERE id = ?", (batch_id,)).fetchone()
     if batch is None:

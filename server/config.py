@@ -40,6 +40,10 @@ class ServerConfig:
     # domains once (pybullet is connected only inside runs; ~25x more runs/min on small
     # problems); "spawn": every worker a fresh interpreter (about 1.3 s of imports each)
     start_method: str = "forkserver"
+    # where runs are done: "local" worker processes, or "ray": one Ray task per run on the
+    # cluster at ray_address (None: the cluster this machine joined with `ray start`)
+    executor: str = "local"
+    ray_address: str | None = None
     cancel_grace: float = 0.5  # s after a cancel before the worker process is killed
     deadline_grace: float = 5.0  # s past a run's time limit before its worker is killed
     event_flush_interval: float = 0.02  # s: longest an event waits in the worker's batch
@@ -54,6 +58,8 @@ class ServerConfig:
             raise ValueError(f"workers must be >= 1, got {self.workers}")
         if self.start_method not in ("spawn", "forkserver"):
             raise ValueError(f"start_method must be spawn or forkserver, got {self.start_method!r}")
+        if self.executor not in ("local", "ray"):
+            raise ValueError(f"executor must be local or ray, got {self.executor!r}")
         if not 0 <= self.viser_port <= 65535:
             raise ValueError(f"viser_port must be in 0..65535, got {self.viser_port}")
         if self.runs_per_process < 1:

@@ -28,7 +28,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 from multiprocessing.connection import Connection
-from typing import Any
+from typing import Any, Protocol
 
 import pydantic
 
@@ -62,10 +62,45 @@ def _context(start_method: str) -> Any:
     return ctx
 
 
+class Launcher(Protocol):
+    """Where the scheduler's workers come from.  ``spawn`` starts one and returns it as a
+    process (``pid``, ``is_alive()``, ``kill()``, ``join(timeout)``, ``exitcode``) and the
+    server's end of its duplex channel (``send``, ``recv``, ``close``), which carries the
+    messages of ``server/worker.py``; a worker whose run was lost with its machine (not killed
+    by the scheduler) says ``("lost", run_id, reason)`` before its channel ends."""
+
+    def spawn(self, settings: dict[str, Any]) -> tuple[Any, Any]: ...
+
+
+class ProcessLauncher:
+    """Worker processes on this machine (``forkserver`` or ``spawn``), one pipe each."""
+
+    def __init__(self, start_method: str) -> None:
+        self._ctx = _context(start_method)
+
+    def spawn(self, settings: dict[str, Any]) -> tuple[Any, Connection]:
+        parent, child = self._ctx.Pipe(duplex=True)
+        process = self._ctx.Process(
+            target=worker_main, args=(child, settings), name="lazytamp-worker", daemon=True
+        )
+        process.start()
+        child.close()
+        return process, parent
+
+
+def launcher_for(config: ServerConfig) -> Launcher:
+    """The launcher of ``config.executor``: ``local`` processes or ``ray`` tasks."""
+    if config.executor == "ray":
+        from lazytamp.server.ray_worker import RayLauncher
+
+        return RayLauncher(config.ray_address)
+    return ProcessLauncher(config.start_method)
+
+
 @dataclass(eq=False)
 class WorkerProc:
-    process: Any
-    conn: Connection
+    process: Any  # a multiprocessing process, or what the launcher gives in its place
+    conn: Any  # its Connection (or the like)
     started: float = field(default_factory=time.monotonic)
     ready: bool = False
     run_id: int | None = None
@@ -111,7 +146,7 @@ class Scheduler:
         self._spawn_backoff_until = 0.0
         self.recovered: tuple[list[int], list[int]] = ([], [])
         self._queue_lock = SchedulerLock(db.path)
-        self._ctx = _context(config.start_method)
+        self._launcher = launcher_for(config)
         self._settings = {
             "runs_per_process": config.runs_per_process,
             "event_flush_interval": config.event_flush_interval,
@@ -267,13 +302,8 @@ class Scheduler:
         )
 
     def _spawn(self) -> None:
-        parent, child = self._ctx.Pipe(duplex=True)
-        process = self._ctx.Process(
-            target=worker_main, args=(child, self._settings), name="lazytamp-worker", daemon=True
-        )
-        process.start()
-        child.close()
-        proc = WorkerProc(process=process, conn=parent)
+        process, conn = self._launcher.spawn(self._settings)
+        proc = WorkerProc(process=process, conn=conn)
         proc.reader = threading.Thread(
             target=self._reader, args=(proc,), name=f"reader-{process.pid}", daemon=True
         )
@@ -376,6 +406,14 @@ class Scheduler:
         elif kind == "ready":
             proc.ready = True
             self._wake.set()
+        elif kind == "started":  # a Ray task began the run after its imports: its clock starts
+            with self._lock:
+                if proc.run_id == message[1]:
+                    now = time.monotonic()
+                    proc.deadline += now - proc.run_started
+                    proc.run_started = now
+        elif kind == "lost":
+            self._lost(proc, message[1], message[2])
         elif kind == "fatal":
             proc.fatal = str(message[1])
             log.error("worker failed to start: %s", proc.fatal)
@@ -433,6 +471,22 @@ class Scheduler:
             proc.runs_done += 1
         if kept:
             self.hub.end(run_id, status)
+        self._wake.set()
+
+    def _lost(self, proc: WorkerProc, run_id: int, reason: str) -> None:
+        """The run's worker died with its machine (a Ray worker or node): the run is queued
+        again up to ``max_requeues`` times, as one interrupted by a killed server is."""
+        with self._lock:
+            if proc.run_id != run_id:
+                return
+            proc.run_id = None
+            proc.deadline = float("inf")
+        with self.db.write() as conn:
+            status = queries.requeue_lost_run(conn, run_id, self.config.max_requeues, reason)
+        log.warning("run %d lost its worker (%s): %s", run_id, reason, status)
+        self._next_seq.pop(run_id, None)
+        if status != "queued":
+            self.hub.end(run_id, status or "failed")
         self._wake.set()
 
     def _worker_gone(self, proc: WorkerProc) -> None:

@@ -287,7 +287,10 @@ def _dumps(obj: Any) -> bytes:
 
 
 class _Worker:
-    def __init__(self, conn: Connection, settings: dict[str, Any]) -> None:
+    """Runs the server's runs in this process; ``conn`` is the pipe to the server (None where
+    a subclass ships the messages its own way: ``lazytamp.server.ray_worker``)."""
+
+    def __init__(self, conn: Connection | None, settings: dict[str, Any]) -> None:
         self.conn = conn
         self.settings = settings
         self.send_lock = threading.Lock()
@@ -295,11 +298,13 @@ class _Worker:
         self.current: tuple[int, threading.Event] | None = None
 
     def send(self, message: tuple[Any, ...]) -> None:
+        assert self.conn is not None  # a worker without a pipe overrides send
         with self.send_lock:
             self.conn.send(message)
 
     def control(self) -> None:
         """Reads the server's messages; exits the process when the server is gone."""
+        assert self.conn is not None
         while True:
             try:
                 message = self.conn.recv()

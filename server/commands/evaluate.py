@@ -2,7 +2,8 @@
 
 Every (problem, configuration, seed) of the chosen families' split is solved under one time
 limit, ``--workers`` runs at a time, by an executor (``--executor``: ``local`` does each run in
-its own process on this machine; ``lazytamp.server.evaluation.executor``).  The problems are
+its own process on this machine, ``ray`` each as a task on the Ray cluster at ``--address``;
+``lazytamp.server.evaluation.executor``).  The problems are
 the domain plugin's (``DomainPlugin.iter_problems``: problems ``--problem-seed``,
 ``--problem-seed + 1``, ... of the split), written to ``OUT/problems/FAMILY/NAME.json`` and
 reused from there by name on a rerun.  A configuration is a named one
@@ -53,8 +54,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--seeds", nargs="+", type=int, default=[0], metavar="S")
     parser.add_argument("--time-limit", type=float, default=90.0, metavar="T", help="s per run")
-    parser.add_argument("--workers", type=int, default=2, help="runs at a time (default 2)")
-    parser.add_argument("--executor", default="local", help="where runs are done (default local)")
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="runs at a time (default 2; with --executor ray the cluster's CPUs)",
+    )
+    parser.add_argument(
+        "--executor",
+        default="local",
+        help="where runs are done: local (processes on this machine, the default) or ray (tasks"
+        " on the Ray cluster at --address)",
+    )
+    parser.add_argument(
+        "--address",
+        default=None,
+        metavar="HOST:PORT",
+        help="--executor ray: the Ray cluster's head (default: the cluster this machine joined)",
+    )
     parser.add_argument(
         "--domain",
         default=None,
@@ -255,7 +272,7 @@ def _check_args(args: argparse.Namespace) -> None:
         raise BadInput(f"--count must be >= 1, got {args.count}")
     if not args.time_limit > 0 or args.time_limit == float("inf"):
         raise BadInput(f"--time-limit must be a positive number of seconds, got {args.time_limit}")
-    if args.workers < 1:
+    if args.workers is not None and args.workers < 1:
         raise BadInput(f"--workers must be >= 1, got {args.workers}")
     if any(s < 0 for s in args.seeds) or args.problem_seed < 0:
         raise BadInput("seeds must be >= 0")
@@ -263,6 +280,8 @@ def _check_args(args: argparse.Namespace) -> None:
         raise BadInput(
             f"--executor: unknown executor {args.executor!r}; known: {', '.join(EXECUTORS)}"
         )
+    if args.address is not None and args.executor == "local":
+        raise BadInput("--address names a Ray cluster: give it with --executor ray")
     if args.out.exists() and not args.out.is_dir():
         raise BadInput(f"--out {args.out} exists and is not a directory")
 
@@ -324,14 +343,23 @@ def _tasks(
 
 def _execute(
     args: argparse.Namespace, tasks: list[RunTask], ledger: Any, preload: list[str]
-) -> bool:
+) -> bool | None:
     """Do the tasks with the chosen executor, a row appended as each finishes; False when
-    interrupted."""
+    interrupted, None when the executor cannot start."""
     from tqdm import tqdm
 
     from lazytamp.server.evaluation.executor import EXECUTORS
 
-    executor = EXECUTORS.get(args.executor)(workers=args.workers, preload=preload)
+    options: dict[str, Any] = {"preload": preload}
+    if args.workers is not None:
+        options["workers"] = args.workers
+    if args.address is not None:
+        options["address"] = args.address
+    try:
+        executor = EXECUTORS.get(args.executor)(**options)
+    except RuntimeError as exc:  # an executor that cannot start (Ray missing or unreachable)
+        print(f"lazytamp evaluate: --executor {args.executor}: {exc}", file=sys.stderr)
+        return None
     solved: Counter[str] = Counter()
     done: Counter[str] = Counter()
     bar = tqdm(total=len(tasks), unit="run", disable=args.quiet, file=sys.stderr, desc="evaluate")
@@ -395,6 +423,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"{len(tasks)} runs: {len(tasks) - len(todo)} done already, {len(todo)} to do")
     preload = _preload(list(plugins.values()), configs)
     finished = _execute(args, todo, ledger, preload) if todo else True
+    if finished is None:
+        return 2
     rows = _in_order(ledger.finish(), list(plugins), [c.name for c in configs])
     paper, sources = _paper(configs, plugins, args)
     meta = {

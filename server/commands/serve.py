@@ -7,6 +7,9 @@ on 127.0.0.1 on a free port, or ``--viser-port``, and its log line says where
 
 A database the server cannot write is refused before it starts (exit 2, naming the file), and
 so is a non-loopback ``--host`` without ``LAZYTAMP_TOKEN`` unless ``--insecure`` is given.
+``--executor ray --ray-address HOST:PORT`` does the runs as tasks on a Ray cluster
+(``lazytamp.server.ray_worker``; ``--workers`` at a time, by default the cluster's CPUs); a
+cluster that cannot be reached is refused before the server starts (exit 2).
 """
 
 from __future__ import annotations
@@ -31,8 +34,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--workers",
         type=int,
-        default=os.cpu_count() or 1,
-        help="worker processes running LAZY at once (default: CPU count)",
+        default=None,
+        help="worker processes running LAZY at once (default: CPU count; with --executor ray"
+        " the Ray cluster's CPUs)",
     )
     parser.add_argument(
         "--headless", action="store_true", help="the workbench page without the 3D view (no viser)"
@@ -60,6 +64,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="forkserver",
         help="how worker processes start (default forkserver: forked from a clean process that"
         " imported the planner once, much faster to start; spawn: a fresh interpreter each)",
+    )
+    parser.add_argument(
+        "--executor",
+        choices=["local", "ray"],
+        default="local",
+        help="where runs are done: local worker processes (default) or ray (one Ray task per"
+        " run on the cluster at --ray-address; --workers runs at a time)",
+    )
+    parser.add_argument(
+        "--ray-address",
+        default=None,
+        metavar="HOST:PORT",
+        help="--executor ray: the Ray cluster's head (default: the cluster this machine joined)",
     )
     parser.add_argument(
         "--max-requeues",
@@ -90,18 +107,38 @@ def run(args: argparse.Namespace) -> int:
         level=args.log_level.upper(), format="%(asctime)s %(levelname)s %(name)s: %(message)s"
     )
     log = logging.getLogger("lazytamp.serve")
+    executor = getattr(args, "executor", "local")
+    workers = getattr(args, "workers", None)
+    ray_address = getattr(args, "ray_address", None)
+    if ray_address is not None and executor != "ray":
+        print(
+            "lazytamp serve: --ray-address names a Ray cluster: give it with --executor ray",
+            file=sys.stderr,
+        )
+        return 2
+    if executor == "ray":
+        from lazytamp.server.ray_cluster import RayUnavailable, cluster_cpus, connect
+
+        try:
+            ray = connect(ray_address)  # once, before serving: a bad address is refused here
+        except RayUnavailable as exc:
+            print(f"lazytamp serve: --executor ray: {exc}", file=sys.stderr)
+            return 2
+        workers = cluster_cpus(ray) if workers is None else workers
     try:
         config = ServerConfig(
             db_path=args.db,
             host=args.host,
             port=args.port,
-            workers=args.workers,
+            workers=(os.cpu_count() or 1) if workers is None else workers,
             headless=args.headless,
             viser_port=getattr(args, "viser_port", 0),
             view_metrics=getattr(args, "view_metrics", False),
             runs_per_process=args.runs_per_process,
             max_requeues=args.max_requeues,
             start_method=args.start_method,
+            executor=executor,
+            ray_address=ray_address,
         )
     except ValueError as exc:
         print(f"lazytamp serve: {exc}", file=sys.stderr)
@@ -129,9 +166,10 @@ def run(args: argparse.Namespace) -> int:
             config.host,
         )
     log.info(
-        "database %s, %d worker(s), API http://%s:%d/docs",
+        "database %s, %d worker(s)%s, API http://%s:%d/docs",
         config.db_path.resolve(),
         config.workers,
+        " (Ray tasks)" if config.executor == "ray" else "",
         config.host,
         config.port,
     )

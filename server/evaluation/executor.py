@@ -9,6 +9,7 @@ imported the planner, the evaluation's domains and (when a configuration needs i
 once, so a run starts in milliseconds; torch is held to one thread per run.  A run still
 going ``grace`` seconds past its time limit (a stream evaluation that does not return) is
 killed and recorded as ``killed``; a process that dies without a result as ``crashed``.
+``ray`` sends each run to a Ray cluster as a task (``lazytamp.server.evaluation.ray_executor``).
 """
 
 from __future__ import annotations
@@ -142,3 +143,5 @@ class LocalExecutor:
 
 
 EXECUTORS.add("local", LocalExecutor)
+# each run a Ray task on a cluster (the optional ``ray`` extra; imported when chosen)
+EXECUTORS.add_path("ray", "lazytamp.server.evaluation.ray_executor:RayExecutor")

@@ -134,15 +134,16 @@ def _replay(data: dict[str, Any], solution: dict[str, Any]) -> tuple[bool | None
     return verdict.valid, "" if verdict.valid else f"validation: {verdict.violation}"
 
 
-def execute(task: RunTask) -> RunRow:
-    """Run ``task`` in this process: solve, replay a solved plan, write it; never raises."""
+def execute_document(task: RunTask, data: Any) -> tuple[RunRow, dict[str, Any] | None]:
+    """Run ``task`` on its problem document ``data`` in this process: solve, replay a solved
+    plan; the row and the solution JSON (None unless solved).  Reads and writes no file, so a
+    run can go where the document was sent (a Ray node); never raises."""
     t0 = time.perf_counter()
     try:
         from lazytamp.domains.solve import solve_document
         from lazytamp.server.models import SolverConfig
 
         config = SolverConfig.model_validate_json(task.config_json).lazy_config()
-        data = json.loads(Path(task.document).read_text(encoding="utf-8"))
         result, solution = solve_document(data, config, seed=task.seed, time_limit=task.time_limit)
         stats = result.stats
         validated: bool | None = None
@@ -150,11 +151,8 @@ def execute(task: RunTask) -> RunRow:
         if solution is not None:
             validated, violation = _replay(data, solution)
             message = violation or message
-            if task.plan_path is not None:
-                Path(task.plan_path).parent.mkdir(parents=True, exist_ok=True)
-                Path(task.plan_path).write_text(json.dumps(solution) + "\n", encoding="utf-8")
         seconds = stats.total_seconds if math.isfinite(stats.total_seconds) else 0.0
-        return RunRow(
+        row = RunRow(
             task.family,
             task.problem,
             task.size,
@@ -171,9 +169,39 @@ def execute(task: RunTask) -> RunRow:
             wall_seconds=time.perf_counter() - t0,
             finished=now_iso(),
         )
+        return row, solution
+    except Exception as exc:
+        detail = traceback.format_exception_only(type(exc), exc)[-1].strip()
+        return failed_row(task, "error", detail, time.perf_counter() - t0), None
+
+
+def read_document(task: RunTask) -> Any:
+    """The task's problem document (JSON) from its file; OSError or ValueError when unreadable."""
+    return json.loads(Path(task.document).read_text(encoding="utf-8"))
+
+
+def write_plan(task: RunTask, solution: dict[str, Any] | None) -> None:
+    """Write a solved run's plan to the task's ``plan_path`` (when it has one)."""
+    if solution is not None and task.plan_path is not None:
+        Path(task.plan_path).parent.mkdir(parents=True, exist_ok=True)
+        Path(task.plan_path).write_text(json.dumps(solution) + "\n", encoding="utf-8")
+
+
+def execute(task: RunTask) -> RunRow:
+    """Run ``task`` in this process: its document read, solved, a solved plan replayed and
+    written; never raises."""
+    t0 = time.perf_counter()
+    try:
+        data = read_document(task)
     except Exception as exc:
         detail = traceback.format_exception_only(type(exc), exc)[-1].strip()
         return failed_row(task, "error", detail, time.perf_counter() - t0)
+    row, solution = execute_document(task, data)
+    try:
+        write_plan(task, solution)
+    except OSError as exc:
+        return dataclasses.replace(row, message=f"the plan could not be written: {exc}")
+    return row
 
 
 # -- the results table -------------------------------------------------------------------
