@@ -172,14 +172,14 @@ class RayWorker:
                 self._end(0)
         while True:
             try:
-                message = self._ray.get(next(stream))
+                message: tuple[Any, ...] = self._ray.get(next(stream))
             except StopIteration:
                 self._end(0)
             except Exception as exc:
                 return self._failed(exc)
             if message[0] == "started":
                 _, _, self.pid, self.node = message
-                return message
+                return tuple(message)
             if message[0] == "events":
                 return ("events", message[1], pickle.loads(message[2]))
             return tuple(message)

@@ -124,6 +124,7 @@ class RayExecutor:
 
     def _collect(self, ref: Any, task: RunTask, started: float) -> RunRow:
         exceptions = self.ray.exceptions
+        row: RunRow
         try:
             row, solution, node = self.ray.get(ref)
         except exceptions.TaskCancelledError:

@@ -114,6 +114,23 @@ def test_recover_interrupted_requeues_once(db):
     assert run["interruptions"] == 2 and run["attempts"] == 2
 
 
+def test_a_run_lost_with_its_worker_is_requeued_once(db):
+    _, (_, ids) = _batch(db, n=2)
+    for expected in ("queued", "interrupted"):
+        with db.write() as conn:
+            assert q.claim_next_run(conn).id == ids[0]
+            assert q.requeue_lost_run(conn, ids[0], 1, "its node died") == expected
+    run = q.get_run(db.read(), ids[0])
+    assert run["interruptions"] == 2 and run["attempts"] == 2 and run["finished"] is not None
+    assert "its node died" in run["message"] and "not queued again" in run["message"]
+    with db.write() as conn:  # a cancel requested before the loss wins; a queued run is left
+        assert q.requeue_lost_run(conn, ids[1], 1, "gone") == "queued"
+        assert q.claim_next_run(conn).id == ids[1]
+        q.request_cancel(conn, ids[1])
+        assert q.requeue_lost_run(conn, ids[1], 1, "gone") == "cancelled"
+        assert q.requeue_lost_run(conn, 999, 1, "gone") is None
+
+
 def test_a_graceful_stop_requeues_without_spending_the_budget(db):
     _, (_, ids) = _batch(db, n=1)
     for _ in range(3):
