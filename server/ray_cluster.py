@@ -56,6 +56,25 @@ def connect(address: str | None) -> Any:
     return ray
 
 
+def warm_up(modules: list[str]) -> int:
+    """A Ray task that imports ``modules`` in its worker process (which Ray then reuses for
+    later tasks), so that the first runs do not pay for the imports; the worker's pid."""
+    import importlib
+
+    for module in modules:
+        try:
+            importlib.import_module(module)
+        except ImportError:
+            pass  # the run that needs it says why
+    return os.getpid()
+
+
+def start_warm_up(ray: Any, modules: list[str], count: int) -> list[Any]:
+    """Send ``count`` warm-up tasks (one CPU each, not waited for); their object refs."""
+    remote = ray.remote(num_cpus=1, max_retries=0)(warm_up)
+    return [remote.remote(modules) for _ in range(count)]
+
+
 def cluster_cpus(ray: Any) -> int:
     """The CPUs of the connected cluster (at least 1)."""
     return max(1, int(ray.cluster_resources().get("CPU", 1)))

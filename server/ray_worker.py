@@ -29,7 +29,14 @@ import threading
 from typing import Any, NoReturn
 
 from lazytamp.planner.events import row_to_dict
-from lazytamp.server.ray_cluster import ShippedModel, connect, ship_model, unpack_model
+from lazytamp.server.ray_cluster import (
+    ShippedModel,
+    cluster_cpus,
+    connect,
+    ship_model,
+    start_warm_up,
+    unpack_model,
+)
 from lazytamp.server.worker import RunSpec, _warm_up, _Worker
 
 
@@ -94,6 +101,16 @@ class RayLauncher:
     def __init__(self, address: str | None) -> None:
         self.ray = connect(address)
         self.remote = self.ray.remote(num_cpus=1, max_retries=0)(run_on_node)
+        self.warm(cluster_cpus(self.ray))
+
+    def warm(self, count: int) -> None:
+        """Import the planner and the domains in ``count`` Ray worker processes ahead of the
+        runs (the first, and the replacement of a killed one), as the local workers do at
+        their start."""
+        from lazytamp.domains.registry import domain_modules
+
+        modules = ["lazytamp.server.worker", "lazytamp.domains.solve", *domain_modules()]
+        start_warm_up(self.ray, [*modules, "lazytamp.planner.lazy.skeleton"], count)
 
     def spawn(self, settings: dict[str, Any]) -> tuple[RayWorker, RayWorker]:
         worker = RayWorker(self, settings)
@@ -107,6 +124,7 @@ class RayWorker:
     ``recv`` returns until the task ends (then EOFError, as a closed pipe)."""
 
     def __init__(self, launcher: RayLauncher, settings: dict[str, Any]) -> None:
+        self._launcher = launcher
         self._ray = launcher.ray
         self._remote = launcher.remote
         self._settings = settings
@@ -138,6 +156,7 @@ class RayWorker:
             self._inbox.put(None)  # not started: the reader ends
         else:
             self._ray.cancel(stream, force=True)
+            self._launcher.warm(1)  # the killed process's replacement
 
     # -- the pipe side
     def send(self, message: tuple[Any, ...]) -> None:

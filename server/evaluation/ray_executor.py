@@ -34,10 +34,14 @@ from lazytamp.server.ray_cluster import (
     cluster_cpus,
     connect,
     ship_model,
+    start_warm_up,
     unpack_model,
 )
 
 RETRIES = 1  # a task whose worker or node died is done again this many times
+# what a run imports, imported ahead by a warm-up task per CPU (as the local executor's
+# forkserver does once), besides the evaluation's own preload (its domains and policies)
+WARM_MODULES = ["lazytamp.server.evaluation.runs", "lazytamp.domains.solve"]
 
 
 def run_on_node(
@@ -74,8 +78,9 @@ class RayExecutor:
         grace: float | None = None,
         address: str | None = None,
     ) -> None:
-        """``preload`` is the local executor's (a Ray worker imports on its first run);
-        ``grace``: seconds a run may go past its limit (None: as the local executor)."""
+        """``preload``: modules a run needs, imported ahead by one warm-up task per CPU (Ray
+        reuses their worker processes for the runs); ``grace``: seconds a run may go past its
+        limit (None: as the local executor)."""
         if workers is not None and workers < 1:
             raise ValueError(f"workers must be >= 1, got {workers}")
         self.ray = connect(address)
@@ -84,6 +89,8 @@ class RayExecutor:
         self.remote = self.ray.remote(num_cpus=1, max_retries=RETRIES)(run_on_node)
         self.nodes: dict[str, int] = {}  # runs per node, as the tasks reported it
         self._models: dict[str, Any] = {}  # config JSON -> its shipped model's object ref
+        modules = [*WARM_MODULES, *preload]
+        self._warming = start_warm_up(self.ray, modules, min(self.workers, cluster_cpus(self.ray)))
 
     def _shipped(self, config_json: str) -> Any:
         """The object ref of the checkpoint a configuration ships (put in the store once)."""
