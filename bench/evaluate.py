@@ -32,7 +32,8 @@ from pathlib import Path
 from typing import Any
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
+if str(REPO) not in sys.path:  # run as a script: bench.server and tests need the root
+    sys.path.insert(0, str(REPO))
 
 SAME = ("status", "expansions", "skeletons", "stream_evaluations", "validated")
 
