@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+import subprocess
 import sys
 import tempfile
 import time
@@ -177,6 +178,40 @@ def test_the_cluster_still_solves_runs_and_stores_their_events(record):
     assert record["solved"]["status"] == "solved", record["solved"]
     assert record["solved"]["events"] > 0
     assert record["server_alive"]
+
+
+def test_serve_refuses_a_ray_cluster_it_cannot_reach(tmp_path):
+    from tests.server.conftest import lazytamp
+
+    pytest.importorskip("ray")
+    base = ["serve", "--headless", "--db", str(tmp_path / "x.db")]
+    proc = lazytamp(*base, "--ray-address", "127.0.0.1:1")
+    assert proc.returncode == 2 and "give it with --executor ray" in proc.stderr, proc.stderr
+    home = tmp_path / "home"  # no Ray token here: refused at once, before serving
+    home.mkdir()
+    code = (
+        "import os, sys; os.environ['HOME'] = sys.argv[1]; from lazytamp.server.cli import main;"
+        " sys.exit(main(sys.argv[2:]))"
+    )
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            code,
+            str(home),
+            *base,
+            "--executor",
+            "ray",
+            "--ray-address",
+            "127.0.0.1:1",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    assert "cannot connect to the Ray cluster at 127.0.0.1:1" in proc.stderr, proc.stderr[-2000:]
+    assert "Traceback" not in proc.stderr
 
 
 if __name__ == "__main__":
