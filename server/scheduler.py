@@ -5,7 +5,11 @@ with status ``queued``; the dispatch thread claims the oldest one in a transacti
 ``running``) and hands it to an idle worker process (server/worker.py, started with
 multiprocessing ``forkserver`` or ``spawn``).  At most ``workers`` runs execute at once; with
 the default ``runs_per_process = 1`` every run gets a fresh process, and up to ``workers``
-spare processes are started ahead of time so their start-up overlaps running runs.
+spare processes are started ahead of time so their start-up overlaps running runs.  The
+workers come from a ``Launcher``: local processes (``ProcessLauncher``), or with
+``ServerConfig.executor = "ray"`` one Ray task per run (server/ray_worker.py), which speaks the
+same messages; a Ray task lost with its worker or node says so (``lost``), and its run is
+queued again up to ``max_requeues`` times.
 
 One reader thread per worker process receives its messages in order: event batches are
 stored (events, search-tree nodes, the run's Φ rows) in one transaction each and then
