@@ -123,6 +123,8 @@ class RayWorker:
     ``close``).  It is ready at once; ``("run", spec)`` submits the task, whose messages
     ``recv`` returns until the task ends (then EOFError, as a closed pipe)."""
 
+    reports_start = True  # ("started", ...) comes when the task begins: the run's clock starts
+
     def __init__(self, launcher: RayLauncher, settings: dict[str, Any]) -> None:
         self._launcher = launcher
         self._ray = launcher.ray

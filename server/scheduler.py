@@ -70,8 +70,10 @@ class Launcher(Protocol):
     """Where the scheduler's workers come from.  ``spawn`` starts one and returns it as a
     process (``pid``, ``is_alive()``, ``kill()``, ``join(timeout)``, ``exitcode``) and the
     server's end of its duplex channel (``send``, ``recv``, ``close``), which carries the
-    messages of ``server/worker.py``; a worker whose run was lost with its machine (not killed
-    by the scheduler) says ``("lost", run_id, reason)`` before its channel ends."""
+    messages of ``server/worker.py``.  Two more: a worker whose process has ``reports_start``
+    says ``("started", run_id, ...)`` when the run begins (its deadline counts from then), and
+    one whose run was lost with its machine (not killed by the scheduler) says ``("lost",
+    run_id, reason)`` before its channel ends."""
 
     def spawn(self, settings: dict[str, Any]) -> tuple[Any, Any]: ...
 
@@ -111,6 +113,7 @@ class WorkerProc:
     scene_key: str | None = None
     run_started: float = 0.0
     deadline: float = float("inf")
+    allowed: float = 0.0  # seconds the current run may take (its limit + the grace)
     runs_done: int = 0
     kill_reason: str | None = None  # why the scheduler killed it
     kill_status: str = "failed"
@@ -351,7 +354,11 @@ class Scheduler:
         proc.run_id = spec.id
         proc.scene_key = claimed.scene_key
         proc.run_started = time.monotonic()
-        proc.deadline = proc.run_started + spec.time_limit + self.config.deadline_grace
+        proc.allowed = spec.time_limit + self.config.deadline_grace
+        # a worker that says when the run starts (a Ray task, which may wait for a CPU of the
+        # cluster and import the planner first) is timed from then
+        waits = getattr(proc.process, "reports_start", False)
+        proc.deadline = float("inf") if waits else proc.run_started + proc.allowed
         self._next_seq[spec.id] = 0
         if not proc.send(("run", spec)):
             proc.kill("the worker process could not be reached")
@@ -413,9 +420,8 @@ class Scheduler:
         elif kind == "started":  # a Ray task began the run after its imports: its clock starts
             with self._lock:
                 if proc.run_id == message[1]:
-                    now = time.monotonic()
-                    proc.deadline += now - proc.run_started
-                    proc.run_started = now
+                    proc.run_started = time.monotonic()
+                    proc.deadline = proc.run_started + proc.allowed
         elif kind == "lost":
             self._lost(proc, message[1], message[2])
         elif kind == "fatal":
