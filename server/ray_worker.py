@@ -22,6 +22,7 @@ the page shows it and its events start afresh.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import pickle
 import queue
@@ -68,15 +69,8 @@ def run_on_node(spec: RunSpec, settings: dict[str, Any], shipped: ShippedModel |
 
     _warm_up()
     if shipped is not None:
-        model = unpack_model(shipped)
-        spec = RunSpec(
-            spec.id,
-            spec.config.model_copy(update={"model": model}),
-            spec.seed,
-            spec.time_limit,
-            spec.document,
-            spec.phi_base,
-        )
+        config = spec.config.model_copy(update={"model": unpack_model(shipped)})
+        spec = dataclasses.replace(spec, config=config)
     worker = _TaskWorker(settings)
     yield ("started", spec.id, os.getpid(), str(ray.get_runtime_context().get_node_id()))
     thread = threading.Thread(
