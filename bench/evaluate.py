@@ -75,13 +75,28 @@ def _timed(executor: Any, tasks: list[Any]) -> tuple[dict[str, Any], dict[tuple,
     return figures, rows
 
 
-def _same(a: dict[tuple, Any], b: dict[tuple, Any]) -> list[str]:
-    """The runs whose results differ (by key)."""
-    return [
-        "/".join(map(str, k))
-        for k in a
-        if k not in b or any(getattr(a[k], c) != getattr(b[k], c) for c in SAME)
-    ]
+def _differing(passes: dict[str, dict[tuple, Any]]) -> dict[str, Any]:
+    """The runs whose results differ between the passes: each pass's (status, expansions,
+    skeletons, planner seconds); and how many differ among the runs that every pass finished
+    before its time limit (a run near the limit may end either way on a loaded machine)."""
+    first = next(iter(passes.values()))
+    out: dict[str, Any] = {}
+    within = 0
+    for key in first:
+        rows = [rows.get(key) for rows in passes.values()]
+        if all(r is not None for r in rows) and all(
+            getattr(r, c) == getattr(rows[0], c) for r in rows for c in SAME
+        ):
+            continue
+        out["/".join(map(str, key))] = {
+            name: None
+            if r is None
+            else [r.status, r.expansions, r.skeletons, round(r.planner_seconds, 2)]
+            for name, r in zip(passes, rows, strict=True)
+        }
+        if all(r is not None and r.status != "deadline" for r in rows):
+            within += 1
+    return {"runs": out, "among_runs_within_the_limit": within}
 
 
 def _first_event(url: str, problem: int, limit: float) -> float:
@@ -157,8 +172,8 @@ def phase_single(args: argparse.Namespace) -> dict[str, Any]:
         "ray_warm": warm,
         "ratio_ray_first_pass_to_local": round(cold["runs_per_min"] / local["runs_per_min"], 3),
         "ratio_ray_warm_to_local": round(warm["runs_per_min"] / local["runs_per_min"], 3),
-        "differing_results": sorted(
-            set(_same(local_rows, cold_rows) + _same(local_rows, warm_rows))
+        "differing_results": _differing(
+            {"local": local_rows, "ray_first_pass": cold_rows, "ray_warm": warm_rows}
         ),
     }
     result["first_event"] = _server_first_events(args, tmp, tasks)
@@ -218,6 +233,7 @@ def main(argv: list[str] | None = None) -> int:
         *("--two-node-runs", str(args.two_node_runs), "--settle", str(args.settle)),
     ]
     t0 = time.perf_counter()
+    load = os.getloadavg()[0]
     with tempfile.TemporaryDirectory(prefix="bench-evaluate-") as name:
         tmp = Path(name)
         tasks = tmp / "tasks.pickle"
@@ -237,7 +253,8 @@ def main(argv: list[str] | None = None) -> int:
         **single,
         "two_nodes": two,
         "seconds": round(time.perf_counter() - t0, 1),
-        "machine": f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at the end",
+        "machine": f"{os.cpu_count()} CPUs, shared; load average {load:.1f} at the start,"
+        f" {os.getloadavg()[0]:.1f} at the end",
     }
     text = json.dumps(result, indent=1)
     print(text)
