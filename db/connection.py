@@ -6,7 +6,11 @@ process leaves the file consistent (SQLite's own journal does the rest).
 
 A file the process cannot write (a read-only file, or a folder where SQLite cannot create the
 file's ``-wal`` and ``-shm`` companions) is refused when it is opened (``NotWritable``, naming
-the file), not found out by the first write.
+the file), not found out by the first write.  So is a file that is no store of this version
+(``BadDatabase``, naming the file): not an SQLite file (garbage, truncated, a folder), an
+SQLite file of another program (tables but no schema version), or a schema newer than this
+version's.  That check reads the file only (its header, then a read-only connection), before
+anything writes it: a refused file is left byte for byte as it was, and no ``-wal`` is made.
 """
 
 from __future__ import annotations
@@ -19,11 +23,97 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from lazytamp.db.schema import migrate
+from lazytamp.db.schema import SCHEMA_VERSION, migrate, user_version
 
 
-class NotWritable(RuntimeError):
+class StoreRefused(RuntimeError):
+    """A file that cannot be opened as the workbench's store; the message names the file."""
+
+
+class NotWritable(StoreRefused):
     """The database file (or its folder) cannot be written by this process."""
+
+
+class BadDatabase(StoreRefused):
+    """The file is no store of this version: not SQLite, another program's, or a newer schema."""
+
+
+SQLITE_MAGIC = b"SQLite format 3\x00"  # the first 16 bytes of every SQLite 3 file
+_HEADER = 100  # bytes of an SQLite file's header; the schema version is at 60..63 (big-endian)
+
+
+def check_database(path: str | Path) -> None:
+    """Raise ``BadDatabase`` naming ``path`` unless it is absent, empty (a new store) or an
+    SQLite store whose schema this version can open.  Reads only: the header first (a newer
+    schema is refused on it, before SQLite opens the file), then a read-only connection (the
+    version as SQLite sees it, a ``-wal`` included, and whether the file holds another
+    program's tables)."""
+    path = Path(path)
+    if not path.exists():
+        return
+    if not path.is_file():
+        kind = "a folder" if path.is_dir() else "not a regular file"
+        raise BadDatabase(f"database {path} is {kind}, not an SQLite database file")
+    try:
+        with open(path, "rb") as f:
+            head = f.read(_HEADER)
+    except OSError as exc:
+        raise BadDatabase(f"database {path} cannot be read ({exc.strerror})") from None
+    if not head:
+        return
+    if not head.startswith(SQLITE_MAGIC):
+        raise BadDatabase(f"database {path} is not an SQLite database (no SQLite header)")
+    if len(head) < _HEADER:
+        raise BadDatabase(
+            f"database {path} is not an SQLite database (truncated: {len(head)} bytes)"
+        )
+    _refuse_newer(path, int.from_bytes(head[60:64], "big", signed=True))
+    try:
+        # Without a -wal no connection has the file open in WAL mode (lazytamp's only mode),
+        # so it is read as immutable: SQLite then makes no -wal / -shm for a WAL-mode header.
+        quiet = not Path(f"{path}-wal").exists()
+        conn = connect_readonly(path, timeout=5.0, immutable=quiet)
+        try:
+            version = user_version(conn)
+            tables = [
+                str(r[0])
+                for r in conn.execute(
+                    "SELECT name FROM sqlite_master WHERE type = 'table' ORDER BY name"
+                )
+            ]
+        finally:
+            conn.close()
+    except sqlite3.Error as exc:
+        raise BadDatabase(f"database {path} is not a usable SQLite database ({exc})") from None
+    _refuse_newer(path, version)
+    if version <= 0 and tables:
+        shown = ", ".join(tables[:5]) + (", ..." if len(tables) > 5 else "")
+        raise BadDatabase(
+            f"database {path} is an SQLite database of another program (tables {shown};"
+            " no lazytamp schema version): pass another --db"
+        )
+
+
+def _refuse_newer(path: Path, version: int) -> None:
+    if version > SCHEMA_VERSION:
+        raise BadDatabase(
+            f"database {path} has schema version {version}, newer than this lazytamp's"
+            f" ({SCHEMA_VERSION}): open it with a newer lazytamp, or pass another --db"
+        )
+    if version < 0:
+        raise BadDatabase(f"database {path} has schema version {version}: not a lazytamp store")
+
+
+def connect_readonly(
+    path: str | Path, *, timeout: float = 30.0, immutable: bool = False
+) -> sqlite3.Connection:
+    """A read-only connection (SQLite's ``mode=ro``): it changes nothing in the file, not even
+    its journal mode; rows as ``sqlite3.Row``.  ``immutable``: the file is known not to change
+    while it is open (no locks, no ``-shm``)."""
+    uri = f"{Path(path).resolve().as_uri()}?mode=ro" + ("&immutable=1" if immutable else "")
+    conn = sqlite3.connect(uri, uri=True, timeout=timeout, isolation_level=None)
+    conn.row_factory = sqlite3.Row
+    return conn
 
 
 def check_writable(path: str | Path) -> None:
@@ -115,6 +205,7 @@ class Database:
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
+        check_database(self.path)
         check_writable(self.path)
         self._write_conn = connect(self.path)
         migrate(self._write_conn)

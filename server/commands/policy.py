@@ -300,12 +300,15 @@ def _solve(
 
 def _from_db(args: argparse.Namespace, done: dict[str, dict[str, Any]]) -> int:
     from lazytamp.db import queries
-    from lazytamp.db.connection import connect
+    from lazytamp.db.connection import BadDatabase, check_database, connect_readonly
     from lazytamp.db.schema import user_version
 
     try:
-        conn = connect(args.from_db)
+        check_database(args.from_db)  # reads only, as the connection below does
+        conn = connect_readonly(args.from_db)
         version = user_version(conn)
+    except BadDatabase as exc:
+        raise ValueError(f"--from-db: not a lazytamp store: {exc}") from None
     except sqlite3.DatabaseError as exc:
         raise ValueError(f"--from-db {args.from_db}: not a lazytamp store ({exc})") from None
     try:

@@ -5,7 +5,8 @@ The workbench page is served at ``/``; its log line says where (``workbench: htt
 on 127.0.0.1 on a free port, or ``--viser-port``, and its log line says where
 (``3D view: http://127.0.0.1:PORT/``).
 
-A database the server cannot write is refused before it starts (exit 2, naming the file), and
+A database the server cannot write, or a file that is no store of this version (not SQLite,
+another program's, a newer schema), is refused before it starts (exit 2, naming the file), and
 so is a non-loopback ``--host`` without ``LAZYTAMP_TOKEN`` unless ``--insecure`` is given.
 """
 
@@ -81,7 +82,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import uvicorn
 
-    from lazytamp.db.connection import NotWritable, check_writable
+    from lazytamp.db.connection import StoreRefused, check_database, check_writable
     from lazytamp.server.app import create_app
     from lazytamp.server.config import ServerConfig
     from lazytamp.server.lock import DatabaseInUse, check_free
@@ -110,9 +111,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"lazytamp serve: --db: folder {args.db.parent} does not exist", file=sys.stderr)
         return 2
     try:
+        check_database(config.db_path)  # reads only: a refused file is left as it was
         check_writable(config.db_path)  # before the lock file is made beside it
         check_free(config.db_path)
-    except (NotWritable, DatabaseInUse) as exc:
+    except (StoreRefused, DatabaseInUse) as exc:
         print(f"lazytamp serve: {exc}", file=sys.stderr)
         return 2
     if config.host not in LOOPBACK and not config.token:
