@@ -561,23 +561,31 @@ def batch_run_rows(conn: sqlite3.Connection, batch_id: int) -> list[tuple[Any, .
 # ---------------------------------------------------------------- events and the search tree
 
 
+EventRow = tuple[str, float, str]
+"""An event as stored: its kind, its time ``t`` and its JSON payload."""
+
+
 def insert_events(
     conn: sqlite3.Connection, run_id: int, first_seq: int, events: Sequence[dict[str, Any]]
 ) -> list[tuple[int, str, str]]:
     """Store a batch of planner events (``Event.to_dict()``) with sequence numbers from
     ``first_seq``, and apply them to the run's search tree.  Returns (seq, kind, JSON) per event."""
-    stored = []
-    for i, event in enumerate(events):
-        stored.append((first_seq + i, str(event.get("kind", "event")), dumps(event)))
-    conn.executemany(
-        "INSERT INTO events (run_id, seq, kind, t, payload) VALUES (?, ?, ?, ?, ?)",
-        [
-            (run_id, s, k, float(e.get("t") or 0.0), p)
-            for (s, k, p), e in zip(stored, events, strict=True)
-        ],
-    )
+    rows = [(str(e.get("kind", "event")), float(e.get("t") or 0.0), dumps(e)) for e in events]
+    stored = insert_event_rows(conn, run_id, first_seq, rows)
     apply_tree_events(conn, run_id, events)
     return stored
+
+
+def insert_event_rows(
+    conn: sqlite3.Connection, run_id: int, first_seq: int, rows: Sequence[EventRow]
+) -> list[tuple[int, str, str]]:
+    """Store event rows as they are (the tree is not touched) with sequence numbers from
+    ``first_seq``.  Returns (seq, kind, JSON) per row."""
+    conn.executemany(
+        "INSERT INTO events (run_id, seq, kind, t, payload) VALUES (?, ?, ?, ?, ?)",
+        [(run_id, first_seq + i, k, t, p) for i, (k, t, p) in enumerate(rows)],
+    )
+    return [(first_seq + i, k, p) for i, (k, _, p) in enumerate(rows)]
 
 
 def apply_tree_events(
@@ -656,6 +664,14 @@ def events_since(
             (run_id, since, limit),
         )
     ]
+
+
+def next_event_seq(conn: sqlite3.Connection, run_id: int) -> int:
+    """The sequence number after the run's last stored event (0 without any)."""
+    row = conn.execute(
+        "SELECT coalesce(max(seq) + 1, 0) FROM events WHERE run_id = ?", (run_id,)
+    ).fetchone()
+    return int(row[0])
 
 
 def count_events(conn: sqlite3.Connection, run_id: int) -> int:
@@ -893,6 +909,8 @@ def skeleton_record(
         (run_id, skeleton_id),
     ).fetchone()
     if found is None:
+        found = _stored_skeleton_at_node(conn, run_id, skeleton_id)
+    if found is None:
         return None
     e = json.loads(found["payload"])
     rec = SkeletonRecord(skeleton_id, int(e["node_id"]), list(e.get("actions") or []), e["cg"])
@@ -914,6 +932,25 @@ def skeleton_record(
         break
     rec.failures = list(failures.values())
     return rec
+
+
+def _stored_skeleton_at_node(
+    conn: sqlite3.Connection, run_id: int, skeleton_id: int
+) -> sqlite3.Row | None:
+    """For a skeleton whose events were counted, not stored (the event budget,
+    ``lazytamp.db.event_budget``): the latest stored ``skeleton_found`` at the node where it
+    ended (the same action sequence, found and refined earlier), or None."""
+    node = conn.execute(
+        "SELECT node_id FROM nodes WHERE run_id = ? AND skeleton_id = ?", (run_id, skeleton_id)
+    ).fetchone()
+    if node is None:
+        return None
+    row: sqlite3.Row | None = conn.execute(
+        "SELECT seq, payload FROM events WHERE run_id = ? AND kind = 'skeleton_found'"
+        " AND json_extract(payload, '$.node_id') = ? ORDER BY seq DESC LIMIT 1",
+        (run_id, node[0]),
+    ).fetchone()
+    return row
 
 
 # ---------------------------------------------------------------- Φ (paper, "Incorporating Feedback")

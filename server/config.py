@@ -11,6 +11,8 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from lazytamp.db.event_budget import EventLimit
+
 
 def _default_token() -> str | None:
     return os.environ.get("LAZYTAMP_TOKEN") or None
@@ -47,6 +49,10 @@ class ServerConfig:
     event_rate: float = 10_000.0  # events/s per run stored and relayed after the burst ...
     event_burst: float = 20_000.0  # ... of this many; the excess is counted (events_dropped)
     poll_interval: float = 0.25  # s between queue polls when nothing wakes the scheduler
+    # a run's stored events (db/event_budget.py): past half, thinned out and summarized; 0: all
+    event_budget: int = 100_000  # events stored per run at most ...
+    event_budget_bytes: int = 40 * 1024 * 1024  # ... and bytes of them
+    event_summary_interval: float = 1.0  # s of a run between summaries past half the budget
 
     def __post_init__(self) -> None:
         self.db_path = Path(self.db_path)
@@ -58,3 +64,8 @@ class ServerConfig:
             raise ValueError(f"viser_port must be in 0..65535, got {self.viser_port}")
         if self.runs_per_process < 1:
             raise ValueError(f"runs_per_process must be >= 1, got {self.runs_per_process}")
+        self.event_limit()  # a ValueError naming the bad value
+
+    def event_limit(self) -> EventLimit:
+        """A run's event budget (``event_budget`` 0: none)."""
+        return EventLimit(self.event_budget, self.event_budget_bytes, self.event_summary_interval)

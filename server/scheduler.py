@@ -10,7 +10,9 @@ spare processes are started ahead of time so their start-up overlaps running run
 One reader thread per worker process receives its messages in order: event batches are
 stored (events, search-tree nodes, the run's Φ rows) in one transaction each and then
 published to live subscribers (server/sse.py); the final message stores the result and merges
-the run's own Φ counts into its scene's Φ in one transaction.  When a worker process dies
+the run's own Φ counts into its scene's Φ in one transaction.  What a run's events add to the
+tree and to Φ is applied from every event; which events are stored (and so relayed) is the
+run's event budget's choice (db/event_budget.py: past half of it, thinned out and summarized).  When a worker process dies
 without a result its run is marked ``failed`` with the reason (exit code or signal), or
 ``cancelled`` when a cancel killed it.  A run past its time limit plus a grace period has its
 worker killed.  On start, runs left ``running`` by a killed server become ``interrupted`` and
@@ -26,6 +28,7 @@ import multiprocessing
 import signal
 import threading
 import time
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 from multiprocessing.connection import Connection
 from typing import Any
@@ -34,6 +37,7 @@ import pydantic
 
 from lazytamp.db import queries
 from lazytamp.db.connection import Database
+from lazytamp.db.event_budget import EventBudget
 from lazytamp.planner.events import row_to_dict
 from lazytamp.server.config import ServerConfig
 from lazytamp.server.lock import SchedulerLock
@@ -97,6 +101,16 @@ class WorkerProc:
             pass
 
 
+@dataclass(eq=False)
+class RunEvents:
+    """What the scheduler keeps of a running run's events: the next sequence number and the
+    run's event budget; ``lock`` orders their use (taken before the database's write lock)."""
+
+    budget: EventBudget
+    seq: int = 0
+    lock: threading.Lock = field(default_factory=threading.Lock)
+
+
 class Scheduler:
     def __init__(self, db: Database, hub: EventHub, config: ServerConfig) -> None:
         self.db = db
@@ -106,7 +120,7 @@ class Scheduler:
         self._wake = threading.Event()
         self._stopping = threading.Event()
         self._procs: list[WorkerProc] = []
-        self._next_seq: dict[int, int] = {}
+        self._events: dict[int, RunEvents] = {}
         self._thread: threading.Thread | None = None
         self._spawn_backoff_until = 0.0
         self.recovered: tuple[list[int], list[int]] = ([], [])
@@ -318,7 +332,7 @@ class Scheduler:
         proc.scene_key = claimed.scene_key
         proc.run_started = time.monotonic()
         proc.deadline = proc.run_started + spec.time_limit + self.config.deadline_grace
-        self._next_seq[spec.id] = 0
+        self._events[spec.id] = RunEvents(EventBudget(self.config.event_limit()))
         if not proc.send(("run", spec)):
             proc.kill("the worker process could not be reached")
         return True
@@ -344,10 +358,15 @@ class Scheduler:
     def _finish_ended_run(self, run_id: int, status: str, reason: str) -> str:
         """Store the end of a run whose worker did not report it (killed, crashed): ``status``
         with ``reason``, or cancelled when a cancel was requested; returns the stored status."""
-        with self.db.write() as conn:
-            if queries.cancel_requested(conn, run_id):
-                status = "cancelled"
-            queries.finish_run(conn, run_id, status=status, message=reason)
+        state = self._events.pop(run_id, None)
+        with state.lock if state is not None else nullcontext():
+            with self.db.write() as conn:
+                if queries.cancel_requested(conn, run_id):
+                    status = "cancelled"
+                tail = self._store_tail(conn, run_id, state)
+                queries.finish_run(conn, run_id, status=status, message=reason)
+        if tail:
+            self.hub.publish(run_id, tail)
         return status
 
     # ------------------------------------------------------------------ per-worker reader
@@ -388,21 +407,43 @@ class Scheduler:
         events = [
             row_to_dict(e, copy=False) if type(e) is tuple else queries.event_dict(e) for e in batch
         ]
-        seq = self._next_seq.get(run_id, 0)
         phi: dict[str, tuple[int, int]] = {}
         for e in events:
             if e.get("kind") == "feasibility_updated":
                 phi[str(e["cg_key"])] = (int(e["attempts"]), int(e["successes"]))
-        with self.db.write() as conn:
-            stored = queries.insert_events(conn, run_id, seq, events)
-            if phi:
-                queries.upsert_phi_run(conn, run_id, [(k, a, s) for k, (a, s) in phi.items()])
-        self._next_seq[run_id] = seq + len(events)
-        self.hub.publish(run_id, stored)
+        state = self._events.get(run_id)
+        if state is None:  # a run this scheduler did not assign, or one already settled
+            with self.db.write() as conn:
+                seq = queries.next_event_seq(conn, run_id)
+            state = self._events.setdefault(
+                run_id, RunEvents(EventBudget(self.config.event_limit()), seq)
+            )
+        with state.lock:
+            rows = state.budget.admit(events)
+            with self.db.write() as conn:
+                stored = queries.insert_event_rows(conn, run_id, state.seq, rows)
+                queries.apply_tree_events(conn, run_id, events)  # the whole tree, from all
+                if phi:
+                    queries.upsert_phi_run(conn, run_id, [(k, a, s) for k, (a, s) in phi.items()])
+            state.seq += len(stored)
+            if stored:
+                self.hub.publish(run_id, stored)
+
+    @staticmethod
+    def _store_tail(conn: Any, run_id: int, state: RunEvents | None) -> list[tuple[int, str, str]]:
+        """Store the last rows of a run's budget (the final summary); the caller holds
+        ``state.lock`` and the transaction, and publishes the rows after it commits."""
+        if state is None:
+            return []
+        stored = queries.insert_event_rows(conn, run_id, state.seq, state.budget.close())
+        state.seq += len(stored)
+        return stored
 
     def _finish(self, proc: WorkerProc, run_id: int, out: dict[str, Any]) -> None:
         status = out["status"]
-        with self.db.write() as conn:
+        tail: list[tuple[int, str, str]] = []
+        state = self._events.pop(run_id, None)
+        with state.lock if state is not None else nullcontext(), self.db.write() as conn:
             requested = queries.cancel_requested(conn, run_id)
             # A run cancelled by this server's own stop, not by a user, is not ended: nothing
             # of this attempt is kept, and `stop` queues it again.
@@ -410,6 +451,7 @@ class Scheduler:
             if requested and status != "solved":
                 status = "cancelled"
             if kept:
+                tail = self._store_tail(conn, run_id, state)
                 queries.upsert_phi_run(conn, run_id, [tuple(r) for r in out.get("phi", ())])
                 if proc.scene_key is not None:
                     phi_delta = [tuple(r) for r in out["phi_delta"]]
@@ -424,9 +466,10 @@ class Scheduler:
                     stats=out.get("stats"),
                     plan=out.get("plan"),
                 )
+        if tail:
+            self.hub.publish(run_id, tail)
         if out.get("traceback"):
             log.warning("run %d failed in its worker:\n%s", run_id, out["traceback"])
-        self._next_seq.pop(run_id, None)
         with self._lock:
             proc.run_id = None
             proc.deadline = float("inf")
@@ -463,6 +506,5 @@ class Scheduler:
                     "failed",
                 )
             status = self._finish_ended_run(run_id, status, reason)
-            self._next_seq.pop(run_id, None)
             self.hub.end(run_id, status)
         self._wake.set()

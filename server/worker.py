@@ -62,6 +62,13 @@ class RunSpec:
     phi_base: list[tuple[str, int, int]] = dataclasses.field(default_factory=list)
 
 
+# kinds the event bounds never drop: the search tree (queries.apply_tree_events) and the
+# refinements' outlines are built from them
+TREE_KINDS = frozenset(
+    ("node_expanded", "skeleton_found", "refinement_started", "refinement_failed", "solved")
+)
+
+
 def _die_with_parent() -> None:
     if sys.platform.startswith("linux"):
         try:
@@ -101,7 +108,12 @@ class EventBatcher:
     cannot store them as fast), further events are counted instead of kept, and the stream
     carries an ``events_dropped`` event with the counts per kind, so a reader knows what is
     missing; the run's statistics report the total (``events_dropped``).  The run's Φ is
-    complete regardless: its final table is sent with the result.
+    complete regardless: its final table is sent with the result.  Neither bound drops the
+    events the search tree is built from (``TREE_KINDS``: a node expanded, a skeleton found,
+    its refinement started and how it ended), so the stored tree is the planner's whole tree;
+    they are a small share of a flood (one per node or skeleton, against one
+    ``stream_evaluated`` and one ``feasibility_updated`` per sample).  How many events of a
+    run are stored is the server's event budget (lazytamp.db.event_budget).
     """
 
     def __init__(
@@ -156,9 +168,11 @@ class EventBatcher:
                 self._refilled = now
                 self._tokens = tokens
             if tokens < 1.0 or self._pending + len(self._buf) >= self._max_pending:
-                self._dropped[event.kind] += 1
-                return
-            self._tokens = tokens - 1.0
+                if event.kind not in TREE_KINDS:
+                    self._dropped[event.kind] += 1
+                    return
+            else:
+                self._tokens = tokens - 1.0
             buf = self._buf
             if not buf:
                 self._first = now
