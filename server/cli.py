@@ -37,6 +37,7 @@ for _name in (
     "view",
     "policy",
     "evaluate",
+    "db",
 ):
     COMMANDS.add_path(_name, f"lazytamp.server.commands:{_name}")
 

@@ -22,9 +22,10 @@ def test_every_command_is_registered_and_listed():
         "view",
         "policy",
         "evaluate",
+        "db",
     ]
     assert (
-        "{plan,solve,generate,validate,serve,submit,runs,view,policy,evaluate}"
+        "{plan,solve,generate,validate,serve,submit,runs,view,policy,evaluate,db}"
         in build_parser().format_help()
     )
 
