@@ -69,10 +69,7 @@ def check_database(path: str | Path) -> None:
         )
     _refuse_newer(path, int.from_bytes(head[60:64], "big", signed=True))
     try:
-        # Without a -wal no connection has the file open in WAL mode (lazytamp's only mode),
-        # so it is read as immutable: SQLite then makes no -wal / -shm for a WAL-mode header.
-        quiet = not Path(f"{path}-wal").exists()
-        conn = connect_readonly(path, timeout=5.0, immutable=quiet)
+        conn = connect_readonly(path, timeout=5.0, immutable=None)
         try:
             version = user_version(conn)
             tables = [
@@ -105,12 +102,18 @@ def _refuse_newer(path: Path, version: int) -> None:
 
 
 def connect_readonly(
-    path: str | Path, *, timeout: float = 30.0, immutable: bool = False
+    path: str | Path, *, timeout: float = 30.0, immutable: bool | None = False
 ) -> sqlite3.Connection:
     """A read-only connection (SQLite's ``mode=ro``): it changes nothing in the file, not even
     its journal mode; rows as ``sqlite3.Row``.  ``immutable``: the file is known not to change
-    while it is open (no locks, no ``-shm``)."""
-    uri = f"{Path(path).resolve().as_uri()}?mode=ro" + ("&immutable=1" if immutable else "")
+    while it is open (no locks; SQLite makes no ``-wal`` / ``-shm`` beside a WAL-mode file);
+    None: immutable when the file has no ``-wal`` -- then no connection has it open in WAL
+    mode, lazytamp's only mode (for a short look, not for a long read beside a server that
+    may start meanwhile)."""
+    path = Path(path)
+    if immutable is None:
+        immutable = not Path(f"{path}-wal").exists()
+    uri = f"{path.resolve().as_uri()}?mode=ro" + ("&immutable=1" if immutable else "")
     conn = sqlite3.connect(uri, uri=True, timeout=timeout, isolation_level=None)
     conn.row_factory = sqlite3.Row
     return conn

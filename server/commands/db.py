@@ -92,7 +92,7 @@ def run_stats(args: argparse.Namespace) -> int:
     if args.top < 0:
         raise _Refused(f"--top must be >= 0, got {args.top}")
     _existing_store(args.db)
-    conn = connect_readonly(args.db)
+    conn = connect_readonly(args.db, immutable=None)  # no -wal made beside a closed store
     try:
         if user_version(conn) == 0:
             raise _Refused(f"database {args.db} is empty (no lazytamp schema yet)")

@@ -63,7 +63,9 @@ def _count(path: Path, sql: str) -> int:
 def test_stats_names_sizes_rows_and_the_biggest_runs(tmp_path, capsys):
     path = tmp_path / "s.db"
     runs = _store(path, [10, 300, 40, 5], ["solved", "failed", "solved", "queued"])
+    before = _digest(path)
     assert main(["db", "stats", "--db", str(path), "--json", "--top", "2"]) == 0
+    assert _digest(path) == before and not Path(f"{path}-wal").exists()  # it only read
     stats = json.loads(capsys.readouterr().out)
     assert stats["rows"]["events"] == 10 + 300 + 40 + 5 + 4 and stats["rows"]["runs"] == 4
     assert stats["pages"] > 0 and stats["page_size"] > 0 and stats["file_bytes"] > 0
@@ -74,6 +76,14 @@ def test_stats_names_sizes_rows_and_the_biggest_runs(tmp_path, capsys):
     assert main(["db", "stats", "--db", str(path)]) == 0
     text = capsys.readouterr().out
     assert str(path) in text and f"run {runs[1]:>8}" in text and "events 359" in text
+    server = Database(path)  # a server has the store open: its -wal holds the latest rows
+    try:
+        with server.write() as conn:
+            conn.execute("DELETE FROM events WHERE run_id = ?", (runs[1],))
+        assert main(["db", "stats", "--db", str(path), "--json"]) == 0
+        assert json.loads(capsys.readouterr().out)["rows"]["events"] == 10 + 40 + 5 + 3
+    finally:
+        server.close()
 
 
 def test_prune_keep_last_removes_older_finished_runs_and_gives_bytes_back(tmp_path, capsys):
