@@ -68,6 +68,7 @@ def check_database(path: str | Path) -> None:
             f"database {path} is not an SQLite database (truncated: {len(head)} bytes)"
         )
     _refuse_newer(path, int.from_bytes(head[60:64], "big", signed=True))
+    _refuse_truncated(path, head)
     try:
         conn = connect_readonly(path, timeout=5.0, immutable=None)
         try:
@@ -88,6 +89,22 @@ def check_database(path: str | Path) -> None:
         raise BadDatabase(
             f"database {path} is an SQLite database of another program (tables {shown};"
             " no lazytamp schema version): pass another --db"
+        )
+
+
+def _refuse_truncated(path: Path, head: bytes) -> None:
+    """A file shorter than the pages its header counts was cut off (the count is valid when
+    its "version-valid-for" number equals the file's change counter)."""
+    page_size = int.from_bytes(head[16:18], "big")
+    page_size = 65536 if page_size == 1 else page_size
+    pages = int.from_bytes(head[28:32], "big")
+    if head[92:96] != head[24:28] or not pages:
+        return
+    size = path.stat().st_size
+    if size < pages * page_size:
+        raise BadDatabase(
+            f"database {path} is not an SQLite database (truncated: {size:,} bytes of the"
+            f" {pages * page_size:,} its header counts)"
         )
 
 

@@ -43,8 +43,11 @@ def bad_files(folder: Path) -> dict[str, tuple[Path, str]]:
     Database(store).close()
     cut = folder / "cut.db"
     cut.write_bytes(store.read_bytes()[:60])
+    halved = folder / "halved.db"
+    halved.write_bytes(store.read_bytes()[: store.stat().st_size // 2])  # whole pages
     bogus = folder / "bogus.db"
-    bogus.write_bytes(store.read_bytes()[:100] + b"\xff" * 8000)  # a header, then garbage
+    size = store.stat().st_size
+    bogus.write_bytes(store.read_bytes()[:100] + b"\xff" * (size - 100))  # a header, garbage
     other = folder / "other.db"
     conn = sqlite3.connect(other)
     conn.execute("CREATE TABLE invoices (n INTEGER)")
@@ -57,13 +60,14 @@ def bad_files(folder: Path) -> dict[str, tuple[Path, str]]:
         "garbage": (garbage, "is not an SQLite database"),
         "short": (short, "truncated"),
         "cut": (cut, "truncated"),
+        "halved": (halved, "truncated"),
         "bogus": (bogus, "not a usable SQLite database"),
         "other": (other, "another program (tables invoices"),
         "folder": (folder / "folder.db", "is a folder"),
     }
 
 
-KINDS = ["newer", "newer-wal", "garbage", "short", "cut", "bogus", "other", "folder"]
+KINDS = ["newer", "newer-wal", "garbage", "short", "cut", "halved", "bogus", "other", "folder"]
 
 
 @pytest.mark.parametrize("kind", KINDS)
