@@ -20,7 +20,8 @@ hundreds of megabytes.  So each run has a budget, ``limit.events`` events and
   many skeletons, and per CG key the stream evaluations and failures they stood for (the
   ``limit.summary_keys`` keys evaluated most; ``streams_omitted`` says how many more);
 - the ``solved`` event is always stored, with the solved skeleton's ``skeleton_found`` just
-  before it when that one was counted (the solution's skeleton and CG stay readable);
+  before it when that one was counted (the solution's skeleton and CG stay readable; marked
+  ``summarized: true`` when a summary already counted it);
 - at the budget (events or bytes, less a small reserve for the solution and the last
   summary) nothing more is stored but the solution and the final summary.
 
@@ -91,6 +92,7 @@ class EventBudget:
         self._nodes: set[Any] = set()  # nodes with a stored skeleton_found
         self._sample_t = -math.inf  # when the last sampled refinement began
         self._held: dict[str, Any] | None = None  # the latest skeleton_found not stored
+        self._held_counted = False  # ... and its count is in an earlier summary
         self._phi: dict[str, dict[str, Any]] = {}  # latest feasibility_updated per key
         self._kinds: collections.Counter[str] = collections.Counter()
         self._keys: dict[str, list[Any]] = {}  # cg_key -> [stream, evaluations, failures]
@@ -156,15 +158,18 @@ class EventBudget:
             due = self._last_t - self._sample_t >= self.limit.interval
             if (node not in self._nodes or due) and self._sample(out, e):
                 return
-            self._held = e
+            self._held, self._held_counted = e, False
         elif kind == "solved":
             held = self._held
             if sid not in self._sampled and held is not None and held.get("skeleton_id") == sid:
                 self._held = None
-                self._uncount("skeleton_found")
-                self._summary(out)
-                if not self._store(out, row_of(held), reserve=True):
-                    self._count("skeleton_found")
+                if self._held_counted:  # stored again, marked so it is not counted twice
+                    self._store(out, row_of({**held, "summarized": True}), reserve=True)
+                else:
+                    self._uncount("skeleton_found")
+                    self._summary(out)
+                    if not self._store(out, row_of(held), reserve=True):
+                        self._count("skeleton_found")
             if self._store(out, row_of(e), reserve=True):
                 self._sampled.discard(sid)
                 return
@@ -247,6 +252,7 @@ class EventBudget:
             return  # no room: the counts go on to the final summary
         event = self.summary_event()
         if self._store(out, row_of(event), reserve=final):
+            self._held_counted = self._held is not None
             self._kinds.clear()
             self._keys.clear()
             self._dropped.clear()

@@ -132,7 +132,7 @@ def test_summaries_count_exactly_what_was_not_stored(flood, stores):
             for s in e["streams"]:
                 per_key[s["cg_key"]] += s["evaluations"]
                 failures[s["cg_key"]] += s["failures"]
-        elif not e.get("coalesced"):
+        elif not e.get("coalesced") and not e.get("summarized"):
             stored[kind] += 1
             if kind == "stream_evaluated":
                 per_key[e["cg_key"]] += 1
