@@ -413,8 +413,7 @@ class Scheduler:
                 phi[str(e["cg_key"])] = (int(e["attempts"]), int(e["successes"]))
         state = self._events.get(run_id)
         if state is None:  # a run this scheduler did not assign, or one already settled
-            with self.db.write() as conn:
-                seq = queries.next_event_seq(conn, run_id)
+            seq = queries.next_event_seq(self.db.read(), run_id)
             state = self._events.setdefault(
                 run_id, RunEvents(EventBudget(self.config.event_limit()), seq)
             )

@@ -140,3 +140,26 @@ def test_a_full_pipe_does_not_block_the_planner_and_keeps_order():
     assert [e["skeleton_id"] for e in got] == list(range(300))
     assert all(len(e["inputs"]) == 4000 for e in got) and b.sent == 300 and b.dropped == 0
     assert b.deferred > 0  # the sender thread finished what the full pipe did not take
+
+
+def test_the_bounds_never_drop_the_events_the_tree_is_built_from():
+    got: list[list[dict]] = []
+    b = EventBatcher(
+        lambda m: got.append(_dicts(m[2])),
+        run_id=1,
+        interval=0.01,
+        max_batch=100,
+        rate=1000.0,
+        burst=200.0,
+    )
+    t0 = time.monotonic()
+    n = 0
+    while time.monotonic() - t0 < 0.2:
+        b(_node(n))
+        for _ in range(5):
+            b(FeasibilityUpdated(cg_key="k", attempts=1, successes=0))
+        n += 1
+    b.close()
+    events = [e for batch in got for e in batch]
+    assert [e["node_id"] for e in events if e["kind"] == "node_expanded"] == list(range(n))
+    assert b.dropped > 0 and n > 300  # the flood was thinned, its tree kept whole
