@@ -1,8 +1,8 @@
 """The per-run event budget: which of a run's events (planner/events.py) the store keeps.
 
 LAZY (paper, Algorithm 1) emits one event per step: a run whose refinements fail in
-microseconds (a bottleneck scene without feedback re-finds and re-refines the same skeleton)
-emits some 80,000 events a second, 13 MB of JSON.  Stored as they come, one such run filled
+microseconds (a blocked placement planned without feedback: the same skeleton found and
+refined again and again) emits some 80,000 events a second, 13 MB of JSON.  Stored as they come, one such run filled
 hundreds of megabytes.  So each run has a budget, ``limit.events`` events and
 ``limit.bytes`` bytes of stored rows, and past half of it the store thins the stream out:
 
