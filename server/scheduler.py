@@ -10,9 +10,9 @@ spare processes are started ahead of time so their start-up overlaps running run
 One reader thread per worker process receives its messages in order: event batches are
 stored (events, search-tree nodes, the run's Φ rows) in one transaction each and then
 published to live subscribers (server/sse.py); the final message stores the result and merges
-the run's own Φ counts into its scene's Φ in one transaction.  What a run's events add to the
-tree and to Φ is applied from every event; which events are stored (and so relayed) is the
-run's event budget's choice (db/event_budget.py: past half of it, thinned out and summarized).  When a worker process dies
+the run's own Φ counts into its scene's Φ in one transaction.  The tree and Φ are built from
+every event; which events are stored (and so relayed) is the run's event budget's choice
+(db/event_budget.py: past half of it, thinned out and summarized).  When a worker process dies
 without a result its run is marked ``failed`` with the reason (exit code or signal), or
 ``cancelled`` when a cancel killed it.  A run past its time limit plus a grace period has its
 worker killed.  On start, runs left ``running`` by a killed server become ``interrupted`` and
