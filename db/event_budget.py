@@ -55,7 +55,7 @@ class EventLimit:
     seconds of the run.  ``events == 0``: no budget (every event stored)."""
 
     events: int = 100_000
-    bytes: int = 40 * 1024 * 1024
+    bytes: int = 32 * 1024 * 1024  # of rows: the file grows by some 1.4 times that
     interval: float = 1.0
     summary_keys: int = 200
 
