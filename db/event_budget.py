@@ -4,7 +4,8 @@ LAZY (paper, Algorithm 1) emits one event per step: a run whose refinements fail
 microseconds (a blocked placement planned without feedback: the same skeleton found and
 refined again and again) emits some 80,000 events a second, 13 MB of JSON.  Stored as they come, one such run filled
 hundreds of megabytes.  So each run has a budget, ``limit.events`` events and
-``limit.bytes`` bytes of stored rows, and past half of it the store thins the stream out:
+``limit.bytes`` bytes of file taken by them (``row_bytes``), and past half of it the store
+thins the stream out:
 
 - until half the budget is used, every event is stored (a small run is untouched);
 - past half, ``node_expanded`` events are not stored (the search tree, ``nodes``, is still
@@ -44,6 +45,10 @@ from lazytamp.db.queries import EventRow, dumps
 
 SUMMARY = "events_summarized"
 ROW_OVERHEAD = 24  # bytes a stored event takes besides its kind and payload (key, t, header)
+PAGE = 4096  # SQLite's page size (the default; the store does not change it)
+_MAX_LOCAL = (PAGE - 12) * 64 // 255 - 23  # the most of a row kept on its b-tree page ...
+_MIN_LOCAL = (PAGE - 12) * 32 // 255 - 23  # ... and the least, when the rest overflows
+FILL = 1.15  # b-tree pages are not full: bytes of file per byte of row kept on its page
 RESERVE_EVENTS = 4  # kept for the end: a held skeleton_found, solved, the final summary
 RESERVE_BYTES = 256 * 1024
 
@@ -55,7 +60,7 @@ class EventLimit:
     seconds of the run.  ``events == 0``: no budget (every event stored)."""
 
     events: int = 100_000
-    bytes: int = 32 * 1024 * 1024  # of rows: the file grows by some 1.4 times that
+    bytes: int = 45_000_000  # of file (``row_bytes``): under 50 MB with the nodes and Φ
     interval: float = 1.0
     summary_keys: int = 200
 
@@ -76,7 +81,18 @@ def row_of(event: dict[str, Any]) -> EventRow:
 
 
 def row_bytes(row: EventRow) -> int:
-    return len(row[2]) + len(row[0]) + ROW_OVERHEAD
+    """The bytes of file a stored event takes, as SQLite lays out the ``events`` table (a
+    WITHOUT ROWID b-tree): a row up to ``_MAX_LOCAL`` bytes on its page, a longer one's
+    rest on overflow pages of its own, each a whole page (so a 2 kB event takes some 4.5 kB).
+    An estimate, within some 15 % of the file's growth."""
+    size = len(row[2]) + len(row[0]) + ROW_OVERHEAD
+    if size <= _MAX_LOCAL:
+        return int(size * FILL)
+    local = _MIN_LOCAL + (size - _MIN_LOCAL) % (PAGE - 4)
+    if local > _MAX_LOCAL:
+        local = _MIN_LOCAL
+    overflow = -(-(size - local) // (PAGE - 4))
+    return int(local * FILL) + overflow * PAGE
 
 
 class EventBudget:

@@ -51,7 +51,7 @@ class ServerConfig:
     poll_interval: float = 0.25  # s between queue polls when nothing wakes the scheduler
     # a run's stored events (db/event_budget.py): past half, thinned out and summarized; 0: all
     event_budget: int = 100_000  # events stored per run at most ...
-    event_budget_bytes: int = 32 * 1024 * 1024  # ... and bytes of them (< 50 MB of file)
+    event_budget_bytes: int = 45_000_000  # ... and bytes of file they take
     event_summary_interval: float = 1.0  # s of a run between summaries past half the budget
 
     def __post_init__(self) -> None:
