@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import collections
 import json
+import sqlite3
 from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
@@ -209,3 +210,28 @@ def test_the_stored_stream_replays_as_well_formed_sse(stores, tmp_path):
         ids.append(int(lines[0][4:]))
     assert ids == list(range(len(_stored(db))))
     assert frames[-2].startswith("event: end\ndata: ") and '"status": "solved"' in frames[-2]
+
+
+def test_the_byte_budget_bounds_the_file_the_events_take(tmp_path):
+    """Events of 2 kB (each overflows its b-tree page): the bytes counted are the file's."""
+    pad = "x" * 2000
+    events = [
+        {**e, "error": pad} if e["kind"] == "stream_evaluated" else e
+        for e in flood_events(3_000, dt=1e-2)
+    ]
+    limit = 3_000_000
+    db, _ = ingest(tmp_path / "big.db", events, event_budget=10**6, event_budget_bytes=limit)
+    try:
+        conn = db.read()
+        try:
+            (size,) = conn.execute(
+                "SELECT sum(pgsize) FROM dbstat WHERE name = 'events'"
+            ).fetchone()
+        except sqlite3.OperationalError:
+            pytest.skip("this SQLite has no dbstat table")
+        stored = _stored(db)
+        assert sum(row_bytes((k, 0.0, p)) for _, k, p in stored) <= limit
+        assert 0.8 * limit <= size <= 1.05 * limit, size  # the budget reached, and kept
+        assert stored[-1][1] == SUMMARY or stored[-1][1] == "solved"
+    finally:
+        db.close()
