@@ -108,12 +108,14 @@ class EventBatcher:
     cannot store them as fast), further events are counted instead of kept, and the stream
     carries an ``events_dropped`` event with the counts per kind, so a reader knows what is
     missing; the run's statistics report the total (``events_dropped``).  The run's Φ is
-    complete regardless: its final table is sent with the result.  Neither bound drops the
-    events the search tree is built from (``TREE_KINDS``: a node expanded, a skeleton found,
-    its refinement started and how it ended), so the stored tree is the planner's whole tree;
-    they are a small share of a flood (one per node or skeleton, against one
-    ``stream_evaluated`` and one ``feasibility_updated`` per sample).  How many events of a
-    run are stored is the server's event budget (lazytamp.db.event_budget).
+    complete regardless: its final table is sent with the result.  The rate bound never drops
+    the events the search tree is built from (``TREE_KINDS``: a node expanded, a skeleton
+    found, its refinement started and how it ended), so the stored tree is the planner's whole
+    tree; they are a small share of a flood (one per node or skeleton, against one
+    ``stream_evaluated`` and one ``feasibility_updated`` per sample).  The memory bound drops
+    any kind: only a server that cannot keep up at all leaves a tree incomplete, where a
+    backlog without bound would hold the run's end until the server had read it all.  How
+    many events of a run are stored is the server's event budget (lazytamp.db.event_budget).
     """
 
     def __init__(
@@ -167,12 +169,14 @@ class EventBatcher:
                 tokens = min(self._burst, tokens + (now - self._refilled) * self._rate)
                 self._refilled = now
                 self._tokens = tokens
-            if tokens < 1.0 or self._pending + len(self._buf) >= self._max_pending:
-                if event.kind not in TREE_KINDS:
-                    self._dropped[event.kind] += 1
-                    return
-            else:
+            if tokens >= 1.0:
                 self._tokens = tokens - 1.0
+            elif event.kind not in TREE_KINDS:
+                self._dropped[event.kind] += 1
+                return
+            if self._pending + len(self._buf) >= self._max_pending:
+                self._dropped[event.kind] += 1
+                return
             buf = self._buf
             if not buf:
                 self._first = now
