@@ -407,6 +407,39 @@ def recover_interrupted(
     return requeued, interrupted
 
 
+def requeue_lost_run(
+    conn: sqlite3.Connection, run_id: int, max_requeues: int, reason: str
+) -> str | None:
+    """A running run whose worker died with its machine (not killed by the server): queued
+    again when interrupted fewer than ``max_requeues`` times so far, else ``interrupted``;
+    ``cancelled`` when a cancel was requested.  Returns the run's status after the call."""
+    row = conn.execute(
+        "SELECT status, interruptions, cancel_requested FROM runs WHERE id = ?", (run_id,)
+    ).fetchone()
+    if row is None or row["status"] != "running":
+        return None if row is None else str(row["status"])
+    now = time.time()
+    if row["cancel_requested"]:
+        conn.execute(
+            "UPDATE runs SET status = 'cancelled', finished = ?, message = ? WHERE id = ?",
+            (now, f"cancelled ({reason})", run_id),
+        )
+        return "cancelled"
+    n = int(row["interruptions"]) + 1
+    if n <= max_requeues:
+        conn.execute(
+            "UPDATE runs SET status = 'queued', interruptions = ?, message = ? WHERE id = ?",
+            (n, f"{reason} ({n}x); queued again", run_id),
+        )
+        return "queued"
+    conn.execute(
+        "UPDATE runs SET status = 'interrupted', interruptions = ?, finished = ?, message = ?"
+        " WHERE id = ?",
+        (n, now, f"{reason} ({n}x); not queued again", run_id),
+    )
+    return "interrupted"
+
+
 def batch_summary(conn: sqlite3.Connection, batch_id: int) -> dict[str, Any] | None:
     batch = conn.execute("SELECT * FROM batches WHERE id = ?", (batch_id,)).fetchone()
     if batch is None:
@@ -561,23 +594,31 @@ def batch_run_rows(conn: sqlite3.Connection, batch_id: int) -> list[tuple[Any, .
 # ---------------------------------------------------------------- events and the search tree
 
 
+EventRow = tuple[str, float, str]
+"""An event as stored: its kind, its time ``t`` and its JSON payload."""
+
+
 def insert_events(
     conn: sqlite3.Connection, run_id: int, first_seq: int, events: Sequence[dict[str, Any]]
 ) -> list[tuple[int, str, str]]:
     """Store a batch of planner events (``Event.to_dict()``) with sequence numbers from
     ``first_seq``, and apply them to the run's search tree.  Returns (seq, kind, JSON) per event."""
-    stored = []
-    for i, event in enumerate(events):
-        stored.append((first_seq + i, str(event.get("kind", "event")), dumps(event)))
-    conn.executemany(
-        "INSERT INTO events (run_id, seq, kind, t, payload) VALUES (?, ?, ?, ?, ?)",
-        [
-            (run_id, s, k, float(e.get("t") or 0.0), p)
-            for (s, k, p), e in zip(stored, events, strict=True)
-        ],
-    )
+    rows = [(str(e.get("kind", "event")), float(e.get("t") or 0.0), dumps(e)) for e in events]
+    stored = insert_event_rows(conn, run_id, first_seq, rows)
     apply_tree_events(conn, run_id, events)
     return stored
+
+
+def insert_event_rows(
+    conn: sqlite3.Connection, run_id: int, first_seq: int, rows: Sequence[EventRow]
+) -> list[tuple[int, str, str]]:
+    """Store event rows as they are (the tree is not touched) with sequence numbers from
+    ``first_seq``.  Returns (seq, kind, JSON) per row."""
+    conn.executemany(
+        "INSERT INTO events (run_id, seq, kind, t, payload) VALUES (?, ?, ?, ?, ?)",
+        [(run_id, first_seq + i, k, t, p) for i, (k, t, p) in enumerate(rows)],
+    )
+    return [(first_seq + i, k, p) for i, (k, _, p) in enumerate(rows)]
 
 
 def apply_tree_events(
@@ -656,6 +697,14 @@ def events_since(
             (run_id, since, limit),
         )
     ]
+
+
+def next_event_seq(conn: sqlite3.Connection, run_id: int) -> int:
+    """The sequence number after the run's last stored event (0 without any)."""
+    row = conn.execute(
+        "SELECT coalesce(max(seq) + 1, 0) FROM events WHERE run_id = ?", (run_id,)
+    ).fetchone()
+    return int(row[0])
 
 
 def count_events(conn: sqlite3.Connection, run_id: int) -> int:
@@ -893,6 +942,8 @@ def skeleton_record(
         (run_id, skeleton_id),
     ).fetchone()
     if found is None:
+        found = _stored_skeleton_at_node(conn, run_id, skeleton_id)
+    if found is None:
         return None
     e = json.loads(found["payload"])
     rec = SkeletonRecord(skeleton_id, int(e["node_id"]), list(e.get("actions") or []), e["cg"])
@@ -916,6 +967,25 @@ def skeleton_record(
     return rec
 
 
+def _stored_skeleton_at_node(
+    conn: sqlite3.Connection, run_id: int, skeleton_id: int
+) -> sqlite3.Row | None:
+    """For a skeleton whose events were counted, not stored (the event budget,
+    ``lazytamp.db.event_budget``): the latest stored ``skeleton_found`` at the node where it
+    ended (the same action sequence, found and refined earlier), or None."""
+    node = conn.execute(
+        "SELECT node_id FROM nodes WHERE run_id = ? AND skeleton_id = ?", (run_id, skeleton_id)
+    ).fetchone()
+    if node is None:
+        return None
+    row: sqlite3.Row | None = conn.execute(
+        "SELECT seq, payload FROM events WHERE run_id = ? AND kind = 'skeleton_found'"
+        " AND json_extract(payload, '$.node_id') = ? ORDER BY seq DESC LIMIT 1",
+        (run_id, node[0]),
+    ).fetchone()
+    return row
+
+
 # ---------------------------------------------------------------- Φ (paper, "Incorporating Feedback")
 
 
@@ -928,6 +998,47 @@ def upsert_phi_run(
         " successes = excluded.successes",
         [(run_id, k, a, s) for k, a, s in rows],
     )
+
+
+def record_phi_prior(
+    conn: sqlite3.Connection, run_id: int, rows: Iterable[tuple[str, int, int]]
+) -> None:
+    """A warm run's starting Φ (key, attempts, successes): its ``phi_run`` rows start from these
+    counts and keep them as the run's prior (``phi_run_deltas`` subtracts them)."""
+    conn.executemany(
+        "INSERT INTO phi_run (run_id, key, attempts, successes, prior_attempts, prior_successes)"
+        " VALUES (?, ?, ?, ?, ?, ?) ON CONFLICT (run_id, key) DO UPDATE SET"
+        " prior_attempts = excluded.prior_attempts, prior_successes = excluded.prior_successes",
+        [(run_id, k, a, s, a, s) for k, a, s in rows],
+    )
+
+
+def phi_run_deltas(conn: sqlite3.Connection, run_id: int) -> list[tuple[str, int, int]]:
+    """What the run itself added to Φ: (key, attempts, successes) minus its prior, nonzero rows."""
+    return [
+        (str(r[0]), int(r[1]), int(r[2]))
+        for r in conn.execute(
+            "SELECT key, attempts - prior_attempts, successes - prior_successes FROM phi_run"
+            " WHERE run_id = ? AND attempts > prior_attempts ORDER BY key",
+            (run_id,),
+        )
+    ]
+
+
+def phi_scene_history(conn: sqlite3.Connection, scene: str) -> list[tuple[int, str, int, int]]:
+    """Every finished run's own evidence on a scene, oldest run first: (run id, key, attempts,
+    successes) after its prior; the scene's Φ is their sum (for the runs still stored), and
+    another prior rule (a discount of older runs, say) can be computed from them."""
+    return [
+        (int(r[0]), str(r[1]), int(r[2]), int(r[3]))
+        for r in conn.execute(
+            "SELECT f.run_id, f.key, f.attempts - f.prior_attempts, f.successes - f.prior_successes"
+            " FROM phi_run f JOIN runs r ON r.id = f.run_id JOIN problems p ON p.id = r.problem_id"
+            " WHERE p.scene_key = ? AND r.status NOT IN ('queued', 'running')"
+            " AND f.attempts > f.prior_attempts ORDER BY f.run_id, f.key",
+            (scene,),
+        )
+    ]
 
 
 def phi_run_rows(conn: sqlite3.Connection, run_id: int) -> list[tuple[str, int, int]]:

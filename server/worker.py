@@ -62,6 +62,13 @@ class RunSpec:
     phi_base: list[tuple[str, int, int]] = dataclasses.field(default_factory=list)
 
 
+# kinds the event bounds never drop: the search tree (queries.apply_tree_events) and the
+# refinements' outlines are built from them
+TREE_KINDS = frozenset(
+    ("node_expanded", "skeleton_found", "refinement_started", "refinement_failed", "solved")
+)
+
+
 def _die_with_parent() -> None:
     if sys.platform.startswith("linux"):
         try:
@@ -101,7 +108,14 @@ class EventBatcher:
     cannot store them as fast), further events are counted instead of kept, and the stream
     carries an ``events_dropped`` event with the counts per kind, so a reader knows what is
     missing; the run's statistics report the total (``events_dropped``).  The run's Φ is
-    complete regardless: its final table is sent with the result.
+    complete regardless: its final table is sent with the result.  The rate bound never drops
+    the events the search tree is built from (``TREE_KINDS``: a node expanded, a skeleton
+    found, its refinement started and how it ended), so the stored tree is the planner's whole
+    tree; they are a small share of a flood (one per node or skeleton, against one
+    ``stream_evaluated`` and one ``feasibility_updated`` per sample).  The memory bound drops
+    any kind: only a server that cannot keep up at all leaves a tree incomplete, where a
+    backlog without bound would hold the run's end until the server had read it all.  How
+    many events of a run are stored is the server's event budget (lazytamp.db.event_budget).
     """
 
     def __init__(
@@ -155,10 +169,14 @@ class EventBatcher:
                 tokens = min(self._burst, tokens + (now - self._refilled) * self._rate)
                 self._refilled = now
                 self._tokens = tokens
-            if tokens < 1.0 or self._pending + len(self._buf) >= self._max_pending:
+            if tokens >= 1.0:
+                self._tokens = tokens - 1.0
+            elif event.kind not in TREE_KINDS:
                 self._dropped[event.kind] += 1
                 return
-            self._tokens = tokens - 1.0
+            if self._pending + len(self._buf) >= self._max_pending:
+                self._dropped[event.kind] += 1
+                return
             buf = self._buf
             if not buf:
                 self._first = now
@@ -287,7 +305,10 @@ def _dumps(obj: Any) -> bytes:
 
 
 class _Worker:
-    def __init__(self, conn: Connection, settings: dict[str, Any]) -> None:
+    """Runs the server's runs in this process; ``conn`` is the pipe to the server (None where
+    a subclass ships the messages its own way: ``lazytamp.server.ray_worker``)."""
+
+    def __init__(self, conn: Connection | None, settings: dict[str, Any]) -> None:
         self.conn = conn
         self.settings = settings
         self.send_lock = threading.Lock()
@@ -295,11 +316,13 @@ class _Worker:
         self.current: tuple[int, threading.Event] | None = None
 
     def send(self, message: tuple[Any, ...]) -> None:
+        assert self.conn is not None  # a worker without a pipe overrides send
         with self.send_lock:
             self.conn.send(message)
 
     def control(self) -> None:
         """Reads the server's messages; exits the process when the server is gone."""
+        assert self.conn is not None
         while True:
             try:
                 message = self.conn.recv()
