@@ -552,6 +552,9 @@ def storage(tmp: Path, s: Settings) -> dict[str, Any]:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="a short smoke run (fewer of all)")
+    ap.add_argument(
+        "--storage-only", action="store_true", help="only the stored bytes per run (two runs)"
+    )
     ap.add_argument("--json", type=Path)
     args = ap.parse_args(argv)
     s = QUICK if args.quick else Settings()
@@ -562,6 +565,18 @@ def main(argv: list[str] | None = None) -> int:
         "load_average_at_start": [round(x, 2) for x in os.getloadavg()],
     }
     t0 = time.monotonic()
+    if args.storage_only:
+        with tempfile.TemporaryDirectory() as tmp_name:
+            out["storage"] = storage(Path(tmp_name), s)
+        worst = max(r["mb_per_run"] for r in out["storage"].values())
+        out["targets"] = {
+            "mb_per_run": {"target": TARGETS["mb_per_run"], "value": worst, "met": worst <= 50}
+        }
+        print(f"target mb_per_run: {json.dumps(out['targets']['mb_per_run'])}")
+        out["seconds"] = round(time.monotonic() - t0, 1)
+        if args.json:
+            args.json.write_text(json.dumps(out, indent=2) + "\n")
+        return 0
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
         db = tmp / "load.db"
