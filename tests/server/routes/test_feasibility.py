@@ -25,6 +25,7 @@ def test_run_and_scene_phi(make_client, db):
         "scene": scene,
         "rows": [row],
         "total": 1,
+        "own": [row],  # a cold run: all its own
     }
     assert client.get(f"/scenes/{scene}/feasibility").json() == {
         "scene": scene,
@@ -33,6 +34,17 @@ def test_run_and_scene_phi(make_client, db):
     }
     assert client.get("/scenes/nowhere/feasibility").json()["total"] == 0
     assert client.get("/runs/999/feasibility").status_code == 404
+
+
+def test_a_warm_runs_own_evidence_is_told_apart_from_its_prior(make_client, db):
+    client = make_client(feasibility)
+    _, (run,) = add_runs(db, add_problem(db))
+    with db.write() as conn:
+        queries.record_phi_prior(conn, run, [("grasp(b1)", 3, 1), ("ik(b1)", 2, 0)])
+        queries.upsert_phi_run(conn, run, [("grasp(b1)", 5, 2)])  # two more attempts, one ok
+    body = client.get(f"/runs/{run}/feasibility").json()
+    assert [(r["key"], r["attempts"]) for r in body["rows"]] == [("grasp(b1)", 5), ("ik(b1)", 2)]
+    assert [(r["key"], r["attempts"], r["successes"]) for r in body["own"]] == [("grasp(b1)", 2, 1)]
 
 
 def test_each_row_names_the_stream_of_its_key(make_client, db):
