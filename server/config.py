@@ -11,6 +11,8 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from lazytamp.db.event_budget import EventLimit
+
 
 def _default_token() -> str | None:
     return os.environ.get("LAZYTAMP_TOKEN") or None
@@ -40,6 +42,10 @@ class ServerConfig:
     # domains once (pybullet is connected only inside runs; ~25x more runs/min on small
     # problems); "spawn": every worker a fresh interpreter (about 1.3 s of imports each)
     start_method: str = "forkserver"
+    # where runs are done: "local" worker processes, or "ray": one Ray task per run on the
+    # cluster at ray_address (None: the cluster this machine joined with `ray start`)
+    executor: str = "local"
+    ray_address: str | None = None
     cancel_grace: float = 0.5  # s after a cancel before the worker process is killed
     deadline_grace: float = 5.0  # s past a run's time limit before its worker is killed
     event_flush_interval: float = 0.02  # s: longest an event waits in the worker's batch
@@ -47,6 +53,10 @@ class ServerConfig:
     event_rate: float = 10_000.0  # events/s per run stored and relayed after the burst ...
     event_burst: float = 20_000.0  # ... of this many; the excess is counted (events_dropped)
     poll_interval: float = 0.25  # s between queue polls when nothing wakes the scheduler
+    # a run's stored events (db/event_budget.py): past half, thinned out and summarized; 0: all
+    event_budget: int = 100_000  # events stored per run at most ...
+    event_budget_bytes: int = 45_000_000  # ... and bytes of file they take
+    event_summary_interval: float = 1.0  # s of a run between summaries past half the budget
 
     def __post_init__(self) -> None:
         self.db_path = Path(self.db_path)
@@ -54,7 +64,14 @@ class ServerConfig:
             raise ValueError(f"workers must be >= 1, got {self.workers}")
         if self.start_method not in ("spawn", "forkserver"):
             raise ValueError(f"start_method must be spawn or forkserver, got {self.start_method!r}")
+        if self.executor not in ("local", "ray"):
+            raise ValueError(f"executor must be local or ray, got {self.executor!r}")
         if not 0 <= self.viser_port <= 65535:
             raise ValueError(f"viser_port must be in 0..65535, got {self.viser_port}")
         if self.runs_per_process < 1:
             raise ValueError(f"runs_per_process must be >= 1, got {self.runs_per_process}")
+        self.event_limit()  # a ValueError naming the bad value
+
+    def event_limit(self) -> EventLimit:
+        """A run's event budget (``event_budget`` 0: none)."""
+        return EventLimit(self.event_budget, self.event_budget_bytes, self.event_summary_interval)
