@@ -43,6 +43,7 @@ from typing import Any
 import httpx
 import pytest
 
+from bench.load import fd_kinds
 from tests.server.conftest import free_port, server_process
 
 pytestmark = [
@@ -61,19 +62,6 @@ IDLE = 11.0  # s: longer than anyio keeps an idle worker thread (10 s)
 RSS_TOLERANCE = 0.10
 FD_ALLOWANCE = 6
 THREAD_ALLOWANCE = 4
-
-
-def fd_kinds(pid: int) -> dict[str, int]:
-    """A process's open descriptors by what they are (socket, pipe, the database's files...)."""
-    kinds: dict[str, int] = {}
-    for fd in os.listdir(f"/proc/{pid}/fd"):
-        try:
-            target = os.readlink(f"/proc/{pid}/fd/{fd}")
-        except OSError:
-            continue
-        kind = target.split(":")[0] if ":" in target else Path(target).suffix or target
-        kinds[kind] = kinds.get(kind, 0) + 1
-    return kinds
 
 
 def proc_status(pid: int) -> dict[str, Any]:
