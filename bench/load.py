@@ -21,7 +21,8 @@ a Clutter batch (rearrangement family "clutter", test split) all along:
 
 Targets: ``/health`` p99 <= 200 ms with 50 SSE subscribers, ``GET /runs`` p99 <= 1 s at 200
 concurrent clients, descriptors flat over the cycles, <= 50 MB stored per run.  The clients
-run on the same machine as the server (their CPU time competes with the server's).
+run on the same machine as the server (their CPU time competes with the server's); the
+latency clients are aiohttp's, one keep-alive connection each (``_load``).
 
     nice -n 10 .venv/bin/python bench/load.py [--quick] [--json bench/results/load.json]
 """
@@ -45,6 +46,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import aiohttp
 import httpx
 
 REPO = Path(__file__).resolve().parents[1]
@@ -143,41 +145,49 @@ async def _load(
     url: str, path: str, clients: int, requests: int, probe: str | None = None
 ) -> dict[str, Any]:
     """``clients`` concurrent clients, each sending ``requests`` GETs of ``path`` one after
-    another; with ``probe``, one more client GETs it every 50 ms while they run."""
-    limits = httpx.Limits(max_connections=clients + 10, max_keepalive_connections=clients + 10)
+    another over its own keep-alive connection; with ``probe``, one more client GETs it every
+    50 ms while they run.
+
+    The clients are aiohttp's: at 200 connections httpx's pool spends 12-18 ms of CPU per
+    request here (about 7 times what the server spends on ``/health``), so with it this
+    benchmark measured its own client; aiohttp spends well under 1 ms."""
     latencies: list[float] = []
     probed: list[float] = []
     errors: dict[str, int] = {}
     done = asyncio.Event()
+    timeout = aiohttp.ClientTimeout(total=60)
 
-    async def timed(ac: httpx.AsyncClient, target: str, into: list[float]) -> None:
+    async def timed(session: aiohttp.ClientSession, target: str, into: list[float]) -> None:
         t = time.perf_counter()
         try:
-            r = await ac.get(target)
-            if r.status_code != 200:
-                errors[str(r.status_code)] = errors.get(str(r.status_code), 0) + 1
-        except httpx.HTTPError as exc:
+            async with session.get(url + target) as r:
+                await r.read()
+                if r.status != 200:
+                    errors[str(r.status)] = errors.get(str(r.status), 0) + 1
+        except (TimeoutError, aiohttp.ClientError) as exc:
             errors[type(exc).__name__] = errors.get(type(exc).__name__, 0) + 1
         into.append(time.perf_counter() - t)
 
-    async def client(ac: httpx.AsyncClient) -> None:
-        for _ in range(requests):
-            await timed(ac, path, latencies)
+    async def client() -> None:
+        connector = aiohttp.TCPConnector(limit=1)
+        async with aiohttp.ClientSession(connector=connector, timeout=timeout) as session:
+            for _ in range(requests):
+                await timed(session, path, latencies)
 
-    async def prober(ac: httpx.AsyncClient) -> None:
+    async def prober() -> None:
         assert probe is not None
-        while not done.is_set():
-            await timed(ac, probe, probed)
-            await asyncio.sleep(0.05)
+        async with aiohttp.ClientSession(timeout=timeout) as session:
+            while not done.is_set():
+                await timed(session, probe, probed)
+                await asyncio.sleep(0.05)
 
-    async with httpx.AsyncClient(base_url=url, timeout=60, limits=limits) as ac:
-        t0 = time.perf_counter()
-        probe_task = asyncio.create_task(prober(ac)) if probe else None
-        await asyncio.gather(*(client(ac) for _ in range(clients)))
-        elapsed = time.perf_counter() - t0
-        done.set()
-        if probe_task is not None:
-            await probe_task
+    t0 = time.perf_counter()
+    probe_task = asyncio.create_task(prober()) if probe else None
+    await asyncio.gather(*(client() for _ in range(clients)))
+    elapsed = time.perf_counter() - t0
+    done.set()
+    if probe_task is not None:
+        await probe_task
     out = {
         "path": path,
         "clients": clients,
@@ -321,11 +331,12 @@ class KeepBusy:
 async def _probe(url: str, path: str, seconds: float) -> dict[str, Any]:
     """One client alone, a GET of ``path`` every 50 ms for ``seconds``."""
     samples: list[float] = []
-    async with httpx.AsyncClient(base_url=url, timeout=60) as ac:
+    async with aiohttp.ClientSession(timeout=aiohttp.ClientTimeout(total=60)) as session:
         t_end = time.perf_counter() + seconds
         while time.perf_counter() < t_end:
             t = time.perf_counter()
-            await ac.get(path)
+            async with session.get(url + path) as r:
+                await r.read()
             samples.append(time.perf_counter() - t)
             await asyncio.sleep(0.05)
     return {"path": path, **percentiles(samples)}

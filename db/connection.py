@@ -23,6 +23,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from lazytamp.db.queries import RunJSONCache
 from lazytamp.db.schema import SCHEMA_VERSION, migrate, user_version
 
 
@@ -234,6 +235,8 @@ class Database:
         self._local = threading.local()
         self._readers: set[sqlite3.Connection] = set()
         self._all_lock = threading.Lock()
+        # finished runs' JSON for the listing (queries.list_runs_json), shared by the threads
+        self.run_json = RunJSONCache()
 
     @contextmanager
     def write(self) -> Iterator[sqlite3.Connection]:

@@ -13,9 +13,13 @@ import json
 import math
 import sqlite3
 import statistics
+import threading
 import time
+from collections import OrderedDict
 from collections.abc import Iterable, Iterator, Sequence
 from typing import Any, cast
+
+import pydantic_core
 
 from lazytamp.db.schema import TERMINAL_STATUSES
 
@@ -232,6 +236,26 @@ def _run_dict(row: sqlite3.Row) -> dict[str, Any]:
     return out
 
 
+def _run_page(
+    conn: sqlite3.Connection,
+    *,
+    status: str | None,
+    batch: int | None,
+    problem: int | None,
+    limit: int,
+    offset: int,
+    descending: bool,
+) -> tuple[list[sqlite3.Row], int]:
+    where, params = _where(status=status, batch_id=batch, problem_id=problem)
+    total = conn.execute(f"SELECT count(*) FROM runs{where}", params).fetchone()[0]
+    order = "DESC" if descending else "ASC"
+    rows = conn.execute(
+        f"SELECT {_RUN_COLUMNS} FROM runs{where} ORDER BY id {order} LIMIT ? OFFSET ?",
+        [*params, limit, offset],
+    ).fetchall()
+    return rows, int(total)
+
+
 def list_runs(
     conn: sqlite3.Connection,
     *,
@@ -243,14 +267,94 @@ def list_runs(
     descending: bool = False,
 ) -> tuple[list[dict[str, Any]], int]:
     """A page of runs by id (newest first with ``descending``) and the number matching."""
-    where, params = _where(status=status, batch_id=batch, problem_id=problem)
-    total = conn.execute(f"SELECT count(*) FROM runs{where}", params).fetchone()[0]
-    order = "DESC" if descending else "ASC"
-    rows = conn.execute(
-        f"SELECT {_RUN_COLUMNS} FROM runs{where} ORDER BY id {order} LIMIT ? OFFSET ?",
-        [*params, limit, offset],
-    ).fetchall()
-    return [_run_dict(r) for r in rows], int(total)
+    rows, total = _run_page(
+        conn,
+        status=status,
+        batch=batch,
+        problem=problem,
+        limit=limit,
+        offset=offset,
+        descending=descending,
+    )
+    return [_run_dict(r) for r in rows], total
+
+
+class RunJSONCache:
+    """The JSON of finished runs as ``list_runs_json`` wrote them, by run id: a finished run's
+    row no longer changes (ids are never reused), so a page of finished runs is written once.
+    An entry is used only while the row's status, finish time, attempts and interruptions
+    are those it was written from (a run requeued after an interruption is written again).
+    At most ``size`` runs, least recently used first out; shared by the request threads."""
+
+    def __init__(self, size: int = 20_000) -> None:
+        self.size = size
+        self._entries: OrderedDict[int, tuple[tuple[Any, ...], bytes]] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def get(self, run_id: int, version: tuple[Any, ...]) -> bytes | None:
+        with self._lock:
+            entry = self._entries.get(run_id)
+            if entry is None or entry[0] != version:
+                return None
+            self._entries.move_to_end(run_id)
+            return entry[1]
+
+    def put(self, run_id: int, version: tuple[Any, ...], text: bytes) -> None:
+        with self._lock:
+            self._entries[run_id] = (version, text)
+            self._entries.move_to_end(run_id)
+            while len(self._entries) > self.size:
+                self._entries.popitem(last=False)
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+
+def _run_json(row: sqlite3.Row) -> bytes:
+    """One run of a page as JSON: its stored configuration and statistics parsed, written by
+    pydantic-core (Rust; ``json`` took three times as long), non-finite floats as null."""
+    run = dict(row)
+    for name in ("config", "stats"):
+        text = run[name]
+        run[name] = None if text is None else pydantic_core.from_json(text)
+    run["cancel_requested"] = bool(run["cancel_requested"])
+    return pydantic_core.to_json(run, inf_nan_mode="null")
+
+
+def list_runs_json(
+    conn: sqlite3.Connection,
+    *,
+    status: str | None = None,
+    batch: int | None = None,
+    problem: int | None = None,
+    limit: int = 100,
+    offset: int = 0,
+    descending: bool = False,
+    cache: RunJSONCache | None = None,
+) -> bytes:
+    """``{"runs": [...], "total": N}`` of ``list_runs`` as JSON, each run written by
+    ``_run_json`` or, when finished and in ``cache``, taken from it."""
+    rows, total = _run_page(
+        conn,
+        status=status,
+        batch=batch,
+        problem=problem,
+        limit=limit,
+        offset=offset,
+        descending=descending,
+    )
+    parts = []
+    for row in rows:
+        if cache is None or row["status"] not in TERMINAL_STATUSES:
+            parts.append(_run_json(row))
+            continue
+        version = (row["status"], row["finished"], row["attempts"], row["interruptions"])
+        text = cache.get(row["id"], version)
+        if text is None:
+            text = _run_json(row)
+            cache.put(row["id"], version, text)
+        parts.append(text)
+    return b'{"runs":[' + b",".join(parts) + b'],"total":' + str(total).encode() + b"}"
 
 
 def get_run(conn: sqlite3.Connection, run_id: int) -> dict[str, Any] | None:

@@ -38,6 +38,10 @@ class ServerConfig:
     # scheduling
     max_requeues: int = 1  # times a run interrupted by a server stop is queued again
     runs_per_process: int = 1  # a worker process exits after this many runs (1: fresh per run)
+    # worker processes plan at this much lower CPU priority (os.nice) than the server, so the
+    # API and the event streams answer while every core plans; a worker loses time to them only
+    # while they have work (0: the server's priority)
+    worker_niceness: int = 10
     # "forkserver" (default): forked from a clean process that imported the planner and the
     # domains once (pybullet is connected only inside runs; ~25x more runs/min on small
     # problems); "spawn": every worker a fresh interpreter (about 1.3 s of imports each)
@@ -70,6 +74,8 @@ class ServerConfig:
             raise ValueError(f"viser_port must be in 0..65535, got {self.viser_port}")
         if self.runs_per_process < 1:
             raise ValueError(f"runs_per_process must be >= 1, got {self.runs_per_process}")
+        if not 0 <= self.worker_niceness <= 19:
+            raise ValueError(f"worker_niceness must be in 0..19, got {self.worker_niceness}")
         self.event_limit()  # a ValueError naming the bad value
 
     def event_limit(self) -> EventLimit:

@@ -20,6 +20,10 @@ from lazytamp.server.config import ServerConfig
 from lazytamp.server.guard import SAFE_METHODS
 from lazytamp.server.sse import EventHub
 
+# The dependencies below are ``async def`` although none awaits: FastAPI runs a plain ``def``
+# dependency in its thread pool, one hop (and a wait for the GIL) per dependency per request;
+# these only read ``app.state`` or compare a header, so they run on the event loop.
+
 
 class RunQueue(Protocol):
     """What the handlers ask of the scheduler (server/scheduler.py's ``Scheduler``)."""
@@ -31,19 +35,19 @@ class RunQueue(Protocol):
     def status(self) -> dict[str, object]: ...
 
 
-def get_db(request: Request) -> Database:
+async def get_db(request: Request) -> Database:
     return cast(Database, request.app.state.db)
 
 
-def get_scheduler(request: Request) -> RunQueue:
+async def get_scheduler(request: Request) -> RunQueue:
     return cast(RunQueue, request.app.state.scheduler)
 
 
-def get_hub(request: Request) -> EventHub:
+async def get_hub(request: Request) -> EventHub:
     return cast(EventHub, request.app.state.hub)
 
 
-def get_config(request: Request) -> ServerConfig:
+async def get_config(request: Request) -> ServerConfig:
     return cast(ServerConfig, request.app.state.config)
 
 
@@ -56,7 +60,7 @@ Config = Annotated[ServerConfig, Depends(get_config)]
 DEFAULT_PAGE = 100
 
 
-def page_limit(
+async def page_limit(
     config: Config,
     limit: Annotated[int | None, Query(ge=1, description=f"default {DEFAULT_PAGE}")] = None,
 ) -> int:
@@ -89,7 +93,7 @@ _bearer = HTTPBearer(auto_error=False, description="LAZYTAMP_TOKEN, when the ser
 Credentials = Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)]
 
 
-def trusted(config: Config, credentials: Credentials) -> bool:
+def holds_token(config: ServerConfig, credentials: HTTPAuthorizationCredentials | None) -> bool:
     """Whether the request carries the server's token (compared in constant time), or the
     server has none: the client may then write, and see the server's internals (database
     path, worker pids).  Never an error by itself: reads stay open."""
@@ -99,15 +103,20 @@ def trusted(config: Config, credentials: Credentials) -> bool:
     return hmac.compare_digest(given.encode(), config.token.encode())
 
 
+async def trusted(config: Config, credentials: Credentials) -> bool:
+    """``holds_token`` as a dependency."""
+    return holds_token(config, credentials)
+
+
 Trusted = Annotated[bool, Depends(trusted)]
 
 
-def require_token(request: Request, config: Config, credentials: Credentials) -> None:
+async def require_token(request: Request, config: Config, credentials: Credentials) -> None:
     """Bearer authentication of every request but GET / HEAD / OPTIONS, when the server has a
     token (``LAZYTAMP_TOKEN``): 401 without it or with another one (compared in constant time)."""
     if request.method in SAFE_METHODS:
         return
-    if not trusted(config, credentials):
+    if not holds_token(config, credentials):
         raise HTTPException(
             401,
             "missing or wrong token: send 'Authorization: Bearer <token>'",

@@ -170,6 +170,7 @@ class Scheduler:
         self._launcher = launcher_for(config)
         self._settings = {
             "runs_per_process": config.runs_per_process,
+            "niceness": config.worker_niceness,
             "event_flush_interval": config.event_flush_interval,
             "event_batch_size": config.event_batch_size,
             "event_rate": config.event_rate,

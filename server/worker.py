@@ -441,9 +441,21 @@ def _freeze_startup() -> None:
     gc.freeze()
 
 
+def _lower_priority(niceness: int) -> None:
+    """Plan at ``niceness`` below the server's CPU priority (relative to the process's own, so a
+    server started with ``nice`` keeps its workers below it).  Where the system refuses, the
+    worker plans at the server's priority."""
+    if niceness > 0:
+        try:
+            os.nice(niceness)
+        except OSError:
+            pass
+
+
 def worker_main(conn: Connection, settings: dict[str, Any]) -> None:
     """Entry point of a worker process (multiprocessing target)."""
     _die_with_parent()
+    _lower_priority(int(settings.get("niceness", 0)))
     worker = _Worker(conn, settings)
     threading.Thread(target=worker.control, name="control", daemon=True).start()
     try:

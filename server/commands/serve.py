@@ -60,6 +60,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="runs a worker process does before it is replaced (default 1: a fresh process per run)",
     )
     parser.add_argument(
+        "--worker-niceness",
+        type=int,
+        default=10,
+        metavar="N",
+        help="worker processes plan at this much lower CPU priority than the server, 0 to 19"
+        " (default 10: the API and event streams answer while every core plans; 0: the same)",
+    )
+    parser.add_argument(
         "--start-method",
         choices=["spawn", "forkserver"],
         default="forkserver",
@@ -136,6 +144,7 @@ def run(args: argparse.Namespace) -> int:
             viser_port=getattr(args, "viser_port", 0),
             view_metrics=getattr(args, "view_metrics", False),
             runs_per_process=args.runs_per_process,
+            worker_niceness=getattr(args, "worker_niceness", 10),
             max_requeues=args.max_requeues,
             start_method=args.start_method,
             executor=executor,

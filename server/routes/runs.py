@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Annotated, Any, Literal
 
-from fastapi import APIRouter, HTTPException, Query
+from fastapi import APIRouter, HTTPException, Query, Response
 
 from lazytamp.db import queries
 from lazytamp.db.connection import Database
@@ -82,7 +82,7 @@ def post_runs(req: RunRequest, db: DB, config: Config, scheduler: Queue) -> dict
     return {"batch": batch, "runs": ids}
 
 
-@router.get("/runs")
+@router.get("/runs", response_model=dict[str, Any])
 def get_runs(
     db: DB,
     limit: Limit,
@@ -93,8 +93,11 @@ def get_runs(
     order: Annotated[
         Literal["asc", "desc"], Query(description="by run id: oldest (asc) or newest (desc) first")
     ] = "asc",
-) -> dict[str, Any]:
-    rows, total = queries.list_runs(
+) -> Response:
+    """``{"runs": [...], "total": N}``: a page of runs and the number matching.  Written as
+    JSON by the store (``queries.list_runs_json``, finished runs kept written), not by
+    FastAPI's encoder: the page is the workbench's and a batch client's most frequent read."""
+    text = queries.list_runs_json(
         db.read(),
         status=status,
         batch=batch,
@@ -102,10 +105,9 @@ def get_runs(
         limit=limit,
         offset=offset,
         descending=order == "desc",
+        cache=db.run_json,
     )
-    # No ``finite`` copy here: the response is serialised by pydantic, which writes a
-    # non-finite float as null; the walk over every value was a quarter of this route's time.
-    return {"runs": rows, "total": total}
+    return Response(text, media_type="application/json")
 
 
 @router.get("/runs/{run_id}")

@@ -256,3 +256,81 @@ def test_models_table(db):
         mid = q.add_model(conn, "gat", "policy", "/tmp/m.pt", {"epochs": 3})
     assert q.list_models(db.read(), "policy")[0]["id"] == mid
     assert q.list_models(db.read())[0]["metadata"] == {"epochs": 3}
+
+
+def test_the_json_page_of_runs_is_the_listing(db):
+    """``list_runs_json`` is ``list_runs`` as JSON for every filter and order, with the stored
+    configuration and statistics parsed, and non-finite floats (an infinite column, NaN in an
+    older row's stored text) written as null."""
+    import json
+
+    pid, (batch, ids) = _batch(db, n=4)
+    with db.write() as conn:
+        q.claim_next_run(conn, worker_pid=7)
+        q.finish_run(
+            conn,
+            ids[0],
+            status="solved",
+            message="ok",
+            planner_seconds=0.25,
+            stats={"expansions": 3},
+        )
+        q.request_cancel(conn, ids[3])
+        conn.execute("UPDATE runs SET wall_seconds = ? WHERE id = ?", (float("inf"), ids[0]))
+        conn.execute("UPDATE runs SET stats = ? WHERE id = ?", ('{"h": NaN, "e": 1}', ids[1]))
+    conn = db.read()
+    for kwargs in (
+        {},
+        {"status": "queued"},
+        {"batch": batch, "descending": True},
+        {"problem": pid, "limit": 2, "offset": 1},
+        {"status": "solved"},
+        {"problem": pid + 1},
+    ):
+        rows, total = q.list_runs(conn, **kwargs)
+        page = json.loads(q.list_runs_json(conn, **kwargs))
+        assert page["total"] == total and len(page["runs"]) == len(rows)
+        for got, want in zip(page["runs"], rows, strict=True):
+            if want["id"] == ids[0]:
+                assert got["wall_seconds"] is None and want["wall_seconds"] == float("inf")
+                want = {**want, "wall_seconds": None}
+            if want["id"] == ids[1]:
+                assert got["stats"] == {"h": None, "e": 1}
+                want = {**want, "stats": {"h": None, "e": 1}}
+            assert got == want
+    solved = json.loads(q.list_runs_json(conn, status="solved"))["runs"]
+    assert [r["stats"] for r in solved] == [{"expansions": 3}]
+    flags = [r["cancel_requested"] for r in json.loads(q.list_runs_json(conn))["runs"]]
+    assert flags == [False, False, False, True] and {type(f) for f in flags} == {bool}
+
+
+def test_the_json_page_keeps_finished_runs_written_and_rewrites_a_changed_one(db):
+    import json
+
+    _, (_, ids) = _batch(db, n=3)
+    cache = q.RunJSONCache(size=2)
+    with db.write() as conn:
+        q.claim_next_run(conn, worker_pid=7)
+        q.finish_run(conn, ids[0], status="failed", message="first try", planner_seconds=1.0)
+        q.claim_next_run(conn, worker_pid=7)  # ids[1] running: never kept
+    conn = db.read()
+    first = q.list_runs_json(conn, cache=cache)
+    assert first == q.list_runs_json(conn) and len(cache) == 1
+    # the kept text is what is served: a change the version does not see stays unseen ...
+    with db.write() as w:
+        w.execute("UPDATE runs SET message = 'edited' WHERE id = ?", (ids[0],))
+    assert json.loads(q.list_runs_json(conn, cache=cache))["runs"][0]["message"] == "first try"
+    # ... and one it sees (the run queued again and finished anew) is written again
+    with db.write() as w:
+        w.execute(
+            "UPDATE runs SET status = 'queued', attempts = attempts + 1 WHERE id = ?", (ids[0],)
+        )
+    page = json.loads(q.list_runs_json(conn, cache=cache))
+    assert page["runs"][0]["status"] == "queued" and page["runs"][0]["message"] == "edited"
+    with db.write() as w:
+        w.execute("UPDATE runs SET status = 'solved', message = 'second' WHERE id = ?", (ids[0],))
+        w.execute("UPDATE runs SET status = 'failed', finished = 1.0 WHERE id != ?", (ids[0],))
+    page = json.loads(q.list_runs_json(conn, cache=cache))
+    assert [r["status"] for r in page["runs"]] == ["solved", "failed", "failed"]
+    assert page["runs"][0]["message"] == "second" and len(cache) == 2  # bounded: size 2
+    assert q.list_runs_json(conn, cache=cache) == q.list_runs_json(conn)
