@@ -245,12 +245,13 @@ def _run_page(
     limit: int,
     offset: int,
     descending: bool,
+    columns: str = _RUN_COLUMNS,
 ) -> tuple[list[sqlite3.Row], int]:
     where, params = _where(status=status, batch_id=batch, problem_id=problem)
     total = conn.execute(f"SELECT count(*) FROM runs{where}", params).fetchone()[0]
     order = "DESC" if descending else "ASC"
     rows = conn.execute(
-        f"SELECT {_RUN_COLUMNS} FROM runs{where} ORDER BY id {order} LIMIT ? OFFSET ?",
+        f"SELECT {columns} FROM runs{where} ORDER BY id {order} LIMIT ? OFFSET ?",
         [*params, limit, offset],
     ).fetchall()
     return rows, int(total)
@@ -333,27 +334,53 @@ def list_runs_json(
     cache: RunJSONCache | None = None,
 ) -> bytes:
     """``{"runs": [...], "total": N}`` of ``list_runs`` as JSON, each run written by
-    ``_run_json`` or, when finished and in ``cache``, taken from it."""
-    rows, total = _run_page(
-        conn,
-        status=status,
-        batch=batch,
-        problem=problem,
-        limit=limit,
-        offset=offset,
-        descending=descending,
-    )
-    parts = []
-    for row in rows:
-        if cache is None or row["status"] not in TERMINAL_STATUSES:
-            parts.append(_run_json(row))
-            continue
-        version = (row["status"], row["finished"], row["attempts"], row["interruptions"])
-        text = cache.get(row["id"], version)
-        if text is None:
-            text = _run_json(row)
-            cache.put(row["id"], version, text)
-        parts.append(text)
+    ``_run_json`` or, when finished and in ``cache``, taken from it.  With a cache, the page is
+    first read as ids and versions only, and whole rows only for the runs not kept (in one
+    read transaction: one snapshot of the store)."""
+    page = {
+        "status": status,
+        "batch": batch,
+        "problem": problem,
+        "limit": limit,
+        "offset": offset,
+        "descending": descending,
+    }
+    if cache is None:
+        rows, total = _run_page(conn, **page)
+        return _page_json([_run_json(row) for row in rows], total)
+    conn.execute("BEGIN")
+    try:
+        heads, total = _run_page(conn, **page, columns=_VERSION_COLUMNS)
+        parts: list[bytes | None] = []
+        missing: list[int] = []
+        for head in heads:
+            run_id, run_status = head[0], head[1]
+            text = cache.get(run_id, tuple(head[1:])) if run_status in TERMINAL_STATUSES else None
+            parts.append(text)
+            if text is None:
+                missing.append(run_id)
+        if missing:
+            marks = ",".join("?" * len(missing))
+            rows = conn.execute(
+                f"SELECT {_RUN_COLUMNS} FROM runs WHERE id IN ({marks})", missing
+            ).fetchall()
+            written = {row["id"]: _run_json(row) for row in rows}
+    finally:
+        conn.execute("COMMIT")
+    for i, head in enumerate(heads):
+        if parts[i] is None:
+            parts[i] = text = written[head[0]]
+            if head[1] in TERMINAL_STATUSES:
+                cache.put(head[0], tuple(head[1:]), text)
+    return _page_json([p for p in parts if p is not None], total)
+
+
+# what tells a kept run's JSON from its row (RunJSONCache): a finished run changes no more, but a
+# run queued again after an interruption finishes anew
+_VERSION_COLUMNS = "id, status, finished, attempts, interruptions"
+
+
+def _page_json(parts: list[bytes], total: int) -> bytes:
     return b'{"runs":[' + b",".join(parts) + b'],"total":' + str(total).encode() + b"}"
 
 

@@ -16,6 +16,7 @@ from fastapi import FastAPI
 
 from lazytamp.db.connection import Database
 from lazytamp.server.config import ServerConfig
+from lazytamp.server.deps import read_gate
 from lazytamp.server.errors import install_error_handlers
 from lazytamp.server.guard import BodyLimit
 from lazytamp.server.openapi import allow_head, document
@@ -87,6 +88,7 @@ def create_app(config: ServerConfig | None = None) -> FastAPI:
         redoc_url=None,
     )
     app.state.config = config
+    app.state.read_gate = read_gate(config)
     app.state.view = None  # the 3D view (web/view/server.py) while the server runs
     app.add_middleware(BodyLimit, max_body=config.max_body_bytes)
     install_error_handlers(app)

@@ -42,6 +42,9 @@ class ServerConfig:
     # API and the event streams answer while every core plans; a worker loses time to them only
     # while they have work (0: the server's priority)
     worker_niceness: int = 10
+    # request handlers reading the store at once (server/deps.py's store_read); more wait on the
+    # event loop: sqlite3 hands the GIL round every reading thread at each row
+    read_concurrency: int = 2
     # "forkserver" (default): forked from a clean process that imported the planner and the
     # domains once (pybullet is connected only inside runs; ~25x more runs/min on small
     # problems); "spawn": every worker a fresh interpreter (about 1.3 s of imports each)
@@ -74,6 +77,8 @@ class ServerConfig:
             raise ValueError(f"viser_port must be in 0..65535, got {self.viser_port}")
         if self.runs_per_process < 1:
             raise ValueError(f"runs_per_process must be >= 1, got {self.runs_per_process}")
+        if self.read_concurrency < 1:
+            raise ValueError(f"read_concurrency must be >= 1, got {self.read_concurrency}")
         if not 0 <= self.worker_niceness <= 19:
             raise ValueError(f"worker_niceness must be in 0..19, got {self.worker_niceness}")
         self.event_limit()  # a ValueError naming the bad value

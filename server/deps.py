@@ -7,7 +7,9 @@ with one router and sets ``app.dependency_overrides[get_db]`` (and the others) i
 
 from __future__ import annotations
 
+import asyncio
 import hmac
+from collections.abc import AsyncIterator
 from typing import Annotated, Protocol, cast
 
 from fastapi import Depends, HTTPException, Query, Request
@@ -125,3 +127,26 @@ async def require_token(request: Request, config: Config, credentials: Credentia
 
 
 Authorized = Depends(require_token)
+
+
+async def store_read(request: Request) -> AsyncIterator[None]:
+    """A place among the requests reading the store at once (``ServerConfig.read_concurrency``,
+    ``app.state.read_gate``), held while the handler runs in the thread pool; the others wait
+    on the event loop.  The ``sqlite3`` module lets go of the GIL around every step of a query,
+    so with 40 threads reading at once each row handed the GIL round them: 200 clients on
+    ``GET /runs`` cost ~10,000 futex calls and ~45 ms of CPU per request, against 3 ms with two
+    readers.  An app built without the gate (a test's) reads ungated."""
+    gate = getattr(request.app.state, "read_gate", None)
+    if gate is None:
+        yield
+        return
+    async with gate:
+        yield
+
+
+StoreRead = Depends(store_read)
+
+
+def read_gate(config: ServerConfig) -> asyncio.Semaphore:
+    """The gate of ``store_read`` for an app of ``config``."""
+    return asyncio.Semaphore(config.read_concurrency)

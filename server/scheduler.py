@@ -254,16 +254,17 @@ class Scheduler:
             return sum(1 for p in self._procs if p.run_id is not None)
 
     def status(self) -> dict[str, Any]:
-        with self._lock:
-            return {
-                "workers": self.config.workers,
-                "processes": [
-                    {"pid": p.process.pid, "run": p.run_id, "ready": p.ready} for p in self._procs
-                ],
-                "busy": sum(1 for p in self._procs if p.run_id is not None),
-                "ready": sum(1 for p in self._procs if p.ready and p.run_id is None),
-                "subscribers": self.hub.subscriber_count(),
-            }
+        """The workers for ``/health``: a snapshot of the process list taken without the
+        dispatch lock, which a dispatch holds while it writes the store or starts a process;
+        ``/health`` answers on the event loop and must never wait for it."""
+        procs = list(self._procs)  # one step under the GIL: a consistent list
+        return {
+            "workers": self.config.workers,
+            "processes": [{"pid": p.process.pid, "run": p.run_id, "ready": p.ready} for p in procs],
+            "busy": sum(1 for p in procs if p.run_id is not None),
+            "ready": sum(1 for p in procs if p.ready and p.run_id is None),
+            "subscribers": self.hub.subscriber_count(),
+        }
 
     # ------------------------------------------------------------------ dispatch
     def _dispatch_loop(self) -> None:

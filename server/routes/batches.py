@@ -13,7 +13,7 @@ from fastapi import APIRouter, HTTPException, Response
 
 from lazytamp.db import queries
 from lazytamp.db.connection import Database
-from lazytamp.server.deps import DB, Limit, Offset
+from lazytamp.server.deps import DB, Limit, Offset, StoreRead
 
 router = APIRouter(tags=["batches"])
 
@@ -23,14 +23,14 @@ def _known(db: Database, batch_id: int) -> None:
         raise HTTPException(404, f"unknown batch id {batch_id}")
 
 
-@router.get("/batches")
+@router.get("/batches", dependencies=[StoreRead])
 def get_batches(db: DB, limit: Limit, offset: Offset = 0) -> dict[str, Any]:
     """The batches, newest first, with their run counts per status."""
     rows, total = queries.list_batches(db.read(), limit=limit, offset=offset)
     return {"batches": queries.finite(rows), "total": total}
 
 
-@router.get("/batches/{batch_id}")
+@router.get("/batches/{batch_id}", dependencies=[StoreRead])
 def get_batch(batch_id: int, db: DB) -> dict[str, Any]:
     summary = queries.batch_summary(db.read(), batch_id)
     if summary is None:
@@ -38,7 +38,7 @@ def get_batch(batch_id: int, db: DB) -> dict[str, Any]:
     return dict(queries.finite(summary))
 
 
-@router.get("/batches/{batch_id}/configs")
+@router.get("/batches/{batch_id}/configs", dependencies=[StoreRead])
 def get_batch_configs(batch_id: int, db: DB) -> dict[str, Any]:
     """The batch's runs per solver configuration (in the request's order): counts per status
     and the solved runs' planner times, ascending."""

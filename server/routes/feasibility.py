@@ -13,7 +13,7 @@ from fastapi import APIRouter
 from lazytamp.db import queries
 from lazytamp.planner.lazy.cg import stream_of_key
 from lazytamp.planner.lazy.feasibility import phi_of_counts
-from lazytamp.server.deps import DB
+from lazytamp.server.deps import DB, StoreRead
 from lazytamp.server.routes.runs import run_or_404
 
 router = APIRouter(tags=["feasibility"])
@@ -32,7 +32,7 @@ def phi_json(rows: list[tuple[str, int, int]]) -> list[dict[str, Any]]:
     ]
 
 
-@router.get("/runs/{run_id}/feasibility")
+@router.get("/runs/{run_id}/feasibility", dependencies=[StoreRead])
 def get_run_feasibility(run_id: int, db: DB) -> dict[str, Any]:
     """The run's Φ; ``scene``: the key of its problem's scene (``/scenes/{scene}/feasibility``)."""
     run_or_404(db, run_id)
@@ -49,7 +49,7 @@ def get_run_feasibility(run_id: int, db: DB) -> dict[str, Any]:
     }
 
 
-@router.get("/scenes/{scene_key}/feasibility")
+@router.get("/scenes/{scene_key}/feasibility", dependencies=[StoreRead])
 def get_scene_feasibility(scene_key: str, db: DB) -> dict[str, Any]:
     rows = queries.phi_scene_rows(db.read(), scene_key)
     return {"scene": scene_key, "rows": phi_json(rows), "total": len(rows)}

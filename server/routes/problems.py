@@ -32,7 +32,7 @@ from lazytamp.domains.registry import (
     load_document,
 )
 from lazytamp.server.bounds import INT64_MAX
-from lazytamp.server.deps import DB, Authorized, Config, Limit, Offset
+from lazytamp.server.deps import DB, Authorized, Config, Limit, Offset, StoreRead
 from lazytamp.server.errors import BadInput, validation_error
 from lazytamp.server.models import GenerateRequest
 from lazytamp.server.openapi import refusals
@@ -112,7 +112,7 @@ def post_problem(document: ProblemDocument, db: DB) -> dict[str, Any]:
     return {"id": pid}
 
 
-@router.get("/problems")
+@router.get("/problems", dependencies=[StoreRead])
 def get_problems(
     db: DB,
     limit: Limit,
@@ -152,7 +152,7 @@ def generate(req: GenerateRequest, db: DB, config: Config) -> dict[str, Any]:
     return {"ids": ids}
 
 
-@router.get("/problems/{problem_id:int}")
+@router.get("/problems/{problem_id:int}", dependencies=[StoreRead])
 def get_problem(problem_id: int, db: DB) -> dict[str, Any]:
     problem = queries.get_problem(db.read(), problem_id)
     if problem is None:

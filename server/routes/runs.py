@@ -15,7 +15,7 @@ from lazytamp.db import queries
 from lazytamp.db.connection import Database
 from lazytamp.db.schema import RUN_STATUSES
 from lazytamp.server.config import ServerConfig
-from lazytamp.server.deps import DB, Authorized, Config, Limit, Offset, Queue
+from lazytamp.server.deps import DB, Authorized, Config, Limit, Offset, Queue, StoreRead
 from lazytamp.server.errors import BadInput
 from lazytamp.server.model_store import ModelError, ModelStore, models_dir
 from lazytamp.server.models import RunRequest, SolverConfig
@@ -82,7 +82,7 @@ def post_runs(req: RunRequest, db: DB, config: Config, scheduler: Queue) -> dict
     return {"batch": batch, "runs": ids}
 
 
-@router.get("/runs", response_model=dict[str, Any])
+@router.get("/runs", response_model=dict[str, Any], dependencies=[StoreRead])
 def get_runs(
     db: DB,
     limit: Limit,
@@ -110,7 +110,7 @@ def get_runs(
     return Response(text, media_type="application/json")
 
 
-@router.get("/runs/{run_id}")
+@router.get("/runs/{run_id}", dependencies=[StoreRead])
 def get_run(run_id: int, db: DB) -> dict[str, Any]:
     return dict(queries.finite(run_or_404(db, run_id)))
 

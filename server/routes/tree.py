@@ -17,13 +17,13 @@ from typing import Annotated, Any, Literal
 from fastapi import APIRouter, HTTPException, Query
 
 from lazytamp.db import queries
-from lazytamp.server.deps import DB, Authorized, Limit, Offset
+from lazytamp.server.deps import DB, Authorized, Limit, Offset, StoreRead
 from lazytamp.server.routes.runs import run_or_404
 
 router = APIRouter(tags=["tree"], dependencies=[Authorized])
 
 
-@router.get("/runs/{run_id}/tree")
+@router.get("/runs/{run_id}/tree", dependencies=[StoreRead])
 def get_tree(
     run_id: int,
     db: DB,
@@ -42,7 +42,7 @@ def get_tree(
     return dict(queries.finite({"run": run_id, "nodes": nodes, "total": total}))
 
 
-@router.get("/runs/{run_id}/tree/children")
+@router.get("/runs/{run_id}/tree/children", dependencies=[StoreRead])
 def get_children(
     run_id: int,
     db: DB,
@@ -61,7 +61,7 @@ def get_children(
     return dict(queries.finite(out))
 
 
-@router.get("/runs/{run_id}/tree/skeletons")
+@router.get("/runs/{run_id}/tree/skeletons", dependencies=[StoreRead])
 def get_skeletons(run_id: int, db: DB, limit: Limit, offset: Offset = 0) -> dict[str, Any]:
     """One page of the nodes where a skeleton ended (``skeleton_id`` 0, 1, ... in the order
     found), with their status: skeleton, failed (refinement failed) or refined."""
@@ -70,7 +70,7 @@ def get_skeletons(run_id: int, db: DB, limit: Limit, offset: Offset = 0) -> dict
     return dict(queries.finite({"run": run_id, "offset": offset, "nodes": nodes, "total": total}))
 
 
-@router.get("/runs/{run_id}/tree/nodes/{node_id}")
+@router.get("/runs/{run_id}/tree/nodes/{node_id}", dependencies=[StoreRead])
 def get_node(run_id: int, node_id: int, db: DB) -> dict[str, Any]:
     """A node, its path from the root (``path``: the nodes, ``actions``: their actions), and
     for a skeleton's node ``skeleton``: its actions, CG and refinement outcome (else null)."""

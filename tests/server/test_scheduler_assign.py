@@ -70,3 +70,32 @@ def test_an_unreadable_stored_config_fails_its_run_only(setup):
     run = queries.get_run(db.read(), ids[0])
     assert run["status"] == "failed" and "stored solver configuration is invalid" in run["message"]
     assert scheduler._assign(proc) and pipe.sent[0][1].id == ids[1]
+
+
+def test_status_answers_while_a_dispatch_holds_the_lock(setup):
+    """``/health`` asks ``status`` on the event loop: it must not wait for a dispatch."""
+    import threading
+    import time
+
+    _, scheduler, proc, _ = setup
+    proc.ready = True
+    scheduler._procs.append(proc)
+    held, release = threading.Event(), threading.Event()
+
+    def dispatch() -> None:
+        with scheduler._lock:
+            held.set()
+            release.wait(10)
+
+    t = threading.Thread(target=dispatch)
+    t.start()
+    try:
+        assert held.wait(5)
+        t0 = time.monotonic()
+        status = scheduler.status()  # would block here for 10 s if it took the lock
+        assert time.monotonic() - t0 < 1.0
+        assert status["processes"] == [{"pid": 4242, "run": None, "ready": True}]
+        assert status["ready"] == 1 and status["busy"] == 0
+    finally:
+        release.set()
+        t.join()

@@ -25,3 +25,9 @@ def test_health_without_the_token_says_only_status_and_version(make_client):
     assert client.get("/health").json() == {"status": "ok", "version": "0.1.0"}
     full = client.get("/health", headers={"Authorization": "Bearer t0k"}).json()
     assert full["db"] and full["scheduler"] == {"workers": 0, "busy": 0}
+
+
+def test_health_answers_on_the_event_loop():
+    import inspect
+
+    assert inspect.iscoroutinefunction(health.health)
