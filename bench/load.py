@@ -420,6 +420,7 @@ def descriptor_cycles(url: str, pid: int, problems: list[int], s: Settings) -> d
     time.sleep(0.3)
     before = {"fds": open_fds(pid), "threads": threads(pid), "kinds": fd_kinds(pid)}
     after: list[int] = []
+    store: list[int] = []
     thread_counts: list[int] = []
     replies: dict[str, int] = {}
     for i in range(s.cycles):
@@ -429,6 +430,7 @@ def descriptor_cycles(url: str, pid: int, problems: list[int], s: Settings) -> d
         httpx.get(url + "/health", timeout=30)
         time.sleep(0.3)
         after.append(open_fds(pid))
+        store.append(_store_fds(pid))
         thread_counts.append(threads(pid))
         print(f"cycle {i + 1}: {after[-1]} descriptors, {thread_counts[-1]} threads", flush=True)
     out = {
@@ -439,9 +441,19 @@ def descriptor_cycles(url: str, pid: int, problems: list[int], s: Settings) -> d
         "replies": replies,
         "growth_first_to_last_cycle": after[-1] - after[0],
         "growth_from_before": after[-1] - before["fds"],
+        "store_fds_each_cycle": store,
     }
-    out["flat"] = out["growth_first_to_last_cycle"] <= 2
+    # A leak grows every cycle; the count also holds the pipes of the worker processes, which
+    # come and go with the batch's runs (a fresh process per run: +3 while one starts), so
+    # flat is: the fewest over the last three cycles no more than the first cycle's + 2, and
+    # the same of the store's own descriptors (file, -wal, -shm) against the first cycle's.
+    out["flat"] = min(after[-3:]) <= after[0] + 2 and min(store[-3:]) <= store[0]
     return out
+
+
+def _store_fds(pid: int) -> int:
+    kinds = fd_kinds(pid)
+    return sum(kinds.get(k, 0) for k in (".db", ".db-wal", ".db-shm"))
 
 
 # ---------------------------------------------------------------------------- storage
