@@ -337,20 +337,25 @@ def list_runs_json(
     ``_run_json`` or, when finished and in ``cache``, taken from it.  With a cache, the page is
     first read as ids and versions only, and whole rows only for the runs not kept (in one
     read transaction: one snapshot of the store)."""
-    page = {
-        "status": status,
-        "batch": batch,
-        "problem": problem,
-        "limit": limit,
-        "offset": offset,
-        "descending": descending,
-    }
+
+    def read(columns: str) -> tuple[list[sqlite3.Row], int]:
+        return _run_page(
+            conn,
+            status=status,
+            batch=batch,
+            problem=problem,
+            limit=limit,
+            offset=offset,
+            descending=descending,
+            columns=columns,
+        )
+
     if cache is None:
-        rows, total = _run_page(conn, **page)
+        rows, total = read(_RUN_COLUMNS)
         return _page_json([_run_json(row) for row in rows], total)
     conn.execute("BEGIN")
     try:
-        heads, total = _run_page(conn, **page, columns=_VERSION_COLUMNS)
+        heads, total = read(_VERSION_COLUMNS)
         parts: list[bytes | None] = []
         missing: list[int] = []
         for head in heads:
