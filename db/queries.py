@@ -16,7 +16,7 @@ import statistics
 import threading
 import time
 from collections import OrderedDict
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any, cast
 
 import pydantic_core
@@ -227,11 +227,13 @@ _RUN_COLUMNS = (
 )
 
 
-def _run_dict(row: sqlite3.Row) -> dict[str, Any]:
+def _run_dict(row: sqlite3.Row, loads: Callable[[str], Any] = json.loads) -> dict[str, Any]:
+    """A run's row with its stored JSON columns parsed by ``loads``."""
     out = dict(row)
     for name in ("config", "stats", "plan"):
         if name in out:
-            out[name] = _loads(out[name])
+            text = out[name]
+            out[name] = None if text is None else loads(text)
     out["cancel_requested"] = bool(out.get("cancel_requested"))
     return out
 
@@ -314,11 +316,7 @@ class RunJSONCache:
 def _run_json(row: sqlite3.Row) -> bytes:
     """One run of a page as JSON: its stored configuration and statistics parsed, written by
     pydantic-core (Rust; ``json`` took three times as long), non-finite floats as null."""
-    run = dict(row)
-    for name in ("config", "stats"):
-        text = run[name]
-        run[name] = None if text is None else pydantic_core.from_json(text)
-    run["cancel_requested"] = bool(run["cancel_requested"])
+    run = _run_dict(row, loads=pydantic_core.from_json)
     return pydantic_core.to_json(run, inf_nan_mode="null")
 
 
