@@ -60,9 +60,9 @@ def test_a_stalled_server_bounds_the_backlog_and_reports_what_was_dropped():
     assert [int(e["cg_key"][1:]) for e in kept] == sorted(int(e["cg_key"][1:]) for e in kept)
 
 
-def test_a_flood_is_thinned_to_the_rate_after_the_burst():
-    got: list[list[dict]] = []
-    b = EventBatcher(
+def _rate_limited(got: list[list[dict]]) -> EventBatcher:
+    """A batcher of 1000 events/s after a burst of 200, its batches decoded into ``got``."""
+    return EventBatcher(
         lambda m: got.append(_dicts(m[2])),
         run_id=1,
         interval=0.01,
@@ -70,6 +70,11 @@ def test_a_flood_is_thinned_to_the_rate_after_the_burst():
         rate=1000.0,
         burst=200.0,
     )
+
+
+def test_a_flood_is_thinned_to_the_rate_after_the_burst():
+    got: list[list[dict]] = []
+    b = _rate_limited(got)
     t0 = time.monotonic()
     while time.monotonic() - t0 < 0.2:
         b(FeasibilityUpdated(cg_key="k", attempts=1, successes=0))
@@ -144,14 +149,7 @@ def test_a_full_pipe_does_not_block_the_planner_and_keeps_order():
 
 def test_the_bounds_never_drop_the_events_the_tree_is_built_from():
     got: list[list[dict]] = []
-    b = EventBatcher(
-        lambda m: got.append(_dicts(m[2])),
-        run_id=1,
-        interval=0.01,
-        max_batch=100,
-        rate=1000.0,
-        burst=200.0,
-    )
+    b = _rate_limited(got)
     t0 = time.monotonic()
     n = 0
     while time.monotonic() - t0 < 0.2:
