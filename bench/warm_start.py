@@ -16,6 +16,8 @@ warm from the Φ its cold run left, once per ``--rules`` entry:
 Every run is one spawned process (pybullet worlds never share a process), one at a time, the
 cold and warm runs of a problem back to back.  Times are wall (``seconds``) and CPU
 (``cpu_seconds``, ``time.process_time`` of the ``lazy`` call: steadier on a shared machine).
+``--repeat K`` runs every solved (problem, rule) K times, cold and warm interleaved, and
+takes the median time (a sub-second solve varies up to 2x between identical runs here).
 Per problem the JSON holds each run's status, skeletons, expansions, stream evaluations and
 times, and the warm prior's size (keys, keys with φ < 1 by the raw rule, the largest raw c);
 the summary gives solved counts, medians and the warm / cold CPU ratio per problem solved by both.
@@ -24,7 +26,7 @@ goal atom dropped, or a single atom's table moved to the next table), cold and w
 *original* problem's Φ: Φ shared by different problems of one scene (``"edit"`` in the JSON).
 
     .venv/bin/python bench/warm_start.py --family clutter,stacking --count 20 --seed 7200 \
-        --time-limit 30 --rules prior,prior-g --goal-edit --json OUT [--resume]
+        --time-limit 30 --rules prior,prior-g --goal-edit --repeat 3 --json OUT [--resume]
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from __future__ import annotations
 import argparse
 import json
 import multiprocessing as mp
+import statistics
 import time
 from pathlib import Path
 from typing import Any
@@ -111,6 +114,34 @@ def run(doc: dict[str, Any], time_limit: float, prior: Any, rule: str) -> dict[s
     if proc.is_alive():
         proc.kill()
     return res
+
+
+def repeat_solved(
+    entry: dict[str, Any],
+    doc: dict[str, Any],
+    time_limit: float,
+    prior: Any,
+    rules: list[str],
+    repeat: int,
+) -> None:
+    """Run again, ``repeat - 1`` more times and cold and warm interleaved, every run of ``entry``
+    that solved; keep each run's CPU and wall times (``*_runs``) and report their medians.  A
+    sub-second solve varies up to 2x between identical runs on a shared machine, so a single
+    pair's ratio says little.  Statuses of the repeats are kept (``status_runs``)."""
+    keys = [k for k in ("cold", *rules) if entry[k].get("solved")]
+    for key in keys:
+        entry[key]["cpu_seconds_runs"] = [entry[key]["cpu_seconds"]]
+        entry[key]["seconds_runs"] = [entry[key]["seconds"]]
+        entry[key]["status_runs"] = [entry[key]["status"]]
+    for _ in range(repeat - 1):
+        for key in keys:
+            again = run(doc, time_limit, None if key == "cold" else prior, key)
+            for field in ("cpu_seconds", "seconds", "status"):
+                entry[key][f"{field}_runs"].append(again.get(field))
+    for key in keys:
+        for field in ("cpu_seconds", "seconds"):
+            times = [t for t in entry[key][f"{field}_runs"] if t is not None]
+            entry[key][field] = statistics.median(times)
 
 
 def edit_goal(doc: dict[str, Any]) -> dict[str, Any]:
@@ -223,6 +254,9 @@ def main() -> None:
         "--rules", default="prior", help="comma-separated: prior, prior@M, prior-g, raw"
     )
     ap.add_argument("--goal-edit", action="store_true", help="also cold vs warm after a goal edit")
+    ap.add_argument(
+        "--repeat", type=int, default=1, help="runs per solved (problem, rule): median CPU time"
+    )
     ap.add_argument("--json", type=Path, default=None)
     ap.add_argument(
         "--resume", action="store_true", help="keep the problems already in --json, do the rest"
@@ -245,6 +279,7 @@ def main() -> None:
             prior = cold.pop("phi", [])
             for rule in rules:
                 row[rule] = run(doc, args.time_limit, prior, rule)
+            repeat_solved(row, doc, args.time_limit, prior, rules, args.repeat)
             print(f"{doc['name']}  {_line(row, ['cold', *rules])}", flush=True)
             if args.goal_edit:
                 edited = edit_goal(doc)
@@ -253,6 +288,7 @@ def main() -> None:
                 edit["cold"].pop("phi", None)
                 for rule in rules:
                     edit[rule] = run(edited, args.time_limit, prior, rule)
+                repeat_solved(edit, edited, args.time_limit, prior, rules, args.repeat)
                 row["edit"] = edit
                 print(f"  goal edit {edit['goal']}  {_line(edit, ['cold', *rules])}", flush=True)
             rows.append(row)

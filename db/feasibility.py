@@ -25,7 +25,12 @@ import sqlite3
 from collections.abc import Iterable, Iterator
 
 from lazytamp.db import queries
-from lazytamp.planner.lazy.feasibility import PRIOR_STRENGTH, phi_with_prior, prior_failures_of
+from lazytamp.planner.lazy.feasibility import (
+    PRIOR_STRENGTH,
+    phi_with_prior,
+    prior_failures_of,
+    prior_proven_of,
+)
 
 
 class SQLiteFeasibility:
@@ -76,6 +81,9 @@ class SQLiteFeasibility:
 
     def prior_failures(self) -> frozenset[str]:
         return prior_failures_of(self._base)
+
+    def prior_proven(self) -> frozenset[str]:
+        return prior_proven_of(self._base)
 
     def resolve_prior_strength(self, strength: float) -> None:
         if not self._explicit:

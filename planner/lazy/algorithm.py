@@ -94,7 +94,7 @@ from lazytamp.planner.lazy.optimistic import (
     OptimisticHeuristic,
     unreachable_goals,
 )
-from lazytamp.planner.lazy.priority import LazyPriority, make_lazy_priority
+from lazytamp.planner.lazy.priority import LazyAStarPriority, LazyPriority, make_lazy_priority
 from lazytamp.planner.lazy.refine import RefinementResult, SamplerErrors, refine_detailed
 from lazytamp.planner.lazy.skeleton import SkeletonSpace
 from lazytamp.planner.pddl.model import And, Atom, Condition, Exists, Forall, Imply, Not, Or
@@ -472,9 +472,12 @@ def search_routine(config: LazyConfig, space: Any, priority: LazyPriority) -> Se
             return beam_search(space, priority, width, should_stop=should_stop)
 
     elif config.search == "bfs":
+        tie_break = None  # a warm start's prior orders ties in f (LazyAStarPriority.tie_break)
+        if isinstance(priority, LazyAStarPriority) and priority.breaks_ties:
+            tie_break = priority.tie_break
 
         def search(should_stop: Callable[[], bool]) -> SearchResult[Any]:
-            return best_first_search(space, priority, should_stop=should_stop)
+            return best_first_search(space, priority, should_stop=should_stop, tie_break=tie_break)
 
     else:
         raise ValueError(

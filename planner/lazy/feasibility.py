@@ -97,6 +97,11 @@ class Feasibility(Protocol):
         run); the feedback-cost heuristic learns them when the search first meets them."""
         ...
 
+    def prior_proven(self) -> frozenset[str]:
+        """The keys a warm start's prior saw succeed (empty for a cold run): A* breaks ties in
+        f towards the nodes whose actions use more of them (``LazyAStarPriority.tie_break``)."""
+        ...
+
     def resolve_prior_strength(self, strength: float) -> None:
         """The run's choice of m for the prior (``lazy``: by whether h sees it); kept only if the
         table was made without an explicit ``prior_strength``."""
@@ -161,6 +166,9 @@ class InMemoryFeasibility:
     def prior_failures(self) -> frozenset[str]:
         return prior_failures_of(self._prior)
 
+    def prior_proven(self) -> frozenset[str]:
+        return prior_proven_of(self._prior)
+
     def attempts(self, key: str) -> int:
         c = self._counts.get(key)
         p = self._prior.get(key)
@@ -209,6 +217,11 @@ def prior_failures_of(prior: dict[str, tuple[int, int]]) -> frozenset[str]:
     """The keys of a prior (key -> (attempts, successes)) that ``phi_with_prior`` prices:
     attempted and never successful."""
     return frozenset(k for k, (a, s) in prior.items() if a > 0 and s == 0)
+
+
+def prior_proven_of(prior: dict[str, tuple[int, int]]) -> frozenset[str]:
+    """The keys of a prior (key -> (attempts, successes)) that ever succeeded."""
+    return frozenset(k for k, (_, s) in prior.items() if s > 0)
 
 
 def phi_with_prior(

@@ -79,6 +79,26 @@ class LazyAStarPriority:
         # of the rearrangement domain has tens of per-object test instances).
         self._cost: dict[int, float] = {}
         self._readers: dict[str, list[int]] = {}
+        # a warm start's proven keys (ever succeeded in the prior) break ties in f
+        self._proven = table.prior_proven() if feedback else frozenset()
+        self._uses_proven: dict[int, float] = {}
+
+    @property
+    def breaks_ties(self) -> bool:
+        """Whether ``tie_break`` orders anything: only a warm start's prior proved keys."""
+        return bool(self._proven)
+
+    def _proven_here(self, node: Any) -> float:
+        proven = self._proven
+        return float(sum(1 for inst in node.action.streams if inst.key in proven))
+
+    def tie_break(self, node: Any) -> float:
+        """The second key of A*'s order (lower first): minus the number of stream instances
+        along the node's skeleton whose CG keys the warm start's prior saw succeed.  Among
+        nodes of equal f, the one that re-uses more of what earlier runs refined goes first;
+        f itself, and so the paper's rule, are unchanged, and a cold run (no prior) keeps
+        the first-in first-out order."""
+        return -_path_sum(node, self._uses_proven, self._proven_here)
 
     def cost(self, node: Any) -> float:
         """c(a|s) = 1/φ(a|s) of the action leading to ``node``."""

@@ -93,6 +93,27 @@ def test_an_obstruction_still_there_is_avoided_in_fewer_skeletons():
     assert again.solved and again.stats.skeletons == 2
 
 
+def test_the_skeleton_the_prior_proved_is_tried_first():
+    """Two routes of equal cost that both work: cold A* takes the first generated (direct);
+    after a run whose solution went the other way (side's stream succeeded, direct's never
+    tried), the warm run breaks the tie towards the proven route and refines it first."""
+    both = {
+        "s0": [
+            ("direct", ("x",), [("wide2", ("x",), 1)], "goal"),
+            ("side", ("x",), [("wide", ("x",), 1)], "goal"),
+        ],
+    }
+    problem = _problem(lambda x: _counter())
+    cold, _ = _solve(both, problem, InMemoryFeasibility())
+    assert [a.name for a in cold.plan or []] == ["direct"]
+    warm, _ = _solve(both, problem, InMemoryFeasibility(prior=[("wide(x)", 2, 1)]))
+    assert warm.solved and warm.stats.skeletons == 1
+    assert [a.name for a in warm.plan or []] == ["side"]
+    # a prior that proved nothing leaves A*'s first-in first-out order
+    unproven, _ = _solve(both, problem, InMemoryFeasibility(prior=[("wide(x)", 2, 0)]))
+    assert [a.name for a in unproven.plan or []] == ["direct"]
+
+
 def _random_case(rng):
     """A random tree of states (depth 4, 2-3 actions each, a stream per action from a pool of 6,
     goals at some leaves) and two problems on it: which streams never succeed in each."""

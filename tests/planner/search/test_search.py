@@ -129,3 +129,27 @@ def test_beam_1_and_gbfs_on_a_grounded_task():
     # beam_1 expands one node per layer
     assert beam.expansions == len(beam.plan)
     assert ClassicalSpace(task).root().depth == 0
+
+
+# r -> a, b, c with one f; only c leads on to the goal
+TIES = {"r": ["a", "b", "c"], "c": ["g"]}
+
+
+def test_ties_in_f_go_first_in_first_out_without_a_tie_break():
+    space = GraphSpace(TIES, {"g"})
+    res = best_first_search(space, lambda n: 0.0)
+    assert res.status == "solved"
+    assert space.goal_tests[:4] == ["r", "a", "b", "c"]
+
+
+def test_a_tie_break_orders_nodes_of_equal_f_and_never_overrides_f():
+    space = GraphSpace(TIES, {"g"})
+    second = {"r": 0.0, "a": 0.0, "b": -1.0, "c": -2.0, "g": -3.0}
+    res = best_first_search(space, lambda n: 0.0, tie_break=lambda n: second[n.state])
+    assert res.status == "solved"
+    assert space.goal_tests == ["r", "c", "g"]  # c first among the ties; its child g next
+    # a lower f still wins over any tie-break: a has f -1
+    space = GraphSpace(TIES, {"g"})
+    f = {"r": 0.0, "a": -1.0, "b": 0.0, "c": 0.0, "g": 0.0}
+    best_first_search(space, lambda n: f[n.state], tie_break=lambda n: second[n.state])
+    assert space.goal_tests[:3] == ["r", "a", "c"]
