@@ -156,9 +156,17 @@ def _finite(value: float) -> float | None:
 
 
 def check_stream_map(problem: PDDLStreamProblem) -> None:
-    """Every declared stream has a sampler (rules need none), and none is a fluent stream (a
-    ValueError naming them otherwise)."""
+    """Every declared stream has a sampler (rules need none), none is a fluent stream and the
+    stream file has no optimizer (a ValueError naming them, with their file:line:col,
+    otherwise)."""
     streams = problem.streams.streams
+    optimizers = problem.streams.optimizers
+    if optimizers:
+        where = ", ".join(f"{o.name!r}" + (f" at {o.loc}" if o.loc else "") for o in optimizers)
+        raise ValueError(
+            f"optimizers (:optimizer) are not supported yet by LAZY: optimizer(s) {where} of "
+            f"{problem.name!r}"
+        )
     fluent = [s for s in streams if s.fluents]
     if fluent:
         where = ", ".join(f"{s.name!r}" + (f" at {s.loc}" if s.loc else "") for s in fluent)

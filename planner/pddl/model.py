@@ -317,12 +317,23 @@ class StreamPredicate:
 
 
 @dataclass(frozen=True)
+class StreamOptimizer:
+    """``(:optimizer NAME (:variable ...) (:constraint ...) (:objective ...))``: read (its parts
+    by kind and place) so that a stream file holding one parses; LAZY refuses it when planning."""
+
+    name: str
+    parts: tuple[tuple[str, Location | None], ...]  # (":variable" / ":constraint" / ..., where)
+    loc: Location | None = field(default=None, compare=False, hash=False, repr=False)
+
+
+@dataclass(frozen=True)
 class StreamFile:
     name: str
     streams: tuple[StreamSchema, ...]
     functions: tuple[StreamFunction, ...] = ()
     predicates: tuple[StreamPredicate, ...] = ()
     source: str = "<string>"
+    optimizers: tuple[StreamOptimizer, ...] = ()
 
     def stream(self, name: str) -> StreamSchema:
         for s in self.streams:

@@ -33,13 +33,19 @@ Validation performed:
   are used with its arity and certified facts are not fluent (not in an action effect).
   As in PDDLStream, a predicate the domain does not declare (one only the streams and the
   problem use) and a ``:function`` the domain does not declare are accepted, each used
-  with one arity throughout the stream file.
+  with one arity throughout the stream file.  An ``(:optimizer ...)`` is read (its name and
+  its parts' kinds and places) so that the file parses; LAZY refuses it when planning.
+
+Several stream files (PDDLStream's ``stream_pddl`` may be a list) are parsed one by one and
+joined by ``merge_streams``, which locates a stream or function declared twice and a predicate
+used with two arities across the files.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import TypeVar
 
@@ -71,6 +77,7 @@ from lazytamp.planner.pddl.model import (
     Problem,
     StreamFile,
     StreamFunction,
+    StreamOptimizer,
     StreamPredicate,
     StreamSchema,
 )
@@ -82,6 +89,7 @@ __all__ = [
     "load_domain",
     "load_problem",
     "load_streams",
+    "merge_streams",
     "parse_domain",
     "parse_problem",
     "parse_streams",
@@ -1175,6 +1183,7 @@ class _StreamParser(_Reader):
         streams: list[StreamSchema] = []
         functions: list[StreamFunction] = []
         predicates: list[StreamPredicate] = []
+        optimizers: list[StreamOptimizer] = []
         names: set[str] = set()
         for key, node in self.sections(define):
             k = key.text
@@ -1190,7 +1199,9 @@ class _StreamParser(_Reader):
             elif k == ":predicate":
                 head, dom = self.external(node, "predicate")
                 predicates.append(StreamPredicate(head, dom, self.loc(node)))
-            elif k in (":optimizer", ":wild-stream", ":wild"):
+            elif k == ":optimizer":
+                optimizers.append(self.optimizer(node))
+            elif k in (":wild-stream", ":wild"):
                 raise self.error(f"unsupported stream declaration '{k}'", key)
             else:
                 raise self.error(
@@ -1203,7 +1214,33 @@ class _StreamParser(_Reader):
             functions=tuple(functions),
             predicates=tuple(predicates),
             source=self.src.file,
+            optimizers=tuple(optimizers),
         )
+
+    def optimizer(self, node: SList) -> StreamOptimizer:
+        """``(:optimizer NAME (:variable ...) (:constraint ...) (:objective ...) ...)``: its name
+        and parts by kind (PDDLStream's fields, not validated further: LAZY does not plan with
+        optimizers)."""
+        items = node.items
+        name = self.name(items[1] if len(items) > 1 else None, "an optimizer name", node.end)
+        parts: list[tuple[str, Location | None]] = []
+        for part in items[2:]:
+            kinds = (":variable", ":constraint", ":objective")
+            if not (
+                isinstance(part, SList)
+                and part.items
+                and isinstance(part.items[0], Sym)
+                and part.items[0].text in kinds
+            ):
+                raise self.error(
+                    f"expected one of {', '.join(f'({k} ...)' for k in kinds)} in optimizer "
+                    f"'{name.text}', found {_describe(part)}",
+                    part,
+                )
+            head = part.items[0]
+            assert isinstance(head, Sym)
+            parts.append((head.text, self.loc(part)))
+        return StreamOptimizer(name.text, tuple(parts), self.loc(node))
 
     def var_list(self, node: Node, what: str, at: int) -> list[Sym]:
         if not isinstance(node, SList):
@@ -1455,6 +1492,56 @@ def parse_streams(
 ) -> StreamFile:
     """Parse PDDLStream stream declarations; with ``domain``, validate them against it."""
     return _guard(lambda: _StreamParser(text, file, domain, should_stop).parse(), file)
+
+
+def merge_streams(files: Sequence[StreamFile]) -> StreamFile:
+    """Several stream files (PDDLStream's ``stream_pddl`` may be a list) as one: their
+    declarations in order, the rules numbered on (``rule-<k>``, the k-th rule over all files).
+    A ``PDDLError`` where two files declare the same stream or function, or use a predicate
+    with two arities."""
+    if len(files) == 1:
+        return files[0]
+    streams: list[StreamSchema] = []
+    declared: dict[str, Location | None] = {}
+    arities: dict[str, tuple[int, Location | None]] = {}
+
+    def declare(kind: str, name: str, loc: Location | None) -> None:
+        if name in declared:
+            first = declared[name]
+            raise PDDLError(f"{kind} '{name}' is declared again (first at {first})", loc)
+        declared[name] = loc
+
+    def use(atom: Atom) -> None:
+        first = arities.setdefault(atom.predicate, (len(atom.args), atom.loc))
+        if first[0] != len(atom.args):
+            raise PDDLError(
+                f"predicate '{atom.predicate}' is used with {len(atom.args)} arguments here but "
+                f"with {first[0]} at {first[1]}",
+                atom.loc,
+            )
+
+    for sf in files:
+        for s in sf.streams:
+            if s.rule:
+                s = replace(s, name=f"rule-{sum(1 for x in streams if x.rule) + 1}")
+            else:
+                declare("stream", s.name, s.loc)
+            streams.append(s)
+            for atom in (*s.domain, *s.certified):
+                use(atom)
+        for f in sf.functions:
+            declare("function", f.head.predicate, f.loc)
+        for p in sf.predicates:
+            declare("predicate", p.head.predicate, p.loc)
+            use(p.head)
+    return StreamFile(
+        name="+".join(f.name for f in files) if files else "none",
+        streams=tuple(streams),
+        functions=tuple(f for sf in files for f in sf.functions),
+        predicates=tuple(p for sf in files for p in sf.predicates),
+        source=", ".join(f.source for f in files) if files else "<none>",
+        optimizers=tuple(o for sf in files for o in sf.optimizers),
+    )
 
 
 def _read(path: str | Path) -> tuple[str, str]:

@@ -9,9 +9,11 @@ from pathlib import Path
 
 import pytest
 
+from lazytamp.planner.lazy.algorithm import check_stream_map
 from lazytamp.planner.pddl import load_domain, load_streams
-from lazytamp.planner.pddl.model import PDDLError
-from lazytamp.planner.pddl.parser import parse_domain, parse_streams
+from lazytamp.planner.pddl.model import TRUE, Location, PDDLError
+from lazytamp.planner.pddl.parser import merge_streams, parse_domain, parse_streams
+from lazytamp.planner.structs import PDDLStreamProblem
 
 SHARED = Path(__file__).resolve().parents[3] / ".." / "shared"
 EXAMPLES = SHARED / "benchmarks" / "pddlstream"
@@ -90,3 +92,63 @@ def test_pddlstream_example_pairs_parse(name):
     domain = load_domain(EXAMPLES / name / "domain.pddl")
     streams = load_streams(EXAMPLES / name / "stream.pddl", domain)
     assert streams.streams and all(s.loc is not None for s in streams.streams)
+
+
+OPTIMIZER = """(define (stream opt)
+  (:optimizer gurobi
+    (:variable ?p :inputs (?b ?r) :domain (Placeable ?b ?r) :graph (Pose ?b ?p))
+    (:constraint (CFree ?b1 ?p1 ?b2 ?p2) :necessary (and (Pose ?b1 ?p1) (Pose ?b2 ?p2)))
+    (:objective Distance)))
+"""
+
+
+def test_an_optimizer_is_read_with_its_parts_and_refused_when_planning():
+    streams = parse_streams(OPTIMIZER, "o.pddl")
+    (opt,) = streams.optimizers
+    assert opt.name == "gurobi"
+    assert [(kind, loc.line) for kind, loc in opt.parts] == [
+        (":variable", 3),
+        (":constraint", 4),
+        (":objective", 5),
+    ]
+    problem = PDDLStreamProblem(parse_domain(DOMAIN), streams, {}, frozenset(), TRUE)
+    with pytest.raises(
+        ValueError, match=r"not supported yet by LAZY: optimizer\(s\) 'gurobi' at o.pddl:2:3"
+    ):
+        check_stream_map(problem)
+    bad = OPTIMIZER.replace("(:objective Distance)", "(:cost Distance)")
+    with pytest.raises(PDDLError, match="expected one of") as e:
+        parse_streams(bad, "o.pddl")
+    assert (e.value.location.line, e.value.location.col) == (5, 5)
+
+
+def test_several_stream_files_merge_and_their_clashes_are_located():
+    domain = parse_domain(DOMAIN)
+    first = parse_streams(STREAMS, "a.pddl", domain)
+    second = parse_streams(
+        """(define (stream more)
+  (:rule :inputs (?p) :domain (pose ?p) :certified (placed ?p))
+  (:stream lift :inputs (?q) :domain (conf ?q) :outputs (?p) :certified (pose ?p)))
+""",
+        "b.pddl",
+        domain,
+    )
+    merged = merge_streams([first, second])
+    assert [s.name for s in merged.streams] == ["rule-1", "ik", "motion", "rule-2", "lift"]
+    assert merged.stream("rule-2").loc == Location("b.pddl", 2, 4)
+    assert len(merged.functions) == 2
+    again = parse_streams(
+        STREAMS.replace("(define (stream carry)", "(define (stream c2)"), "c.pddl", domain
+    )
+    with pytest.raises(
+        PDDLError, match=r"stream 'ik' is declared again \(first at a.pddl:3:12\)"
+    ) as e:
+        merge_streams([first, again])
+    assert str(e.value.location) == "c.pddl:3:12"
+    clash = parse_streams(
+        "(define (stream x) (:stream s :inputs (?q) :domain (reachable ?q ?q) :outputs (?z)"
+        " :certified (pose ?z)))",
+        "d.pddl",
+    )
+    with pytest.raises(PDDLError, match="'reachable' is used with 2 arguments here but with 1"):
+        merge_streams([first, clash])
