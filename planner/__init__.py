@@ -1,1 +1,23 @@
+"""lazytamp.planner: LAZY (the paper's Algorithm 1) and its parts, domain-independent.
 
+PDDLStream's Python entry point is importable from here (``PDDLProblem``, ``solve``,
+``print_solution``; the sampler wrappers and goal formulas from
+``lazytamp.planner.pddlstream``).  They are loaded on first use, so that importing a part of
+the planner (its types, its parser) does not load the search.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from lazytamp.planner.pddlstream import PDDLProblem, print_solution, solve
+
+__all__ = ["PDDLProblem", "print_solution", "solve"]
+
+
+def __getattr__(name: str) -> Any:
+    if name in __all__:
+        return getattr(importlib.import_module("lazytamp.planner.pddlstream"), name)
+    raise AttributeError(f"module 'lazytamp.planner' has no attribute {name!r}")

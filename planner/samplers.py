@@ -10,6 +10,12 @@ PDDLStream's names so that a PDDLStream user recognises them:
   output tuples (possibly empty: a failed attempt that may succeed next time).
 * ``from_fn(f)``: ``f(*inputs)`` returns one output tuple, or ``None``.
 * ``from_test(f)``: ``f(*inputs)`` returns a bool (streams without outputs).
+* ``from_list_fn(f)``: ``f(*inputs)`` returns one list of output tuples (one evaluation).
+* ``from_gen(it)``: the outputs of one iterable, whatever the inputs.
+* ``from_sampler(f)``: ``f(*inputs)`` returns one output tuple per call (``None``: a failed
+  attempt), drawn again at each evaluation.
+* ``from_constant(outputs)``: always the same output tuple; ``negate_test(f)``: the test's
+  negation.
 
 Samples are drawn with replacement: each ``next()`` of an instance is one
 evaluation.  A sampler that raises is a failed evaluation whose ``error`` holds the
@@ -30,7 +36,7 @@ instead of waiting for the sampler.  ``stop_scope(should_stop)`` installs the ch
 from __future__ import annotations
 
 import contextvars
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -165,6 +171,30 @@ def from_fn(fn: Callable[..., tuple[Any, ...] | None]) -> Sampler:
 
 def from_test(fn: Callable[..., bool]) -> Sampler:
     return Sampler("test", fn)
+
+
+def from_list_fn(fn: Callable[..., list[tuple[Any, ...]] | None]) -> Sampler:
+    return Sampler("list_gen", lambda *args, **kwargs: iter([fn(*args, **kwargs)]))
+
+
+def from_gen(gen: Iterable[tuple[Any, ...] | None]) -> Sampler:
+    return Sampler("gen", lambda *args, **kwargs: iter(gen))
+
+
+def from_sampler(fn: Callable[..., tuple[Any, ...] | None]) -> Sampler:
+    def gen_fn(*args: Any, **kwargs: Any) -> Iterator[tuple[Any, ...] | None]:
+        while True:
+            yield fn(*args, **kwargs)
+
+    return Sampler("gen", gen_fn)
+
+
+def from_constant(outputs: tuple[Any, ...]) -> Sampler:
+    return Sampler("fn", lambda *args, **kwargs: outputs)
+
+
+def negate_test(fn: Callable[..., bool]) -> Callable[..., bool]:
+    return lambda *args, **kwargs: not fn(*args, **kwargs)
 
 
 StreamMap = dict[str, Sampler]

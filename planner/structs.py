@@ -4,7 +4,10 @@
   PDDLStream"): the domain (P, A, Ψ) and stream declarations, the stream map from stream names
   to samplers, the initial facts I over named initial objects, and the goal G.  ``values`` maps
   each initial object name to its Python value (a pose, a configuration, ...); purely symbolic
-  objects map to themselves.
+  objects map to themselves.  ``functions`` are the Python functions of the stream file's
+  ``:function`` declarations (by name: the cost functions of ``(increase (total-cost) (f
+  ...))``), ``numeric`` the initial values ``(= (f o ...) v)``; ``unit_costs`` makes every action
+  cost 1 whatever its cost effect (``lazytamp.planner.lazy.costs``).
 * ``LazyConfig``: a configuration of LAZY (Algorithm 1): the skeleton search routine (best-first
   or Beam_W, appendix; or "policy_only", the experiments' ablation that refines the one skeleton
   of a greedy policy rollout for the whole run), the priority (A* or LevinTS, Section "Skeleton Search Routines and their
@@ -19,6 +22,7 @@ these types without loading the search (and numba).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -40,6 +44,9 @@ class PDDLStreamProblem:
     name: str = "problem"
     # the learned policy's state encoder (the domain's graph encoding; None: the domain has none)
     encoder: StateEncoder | None = None
+    functions: dict[str, Callable[..., Any]] = field(default_factory=dict)
+    numeric: dict[tuple[str, tuple[str, ...]], float] = field(default_factory=dict)
+    unit_costs: bool = False
 
     def value(self, name: str) -> Any:
         return self.values.get(name, name)
@@ -101,6 +108,13 @@ class LazyResult:
     plan: list[BoundAction] | None
     stats: LazyStats = field(default_factory=LazyStats)
     message: str = ""
+    # a solution's cost: the sum of its actions' costs on the bound values (its length when
+    # the domain has no action costs)
+    cost: float | None = None
+    # a solution's optimistic objects ("#o<k>") -> their sampled values
+    bindings: dict[str, Any] | None = None
+    # the facts a solution's stream instances certify, over object names ("#o<k>" for sampled)
+    certified: tuple[Atom, ...] = ()
 
     @property
     def solved(self) -> bool:

@@ -83,6 +83,7 @@ from lazytamp.planner.events import (
     Solved,
 )
 from lazytamp.planner.lazy.cg import is_optimistic
+from lazytamp.planner.lazy.costs import ActionCosts
 from lazytamp.planner.lazy.feasibility import (
     PRIOR_STRENGTH,
     PRIOR_STRENGTH_SEEN,
@@ -271,6 +272,25 @@ def check_facts(problem: PDDLStreamProblem) -> None:
         raise ValueError(f"problem {problem.name!r}: " + "; ".join(problems))
 
 
+def certified_facts(skeleton: list[Any], problem: PDDLStreamProblem) -> tuple[Atom, ...]:
+    """The facts the skeleton's stream instances certify (each stream's ``:certified`` on the
+    instance's objects), in CG order (none for a stream the stream file does not declare: a
+    search space of its own making)."""
+    schemas = {s.name: s for s in problem.streams.streams}
+    out: list[Atom] = []
+    for a in skeleton:
+        for inst in a.streams:
+            schema = schemas.get(inst.stream)
+            if schema is None:
+                continue
+            names = dict(zip(schema.inputs, inst.inputs, strict=True))
+            names.update(zip(schema.outputs, inst.outputs, strict=True))
+            out.extend(
+                Atom(c.predicate, tuple(names.get(x, x) for x in c.args)) for c in schema.certified
+            )
+    return tuple(out)
+
+
 def bind_plan(
     skeleton: list[Any], bindings: dict[str, Any], problem: PDDLStreamProblem
 ) -> list[BoundAction]:
@@ -317,6 +337,7 @@ def lazy(
         started = time.perf_counter()  # the time limit includes building the search space
     check_stream_map(problem)
     check_facts(problem)
+    ActionCosts.of(problem)  # a cost function without a Python function: named before search
     relay = ExpansionRelay() if on_event is not None else None
     deadline = started + time_limit
 
@@ -541,8 +562,15 @@ def set_up(
     costed_h = feedback_cost_heuristic(config, space, table)
     # a warm start's prior weighs more where h learns it (``phi_with_prior``)
     table.resolve_prior_strength(PRIOR_STRENGTH_SEEN if costed_h is not None else PRIOR_STRENGTH)
+    costs = ActionCosts.of(problem)
     priority = make_lazy_priority(
-        config.priority, space, table, feedback=config.feedback, policy=policy, heuristic=costed_h
+        config.priority,
+        space,
+        table,
+        feedback=config.feedback,
+        policy=policy,
+        heuristic=costed_h,
+        action_cost=None if costs.unit else costs.search_cost,
     )
     search = search_routine(config, space, priority)
     freezer = GCFreezer()
@@ -562,6 +590,7 @@ def set_up(
         should_stop=stop_check(clock, freezer),
         relay=relay,
         errors=SamplerErrors(limit=config.max_sampler_errors),
+        costs=costs,
     )
 
 
@@ -595,6 +624,7 @@ class Run:
     last_failure: str = ""  # "; the last refinement failed at action ..." for the messages
     errors: SamplerErrors = field(default_factory=SamplerErrors)  # the run's sampler errors
     has_stop: bool = False  # whether the space polls should_stop within expansions
+    costs: ActionCosts | None = None  # the actions' costs (None: one per action)
 
     def attach(self) -> None:
         """Wire the run into the space: node_expanded events, and ``should_stop`` polled within
@@ -737,16 +767,21 @@ class Run:
         """return π(x): the skeleton with its parameters bound."""
         actions = skeleton.actions
         plan = bind_plan(actions, bindings, self.problem)
+        cost = float(len(plan)) if self.costs is None else self.costs.plan_cost(plan)
         if self.emitter.active:
             self.emitter.emit(
                 Solved(skeleton_id=skeleton.skeleton_id, actions=[str(a) for a in actions])
             )
-        return self.finish(
+        result = self.finish(
             "solved",
             plan,
-            f"solved by skeleton #{skeleton.skeleton_id + 1} ({len(actions)} actions) after "
-            f"{self.stats.stream_evaluations} stream evaluations",
+            f"solved by skeleton #{skeleton.skeleton_id + 1} ({len(actions)} actions, cost "
+            f"{cost:g}) after {self.stats.stream_evaluations} stream evaluations",
         )
+        result.cost = cost
+        result.bindings = dict(bindings)
+        result.certified = certified_facts(actions, self.problem)
+        return result
 
     def failed(self, skeleton: Skeleton, rr: RefinementResult) -> None:
         """Note where the refinement of ``skeleton`` failed (for the messages and the events)."""

@@ -7,7 +7,9 @@ LAZY priorities (Section "Incorporating Feedback")
 * ``LazyAStarPriority``: A*, f(n) = g(n) + h(n) with g(n) = Σ c(a_i | s_i) along the
   node's skeleton and c(a|s) = 1 / φ(a|s) (Section "Feedback in A* Priority"); h is
   ``SkeletonSpace.heuristic`` (h_add on the optimistic problem by default).  Before any
-  feedback every φ is 1, so the costs are unit costs.
+  feedback every φ is 1, so the costs are unit costs.  With PDDL action costs the unit cost
+  is the action's own: c(a|s) = cost(a)/φ(a|s) (``action_cost``, from
+  ``lazytamp.planner.lazy.costs.ActionCosts.search_cost``).
 * ``LevinTSPriority``: LevinTS, f(n) = d0(n) / π̄(n) (Eq. levints) with
   π̄(n) = Π π̄(a_i | s_i, G) (Eq. levin) and
   π̄(a|s, G) = π(a|s, G) φ(a|s) / Σ_a' π(a'|s, G) φ(a'|s) over the node's children
@@ -59,7 +61,8 @@ def _path_sum(node: Any, cache: dict[int, float], term: Callable[[Any], float]) 
 
 
 class LazyAStarPriority:
-    """f(n) = g(n) + h(n), g = Σ 1/φ(a|s) over the skeleton (unit costs without feedback)."""
+    """f(n) = g(n) + h(n), g = Σ cost(a)/φ(a|s) over the skeleton (cost(a) = 1 without action
+    costs; Φ left out without feedback)."""
 
     def __init__(
         self,
@@ -68,11 +71,13 @@ class LazyAStarPriority:
         *,
         feedback: bool = True,
         heuristic: Callable[[Any], float] | None = None,
+        action_cost: Callable[[Any], float] | None = None,
     ) -> None:
         self.space = space
         self.table = table
         self.feedback = feedback
         self.heuristic = heuristic if heuristic is not None else space.heuristic
+        self.action_cost = action_cost  # None: every action costs 1
         self._g: dict[int, float] = {}
         # c(a|s) per node, and which nodes' costs read each stream-instance key: after
         # feedback only the costs of actions with an updated key are recomputed (an action
@@ -81,13 +86,17 @@ class LazyAStarPriority:
         self._readers: dict[str, list[int]] = {}
 
     def cost(self, node: Any) -> float:
-        """c(a|s) = 1/φ(a|s) of the action leading to ``node``."""
-        if not self.feedback or node.action is None:
-            return 1.0 if node.action is not None else 0.0
+        """c(a|s) = cost(a)/φ(a|s) of the action leading to ``node``."""
+        action = node.action
+        if action is None:
+            return 0.0
+        if not self.feedback:
+            return 1.0 if self.action_cost is None else self.action_cost(action)
         c = self._cost.get(node.node_id)
         if c is None:
-            streams = node.action.streams
-            c = self._cost[node.node_id] = 1.0 / phi_of_streams(streams, self.table)
+            streams = action.streams
+            base = 1.0 if self.action_cost is None else self.action_cost(action)
+            c = self._cost[node.node_id] = base / phi_of_streams(streams, self.table)
             readers = self._readers
             for inst in streams:
                 ids = readers.get(inst.key)
@@ -200,6 +209,7 @@ class PriorityOptions:
     feedback: bool = True
     policy: Policy | None = None
     heuristic: Callable[[Any], float] | None = None
+    action_cost: Callable[[Any], float] | None = None  # A*'s cost(a); None: unit costs
 
 
 LazyPriorityFactory = Callable[[Any, Feasibility, PriorityOptions], LazyPriority]
@@ -211,7 +221,13 @@ LAZY_PRIORITIES: Registry[LazyPriorityFactory] = Registry("LAZY priority")
 @LAZY_PRIORITIES.register("astar")
 def astar_lazy_priority(space: Any, table: Feasibility, options: PriorityOptions) -> LazyPriority:
     """A* with the feedback costs c = 1/φ (the policy is not used)."""
-    return LazyAStarPriority(space, table, feedback=options.feedback, heuristic=options.heuristic)
+    return LazyAStarPriority(
+        space,
+        table,
+        feedback=options.feedback,
+        heuristic=options.heuristic,
+        action_cost=options.action_cost,
+    )
 
 
 @LAZY_PRIORITIES.register("levints")
@@ -228,9 +244,12 @@ def make_lazy_priority(
     feedback: bool = True,
     policy: Policy | None = None,
     heuristic: Callable[[Any], float] | None = None,
+    action_cost: Callable[[Any], float] | None = None,
 ) -> LazyPriority:
     """The LAZY priority registered under ``name`` in ``LAZY_PRIORITIES`` ("astar" or
     "levints"); ``heuristic`` is A*'s h (default: the space's).  ValueError listing the
-    registered names for an unknown one."""
-    options = PriorityOptions(feedback=feedback, policy=policy, heuristic=heuristic)
+    registered names for an unknown one; ``action_cost`` is A*'s cost(a) (default: 1)."""
+    options = PriorityOptions(
+        feedback=feedback, policy=policy, heuristic=heuristic, action_cost=action_cost
+    )
     return LAZY_PRIORITIES.get(name)(space, table, options)
