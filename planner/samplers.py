@@ -18,7 +18,9 @@ PDDLStream's names so that a PDDLStream user recognises them:
   negation.
 
 Samples are drawn with replacement: each ``next()`` of an instance is one
-evaluation.  A sampler that raises is a failed evaluation whose ``error`` holds the
+evaluation.  The sampler of a fluent stream (``:fluents``) is called with PDDLStream's keyword
+``fluents=[(predicate, value, ...), ...]``: the facts of the state it is evaluated in
+(``lazytamp.planner.lazy.fluents``).  A sampler that raises is a failed evaluation whose ``error`` holds the
 exception's type and message (``raised``); one that returns a bare value instead of a tuple
 of outputs (``3.0`` for ``(3.0,)``) is one whose ``error`` says what it returned.  Neither
 crashes the planner; LAZY names the first such error in its result
@@ -82,9 +84,16 @@ class Outcome:
 class SamplerInstance:
     """A sampler bound to concrete input values; ``next()`` performs one evaluation."""
 
-    def __init__(self, sampler: Sampler, inputs: tuple[Any, ...]) -> None:
+    def __init__(
+        self,
+        sampler: Sampler,
+        inputs: tuple[Any, ...],
+        fluents: list[tuple[Any, ...]] | None = None,
+    ) -> None:
         self.sampler = sampler
         self.inputs = inputs
+        # a fluent stream's state facts, passed as PDDLStream's ``fluents=`` keyword
+        self.kwargs: dict[str, Any] = {} if fluents is None else {"fluents": fluents}
         self.exhausted = False
         self.calls = 0
         self._iterator: Iterator[Any] | None = None
@@ -98,7 +107,7 @@ class SamplerInstance:
         try:
             if kind in ("fn", "test"):
                 if self._cached is None:
-                    value = self.sampler.fn(*self.inputs)
+                    value = self.sampler.fn(*self.inputs, **self.kwargs)
                     if kind == "test":
                         outs = [()] if value else []
                     else:
@@ -108,7 +117,7 @@ class SamplerInstance:
                     self.exhausted = not outs
                 return self._cached
             if self._iterator is None:
-                self._iterator = iter(self.sampler.fn(*self.inputs))
+                self._iterator = iter(self.sampler.fn(*self.inputs, **self.kwargs))
             try:
                 item = next(self._iterator)
             except StopIteration:
@@ -153,8 +162,10 @@ class Sampler:
     kind: SamplerKind
     fn: Callable[..., Any]
 
-    def instance(self, inputs: tuple[Any, ...]) -> SamplerInstance:
-        return SamplerInstance(self, tuple(inputs))
+    def instance(
+        self, inputs: tuple[Any, ...], fluents: list[tuple[Any, ...]] | None = None
+    ) -> SamplerInstance:
+        return SamplerInstance(self, tuple(inputs), fluents)
 
 
 def from_gen_fn(fn: Callable[..., Iterator[tuple[Any, ...] | None]]) -> Sampler:
@@ -260,16 +271,25 @@ class SamplerPool:
 
     def __init__(self, stream_map: StreamMap) -> None:
         self.stream_map = stream_map
-        self._instances: dict[tuple[str, Any], PooledInstance] = {}
+        self._instances: dict[tuple[Any, ...], PooledInstance] = {}
 
-    def get(self, stream: str, inputs: tuple[Any, ...]) -> PooledInstance:
-        key = (stream, freeze_value(inputs))
+    def get(
+        self,
+        stream: str,
+        inputs: tuple[Any, ...],
+        fluents: list[tuple[Any, ...]] | None = None,
+    ) -> PooledInstance:
+        """The instance of ``stream`` on ``inputs`` (and, for a fluent stream, on the state's
+        ``fluents`` facts: one instance per distinct facts)."""
+        key: tuple[Any, ...] = (stream, freeze_value(inputs))
+        if fluents is not None:
+            key = (*key, freeze_value(fluents))
         inst = self._instances.get(key)
         if inst is None:
             sampler = self.stream_map.get(stream)
             if sampler is None:
                 raise KeyError(f"no sampler for stream {stream!r} in the stream map")
-            inst = self._instances[key] = PooledInstance(sampler.instance(inputs))
+            inst = self._instances[key] = PooledInstance(sampler.instance(inputs, fluents))
         return inst
 
     def __len__(self) -> int:

@@ -90,6 +90,7 @@ from lazytamp.planner.lazy.feasibility import (
     Feasibility,
     InMemoryFeasibility,
 )
+from lazytamp.planner.lazy.fluents import FluentStreams
 from lazytamp.planner.lazy.optimistic import (
     FeedbackCostHeuristic,
     OptimisticHeuristic,
@@ -157,22 +158,14 @@ def _finite(value: float) -> float | None:
 
 
 def check_stream_map(problem: PDDLStreamProblem) -> None:
-    """Every declared stream has a sampler (rules need none), none is a fluent stream and the
-    stream file has no optimizer (a ValueError naming them, with their file:line:col,
-    otherwise)."""
+    """Every declared stream has a sampler (rules need none) and the stream file has no
+    optimizer (a ValueError naming them, the optimizers with their file:line:col, otherwise)."""
     streams = problem.streams.streams
     optimizers = problem.streams.optimizers
     if optimizers:
         where = ", ".join(f"{o.name!r}" + (f" at {o.loc}" if o.loc else "") for o in optimizers)
         raise ValueError(
             f"optimizers (:optimizer) are not supported yet by LAZY: optimizer(s) {where} of "
-            f"{problem.name!r}"
-        )
-    fluent = [s for s in streams if s.fluents]
-    if fluent:
-        where = ", ".join(f"{s.name!r}" + (f" at {s.loc}" if s.loc else "") for s in fluent)
-        raise ValueError(
-            f"fluent streams (:fluents) are not supported by LAZY: stream(s) {where} of "
             f"{problem.name!r}"
         )
     missing = [s.name for s in streams if not s.rule and s.name not in problem.stream_map]
@@ -289,6 +282,17 @@ def certified_facts(skeleton: list[Any], problem: PDDLStreamProblem) -> tuple[At
                 Atom(c.predicate, tuple(names.get(x, x) for x in c.args)) for c in schema.certified
             )
     return tuple(out)
+
+
+def path_states(node: Any) -> list[Any]:
+    """The state each action of ``node``'s skeleton is applied in, in order."""
+    states = []
+    n = node
+    while n.parent is not None:
+        states.append(n.parent.state)
+        n = n.parent
+    states.reverse()
+    return states
 
 
 def bind_plan(
@@ -563,6 +567,7 @@ def set_up(
     # a warm start's prior weighs more where h learns it (``phi_with_prior``)
     table.resolve_prior_strength(PRIOR_STRENGTH_SEEN if costed_h is not None else PRIOR_STRENGTH)
     costs = ActionCosts.of(problem)
+    fluents = FluentStreams(problem, getattr(space, "key_of", str))
     priority = make_lazy_priority(
         config.priority,
         space,
@@ -571,6 +576,7 @@ def set_up(
         policy=policy,
         heuristic=costed_h,
         action_cost=None if costs.unit else costs.search_cost,
+        instance_keys=fluent_keys(fluents) if fluents else None,
     )
     search = search_routine(config, space, priority)
     freezer = GCFreezer()
@@ -591,7 +597,18 @@ def set_up(
         relay=relay,
         errors=SamplerErrors(limit=config.max_sampler_errors),
         costs=costs,
+        fluents=fluents if fluents else None,
     )
+
+
+def fluent_keys(fluents: FluentStreams) -> Callable[[Any], list[str]]:
+    """The CG keys of the stream instances of the action leading to a node, each fluent
+    stream's with the facts of the state the action is applied in (the parent's)."""
+
+    def keys(node: Any) -> list[str]:
+        return fluents.keys(node.action, node.parent.state)
+
+    return keys
 
 
 class Skeleton(NamedTuple):
@@ -625,6 +642,7 @@ class Run:
     errors: SamplerErrors = field(default_factory=SamplerErrors)  # the run's sampler errors
     has_stop: bool = False  # whether the space polls should_stop within expansions
     costs: ActionCosts | None = None  # the actions' costs (None: one per action)
+    fluents: FluentStreams | None = None  # the fluent streams (None: there are none)
 
     def attach(self) -> None:
         """Wire the run into the space: node_expanded events, and ``should_stop`` polled within
@@ -758,6 +776,8 @@ class Run:
             emitter=self.emitter,
             skeleton_id=skeleton.skeleton_id,
             errors=self.errors,
+            fluents=self.fluents,
+            states=None if self.fluents is None else path_states(skeleton.node),
         )
         self.stats.refine_seconds += time.perf_counter() - t0
         self.stats.stream_evaluations += rr.evaluations
@@ -804,4 +824,10 @@ class Run:
         if self.config.feedback:
             # Φ changed, only for this skeleton's stream instances (A* re-reads just the costs
             # with those keys)
-            self.priority.invalidate({inst.key for a in skeleton.actions for inst in a.streams})
+            changed = {inst.key for a in skeleton.actions for inst in a.streams}
+            if self.fluents is not None:
+                n = skeleton.node
+                while n.parent is not None:
+                    changed.update(self.fluents.keys(n.action, n.parent.state))
+                    n = n.parent
+            self.priority.invalidate(changed)

@@ -32,11 +32,16 @@ for the ablation.  ``LAZY_PRIORITIES`` is the registry of the two by name ("asta
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
-from lazytamp.planner.lazy.feasibility import Feasibility, phi, phi_of_streams
+from lazytamp.planner.lazy.feasibility import (
+    Feasibility,
+    phi,
+    phi_of_streams,
+    stream_feasibility,
+)
 from lazytamp.planner.policy import Policy, UniformPolicy
 from lazytamp.planner.registry import Registry
 
@@ -72,12 +77,16 @@ class LazyAStarPriority:
         feedback: bool = True,
         heuristic: Callable[[Any], float] | None = None,
         action_cost: Callable[[Any], float] | None = None,
+        instance_keys: Callable[[Any], Sequence[str]] | None = None,
     ) -> None:
         self.space = space
         self.table = table
         self.feedback = feedback
         self.heuristic = heuristic if heuristic is not None else space.heuristic
         self.action_cost = action_cost  # None: every action costs 1
+        # the CG keys φ(a|s) reads for the action leading to a node (None: its instances' keys;
+        # fluent streams: keys with the state's facts, ``lazytamp.planner.lazy.fluents``)
+        self.instance_keys = instance_keys
         self._g: dict[int, float] = {}
         # c(a|s) per node, and which nodes' costs read each stream-instance key: after
         # feedback only the costs of actions with an updated key are recomputed (an action
@@ -94,14 +103,19 @@ class LazyAStarPriority:
             return 1.0 if self.action_cost is None else self.action_cost(action)
         c = self._cost.get(node.node_id)
         if c is None:
-            streams = action.streams
             base = 1.0 if self.action_cost is None else self.action_cost(action)
-            c = self._cost[node.node_id] = base / phi_of_streams(streams, self.table)
+            if self.instance_keys is None:
+                keys: Sequence[str] = [inst.key for inst in action.streams]
+                phi_a = phi_of_streams(action.streams, self.table)
+            else:
+                keys = self.instance_keys(node)
+                phi_a = min((stream_feasibility(k, self.table) for k in keys), default=1.0)
+            c = self._cost[node.node_id] = base / phi_a
             readers = self._readers
-            for inst in streams:
-                ids = readers.get(inst.key)
+            for key in keys:
+                ids = readers.get(key)
                 if ids is None:
-                    readers[inst.key] = [node.node_id]
+                    readers[key] = [node.node_id]
                 else:
                     ids.append(node.node_id)
         return c
@@ -210,6 +224,7 @@ class PriorityOptions:
     policy: Policy | None = None
     heuristic: Callable[[Any], float] | None = None
     action_cost: Callable[[Any], float] | None = None  # A*'s cost(a); None: unit costs
+    instance_keys: Callable[[Any], Sequence[str]] | None = None  # A*'s φ keys of a node's action
 
 
 LazyPriorityFactory = Callable[[Any, Feasibility, PriorityOptions], LazyPriority]
@@ -227,6 +242,7 @@ def astar_lazy_priority(space: Any, table: Feasibility, options: PriorityOptions
         feedback=options.feedback,
         heuristic=options.heuristic,
         action_cost=options.action_cost,
+        instance_keys=options.instance_keys,
     )
 
 
@@ -245,11 +261,16 @@ def make_lazy_priority(
     policy: Policy | None = None,
     heuristic: Callable[[Any], float] | None = None,
     action_cost: Callable[[Any], float] | None = None,
+    instance_keys: Callable[[Any], Sequence[str]] | None = None,
 ) -> LazyPriority:
     """The LAZY priority registered under ``name`` in ``LAZY_PRIORITIES`` ("astar" or
     "levints"); ``heuristic`` is A*'s h (default: the space's).  ValueError listing the
     registered names for an unknown one; ``action_cost`` is A*'s cost(a) (default: 1)."""
     options = PriorityOptions(
-        feedback=feedback, policy=policy, heuristic=heuristic, action_cost=action_cost
+        feedback=feedback,
+        policy=policy,
+        heuristic=heuristic,
+        action_cost=action_cost,
+        instance_keys=instance_keys,
     )
     return LAZY_PRIORITIES.get(name)(space, table, options)

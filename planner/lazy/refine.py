@@ -30,7 +30,10 @@ cancel) is checked between evaluations and is what ``lazytamp.planner.samplers.s
 answers during one, so that a long sampler (a motion planner) can give up early; a failed
 evaluation after which ``should_stop`` holds is not recorded in Φ (it was cut short, not
 refuted) and refinement returns ``stopped``.  When several partial groundings of an action
-were recorded, the one reused is drawn uniformly with the seeded ``rng``.
+were recorded, the one reused is drawn uniformly with the seeded ``rng``.  A fluent stream's
+sampler receives the facts of the state its action is applied in (``fluents=[...]``, on concrete
+values) and Φ counts its evaluations under the key that includes them
+(``lazytamp.planner.lazy.fluents``).
 """
 
 from __future__ import annotations
@@ -43,6 +46,8 @@ from typing import Any
 from lazytamp.planner.events import Emitter, FeasibilityUpdated, StreamEvaluated
 from lazytamp.planner.lazy.cg import is_optimistic
 from lazytamp.planner.lazy.feasibility import Feasibility
+from lazytamp.planner.lazy.fluents import FluentStreams
+from lazytamp.planner.pddl.model import Atom
 from lazytamp.planner.samplers import SamplerPool, stop_scope
 from lazytamp.planner.structs import PDDLStreamProblem
 
@@ -115,8 +120,11 @@ def refine_detailed(
     emitter: Emitter | None = None,
     skeleton_id: int = 0,
     errors: SamplerErrors | None = None,
+    fluents: FluentStreams | None = None,
+    states: Sequence[frozenset[Atom]] | None = None,
 ) -> RefinementResult:
-    """Algorithm "Skeleton Refinement" on a list of GroundActions; see the module docstring."""
+    """Algorithm "Skeleton Refinement" on a list of GroundActions; see the module docstring.
+    With fluent streams, ``states[i]`` is the state action i is applied in (``fluents``)."""
     if n_max < 1:
         raise ValueError(f"n_max must be at least 1, got {n_max}")
     pool = pool if pool is not None else SamplerPool(problem.stream_map)
@@ -144,8 +152,22 @@ def refine_detailed(
                         f"stream instance {inst} of action {action} uses {exc.args[0]} before "
                         "any earlier instance in CG order produces it"
                     ) from None
+                key = inst.key
+                state_facts = None
+                if fluents is not None and inst.stream in fluents.fluents:
+                    if states is None:
+                        raise ValueError(f"stream {inst.stream!r} reads fluents: give the states")
+                    facts = fluents.facts(inst.stream, states[i])
+                    key = fluents.key(inst, facts)
+                    state_facts = [
+                        (
+                            f.predicate,
+                            *(groundings[x] if is_optimistic(x) else value(x) for x in f.args),
+                        )
+                        for f in facts
+                    ]
                 with stop_scope(should_stop):
-                    outcome = pool.get(inst.stream, inputs).next()
+                    outcome = pool.get(inst.stream, inputs, state_facts).next()
                 evaluations += 1
                 if not outcome.outputs and should_stop is not None and should_stop():
                     # cut short by the deadline / cancel flag: not a refutation, keep Φ as is
@@ -154,13 +176,13 @@ def refine_detailed(
                 error = sampler_error_message(inst, outcome, out, problem)
                 if error is not None:
                     out = None
-                record(inst.key, out is not None)
+                record(key, out is not None)
                 if em is not None:
                     em.emit(
                         StreamEvaluated(
                             skeleton_id=skeleton_id,
                             stream=inst.stream,
-                            cg_key=inst.key,
+                            cg_key=key,
                             inputs=inputs,  # raw values: to_dict() renders them JSON-safe
                             outputs=out,
                             error=error,
@@ -168,9 +190,9 @@ def refine_detailed(
                     )
                     em.emit(
                         FeasibilityUpdated(
-                            cg_key=inst.key,
-                            attempts=table.attempts(inst.key),
-                            successes=table.successes(inst.key),
+                            cg_key=key,
+                            attempts=table.attempts(key),
+                            successes=table.successes(key),
                         )
                     )
                 if error is not None and errors is not None and errors.note(error):

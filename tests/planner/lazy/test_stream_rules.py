@@ -1,9 +1,8 @@
 """A PDDLStream ``:rule`` needs no sampler (its certified facts hold wherever its domain does) and
-plans like an always-true test; a fluent stream (``:fluents``) is refused by name."""
+plans like an always-true test; a fluent stream (``:fluents``) plans like a stream whose sampler
+also receives the state's facts (``fluents=``)."""
 
 from __future__ import annotations
-
-import pytest
 
 from lazytamp.planner.lazy.algorithm import lazy
 from lazytamp.planner.pddl.model import Atom
@@ -46,7 +45,16 @@ def test_a_rule_certifies_its_facts_without_a_sampler():
     assert res.plan[0].values["?q2"] == "above-1.5"
 
 
-def test_a_fluent_stream_is_refused_with_its_location():
+def test_a_fluent_stream_plans_and_its_sampler_receives_the_states_facts():
     text = STREAMS.replace(":outputs (?q)", ":fluents (at) :outputs (?q)")
-    with pytest.raises(ValueError, match=r"fluent streams .* 'ik' at s\.pddl:3:12"):
-        lazy(_problem(text), time_limit=5.0)
+    problem = _problem(text)
+    seen = []
+
+    def ik(p, fluents):
+        seen.append(fluents)
+        return (f"above-{p}",)
+
+    problem.stream_map = {"ik": from_fn(ik)}
+    res = lazy(problem, time_limit=10.0)
+    assert res.solved, res.message
+    assert seen == [[("at", 1.5)]]  # the fact (at p1) on p1's value, as PDDLStream passes it
