@@ -1,9 +1,10 @@
 """lazytamp.planner: LAZY (the paper's Algorithm 1) and its parts, domain-independent.
 
-PDDLStream's Python entry point is importable from here (``PDDLProblem``, ``solve``,
-``print_solution``; the sampler wrappers and goal formulas from
-``lazytamp.planner.pddlstream``).  They are loaded on first use, so that importing a part of
-the planner (its types, its parser) does not load the search.
+PDDLStream's Python entry point is importable from here: ``PDDLProblem``, ``solve``,
+``print_solution``, ``Solution``, ``PDDLStreamError`` and the sampler wrappers
+(``from_gen_fn``, ``from_list_gen_fn``, ``from_fn``, ``from_test``, ...); the goal formulas
+(``And``, ``Or``, ...) come from ``lazytamp.planner.pddlstream``.  They are loaded on first
+use, so that importing a part of the planner (its types, its parser) does not load the search.
 """
 
 from __future__ import annotations
@@ -12,9 +13,39 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from lazytamp.planner.pddlstream import PDDLProblem, print_solution, solve
+    from lazytamp.planner.pddlstream import (
+        PDDLProblem,
+        PDDLStreamError,
+        Solution,
+        from_constant,
+        from_fn,
+        from_gen,
+        from_gen_fn,
+        from_list_fn,
+        from_list_gen_fn,
+        from_sampler,
+        from_test,
+        negate_test,
+        print_solution,
+        solve,
+    )
 
-__all__ = ["PDDLProblem", "print_solution", "solve"]
+__all__ = [
+    "PDDLProblem",
+    "PDDLStreamError",
+    "Solution",
+    "from_constant",
+    "from_fn",
+    "from_gen",
+    "from_gen_fn",
+    "from_list_fn",
+    "from_list_gen_fn",
+    "from_sampler",
+    "from_test",
+    "negate_test",
+    "print_solution",
+    "solve",
+]
 
 
 def __getattr__(name: str) -> Any:

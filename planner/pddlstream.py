@@ -35,7 +35,7 @@ import math
 import re
 import threading
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -430,7 +430,7 @@ def solve(
     pproblem = to_problem(problem, unit_costs=unit_costs)
     cfg = config if config is not None else LazyConfig()
     if max_skeletons is not None:
-        cfg = LazyConfig(**{**cfg.__dict__, "max_skeletons": max_skeletons})
+        cfg = replace(cfg, max_skeletons=max_skeletons)
     limit = float(max_time) if math.isfinite(max_time) else 1e9
     try:
         result = lazy(pproblem, cfg, time_limit=limit, seed=seed, cancel=cancel, on_event=on_event)

@@ -216,6 +216,23 @@ def readme_example() -> str:
     return match.group(1)
 
 
+def test_importing_the_planners_types_does_not_load_the_entry_point_or_the_search():
+    import subprocess
+    import sys
+
+    script = (
+        "import sys, lazytamp.planner.structs, lazytamp.planner.pddl\n"
+        "print(sorted(m for m in ('lazytamp.planner.pddlstream', 'lazytamp.planner.lazy.algorithm')"
+        " if m in sys.modules))\n"
+        "from lazytamp.planner import from_gen_fn, solve\n"
+        "print('lazytamp.planner.pddlstream' in sys.modules)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=120
+    )
+    assert out.stdout.split() == ["[]", "True"], out.stderr
+
+
 def test_the_readme_example_runs_as_written(capsys):
     namespace: dict[str, object] = {"__name__": "readme_example"}
     exec(compile(readme_example(), "README.md", "exec"), namespace)  # noqa: S102

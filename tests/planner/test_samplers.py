@@ -47,3 +47,34 @@ def test_unknown_stream_and_raising_sampler():
         pool.get("g", ())
     out = pool.get("f", ()).next()
     assert not out.success and out.error.startswith("ZeroDivisionError")
+
+
+def test_pddlstreams_other_wrappers():
+    from lazytamp.planner.samplers import (
+        from_constant,
+        from_gen,
+        from_list_fn,
+        from_sampler,
+        from_test,
+        negate_test,
+    )
+
+    draws = iter([(1,), None, (3,)])
+    inst = from_sampler(lambda x: next(draws)).instance((0,))
+    assert [inst.next().outputs for _ in range(3)] == [[(1,)], [], [(3,)]]
+    shared = from_gen([(7,), (8,)]).instance(("ignored",))
+    assert [shared.next().outputs for _ in range(3)] == [[(7,)], [(8,)], []]
+    assert from_constant((5, 6)).instance(()).next().outputs == [(5, 6)]
+    once = from_list_fn(lambda x: [(x,), (x + 1,)]).instance((1,))
+    assert once.next().outputs == [(1,), (2,)] and once.next().exhausted
+    odd = from_test(negate_test(lambda x: x % 2 == 0))
+    assert odd.instance((3,)).next().success and not odd.instance((4,)).next().success
+
+
+def test_a_fluent_sampler_gets_the_fluents_keyword():
+    seen = []
+    test = from_fn(lambda x, fluents: seen.append(fluents) or (x,))
+    assert test.instance((1,), [("at", 2)]).next().outputs == [(1,)]
+    assert seen == [[("at", 2)]]
+    with_default = from_fn(lambda x, fluents=(): (len(fluents),))
+    assert with_default.instance((1,)).next().outputs == [(0,)]  # not a fluent stream: no keyword
