@@ -19,6 +19,10 @@ every action costs 1 (``lazytamp.planner.lazy.priority.LazyAStarPriority``).
 
 A function that raises, or returns something other than a non-negative finite number, is a
 ``CostError`` naming the function and its arguments.
+
+Only g reads these costs: h (h_add on the optimistic relaxed problem,
+``lazytamp.planner.lazy.optimistic``) still counts actions, so with costs far below 1 A* leans
+on h and with costs far above 1 on g.
 """
 
 from __future__ import annotations

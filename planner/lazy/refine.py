@@ -90,7 +90,10 @@ def sampler_error_message(
     if outcome.error is None:
         return None
     if outcome.raised:
-        return f"{where} raised {outcome.error}"
+        hint = ""
+        if "keyword argument 'fluents'" in outcome.error:
+            hint = " (a stream with :fluents: its sampler is called with fluents=[...], PDDLStream's keyword)"
+        return f"{where} raised {outcome.error}{hint}"
     return f"{where} {outcome.error}; expected a tuple of {len(inst.outputs)} value(s)"
 
 

@@ -97,3 +97,13 @@ def test_a_fluent_sampler_instance_per_state():
     assert pool.get("s", (1,), [("at", 2), ("at", 3)]).next().outputs == [(3,)]
     assert pool.get("s", (1,), [("at", 2)]).next().exhausted  # the same instance as the first
     assert calls == [(1, (("at", 2),)), (1, (("at", 2), ("at", 3)))]
+
+
+def test_a_fluent_sampler_without_the_keyword_is_named():
+    init = [("Block", "top"), ("AtPose", "top", Pose(0.0)), ("HandEmpty",)]
+    stream_map = {"test-clear": from_test(lambda block: True)}
+    problem = to_problem(PDDLProblem(DOMAIN, {}, STREAMS, stream_map, init, ("Done", "top")))
+    result = lazy(problem, LazyConfig(), time_limit=10)
+    assert result.status == "sampler_error"
+    assert "unexpected keyword argument 'fluents'" in result.message
+    assert "a stream with :fluents: its sampler is called with fluents=[...]" in result.message
