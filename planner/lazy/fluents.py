@@ -14,7 +14,8 @@ before it); a ``:fluents`` predicate that no action changes is read from the ini
 Refinement (``lazytamp.planner.lazy.refine``) hands the facts, on concrete values, to the
 sampler as ``fluents=[(predicate, value, ...), ...]`` (PDDLStream's keyword), draws it from a
 sampler instance per (stream, inputs, fluent facts), and records Φ under the fluent key; A*'s
-g (``lazytamp.planner.lazy.priority.LazyAStarPriority``) reads φ under the same key.
+g and LevinTS's π̄ (``lazytamp.planner.lazy.priority``) read φ under the same key (the feedback
+costs in the relaxed h, ``lazytamp.planner.lazy.optimistic``, read the plain key).
 """
 
 from __future__ import annotations

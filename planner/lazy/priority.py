@@ -22,6 +22,9 @@ fails; LevinTS feedback then acts only where the failing action has siblings.  (
 bottleneck domain, place-into-the-near-bin is the only child of "holding the block", so
 uniform LevinTS keeps returning that skeleton; A* feedback does not have this limit.)
 
+A fluent stream's φ is read under the key with the state's facts (``instance_keys``,
+``lazytamp.planner.lazy.fluents``), in both.
+
 Both cache per node (g, log π̄, and π̄ per expanded parent) and are told to forget
 their caches after feedback (``invalidate``): the search tree itself is kept, only
 the priorities change.  ``feedback=False`` keeps Φ out of the priority (c = 1, π̄ = π),
@@ -153,11 +156,13 @@ class LevinTSPriority:
         policy: Policy | None = None,
         *,
         feedback: bool = True,
+        instance_keys: Callable[[Any], Sequence[str]] | None = None,
     ) -> None:
         self.space = space
         self.table = table
         self.policy = policy if policy is not None else UniformPolicy()
         self.feedback = feedback
+        self.instance_keys = instance_keys  # as LazyAStarPriority's
         self._log_pi: dict[int, float] = {}  # node_id -> log π̄(n)
         self._conditional: dict[int, dict[int, float]] = {}  # parent id -> child id -> π̄(a|s)
 
@@ -171,7 +176,7 @@ class LevinTSPriority:
         if len(probs) != len(children):
             raise ValueError(f"policy gave {len(probs)} probabilities for {len(children)} children")
         if self.feedback:
-            weights = [p * phi(c.action, self.table) for p, c in zip(probs, children, strict=True)]
+            weights = [p * self.phi(c) for p, c in zip(probs, children, strict=True)]
         else:
             weights = probs
         z = math.fsum(weights)
@@ -181,6 +186,13 @@ class LevinTSPriority:
             out = {c.node_id: 0.0 for c in children}
         self._conditional[parent.node_id] = out
         return out
+
+    def phi(self, child: Any) -> float:
+        """φ(a|s) of the action leading to ``child``."""
+        if self.instance_keys is None:
+            return phi(child.action, self.table)
+        keys = self.instance_keys(child)
+        return min((stream_feasibility(k, self.table) for k in keys), default=1.0)
 
     def log_pi(self, node: Any) -> float:
         """log π̄(n) = Σ log π̄(a_i | s_i, G) (Eq. levin in log space); -inf when some factor is 0."""
@@ -224,7 +236,8 @@ class PriorityOptions:
     policy: Policy | None = None
     heuristic: Callable[[Any], float] | None = None
     action_cost: Callable[[Any], float] | None = None  # A*'s cost(a); None: unit costs
-    instance_keys: Callable[[Any], Sequence[str]] | None = None  # A*'s φ keys of a node's action
+    # the φ keys of the action leading to a node (None: its stream instances' keys)
+    instance_keys: Callable[[Any], Sequence[str]] | None = None
 
 
 LazyPriorityFactory = Callable[[Any, Feasibility, PriorityOptions], LazyPriority]
@@ -249,7 +262,13 @@ def astar_lazy_priority(space: Any, table: Feasibility, options: PriorityOptions
 @LAZY_PRIORITIES.register("levints")
 def levints_lazy_priority(space: Any, table: Feasibility, options: PriorityOptions) -> LazyPriority:
     """LevinTS with π̄ ∝ π φ (the heuristic is not used)."""
-    return LevinTSPriority(space, table, options.policy, feedback=options.feedback)
+    return LevinTSPriority(
+        space,
+        table,
+        options.policy,
+        feedback=options.feedback,
+        instance_keys=options.instance_keys,
+    )
 
 
 def make_lazy_priority(

@@ -7,6 +7,8 @@ from __future__ import annotations
 from collections.abc import Iterator
 from typing import Any
 
+import pytest
+
 from lazytamp.planner.lazy.algorithm import lazy
 from lazytamp.planner.lazy.feasibility import InMemoryFeasibility
 from lazytamp.planner.pddlstream import PDDLProblem, from_test, solution_of, to_problem
@@ -40,7 +42,8 @@ class Pose:
         return f"Pose({self.z})"
 
 
-def test_a_fluent_stream_sees_the_state_it_is_refined_in():
+@pytest.mark.parametrize("priority", ["astar", "levints"])
+def test_a_fluent_stream_sees_the_state_it_is_refined_in(priority):
     top, bottom = Pose(1.0), Pose(0.0)
     seen: list[tuple[str, frozenset[tuple[Any, ...]]]] = []
 
@@ -62,7 +65,10 @@ def test_a_fluent_stream_sees_the_state_it_is_refined_in():
         PDDLProblem(DOMAIN, {}, STREAMS, {"test-clear": from_test(clear)}, init, goal)
     )
     table = InMemoryFeasibility()
-    result = lazy(problem, LazyConfig(), time_limit=20, feasibility=table)
+    # the first skeleton picks the bottom block at once and fails; feedback under the key with
+    # the state's facts turns the search to unstacking first (A*'s g, LevinTS's π̄ alike)
+    config = LazyConfig(priority=priority, max_skeletons=5)
+    result = lazy(problem, config, time_limit=20, feasibility=table)
     plan, _, _ = solution_of(problem, result)
     assert plan is not None, result.message
     assert [(a.name, a.args[0]) for a in plan] == [
