@@ -182,6 +182,11 @@ class Names:
         self.values[name] = value
         return name
 
+    def constant(self, name: str, value: Any) -> None:
+        """A domain constant's value (two constants may share one: both keep it)."""
+        self.values[name] = value
+        self._by_value.setdefault(_key(value), name)
+
     def name(self, value: Any) -> str:
         """The name of ``value``, given on first use."""
         known = self._by_value.get(_key(value))
@@ -229,7 +234,7 @@ def _fact(fact: Any, names: Names, what: str, variables: frozenset[str] = frozen
     """One fact tuple ``(predicate, value, ...)`` as an atom over object names (variables
     ``"?x"`` of an enclosing quantifier kept)."""
     if not isinstance(fact, (tuple, list)) or not fact or not isinstance(fact[0], str):
-        raise PDDLStreamError(f"{what}: expected a fact (predicate, value, ...), got {fact!r}")
+        raise PDDLStreamError(f"{what}: expected a fact (predicate, value, ...), got {_show(fact)}")
     args = []
     for v in fact[1:]:
         if isinstance(v, str) and v.startswith("?"):
@@ -357,10 +362,10 @@ def to_problem(problem: PDDLProblem, *, unit_costs: bool = False) -> PDDLStreamP
                 f"constant_map: {const!r} is not a constant of the domain (its :constants: "
                 f"{', '.join(domain.constants) or 'none'})"
             )
-        names.add(const.lower(), value)
+        names.constant(const.lower(), value)
     for const in domain.constants:
         if const not in names.values:
-            names.add(const, const)
+            names.constant(const, const)
     atoms, numeric = _initial_state(init, names)
     condition = goal_condition(goal, names)
     samplers, functions = _split_stream_map(stream_map, streams)

@@ -240,3 +240,16 @@ def test_the_readme_example_runs_as_written(capsys):
     assert "Solved: True" in out
     plan = namespace["plan"]
     assert isinstance(plan, list) and [a.name for a in plan] == ["pick", "place"]
+
+
+def test_constants_take_their_values_from_the_constant_map():
+    domain = DOMAIN.replace("(:predicates", "(:constants home spare)\n  (:predicates")
+    start = Pose(0.5)
+    problem = pose_problem(("In", "b1", "right"), start)._replace(
+        domain_pddl=domain, constant_map={"HOME": start, "spare": start}
+    )
+    planned = to_problem(problem)
+    assert planned.values["home"] is start and planned.values["spare"] is start
+    assert {a.args for a in planned.init if a.predicate == "atpose"} == {("b1", "home")}
+    plan, _, _ = solve(problem, max_time=20)
+    assert plan is not None and plan[0].args == ("b1", start)
