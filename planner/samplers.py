@@ -12,8 +12,8 @@ PDDLStream's names so that a PDDLStream user recognises them:
 * ``from_test(f)``: ``f(*inputs)`` returns a bool (streams without outputs).
 * ``from_list_fn(f)``: ``f(*inputs)`` returns one list of output tuples (one evaluation).
 * ``from_gen(it)``: the outputs of one iterable, whatever the inputs.
-* ``from_sampler(f)``: ``f(*inputs)`` returns one output tuple per call (``None``: a failed
-  attempt), drawn again at each evaluation.
+* ``from_sampler(f, max_attempts=inf)``: ``f(*inputs)`` returns one output tuple per call
+  (``None``: a failed attempt), drawn again at each evaluation, at most ``max_attempts`` times.
 * ``from_constant(outputs)``: always the same output tuple; ``negate_test(f)``: the test's
   negation.
 
@@ -192,9 +192,13 @@ def from_gen(gen: Iterable[tuple[Any, ...] | None]) -> Sampler:
     return Sampler("gen", lambda *args, **kwargs: iter(gen))
 
 
-def from_sampler(fn: Callable[..., tuple[Any, ...] | None]) -> Sampler:
+def from_sampler(
+    fn: Callable[..., tuple[Any, ...] | None], max_attempts: float = float("inf")
+) -> Sampler:
     def gen_fn(*args: Any, **kwargs: Any) -> Iterator[tuple[Any, ...] | None]:
-        while True:
+        attempts = 0
+        while attempts < max_attempts:
+            attempts += 1
             yield fn(*args, **kwargs)
 
     return Sampler("gen", gen_fn)

@@ -62,6 +62,8 @@ def test_pddlstreams_other_wrappers():
     draws = iter([(1,), None, (3,)])
     inst = from_sampler(lambda x: next(draws)).instance((0,))
     assert [inst.next().outputs for _ in range(3)] == [[(1,)], [], [(3,)]]
+    twice = from_sampler(lambda x: (x,), max_attempts=2).instance((4,))
+    assert [twice.next().outputs for _ in range(2)] == [[(4,)], [(4,)]] and twice.next().exhausted
     shared = from_gen([(7,), (8,)]).instance(("ignored",))
     assert [shared.next().outputs for _ in range(3)] == [[(7,)], [(8,)], []]
     assert from_constant((5, 6)).instance(()).next().outputs == [(5, 6)]
