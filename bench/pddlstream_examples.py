@@ -1,7 +1,7 @@
 """Benchmark: PDDLStream's own example files on lazytamp: what parses, and what LAZY solves.
 
-Every PDDLStream-format file pair under a folder (default ``/work/shared/benchmarks/pddlstream``,
-the examples kept beside the repository; skipped cleanly when absent) is read: a folder with one
+Every PDDLStream-format file pair under a folder (default ``DEFAULT_ROOT``: PDDLStream's
+examples kept beside the repository; skipped cleanly when absent) is read: a folder with one
 domain file (``domain*.pddl``) and its stream files (``stream*.pddl``) is one pair, its stream
 files read together as PDDLStream's ``stream_pddl`` list.  Per pair: whether the domain and the
 streams parse (else the first error, with file:line:col), what they declare (actions, axioms,
@@ -33,7 +33,9 @@ from lazytamp.planner.pddl.model import PDDLError, StreamFile
 from lazytamp.planner.pddl.parser import load_domain, load_streams, merge_streams
 from lazytamp.planner.pddlstream import And, Or, PDDLProblem, from_fn, from_gen_fn, from_test
 
-DEFAULT_ROOT = Path("/work/shared/benchmarks/pddlstream")
+DEFAULT_ROOT = (
+    Path(__file__).resolve().parents[1] / ".." / "shared" / "benchmarks" / "pddlstream"
+).resolve()
 
 
 @dataclass(frozen=True)
