@@ -10,9 +10,17 @@ PDDLStream's names so that a PDDLStream user recognises them:
   output tuples (possibly empty: a failed attempt that may succeed next time).
 * ``from_fn(f)``: ``f(*inputs)`` returns one output tuple, or ``None``.
 * ``from_test(f)``: ``f(*inputs)`` returns a bool (streams without outputs).
+* ``from_list_fn(f)``: ``f(*inputs)`` returns one list of output tuples (one evaluation).
+* ``from_gen(it)``: the outputs of one iterable, whatever the inputs.
+* ``from_sampler(f, max_attempts=inf)``: ``f(*inputs)`` returns one output tuple per call
+  (``None``: a failed attempt), drawn again at each evaluation, at most ``max_attempts`` times.
+* ``from_constant(outputs)``: always the same output tuple; ``negate_test(f)``: the test's
+  negation.
 
 Samples are drawn with replacement: each ``next()`` of an instance is one
-evaluation.  A sampler that raises is a failed evaluation whose ``error`` holds the
+evaluation.  The sampler of a fluent stream (``:fluents``) is called with PDDLStream's keyword
+``fluents=[(predicate, value, ...), ...]``: the facts of the state it is evaluated in
+(``lazytamp.planner.lazy.fluents``).  A sampler that raises is a failed evaluation whose ``error`` holds the
 exception's type and message (``raised``); one that returns a bare value instead of a tuple
 of outputs (``3.0`` for ``(3.0,)``) is one whose ``error`` says what it returned.  Neither
 crashes the planner; LAZY names the first such error in its result
@@ -30,7 +38,7 @@ instead of waiting for the sampler.  ``stop_scope(should_stop)`` installs the ch
 from __future__ import annotations
 
 import contextvars
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -76,9 +84,16 @@ class Outcome:
 class SamplerInstance:
     """A sampler bound to concrete input values; ``next()`` performs one evaluation."""
 
-    def __init__(self, sampler: Sampler, inputs: tuple[Any, ...]) -> None:
+    def __init__(
+        self,
+        sampler: Sampler,
+        inputs: tuple[Any, ...],
+        fluents: list[tuple[Any, ...]] | None = None,
+    ) -> None:
         self.sampler = sampler
         self.inputs = inputs
+        # a fluent stream's state facts, passed as PDDLStream's ``fluents=`` keyword
+        self.kwargs: dict[str, Any] = {} if fluents is None else {"fluents": fluents}
         self.exhausted = False
         self.calls = 0
         self._iterator: Iterator[Any] | None = None
@@ -92,7 +107,7 @@ class SamplerInstance:
         try:
             if kind in ("fn", "test"):
                 if self._cached is None:
-                    value = self.sampler.fn(*self.inputs)
+                    value = self.sampler.fn(*self.inputs, **self.kwargs)
                     if kind == "test":
                         outs = [()] if value else []
                     else:
@@ -102,7 +117,7 @@ class SamplerInstance:
                     self.exhausted = not outs
                 return self._cached
             if self._iterator is None:
-                self._iterator = iter(self.sampler.fn(*self.inputs))
+                self._iterator = iter(self.sampler.fn(*self.inputs, **self.kwargs))
             try:
                 item = next(self._iterator)
             except StopIteration:
@@ -147,8 +162,10 @@ class Sampler:
     kind: SamplerKind
     fn: Callable[..., Any]
 
-    def instance(self, inputs: tuple[Any, ...]) -> SamplerInstance:
-        return SamplerInstance(self, tuple(inputs))
+    def instance(
+        self, inputs: tuple[Any, ...], fluents: list[tuple[Any, ...]] | None = None
+    ) -> SamplerInstance:
+        return SamplerInstance(self, tuple(inputs), fluents)
 
 
 def from_gen_fn(fn: Callable[..., Iterator[tuple[Any, ...] | None]]) -> Sampler:
@@ -165,6 +182,34 @@ def from_fn(fn: Callable[..., tuple[Any, ...] | None]) -> Sampler:
 
 def from_test(fn: Callable[..., bool]) -> Sampler:
     return Sampler("test", fn)
+
+
+def from_list_fn(fn: Callable[..., list[tuple[Any, ...]] | None]) -> Sampler:
+    return Sampler("list_gen", lambda *args, **kwargs: iter([fn(*args, **kwargs)]))
+
+
+def from_gen(gen: Iterable[tuple[Any, ...] | None]) -> Sampler:
+    return Sampler("gen", lambda *args, **kwargs: iter(gen))
+
+
+def from_sampler(
+    fn: Callable[..., tuple[Any, ...] | None], max_attempts: float = float("inf")
+) -> Sampler:
+    def gen_fn(*args: Any, **kwargs: Any) -> Iterator[tuple[Any, ...] | None]:
+        attempts = 0
+        while attempts < max_attempts:
+            attempts += 1
+            yield fn(*args, **kwargs)
+
+    return Sampler("gen", gen_fn)
+
+
+def from_constant(outputs: tuple[Any, ...]) -> Sampler:
+    return Sampler("fn", lambda *args, **kwargs: outputs)
+
+
+def negate_test(fn: Callable[..., bool]) -> Callable[..., bool]:
+    return lambda *args, **kwargs: not fn(*args, **kwargs)
 
 
 StreamMap = dict[str, Sampler]
@@ -230,16 +275,25 @@ class SamplerPool:
 
     def __init__(self, stream_map: StreamMap) -> None:
         self.stream_map = stream_map
-        self._instances: dict[tuple[str, Any], PooledInstance] = {}
+        self._instances: dict[tuple[Any, ...], PooledInstance] = {}
 
-    def get(self, stream: str, inputs: tuple[Any, ...]) -> PooledInstance:
-        key = (stream, freeze_value(inputs))
+    def get(
+        self,
+        stream: str,
+        inputs: tuple[Any, ...],
+        fluents: list[tuple[Any, ...]] | None = None,
+    ) -> PooledInstance:
+        """The instance of ``stream`` on ``inputs`` (and, for a fluent stream, on the state's
+        ``fluents`` facts: one instance per distinct facts)."""
+        key: tuple[Any, ...] = (stream, freeze_value(inputs))
+        if fluents is not None:
+            key = (*key, freeze_value(fluents))
         inst = self._instances.get(key)
         if inst is None:
             sampler = self.stream_map.get(stream)
             if sampler is None:
                 raise KeyError(f"no sampler for stream {stream!r} in the stream map")
-            inst = self._instances[key] = PooledInstance(sampler.instance(inputs))
+            inst = self._instances[key] = PooledInstance(sampler.instance(inputs, fluents))
         return inst
 
     def __len__(self) -> int:

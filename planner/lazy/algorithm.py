@@ -83,12 +83,14 @@ from lazytamp.planner.events import (
     Solved,
 )
 from lazytamp.planner.lazy.cg import is_optimistic
+from lazytamp.planner.lazy.costs import ActionCosts
 from lazytamp.planner.lazy.feasibility import (
     PRIOR_STRENGTH,
     PRIOR_STRENGTH_SEEN,
     Feasibility,
     InMemoryFeasibility,
 )
+from lazytamp.planner.lazy.fluents import FluentStreams
 from lazytamp.planner.lazy.optimistic import (
     FeedbackCostHeuristic,
     OptimisticHeuristic,
@@ -156,14 +158,14 @@ def _finite(value: float) -> float | None:
 
 
 def check_stream_map(problem: PDDLStreamProblem) -> None:
-    """Every declared stream has a sampler (rules need none), and none is a fluent stream (a
-    ValueError naming them otherwise)."""
+    """Every declared stream has a sampler (rules need none) and the stream file has no
+    optimizer (a ValueError naming them, the optimizers with their file:line:col, otherwise)."""
     streams = problem.streams.streams
-    fluent = [s for s in streams if s.fluents]
-    if fluent:
-        where = ", ".join(f"{s.name!r}" + (f" at {s.loc}" if s.loc else "") for s in fluent)
+    optimizers = problem.streams.optimizers
+    if optimizers:
+        where = ", ".join(f"{o.name!r}" + (f" at {o.loc}" if o.loc else "") for o in optimizers)
         raise ValueError(
-            f"fluent streams (:fluents) are not supported by LAZY: stream(s) {where} of "
+            f"optimizers (:optimizer) are not supported yet by LAZY: optimizer(s) {where} of "
             f"{problem.name!r}"
         )
     missing = [s.name for s in streams if not s.rule and s.name not in problem.stream_map]
@@ -263,6 +265,36 @@ def check_facts(problem: PDDLStreamProblem) -> None:
         raise ValueError(f"problem {problem.name!r}: " + "; ".join(problems))
 
 
+def certified_facts(skeleton: list[Any], problem: PDDLStreamProblem) -> tuple[Atom, ...]:
+    """The facts the skeleton's stream instances certify (each stream's ``:certified`` on the
+    instance's objects), in CG order (none for a stream the stream file does not declare: a
+    search space of its own making)."""
+    schemas = {s.name: s for s in problem.streams.streams}
+    out: list[Atom] = []
+    for a in skeleton:
+        for inst in a.streams:
+            schema = schemas.get(inst.stream)
+            if schema is None:
+                continue
+            names = dict(zip(schema.inputs, inst.inputs, strict=True))
+            names.update(zip(schema.outputs, inst.outputs, strict=True))
+            out.extend(
+                Atom(c.predicate, tuple(names.get(x, x) for x in c.args)) for c in schema.certified
+            )
+    return tuple(out)
+
+
+def path_states(node: Any) -> list[Any]:
+    """The state each action of ``node``'s skeleton is applied in, in order."""
+    states = []
+    n = node
+    while n.parent is not None:
+        states.append(n.parent.state)
+        n = n.parent
+    states.reverse()
+    return states
+
+
 def bind_plan(
     skeleton: list[Any], bindings: dict[str, Any], problem: PDDLStreamProblem
 ) -> list[BoundAction]:
@@ -309,6 +341,7 @@ def lazy(
         started = time.perf_counter()  # the time limit includes building the search space
     check_stream_map(problem)
     check_facts(problem)
+    ActionCosts.of(problem)  # a cost function without a Python function: named before search
     relay = ExpansionRelay() if on_event is not None else None
     deadline = started + time_limit
 
@@ -536,8 +569,17 @@ def set_up(
     costed_h = feedback_cost_heuristic(config, space, table)
     # a warm start's prior weighs more where h learns it (``phi_with_prior``)
     table.resolve_prior_strength(PRIOR_STRENGTH_SEEN if costed_h is not None else PRIOR_STRENGTH)
+    costs = ActionCosts.of(problem)
+    fluents = FluentStreams(problem, getattr(space, "key_of", str))
     priority = make_lazy_priority(
-        config.priority, space, table, feedback=config.feedback, policy=policy, heuristic=costed_h
+        config.priority,
+        space,
+        table,
+        feedback=config.feedback,
+        policy=policy,
+        heuristic=costed_h,
+        action_cost=None if costs.unit else costs.search_cost,
+        instance_keys=fluent_keys(fluents) if fluents else None,
     )
     search = search_routine(config, space, priority)
     freezer = GCFreezer()
@@ -557,7 +599,19 @@ def set_up(
         should_stop=stop_check(clock, freezer),
         relay=relay,
         errors=SamplerErrors(limit=config.max_sampler_errors),
+        costs=costs,
+        fluents=fluents if fluents else None,
     )
+
+
+def fluent_keys(fluents: FluentStreams) -> Callable[[Any], list[str]]:
+    """The CG keys of the stream instances of the action leading to a node, each fluent
+    stream's with the facts of the state the action is applied in (the parent's)."""
+
+    def keys(node: Any) -> list[str]:
+        return fluents.keys(node.action, node.parent.state)
+
+    return keys
 
 
 class Skeleton(NamedTuple):
@@ -590,6 +644,8 @@ class Run:
     last_failure: str = ""  # "; the last refinement failed at action ..." for the messages
     errors: SamplerErrors = field(default_factory=SamplerErrors)  # the run's sampler errors
     has_stop: bool = False  # whether the space polls should_stop within expansions
+    costs: ActionCosts | None = None  # the actions' costs (None: one per action)
+    fluents: FluentStreams | None = None  # the fluent streams (None: there are none)
 
     def attach(self) -> None:
         """Wire the run into the space: node_expanded events, and ``should_stop`` polled within
@@ -723,6 +779,8 @@ class Run:
             emitter=self.emitter,
             skeleton_id=skeleton.skeleton_id,
             errors=self.errors,
+            fluents=self.fluents,
+            states=None if self.fluents is None else path_states(skeleton.node),
         )
         self.stats.refine_seconds += time.perf_counter() - t0
         self.stats.stream_evaluations += rr.evaluations
@@ -732,16 +790,21 @@ class Run:
         """return π(x): the skeleton with its parameters bound."""
         actions = skeleton.actions
         plan = bind_plan(actions, bindings, self.problem)
+        cost = float(len(plan)) if self.costs is None else self.costs.plan_cost(plan)
         if self.emitter.active:
             self.emitter.emit(
                 Solved(skeleton_id=skeleton.skeleton_id, actions=[str(a) for a in actions])
             )
-        return self.finish(
+        result = self.finish(
             "solved",
             plan,
-            f"solved by skeleton #{skeleton.skeleton_id + 1} ({len(actions)} actions) after "
-            f"{self.stats.stream_evaluations} stream evaluations",
+            f"solved by skeleton #{skeleton.skeleton_id + 1} ({len(actions)} actions, cost "
+            f"{cost:g}) after {self.stats.stream_evaluations} stream evaluations",
         )
+        result.cost = cost
+        result.bindings = dict(bindings)
+        result.certified = certified_facts(actions, self.problem)
+        return result
 
     def failed(self, skeleton: Skeleton, rr: RefinementResult) -> None:
         """Note where the refinement of ``skeleton`` failed (for the messages and the events)."""
@@ -764,4 +827,10 @@ class Run:
         if self.config.feedback:
             # Φ changed, only for this skeleton's stream instances (A* re-reads just the costs
             # with those keys)
-            self.priority.invalidate({inst.key for a in skeleton.actions for inst in a.streams})
+            changed = {inst.key for a in skeleton.actions for inst in a.streams}
+            if self.fluents is not None:
+                n = skeleton.node
+                while n.parent is not None:
+                    changed.update(self.fluents.keys(n.action, n.parent.state))
+                    n = n.parent
+            self.priority.invalidate(changed)

@@ -7,7 +7,9 @@ LAZY priorities (Section "Incorporating Feedback")
 * ``LazyAStarPriority``: A*, f(n) = g(n) + h(n) with g(n) = Σ c(a_i | s_i) along the
   node's skeleton and c(a|s) = 1 / φ(a|s) (Section "Feedback in A* Priority"); h is
   ``SkeletonSpace.heuristic`` (h_add on the optimistic problem by default).  Before any
-  feedback every φ is 1, so the costs are unit costs.
+  feedback every φ is 1, so the costs are unit costs.  With PDDL action costs the unit cost
+  is the action's own: c(a|s) = cost(a)/φ(a|s) (``action_cost``, from
+  ``lazytamp.planner.lazy.costs.ActionCosts.search_cost``).
 * ``LevinTSPriority``: LevinTS, f(n) = d0(n) / π̄(n) (Eq. levints) with
   π̄(n) = Π π̄(a_i | s_i, G) (Eq. levin) and
   π̄(a|s, G) = π(a|s, G) φ(a|s) / Σ_a' π(a'|s, G) φ(a'|s) over the node's children
@@ -20,6 +22,9 @@ fails; LevinTS feedback then acts only where the failing action has siblings.  (
 bottleneck domain, place-into-the-near-bin is the only child of "holding the block", so
 uniform LevinTS keeps returning that skeleton; A* feedback does not have this limit.)
 
+A fluent stream's φ is read under the key with the state's facts (``instance_keys``,
+``lazytamp.planner.lazy.fluents``), in both.
+
 Both cache per node (g, log π̄, and π̄ per expanded parent) and are told to forget
 their caches after feedback (``invalidate``): the search tree itself is kept, only
 the priorities change.  ``feedback=False`` keeps Φ out of the priority (c = 1, π̄ = π),
@@ -30,11 +35,16 @@ for the ablation.  ``LAZY_PRIORITIES`` is the registry of the two by name ("asta
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
-from lazytamp.planner.lazy.feasibility import Feasibility, phi, phi_of_streams
+from lazytamp.planner.lazy.feasibility import (
+    Feasibility,
+    phi,
+    phi_of_streams,
+    stream_feasibility,
+)
 from lazytamp.planner.policy import Policy, UniformPolicy
 from lazytamp.planner.registry import Registry
 
@@ -59,7 +69,8 @@ def _path_sum(node: Any, cache: dict[int, float], term: Callable[[Any], float]) 
 
 
 class LazyAStarPriority:
-    """f(n) = g(n) + h(n), g = Σ 1/φ(a|s) over the skeleton (unit costs without feedback)."""
+    """f(n) = g(n) + h(n), g = Σ cost(a)/φ(a|s) over the skeleton (cost(a) = 1 without action
+    costs; Φ left out without feedback)."""
 
     def __init__(
         self,
@@ -68,11 +79,17 @@ class LazyAStarPriority:
         *,
         feedback: bool = True,
         heuristic: Callable[[Any], float] | None = None,
+        action_cost: Callable[[Any], float] | None = None,
+        instance_keys: Callable[[Any], Sequence[str]] | None = None,
     ) -> None:
         self.space = space
         self.table = table
         self.feedback = feedback
         self.heuristic = heuristic if heuristic is not None else space.heuristic
+        self.action_cost = action_cost  # None: every action costs 1
+        # the CG keys φ(a|s) reads for the action leading to a node (None: its instances' keys;
+        # fluent streams: keys with the state's facts, ``lazytamp.planner.lazy.fluents``)
+        self.instance_keys = instance_keys
         self._g: dict[int, float] = {}
         # c(a|s) per node, and which nodes' costs read each stream-instance key: after
         # feedback only the costs of actions with an updated key are recomputed (an action
@@ -101,18 +118,27 @@ class LazyAStarPriority:
         return -_path_sum(node, self._uses_proven, self._proven_here)
 
     def cost(self, node: Any) -> float:
-        """c(a|s) = 1/φ(a|s) of the action leading to ``node``."""
-        if not self.feedback or node.action is None:
-            return 1.0 if node.action is not None else 0.0
+        """c(a|s) = cost(a)/φ(a|s) of the action leading to ``node``."""
+        action = node.action
+        if action is None:
+            return 0.0
+        if not self.feedback:
+            return 1.0 if self.action_cost is None else self.action_cost(action)
         c = self._cost.get(node.node_id)
         if c is None:
-            streams = node.action.streams
-            c = self._cost[node.node_id] = 1.0 / phi_of_streams(streams, self.table)
+            base = 1.0 if self.action_cost is None else self.action_cost(action)
+            if self.instance_keys is None:
+                keys: Sequence[str] = [inst.key for inst in action.streams]
+                phi_a = phi_of_streams(action.streams, self.table)
+            else:
+                keys = self.instance_keys(node)
+                phi_a = min((stream_feasibility(k, self.table) for k in keys), default=1.0)
+            c = self._cost[node.node_id] = base / phi_a
             readers = self._readers
-            for inst in streams:
-                ids = readers.get(inst.key)
+            for key in keys:
+                ids = readers.get(key)
                 if ids is None:
-                    readers[inst.key] = [node.node_id]
+                    readers[key] = [node.node_id]
                 else:
                     ids.append(node.node_id)
         return c
@@ -150,11 +176,13 @@ class LevinTSPriority:
         policy: Policy | None = None,
         *,
         feedback: bool = True,
+        instance_keys: Callable[[Any], Sequence[str]] | None = None,
     ) -> None:
         self.space = space
         self.table = table
         self.policy = policy if policy is not None else UniformPolicy()
         self.feedback = feedback
+        self.instance_keys = instance_keys  # as LazyAStarPriority's
         self._log_pi: dict[int, float] = {}  # node_id -> log π̄(n)
         self._conditional: dict[int, dict[int, float]] = {}  # parent id -> child id -> π̄(a|s)
 
@@ -168,7 +196,7 @@ class LevinTSPriority:
         if len(probs) != len(children):
             raise ValueError(f"policy gave {len(probs)} probabilities for {len(children)} children")
         if self.feedback:
-            weights = [p * phi(c.action, self.table) for p, c in zip(probs, children, strict=True)]
+            weights = [p * self.phi(c) for p, c in zip(probs, children, strict=True)]
         else:
             weights = probs
         z = math.fsum(weights)
@@ -178,6 +206,13 @@ class LevinTSPriority:
             out = {c.node_id: 0.0 for c in children}
         self._conditional[parent.node_id] = out
         return out
+
+    def phi(self, child: Any) -> float:
+        """φ(a|s) of the action leading to ``child``."""
+        if self.instance_keys is None:
+            return phi(child.action, self.table)
+        keys = self.instance_keys(child)
+        return min((stream_feasibility(k, self.table) for k in keys), default=1.0)
 
     def log_pi(self, node: Any) -> float:
         """log π̄(n) = Σ log π̄(a_i | s_i, G) (Eq. levin in log space); -inf when some factor is 0."""
@@ -220,6 +255,9 @@ class PriorityOptions:
     feedback: bool = True
     policy: Policy | None = None
     heuristic: Callable[[Any], float] | None = None
+    action_cost: Callable[[Any], float] | None = None  # A*'s cost(a); None: unit costs
+    # the φ keys of the action leading to a node (None: its stream instances' keys)
+    instance_keys: Callable[[Any], Sequence[str]] | None = None
 
 
 LazyPriorityFactory = Callable[[Any, Feasibility, PriorityOptions], LazyPriority]
@@ -231,13 +269,26 @@ LAZY_PRIORITIES: Registry[LazyPriorityFactory] = Registry("LAZY priority")
 @LAZY_PRIORITIES.register("astar")
 def astar_lazy_priority(space: Any, table: Feasibility, options: PriorityOptions) -> LazyPriority:
     """A* with the feedback costs c = 1/φ (the policy is not used)."""
-    return LazyAStarPriority(space, table, feedback=options.feedback, heuristic=options.heuristic)
+    return LazyAStarPriority(
+        space,
+        table,
+        feedback=options.feedback,
+        heuristic=options.heuristic,
+        action_cost=options.action_cost,
+        instance_keys=options.instance_keys,
+    )
 
 
 @LAZY_PRIORITIES.register("levints")
 def levints_lazy_priority(space: Any, table: Feasibility, options: PriorityOptions) -> LazyPriority:
     """LevinTS with π̄ ∝ π φ (the heuristic is not used)."""
-    return LevinTSPriority(space, table, options.policy, feedback=options.feedback)
+    return LevinTSPriority(
+        space,
+        table,
+        options.policy,
+        feedback=options.feedback,
+        instance_keys=options.instance_keys,
+    )
 
 
 def make_lazy_priority(
@@ -248,9 +299,17 @@ def make_lazy_priority(
     feedback: bool = True,
     policy: Policy | None = None,
     heuristic: Callable[[Any], float] | None = None,
+    action_cost: Callable[[Any], float] | None = None,
+    instance_keys: Callable[[Any], Sequence[str]] | None = None,
 ) -> LazyPriority:
     """The LAZY priority registered under ``name`` in ``LAZY_PRIORITIES`` ("astar" or
     "levints"); ``heuristic`` is A*'s h (default: the space's).  ValueError listing the
-    registered names for an unknown one."""
-    options = PriorityOptions(feedback=feedback, policy=policy, heuristic=heuristic)
+    registered names for an unknown one; ``action_cost`` is A*'s cost(a) (default: 1)."""
+    options = PriorityOptions(
+        feedback=feedback,
+        policy=policy,
+        heuristic=heuristic,
+        action_cost=action_cost,
+        instance_keys=instance_keys,
+    )
     return LAZY_PRIORITIES.get(name)(space, table, options)
