@@ -67,7 +67,7 @@ The same holds for Φ shared by different problems (goals) of one scene.
 from __future__ import annotations
 
 from collections.abc import Iterable, Iterator, Sequence
-from typing import TYPE_CHECKING, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, cast, runtime_checkable
 
 if TYPE_CHECKING:  # only the .key attribute of a stream instance is used
     from lazytamp.planner.lazy.cg import StreamInstance
@@ -240,12 +240,27 @@ def stream_feasibility(key: str, table: Feasibility) -> float:
 
 def phi_of_streams(streams: Iterable[StreamInstance], table: Feasibility) -> float:
     """min over the instances of their φ (``stream_feasibility``); 1.0 for no instances."""
+    return phi_of_keys([inst.key for inst in streams], table)
+
+
+def phi_of_keys(keys: Iterable[str], table: Feasibility) -> float:
+    """min over the stream-instance keys of their φ (``stream_feasibility``); 1.0 for none."""
     best = 1.0
-    for inst in streams:
-        v = stream_feasibility(inst.key, table)
+    for key in keys:
+        v = stream_feasibility(key, table)
         if v < best:
             best = v
     return best
+
+
+def action_stream_keys(node: Any) -> Sequence[str]:
+    """The CG keys of the instances of ``node.action.streams`` (none at the root): the node's
+    ``stream_keys`` where it has them (a skeleton-search node, without building its instances)."""
+    keys = getattr(node, "stream_keys", None)
+    if keys is not None:
+        return cast(Sequence[str], keys)
+    action = node.action
+    return () if action is None else [inst.key for inst in action.streams]
 
 
 class HasStreams(Protocol):

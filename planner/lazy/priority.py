@@ -34,7 +34,7 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any, Protocol
 
-from lazytamp.planner.lazy.feasibility import Feasibility, phi, phi_of_streams
+from lazytamp.planner.lazy.feasibility import Feasibility, action_stream_keys, phi_of_keys
 from lazytamp.planner.policy import Policy, UniformPolicy
 from lazytamp.planner.registry import Registry
 
@@ -82,17 +82,19 @@ class LazyAStarPriority:
 
     def cost(self, node: Any) -> float:
         """c(a|s) = 1/φ(a|s) of the action leading to ``node``."""
-        if not self.feedback or node.action is None:
-            return 1.0 if node.action is not None else 0.0
+        if node.parent is None:  # the root: no action
+            return 0.0
+        if not self.feedback:
+            return 1.0
         c = self._cost.get(node.node_id)
         if c is None:
-            streams = node.action.streams
-            c = self._cost[node.node_id] = 1.0 / phi_of_streams(streams, self.table)
+            keys = action_stream_keys(node)
+            c = self._cost[node.node_id] = 1.0 / phi_of_keys(keys, self.table)
             readers = self._readers
-            for inst in streams:
-                ids = readers.get(inst.key)
+            for key in keys:
+                ids = readers.get(key)
                 if ids is None:
-                    readers[inst.key] = [node.node_id]
+                    readers[key] = [node.node_id]
                 else:
                     ids.append(node.node_id)
         return c
@@ -148,7 +150,10 @@ class LevinTSPriority:
         if len(probs) != len(children):
             raise ValueError(f"policy gave {len(probs)} probabilities for {len(children)} children")
         if self.feedback:
-            weights = [p * phi(c.action, self.table) for p, c in zip(probs, children, strict=True)]
+            weights = [
+                p * phi_of_keys(action_stream_keys(c), self.table)
+                for p, c in zip(probs, children, strict=True)
+            ]
         else:
             weights = probs
         z = math.fsum(weights)

@@ -60,7 +60,6 @@ from __future__ import annotations
 from collections.abc import Callable, Hashable, Iterator
 from dataclasses import dataclass
 from itertools import product
-from typing import cast
 
 from lazytamp.planner.codegen import define, define_all, fact_src, function_src, list_src, tuple_src
 from lazytamp.planner.deadline import Interrupted, Poll
@@ -137,17 +136,31 @@ class GroundAction:
         return dict(zip(self.parameters, self.args, strict=True))
 
 
+@dataclass(frozen=True, slots=True)
+class _ActionSpec:
+    """What ``SkeletonNode.action`` is built from: the ground action's name, arguments and
+    parameters, the child's recipe, its slot objects followed by its fresh names (``nvec``) and
+    the CG keys of its stream instances (interned, CG order)."""
+
+    name: str
+    args: tuple[str, ...]
+    parameters: tuple[str, ...]
+    recipe: _Recipe
+    nvec: list[str]
+    inst_keys: tuple[str, ...]
+
+
 class SkeletonNode:
     """A node of the skeleton search tree (an action skeleton from the initial state)."""
 
     __slots__ = (
         "node_id",
         "parent",
-        "action",
+        "_action",
+        "_spec",
         "depth",
         "_facts",
         "_delta",
-        "_new_cert",
         "_cg",
         "_cert",
         "_kb",
@@ -165,18 +178,18 @@ class SkeletonNode:
         parent: SkeletonNode | None,
         action: GroundAction | None,
         facts: frozenset[Fact],
-        new_certified: tuple[Fact, ...] = (),
         cg: ComputationGraph | None = None,
+        spec: _ActionSpec | None = None,
     ) -> None:
         self.node_id = node_id
         self.parent = parent
-        self.action = action
+        self._action = action
+        # a generated child's action before its ``streams`` are built (``action``): most
+        # children are never expanded, and their CG keys (``stream_keys``) are all search reads
+        self._spec = spec
         self.depth: int = 0 if parent is None else parent.depth + 1
         self._facts: frozenset[Fact] | None = facts  # fluent facts as (predicate, args)
         self._delta: tuple[tuple[Fact, ...], tuple[Fact, ...]] | None = None  # (adds, deletes)
-        # facts certified by action.streams: the tuple, or (recipe, names) to rebuild it from
-        # (kept small: most nodes are generated, never expanded; see ``new_certified``)
-        self._new_cert: tuple[Fact, ...] | tuple[_Recipe, list[str]] = new_certified
         self._cg = cg
         self._cert: KB | None = None
         self._kb: KB | None = None
@@ -213,17 +226,48 @@ class SkeletonNode:
         return self._state
 
     @property
+    def action(self) -> GroundAction | None:
+        """The action leading to this node (None at the root).  A generated child keeps only
+        its recipe, slot objects and instance keys (``_ActionSpec``); its ``a.streams`` are
+        built from them on first use (the instances ``_Recipe.build`` gives), then kept."""
+        a = self._action
+        if a is None and self._spec is not None:
+            sp = self._spec
+            a = self._action = GroundAction(
+                sp.name, sp.args, sp.parameters, sp.recipe.build(sp.nvec, sp.inst_keys)[0]
+            )
+        return a
+
+    @property
+    def stream_keys(self) -> tuple[str, ...]:
+        """The CG keys of ``action.streams`` (CG order) without building the instances."""
+        sp = self._spec
+        if sp is not None:
+            return sp.inst_keys
+        a = self._action
+        return () if a is None else tuple([inst.key for inst in a.streams])
+
+    @property
+    def new_objects(self) -> tuple[str, ...]:
+        """The optimistic objects ``action.streams`` produce (CG order)."""
+        sp = self._spec
+        if sp is not None:
+            return tuple(sp.nvec[sp.recipe.n_slots :])
+        a = self._action
+        return () if a is None else tuple([o for inst in a.streams for o in inst.outputs])
+
+    @property
     def new_certified(self) -> tuple[Fact, ...]:
         """The facts certified by ``action.streams`` (what the CG adds to the node's facts).
 
         Built on demand from the child's recipe (its ``certs`` template over the slot objects and
         fresh names), the same tuple the expansion computed: storing it for every generated node
         cost about a fifth of a large search tree's memory."""
-        nc = self._new_cert
-        if nc and nc[0].__class__ is _Recipe:
-            recipe, nv = nc
-            return tuple([(pred, tuple([nv[i] for i in args])) for pred, args in recipe.certs])
-        return cast(tuple[Fact, ...], nc)
+        sp = self._spec
+        if sp is None:
+            return ()
+        nv = sp.nvec
+        return tuple([(pred, tuple([nv[i] for i in args])) for pred, args in sp.recipe.certs])
 
     @property
     def cg(self) -> ComputationGraph:
@@ -379,7 +423,7 @@ class SkeletonSpace:
             self._fact_ids = _RelaxedIds(self.object_origin, self._heuristic.fact_ids)
 
         self._root = SkeletonNode(
-            self._new_node_id(), None, None, frozenset(init_fluent), (), ComputationGraph()
+            self._new_node_id(), None, None, frozenset(init_fluent), ComputationGraph()
         )
 
     # ------------------------------------------------------------------ compile
@@ -613,11 +657,10 @@ class SkeletonSpace:
     def _universe_of(self, node: SkeletonNode) -> tuple[str, ...]:
         """Initial objects and the optimistic objects of the node's CG (for quantifiers)."""
         if node._universe is None:
-            if node.parent is None or node.action is None:
+            if node.parent is None:
                 node._universe = self.objects
             else:
-                new = tuple(o for inst in node.action.streams for o in inst.outputs)
-                node._universe = self._universe_of(node.parent) + new
+                node._universe = self._universe_of(node.parent) + node.new_objects
         return node._universe
 
     def _expand(self, node: SkeletonNode) -> list[SkeletonNode]:
@@ -760,9 +803,9 @@ class SkeletonSpace:
         full = binding.copy()
         for p, i in recipe.stream_params:
             full[p] = nvec[i]
-        new_instances, new_cert = recipe.build(nvec, inst_keys)
         after = kb
-        if ac.needs_after_kb and new_cert:
+        if ac.needs_after_kb and recipe.certs:
+            new_cert = [(pred, tuple([nvec[i] for i in args])) for pred, args in recipe.certs]
             after = dict(kb)
             for p, _a in new_cert:
                 after[p] = dict(after.get(p, ()))
@@ -783,9 +826,10 @@ class SkeletonSpace:
             if self._heuristic is not None:
                 ph = self._heuristic.placeholder
                 origin = self.object_origin
+                insts = recipe.insts
                 for nm, (j, idx) in zip(new_names, recipe.outputs, strict=True):
-                    inst = new_instances[j]
-                    pl = ph(inst.stream, inst.inputs, idx)
+                    name, ins, _k, _first = insts[j]
+                    pl = ph(name, tuple([nvec[i] for i in ins]), idx)
                     origin[nm] = intern(pl, pl)  # few distinct placeholders
         if ac.effects_fn is not None:
             adds, dels = ac.effects_fn(full)
@@ -794,15 +838,13 @@ class SkeletonSpace:
         facts = set(node.facts)
         facts.difference_update(dels)
         facts.update(adds)
-        action = GroundAction(
-            ac.name, tuple([full[p] for p in ac.parameters]), ac.parameters, new_instances
+        spec = _ActionSpec(
+            ac.name, tuple([full[p] for p in ac.parameters]), ac.parameters, recipe, nvec, inst_keys
         )
-        child = SkeletonNode(self._new_node_id(), node, action, frozenset(facts))
+        child = SkeletonNode(self._new_node_id(), node, None, frozenset(facts), None, spec)
         child._delta = (tuple(adds), tuple(dels))
         if n_out and not child._dup and self.duplicate_ids:
             child._dup = any([nm in self.duplicate_ids for nm in new_names])
-        if new_cert:
-            child._new_cert = (recipe, nvec)  # rebuilt on demand (SkeletonNode.new_certified)
         return child
 
     def _name_duplicates(
