@@ -139,15 +139,35 @@ class GroundAction:
 @dataclass(frozen=True, slots=True)
 class _ActionSpec:
     """What ``SkeletonNode.action`` is built from: the ground action's name, arguments and
-    parameters, the child's recipe, its slot objects followed by its fresh names (``nvec``) and
-    the CG keys of its stream instances (interned, CG order)."""
+    parameters, the child's recipe, the plan's slot objects and their CG keys (both shared by
+    the siblings of one binding), the number of the first fresh name (``#o<first>``, then one
+    per output in CG order) and the space's key interning (one string per CG key).
+
+    The CG keys of the instances are recomputed from the slot keys when read: most are per-object
+    test keys that nest the keys of the whole path, a few hundred characters each, mostly
+    distinct, and keeping them made up most of a generated child's memory."""
 
     name: str
     args: tuple[str, ...]
     parameters: tuple[str, ...]
     recipe: _Recipe
-    nvec: list[str]
-    inst_keys: tuple[str, ...]
+    objs: list[str]
+    okeys: list[str]
+    first: int
+    intern: Callable[[str, str], str]
+
+    @property
+    def nvec(self) -> list[str]:
+        """The slot objects followed by the fresh names (``_Recipe``'s vector)."""
+        n = self.recipe.n_out
+        if not n:
+            return self.objs
+        return self.objs + [f"#o{k}" for k in range(self.first, self.first + n)]
+
+    def inst_keys(self) -> tuple[str, ...]:
+        """The CG keys of the instances (CG order), as ``_make_child`` computed them."""
+        binding = dict(zip(self.parameters, self.args, strict=True))
+        return self.recipe.keys(self.okeys, binding, {})[1]
 
 
 class SkeletonNode:
@@ -162,8 +182,8 @@ class SkeletonNode:
         "_facts",
         "_delta",
         "_cg",
-        "_cert",
         "_kb",
+        "_certified",
         "_children",
         "_key",
         "_goal",
@@ -191,8 +211,9 @@ class SkeletonNode:
         self._facts: frozenset[Fact] | None = facts  # fluent facts as (predicate, args)
         self._delta: tuple[tuple[Fact, ...], tuple[Fact, ...]] | None = None  # (adds, deletes)
         self._cg = cg
-        self._cert: KB | None = None
         self._kb: KB | None = None
+        # ``new_certified``, kept once the node's fact base was built (``SkeletonSpace._cert``)
+        self._certified: tuple[Fact, ...] | None = None
         self._children: list[SkeletonNode] | None = None
         self._key: Hashable | None = None
         self._goal: bool | None = None
@@ -233,18 +254,19 @@ class SkeletonNode:
         a = self._action
         if a is None and self._spec is not None:
             sp = self._spec
+            iks = sp.inst_keys()
+            iks = tuple(map(sp.intern, iks, iks))
             a = self._action = GroundAction(
-                sp.name, sp.args, sp.parameters, sp.recipe.build(sp.nvec, sp.inst_keys)[0]
+                sp.name, sp.args, sp.parameters, sp.recipe.build(sp.nvec, iks)[0]
             )
         return a
 
     @property
     def stream_keys(self) -> tuple[str, ...]:
         """The CG keys of ``action.streams`` (CG order) without building the instances."""
-        sp = self._spec
-        if sp is not None:
-            return sp.inst_keys
         a = self._action
+        if a is None and self._spec is not None:
+            return self._spec.inst_keys()
         return () if a is None else tuple([inst.key for inst in a.streams])
 
     @property
@@ -252,7 +274,8 @@ class SkeletonNode:
         """The optimistic objects ``action.streams`` produce (CG order)."""
         sp = self._spec
         if sp is not None:
-            return tuple(sp.nvec[sp.recipe.n_slots :])
+            n = sp.recipe.n_out
+            return tuple([f"#o{k}" for k in range(sp.first, sp.first + n)])
         a = self._action
         return () if a is None else tuple([o for inst in a.streams for o in inst.outputs])
 
@@ -586,6 +609,8 @@ class SkeletonSpace:
     def heuristic(self, node: SkeletonNode) -> float:
         """h on the optimistic problem (``lazytamp.planner.lazy.optimistic``), memoised per state key."""
         if self._heuristic is None:
+            if node._key is not None:
+                self.release_facts(node)
             return 0.0
         key = self.state_key(node)
         h = self._h_cache.get(key)
@@ -623,21 +648,31 @@ class SkeletonSpace:
         return i
 
     def _cert(self, node: SkeletonNode) -> dict[str, dict[tuple[str, ...], None]]:
-        """Stream-certified facts at the node: problem.init's plus those certified in its CG."""
-        if node._cert is None:
-            if node.parent is None:
-                cert = dict(self._init_cert)
-            else:
-                cert = dict(self._cert(node.parent))
-                grouped: dict[str, list[tuple[str, ...]]] = {}
-                for p, a in node.new_certified:
-                    grouped.setdefault(p, []).append(a)
-                for p, rows in grouped.items():
-                    new = dict(cert.get(p, ()))
-                    new.update(dict.fromkeys(rows))
-                    cert[p] = new
-            node._cert = cert
-        return node._cert
+        """Stream-certified facts at the node: problem.init's plus those certified in its CG,
+        in path order (what the joins iterate, so child order depends on it).
+
+        Built when the node's fact base is (goal test, expansion) from the path's certified
+        facts, which the nodes of the path keep (they were expanded; most generated nodes are
+        not): a copy of the whole set per expanded node was a tenth of a large tree's memory."""
+        path: list[SkeletonNode] = []
+        n = node
+        while n.parent is not None:
+            path.append(n)
+            n = n.parent
+        cert = dict(self._init_cert)  # rows are copied before the first new row of their predicate
+        fresh: set[str] = set()
+        for m in reversed(path):
+            certified = m._certified
+            if certified is None:
+                certified = m._certified = m.new_certified
+            for pred, args in certified:
+                if pred in fresh:
+                    cert[pred][args] = None
+                else:
+                    rows = cert[pred] = dict(cert.get(pred, ()))
+                    rows[args] = None
+                    fresh.add(pred)
+        return cert
 
     def _kb(self, node: SkeletonNode) -> KB:
         if node._kb is None:
@@ -777,7 +812,7 @@ class SkeletonSpace:
             return None  # _NO_CHILD: a stream-only parameter no instance produces
         # Structural CG keys of the plan's instances and outputs, before any name is given.
         keys = self.object_keys
-        sig, inst_keys, out_keys = recipe.keys(okeys, binding, keys)
+        sig, _inst_keys, out_keys = recipe.keys(okeys, binding, keys)
         dup = self.duplicate_ids
         if dup:
             marks = tuple([dup.get(o, "") for o in objs]) + tuple(
@@ -788,10 +823,8 @@ class SkeletonSpace:
         if sig in seen:
             return None
         # One string per distinct CG key in the whole tree: keys are structural, so the same
-        # test on the same objects recurs in many nodes (about a third of the instance keys of
-        # a large rearrangement tree are distinct; the copies were its largest memory item).
+        # object recurs in many nodes.  The instance keys are not kept (``_ActionSpec``).
         intern = self._intern
-        inst_keys = tuple(map(intern, inst_keys, inst_keys))
         if out_keys:
             out_keys = tuple(map(intern, out_keys, out_keys))
         # Name the fresh objects (deterministic counter), in CG order.
@@ -838,9 +871,8 @@ class SkeletonSpace:
         facts = set(node.facts)
         facts.difference_update(dels)
         facts.update(adds)
-        spec = _ActionSpec(
-            ac.name, tuple([full[p] for p in ac.parameters]), ac.parameters, recipe, nvec, inst_keys
-        )
+        args = tuple([full[p] for p in ac.parameters])
+        spec = _ActionSpec(ac.name, args, ac.parameters, recipe, objs, okeys, first_name, intern)
         child = SkeletonNode(self._new_node_id(), node, None, frozenset(facts), None, spec)
         child._delta = (tuple(adds), tuple(dels))
         if n_out and not child._dup and self.duplicate_ids:
