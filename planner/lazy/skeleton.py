@@ -61,7 +61,7 @@ from collections.abc import Callable, Hashable, Iterator
 from dataclasses import dataclass
 from itertools import product
 
-from lazytamp.planner.codegen import define, define_all, fact_src, function_src, list_src, tuple_src
+from lazytamp.planner.codegen import define, fact_src, function_src, list_src, tuple_src
 from lazytamp.planner.deadline import Interrupted, Poll
 from lazytamp.planner.lazy.cg import (
     KEY_SCOPE,
@@ -1000,7 +1000,7 @@ class _Recipe:
     returns ``(sig, instance keys, output keys)``; ``build(nv, iks)`` takes the slot objects
     followed by the fresh names (CG order) and returns ``(a.streams, certified facts)``.  Both
     work on index templates (vector = slots, then outputs in CG order).  A recipe used
-    ``_COMPILE_AFTER`` times replaces them by generated straight-line code doing the same.
+    ``_COMPILE_AFTER`` times replaces ``keys`` by generated straight-line code doing the same.
     """
 
     __slots__ = (
@@ -1085,37 +1085,29 @@ class _Recipe:
         return insts, certs
 
     def _compile(self) -> None:
-        """Replace ``keys`` and ``build`` by generated straight-line code doing the same; the
-        CG keys are inlined from ``lazytamp.planner.lazy.cg``'s templates."""
+        """Replace ``keys`` by generated straight-line code doing the same; the CG keys are
+        inlined from ``lazytamp.planner.lazy.cg``'s templates.  ``build`` stays interpreted: it
+        runs only for the children whose ``action`` is read (``SkeletonNode.action``)."""
         n_slots = self.n_slots
 
         def kref(i: int) -> str:  # a key: of a slot object, or of an output computed above
             return f"kv[{i}]" if i < n_slots else f"o{i - n_slots}"
 
         k_lines = []
-        b_insts = []
         out = 0
-        for j, (name, ins, k, first) in enumerate(self.insts):
+        for j, (name, ins, k, _first) in enumerate(self.insts):
             k_lines.append(f"    i{j} = {instance_key_src(name, [kref(i) for i in ins])}")
             for idx in range(k):
                 k_lines.append(f"    o{out} = {output_key_src(f'i{j}', idx)}")
                 out += 1
-            ins_src = tuple_src([f"nv[{i}]" for i in ins])
-            outs_src = tuple_src([f"nv[{i}]" for i in range(first, first + k)])
-            b_insts.append(f"SI({name!r}, {ins_src}, {outs_src}, iks[{j}])")
-        b_cert = [fact_src(p, [f"nv[{i}]" for i in args]) for p, args in self.certs]
         params = [f"objkeys.get(b[{p!r}], b[{p!r}])" if i < 0 else kref(i) for p, i in self.params]
         k_lines.append(f"    iks = {tuple_src([f'i{j}' for j in range(len(self.insts))])}")
         k_lines.append(
             f"    return ({self.name!r}, {tuple_src(params)}, tuple(sorted(iks))), iks, "
             f"{tuple_src([f'o{i}' for i in range(out)])}"
         )
-        src = function_src("def keys(kv, b, objkeys):", k_lines) + function_src(
-            "def build(nv, iks):", [f"    return {tuple_src(b_insts)}, {tuple_src(b_cert)}"]
-        )
-        keys, build = define_all(src, ("keys", "build"), {**KEY_SCOPE, "SI": StreamInstance})
-        self.keys = keys
-        self.build = build
+        src = function_src("def keys(kv, b, objkeys):", k_lines)
+        self.keys = define(src, "keys", dict(KEY_SCOPE))
 
 
 _COMPILE_AFTER = 16  # uses of a recipe before it is compiled to straight-line code
