@@ -24,6 +24,12 @@ full collections walk all of them, and all import-time objects.  With ``--gc-fre
 process calls ``gc.freeze()`` after building the problem (what a long-running application does
 so that full collections skip import-time objects); use it on both sides or neither.
 
+``--memory`` adds, per heuristic, an untimed run of the same search under ``tracemalloc``: the
+bytes the search leaves allocated (the tree, the closed list, the space's memos; after
+``gc.collect()``) per generated node.  With ``--baseline`` it is measured for both planners by
+this script (``--planner PATH`` measures the planner of another checkout on this script's
+problems; the baseline's own script may predate the option).
+
 Domains: ``pickplace`` (tests/planner/data/pickplace: grasp / pose / ik streams and a
 collision test per other block) and ``rearrangement`` (domains/rearrangement: the 7-DoF
 domain's PDDL with grasp, ik, placement, motion and per-object trajectory / pose tests).
@@ -40,6 +46,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import tracemalloc
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -55,7 +62,10 @@ def _use_planner_of(checkout: Path) -> None:
     sys.path.insert(0, str(links.parent))
 
 
-_use_planner_of(ROOT)  # this script measures the planner of the checkout it sits in
+# this script measures the planner of the checkout it sits in, or of ``--planner PATH``
+_use_planner_of(
+    Path(sys.argv[sys.argv.index("--planner") + 1]).resolve() if "--planner" in sys.argv else ROOT
+)
 
 from lazytamp.planner.lazy.skeleton import SkeletonSpace  # noqa: E402
 from lazytamp.planner.pddl.model import And, Atom  # noqa: E402
@@ -133,6 +143,40 @@ def run(problem: PDDLStreamProblem, heuristic: str, cap: int) -> dict[str, float
     }
 
 
+def bytes_per_generated(problem: PDDLStreamProblem, heuristic: str, cap: int) -> float:
+    """Bytes left allocated by the search of ``run`` (untimed, under ``tracemalloc``) per
+    generated node: what the tree and the space's memos keep."""
+    space = SkeletonSpace(problem, heuristic=heuristic)
+    gc.collect()
+    tracemalloc.start()
+    before = tracemalloc.get_traced_memory()[0]
+    best_first_search(
+        space,
+        lambda n: (n.depth + space.heuristic(n), n.node_id),
+        should_stop=lambda: space.expansions >= cap,
+    )
+    gc.collect()
+    after = tracemalloc.get_traced_memory()[0]
+    tracemalloc.stop()
+    return round((after - before) / max(space.generated, 1), 1)
+
+
+def _memory_of(tree: Path, args: argparse.Namespace) -> list[float]:
+    """``bytes_per_generated`` of ``tree``'s planner (hadd, zero) on this script's problems."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "row.json"
+        cmd = [sys.executable, str(Path(__file__).resolve()), "--planner", str(tree)]
+        cmd += ["--domain", args.domain, "--blocks", str(args.blocks), "--memory-only"]
+        cmd += ["--expansions", str(args.expansions), "--json", str(out)]
+        if args.goal_blocks is not None:
+            cmd += ["--goal-blocks", str(args.goal_blocks)]
+        subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True)
+        summary = json.loads(out.read_text())
+        if Path(summary["planner"]) != tree.resolve():
+            raise SystemExit(f"measured {summary['planner']}, expected the planner of {tree}")
+        return [r["bytes_per_generated"] for r in summary["runs"]]
+
+
 def _baseline_tree(ref: str) -> Path:
     path = Path(ref)
     if (path / "bench" / "skeleton_expansion.py").is_file():
@@ -199,6 +243,10 @@ def compare(args: argparse.Namespace) -> dict:
         }
         row["same_search"] = len(same) == 1  # identical expansions / generated / status
         rows.append(row)
+    if args.memory:
+        for side, tree in (("baseline", base), ("new", ROOT)):
+            for row, b in zip(rows, _memory_of(tree, args), strict=True):
+                row[f"{side}_bytes_per_generated"] = b
     return {
         "domain": args.domain,
         "blocks": args.blocks,
@@ -221,6 +269,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--baseline", default=None, help="git revision or checkout to compare with")
     ap.add_argument("--repeat", type=int, default=3, help="runs of each side with --baseline")
     ap.add_argument("--gc-freeze", action="store_true", help="gc.freeze() after the imports")
+    ap.add_argument("--memory", action="store_true", help="also bytes kept per generated node")
+    ap.add_argument("--memory-only", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--planner", type=Path, default=None, help="measure this checkout's planner")
     args = ap.parse_args(argv)
     if args.baseline is not None:
         summary = compare(args)
@@ -236,6 +287,19 @@ def main(argv: list[str] | None = None) -> int:
     if args.gc_freeze:
         gc.collect()
         gc.freeze()
+    if args.memory_only:
+        runs = [
+            {
+                "heuristic": h,
+                "bytes_per_generated": bytes_per_generated(problem, h, args.expansions),
+            }
+            for h in ("hadd", "zero")
+        ]
+        summary = {"domain": args.domain, "blocks": args.blocks, "planner": PLANNER, "runs": runs}
+        print(json.dumps(summary))
+        if args.json:
+            args.json.write_text(json.dumps(summary, indent=2))
+        return 0
     rows = []
     for h in ("hadd", "zero"):
         if args.profile and h == "hadd":
@@ -248,6 +312,8 @@ def main(argv: list[str] | None = None) -> int:
             print(prof.output_text(unicode=False, color=False, show_all=False))
         else:
             row = run(problem, h, args.expansions)
+        if args.memory:
+            row["bytes_per_generated"] = bytes_per_generated(problem, h, args.expansions)
         rows.append(row)
         print(json.dumps(row))
     ratio = rows[0]["expansions_per_cpu_s"] / rows[1]["expansions_per_cpu_s"]
