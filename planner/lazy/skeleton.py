@@ -61,7 +61,7 @@ from collections.abc import Callable, Hashable, Iterator
 from dataclasses import dataclass
 from itertools import product
 
-from lazytamp.planner.codegen import define, fact_src, function_src, list_src, tuple_src
+from lazytamp.planner.codegen import define, define_all, fact_src, function_src, list_src, tuple_src
 from lazytamp.planner.deadline import Interrupted, Poll
 from lazytamp.planner.lazy.cg import (
     KEY_SCOPE,
@@ -110,11 +110,9 @@ Binding = dict[str, str]  # action parameter -> object
 KB = dict[str, dict[tuple[str, ...], None]]  # fact base: predicate -> {args: None}, ordered
 _GoalsFn = Callable[[Binding], list[GoalAtom]]
 _EffectsFn = Callable[[Binding], tuple[list[Fact], list[Fact]]]
-# a recipe's ``keys`` and ``build`` (``_Recipe``)
-_KeysFn = Callable[
-    [list[str], Binding, dict[str, str]],
-    tuple[tuple[object, ...], tuple[str, ...], tuple[str, ...]],
-]
+# a recipe's ``head``, ``ikeys`` and ``build`` (``_Recipe``)
+_HeadFn = Callable[[list[str], Binding, dict[str, str]], tuple[tuple[object, ...], tuple[str, ...]]]
+_IKeysFn = Callable[[list[str]], tuple[str, ...]]
 _BuildFn = Callable[
     [list[str], tuple[str, ...]], tuple[tuple[StreamInstance, ...], tuple[Fact, ...]]
 ]
@@ -165,9 +163,8 @@ class _ActionSpec:
         return self.objs + [f"#o{k}" for k in range(self.first, self.first + n)]
 
     def inst_keys(self) -> tuple[str, ...]:
-        """The CG keys of the instances (CG order), as ``_make_child`` computed them."""
-        binding = dict(zip(self.parameters, self.args, strict=True))
-        return self.recipe.keys(self.okeys, binding, {})[1]
+        """The CG keys of the instances (CG order)."""
+        return self.recipe.ikeys(self.okeys)
 
 
 class SkeletonNode:
@@ -703,7 +700,7 @@ class SkeletonSpace:
         universe = self._universe_of(node)
         keys = self.object_keys
         children: list[SkeletonNode] = []
-        seen: set[Hashable] = set()
+        seen: dict[Hashable, list[_Sibling]] = {}  # accepted children by signature head
         path_keys: dict[str, int] | None = None  # CG key -> objects of the path with it
         plan_slots = self.planner.plan_slots
         cache: IndexCache = {}  # fact indexes of kb for the compiled joins
@@ -802,7 +799,7 @@ class SkeletonSpace:
         okeys: list[str],
         kb: KB,
         universe: tuple[str, ...],
-        seen: set[Hashable],
+        seen: dict[Hashable, list[_Sibling]],
         path_keys: dict[str, int] | None = None,
     ) -> SkeletonNode | None:
         recipe = plan.recipes.get(ac.name)
@@ -810,18 +807,28 @@ class SkeletonSpace:
             recipe = plan.recipes[ac.name] = _recipe(ac, plan)
         if recipe.__class__ is not _Recipe:
             return None  # _NO_CHILD: a stream-only parameter no instance produces
-        # Structural CG keys of the plan's instances and outputs, before any name is given.
+        # Structural CG keys of the plan's outputs, before any name is given.  A sibling with the
+        # same signature (action, parameter keys, sorted instance keys, duplicate marks) is not a
+        # child; the instance keys are computed only when the rest of the signature matches an
+        # earlier sibling's (most are per-object tests).
         keys = self.object_keys
-        sig, _inst_keys, out_keys = recipe.keys(okeys, binding, keys)
+        base, out_keys = recipe.head(okeys, binding, keys)
         dup = self.duplicate_ids
+        marks: tuple[str, ...] | None = None
         if dup:
             marks = tuple([dup.get(o, "") for o in objs]) + tuple(
                 [dup.get(v, "") for v in binding.values()]
             )
-            if any(marks):
-                sig = (sig, marks)
-        if sig in seen:
-            return None
+            if not any(marks):
+                marks = None
+        head = (base, marks)
+        same_head = seen.get(head)
+        mine: tuple[str, ...] | None = None
+        if same_head is not None:
+            mine = tuple(sorted(recipe.ikeys(okeys)))
+            for sib in same_head:
+                if sib.sorted_keys() == mine:
+                    return None
         # One string per distinct CG key in the whole tree: keys are structural, so the same
         # object recurs in many nodes.  The instance keys are not kept (``_ActionSpec``).
         intern = self._intern
@@ -851,7 +858,11 @@ class SkeletonSpace:
                     # names were consumed; give them back so numbering stays dense
                     self._next_object -= n_out
                     return None
-        seen.add(sig)
+        sib = _Sibling(recipe, okeys, mine)
+        if same_head is None:
+            seen[head] = [sib]
+        else:
+            same_head.append(sib)
         if n_out:
             keys.update(zip(new_names, out_keys, strict=True))
             if path_keys or len(set(out_keys)) < n_out:
@@ -990,21 +1001,42 @@ class _RelaxedIds(dict[Fact, int | None]):
         return out
 
 
+class _Sibling:
+    """An accepted child of an expansion, for the sibling test (``_make_child``): its sorted
+    instance keys, computed from its recipe and slot keys when first compared."""
+
+    __slots__ = ("recipe", "okeys", "keys")
+
+    def __init__(self, recipe: _Recipe, okeys: list[str], keys: tuple[str, ...] | None) -> None:
+        self.recipe = recipe
+        self.okeys = okeys
+        self.keys = keys
+
+    def sorted_keys(self) -> tuple[str, ...]:
+        if self.keys is None:
+            self.keys = tuple(sorted(self.recipe.ikeys(self.okeys)))
+        return self.keys
+
+
 _NO_CHILD = object()  # recipe marker: the plan leaves a stream-only parameter unproduced
 
 
 class _Recipe:
     """How to build a child of one action from one slot plan (built once per plan, action).
 
-    ``keys(kv, b, objkeys)`` takes the CG keys of the plan's slot objects and the binding and
-    returns ``(sig, instance keys, output keys)``; ``build(nv, iks)`` takes the slot objects
-    followed by the fresh names (CG order) and returns ``(a.streams, certified facts)``.  Both
-    work on index templates (vector = slots, then outputs in CG order).  A recipe used
-    ``_COMPILE_AFTER`` times replaces ``keys`` by generated straight-line code doing the same.
+    ``head(kv, b, objkeys)`` takes the CG keys of the plan's slot objects and the binding and
+    returns ``((action, parameter keys), output keys)``: it computes the keys of the instances
+    with outputs only.  ``ikeys(kv)`` returns the keys of all instances (CG order), the
+    per-object tests included; a child's sibling signature is ``head + (sorted(ikeys),)``.
+    ``build(nv, iks)`` takes the slot objects followed by the fresh names (CG order) and returns
+    ``(a.streams, certified facts)``.  All work on index templates (vector = slots, then outputs
+    in CG order).  A recipe used ``_COMPILE_AFTER`` times replaces ``head`` and ``ikeys`` by
+    generated straight-line code doing the same.
     """
 
     __slots__ = (
-        "keys",
+        "head",
+        "ikeys",
         "build",
         "stream_params",
         "n_out",
@@ -1052,15 +1084,30 @@ class _Recipe:
         self.insts = tuple(insts)
         self.certs = tuple(certs)
         self.uses = 0
-        self.keys: _KeysFn = self._keys
+        self.head: _HeadFn = self._head
+        self.ikeys: _IKeysFn = self._ikeys
         self.build: _BuildFn = self._build
 
-    def _keys(
-        self, kv: list[str], b: Binding, objkeys: dict[str, str]
-    ) -> tuple[tuple[object, ...], tuple[str, ...], tuple[str, ...]]:
+    def _use(self) -> None:
         self.uses += 1
         if self.uses >= _COMPILE_AFTER:
             self._compile()
+
+    def _head(
+        self, kv: list[str], b: Binding, objkeys: dict[str, str]
+    ) -> tuple[tuple[object, ...], tuple[str, ...]]:
+        self._use()
+        kv = list(kv)
+        for name, ins, k, _first in self.insts:
+            if k:
+                ik = instance_key(name, [kv[i] for i in ins])
+                for idx in range(k):
+                    kv.append(output_key(ik, idx))
+        params = tuple([objkeys.get(b[p], b[p]) if i < 0 else kv[i] for p, i in self.params])
+        return (self.name, params), tuple(kv[self.n_slots :])
+
+    def _ikeys(self, kv: list[str]) -> tuple[str, ...]:
+        self._use()
         kv = list(kv)
         iks = []
         for name, ins, k, _first in self.insts:
@@ -1068,9 +1115,7 @@ class _Recipe:
             iks.append(ik)
             for idx in range(k):
                 kv.append(output_key(ik, idx))
-        params = tuple([objkeys.get(b[p], b[p]) if i < 0 else kv[i] for p, i in self.params])
-        iks_t = tuple(iks)
-        return (self.name, params, tuple(sorted(iks_t))), iks_t, tuple(kv[self.n_slots :])
+        return tuple(iks)
 
     def _build(
         self, nv: list[str], iks: tuple[str, ...]
@@ -1093,21 +1138,28 @@ class _Recipe:
         def kref(i: int) -> str:  # a key: of a slot object, or of an output computed above
             return f"kv[{i}]" if i < n_slots else f"o{i - n_slots}"
 
-        k_lines = []
+        h_lines = []  # head: the instances with outputs only
+        k_lines = []  # ikeys: every instance
         out = 0
         for j, (name, ins, k, _first) in enumerate(self.insts):
-            k_lines.append(f"    i{j} = {instance_key_src(name, [kref(i) for i in ins])}")
+            line = f"    i{j} = {instance_key_src(name, [kref(i) for i in ins])}"
+            k_lines.append(line)
+            if k:
+                h_lines.append(line)
             for idx in range(k):
-                k_lines.append(f"    o{out} = {output_key_src(f'i{j}', idx)}")
+                line = f"    o{out} = {output_key_src(f'i{j}', idx)}"
+                h_lines.append(line)
+                k_lines.append(line)
                 out += 1
         params = [f"objkeys.get(b[{p!r}], b[{p!r}])" if i < 0 else kref(i) for p, i in self.params]
-        k_lines.append(f"    iks = {tuple_src([f'i{j}' for j in range(len(self.insts))])}")
-        k_lines.append(
-            f"    return ({self.name!r}, {tuple_src(params)}, tuple(sorted(iks))), iks, "
+        h_lines.append(
+            f"    return ({self.name!r}, {tuple_src(params)}), "
             f"{tuple_src([f'o{i}' for i in range(out)])}"
         )
-        src = function_src("def keys(kv, b, objkeys):", k_lines)
-        self.keys = define(src, "keys", dict(KEY_SCOPE))
+        k_lines.append(f"    return {tuple_src([f'i{j}' for j in range(len(self.insts))])}")
+        src = function_src("def head(kv, b, objkeys):", h_lines)
+        src += function_src("def ikeys(kv):", k_lines)
+        self.head, self.ikeys = define_all(src, ("head", "ikeys"), dict(KEY_SCOPE))
 
 
 _COMPILE_AFTER = 16  # uses of a recipe before it is compiled to straight-line code

@@ -82,3 +82,30 @@ def test_priorities_read_the_same_keys_as_the_built_instances() -> None:
         assert phi_of_keys(keys, table) == phi(n.action, table)
         assert c == 1.0 / phi(n.action, table)
     assert len({c for c in costs}) > 1
+
+
+@pytest.mark.parametrize("name", sorted(_problems()))
+def test_sibling_signatures_from_heads_equal_the_full_ones(name: str) -> None:
+    """The sibling test compares instance keys only when the head (action, parameter keys,
+    duplicate marks) matches: the heads and lazily computed keys equal the CG's, and no two
+    children of an expansion share a full signature (what the eager test dropped)."""
+    space = SkeletonSpace(_problems()[name])
+    for node in _layers(space, 3):
+        if not node.expanded:
+            continue
+        sigs = set()
+        for c in space.children(node):
+            action, sp = c.action, c._spec
+            assert action is not None and sp is not None
+            keys = tuple(inst.key for inst in action.streams)
+            assert sp.recipe.ikeys(sp.okeys) == keys
+            binding = {p: a for p, a in zip(action.parameters, action.args, strict=True)}
+            # the head from the parent's view: stream-only parameters are the new objects
+            parent_binding = {p: a for p, a in binding.items() if a not in set(c.new_objects)}
+            base, out_keys = sp.recipe.head(sp.okeys, parent_binding, space.object_keys)
+            assert base == (action.name, tuple(space.key_of(a) for a in action.args))
+            assert out_keys == tuple(space.key_of(o) for o in c.new_objects)
+            marks = tuple(space.duplicate_ids.get(a, "") for a in action.args)
+            sig = (base, tuple(sorted(keys)), marks)
+            assert sig not in sigs
+            sigs.add(sig)
