@@ -50,9 +50,14 @@ bound checks are compiled to straight-line code over per-node fact indexes
 are memoised up to a renaming of objects (``StreamPlanner.plan_slots``, trace-verified), so
 the conf that changes at every step costs nothing; per (plan, action) a ``_Recipe`` turns
 the slot plan into CG keys, names, ``a.streams`` and certified facts (generated code once it
-is used often); state keys and relaxed fact ids are memoised per fact.  What remains is
-mostly object creation, one ``StreamInstance`` per stream of an action, and the cyclic
-garbage collector walking them (bench/skeleton_expansion.py).
+is used often); state keys and relaxed fact ids are memoised per fact.  A generated child
+is kept small and cheap: it holds its recipe, the plan's slot objects and their CG keys and
+its first fresh name (``_ActionSpec``), not its ``a.streams``, certified facts or instance keys,
+which are rebuilt from those when read (``SkeletonNode.action``, ``stream_keys``,
+``new_certified``; the priorities read the keys only); the sibling test computes the
+per-object test keys only when the rest of a signature matches (``_Sibling``); a node's
+certified facts are rebuilt from its path when its fact base is built.  With h_add most of
+the remaining time is the relaxed-planning kernel (bench/skeleton_expansion.py).
 """
 
 from __future__ import annotations
