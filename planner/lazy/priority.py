@@ -39,12 +39,7 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
-from lazytamp.planner.lazy.feasibility import (
-    Feasibility,
-    phi,
-    phi_of_streams,
-    stream_feasibility,
-)
+from lazytamp.planner.lazy.feasibility import Feasibility, action_stream_keys, phi_of_keys
 from lazytamp.planner.policy import Policy, UniformPolicy
 from lazytamp.planner.registry import Registry
 
@@ -105,9 +100,14 @@ class LazyAStarPriority:
         """Whether ``tie_break`` orders anything: only a warm start's prior proved keys."""
         return bool(self._proven)
 
+    def keys(self, node: Any) -> Sequence[str]:
+        """The CG keys φ(a|s) of ``node``'s action reads (the fluent streams' with the state's
+        facts, ``instance_keys``), without building its stream instances."""
+        return action_stream_keys(node) if self.instance_keys is None else self.instance_keys(node)
+
     def _proven_here(self, node: Any) -> float:
         proven = self._proven
-        return float(sum(1 for inst in node.action.streams if inst.key in proven))
+        return float(sum(1 for key in action_stream_keys(node) if key in proven))
 
     def tie_break(self, node: Any) -> float:
         """The second key of A*'s order (lower first): minus the number of stream instances
@@ -119,21 +119,16 @@ class LazyAStarPriority:
 
     def cost(self, node: Any) -> float:
         """c(a|s) = cost(a)/φ(a|s) of the action leading to ``node``."""
-        action = node.action
-        if action is None:
+        if node.parent is None:  # the root: no action
             return 0.0
+        # an action's own cost reads its bound arguments (``node.action``); unit costs do not
         if not self.feedback:
-            return 1.0 if self.action_cost is None else self.action_cost(action)
+            return 1.0 if self.action_cost is None else self.action_cost(node.action)
         c = self._cost.get(node.node_id)
         if c is None:
-            base = 1.0 if self.action_cost is None else self.action_cost(action)
-            if self.instance_keys is None:
-                keys: Sequence[str] = [inst.key for inst in action.streams]
-                phi_a = phi_of_streams(action.streams, self.table)
-            else:
-                keys = self.instance_keys(node)
-                phi_a = min((stream_feasibility(k, self.table) for k in keys), default=1.0)
-            c = self._cost[node.node_id] = base / phi_a
+            base = 1.0 if self.action_cost is None else self.action_cost(node.action)
+            keys = self.keys(node)
+            c = self._cost[node.node_id] = base / phi_of_keys(keys, self.table)
             readers = self._readers
             for key in keys:
                 ids = readers.get(key)
@@ -208,11 +203,12 @@ class LevinTSPriority:
         return out
 
     def phi(self, child: Any) -> float:
-        """φ(a|s) of the action leading to ``child``."""
-        if self.instance_keys is None:
-            return phi(child.action, self.table)
-        keys = self.instance_keys(child)
-        return min((stream_feasibility(k, self.table) for k in keys), default=1.0)
+        """φ(a|s) of the action leading to ``child``, from its stream-instance keys (the
+        fluent streams' keys with the state's facts, ``instance_keys``)."""
+        keys = (
+            action_stream_keys(child) if self.instance_keys is None else self.instance_keys(child)
+        )
+        return phi_of_keys(keys, self.table)
 
     def log_pi(self, node: Any) -> float:
         """log π̄(n) = Σ log π̄(a_i | s_i, G) (Eq. levin in log space); -inf when some factor is 0."""

@@ -50,9 +50,14 @@ bound checks are compiled to straight-line code over per-node fact indexes
 are memoised up to a renaming of objects (``StreamPlanner.plan_slots``, trace-verified), so
 the conf that changes at every step costs nothing; per (plan, action) a ``_Recipe`` turns
 the slot plan into CG keys, names, ``a.streams`` and certified facts (generated code once it
-is used often); state keys and relaxed fact ids are memoised per fact.  What remains is
-mostly object creation, one ``StreamInstance`` per stream of an action, and the cyclic
-garbage collector walking them (bench/skeleton_expansion.py).
+is used often); state keys and relaxed fact ids are memoised per fact.  A generated child
+is kept small and cheap: it holds its recipe, the plan's slot objects and their CG keys and
+its first fresh name (``_ActionSpec``), not its ``a.streams``, certified facts or instance keys,
+which are rebuilt from those when read (``SkeletonNode.action``, ``stream_keys``,
+``new_certified``; the priorities read the keys only); the sibling test computes the
+per-object test keys only when the rest of a signature matches (``_Sibling``); a node's
+certified facts are rebuilt from its path when its fact base is built.  With h_add most of
+the remaining time is the relaxed-planning kernel (bench/skeleton_expansion.py).
 """
 
 from __future__ import annotations
@@ -60,7 +65,6 @@ from __future__ import annotations
 from collections.abc import Callable, Hashable, Iterator
 from dataclasses import dataclass
 from itertools import product
-from typing import cast
 
 from lazytamp.planner.codegen import define, define_all, fact_src, function_src, list_src, tuple_src
 from lazytamp.planner.deadline import Interrupted, Poll
@@ -111,11 +115,9 @@ Binding = dict[str, str]  # action parameter -> object
 KB = dict[str, dict[tuple[str, ...], None]]  # fact base: predicate -> {args: None}, ordered
 _GoalsFn = Callable[[Binding], list[GoalAtom]]
 _EffectsFn = Callable[[Binding], tuple[list[Fact], list[Fact]]]
-# a recipe's ``keys`` and ``build`` (``_Recipe``)
-_KeysFn = Callable[
-    [list[str], Binding, dict[str, str]],
-    tuple[tuple[object, ...], tuple[str, ...], tuple[str, ...]],
-]
+# a recipe's ``head``, ``ikeys`` and ``build`` (``_Recipe``)
+_HeadFn = Callable[[list[str], Binding, dict[str, str]], tuple[tuple[object, ...], tuple[str, ...]]]
+_IKeysFn = Callable[[list[str]], tuple[str, ...]]
 _BuildFn = Callable[
     [list[str], tuple[str, ...]], tuple[tuple[StreamInstance, ...], tuple[Fact, ...]]
 ]
@@ -137,20 +139,53 @@ class GroundAction:
         return dict(zip(self.parameters, self.args, strict=True))
 
 
+@dataclass(frozen=True, slots=True)
+class _ActionSpec:
+    """What ``SkeletonNode.action`` is built from: the ground action's name, arguments and
+    parameters, the child's recipe, the plan's slot objects and their CG keys (both shared by
+    the siblings of one binding), the number of the first fresh name (``#o<first>``, then one
+    per output in CG order) and the space's key interning (one string per CG key).
+
+    The CG keys of the instances are recomputed from the slot keys when read: most are per-object
+    test keys that nest the keys of the whole path, a few hundred characters each, mostly
+    distinct, and keeping them made up most of a generated child's memory."""
+
+    name: str
+    args: tuple[str, ...]
+    parameters: tuple[str, ...]
+    recipe: _Recipe
+    objs: list[str]
+    okeys: list[str]
+    first: int
+    intern: Callable[[str, str], str]
+
+    @property
+    def nvec(self) -> list[str]:
+        """The slot objects followed by the fresh names (``_Recipe``'s vector)."""
+        n = self.recipe.n_out
+        if not n:
+            return self.objs
+        return self.objs + [f"#o{k}" for k in range(self.first, self.first + n)]
+
+    def inst_keys(self) -> tuple[str, ...]:
+        """The CG keys of the instances (CG order)."""
+        return self.recipe.ikeys(self.okeys)
+
+
 class SkeletonNode:
     """A node of the skeleton search tree (an action skeleton from the initial state)."""
 
     __slots__ = (
         "node_id",
         "parent",
-        "action",
+        "_action",
+        "_spec",
         "depth",
         "_facts",
         "_delta",
-        "_new_cert",
         "_cg",
-        "_cert",
         "_kb",
+        "_certified",
         "_children",
         "_key",
         "_goal",
@@ -165,21 +200,22 @@ class SkeletonNode:
         parent: SkeletonNode | None,
         action: GroundAction | None,
         facts: frozenset[Fact],
-        new_certified: tuple[Fact, ...] = (),
         cg: ComputationGraph | None = None,
+        spec: _ActionSpec | None = None,
     ) -> None:
         self.node_id = node_id
         self.parent = parent
-        self.action = action
+        self._action = action
+        # a generated child's action before its ``streams`` are built (``action``): most
+        # children are never expanded, and their CG keys (``stream_keys``) are all search reads
+        self._spec = spec
         self.depth: int = 0 if parent is None else parent.depth + 1
         self._facts: frozenset[Fact] | None = facts  # fluent facts as (predicate, args)
         self._delta: tuple[tuple[Fact, ...], tuple[Fact, ...]] | None = None  # (adds, deletes)
-        # facts certified by action.streams: the tuple, or (recipe, names) to rebuild it from
-        # (kept small: most nodes are generated, never expanded; see ``new_certified``)
-        self._new_cert: tuple[Fact, ...] | tuple[_Recipe, list[str]] = new_certified
         self._cg = cg
-        self._cert: KB | None = None
         self._kb: KB | None = None
+        # ``new_certified``, kept once the node's fact base was built (``SkeletonSpace._cert``)
+        self._certified: tuple[Fact, ...] | None = None
         self._children: list[SkeletonNode] | None = None
         self._key: Hashable | None = None
         self._goal: bool | None = None
@@ -213,17 +249,50 @@ class SkeletonNode:
         return self._state
 
     @property
+    def action(self) -> GroundAction | None:
+        """The action leading to this node (None at the root).  A generated child keeps only
+        its recipe, slot objects and instance keys (``_ActionSpec``); its ``a.streams`` are
+        built from them on first use (the instances ``_Recipe.build`` gives), then kept."""
+        a = self._action
+        if a is None and self._spec is not None:
+            sp = self._spec
+            iks = sp.inst_keys()
+            iks = tuple(map(sp.intern, iks, iks))
+            a = self._action = GroundAction(
+                sp.name, sp.args, sp.parameters, sp.recipe.build(sp.nvec, iks)[0]
+            )
+        return a
+
+    @property
+    def stream_keys(self) -> tuple[str, ...]:
+        """The CG keys of ``action.streams`` (CG order) without building the instances."""
+        a = self._action
+        if a is None and self._spec is not None:
+            return self._spec.inst_keys()
+        return () if a is None else tuple([inst.key for inst in a.streams])
+
+    @property
+    def new_objects(self) -> tuple[str, ...]:
+        """The optimistic objects ``action.streams`` produce (CG order)."""
+        sp = self._spec
+        if sp is not None:
+            n = sp.recipe.n_out
+            return tuple([f"#o{k}" for k in range(sp.first, sp.first + n)])
+        a = self._action
+        return () if a is None else tuple([o for inst in a.streams for o in inst.outputs])
+
+    @property
     def new_certified(self) -> tuple[Fact, ...]:
         """The facts certified by ``action.streams`` (what the CG adds to the node's facts).
 
         Built on demand from the child's recipe (its ``certs`` template over the slot objects and
         fresh names), the same tuple the expansion computed: storing it for every generated node
         cost about a fifth of a large search tree's memory."""
-        nc = self._new_cert
-        if nc and nc[0].__class__ is _Recipe:
-            recipe, nv = nc
-            return tuple([(pred, tuple([nv[i] for i in args])) for pred, args in recipe.certs])
-        return cast(tuple[Fact, ...], nc)
+        sp = self._spec
+        if sp is None:
+            return ()
+        nv = sp.nvec
+        return tuple([(pred, tuple([nv[i] for i in args])) for pred, args in sp.recipe.certs])
 
     @property
     def cg(self) -> ComputationGraph:
@@ -379,7 +448,7 @@ class SkeletonSpace:
             self._fact_ids = _RelaxedIds(self.object_origin, self._heuristic.fact_ids)
 
         self._root = SkeletonNode(
-            self._new_node_id(), None, None, frozenset(init_fluent), (), ComputationGraph()
+            self._new_node_id(), None, None, frozenset(init_fluent), ComputationGraph()
         )
 
     # ------------------------------------------------------------------ compile
@@ -542,6 +611,8 @@ class SkeletonSpace:
     def heuristic(self, node: SkeletonNode) -> float:
         """h on the optimistic problem (``lazytamp.planner.lazy.optimistic``), memoised per state key."""
         if self._heuristic is None:
+            if node._key is not None:
+                self.release_facts(node)
             return 0.0
         key = self.state_key(node)
         h = self._h_cache.get(key)
@@ -579,21 +650,31 @@ class SkeletonSpace:
         return i
 
     def _cert(self, node: SkeletonNode) -> dict[str, dict[tuple[str, ...], None]]:
-        """Stream-certified facts at the node: problem.init's plus those certified in its CG."""
-        if node._cert is None:
-            if node.parent is None:
-                cert = dict(self._init_cert)
-            else:
-                cert = dict(self._cert(node.parent))
-                grouped: dict[str, list[tuple[str, ...]]] = {}
-                for p, a in node.new_certified:
-                    grouped.setdefault(p, []).append(a)
-                for p, rows in grouped.items():
-                    new = dict(cert.get(p, ()))
-                    new.update(dict.fromkeys(rows))
-                    cert[p] = new
-            node._cert = cert
-        return node._cert
+        """Stream-certified facts at the node: problem.init's plus those certified in its CG,
+        in path order (what the joins iterate, so child order depends on it).
+
+        Built when the node's fact base is (goal test, expansion) from the path's certified
+        facts, which the nodes of the path keep (they were expanded; most generated nodes are
+        not): a copy of the whole set per expanded node was a tenth of a large tree's memory."""
+        path: list[SkeletonNode] = []
+        n = node
+        while n.parent is not None:
+            path.append(n)
+            n = n.parent
+        cert = dict(self._init_cert)  # rows are copied before the first new row of their predicate
+        fresh: set[str] = set()
+        for m in reversed(path):
+            certified = m._certified
+            if certified is None:
+                certified = m._certified = m.new_certified
+            for pred, args in certified:
+                if pred in fresh:
+                    cert[pred][args] = None
+                else:
+                    rows = cert[pred] = dict(cert.get(pred, ()))
+                    rows[args] = None
+                    fresh.add(pred)
+        return cert
 
     def _kb(self, node: SkeletonNode) -> KB:
         if node._kb is None:
@@ -613,11 +694,10 @@ class SkeletonSpace:
     def _universe_of(self, node: SkeletonNode) -> tuple[str, ...]:
         """Initial objects and the optimistic objects of the node's CG (for quantifiers)."""
         if node._universe is None:
-            if node.parent is None or node.action is None:
+            if node.parent is None:
                 node._universe = self.objects
             else:
-                new = tuple(o for inst in node.action.streams for o in inst.outputs)
-                node._universe = self._universe_of(node.parent) + new
+                node._universe = self._universe_of(node.parent) + node.new_objects
         return node._universe
 
     def _expand(self, node: SkeletonNode) -> list[SkeletonNode]:
@@ -625,7 +705,7 @@ class SkeletonSpace:
         universe = self._universe_of(node)
         keys = self.object_keys
         children: list[SkeletonNode] = []
-        seen: set[Hashable] = set()
+        seen: dict[Hashable, list[_Sibling]] = {}  # accepted children by signature head
         path_keys: dict[str, int] | None = None  # CG key -> objects of the path with it
         plan_slots = self.planner.plan_slots
         cache: IndexCache = {}  # fact indexes of kb for the compiled joins
@@ -724,7 +804,7 @@ class SkeletonSpace:
         okeys: list[str],
         kb: KB,
         universe: tuple[str, ...],
-        seen: set[Hashable],
+        seen: dict[Hashable, list[_Sibling]],
         path_keys: dict[str, int] | None = None,
     ) -> SkeletonNode | None:
         recipe = plan.recipes.get(ac.name)
@@ -732,23 +812,31 @@ class SkeletonSpace:
             recipe = plan.recipes[ac.name] = _recipe(ac, plan)
         if recipe.__class__ is not _Recipe:
             return None  # _NO_CHILD: a stream-only parameter no instance produces
-        # Structural CG keys of the plan's instances and outputs, before any name is given.
+        # Structural CG keys of the plan's outputs, before any name is given.  A sibling with the
+        # same signature (action, parameter keys, sorted instance keys, duplicate marks) is not a
+        # child; the instance keys are computed only when the rest of the signature matches an
+        # earlier sibling's (most are per-object tests).
         keys = self.object_keys
-        sig, inst_keys, out_keys = recipe.keys(okeys, binding, keys)
+        base, out_keys = recipe.head(okeys, binding, keys)
         dup = self.duplicate_ids
+        marks: tuple[str, ...] | None = None
         if dup:
             marks = tuple([dup.get(o, "") for o in objs]) + tuple(
                 [dup.get(v, "") for v in binding.values()]
             )
-            if any(marks):
-                sig = (sig, marks)
-        if sig in seen:
-            return None
+            if not any(marks):
+                marks = None
+        head = (base, marks)
+        same_head = seen.get(head)
+        mine: tuple[str, ...] | None = None
+        if same_head is not None:
+            mine = tuple(sorted(recipe.ikeys(okeys)))
+            for sib in same_head:
+                if sib.sorted_keys() == mine:
+                    return None
         # One string per distinct CG key in the whole tree: keys are structural, so the same
-        # test on the same objects recurs in many nodes (about a third of the instance keys of
-        # a large rearrangement tree are distinct; the copies were its largest memory item).
+        # object recurs in many nodes.  The instance keys are not kept (``_ActionSpec``).
         intern = self._intern
-        inst_keys = tuple(map(intern, inst_keys, inst_keys))
         if out_keys:
             out_keys = tuple(map(intern, out_keys, out_keys))
         # Name the fresh objects (deterministic counter), in CG order.
@@ -760,9 +848,9 @@ class SkeletonSpace:
         full = binding.copy()
         for p, i in recipe.stream_params:
             full[p] = nvec[i]
-        new_instances, new_cert = recipe.build(nvec, inst_keys)
         after = kb
-        if ac.needs_after_kb and new_cert:
+        if ac.needs_after_kb and recipe.certs:
+            new_cert = [(pred, tuple([nvec[i] for i in args])) for pred, args in recipe.certs]
             after = dict(kb)
             for p, _a in new_cert:
                 after[p] = dict(after.get(p, ()))
@@ -775,7 +863,11 @@ class SkeletonSpace:
                     # names were consumed; give them back so numbering stays dense
                     self._next_object -= n_out
                     return None
-        seen.add(sig)
+        sib = _Sibling(recipe, okeys, mine)
+        if same_head is None:
+            seen[head] = [sib]
+        else:
+            same_head.append(sib)
         if n_out:
             keys.update(zip(new_names, out_keys, strict=True))
             if path_keys or len(set(out_keys)) < n_out:
@@ -783,9 +875,10 @@ class SkeletonSpace:
             if self._heuristic is not None:
                 ph = self._heuristic.placeholder
                 origin = self.object_origin
+                insts = recipe.insts
                 for nm, (j, idx) in zip(new_names, recipe.outputs, strict=True):
-                    inst = new_instances[j]
-                    pl = ph(inst.stream, inst.inputs, idx)
+                    name, ins, _k, _first = insts[j]
+                    pl = ph(name, tuple([nvec[i] for i in ins]), idx)
                     origin[nm] = intern(pl, pl)  # few distinct placeholders
         if ac.effects_fn is not None:
             adds, dels = ac.effects_fn(full)
@@ -794,15 +887,12 @@ class SkeletonSpace:
         facts = set(node.facts)
         facts.difference_update(dels)
         facts.update(adds)
-        action = GroundAction(
-            ac.name, tuple([full[p] for p in ac.parameters]), ac.parameters, new_instances
-        )
-        child = SkeletonNode(self._new_node_id(), node, action, frozenset(facts))
+        args = tuple([full[p] for p in ac.parameters])
+        spec = _ActionSpec(ac.name, args, ac.parameters, recipe, objs, okeys, first_name, intern)
+        child = SkeletonNode(self._new_node_id(), node, None, frozenset(facts), None, spec)
         child._delta = (tuple(adds), tuple(dels))
         if n_out and not child._dup and self.duplicate_ids:
             child._dup = any([nm in self.duplicate_ids for nm in new_names])
-        if new_cert:
-            child._new_cert = (recipe, nvec)  # rebuilt on demand (SkeletonNode.new_certified)
         return child
 
     def _name_duplicates(
@@ -916,21 +1006,42 @@ class _RelaxedIds(dict[Fact, int | None]):
         return out
 
 
+class _Sibling:
+    """An accepted child of an expansion, for the sibling test (``_make_child``): its sorted
+    instance keys, computed from its recipe and slot keys when first compared."""
+
+    __slots__ = ("recipe", "okeys", "keys")
+
+    def __init__(self, recipe: _Recipe, okeys: list[str], keys: tuple[str, ...] | None) -> None:
+        self.recipe = recipe
+        self.okeys = okeys
+        self.keys = keys
+
+    def sorted_keys(self) -> tuple[str, ...]:
+        if self.keys is None:
+            self.keys = tuple(sorted(self.recipe.ikeys(self.okeys)))
+        return self.keys
+
+
 _NO_CHILD = object()  # recipe marker: the plan leaves a stream-only parameter unproduced
 
 
 class _Recipe:
     """How to build a child of one action from one slot plan (built once per plan, action).
 
-    ``keys(kv, b, objkeys)`` takes the CG keys of the plan's slot objects and the binding and
-    returns ``(sig, instance keys, output keys)``; ``build(nv, iks)`` takes the slot objects
-    followed by the fresh names (CG order) and returns ``(a.streams, certified facts)``.  Both
-    work on index templates (vector = slots, then outputs in CG order).  A recipe used
-    ``_COMPILE_AFTER`` times replaces them by generated straight-line code doing the same.
+    ``head(kv, b, objkeys)`` takes the CG keys of the plan's slot objects and the binding and
+    returns ``((action, parameter keys), output keys)``: it computes the keys of the instances
+    with outputs only.  ``ikeys(kv)`` returns the keys of all instances (CG order), the
+    per-object tests included; a child's sibling signature is ``head + (sorted(ikeys),)``.
+    ``build(nv, iks)`` takes the slot objects followed by the fresh names (CG order) and returns
+    ``(a.streams, certified facts)``.  All work on index templates (vector = slots, then outputs
+    in CG order).  A recipe used ``_COMPILE_AFTER`` times replaces ``head`` and ``ikeys`` by
+    generated straight-line code doing the same.
     """
 
     __slots__ = (
-        "keys",
+        "head",
+        "ikeys",
         "build",
         "stream_params",
         "n_out",
@@ -978,15 +1089,30 @@ class _Recipe:
         self.insts = tuple(insts)
         self.certs = tuple(certs)
         self.uses = 0
-        self.keys: _KeysFn = self._keys
+        self.head: _HeadFn = self._head
+        self.ikeys: _IKeysFn = self._ikeys
         self.build: _BuildFn = self._build
 
-    def _keys(
-        self, kv: list[str], b: Binding, objkeys: dict[str, str]
-    ) -> tuple[tuple[object, ...], tuple[str, ...], tuple[str, ...]]:
+    def _use(self) -> None:
         self.uses += 1
         if self.uses >= _COMPILE_AFTER:
             self._compile()
+
+    def _head(
+        self, kv: list[str], b: Binding, objkeys: dict[str, str]
+    ) -> tuple[tuple[object, ...], tuple[str, ...]]:
+        self._use()
+        kv = list(kv)
+        for name, ins, k, _first in self.insts:
+            if k:
+                ik = instance_key(name, [kv[i] for i in ins])
+                for idx in range(k):
+                    kv.append(output_key(ik, idx))
+        params = tuple([objkeys.get(b[p], b[p]) if i < 0 else kv[i] for p, i in self.params])
+        return (self.name, params), tuple(kv[self.n_slots :])
+
+    def _ikeys(self, kv: list[str]) -> tuple[str, ...]:
+        self._use()
         kv = list(kv)
         iks = []
         for name, ins, k, _first in self.insts:
@@ -994,9 +1120,7 @@ class _Recipe:
             iks.append(ik)
             for idx in range(k):
                 kv.append(output_key(ik, idx))
-        params = tuple([objkeys.get(b[p], b[p]) if i < 0 else kv[i] for p, i in self.params])
-        iks_t = tuple(iks)
-        return (self.name, params, tuple(sorted(iks_t))), iks_t, tuple(kv[self.n_slots :])
+        return tuple(iks)
 
     def _build(
         self, nv: list[str], iks: tuple[str, ...]
@@ -1011,37 +1135,36 @@ class _Recipe:
         return insts, certs
 
     def _compile(self) -> None:
-        """Replace ``keys`` and ``build`` by generated straight-line code doing the same; the
-        CG keys are inlined from ``lazytamp.planner.lazy.cg``'s templates."""
+        """Replace ``keys`` by generated straight-line code doing the same; the CG keys are
+        inlined from ``lazytamp.planner.lazy.cg``'s templates.  ``build`` stays interpreted: it
+        runs only for the children whose ``action`` is read (``SkeletonNode.action``)."""
         n_slots = self.n_slots
 
         def kref(i: int) -> str:  # a key: of a slot object, or of an output computed above
             return f"kv[{i}]" if i < n_slots else f"o{i - n_slots}"
 
-        k_lines = []
-        b_insts = []
+        h_lines = []  # head: the instances with outputs only
+        k_lines = []  # ikeys: every instance
         out = 0
-        for j, (name, ins, k, first) in enumerate(self.insts):
-            k_lines.append(f"    i{j} = {instance_key_src(name, [kref(i) for i in ins])}")
+        for j, (name, ins, k, _first) in enumerate(self.insts):
+            line = f"    i{j} = {instance_key_src(name, [kref(i) for i in ins])}"
+            k_lines.append(line)
+            if k:
+                h_lines.append(line)
             for idx in range(k):
-                k_lines.append(f"    o{out} = {output_key_src(f'i{j}', idx)}")
+                line = f"    o{out} = {output_key_src(f'i{j}', idx)}"
+                h_lines.append(line)
+                k_lines.append(line)
                 out += 1
-            ins_src = tuple_src([f"nv[{i}]" for i in ins])
-            outs_src = tuple_src([f"nv[{i}]" for i in range(first, first + k)])
-            b_insts.append(f"SI({name!r}, {ins_src}, {outs_src}, iks[{j}])")
-        b_cert = [fact_src(p, [f"nv[{i}]" for i in args]) for p, args in self.certs]
         params = [f"objkeys.get(b[{p!r}], b[{p!r}])" if i < 0 else kref(i) for p, i in self.params]
-        k_lines.append(f"    iks = {tuple_src([f'i{j}' for j in range(len(self.insts))])}")
-        k_lines.append(
-            f"    return ({self.name!r}, {tuple_src(params)}, tuple(sorted(iks))), iks, "
+        h_lines.append(
+            f"    return ({self.name!r}, {tuple_src(params)}), "
             f"{tuple_src([f'o{i}' for i in range(out)])}"
         )
-        src = function_src("def keys(kv, b, objkeys):", k_lines) + function_src(
-            "def build(nv, iks):", [f"    return {tuple_src(b_insts)}, {tuple_src(b_cert)}"]
-        )
-        keys, build = define_all(src, ("keys", "build"), {**KEY_SCOPE, "SI": StreamInstance})
-        self.keys = keys
-        self.build = build
+        k_lines.append(f"    return {tuple_src([f'i{j}' for j in range(len(self.insts))])}")
+        src = function_src("def head(kv, b, objkeys):", h_lines)
+        src += function_src("def ikeys(kv):", k_lines)
+        self.head, self.ikeys = define_all(src, ("head", "ikeys"), dict(KEY_SCOPE))
 
 
 _COMPILE_AFTER = 16  # uses of a recipe before it is compiled to straight-line code
