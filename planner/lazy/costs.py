@@ -89,17 +89,25 @@ class ActionCosts:
                         "the initial state"
                     )
 
-    def search_cost(self, action: NamedAction) -> float:
-        """cost(a) of a skeleton's action; 0 for a function of a not-yet-sampled object."""
+    def _term(self, name: str, args: Sequence[str]) -> float | tuple[FunctionTerm, tuple[str, ...]]:
+        """An action's cost where it needs no function (unit costs, none, a constant), else its
+        function term with the term's arguments named as in the action."""
         if self.unit:
             return 1.0
-        params, expr = self.schemas[action.name]
+        params, expr = self.schemas[name]
         if expr is None:
             return 0.0
         if isinstance(expr, NumericConstant):
             return float(expr.value)
-        binding = dict(zip(params, action.args, strict=True))
-        names = tuple(binding.get(a, a) for a in expr.args)
+        binding = dict(zip(params, args, strict=True))
+        return expr, tuple(binding.get(a, a) for a in expr.args)
+
+    def search_cost(self, action: NamedAction) -> float:
+        """cost(a) of a skeleton's action; 0 for a function of a not-yet-sampled object."""
+        term = self._term(action.name, action.args)
+        if isinstance(term, float):
+            return term
+        expr, names = term
         if any(is_optimistic(n) for n in names):
             return 0.0
         value = self.problem.value
@@ -110,15 +118,10 @@ class ActionCosts:
         return math.fsum(self.bound_cost(a) for a in plan)
 
     def bound_cost(self, action: BoundAction) -> float:
-        if self.unit:
-            return 1.0
-        params, expr = self.schemas[action.name]
-        if expr is None:
-            return 0.0
-        if isinstance(expr, NumericConstant):
-            return float(expr.value)
-        binding = dict(zip(params, action.args, strict=True))
-        names = tuple(binding.get(a, a) for a in expr.args)
+        term = self._term(action.name, action.args)
+        if isinstance(term, float):
+            return term
+        expr, names = term
         values = _bound_values(expr.args, action.values, self.problem)
         return self.evaluate(expr, names, values)
 
