@@ -105,17 +105,20 @@ class LazyAStarPriority:
         facts, ``instance_keys``), without building its stream instances."""
         return action_stream_keys(node) if self.instance_keys is None else self.instance_keys(node)
 
-    def _proven_here(self, node: Any) -> float:
+    def _unproven_here(self, node: Any) -> float:
         proven = self._proven
-        return float(sum(1 for key in action_stream_keys(node) if key in proven))
+        return float(sum(1 for key in action_stream_keys(node) if key not in proven))
 
     def tie_break(self, node: Any) -> float:
-        """The second key of A*'s order (lower first): minus the number of stream instances
-        along the node's skeleton whose CG keys the warm start's prior saw succeed.  Among
-        nodes of equal f, the one that re-uses more of what earlier runs refined goes first;
-        f itself, and so the paper's rule, are unchanged, and a cold run (no prior) keeps
-        the first-in first-out order."""
-        return -_path_sum(node, self._uses_proven, self._proven_here)
+        """The second key of A*'s order (lower first): the number of stream instances along the
+        node's skeleton whose CG keys the warm start's prior never saw succeed.  Among nodes of
+        equal f, those that stay on what earlier runs refined go first: the earlier solution's
+        skeleton (no unproven instance at any depth) before any departure from it.  f itself,
+        and so the paper's rule, is unchanged, and a cold run (no prior) keeps the first-in
+        first-out order.  (Counting proven instances instead favours deep nodes of any branch
+        with many per-object tests: on a Stacking problem it led the warm run off the earlier
+        solution.)"""
+        return _path_sum(node, self._uses_proven, self._unproven_here)
 
     def cost(self, node: Any) -> float:
         """c(a|s) = cost(a)/φ(a|s) of the action leading to ``node``."""
