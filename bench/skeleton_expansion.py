@@ -42,20 +42,12 @@ import tempfile
 import time
 from pathlib import Path
 
+from checkouts import baseline_tree, use_packages_of
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _use_planner_of(checkout: Path) -> None:
-    """Import ``lazytamp.planner`` from ``checkout`` (whichever tree is installed): a link
-    ``<tmp>/lazytamp/planner -> <checkout>/planner`` first on ``sys.path`` takes precedence
-    over the editable install's finder."""
-    links = Path(tempfile.mkdtemp(prefix="lazytamp-bench-")) / "lazytamp"
-    links.mkdir()
-    (links / "planner").symlink_to(checkout / "planner", target_is_directory=True)
-    sys.path.insert(0, str(links.parent))
-
-
-_use_planner_of(ROOT)  # this script measures the planner of the checkout it sits in
+use_packages_of(ROOT)  # this script measures the planner of the checkout it sits in
 
 from lazytamp.planner.lazy.skeleton import SkeletonSpace  # noqa: E402
 from lazytamp.planner.pddl.model import And, Atom  # noqa: E402
@@ -134,26 +126,7 @@ def run(problem: PDDLStreamProblem, heuristic: str, cap: int) -> dict[str, float
 
 
 def _baseline_tree(ref: str) -> Path:
-    path = Path(ref)
-    if (path / "bench" / "skeleton_expansion.py").is_file():
-        return path
-    sha = subprocess.run(
-        ["git", "rev-parse", "--verify", f"{ref}^{{commit}}"],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-    )
-    if sha.returncode != 0:
-        raise SystemExit(f"--baseline: {ref!r} is neither a checkout nor a git revision")
-    tree = Path(tempfile.gettempdir()) / f"lazytamp-bench-{sha.stdout.strip()[:12]}"
-    if not (tree / "bench" / "skeleton_expansion.py").is_file():
-        subprocess.run(
-            ["git", "worktree", "add", "--detach", str(tree), sha.stdout.strip()],
-            cwd=ROOT,
-            check=True,
-            capture_output=True,
-        )
-    return tree
+    return baseline_tree(ref, "bench/skeleton_expansion.py")
 
 
 def _measure_in(tree: Path, args: argparse.Namespace) -> dict:
