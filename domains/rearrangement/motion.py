@@ -42,11 +42,7 @@ def _edge_free(
         hit = checker.edge_cache.get(key)
         if hit is not None:
             return hit
-    ok = True
-    for q in interpolate(q1, q2, res)[1:]:
-        if checker.fixed_collision(q, held):
-            ok = False
-            break
+    ok = checker.confs_fixed_free(interpolate(q1, q2, res)[1:], held)
     if key is not None:
         checker.edge_cache[key] = ok
     return ok

@@ -167,7 +167,7 @@ class RearrangementStreams:
         held = Held(b, g.pose)
         line = interpolate(pre, q, FIXED_RESOLUTION)
         for c in line:
-            if cc.fixed_collision(c) or cc.fixed_collision(c, held):
+            if any(cc.fixed_collisions(c, held)):  # the empty hand, then with b held
                 return False
             if cc.object_collision(c, b, p, arm_margin=GRASP_MARGIN):
                 return False
@@ -334,11 +334,7 @@ class RearrangementStreams:
         skey = (b, g, pre, q)
         sweeps = self._kin_sweeps.get(skey)
         if sweeps is None:
-            line = [pre.array, q.array]
-            sweeps = (
-                cc.sweep(line, None, OBJECT_RESOLUTION),
-                cc.sweep(line, Held(b, g.pose), OBJECT_RESOLUTION),
-            )
+            sweeps = cc.sweep_pair([pre.array, q.array], Held(b, g.pose), OBJECT_RESOLUTION)
             self._kin_sweeps[skey] = sweeps
         empty, held = sweeps
         ok = cc.swept_object_free(empty, o, po, ARM_MARGIN, HELD_MARGIN) and cc.swept_object_free(
