@@ -7,6 +7,12 @@ tables (inflated by ``ARM_TABLE_MARGIN``), and the held block vs the table tops.
 checked one at a time, the per-object tests of the PDDLStream domain (``CFreeTraj ?t ?o ?po``):
 ``getClosestPoints`` between the arm (and the held block) and that object placed at its pose,
 with a clearance margin, after an axis-aligned bounding-box prefilter over the swept path.
+The prefilter's boxes (pybullet's box of every link at every conf of the path) are read from
+pybullet only at the confs where a box could come near the object tested: numpy forward
+kinematics gives at every conf a box that holds each link's (``armbounds``), and where those
+miss the object so do the links' boxes; the verdicts are those of reading every box.  The arm's
+contacts with the fixed obstacles are the same with and without a held block (the groups never
+pair the two), so one query answers both (``fixed_collisions``).
 
 Paths are interpolated so that no joint moves more than ``resolution`` radians between two
 checked configurations (the replay validator checks at 0.01 rad; the margins cover the rest).
@@ -22,7 +28,7 @@ import numpy as np
 import pybullet as pb
 
 from lazytamp.domains.rearrangement.armbounds import FIT_TOL, SLACK, ArmBounds, matrix
-from lazytamp.domains.rearrangement.constants import ARM_JOINTS, GRASP_TARGET_LINK
+from lazytamp.domains.rearrangement.constants import ARM_JOINTS, FINGER_JOINTS, GRASP_TARGET_LINK
 from lazytamp.domains.rearrangement.scene import JointValues, Pose, World
 
 ARM_MARGIN = 0.004  # clearance of the arm from movable objects
@@ -132,6 +138,7 @@ class CollisionChecker:
         self.lift_cache: dict[tuple[bytes, float, float | None], np.ndarray | None] = {}
         self._links = list(range(-1, pb.getNumJoints(world.robot, physicsClientId=world.client)))
         self._bounds: ArmBounds | None = None  # read at the first sweep
+        self._fingers: tuple[float, ...] = ()  # the finger joints' positions it was read at
 
     # ------------------------------------------------------------------ helpers
     def _hold(self, held: Held | None) -> None:
@@ -267,11 +274,16 @@ class CollisionChecker:
         return SweptPath(boxes.confs, None, boxes, k), SweptPath(boxes.confs, held, boxes, k + 1)
 
     def _arm_bounds(self) -> ArmBounds:
-        if self._bounds is None:
-            w = self.world
+        """The link box bounds, read again when the fingers (fixed in them) have moved."""
+        w = self.world
+        fingers = tuple(
+            s[0] for s in pb.getJointStates(w.robot, FINGER_JOINTS, physicsClientId=w.client)
+        )
+        if self._bounds is None or fingers != self._fingers:
             rng = np.random.default_rng(0)
             samples = rng.uniform(w.lower, w.upper, (BOUND_SAMPLES, 7))
             self._bounds = ArmBounds.of(w.robot, self._links, w.client, samples)
+            self._fingers = fingers
         return self._bounds
 
     def _held_bound(self, held: Held) -> tuple[np.ndarray, np.ndarray, float]:

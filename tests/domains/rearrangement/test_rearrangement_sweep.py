@@ -166,3 +166,21 @@ def test_batched_fixed_checks_agree_with_one_at_a_time(
     assert checker.path_fixed_free(path, held, 0.002) == (
         not any(checker.fixed_collision(q, held) for q in densify(path, 0.002))
     )
+
+
+def test_bounds_follow_the_fingers(world: World, checker: CollisionChecker) -> None:
+    """The fingers count as fixed links in the bounds: when they move, the bounds are read
+    again and still hold the finger boxes."""
+    before = checker._arm_bounds()
+    try:
+        for j in (9, 10):
+            pb.resetJointState(world.robot, j, 0.0, physicsClientId=world.client)
+        after = checker._arm_bounds()
+        assert after is not before
+        qs = np.random.default_rng(4).uniform(world.lower, world.upper, (4, 7))
+        swept = checker.sweep(list(qs), None, 0.1)
+        assert np.all(swept.boxes.bound_lo <= swept.lo) and np.all(swept.hi <= swept.boxes.bound_hi)
+    finally:
+        for j in (9, 10):
+            pb.resetJointState(world.robot, j, 0.04, physicsClientId=world.client)
+    assert checker._arm_bounds() is not before  # read once more at the open fingers
