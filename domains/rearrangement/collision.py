@@ -160,12 +160,11 @@ class CollisionChecker:
         pos, quat = pb.multiplyTransforms(ls[4], ls[5], held.grasp.pos, held.grasp.quat)
         pb.resetBasePositionAndOrientation(w.blocks[held.block].body, pos, quat, physicsClientId=c)
 
-    def _set_conf(self, row: list[float]) -> None:
-        """``World.set_conf`` for a conf given as a list of floats (a row of ``ndarray.tolist``)."""
+    def _set_conf(self, values: list[list[float]]) -> None:
+        """``World.set_conf`` for a conf given as pybullet's per-joint lists of floats (a row of
+        ``confs[:, :, None].tolist()``)."""
         w = self.world
-        pb.resetJointStatesMultiDof(
-            w.robot, ARM_JOINTS, [[v] for v in row], physicsClientId=w.client
-        )
+        pb.resetJointStatesMultiDof(w.robot, ARM_JOINTS, values, physicsClientId=w.client)
 
     def _fixed_hits(self, held: Held | None) -> tuple[bool, bool]:
         """At the arm's current conf (the held block attached, not yet placed): whether the arm
@@ -197,20 +196,21 @@ class CollisionChecker:
 
     def fixed_collisions(self, q: JointValues, held: Held) -> tuple[bool, bool]:
         """``(fixed_collision(q), fixed_collision(q, held))`` from one query: the arm's contacts
-        are the same with and without the held block (counted as two checks)."""
-        self.checks += 2
+        are the same with and without the held block (counted as the checks of
+        ``fixed_collision(q) or fixed_collision(q, held)``: one when the arm collides)."""
         self._hold(held)
         self.world.set_conf(q)
         arm, block = self._fixed_hits(held)
+        self.checks += 1 if arm else 2
         return arm, arm or block
 
     def confs_fixed_free(self, confs: np.ndarray, held: Held | None = None) -> bool:
         """Whether no conf (row) of ``confs`` is in ``fixed_collision``, checked in order up to
         the first that is (the same queries as calling ``fixed_collision`` on each row)."""
         self._hold(held)
-        for row in np.asarray(confs, dtype=float).tolist():
+        for values in np.asarray(confs, dtype=float)[:, :, None].tolist():
             self.checks += 1
-            self._set_conf(row)
+            self._set_conf(values)
             arm, block = self._fixed_hits(held)
             if arm or block:
                 return False
@@ -330,8 +330,8 @@ class CollisionChecker:
         links = self._links
         hb = w.blocks[held.block].body if held is not None else None
         boxes: list[tuple[tuple[float, ...], ...]] = []
-        for row in confs.tolist():
-            self._set_conf(row)
+        for values in confs[:, :, None].tolist():
+            self._set_conf(values)
             boxes.extend(pb.getAABB(robot, link, physicsClientId=c) for link in links)
             if held is not None:  # hb is its body
                 self._place_held(held)
@@ -366,6 +366,8 @@ class CollisionChecker:
         # only where the union and then the bound overlap the object can the box
         ulo, uhi = boxes.union(k)
         near = np.nonzero(np.all(ulo <= hi, axis=1) & np.all(uhi >= lo, axis=1))[0]
+        if not len(near):
+            return True
         near = near[
             np.any(
                 np.all(boxes.bound_lo[near, :k] <= hi, axis=2)
@@ -379,6 +381,8 @@ class CollisionChecker:
             np.all(boxes.lo[near, :k] <= hi, axis=2) & np.all(boxes.hi[near, :k] >= lo, axis=2),
             axis=1,
         )
+        if not overlap.any():
+            return True
         confs = swept.confs
         n = len(confs)
         done: set[int] = set()
@@ -389,7 +393,7 @@ class CollisionChecker:
 
         def hit(q: np.ndarray) -> bool:
             self.checks += 1
-            self._set_conf(q.tolist())
+            self._set_conf(q[:, None].tolist())
             if again:
                 self.world.set_pose(obj, pose)
             return self._object_hit(body, swept.held, arm_margin, held_margin)

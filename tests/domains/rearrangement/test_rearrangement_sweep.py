@@ -154,8 +154,11 @@ def test_batched_fixed_checks_agree_with_one_at_a_time(
     rng = np.random.default_rng(2)
     confs = np.concatenate([line, rng.uniform(world.lower, world.upper, (40, 7))])
     single = [(checker.fixed_collision(q), checker.fixed_collision(q, held)) for q in confs]
+    before = checker.checks
     batched = [checker.fixed_collisions(q, held) for q in confs]
     assert batched == single
+    # counted as the checks of ``fixed_collision(q) or fixed_collision(q, held)``
+    assert checker.checks - before == sum(1 if arm else 2 for arm, _ in single)
     assert {(False, False), (False, True), (True, True)} <= set(single)
     for h in (None, held):
         for a in range(0, len(confs) - 5, 5):
