@@ -49,21 +49,13 @@ import time
 import tracemalloc
 from pathlib import Path
 
+from checkouts import baseline_tree, use_packages_of
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _use_planner_of(checkout: Path) -> None:
-    """Import ``lazytamp.planner`` from ``checkout`` (whichever tree is installed): a link
-    ``<tmp>/lazytamp/planner -> <checkout>/planner`` first on ``sys.path`` takes precedence
-    over the editable install's finder."""
-    links = Path(tempfile.mkdtemp(prefix="lazytamp-bench-")) / "lazytamp"
-    links.mkdir()
-    (links / "planner").symlink_to(checkout / "planner", target_is_directory=True)
-    sys.path.insert(0, str(links.parent))
-
-
 # this script measures the planner of the checkout it sits in, or of ``--planner PATH``
-_use_planner_of(
+use_packages_of(
     Path(sys.argv[sys.argv.index("--planner") + 1]).resolve() if "--planner" in sys.argv else ROOT
 )
 
@@ -178,26 +170,7 @@ def _memory_of(tree: Path, args: argparse.Namespace) -> list[float]:
 
 
 def _baseline_tree(ref: str) -> Path:
-    path = Path(ref)
-    if (path / "bench" / "skeleton_expansion.py").is_file():
-        return path
-    sha = subprocess.run(
-        ["git", "rev-parse", "--verify", f"{ref}^{{commit}}"],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-    )
-    if sha.returncode != 0:
-        raise SystemExit(f"--baseline: {ref!r} is neither a checkout nor a git revision")
-    tree = Path(tempfile.gettempdir()) / f"lazytamp-bench-{sha.stdout.strip()[:12]}"
-    if not (tree / "bench" / "skeleton_expansion.py").is_file():
-        subprocess.run(
-            ["git", "worktree", "add", "--detach", str(tree), sha.stdout.strip()],
-            cwd=ROOT,
-            check=True,
-            capture_output=True,
-        )
-    return tree
+    return baseline_tree(ref, "bench/skeleton_expansion.py")
 
 
 def _measure_in(tree: Path, args: argparse.Namespace) -> dict:
