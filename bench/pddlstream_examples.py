@@ -33,9 +33,8 @@ from lazytamp.planner.pddl.model import PDDLError, StreamFile
 from lazytamp.planner.pddl.parser import load_domain, load_streams, merge_streams
 from lazytamp.planner.pddlstream import And, Or, PDDLProblem, from_fn, from_gen_fn, from_test
 
-DEFAULT_ROOT = (
-    Path(__file__).resolve().parents[1] / ".." / "shared" / "benchmarks" / "pddlstream"
-).resolve()
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_ROOT = (ROOT / ".." / "shared" / "benchmarks" / "pddlstream").resolve()
 
 
 @dataclass(frozen=True)
@@ -236,10 +235,19 @@ def solve_problem(name: str, problem: PDDLProblem, time_limit: float) -> dict[st
     return out
 
 
+def _shown(root: Path) -> str:
+    """``root`` as the report names it: relative to the repository's parent folder where it lies
+    below it (``../shared/...``), so a committed report names no folder of one machine."""
+    try:
+        return str(Path("..") / root.resolve().relative_to(ROOT.parent))
+    except ValueError:
+        return str(root)
+
+
 def report(root: Path, time_limit: float) -> dict[str, Any]:
     """The coverage of every pair under ``root`` and the results of the posed problems."""
     if not root.is_dir():
-        return {"root": str(root), "skipped": f"{root} is absent"}
+        return {"root": _shown(root), "skipped": f"{_shown(root)} is absent"}
     pairs = find_pairs(root)
     rows = [coverage(p, root) for p in pairs]
     solved = []
@@ -250,7 +258,7 @@ def report(root: Path, time_limit: float) -> dict[str, Any]:
         for name, build in posed.items():
             solved.append(solve_problem(f"{row['pair']}/{name}", build(pair.folder), time_limit))
     return {
-        "root": str(root),
+        "root": _shown(root),
         "settings": {"time_limit_s": time_limit, "config": "LAZY(A*, h_add), seed 0"},
         "pairs": rows,
         "parsed": sum(1 for r in rows if r.get("streams_parse")),
