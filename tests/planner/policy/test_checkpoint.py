@@ -49,9 +49,10 @@ def _saved(tmp_path: Path, info: CheckpointInfo | None = None) -> tuple[Path, Po
 
 
 def test_a_checkpoint_round_trips(tmp_path: Path) -> None:
-    path, model = _saved(tmp_path)
+    saved = _info()  # one info: its ``created`` stamp is the second it was made
+    path, model = _saved(tmp_path, saved)
     info = read_checkpoint_info(path)
-    assert info == _info()
+    assert info == saved
     loaded, loaded_info = load_model(path)
     assert loaded_info == info and not loaded.training
     assert loaded.operators == OPERATORS and loaded.shape.max_arity == 3
