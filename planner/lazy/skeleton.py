@@ -251,7 +251,7 @@ class SkeletonNode:
     @property
     def action(self) -> GroundAction | None:
         """The action leading to this node (None at the root).  A generated child keeps only
-        its recipe, slot objects and instance keys (``_ActionSpec``); its ``a.streams`` are
+        its recipe, slot objects and their CG keys (``_ActionSpec``); its ``a.streams`` are
         built from them on first use (the instances ``_Recipe.build`` gives), then kept."""
         a = self._action
         if a is None and self._spec is not None:
@@ -291,8 +291,7 @@ class SkeletonNode:
         sp = self._spec
         if sp is None:
             return ()
-        nv = sp.nvec
-        return tuple([(pred, tuple([nv[i] for i in args])) for pred, args in sp.recipe.certs])
+        return sp.recipe.certified(sp.nvec)
 
     @property
     def cg(self) -> ComputationGraph:
@@ -850,7 +849,7 @@ class SkeletonSpace:
             full[p] = nvec[i]
         after = kb
         if ac.needs_after_kb and recipe.certs:
-            new_cert = [(pred, tuple([nvec[i] for i in args])) for pred, args in recipe.certs]
+            new_cert = recipe.certified(nvec)
             after = dict(kb)
             for p, _a in new_cert:
                 after[p] = dict(after.get(p, ()))
@@ -1131,11 +1130,14 @@ class _Recipe:
                 for (name, ins, k, first), ik in zip(self.insts, iks, strict=True)
             ]
         )
-        certs = tuple([(pred, tuple([nv[i] for i in args])) for pred, args in self.certs])
-        return insts, certs
+        return insts, self.certified(nv)
+
+    def certified(self, nv: list[str]) -> tuple[Fact, ...]:
+        """The facts the instances certify, over the slot objects and fresh names ``nv``."""
+        return tuple([(pred, tuple([nv[i] for i in args])) for pred, args in self.certs])
 
     def _compile(self) -> None:
-        """Replace ``keys`` by generated straight-line code doing the same; the CG keys are
+        """Replace ``head`` and ``ikeys`` by generated straight-line code doing the same; the CG keys are
         inlined from ``lazytamp.planner.lazy.cg``'s templates.  ``build`` stays interpreted: it
         runs only for the children whose ``action`` is read (``SkeletonNode.action``)."""
         n_slots = self.n_slots
