@@ -99,7 +99,7 @@ class Feasibility(Protocol):
 
     def prior_proven(self) -> frozenset[str]:
         """The keys a warm start's prior saw succeed (empty for a cold run): A* breaks ties in
-        f towards the nodes whose actions use more of them (``LazyAStarPriority.tie_break``)."""
+        f towards the nodes whose skeletons use fewest other keys (``LazyAStarPriority.tie_break``)."""
         ...
 
     def resolve_prior_strength(self, strength: float) -> None:

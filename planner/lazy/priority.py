@@ -63,6 +63,13 @@ def _path_sum(node: Any, cache: dict[int, float], term: Callable[[Any], float]) 
     return total
 
 
+def _phi_keys(node: Any, instance_keys: Callable[[Any], Sequence[str]] | None) -> Sequence[str]:
+    """The CG keys φ(a|s) reads for the action leading to ``node``: its instances' keys, read
+    without building them (``action_stream_keys``), or ``instance_keys``'s (fluent streams' keys
+    with the state's facts)."""
+    return action_stream_keys(node) if instance_keys is None else instance_keys(node)
+
+
 class LazyAStarPriority:
     """f(n) = g(n) + h(n), g = Σ cost(a)/φ(a|s) over the skeleton (cost(a) = 1 without action
     costs; Φ left out without feedback)."""
@@ -101,13 +108,12 @@ class LazyAStarPriority:
         return bool(self._proven)
 
     def keys(self, node: Any) -> Sequence[str]:
-        """The CG keys φ(a|s) of ``node``'s action reads (the fluent streams' with the state's
-        facts, ``instance_keys``), without building its stream instances."""
-        return action_stream_keys(node) if self.instance_keys is None else self.instance_keys(node)
+        """The CG keys φ(a|s) of ``node``'s action reads (``_phi_keys``)."""
+        return _phi_keys(node, self.instance_keys)
 
     def _unproven_here(self, node: Any) -> float:
         proven = self._proven
-        return float(sum(1 for key in action_stream_keys(node) if key not in proven))
+        return float(sum(1 for key in self.keys(node) if key not in proven))
 
     def tie_break(self, node: Any) -> float:
         """The second key of A*'s order (lower first): the number of stream instances along the
@@ -208,10 +214,7 @@ class LevinTSPriority:
     def phi(self, child: Any) -> float:
         """φ(a|s) of the action leading to ``child``, from its stream-instance keys (the
         fluent streams' keys with the state's facts, ``instance_keys``)."""
-        keys = (
-            action_stream_keys(child) if self.instance_keys is None else self.instance_keys(child)
-        )
-        return phi_of_keys(keys, self.table)
+        return phi_of_keys(_phi_keys(child, self.instance_keys), self.table)
 
     def log_pi(self, node: Any) -> float:
         """log π̄(n) = Σ log π̄(a_i | s_i, G) (Eq. levin in log space); -inf when some factor is 0."""
