@@ -55,7 +55,8 @@ def interpolate(q1: np.ndarray, q2: np.ndarray, resolution: float) -> np.ndarray
     q2 = np.asarray(q2, dtype=float)
     n = max(1, math.ceil(float(np.max(np.abs(q2 - q1))) / resolution))
     t = np.linspace(0.0, 1.0, n + 1)[:, None]
-    return q1[None, :] * (1 - t) + q2[None, :] * t
+    path: np.ndarray = q1[None, :] * (1 - t) + q2[None, :] * t
+    return path
 
 
 def densify(path: Sequence[np.ndarray], resolution: float) -> np.ndarray:

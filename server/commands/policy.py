@@ -209,7 +209,10 @@ def _problems_of(plugin: Any, args: argparse.Namespace) -> Iterator[Any]:
             f"unknown family {args.family!r} for domain {plugin.name!r}; known: "
             f"{', '.join(plugin.families) or 'none'}"
         )
-    return iter(plugin.iter_problems(args.family, args.split, args.count, args.seed))
+    problems: Iterator[Any] = iter(
+        plugin.iter_problems(args.family, args.split, args.count, args.seed)
+    )
+    return problems
 
 
 def _from_family(args: argparse.Namespace, done: dict[str, dict[str, Any]]) -> int:

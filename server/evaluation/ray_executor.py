@@ -18,7 +18,7 @@ import dataclasses
 import time
 import traceback
 from collections.abc import Iterator, Sequence
-from typing import Any
+from typing import Any, cast
 
 from lazytamp.server.evaluation.executor import _grace
 from lazytamp.server.evaluation.runs import (
@@ -131,9 +131,9 @@ class RayExecutor:
 
     def _collect(self, ref: Any, task: RunTask, started: float) -> RunRow:
         exceptions = self.ray.exceptions
-        row: RunRow
         try:
-            row, solution, node = self.ray.get(ref)
+            # what ``execute`` returns (Ray's ``get`` is untyped)
+            got = cast(tuple[RunRow, dict[str, Any] | None, str], self.ray.get(ref))
         except exceptions.TaskCancelledError:
             return failed_row(
                 task, "killed", "the Ray task was cancelled", time.monotonic() - started
@@ -149,6 +149,7 @@ class RayExecutor:
                 f"the Ray task's worker died ({type(exc).__name__}: {first})",
                 time.monotonic() - started,
             )
+        row, solution, node = got
         self.nodes[node] = self.nodes.get(node, 0) + 1
         try:
             write_plan(task, solution)
