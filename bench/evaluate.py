@@ -119,9 +119,23 @@ def _first_event(url: str, problem: int, limit: float) -> float:
     return seconds
 
 
+def _wait_ready(url: str, workers: int, limit: float = 300.0) -> float:
+    """Seconds until the server's ``/health`` counts ``workers`` ready workers (a local worker
+    process after its imports, a Ray worker after the cluster's warm-up tasks)."""
+    import httpx
+
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < limit:
+        status = httpx.get(f"{url}/health", timeout=30).json().get("scheduler", {})
+        if status.get("ready", 0) >= workers:
+            return time.perf_counter() - t0
+        time.sleep(0.1)
+    raise RuntimeError(f"the server's {workers} workers were not ready after {limit:.0f} s")
+
+
 def _server_first_events(args: argparse.Namespace, tmp: Path, tasks: list[Any]) -> dict[str, Any]:
     """Submit-to-first-event, ``--first-event-runs`` runs one after the other on each server
-    (local, Ray), the first ``--settle`` seconds after the server answered."""
+    (local, Ray), the first ``--settle`` seconds after the server's workers were all ready."""
     import httpx
 
     from bench.server import serve_process
@@ -136,10 +150,12 @@ def _server_first_events(args: argparse.Namespace, tmp: Path, tasks: list[Any]) 
         db = tmp / f"first-event-{name}.db"
         serve = ["--headless", "--workers", str(args.workers), *extra]
         with serve_process(db, *serve) as (url, _pid):
-            time.sleep(args.settle)  # the workers' start-up, as a server started a while ago
+            ready_s = _wait_ready(url, args.workers)
+            time.sleep(args.settle)  # as a server started a while ago
             problem = httpx.post(f"{url}/problems", json=document, timeout=30).json()["id"]
             times = [_first_event(url, problem, args.limit) for _ in range(args.first_event_runs)]
         out[name] = {
+            "workers_ready_after_s": round(ready_s, 3),
             "first_s": round(times[0], 3),
             "median_s": round(statistics.median(times), 3),
             "max_s": round(max(times), 3),

@@ -27,6 +27,7 @@ import os
 import pickle
 import queue
 import threading
+import time
 from typing import Any, NoReturn
 
 from lazytamp.planner.events import row_to_dict
@@ -88,6 +89,11 @@ def run_on_node(spec: RunSpec, settings: dict[str, Any], shipped: ShippedModel |
     thread.join(30)
 
 
+# the longest a Ray worker waits for the cluster's warm-up before it says "ready" anyway (a
+# slow node must not keep the server from running anything)
+WARM_WAIT_S = 120.0
+
+
 class RayLauncher:
     """The scheduler's launcher of Ray tasks (``scheduler.Launcher``) on the cluster at
     ``address``."""
@@ -95,6 +101,8 @@ class RayLauncher:
     def __init__(self, address: str | None) -> None:
         self.ray = connect(address)
         self.remote = self.ray.remote(num_cpus=1, max_retries=0)(run_on_node)
+        self._warming: list[Any] = []  # the refs of warm-up tasks not yet seen ended
+        self._warming_lock = threading.Lock()
         self.warm(cluster_cpus(self.ray))
 
     def warm(self, count: int) -> None:
@@ -104,7 +112,24 @@ class RayLauncher:
         from lazytamp.domains.registry import domain_modules
 
         modules = ["lazytamp.server.worker", "lazytamp.domains.solve", *domain_modules()]
-        start_warm_up(self.ray, [*modules, "lazytamp.planner.lazy.skeleton"], count)
+        refs = start_warm_up(self.ray, [*modules, "lazytamp.planner.lazy.skeleton"], count)
+        with self._warming_lock:
+            self._warming.extend(refs)
+
+    def wait_warm(self, timeout: float = WARM_WAIT_S) -> bool:
+        """Wait until the warm-up tasks sent so far have ended (at most ``timeout`` s): True when
+        none is left.  A ``RayWorker`` says "ready" after it, as a local worker process says it
+        after its imports: a run sent earlier would wait for a CPU behind the warm-up tasks
+        (each holds one) or land on a Ray worker that still imports."""
+        with self._warming_lock:
+            refs = list(self._warming)
+        if refs:
+            done, _ = self.ray.wait(refs, num_returns=len(refs), timeout=timeout)
+            ended = set(done)
+            with self._warming_lock:
+                self._warming = [r for r in self._warming if r not in ended]
+        with self._warming_lock:
+            return not self._warming
 
     def spawn(self, settings: dict[str, Any]) -> tuple[RayWorker, RayWorker]:
         worker = RayWorker(self, settings)
@@ -114,7 +139,8 @@ class RayLauncher:
 class RayWorker:
     """One run's Ray task in the scheduler's place of a worker process (``pid``,
     ``is_alive``, ``kill``, ``join``, ``exitcode``) and its pipe (``send``, ``recv``,
-    ``close``).  It is ready at once; ``("run", spec)`` submits the task, whose messages
+    ``close``).  It says "ready" once the cluster's warm-up tasks have ended
+    (``RayLauncher.wait_warm``); ``("run", spec)`` submits the task, whose messages
     ``recv`` returns until the task ends (then EOFError, as a closed pipe)."""
 
     reports_start = True  # ("started", ...) comes when the task begins: the run's clock starts
@@ -177,6 +203,11 @@ class RayWorker:
     def recv(self) -> tuple[Any, ...]:
         if not self._ready_said:
             self._ready_said = True
+            # after the cluster's warm-up, in slices, so that a kill meanwhile ends the wait
+            deadline = time.monotonic() + WARM_WAIT_S
+            while not self._killed and time.monotonic() < deadline:
+                if self._launcher.wait_warm(0.25):
+                    break
             return ("ready", None)
         if self._finished:
             raise EOFError

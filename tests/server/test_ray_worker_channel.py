@@ -1,11 +1,12 @@
 """``RayWorker`` as the scheduler sees it (a process and its pipe), over a stand-in for Ray's
-API: ready at once, the task's messages in order then end of file, a killed task's end, a
+API: ready once the warm-up tasks ended, the task's messages in order then end of file, a killed task's end, a
 lost one's ``lost``, a failed task's failed result.  No Ray cluster is needed."""
 
 from __future__ import annotations
 
 import pickle
 import threading
+import time
 from types import SimpleNamespace
 from typing import Any
 
@@ -37,6 +38,13 @@ class FakeRay:
         self.items = items  # what the task yields, or an exception it ends with
         self.cancelled: list[tuple[Any, bool]] = []
         self.submitted: list[tuple[Any, ...]] = []
+        self.ended: set[str] = set()  # the warm-up refs (names here) whose task ended
+
+    def wait(self, refs: list[Any], num_returns: int, timeout: float) -> tuple[list, list]:
+        done = [r for r in refs if r in self.ended]
+        if len(done) < num_returns:
+            time.sleep(min(timeout, 0.01))
+        return done, [r for r in refs if r not in self.ended]
 
     def get(self, ref: Any) -> Any:
         if isinstance(ref, BaseException):
@@ -51,12 +59,13 @@ class FakeRay:
         return iter(self.items)
 
 
-def _worker(items: list[Any]) -> tuple[RayWorker, FakeRay]:
+def _worker(items: list[Any], warming: tuple[str, ...] = ()) -> tuple[RayWorker, FakeRay]:
     ray = FakeRay(items)
     launcher = RayLauncher.__new__(RayLauncher)  # without connecting
     launcher.ray = ray
     launcher.remote = SimpleNamespace(remote=ray.remote)
     launcher.warm = lambda count: None  # type: ignore[method-assign]  # no cluster to warm
+    launcher._warming, launcher._warming_lock = list(warming), threading.Lock()
     return RayWorker(launcher, {"event_flush_interval": 0.02}), ray
 
 
@@ -128,3 +137,26 @@ def test_an_idle_worker_ends_on_exit_or_kill():
             worker.recv()
         t.join()
         assert not worker.is_alive()
+
+
+def test_ready_only_once_the_warm_up_tasks_ended():
+    """A run sent before the cluster's warm-up ends would wait behind it for a CPU: the worker
+    says "ready" (and so gets a run) only after the warm-up tasks ended."""
+    worker, ray = _worker([], warming=("warm-a", "warm-b"))
+    t = threading.Timer(0.3, lambda: ray.ended.update({"warm-a", "warm-b"}))
+    t0 = time.monotonic()
+    t.start()
+    assert worker.recv() == ("ready", None)
+    assert time.monotonic() - t0 >= 0.3
+    assert worker._launcher.wait_warm(0.0)  # nothing left to wait for: the next is ready at once
+    t.join()
+
+
+def test_a_kill_ends_the_wait_for_the_warm_up():
+    worker, _ = _worker([], warming=("warm-a",))  # a warm-up that never ends
+    threading.Timer(0.1, worker.kill).start()
+    t0 = time.monotonic()
+    assert worker.recv() == ("ready", None)
+    assert time.monotonic() - t0 < 5
+    with pytest.raises(EOFError):
+        worker.recv()
