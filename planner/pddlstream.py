@@ -380,6 +380,7 @@ def to_problem(problem: PDDLProblem, *, unit_costs: bool = False) -> PDDLStreamP
         functions=functions,
         numeric=numeric,
         unit_costs=unit_costs,
+        known_values=True,  # PDDLStream's semantics: what the user wrote (PDDLStreamProblem)
     )
 
 

@@ -47,6 +47,18 @@ class PDDLStreamProblem:
     functions: dict[str, Callable[..., Any]] = field(default_factory=dict)
     numeric: dict[tuple[str, tuple[str, ...]], float] = field(default_factory=dict)
     unit_costs: bool = False
+    # Known-value binding: PDDLStream's semantics of the stream-certified preconditions, on for
+    # what a user writes in PDDLStream's format (``lazytamp.planner.pddlstream.to_problem``).
+    # On, an action parameter that only certified preconditions constrain may be any existing
+    # object (initial, or an earlier output of the skeleton) the node's facts or a stream plan
+    # certify them for, not only a fresh stream output, and a stream input absent from the goal
+    # atom may be an existing object of the instance's domain facts or another instance's
+    # output (``lazytamp.planner.lazy.streams._KnownSearch``): "move to the start conf",
+    # "move to the IK conf, then pick", "place at a given pose".  Off (the project's domains,
+    # whose streams are written for goal-directed binding), such a parameter is always a fresh
+    # output and an input is a goal argument or bound by facts at hand: fewer children, and
+    # stream plans memoised across nodes (known-value plans that matched facts are not).
+    known_values: bool = False
 
     def value(self, name: str) -> Any:
         return self.values.get(name, name)

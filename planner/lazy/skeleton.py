@@ -378,7 +378,7 @@ class SkeletonSpace:
                 f"stream-certified predicates must not be fluent: {', '.join(sorted(clash))}",
                 problem.streams.streams[0].loc if problem.streams.streams else None,
             )
-        self.planner = StreamPlanner(problem.streams.streams)
+        self.planner = StreamPlanner(problem.streams.streams, known=problem.known_values)
         self.derived = DerivedEvaluator(domain.axioms)
 
         # Fact bases map predicate -> {args: None}: dicts, not sets, so that iteration (and
@@ -1068,6 +1068,8 @@ class _Recipe:
 
         self.name = ac.name
         stream_params = set(ac.stream_params)
+        # known-value planning: stream-only parameters bound to existing objects (their slots)
+        index.update((v, t) for v, t in plan.bound if isinstance(t, int))
         # (parameter, position in the vector; -1: from the binding)
         self.params = tuple(
             (p, index[p] if p in stream_params else -1)  # KeyError: no instance produces it

@@ -45,6 +45,8 @@ from lazytamp.planner.lazy.lifted import is_var
 from lazytamp.planner.pddl.model import StreamSchema
 
 GoalAtom = tuple[str, tuple[str, ...]]  # (predicate, args): args are objects or plan variables
+Binding = dict[str, str]  # plan variable -> object
+_Option = tuple[Binding | None, "PlannedInstance | None"]  # known-value search: bind or achieve
 
 
 class PlannedInstance:
@@ -73,6 +75,8 @@ class PlannedInstance:
 @dataclass(frozen=True)
 class StreamPlan:
     instances: tuple[PlannedInstance, ...]  # in CG (topological) order
+    # known-value planning: the plan variables (action parameters) bound to existing objects
+    bound: tuple[tuple[str, str], ...] = ()
 
 
 Template = tuple[int | str, ...]  # per argument: an index into inputs + outputs, or a constant
@@ -133,9 +137,15 @@ def _filler(tpl: Template) -> Callable[[list[str]], tuple[str, ...]]:
 class StreamPlanner:
     """Plans stream instances that certify a set of goal atoms (see the module docstring)."""
 
-    def __init__(self, streams: Collection[StreamSchema], max_plans: int = 16) -> None:
+    def __init__(
+        self, streams: Collection[StreamSchema], max_plans: int = 16, known: bool = False
+    ) -> None:
         self.streams = tuple(streams)
-        self.max_plans = max_plans
+        # known-value binding (``PDDLStreamProblem.known_values``, ``_KnownSearch``): a plan
+        # variable may also be an existing object, and a stream input absent from the goals
+        # an existing object or another instance's output
+        self.known = known
+        self.max_plans = max(max_plans, KNOWN_MAX_PLANS) if known else max_plans
         self.achievers: dict[str, list[_Achiever]] = {}
         for s in self.streams:
             for i, c in enumerate(s.certified):
@@ -181,6 +191,8 @@ class StreamPlanner:
         The second value is True when the search also enumerated ``facts`` or ``universe``
         (inputs bound by domain facts): its result then depends on more than the trace.
         """
+        if self.known:
+            return self._plan_known(goals, plan_vars, facts, universe, trace)
         search = _Search(self, facts, universe, set(plan_vars), trace)
         out: list[StreamPlan] = []
         seen: set[tuple[tuple[str, tuple[str, ...]], ...]] = set()
@@ -196,6 +208,36 @@ class StreamPlanner:
                 continue
             seen.add(sig)
             out.append(StreamPlan(tuple(ordered)))
+            if len(out) >= self.max_plans:
+                break
+        return out, search.opaque
+
+    def _plan_known(
+        self,
+        goals: list[GoalAtom],
+        plan_vars: Collection[str],
+        facts: Mapping[str, Collection[tuple[str, ...]]],
+        universe: Collection[str],
+        trace: list[tuple[str, tuple[str, ...], bool]] | None,
+    ) -> tuple[list[StreamPlan], bool]:
+        """``_plan`` with known-value binding (``_KnownSearch``): each plan's instances in CG
+        order, their internal plan variables renamed in that order, and the action's plan
+        variables bound to existing objects."""
+        search = _KnownSearch(self, facts, universe, plan_vars, trace)
+        out: list[StreamPlan] = []
+        seen: set[object] = set()
+        agenda = sorted(dict.fromkeys(goals), key=lambda g: -len(g[1]))
+        keep = frozenset(plan_vars)
+        for instances, bound in search.run(agenda):
+            ordered = _cg_order(instances, facts, trace)
+            if ordered is None:
+                continue
+            ordered = _renamed(ordered, keep)
+            sig = (tuple(sorted((p.stream.name, p.inputs) for p in ordered)), bound)
+            if sig in seen:
+                continue
+            seen.add(sig)
+            out.append(StreamPlan(tuple(ordered), bound))
             if len(out) >= self.max_plans:
                 break
         return out, search.opaque
@@ -428,6 +470,285 @@ class _Search:
                     seen.add(sig)
                     yield full
 
+KNOWN_MAX_PLANS = 256  # plans per call with known-value binding (existing objects multiply them)
+KNOWN_MAX_DEPTH = 3  # nesting of instances planned for goals over unbound variables
+
+
+class _KnownSearch:
+    """Stream planning with known-value binding (PDDLStream's semantics of an action parameter
+    that only certified facts constrain: any object the facts or some stream could certify).
+
+    Variables (``?x``) are *produced* (an output of an instance of the plan) or *free*.  A goal
+    over objects and produced variables only is closed as in ``_Search`` (certified by the plan,
+    or a fact at hand) or achieved by a stream.  A goal over free variables is, in turn, matched
+    against the facts at hand (each matching row binds its free variables to existing objects:
+    initial objects or earlier outputs of the skeleton) or achieved by a stream whose outputs
+    take its free variables; a stream input absent from the certified atom becomes a new free
+    variable, bound in turn by the instance's domain facts (subgoals).  Goals with the fewest
+    free variables go first.  Achievers for goals over free variables nest at most
+    ``KNOWN_MAX_DEPTH`` deep; a free variable that no fact constrains ranges over the universe.
+    Every search that matched rows is ``opaque`` (its result depends on more than its trace).
+    """
+
+    def __init__(
+        self,
+        planner: StreamPlanner,
+        facts: Mapping[str, Collection[tuple[str, ...]]],
+        universe: Collection[str],
+        plan_vars: Collection[str],
+        trace: list[tuple[str, tuple[str, ...], bool]] | None,
+    ) -> None:
+        self.achievers = planner.achievers
+        self.facts = facts
+        self.universe = universe
+        self.action_vars = tuple(plan_vars)
+        self.trace = trace
+        self.fresh = 0
+        self.opaque = False
+
+    def run(
+        self, goals: list[GoalAtom]
+    ) -> Iterator[tuple[list[PlannedInstance], tuple[tuple[str, str], ...]]]:
+        state = _KState([(g, 0) for g in goals], [], set(), set(), {})
+        yield from self._step(state)
+
+    def _step(
+        self, st: _KState
+    ) -> Iterator[tuple[list[PlannedInstance], tuple[tuple[str, str], ...]]]:
+        facts = self.facts
+        while st.agenda:
+            i = _next_goal(st.agenda, st.produced)
+            (pred, args), depth = st.agenda.pop(i)
+            free = [t for t in args if t[:1] == "?" and t not in st.produced]
+            if (pred, args) in st.certified:
+                continue
+            if not free:
+                if all(t[:1] != "?" for t in args):
+                    rows = facts.get(pred)
+                    hit = rows is not None and args in rows
+                    if self.trace is not None:
+                        self.trace.append((pred, args, hit))
+                    if hit:
+                        continue
+                options: list[_Option] = [(None, a) for a in self._achieve(pred, args, st)]
+            else:
+                options = [(b, None) for b in self._matches(pred, args, set(free))]
+                if depth <= KNOWN_MAX_DEPTH:
+                    options += [(None, a) for a in self._achieve(pred, args, st)]
+            if not options:
+                return
+            if len(options) == 1:
+                _apply(st, options[0], (pred, args), depth)
+                continue
+            for opt in options:
+                nxt = st.copy()
+                _apply(nxt, opt, (pred, args), depth)
+                yield from self._step(nxt)
+            return
+        yield from self._close(st)
+
+    def _close(
+        self, st: _KState
+    ) -> Iterator[tuple[list[PlannedInstance], tuple[tuple[str, str], ...]]]:
+        """Bind the free variables no goal constrained over the universe; drop a plan with two
+        instances of one stream on the same inputs."""
+        left = sorted(
+            {t for inst in st.instances for t in inst.inputs if t[:1] == "?"} - st.produced
+        )
+        left += [v for v in self.action_vars if v not in st.produced and v not in st.bound]
+        left = list(dict.fromkeys(left))
+        if left:
+            self.opaque = True
+        for vals in product(tuple(self.universe), repeat=len(left)) if left else [()]:
+            s = st.copy() if left else st
+            if left:
+                s.bind(dict(zip(left, vals, strict=True)))
+            keys = {(inst.stream.name, inst.inputs) for inst in s.instances}
+            if len(keys) < len(s.instances):
+                continue
+            bound = tuple((v, s.bound[v]) for v in self.action_vars if v in s.bound)
+            yield s.instances, bound
+
+    def _matches(self, pred: str, args: tuple[str, ...], free: set[str]) -> Iterator[Binding]:
+        """Bindings of the free variables of ``(pred, args)`` by the rows of the facts at hand."""
+        self.opaque = True  # the result depends on the rows, even on there being none
+        rows = self.facts.get(pred)
+        if not rows:
+            return
+        for row in rows:
+            b: dict[str, str] = {}
+            for t, o in zip(args, row, strict=True):
+                if t in free:
+                    old = b.get(t)
+                    if old is None:
+                        b[t] = o
+                    elif old != o:
+                        break
+                elif t != o:
+                    break
+            else:
+                yield b
+
+    def _achieve(self, pred: str, args: tuple[str, ...], st: _KState) -> list[PlannedInstance]:
+        out: list[PlannedInstance] = []
+        produced = st.produced
+        for ach in self.achievers.get(pred, ()):
+            n_in = ach.n_in
+            vec: list[str | None] = [None] * (n_in + ach.n_out)
+            ok = True
+            for k, t in zip(ach.cert_map, args, strict=True):
+                if isinstance(k, int):
+                    old = vec[k]
+                    if old is None:
+                        vec[k] = t
+                    elif old != t:
+                        ok = False
+                        break
+                elif k != t:
+                    ok = False
+                    break
+            if not ok:
+                continue
+            for j in range(n_in, n_in + ach.n_out):
+                o = vec[j]
+                if o is None:
+                    self.fresh += 1
+                    vec[j] = f"?#{self.fresh}"
+                elif not (o[:1] == "?" and o not in produced):
+                    ok = False  # an output is a fresh object: a free variable takes it
+                    break
+            if not ok:
+                continue
+            outs = vec[n_in:]
+            if len(set(outs)) != len(outs) or any(vec[i] in outs for i in range(n_in)):
+                continue  # two outputs unified, or an instance consuming its own output
+            for i in range(n_in):
+                if vec[i] is None:  # an input the goal leaves open: bound by its domain facts
+                    self.fresh += 1
+                    vec[i] = f"?u{self.fresh}"
+            full = cast(list[str], vec)
+            out.append(
+                PlannedInstance(
+                    ach.stream,
+                    tuple(full[:n_in]),
+                    tuple(full[n_in:]),
+                    tuple([(p, f(full)) for p, f in ach.certified]),
+                    tuple([(p, f(full)) for p, f in ach.domain]),
+                )
+            )
+        return out
+
+
+class _KState:
+    """The partial plan of ``_KnownSearch``: the agenda (goal, nesting depth), the instances,
+    the produced variables, the facts the instances certify and the bindings of free
+    variables; ``bind`` substitutes a binding everywhere."""
+
+    __slots__ = ("agenda", "instances", "produced", "certified", "bound")
+
+    def __init__(
+        self,
+        agenda: list[tuple[GoalAtom, int]],
+        instances: list[PlannedInstance],
+        produced: set[str],
+        certified: set[GoalAtom],
+        bound: dict[str, str],
+    ) -> None:
+        self.agenda = agenda
+        self.instances = instances
+        self.produced = produced
+        self.certified = certified
+        self.bound = bound
+
+    def copy(self) -> _KState:
+        return _KState(
+            list(self.agenda),
+            list(self.instances),
+            set(self.produced),
+            set(self.certified),
+            dict(self.bound),
+        )
+
+    def bind(self, b: Binding) -> None:
+        def sub(args: tuple[str, ...]) -> tuple[str, ...]:
+            return tuple([b.get(t, t) for t in args])
+
+        self.bound.update(b)  # values are objects: no earlier binding names a variable
+        self.agenda = [((p, sub(a)), d) for (p, a), d in self.agenda]
+        self.certified = {(p, sub(a)) for p, a in self.certified}
+        self.instances = [
+            PlannedInstance(
+                inst.stream,
+                sub(inst.inputs),
+                inst.outputs,
+                tuple([(p, sub(a)) for p, a in inst.certified]),
+                tuple([(p, sub(a)) for p, a in inst.domain]),
+            )
+            for inst in self.instances
+        ]
+
+    def add(self, inst: PlannedInstance, goal: GoalAtom, depth: int) -> None:
+        self.instances.append(inst)
+        self.produced.update(inst.outputs)
+        self.certified.update(inst.certified)
+        for g in inst.domain:
+            if g != goal and g not in self.certified:
+                self.agenda.append((g, depth))
+
+
+def _apply(
+    st: _KState,
+    option: _Option,
+    goal: GoalAtom,
+    depth: int,
+) -> None:
+    """One option of a goal of ``_KnownSearch``: a binding by matched facts, or an achiever."""
+    b, inst = option
+    if b is not None:
+        st.bind(b)
+    else:
+        assert inst is not None
+        st.add(inst, goal, depth + 1)
+
+
+def _next_goal(agenda: list[tuple[GoalAtom, int]], produced: set[str]) -> int:
+    """The agenda position of the goal with the fewest free variables (first among equals)."""
+    best, best_n = 0, -1
+    for i, ((_p, args), _d) in enumerate(agenda):
+        n = 0
+        for t in args:
+            if t[:1] == "?" and t not in produced:
+                n += 1
+        if n == 0:
+            return i
+        if best_n < 0 or n < best_n:
+            best, best_n = i, n
+    return best
+
+
+def _renamed(instances: list[PlannedInstance], keep: frozenset[str]) -> list[PlannedInstance]:
+    """The instances with the outputs that are not in ``keep`` renamed ``?#1``, ``?#2``, ... in
+    CG order, so that one plan found along two search paths has one signature."""
+    names: dict[str, str] = {}
+    for inst in instances:
+        for o in inst.outputs:
+            if o not in keep:
+                names[o] = f"?#{len(names) + 1}"
+
+    def sub(args: tuple[str, ...]) -> tuple[str, ...]:
+        return tuple([names.get(t, t) for t in args])
+
+    return [
+        PlannedInstance(
+            inst.stream,
+            sub(inst.inputs),
+            sub(inst.outputs),
+            tuple([(p, sub(a)) for p, a in inst.certified]),
+            tuple([(p, sub(a)) for p, a in inst.domain]),
+        )
+        for inst in instances
+    ]
+
 
 def _fill(x: int | str, names: dict[int, str], vec: list[str | None]) -> str:
     """A domain-template argument: a constant, a variable for a missing input, or its object."""
@@ -533,12 +854,19 @@ class SlotPlan:
     search keeps its per-action child recipe there), as memoised plans are shared.
     """
 
-    __slots__ = ("instances", "n_slots", "recipes")
+    __slots__ = ("instances", "n_slots", "recipes", "bound")
 
-    def __init__(self, instances: tuple[SlotInstance, ...], n_slots: int) -> None:
+    def __init__(
+        self,
+        instances: tuple[SlotInstance, ...],
+        n_slots: int,
+        bound: tuple[tuple[str, int | str], ...] = (),
+    ) -> None:
         self.instances = instances
         self.n_slots = n_slots  # length of the objects vector the int terms index
         self.recipes: dict[object, object] = {}
+        # known-value planning: plan variables bound to existing objects (their slots)
+        self.bound = bound
 
     def __repr__(self) -> str:
         return f"SlotPlan({list(self.instances)})"
@@ -639,6 +967,7 @@ def _abstract(
         return tuple(term(t) for t in args)
 
     slot_plans = []
+    slot_bound = [tuple((v, term(o)) for v, o in plan.bound) for plan in plans]
     for plan in plans:
         insts = tuple(
             SlotInstance(
@@ -652,5 +981,9 @@ def _abstract(
         slot_plans.append(insts)
     slot_trace = [(pred, terms(args), hit) for pred, args, hit in trace]
     n = len(objs) + len(extra)
-    entry = _MemoEntry(slot_trace, extra, tuple(SlotPlan(i, n) for i in slot_plans))
+    entry = _MemoEntry(
+        slot_trace,
+        extra,
+        tuple(SlotPlan(i, n, b) for i, b in zip(slot_plans, slot_bound, strict=True)),
+    )
     return entry, cacheable
