@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
+import statistics
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -93,52 +94,147 @@ def coverage(pair: Pair, root: Path) -> dict[str, Any]:
 # ---------------------------------------------------------------------------
 # Problems on the examples (samplers from the examples' README facts)
 
+Interval = tuple[float, float]
+Point = tuple[float, float]
+GRASP: Point = (0.0, -2.5)  # the one grasp: gripper to block offset
+CARRY = 5.0  # IK puts the conf at (x, CARRY) above a block at (x, 0)
 
-def continuous_tamp(
-    folder: Path, regions: dict[str, tuple[float, float]], blocks: dict[str, float], goal: Any
-) -> PDDLProblem:
+
+@dataclass(frozen=True)
+class LineWorld:
+    """One continuous_tamp problem: regions (x intervals), blocks' start x, robots' start
+    confs, the stove region (if any) and the goal, as plain data (the replay reads it)."""
+
+    regions: dict[str, Interval]
+    blocks: dict[str, float]
+    goal: tuple[Any, ...]
+    robots: dict[str, Point]
+    stove: str | None = None
+    poses: tuple[tuple[str, Point], ...] = ()  # goal poses, (Pose b p) in init
+
+
+def continuous_tamp(folder: Path, world: LineWorld, seed: int = 0) -> PDDLProblem:
     """A line world: 2 x 2 blocks at (x, 0), regions as x intervals, one grasp (0, -2.5), IK
     (x, 5) above the block, straight-line motions costing 10 + the L1 distance."""
-    rng = np.random.default_rng(0)
+    rng = np.random.default_rng(seed)
+    regions = world.regions
 
-    def s_region(b: str, r: str) -> Iterator[tuple[tuple[float, float]]]:
+    def s_region(b: str, r: str) -> Iterator[tuple[Point]]:
         lo, hi = regions[r]
         while hi - lo >= 2.0:
             yield ((float(rng.uniform(lo + 1.0, hi - 1.0)), 0.0),)
 
-    def inside(b: str, p: tuple[float, float], r: str) -> bool:
+    def inside(b: str, p: Point, r: str) -> bool:
         return regions[r][0] <= p[0] - 1.0 and p[0] + 1.0 <= regions[r][1]
 
     stream_map = {
         "s-region": from_gen_fn(s_region),
-        "s-grasp": from_fn(lambda b: ((0.0, -2.5),)),
-        "s-ik": from_fn(lambda b, p, g: ((p[0], 5.0),)),
+        "s-grasp": from_fn(lambda b: (GRASP,)),
+        "s-ik": from_fn(lambda b, p, g: ((p[0], CARRY),)),
         "s-motion": from_fn(lambda q1, q2: ((q1, q2),)),
         "t-cfree": from_test(lambda b1, p1, b2, p2: b1 == b2 or abs(p1[0] - p2[0]) > 2.0),
         "t-region": from_test(inside),
         "Dist": lambda q1, q2: 10.0 + abs(q1[0] - q2[0]) + abs(q1[1] - q2[1]),
     }
-    q0 = (-5.0, 6.0)
-    init: list[tuple[Any, ...]] = [
-        ("Robot", "r0"),
-        ("CanMove", "r0"),
-        ("Conf", q0),
-        ("AtConf", "r0", q0),
-        ("HandEmpty", "r0"),
-        ("=", ("total-cost",), 0),
-        ("=", ("Cost",), 1),
-    ]
-    for b, x in blocks.items():
+    init: list[tuple[Any, ...]] = [("=", ("total-cost",), 0), ("=", ("Cost",), 1)]
+    for r, q in world.robots.items():
+        init += [("Robot", r), ("CanMove", r), ("Conf", q), ("AtConf", r, q), ("HandEmpty", r)]
+    for b, x in world.blocks.items():
         init += [("Block", b), ("Pose", b, (x, 0.0)), ("AtPose", b, (x, 0.0))]
         init += [("Placeable", b, r) for r in regions]
+    init += [("Pose", b, p) for b, p in world.poses]
     init += [("Region", r) for r in regions]
-    return PDDLProblem(
-        folder / "domain.pddl",
-        {},
-        folder / "stream.pddl",
-        stream_map,
-        init,
-        And(goal, ("AtConf", "r0", q0)),
+    if world.stove is not None:
+        init.append(("Stove", world.stove))
+    goal = And(world.goal, *(("AtConf", r, q) for r, q in world.robots.items()))
+    return PDDLProblem(folder / "domain.pddl", {}, folder / "stream.pddl", stream_map, init, goal)
+
+
+def replay(world: LineWorld, plan: list[Any]) -> str | None:
+    """Check a continuous_tamp plan on the line world's geometry, independently of the planner:
+    each action's values (motions end where they start and go where they say, picks and places
+    from the IK conf above the pose with the one grasp, no two blocks overlapping, a move only
+    after a pick or a place, cooking on the stove), then the goal.  None: valid; else what fails."""
+    conf = dict(world.robots)
+    can_move = dict.fromkeys(world.robots, True)
+    held: dict[str, tuple[str, Point] | None] = dict.fromkeys(world.robots)
+    poses: dict[str, Point | None] = {b: (x, 0.0) for b, x in world.blocks.items()}
+    cooked: set[str] = set()
+
+    def inside(x: float, r: str) -> bool:
+        lo, hi = world.regions[r]
+        return lo <= x - 1.0 and x + 1.0 <= hi
+
+    for i, (name, args) in enumerate(plan):
+        where = f"step {i + 1} ({name})"
+        if name == "move":
+            r, q1, t, q2 = args
+            if not can_move[r] or conf[r] != tuple(q1) or tuple(t) != (tuple(q1), tuple(q2)):
+                return f"{where}: robot {r} cannot move from {conf[r]} along {t}"
+            conf[r], can_move[r] = tuple(q2), False
+        elif name in ("pick", "place"):
+            r, b, p, g, q = args
+            if conf[r] != tuple(q) or tuple(q) != (p[0], CARRY) or tuple(g) != GRASP or p[1]:
+                return f"{where}: robot {r} at {conf[r]} is not at the IK conf {q} of {b} at {p}"
+            if name == "pick":
+                if poses[b] != tuple(p) or held[r] is not None:
+                    return f"{where}: {b} is not at {p} or robot {r}'s hand is full"
+                poses[b], held[r] = None, (b, tuple(g))
+            else:
+                if held[r] != (b, tuple(g)):
+                    return f"{where}: robot {r} does not hold {b}"
+                clash = [o for o, op in poses.items() if op is not None and abs(op[0] - p[0]) <= 2]
+                if clash:
+                    return f"{where}: {b} at {p} collides with {', '.join(clash)}"
+                poses[b], held[r] = tuple(p), None
+            can_move[r] = True
+        elif name == "cook":
+            b, st = args
+            at = poses[b]
+            if st != world.stove or at is None or not inside(at[0], st):
+                return f"{where}: {b} is not on the stove"
+            cooked.add(b)
+        else:
+            return f"{where}: unknown action"
+    return _goal_failure(world, conf, poses, cooked, inside)
+
+
+def _goal_failure(
+    world: LineWorld,
+    conf: dict[str, Point],
+    poses: dict[str, Point | None],
+    cooked: set[str],
+    inside: Callable[[float, str], bool],
+) -> str | None:
+    def holds(g: Any) -> bool:
+        head = g[0]
+        if head in ("and", "or"):
+            parts = [holds(x) for x in g[1:]]
+            return all(parts) if head == "and" else any(parts)
+        if head == "In":
+            at = poses[g[1]]
+            return at is not None and inside(at[0], g[2])
+        if head == "AtPose":
+            return poses[g[1]] == tuple(g[2])
+        if head == "Cooked":
+            return g[1] in cooked
+        if head == "AtConf":
+            return conf[g[1]] == tuple(g[2])
+        raise ValueError(f"replay: goal fact {g!r}")
+
+    goal = And(world.goal, *(("AtConf", r, q) for r, q in world.robots.items()))
+    return None if holds(goal) else f"the goal {goal} does not hold at the end"
+
+
+def cook_world(seed: int) -> LineWorld:
+    """cook: A on the shelf (grey), B on the table, at x sampled from the seed (no overlap)."""
+    rng = np.random.default_rng(1000 + seed)
+    return LineWorld(
+        {"grey": (-10.0, -5.0), "table": (-2.0, 2.0), "stove": (5.0, 10.0)},
+        {"a": float(rng.uniform(-9.0, -6.0)), "b": float(rng.uniform(-1.0, 1.0))},
+        And(("Cooked", "a"), ("In", "a", "table")),
+        {"r0": Q0},
+        stove="stove",
     )
 
 
@@ -181,45 +277,78 @@ def discrete_tamp(
 
 
 GREY, RED = (-10.0, 10.0), (5.0, 10.0)
-PROBLEMS: dict[str, dict[str, Callable[[Path], PDDLProblem]]] = {
-    "continuous_tamp": {
-        "tight": lambda f: continuous_tamp(
-            f,
-            {"grey": GREY, "red": RED},
-            {"a": 0.0, "b": -3.0},
-            And(("In", "a", "red"), ("In", "b", "red")),
+Q0, Q1 = (-5.0, 6.0), (5.0, 6.0)
+# continuous_tamp's problems (the examples' README), by name: the world of a seed
+WORLDS: dict[str, Callable[[int], LineWorld]] = {
+    "tight": lambda seed: LineWorld(
+        {"grey": GREY, "red": RED},
+        {"a": 0.0, "b": -3.0},
+        And(("In", "a", "red"), ("In", "b", "red")),
+        {"r0": Q0},
+    ),
+    "blocked": lambda seed: LineWorld(
+        {"grey": GREY, "red": RED}, {"a": 0.0, "b": 7.5, "c": -9.0}, ("In", "a", "red"), {"r0": Q0}
+    ),
+    "blocked_cost": lambda seed: LineWorld(
+        {"grey": GREY, "red": (2.0, 10.0)},
+        {"a": 0.0, "b": 5.0},
+        And(("In", "a", "red"), ("In", "b", "red")),
+        {"r0": Q0},
+    ),
+    "dual": lambda seed: LineWorld(
+        {"grey": GREY, "red": (-10.0, -8.5), "green": (5.0, 10.0)},
+        {"a": 0.0, "b": -3.0},
+        And(
+            Or(("In", "a", "red"), ("In", "a", "green")),
+            Or(("In", "b", "red"), ("In", "b", "green")),
         ),
-        "blocked": lambda f: continuous_tamp(
-            f, {"grey": GREY, "red": RED}, {"a": 0.0, "b": 7.5, "c": -9.0}, ("In", "a", "red")
-        ),
-        "dual": lambda f: continuous_tamp(
-            f,
-            {"grey": GREY, "red": (-10.0, -8.5), "green": (5.0, 10.0)},
-            {"a": 0.0, "b": -3.0},
-            And(
-                Or(("In", "a", "red"), ("In", "a", "green")),
-                Or(("In", "b", "red"), ("In", "b", "green")),
-            ),
-        ),
-    },
-    "discrete_tamp": {
-        "pick": lambda f: discrete_tamp(f, {"b0": 0, "b1": 1}, ("Holding", "b0"), None),
-        "move-one": lambda f: discrete_tamp(f, {"b0": 0}, ("AtPose", "b0", (3, 0)), 3),
-    },
+        {"r0": Q0},
+    ),
+    "cook": cook_world,
+    "mirror": lambda seed: LineWorld(
+        {"grey": GREY, "red": RED},
+        {"a": -2.0},
+        ("AtPose", "a", (2.0, 0.0)),
+        {"r0": Q0, "r1": Q1},
+        poses=(("a", (2.0, 0.0)),),
+    ),
 }
 
 
-def solve_problem(name: str, problem: PDDLProblem, time_limit: float) -> dict[str, Any]:
+def _continuous(name: str) -> Callable[[Path, int], PDDLProblem]:
+    return lambda f, seed: continuous_tamp(f, WORLDS[name](seed), seed)
+
+
+PROBLEMS: dict[str, dict[str, Callable[[Path, int], PDDLProblem]]] = {
+    "continuous_tamp": {name: _continuous(name) for name in WORLDS},
+    "discrete_tamp": {
+        "pick": lambda f, seed: discrete_tamp(f, {"b0": 0, "b1": 1}, ("Holding", "b0"), None),
+        "move-one": lambda f, seed: discrete_tamp(f, {"b0": 0}, ("AtPose", "b0", (3, 0)), 3),
+    },
+}
+# the replay of a solved problem's plan, where the script has one
+REPLAYS: dict[str, Callable[[int, list[Any]], str | None]] = {
+    f"continuous_tamp/{name}": (lambda seed, plan, name=name: replay(WORLDS[name](seed), plan))
+    for name in WORLDS
+}
+
+
+def solve_problem(
+    name: str, problem: PDDLProblem, time_limit: float, seed: int = 0
+) -> dict[str, Any]:
+    """One run of LAZY (A*, h_add) on ``problem``; a solved plan is replayed where the script
+    has a replay for the problem (``valid``, and ``replay``: what fails)."""
     from lazytamp.planner.pddlstream import PDDLStreamError, solve
 
     t0 = time.perf_counter()
     try:
-        solution = solve(problem, max_time=time_limit)
+        solution = solve(problem, max_time=time_limit, seed=seed)
     except (PDDLStreamError, PDDLError) as exc:
-        return {"problem": name, "status": "refused", "message": str(exc)}
+        return {"problem": name, "seed": seed, "status": "refused", "message": str(exc)}
     result = solution.result
     out: dict[str, Any] = {
         "problem": name,
+        "seed": seed,
         "status": result.status if result is not None else "unknown",
         "solved": solution.plan is not None,
         "seconds": round(time.perf_counter() - t0, 3),
@@ -229,9 +358,34 @@ def solve_problem(name: str, problem: PDDLProblem, time_limit: float) -> dict[st
         out["length"] = len(solution.plan)
         out["cost"] = solution.cost
         out["plan"] = [f"{a.name} {' '.join(map(str, a.args))}" for a in solution.plan]
+        check = REPLAYS.get("/".join(name.split("/")[-2:]))  # folder/problem
+        if check is not None:
+            failure = check(seed, [(a.name, a.args) for a in solution.plan])
+            out["valid"] = failure is None
+            if failure is not None:
+                out["replay"] = failure
     if result is not None:
         out["skeletons"] = result.stats.skeletons
         out["stream_evaluations"] = result.stats.stream_evaluations
+    return out
+
+
+def solve_seeds(
+    name: str, build: Callable[[int], PDDLProblem], time_limit: float, seeds: int
+) -> dict[str, Any]:
+    """``solve_problem`` for seeds 0 .. seeds - 1 (samplers and LAZY seeded alike): seed 0's row,
+    with the runs of every seed, how many solved (and replayed valid) and their median time."""
+    runs = [solve_problem(name, build(seed), time_limit, seed) for seed in range(seeds)]
+    out = dict(runs[0])
+    ok = [r for r in runs if r.get("solved") and r.get("valid", True)]
+    out["seeds"] = seeds
+    out["solved_seeds"] = len(ok)
+    out["median_seconds"] = round(statistics.median(r.get("seconds", 0.0) for r in runs), 3)
+    if seeds > 1:
+        out["runs"] = [
+            {k: r[k] for k in ("seed", "status", "seconds", "cost", "valid") if k in r}
+            for r in runs
+        ]
     return out
 
 
@@ -244,7 +398,7 @@ def _shown(root: Path) -> str:
         return str(root)
 
 
-def report(root: Path, time_limit: float) -> dict[str, Any]:
+def report(root: Path, time_limit: float, seeds: int = 1) -> dict[str, Any]:
     """The coverage of every pair under ``root`` and the results of the posed problems."""
     if not root.is_dir():
         return {"root": _shown(root), "skipped": f"{_shown(root)} is absent"}
@@ -256,15 +410,27 @@ def report(root: Path, time_limit: float) -> dict[str, Any]:
         if not posed or not row.get("streams_parse"):
             continue
         for name, build in posed.items():
-            solved.append(solve_problem(f"{row['pair']}/{name}", build(pair.folder), time_limit))
+            solved.append(
+                solve_seeds(
+                    f"{row['pair']}/{name}",
+                    lambda seed, b=build, f=pair.folder: b(f, seed),
+                    time_limit,
+                    seeds,
+                )
+            )
     return {
         "root": _shown(root),
-        "settings": {"time_limit_s": time_limit, "config": "LAZY(A*, h_add), seed 0"},
+        "settings": {
+            "time_limit_s": time_limit,
+            "config": "LAZY(A*, h_add)",
+            "seeds": list(range(seeds)),
+        },
         "pairs": rows,
         "parsed": sum(1 for r in rows if r.get("streams_parse")),
         "total": len(rows),
         "problems": solved,
-        "problems_solved": sum(1 for s in solved if s.get("solved")),
+        # solved (and replayed valid, where there is a replay) in every seed
+        "problems_solved": sum(1 for s in solved if s["solved_seeds"] == seeds),
     }
 
 
@@ -273,8 +439,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("root", nargs="?", type=Path, default=DEFAULT_ROOT)
     parser.add_argument("--json", type=Path, help="write the report here")
     parser.add_argument("--time-limit", type=float, default=20.0, help="per problem (s)")
+    parser.add_argument("--seeds", type=int, default=1, help="seeds 0 .. N-1 per problem")
     args = parser.parse_args(argv)
-    figures = report(args.root, args.time_limit)
+    figures = report(args.root, args.time_limit, args.seeds)
     if "skipped" in figures:
         print(f"skipped: {figures['skipped']}")
     else:
@@ -288,7 +455,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"problems solved: {figures['problems_solved']} of {len(figures['problems'])}")
         for p in figures["problems"]:
             extra = f", cost {p['cost']:g}, {p['length']} actions" if p.get("solved") else ""
-            print(f"  {p['problem']}: {p['status']}{extra} ({p.get('seconds', 0)} s)")
+            if p.get("valid") is False:
+                extra += f", INVALID: {p.get('replay')}"
+            print(f"  {p['problem']}: {p['status']}{extra} ({p.get('seconds', 0)} s)", end="")
+            if p.get("seeds", 1) > 1:
+                print(f"; {p['solved_seeds']}/{p['seeds']} seeds, median {p['median_seconds']} s")
+            else:
+                print()
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(figures, indent=2, default=str) + "\n")
