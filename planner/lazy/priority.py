@@ -8,8 +8,11 @@ LAZY priorities (Section "Incorporating Feedback")
   node's skeleton and c(a|s) = 1 / φ(a|s) (Section "Feedback in A* Priority"); h is
   ``SkeletonSpace.heuristic`` (h_add on the optimistic problem by default).  Before any
   feedback every φ is 1, so the costs are unit costs.  With PDDL action costs the unit cost
-  is the action's own: c(a|s) = cost(a)/φ(a|s) (``action_cost``, from
-  ``lazytamp.planner.lazy.costs.ActionCosts.search_cost``).
+  is the action's own: c(a|s) = cost(a)/φ(a|s) for cost(a) >= 1 (``action_cost``, from
+  ``lazytamp.planner.lazy.costs.ActionCosts.search_cost``); a cheaper action pays the unit
+  rule's penalty on top of its cost, c(a|s) = cost(a) + (1/φ(a|s) - 1), so that feedback still
+  steers away from an action whose cost is 0 in search (a cost function of objects not sampled
+  yet, PDDLStream's optimistic value), where cost(a)/φ would stay 0 however often it failed.
 * ``LevinTSPriority``: LevinTS, f(n) = d0(n) / π̄(n) (Eq. levints) with
   π̄(n) = Π π̄(a_i | s_i, G) (Eq. levin) and
   π̄(a|s, G) = π(a|s, G) φ(a|s) / Σ_a' π(a'|s, G) φ(a'|s) over the node's children
@@ -45,6 +48,14 @@ from lazytamp.planner.registry import Registry
 
 # ---------------------------------------------------------------------------
 # LAZY priorities
+
+
+def feedback_cost(cost: float, phi: float) -> float:
+    """c(a|s) of an action of cost ``cost`` and feasibility ``phi`` (module docstring):
+    cost/φ for cost >= 1, else cost + (1/φ - 1); both are ``cost`` when φ = 1."""
+    if cost >= 1.0:
+        return cost / phi
+    return cost + (1.0 / phi - 1.0)
 
 
 def _path_sum(node: Any, cache: dict[int, float], term: Callable[[Any], float]) -> float:
@@ -137,7 +148,7 @@ class LazyAStarPriority:
         if c is None:
             base = 1.0 if self.action_cost is None else self.action_cost(node.action)
             keys = self.keys(node)
-            c = self._cost[node.node_id] = base / phi_of_keys(keys, self.table)
+            c = self._cost[node.node_id] = feedback_cost(base, phi_of_keys(keys, self.table))
             readers = self._readers
             for key in keys:
                 ids = readers.get(key)
