@@ -470,6 +470,7 @@ class _Search:
                     seen.add(sig)
                     yield full
 
+
 KNOWN_MAX_PLANS = 256  # plans per call with known-value binding (existing objects multiply them)
 KNOWN_MAX_DEPTH = 3  # nesting of instances planned for goals over unbound variables
 

@@ -63,3 +63,56 @@ def test_the_shared_examples_parse_and_the_posed_problems_run(tmp_path):
     pick = by_name["discrete_tamp/pick"]
     assert pick["solved"] and pick["cost"] == 5 and pick["length"] == 2
     assert all("status" in p and "message" in p for p in figures["problems"])
+    assert by_name["discrete_tamp/move-one"]["solved"]  # a place at a pose the init gives
+    assert {f"continuous_tamp/{n}" for n in bench.WORLDS} <= set(by_name)
+
+
+@pytest.mark.shared
+@pytest.mark.skipif(not EXAMPLES.is_dir(), reason=f"PDDLStream examples absent: {EXAMPLES}")
+@pytest.mark.parametrize("seed", [0, 1, 3])  # dual, seed 3: feedback on zero-cost moves
+@pytest.mark.parametrize("name", sorted(bench.WORLDS))
+def test_continuous_tamp_problems_solve_from_the_unmodified_files_and_replay(name, seed):
+    """Every continuous_tamp problem of the examples' README, posed on the shared domain and
+    stream files as they are, is solved through PDDLStream's entry point, and the plan passes the
+    geometric replay (moves between known and sampled confs, picks and places from IK confs, no
+    overlap, the goal with the robots back at their start confs)."""
+    row = bench.solve_problem(
+        f"continuous_tamp/{name}",
+        bench.PROBLEMS["continuous_tamp"][name](EXAMPLES / "continuous_tamp", seed),
+        time_limit=30.0,
+        seed=seed,
+    )
+    assert row["solved"], row["message"]
+    assert row["valid"], row.get("replay")
+    assert row["plan"][-1].startswith("move")  # the return to a start conf: a known value
+
+
+def _mirror_plan(carry=bench.CARRY):
+    g = bench.GRASP
+    q0, above, there = bench.Q0, (-2.0, carry), (2.0, carry)
+    return [
+        ("move", ("r0", q0, (q0, above), above)),
+        ("pick", ("r0", "a", (-2.0, 0.0), g, above)),
+        ("move", ("r0", above, (above, there), there)),
+        ("place", ("r0", "a", (2.0, 0.0), g, there)),
+        ("move", ("r0", there, (there, q0), q0)),
+    ]
+
+
+def test_the_replay_accepts_a_valid_plan_and_names_what_fails():
+    world = bench.WORLDS["mirror"](0)
+    assert bench.replay(world, _mirror_plan()) is None
+    assert "does not hold" in bench.replay(world, _mirror_plan()[:-1])  # r0 not back at start
+    moved = _mirror_plan()
+    moved[2] = ("move", ("r0", (-2.0, 5.0), ((-2.0, 5.0), (2.0, 5.0)), (2.0, 5.0)))
+    moved.insert(2, moved[2])  # two moves in a row
+    assert "cannot move" in bench.replay(world, moved)
+    assert "IK conf" in bench.replay(world, _mirror_plan(carry=4.0))
+    blocked = bench.WORLDS["blocked"](0)  # b sits at 7.5: placing a at 8 collides
+    plan = [
+        ("move", ("r0", bench.Q0, (bench.Q0, (0.0, 5.0)), (0.0, 5.0))),
+        ("pick", ("r0", "a", (0.0, 0.0), bench.GRASP, (0.0, 5.0))),
+        ("move", ("r0", (0.0, 5.0), ((0.0, 5.0), (8.0, 5.0)), (8.0, 5.0))),
+        ("place", ("r0", "a", (8.0, 0.0), bench.GRASP, (8.0, 5.0))),
+    ]
+    assert "collides with b" in bench.replay(blocked, plan)
