@@ -32,7 +32,12 @@ problems; the baseline's own script may predate the option).
 
 Domains: ``pickplace`` (tests/planner/data/pickplace: grasp / pose / ik streams and a
 collision test per other block) and ``rearrangement`` (domains/rearrangement: the 7-DoF
-domain's PDDL with grasp, ik, placement, motion and per-object trajectory / pose tests).
+domain's PDDL with grasp, ik, placement, motion and per-object trajectory / pose tests), both
+planned as the project's domains are (``PDDLStreamProblem.known_values`` off); and
+``continuous_tamp`` (PDDLStream's example files kept beside the repository, through
+``lazytamp.planner.pddlstream.to_problem``, so with known-value binding on): N blocks 3 apart on
+the grey region, the first ``--goal-blocks`` to put in a red region beside it, the robot back at
+its start conf (``bench/pddlstream_examples.py``'s line world; ``--baseline`` does not apply).
 Samplers are never called: skeleton search is purely symbolic.
 """
 
@@ -101,6 +106,27 @@ def rearrangement_problem(n: int, goal_blocks: int) -> PDDLStreamProblem:
         init |= {_a("supported", b, p, t), _a("on", b, t)}
     goal = And(tuple(_a("on", f"b{i}", "green") for i in range(1, goal_blocks + 1)))
     return PDDLStreamProblem(domain, streams, {}, frozenset(init), goal, name=f"rearr-{n}")
+
+
+def continuous_tamp_problem(n: int, goal_blocks: int) -> PDDLStreamProblem:
+    import pddlstream_examples as ex
+
+    from lazytamp.planner.pddlstream import And as PAnd
+    from lazytamp.planner.pddlstream import to_problem
+
+    folder = ex.DEFAULT_ROOT / "continuous_tamp"
+    if not folder.is_dir():
+        raise SystemExit(f"continuous_tamp: {folder} is absent")
+    end = -10.0 + 3.0 * n + 1.0
+    world = ex.LineWorld(
+        {"grey": (-10.0, end), "red": (end, end + 3.0 * goal_blocks + 1.0)},
+        {f"b{i}": -8.5 + 3.0 * i for i in range(n)},
+        PAnd(*(("In", f"b{i}", "red") for i in range(goal_blocks))),
+        {"r0": ex.Q0},
+    )
+    problem = to_problem(ex.continuous_tamp(folder, world))
+    problem.name = f"continuous_tamp-{n}"
+    return problem
 
 
 def run(problem: PDDLStreamProblem, heuristic: str, cap: int) -> dict[str, float | int | str]:
@@ -233,7 +259,9 @@ def compare(args: argparse.Namespace) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--domain", choices=("pickplace", "rearrangement"), default="pickplace")
+    ap.add_argument(
+        "--domain", choices=("pickplace", "rearrangement", "continuous_tamp"), default="pickplace"
+    )
     ap.add_argument("--blocks", type=int, default=10)
     ap.add_argument("--goal-blocks", type=int, default=None, help="blocks to move (default all)")
     ap.add_argument("--expansions", type=int, default=500, help="stop after this many")
@@ -254,7 +282,11 @@ def main(argv: list[str] | None = None) -> int:
         if args.json:
             args.json.write_text(json.dumps(summary, indent=2))
         return 0
-    make = pickplace_problem if args.domain == "pickplace" else rearrangement_problem
+    make = {
+        "pickplace": pickplace_problem,
+        "rearrangement": rearrangement_problem,
+        "continuous_tamp": continuous_tamp_problem,
+    }[args.domain]
     goal_blocks = args.goal_blocks if args.goal_blocks is not None else args.blocks
     problem = make(args.blocks, goal_blocks)
     if args.gc_freeze:
@@ -294,6 +326,7 @@ def main(argv: list[str] | None = None) -> int:
         "domain": args.domain,
         "blocks": args.blocks,
         "planner": PLANNER,
+        "known_values": problem.known_values,
         "runs": rows,
         "hadd_over_zero": ratio,
     }

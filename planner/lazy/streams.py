@@ -159,6 +159,9 @@ class StreamPlanner:
         self.constants = frozenset(consts)
         self.max_variants = 8  # memo entries (distinct traces) kept per goal pattern
         self._memo: dict[tuple[object, ...], list[_MemoEntry]] = {}
+        # known-value plans are never memoised (they read the facts' rows): their slot plans are
+        # interned by structure instead, so that what callers keep per plan (recipes) is shared
+        self._interned: dict[tuple[object, ...], SlotPlan] = {}
         self.memo_hits = 0
         self.memo_misses = 0
 
@@ -292,6 +295,10 @@ class StreamPlanner:
         vec = objs + entry.extra if entry.extra else objs
         if opaque:
             self._memo[k] = _OPAQUE
+            if self.known:  # the same slot plans recur: one object each, with its recipes
+                intern = self._interned.setdefault
+                plans_out = tuple(intern(_slot_plan_key(sp), sp) for sp in entry.plans)
+                return vec, plans_out
         elif cacheable and entries is not _OPAQUE:
             if entries is None:
                 self._memo[k] = [entry]
@@ -510,7 +517,7 @@ class _KnownSearch:
     def run(
         self, goals: list[GoalAtom]
     ) -> Iterator[tuple[list[PlannedInstance], tuple[tuple[str, str], ...]]]:
-        state = _KState([(g, 0) for g in goals], [], set(), set(), {})
+        state = _KState([(g, 0) for g in goals], [], set(), set(), [], {})
         yield from self._step(state)
 
     def _step(
@@ -518,11 +525,11 @@ class _KnownSearch:
     ) -> Iterator[tuple[list[PlannedInstance], tuple[tuple[str, str], ...]]]:
         facts = self.facts
         while st.agenda:
-            i = _next_goal(st.agenda, st.produced)
-            (pred, args), depth = st.agenda.pop(i)
-            free = [t for t in args if t[:1] == "?" and t not in st.produced]
-            if (pred, args) in st.certified:
+            (pred, raw), depth = st.agenda.pop(_next_goal(st.agenda, st.produced, st.bound))
+            args = st.resolve(raw)
+            if st.is_certified(pred, args):
                 continue
+            free = [t for t in args if t[:1] == "?" and t not in st.produced]
             if not free:
                 if all(t[:1] != "?" for t in args):
                     rows = facts.get(pred)
@@ -551,24 +558,26 @@ class _KnownSearch:
     def _close(
         self, st: _KState
     ) -> Iterator[tuple[list[PlannedInstance], tuple[tuple[str, str], ...]]]:
-        """Bind the free variables no goal constrained over the universe; drop a plan with two
-        instances of one stream on the same inputs."""
-        left = sorted(
-            {t for inst in st.instances for t in inst.inputs if t[:1] == "?"} - st.produced
-        )
+        """The plan with its bindings substituted; the free variables no goal constrained bound
+        over the universe; a plan with two instances of one stream on the same inputs dropped."""
+        left = [
+            t
+            for inst in st.instances
+            for t in inst.inputs
+            if t[:1] == "?" and t not in st.produced and t not in st.bound
+        ]
         left += [v for v in self.action_vars if v not in st.produced and v not in st.bound]
         left = list(dict.fromkeys(left))
         if left:
             self.opaque = True
         for vals in product(tuple(self.universe), repeat=len(left)) if left else [()]:
-            s = st.copy() if left else st
-            if left:
-                s.bind(dict(zip(left, vals, strict=True)))
-            keys = {(inst.stream.name, inst.inputs) for inst in s.instances}
-            if len(keys) < len(s.instances):
+            bound = dict(st.bound)
+            bound.update(zip(left, vals, strict=True))
+            instances = _substituted(st.instances, bound)
+            keys = {(inst.stream.name, inst.inputs) for inst in instances}
+            if len(keys) < len(instances):
                 continue
-            bound = tuple((v, s.bound[v]) for v in self.action_vars if v in s.bound)
-            yield s.instances, bound
+            yield instances, tuple((v, bound[v]) for v in self.action_vars if v in bound)
 
     def _matches(self, pred: str, args: tuple[str, ...], free: set[str]) -> Iterator[Binding]:
         """Bindings of the free variables of ``(pred, args)`` by the rows of the facts at hand."""
@@ -642,10 +651,11 @@ class _KnownSearch:
 
 class _KState:
     """The partial plan of ``_KnownSearch``: the agenda (goal, nesting depth), the instances,
-    the produced variables, the facts the instances certify and the bindings of free
-    variables; ``bind`` substitutes a binding everywhere."""
+    the produced variables, the facts the instances certify (those over free variables apart:
+    a later binding changes them) and the bindings of free variables to objects.  Bindings are
+    substituted when a goal is read (``resolve``) and once more when the plan is complete."""
 
-    __slots__ = ("agenda", "instances", "produced", "certified", "bound")
+    __slots__ = ("agenda", "instances", "produced", "certified", "open_certified", "bound")
 
     def __init__(
         self,
@@ -653,12 +663,14 @@ class _KState:
         instances: list[PlannedInstance],
         produced: set[str],
         certified: set[GoalAtom],
-        bound: dict[str, str],
+        open_certified: list[GoalAtom],
+        bound: Binding,
     ) -> None:
         self.agenda = agenda
         self.instances = instances
         self.produced = produced
         self.certified = certified
+        self.open_certified = open_certified
         self.bound = bound
 
     def copy(self) -> _KState:
@@ -667,42 +679,59 @@ class _KState:
             list(self.instances),
             set(self.produced),
             set(self.certified),
+            list(self.open_certified),
             dict(self.bound),
         )
 
-    def bind(self, b: Binding) -> None:
-        def sub(args: tuple[str, ...]) -> tuple[str, ...]:
-            return tuple([b.get(t, t) for t in args])
+    def resolve(self, args: tuple[str, ...]) -> tuple[str, ...]:
+        bound = self.bound
+        if not bound:
+            return args
+        return tuple([bound.get(t, t) for t in args])
 
-        self.bound.update(b)  # values are objects: no earlier binding names a variable
-        self.agenda = [((p, sub(a)), d) for (p, a), d in self.agenda]
-        self.certified = {(p, sub(a)) for p, a in self.certified}
-        self.instances = [
-            PlannedInstance(
-                inst.stream,
-                sub(inst.inputs),
-                inst.outputs,
-                tuple([(p, sub(a)) for p, a in inst.certified]),
-                tuple([(p, sub(a)) for p, a in inst.domain]),
-            )
-            for inst in self.instances
-        ]
+    def is_certified(self, pred: str, args: tuple[str, ...]) -> bool:
+        if (pred, args) in self.certified:
+            return True
+        return any(p == pred and self.resolve(a) == args for p, a in self.open_certified)
+
+    def bind(self, b: Binding) -> None:
+        self.bound.update(b)  # values are objects: no binding names a variable
 
     def add(self, inst: PlannedInstance, goal: GoalAtom, depth: int) -> None:
         self.instances.append(inst)
-        self.produced.update(inst.outputs)
-        self.certified.update(inst.certified)
+        produced = self.produced
+        produced.update(inst.outputs)
+        for c in inst.certified:
+            if any(t[:1] == "?" and t not in produced for t in c[1]):
+                self.open_certified.append(c)
+            else:
+                self.certified.add(c)
         for g in inst.domain:
-            if g != goal and g not in self.certified:
+            if g != goal:
                 self.agenda.append((g, depth))
 
 
-def _apply(
-    st: _KState,
-    option: _Option,
-    goal: GoalAtom,
-    depth: int,
-) -> None:
+def _substituted(instances: list[PlannedInstance], bound: Binding) -> list[PlannedInstance]:
+    """The instances with the bound variables replaced by their objects."""
+    if not bound:
+        return list(instances)
+
+    def sub(args: tuple[str, ...]) -> tuple[str, ...]:
+        return tuple([bound.get(t, t) for t in args])
+
+    return [
+        PlannedInstance(
+            inst.stream,
+            sub(inst.inputs),
+            inst.outputs,
+            tuple([(p, sub(a)) for p, a in inst.certified]),
+            tuple([(p, sub(a)) for p, a in inst.domain]),
+        )
+        for inst in instances
+    ]
+
+
+def _apply(st: _KState, option: _Option, goal: GoalAtom, depth: int) -> None:
     """One option of a goal of ``_KnownSearch``: a binding by matched facts, or an achiever."""
     b, inst = option
     if b is not None:
@@ -712,13 +741,13 @@ def _apply(
         st.add(inst, goal, depth + 1)
 
 
-def _next_goal(agenda: list[tuple[GoalAtom, int]], produced: set[str]) -> int:
+def _next_goal(agenda: list[tuple[GoalAtom, int]], produced: set[str], bound: Binding) -> int:
     """The agenda position of the goal with the fewest free variables (first among equals)."""
     best, best_n = 0, -1
     for i, ((_p, args), _d) in enumerate(agenda):
         n = 0
         for t in args:
-            if t[:1] == "?" and t not in produced:
+            if t[:1] == "?" and t not in produced and t not in bound:
                 n += 1
         if n == 0:
             return i
@@ -729,7 +758,8 @@ def _next_goal(agenda: list[tuple[GoalAtom, int]], produced: set[str]) -> int:
 
 def _renamed(instances: list[PlannedInstance], keep: frozenset[str]) -> list[PlannedInstance]:
     """The instances with the outputs that are not in ``keep`` renamed ``?#1``, ``?#2``, ... in
-    CG order, so that one plan found along two search paths has one signature."""
+    CG order, so that one plan found along two search paths has one signature (and one interned
+    slot plan, ``StreamPlanner.plan_slots``)."""
     names: dict[str, str] = {}
     for inst in instances:
         for o in inst.outputs:
@@ -745,8 +775,7 @@ def _renamed(instances: list[PlannedInstance], keep: frozenset[str]) -> list[Pla
             sub(inst.inputs),
             sub(inst.outputs),
             tuple([(p, sub(a)) for p, a in inst.certified]),
-            tuple([(p, sub(a)) for p, a in inst.domain]),
-        )
+        )  # the domain facts are left out: they served the planning and the CG order
         for inst in instances
     ]
 
@@ -871,6 +900,16 @@ class SlotPlan:
 
     def __repr__(self) -> str:
         return f"SlotPlan({list(self.instances)})"
+
+
+def _slot_plan_key(plan: SlotPlan) -> tuple[object, ...]:
+    """A slot plan's structure: equal keys, interchangeable plans (certified facts follow from
+    the stream and its terms)."""
+    return (
+        plan.n_slots,
+        plan.bound,
+        tuple([(i.stream.name, i.inputs, i.outputs) for i in plan.instances]),
+    )
 
 
 class _MemoEntry:
