@@ -19,8 +19,9 @@ Expansion of a node, per action schema (everything precompiled per schema):
 3. collect the stream-certified atoms as goals, including the consequents of
    universal preconditions ``(forall (?o ?p) (imply (and (AtPose ?o ?p) ...) (CFree ?q ?o ?p)))``
    expanded over the matching facts of the state (one test per other object);
-4. stream-plan them; name the plan's outputs ``#o<k>`` (a per-space counter, so names
-   are deterministic), check the conditions that mention the fresh objects, and apply
+4. stream-plan them (with ``PDDLStreamProblem.known_values`` a stream-only parameter may also
+   be an existing object, the plan's ``bound``: it keeps that object's CG key); name the plan's
+   outputs ``#o<k>`` (a per-space counter, so names are deterministic), check the conditions that mention the fresh objects, and apply
    the effects (conditional effects evaluated in the parent's facts).
 
 Limits: parameter types are not checked (a PDDLStreamProblem carries no object types;

@@ -25,6 +25,14 @@ Alternative achievers are explored depth-first, so the planner returns every
 distinct plan (up to ``max_plans``); with one achiever per predicate, as in the usual
 domains, there is no branching at all and a plan costs one pass over the goals.
 
+With known-value binding (``StreamPlanner(known=True)``, from ``PDDLStreamProblem.known_values``:
+PDDLStream's semantics, Section "Background: PDDL and PDDLStream") a plan variable is not always
+a fresh output: ``_KnownSearch`` also binds it to an existing object whose facts at hand match
+the goal (an initial object, or an earlier output of the skeleton), and a stream input that the
+certified atom leaves open becomes a variable bound the same way by the instance's domain facts,
+or produced by another instance of the plan; the plan records the action's variables it bound
+(``StreamPlan.bound``).
+
 ``StreamPlanner.plan_slots`` (what the skeleton search calls) memoises ``plan`` up to a
 renaming of objects: the planner sees objects only through their equalities and through
 membership tests on the facts, so its result for goals with the same pattern of objects is

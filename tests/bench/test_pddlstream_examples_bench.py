@@ -72,7 +72,7 @@ def test_the_shared_examples_parse_and_the_posed_problems_run(tmp_path):
 @pytest.mark.parametrize("seed", [0, 1, 3])  # dual, seed 3: feedback on zero-cost moves
 @pytest.mark.parametrize("name", sorted(bench.WORLDS))
 def test_continuous_tamp_problems_solve_from_the_unmodified_files_and_replay(name, seed):
-    """Every continuous_tamp problem of the examples' README, posed on the shared domain and
+    """Every continuous_tamp problem of the examples' README, posed on the example domain and
     stream files as they are, is solved through PDDLStream's entry point, and the plan passes the
     geometric replay (moves between known and sampled confs, picks and places from IK confs, no
     overlap, the goal with the robots back at their start confs)."""
