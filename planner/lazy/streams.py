@@ -727,16 +727,24 @@ def _substituted(instances: list[PlannedInstance], bound: Binding) -> list[Plann
     def sub(args: tuple[str, ...]) -> tuple[str, ...]:
         return tuple([bound.get(t, t) for t in args])
 
-    return [
-        PlannedInstance(
-            inst.stream,
-            sub(inst.inputs),
-            inst.outputs,
-            tuple([(p, sub(a)) for p, a in inst.certified]),
-            tuple([(p, sub(a)) for p, a in inst.domain]),
+    out = []
+    for inst in instances:
+        for t in inst.inputs:
+            if t in bound:
+                break
+        else:  # outputs are never bound: an instance without bound inputs is unchanged
+            out.append(inst)
+            continue
+        out.append(
+            PlannedInstance(
+                inst.stream,
+                sub(inst.inputs),
+                inst.outputs,
+                tuple([(p, sub(a)) for p, a in inst.certified]),
+                tuple([(p, sub(a)) for p, a in inst.domain]),
+            )
         )
-        for inst in instances
-    ]
+    return out
 
 
 def _apply(st: _KState, option: _Option, goal: GoalAtom, depth: int) -> None:
