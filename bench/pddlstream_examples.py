@@ -340,7 +340,7 @@ def solve_problem(
     has a replay for the problem (``valid``, and ``replay``: what fails)."""
     from lazytamp.planner.pddlstream import PDDLStreamError, solve
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     try:
         solution = solve(problem, max_time=time_limit, seed=seed)
     except (PDDLStreamError, PDDLError) as exc:
@@ -352,6 +352,8 @@ def solve_problem(
         "status": result.status if result is not None else "unknown",
         "solved": solution.plan is not None,
         "seconds": round(time.perf_counter() - t0, 3),
+        # this process's CPU time: what the wall time is on an idle machine (one thread)
+        "cpu_seconds": round(time.process_time() - c0, 3),
         "message": result.message if result is not None else "",
     }
     if solution.plan is not None:
@@ -381,9 +383,14 @@ def solve_seeds(
     out["seeds"] = seeds
     out["solved_seeds"] = len(ok)
     out["median_seconds"] = round(statistics.median(r.get("seconds", 0.0) for r in runs), 3)
+    out["median_cpu_seconds"] = round(statistics.median(r.get("cpu_seconds", 0.0) for r in runs), 3)
     if seeds > 1:
         out["runs"] = [
-            {k: r[k] for k in ("seed", "status", "seconds", "cost", "valid") if k in r}
+            {
+                k: r[k]
+                for k in ("seed", "status", "seconds", "cpu_seconds", "cost", "valid")
+                if k in r
+            }
             for r in runs
         ]
     return out
@@ -392,6 +399,8 @@ def solve_seeds(
 def _shown(root: Path) -> str:
     """``root`` as the report names it: relative to the repository's parent folder where it lies
     below it (``../shared/...``), so a committed report names no folder of one machine."""
+    if root.resolve() == DEFAULT_ROOT:  # also from a worktree whose ../shared is a link
+        return str(Path("..") / "shared" / "benchmarks" / "pddlstream")
     try:
         return str(Path("..") / root.resolve().relative_to(ROOT.parent))
     except ValueError:
@@ -459,7 +468,10 @@ def main(argv: list[str] | None = None) -> int:
                 extra += f", INVALID: {p.get('replay')}"
             print(f"  {p['problem']}: {p['status']}{extra} ({p.get('seconds', 0)} s)", end="")
             if p.get("seeds", 1) > 1:
-                print(f"; {p['solved_seeds']}/{p['seeds']} seeds, median {p['median_seconds']} s")
+                print(
+                    f"; {p['solved_seeds']}/{p['seeds']} seeds, median {p['median_seconds']} s"
+                    f" ({p['median_cpu_seconds']} s CPU)"
+                )
             else:
                 print()
     if args.json is not None:

@@ -232,18 +232,17 @@ class StreamPlanner:
         trace: list[tuple[str, tuple[str, ...], bool]] | None,
     ) -> tuple[list[StreamPlan], bool]:
         """``_plan`` with known-value binding (``_KnownSearch``): each plan's instances in CG
-        order, their internal plan variables renamed in that order, and the action's plan
-        variables bound to existing objects."""
+        order and the action's plan variables bound to existing objects.  The plan's own
+        variables are named by position (``?#<instance>.<output>``), so the same plan found
+        again has the same names (and one interned slot plan, ``plan_slots``)."""
         search = _KnownSearch(self, facts, universe, plan_vars, trace)
         out: list[StreamPlan] = []
         seen: set[object] = set()
         agenda = sorted(dict.fromkeys(goals), key=lambda g: -len(g[1]))
-        keep = frozenset(plan_vars)
         for instances, bound in search.run(agenda):
             ordered = _cg_order(instances, facts, trace)
             if ordered is None:
                 continue
-            ordered = _renamed(ordered, keep)
             sig = (tuple(sorted((p.stream.name, p.inputs) for p in ordered)), bound)
             if sig in seen:
                 continue
@@ -630,8 +629,8 @@ class _KnownSearch:
             for j in range(n_in, n_in + ach.n_out):
                 o = vec[j]
                 if o is None:
-                    self.fresh += 1
-                    vec[j] = f"?#{self.fresh}"
+                    # named by position in the partial plan: one plan, one set of names
+                    vec[j] = f"?#{len(st.instances)}.{j - n_in}"
                 elif not (o[:1] == "?" and o not in produced):
                     ok = False  # an output is a fresh object: a free variable takes it
                     break
@@ -770,30 +769,6 @@ def _next_goal(agenda: list[tuple[GoalAtom, int]], produced: set[str], bound: Bi
         if best_n < 0 or n < best_n:
             best, best_n = i, n
     return best
-
-
-def _renamed(instances: list[PlannedInstance], keep: frozenset[str]) -> list[PlannedInstance]:
-    """The instances with the outputs that are not in ``keep`` renamed ``?#1``, ``?#2``, ... in
-    CG order, so that one plan found along two search paths has one signature (and one interned
-    slot plan, ``StreamPlanner.plan_slots``)."""
-    names: dict[str, str] = {}
-    for inst in instances:
-        for o in inst.outputs:
-            if o not in keep:
-                names[o] = f"?#{len(names) + 1}"
-
-    def sub(args: tuple[str, ...]) -> tuple[str, ...]:
-        return tuple([names.get(t, t) for t in args])
-
-    return [
-        PlannedInstance(
-            inst.stream,
-            sub(inst.inputs),
-            sub(inst.outputs),
-            tuple([(p, sub(a)) for p, a in inst.certified]),
-        )  # the domain facts are left out: they served the planning and the CG order
-        for inst in instances
-    ]
 
 
 def _fill(x: int | str, names: dict[int, str], vec: list[str | None]) -> str:
