@@ -567,24 +567,33 @@ class _KnownSearch:
     ) -> Iterator[tuple[list[PlannedInstance], tuple[tuple[str, str], ...]]]:
         """The plan with its bindings substituted; the free variables no goal constrained bound
         over the universe; a plan with two instances of one stream on the same inputs dropped."""
-        left = [
-            t
-            for inst in st.instances
-            for t in inst.inputs
-            if t[:1] == "?" and t not in st.produced and t not in st.bound
-        ]
-        left += [v for v in self.action_vars if v not in st.produced and v not in st.bound]
-        left = list(dict.fromkeys(left))
-        if left:
-            self.opaque = True
-        for vals in product(tuple(self.universe), repeat=len(left)) if left else [()]:
-            bound = dict(st.bound)
-            bound.update(zip(left, vals, strict=True))
-            instances = _substituted(st.instances, bound)
+        produced, bound = st.produced, st.bound
+        left: dict[str, None] = {}
+        for inst in st.instances:
+            for t in inst.inputs:
+                if t[:1] == "?" and t not in produced and t not in bound:
+                    left[t] = None
+        for v in self.action_vars:
+            if v not in produced and v not in bound:
+                left[v] = None
+        if not left:  # the usual case: every variable produced or bound (a leaf's state is its own)
+            yield from self._closed(st.instances, bound)
+            return
+        self.opaque = True
+        for vals in product(tuple(self.universe), repeat=len(left)):
+            b = dict(bound)
+            b.update(zip(left, vals, strict=True))
+            yield from self._closed(st.instances, b)
+
+    def _closed(
+        self, raw: list[PlannedInstance], bound: Binding
+    ) -> Iterator[tuple[list[PlannedInstance], tuple[tuple[str, str], ...]]]:
+        instances = _substituted(raw, bound)
+        if len(instances) > 1:
             keys = {(inst.stream.name, inst.inputs) for inst in instances}
             if len(keys) < len(instances):
-                continue
-            yield instances, tuple((v, bound[v]) for v in self.action_vars if v in bound)
+                return
+        yield instances, tuple([(v, bound[v]) for v in self.action_vars if v in bound])
 
     def _matches(self, pred: str, args: tuple[str, ...], free: set[str]) -> Iterator[Binding]:
         """Bindings of the free variables of ``(pred, args)`` by the rows of the facts at hand."""
