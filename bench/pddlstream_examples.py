@@ -9,10 +9,14 @@ streams, rules, functions, fluent streams, optimizers), and what LAZY would refu
 
 Then the problems this script poses on the examples it knows (samplers written from the facts
 in the examples' README: ``continuous_tamp``, ``discrete_tamp``) are solved through the
-PDDLStream entry point (``lazytamp.planner.pddlstream.solve``, LAZY with A* and h_add): status,
-plan, cost, time and LAZY's message, unsolved ones included.
+PDDLStream entry point (``lazytamp.planner.pddlstream.solve``, LAZY with A* and h_add, known-value
+binding on as for every PDDLStream problem): status, plan, cost, wall and CPU time and LAZY's
+message, unsolved ones included.  continuous_tamp's problems are the six of its README (``WORLDS``),
+and each solved plan is replayed on the line world's geometry (``replay``: ``valid``, else what
+fails).  ``--seeds N`` solves each problem with seeds 0 .. N-1 (its samplers and LAZY seeded alike)
+and reports how many were solved (and valid) and the median times.
 
-    .venv/bin/python bench/pddlstream_examples.py --json bench/results/pddlstream_examples.json
+    .venv/bin/python bench/pddlstream_examples.py --seeds 10 --json bench/results/pddlstream_examples.json
 """
 
 from __future__ import annotations

@@ -7,7 +7,10 @@
   objects map to themselves.  ``functions`` are the Python functions of the stream file's
   ``:function`` declarations (by name: the cost functions of ``(increase (total-cost) (f
   ...))``), ``numeric`` the initial values ``(= (f o ...) v)``; ``unit_costs`` makes every action
-  cost 1 whatever its cost effect (``lazytamp.planner.lazy.costs``).
+  cost 1 whatever its cost effect (``lazytamp.planner.lazy.costs``).  ``known_values`` (on for
+  PDDLStream-format problems, off by default) lets a parameter that only stream-certified
+  preconditions constrain bind to an existing object, as PDDLStream's semantics do (Section "Lazy
+  Stream Instantiation in Skeleton Search"; the field's comment says what it changes and why).
 * ``LazyConfig``: a configuration of LAZY (Algorithm 1): the skeleton search routine (best-first
   or Beam_W, appendix; or "policy_only", the experiments' ablation that refines the one skeleton
   of a greedy policy rollout for the whole run), the priority (A* or LevinTS, Section "Skeleton Search Routines and their
