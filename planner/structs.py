@@ -7,7 +7,10 @@
   objects map to themselves.  ``functions`` are the Python functions of the stream file's
   ``:function`` declarations (by name: the cost functions of ``(increase (total-cost) (f
   ...))``), ``numeric`` the initial values ``(= (f o ...) v)``; ``unit_costs`` makes every action
-  cost 1 whatever its cost effect (``lazytamp.planner.lazy.costs``).
+  cost 1 whatever its cost effect (``lazytamp.planner.lazy.costs``).  ``known_values`` (on for
+  PDDLStream-format problems, off by default) lets a parameter that only stream-certified
+  preconditions constrain bind to an existing object, as PDDLStream's semantics do (Section "Lazy
+  Stream Instantiation in Skeleton Search"; the field's comment says what it changes and why).
 * ``LazyConfig``: a configuration of LAZY (Algorithm 1): the skeleton search routine (best-first
   or Beam_W, appendix; or "policy_only", the experiments' ablation that refines the one skeleton
   of a greedy policy rollout for the whole run), the priority (A* or LevinTS, Section "Skeleton Search Routines and their
@@ -47,6 +50,18 @@ class PDDLStreamProblem:
     functions: dict[str, Callable[..., Any]] = field(default_factory=dict)
     numeric: dict[tuple[str, tuple[str, ...]], float] = field(default_factory=dict)
     unit_costs: bool = False
+    # Known-value binding: PDDLStream's semantics of the stream-certified preconditions, on for
+    # what a user writes in PDDLStream's format (``lazytamp.planner.pddlstream.to_problem``).
+    # On, an action parameter that only certified preconditions constrain may be any existing
+    # object (initial, or an earlier output of the skeleton) the node's facts or a stream plan
+    # certify them for, not only a fresh stream output, and a stream input absent from the goal
+    # atom may be an existing object of the instance's domain facts or another instance's
+    # output (``lazytamp.planner.lazy.streams._KnownSearch``): "move to the start conf",
+    # "move to the IK conf, then pick", "place at a given pose".  Off (the project's domains,
+    # whose streams are written for goal-directed binding), such a parameter is always a fresh
+    # output and an input is a goal argument or bound by facts at hand: fewer children, and
+    # stream plans memoised across nodes (known-value plans that matched facts are not).
+    known_values: bool = False
 
     def value(self, name: str) -> Any:
         return self.values.get(name, name)

@@ -19,8 +19,9 @@ Expansion of a node, per action schema (everything precompiled per schema):
 3. collect the stream-certified atoms as goals, including the consequents of
    universal preconditions ``(forall (?o ?p) (imply (and (AtPose ?o ?p) ...) (CFree ?q ?o ?p)))``
    expanded over the matching facts of the state (one test per other object);
-4. stream-plan them; name the plan's outputs ``#o<k>`` (a per-space counter, so names
-   are deterministic), check the conditions that mention the fresh objects, and apply
+4. stream-plan them (with ``PDDLStreamProblem.known_values`` a stream-only parameter may also
+   be an existing object, the plan's ``bound``: it keeps that object's CG key); name the plan's
+   outputs ``#o<k>`` (a per-space counter, so names are deterministic), check the conditions that mention the fresh objects, and apply
    the effects (conditional effects evaluated in the parent's facts).
 
 Limits: parameter types are not checked (a PDDLStreamProblem carries no object types;
@@ -378,7 +379,7 @@ class SkeletonSpace:
                 f"stream-certified predicates must not be fluent: {', '.join(sorted(clash))}",
                 problem.streams.streams[0].loc if problem.streams.streams else None,
             )
-        self.planner = StreamPlanner(problem.streams.streams)
+        self.planner = StreamPlanner(problem.streams.streams, known=problem.known_values)
         self.derived = DerivedEvaluator(domain.axioms)
 
         # Fact bases map predicate -> {args: None}: dicts, not sets, so that iteration (and
@@ -1068,6 +1069,8 @@ class _Recipe:
 
         self.name = ac.name
         stream_params = set(ac.stream_params)
+        # known-value planning: stream-only parameters bound to existing objects (their slots)
+        index.update((v, t) for v, t in plan.bound if isinstance(t, int))
         # (parameter, position in the vector; -1: from the binding)
         self.params = tuple(
             (p, index[p] if p in stream_params else -1)  # KeyError: no instance produces it

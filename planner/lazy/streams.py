@@ -25,6 +25,14 @@ Alternative achievers are explored depth-first, so the planner returns every
 distinct plan (up to ``max_plans``); with one achiever per predicate, as in the usual
 domains, there is no branching at all and a plan costs one pass over the goals.
 
+With known-value binding (``StreamPlanner(known=True)``, from ``PDDLStreamProblem.known_values``:
+PDDLStream's semantics, Section "Background: PDDL and PDDLStream") a plan variable is not always
+a fresh output: ``_KnownSearch`` also binds it to an existing object whose facts at hand match
+the goal (an initial object, or an earlier output of the skeleton), and a stream input that the
+certified atom leaves open becomes a variable bound the same way by the instance's domain facts,
+or produced by another instance of the plan; the plan records the action's variables it bound
+(``StreamPlan.bound``).
+
 ``StreamPlanner.plan_slots`` (what the skeleton search calls) memoises ``plan`` up to a
 renaming of objects: the planner sees objects only through their equalities and through
 membership tests on the facts, so its result for goals with the same pattern of objects is
@@ -45,6 +53,8 @@ from lazytamp.planner.lazy.lifted import is_var
 from lazytamp.planner.pddl.model import StreamSchema
 
 GoalAtom = tuple[str, tuple[str, ...]]  # (predicate, args): args are objects or plan variables
+Binding = dict[str, str]  # plan variable -> object
+_Option = tuple[Binding | None, "PlannedInstance | None"]  # known-value search: bind or achieve
 
 
 class PlannedInstance:
@@ -73,6 +83,8 @@ class PlannedInstance:
 @dataclass(frozen=True)
 class StreamPlan:
     instances: tuple[PlannedInstance, ...]  # in CG (topological) order
+    # known-value planning: the plan variables (action parameters) bound to existing objects
+    bound: tuple[tuple[str, str], ...] = ()
 
 
 Template = tuple[int | str, ...]  # per argument: an index into inputs + outputs, or a constant
@@ -133,9 +145,15 @@ def _filler(tpl: Template) -> Callable[[list[str]], tuple[str, ...]]:
 class StreamPlanner:
     """Plans stream instances that certify a set of goal atoms (see the module docstring)."""
 
-    def __init__(self, streams: Collection[StreamSchema], max_plans: int = 16) -> None:
+    def __init__(
+        self, streams: Collection[StreamSchema], max_plans: int = 16, known: bool = False
+    ) -> None:
         self.streams = tuple(streams)
-        self.max_plans = max_plans
+        # known-value binding (``PDDLStreamProblem.known_values``, ``_KnownSearch``): a plan
+        # variable may also be an existing object, and a stream input absent from the goals
+        # an existing object or another instance's output
+        self.known = known
+        self.max_plans = max(max_plans, KNOWN_MAX_PLANS) if known else max_plans
         self.achievers: dict[str, list[_Achiever]] = {}
         for s in self.streams:
             for i, c in enumerate(s.certified):
@@ -149,6 +167,9 @@ class StreamPlanner:
         self.constants = frozenset(consts)
         self.max_variants = 8  # memo entries (distinct traces) kept per goal pattern
         self._memo: dict[tuple[object, ...], list[_MemoEntry]] = {}
+        # known-value plans are never memoised (they read the facts' rows): their slot plans are
+        # interned by structure instead, so that what callers keep per plan (recipes) is shared
+        self._interned: dict[tuple[object, ...], SlotPlan] = {}
         self.memo_hits = 0
         self.memo_misses = 0
 
@@ -181,6 +202,8 @@ class StreamPlanner:
         The second value is True when the search also enumerated ``facts`` or ``universe``
         (inputs bound by domain facts): its result then depends on more than the trace.
         """
+        if self.known:
+            return self._plan_known(goals, plan_vars, facts, universe, trace)
         search = _Search(self, facts, universe, set(plan_vars), trace)
         out: list[StreamPlan] = []
         seen: set[tuple[tuple[str, tuple[str, ...]], ...]] = set()
@@ -196,6 +219,35 @@ class StreamPlanner:
                 continue
             seen.add(sig)
             out.append(StreamPlan(tuple(ordered)))
+            if len(out) >= self.max_plans:
+                break
+        return out, search.opaque
+
+    def _plan_known(
+        self,
+        goals: list[GoalAtom],
+        plan_vars: Collection[str],
+        facts: Mapping[str, Collection[tuple[str, ...]]],
+        universe: Collection[str],
+        trace: list[tuple[str, tuple[str, ...], bool]] | None,
+    ) -> tuple[list[StreamPlan], bool]:
+        """``_plan`` with known-value binding (``_KnownSearch``): each plan's instances in CG
+        order and the action's plan variables bound to existing objects.  The plan's own
+        variables are named by position (``?#<instance>.<output>``), so the same plan found
+        again has the same names (and one interned slot plan, ``plan_slots``)."""
+        search = _KnownSearch(self, facts, universe, plan_vars, trace)
+        out: list[StreamPlan] = []
+        seen: set[object] = set()
+        agenda = sorted(dict.fromkeys(goals), key=lambda g: -len(g[1]))
+        for instances, bound in search.run(agenda):
+            ordered = _cg_order(instances, facts, trace)
+            if ordered is None:
+                continue
+            sig = (tuple(sorted((p.stream.name, p.inputs) for p in ordered)), bound)
+            if sig in seen:
+                continue
+            seen.add(sig)
+            out.append(StreamPlan(tuple(ordered), bound))
             if len(out) >= self.max_plans:
                 break
         return out, search.opaque
@@ -250,6 +302,10 @@ class StreamPlanner:
         vec = objs + entry.extra if entry.extra else objs
         if opaque:
             self._memo[k] = _OPAQUE
+            if self.known:  # the same slot plans recur: one object each, with its recipes
+                intern = self._interned.setdefault
+                plans_out = tuple(intern(_slot_plan_key(sp), sp) for sp in entry.plans)
+                return vec, plans_out
         elif cacheable and entries is not _OPAQUE:
             if entries is None:
                 self._memo[k] = [entry]
@@ -429,6 +485,301 @@ class _Search:
                     yield full
 
 
+KNOWN_MAX_PLANS = 256  # plans per call with known-value binding (existing objects multiply them)
+KNOWN_MAX_DEPTH = 3  # nesting of instances planned for goals over unbound variables
+
+
+class _KnownSearch:
+    """Stream planning with known-value binding (PDDLStream's semantics of an action parameter
+    that only certified facts constrain: any object the facts or some stream could certify).
+
+    Variables (``?x``) are *produced* (an output of an instance of the plan) or *free*.  A goal
+    over objects and produced variables only is closed as in ``_Search`` (certified by the plan,
+    or a fact at hand) or achieved by a stream.  A goal over free variables is, in turn, matched
+    against the facts at hand (each matching row binds its free variables to existing objects:
+    initial objects or earlier outputs of the skeleton) or achieved by a stream whose outputs
+    take its free variables; a stream input absent from the certified atom becomes a new free
+    variable, bound in turn by the instance's domain facts (subgoals).  Goals with the fewest
+    free variables go first.  Achievers for goals over free variables nest at most
+    ``KNOWN_MAX_DEPTH`` deep; a free variable that no fact constrains ranges over the universe.
+    Every search that matched rows is ``opaque`` (its result depends on more than its trace).
+    """
+
+    def __init__(
+        self,
+        planner: StreamPlanner,
+        facts: Mapping[str, Collection[tuple[str, ...]]],
+        universe: Collection[str],
+        plan_vars: Collection[str],
+        trace: list[tuple[str, tuple[str, ...], bool]] | None,
+    ) -> None:
+        self.achievers = planner.achievers
+        self.facts = facts
+        self.universe = universe
+        self.action_vars = tuple(plan_vars)
+        self.trace = trace
+        self.fresh = 0
+        self.opaque = False
+
+    def run(
+        self, goals: list[GoalAtom]
+    ) -> Iterator[tuple[list[PlannedInstance], tuple[tuple[str, str], ...]]]:
+        state = _KState([(g, 0) for g in goals], [], set(), set(), [], {})
+        yield from self._step(state)
+
+    def _step(
+        self, st: _KState
+    ) -> Iterator[tuple[list[PlannedInstance], tuple[tuple[str, str], ...]]]:
+        facts = self.facts
+        while st.agenda:
+            (pred, raw), depth = st.agenda.pop(_next_goal(st.agenda, st.produced, st.bound))
+            args = st.resolve(raw)
+            if st.is_certified(pred, args):
+                continue
+            free = [t for t in args if t[:1] == "?" and t not in st.produced]
+            if not free:
+                if all(t[:1] != "?" for t in args):
+                    rows = facts.get(pred)
+                    hit = rows is not None and args in rows
+                    if self.trace is not None:
+                        self.trace.append((pred, args, hit))
+                    if hit:
+                        continue
+                options: list[_Option] = [(None, a) for a in self._achieve(pred, args, st)]
+            else:
+                options = [(b, None) for b in self._matches(pred, args, set(free))]
+                if depth <= KNOWN_MAX_DEPTH:
+                    options += [(None, a) for a in self._achieve(pred, args, st)]
+            if not options:
+                return
+            if len(options) == 1:
+                _apply(st, options[0], (pred, args), depth)
+                continue
+            for opt in options:
+                nxt = st.copy()
+                _apply(nxt, opt, (pred, args), depth)
+                yield from self._step(nxt)
+            return
+        yield from self._close(st)
+
+    def _close(
+        self, st: _KState
+    ) -> Iterator[tuple[list[PlannedInstance], tuple[tuple[str, str], ...]]]:
+        """The plan with its bindings substituted; the free variables no goal constrained bound
+        over the universe; a plan with two instances of one stream on the same inputs dropped."""
+        produced, bound = st.produced, st.bound
+        left: dict[str, None] = {}
+        for inst in st.instances:
+            for t in inst.inputs:
+                if t[:1] == "?" and t not in produced and t not in bound:
+                    left[t] = None
+        for v in self.action_vars:
+            if v not in produced and v not in bound:
+                left[v] = None
+        if not left:  # the usual case: every variable produced or bound (a leaf's state is its own)
+            yield from self._closed(st.instances, bound)
+            return
+        self.opaque = True
+        for vals in product(tuple(self.universe), repeat=len(left)):
+            b = dict(bound)
+            b.update(zip(left, vals, strict=True))
+            yield from self._closed(st.instances, b)
+
+    def _closed(
+        self, raw: list[PlannedInstance], bound: Binding
+    ) -> Iterator[tuple[list[PlannedInstance], tuple[tuple[str, str], ...]]]:
+        instances = _substituted(raw, bound)
+        if len(instances) > 1:
+            keys = {(inst.stream.name, inst.inputs) for inst in instances}
+            if len(keys) < len(instances):
+                return
+        yield instances, tuple([(v, bound[v]) for v in self.action_vars if v in bound])
+
+    def _matches(self, pred: str, args: tuple[str, ...], free: set[str]) -> Iterator[Binding]:
+        """Bindings of the free variables of ``(pred, args)`` by the rows of the facts at hand."""
+        self.opaque = True  # the result depends on the rows, even on there being none
+        rows = self.facts.get(pred)
+        if not rows:
+            return
+        for row in rows:
+            b: dict[str, str] = {}
+            for t, o in zip(args, row, strict=True):
+                if t in free:
+                    old = b.get(t)
+                    if old is None:
+                        b[t] = o
+                    elif old != o:
+                        break
+                elif t != o:
+                    break
+            else:
+                yield b
+
+    def _achieve(self, pred: str, args: tuple[str, ...], st: _KState) -> list[PlannedInstance]:
+        out: list[PlannedInstance] = []
+        produced = st.produced
+        for ach in self.achievers.get(pred, ()):
+            n_in = ach.n_in
+            vec: list[str | None] = [None] * (n_in + ach.n_out)
+            ok = True
+            for k, t in zip(ach.cert_map, args, strict=True):
+                if isinstance(k, int):
+                    old = vec[k]
+                    if old is None:
+                        vec[k] = t
+                    elif old != t:
+                        ok = False
+                        break
+                elif k != t:
+                    ok = False
+                    break
+            if not ok:
+                continue
+            for j in range(n_in, n_in + ach.n_out):
+                o = vec[j]
+                if o is None:
+                    # named by position in the partial plan: one plan, one set of names
+                    vec[j] = f"?#{len(st.instances)}.{j - n_in}"
+                elif not (o[:1] == "?" and o not in produced):
+                    ok = False  # an output is a fresh object: a free variable takes it
+                    break
+            if not ok:
+                continue
+            outs = vec[n_in:]
+            if len(set(outs)) != len(outs) or any(vec[i] in outs for i in range(n_in)):
+                continue  # two outputs unified, or an instance consuming its own output
+            for i in range(n_in):
+                if vec[i] is None:  # an input the goal leaves open: bound by its domain facts
+                    self.fresh += 1
+                    vec[i] = f"?u{self.fresh}"
+            full = cast(list[str], vec)
+            out.append(
+                PlannedInstance(
+                    ach.stream,
+                    tuple(full[:n_in]),
+                    tuple(full[n_in:]),
+                    tuple([(p, f(full)) for p, f in ach.certified]),
+                    tuple([(p, f(full)) for p, f in ach.domain]),
+                )
+            )
+        return out
+
+
+class _KState:
+    """The partial plan of ``_KnownSearch``: the agenda (goal, nesting depth), the instances,
+    the produced variables, the facts the instances certify (those over free variables apart:
+    a later binding changes them) and the bindings of free variables to objects.  Bindings are
+    substituted when a goal is read (``resolve``) and once more when the plan is complete."""
+
+    __slots__ = ("agenda", "instances", "produced", "certified", "open_certified", "bound")
+
+    def __init__(
+        self,
+        agenda: list[tuple[GoalAtom, int]],
+        instances: list[PlannedInstance],
+        produced: set[str],
+        certified: set[GoalAtom],
+        open_certified: list[GoalAtom],
+        bound: Binding,
+    ) -> None:
+        self.agenda = agenda
+        self.instances = instances
+        self.produced = produced
+        self.certified = certified
+        self.open_certified = open_certified
+        self.bound = bound
+
+    def copy(self) -> _KState:
+        return _KState(
+            list(self.agenda),
+            list(self.instances),
+            set(self.produced),
+            set(self.certified),
+            list(self.open_certified),
+            dict(self.bound),
+        )
+
+    def resolve(self, args: tuple[str, ...]) -> tuple[str, ...]:
+        bound = self.bound
+        if not bound:
+            return args
+        return tuple([bound.get(t, t) for t in args])
+
+    def is_certified(self, pred: str, args: tuple[str, ...]) -> bool:
+        if (pred, args) in self.certified:
+            return True
+        return any(p == pred and self.resolve(a) == args for p, a in self.open_certified)
+
+    def bind(self, b: Binding) -> None:
+        self.bound.update(b)  # values are objects: no binding names a variable
+
+    def add(self, inst: PlannedInstance, goal: GoalAtom, depth: int) -> None:
+        self.instances.append(inst)
+        produced = self.produced
+        produced.update(inst.outputs)
+        for c in inst.certified:
+            if any(t[:1] == "?" and t not in produced for t in c[1]):
+                self.open_certified.append(c)
+            else:
+                self.certified.add(c)
+        for g in inst.domain:
+            if g != goal:
+                self.agenda.append((g, depth))
+
+
+def _substituted(instances: list[PlannedInstance], bound: Binding) -> list[PlannedInstance]:
+    """The instances with the bound variables replaced by their objects."""
+    if not bound:
+        return list(instances)
+
+    def sub(args: tuple[str, ...]) -> tuple[str, ...]:
+        return tuple([bound.get(t, t) for t in args])
+
+    out = []
+    for inst in instances:
+        for t in inst.inputs:
+            if t in bound:
+                break
+        else:  # outputs are never bound: an instance without bound inputs is unchanged
+            out.append(inst)
+            continue
+        out.append(
+            PlannedInstance(
+                inst.stream,
+                sub(inst.inputs),
+                inst.outputs,
+                tuple([(p, sub(a)) for p, a in inst.certified]),
+                tuple([(p, sub(a)) for p, a in inst.domain]),
+            )
+        )
+    return out
+
+
+def _apply(st: _KState, option: _Option, goal: GoalAtom, depth: int) -> None:
+    """One option of a goal of ``_KnownSearch``: a binding by matched facts, or an achiever."""
+    b, inst = option
+    if b is not None:
+        st.bind(b)
+    else:
+        assert inst is not None
+        st.add(inst, goal, depth + 1)
+
+
+def _next_goal(agenda: list[tuple[GoalAtom, int]], produced: set[str], bound: Binding) -> int:
+    """The agenda position of the goal with the fewest free variables (first among equals)."""
+    best, best_n = 0, -1
+    for i, ((_p, args), _d) in enumerate(agenda):
+        n = 0
+        for t in args:
+            if t[:1] == "?" and t not in produced and t not in bound:
+                n += 1
+        if n == 0:
+            return i
+        if best_n < 0 or n < best_n:
+            best, best_n = i, n
+    return best
+
+
 def _fill(x: int | str, names: dict[int, str], vec: list[str | None]) -> str:
     """A domain-template argument: a constant, a variable for a missing input, or its object."""
     if not isinstance(x, int):
@@ -533,15 +884,32 @@ class SlotPlan:
     search keeps its per-action child recipe there), as memoised plans are shared.
     """
 
-    __slots__ = ("instances", "n_slots", "recipes")
+    __slots__ = ("instances", "n_slots", "recipes", "bound")
 
-    def __init__(self, instances: tuple[SlotInstance, ...], n_slots: int) -> None:
+    def __init__(
+        self,
+        instances: tuple[SlotInstance, ...],
+        n_slots: int,
+        bound: tuple[tuple[str, int | str], ...] = (),
+    ) -> None:
         self.instances = instances
         self.n_slots = n_slots  # length of the objects vector the int terms index
         self.recipes: dict[object, object] = {}
+        # known-value planning: plan variables bound to existing objects (their slots)
+        self.bound = bound
 
     def __repr__(self) -> str:
         return f"SlotPlan({list(self.instances)})"
+
+
+def _slot_plan_key(plan: SlotPlan) -> tuple[object, ...]:
+    """A slot plan's structure: equal keys, interchangeable plans (certified facts follow from
+    the stream and its terms)."""
+    return (
+        plan.n_slots,
+        plan.bound,
+        tuple([(i.stream.name, i.inputs, i.outputs) for i in plan.instances]),
+    )
 
 
 class _MemoEntry:
@@ -639,6 +1007,7 @@ def _abstract(
         return tuple(term(t) for t in args)
 
     slot_plans = []
+    slot_bound = [tuple((v, term(o)) for v, o in plan.bound) for plan in plans]
     for plan in plans:
         insts = tuple(
             SlotInstance(
@@ -652,5 +1021,9 @@ def _abstract(
         slot_plans.append(insts)
     slot_trace = [(pred, terms(args), hit) for pred, args, hit in trace]
     n = len(objs) + len(extra)
-    entry = _MemoEntry(slot_trace, extra, tuple(SlotPlan(i, n) for i in slot_plans))
+    entry = _MemoEntry(
+        slot_trace,
+        extra,
+        tuple(SlotPlan(i, n, b) for i, b in zip(slot_plans, slot_bound, strict=True)),
+    )
     return entry, cacheable
