@@ -32,6 +32,19 @@ from string import Formatter
 from lazytamp.planner.codegen import tuple_src
 
 OPTIMISTIC_PREFIX = "#"
+# the name of a negated test (PDDLStream's negated stream): ``~test-cfree`` holds where
+# ``test-cfree`` fails; its instances' keys (``~test-cfree(p1,p2)``) are distinct from the test's
+NEGATED_PREFIX = "~"
+
+
+def negated_stream(name: str) -> str:
+    """The name of the negated test of stream ``name`` (also of its certified predicates)."""
+    return NEGATED_PREFIX + name
+
+
+def negated_base(name: str) -> str | None:
+    """The test a negated test's name negates; None for any other stream."""
+    return name[len(NEGATED_PREFIX) :] if name.startswith(NEGATED_PREFIX) else None
 
 
 def is_optimistic(obj: str) -> bool:

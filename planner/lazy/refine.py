@@ -33,7 +33,9 @@ refuted) and refinement returns ``stopped``.  When several partial groundings of
 were recorded, the one reused is drawn uniformly with the seeded ``rng``.  A fluent stream's
 sampler receives the facts of the state its action is applied in (``fluents=[...]``, on concrete
 values) and Φ counts its evaluations under the key that includes them
-(``lazytamp.planner.lazy.fluents``).
+(``lazytamp.planner.lazy.fluents``).  A negated test ``~<test>`` (``lazytamp.planner.lazy.negated``)
+evaluates ``<test>``'s sampler and succeeds iff it returns no output; Φ records that under the
+negated instance's own key, so a negation that turned out false steers the search away.
 """
 
 from __future__ import annotations
@@ -44,11 +46,11 @@ from dataclasses import dataclass
 from typing import Any
 
 from lazytamp.planner.events import Emitter, FeasibilityUpdated, StreamEvaluated
-from lazytamp.planner.lazy.cg import is_optimistic
+from lazytamp.planner.lazy.cg import is_optimistic, negated_base
 from lazytamp.planner.lazy.feasibility import Feasibility
 from lazytamp.planner.lazy.fluents import FluentStreams
 from lazytamp.planner.pddl.model import Atom
-from lazytamp.planner.samplers import SamplerPool, stop_scope
+from lazytamp.planner.samplers import Outcome, SamplerPool, stop_scope
 from lazytamp.planner.structs import PDDLStreamProblem
 
 
@@ -95,6 +97,16 @@ def sampler_error_message(
             hint = " (a stream with :fluents: its sampler is called with fluents=[...], PDDLStream's keyword)"
         return f"{where} raised {outcome.error}{hint}"
     return f"{where} {outcome.error}; expected a tuple of {len(inst.outputs)} value(s)"
+
+
+def negated_outcome(test: Outcome) -> Outcome:
+    """The evaluation of a negated test (PDDLStream's negated stream) from one of its test: it
+    succeeds, with no outputs, iff the test returned none; a sampler error stays an error."""
+    if test.error is not None:
+        return test
+    if test.outputs:
+        return Outcome([], exhausted=test.exhausted)
+    return Outcome([()])
 
 
 @dataclass
@@ -169,8 +181,12 @@ def refine_detailed(
                         )
                         for f in facts
                     ]
+                base = negated_base(inst.stream)
                 with stop_scope(should_stop):
-                    outcome = pool.get(inst.stream, inputs, state_facts).next()
+                    if base is None:
+                        outcome = pool.get(inst.stream, inputs, state_facts).next()
+                    else:  # a negated test: succeeds iff the test fails
+                        outcome = negated_outcome(pool.get(base, inputs, state_facts).next())
                 evaluations += 1
                 if not outcome.outputs and should_stop is not None and should_stop():
                     # cut short by the deadline / cancel flag: not a refutation, keep Φ as is

@@ -65,7 +65,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Hashable, Iterator
 from dataclasses import dataclass
-from itertools import product
+from itertools import count, product
 
 from lazytamp.planner.codegen import define, define_all, fact_src, function_src, list_src, tuple_src
 from lazytamp.planner.deadline import Interrupted, Poll
@@ -76,6 +76,7 @@ from lazytamp.planner.lazy.cg import (
     instance_key,
     instance_key_src,
     is_optimistic,
+    negated_stream,
     output_key,
     output_key_src,
 )
@@ -95,6 +96,13 @@ from lazytamp.planner.lazy.lifted import (
     solve,
     substitute,
 )
+from lazytamp.planner.lazy.negated import (
+    ForallPattern,
+    flatten_conjuncts,
+    negated_derived,
+    negated_schema,
+    negated_test,
+)
 from lazytamp.planner.lazy.optimistic import OptimisticHeuristic
 from lazytamp.planner.lazy.streams import GoalAtom, SlotPlan, StreamPlanner
 from lazytamp.planner.pddl.model import (
@@ -108,6 +116,7 @@ from lazytamp.planner.pddl.model import (
     Not,
     Or,
     PDDLError,
+    StreamSchema,
 )
 from lazytamp.planner.structs import PDDLStreamProblem
 
@@ -379,7 +388,6 @@ class SkeletonSpace:
                 f"stream-certified predicates must not be fluent: {', '.join(sorted(clash))}",
                 problem.streams.streams[0].loc if problem.streams.streams else None,
             )
-        self.planner = StreamPlanner(problem.streams.streams, known=problem.known_values)
         self.derived = DerivedEvaluator(domain.axioms)
 
         # Fact bases map predicate -> {args: None}: dicts, not sets, so that iteration (and
@@ -412,7 +420,23 @@ class SkeletonSpace:
         poll.now()
         self.goal = compile_condition(problem.goal)
         poll.now()
+        # the negated tests (``lazytamp.planner.lazy.negated``) the actions' preconditions use
+        self.negated_tests: dict[str, StreamSchema] = {}
+        self._fresh = count()  # renames the variables of inlined derived predicates' bodies
         self.actions = tuple(self._compile(a) for a in domain.actions)
+        for ax in domain.axioms:
+            if ax.predicate in _predicates(problem.goal) and _negates_certified(
+                ax.condition, self.certified_predicates
+            ):
+                raise PDDLError(
+                    f"the goal uses derived predicate {ax.predicate}, whose body negates a "
+                    "stream-certified atom: supported in action preconditions (not yet in goals)",
+                    ax.loc,
+                )
+        self.planner = StreamPlanner(
+            problem.streams.streams + tuple(self.negated_tests.values()),
+            known=problem.known_values,
+        )
         poll.now()
 
         # Optimistic objects: name -> CG key, and -> optimistic placeholder of the relaxed problem.
@@ -460,14 +484,31 @@ class SkeletonSpace:
         stream_atoms: list[GoalAtom] = []
         foralls: list[tuple[tuple[str, ...], Condition, tuple[GoalAtom, ...]]] = []
         others: list[Condition] = []
-        for part in _conjuncts(schema.precondition):
+        derived: list[int] = []  # indexes in ``foralls`` of rewritten (not (derived ...))
+        inlined: list[str] = []  # existential variables of inlined derived bodies
+        parts = list(_conjuncts(schema.precondition))
+        while parts:
+            part = parts.pop(0)
             if isinstance(part, Atom):
+                body = self._inlined(part, schema, inlined)
+                if body is not None:
+                    parts[:0] = body
+                    continue
                 if part.predicate in certified:
                     stream_atoms.append((part.predicate, part.args))
                 elif part.predicate == "=":
                     others.append(part)
                 else:
                     join_atoms.append(("atom", part.predicate, part.args))
+                continue
+            negated = self._negated_part(part, schema)
+            if negated is not None:
+                if isinstance(negated, tuple):  # a negated test: planned, and false where known
+                    stream_atoms.append(negated)
+                    others.append(part)
+                else:
+                    derived.extend(range(len(foralls), len(foralls) + len(negated)))
+                    foralls.extend(negated)
                 continue
             pattern = _stream_forall(part, certified)
             if pattern is not None:
@@ -477,7 +518,8 @@ class SkeletonSpace:
             if bad:
                 raise PDDLError(
                     f"action {schema.name}: stream-certified predicate(s) {', '.join(sorted(bad))} "
-                    "may appear only as positive preconditions or as consequents of "
+                    "may appear only as positive preconditions, as negated precondition atoms "
+                    "(negated tests) or as consequents of "
                     "(forall (...) (imply (and ...) (certified ...)))",
                     getattr(part, "loc", None) or schema.loc,
                 )
@@ -485,6 +527,13 @@ class SkeletonSpace:
         bound: set[str] = set()
         for a in join_atoms:
             bound.update(t for t in a[2] if t[:1] == "?")
+        loose = [v for v in inlined if v not in bound]
+        if loose:
+            raise PDDLError(
+                f"action {schema.name}: variable(s) {', '.join(loose)} of an inlined derived "
+                "predicate's body are bound by no positive atom (not supported yet)",
+                schema.loc,
+            )
         in_stream: set[str] = set()
         for _, args in stream_atoms:
             in_stream.update(t for t in args if t[:1] == "?")
@@ -500,7 +549,9 @@ class SkeletonSpace:
             node = compile_condition(cond)
             (late if node_vars(node) & sp else early).append(node)
         cforalls: list[_Forall] = []
-        for variables, ante, cons in foralls:
+        for i, (variables, ante, cons) in enumerate(foralls):
+            if i in derived:
+                ante = _assume_outer(ante, variables, sp)
             ante_node = compile_condition(ante)
             if node_vars(ante_node) & sp:
                 raise PDDLError(
@@ -551,6 +602,68 @@ class SkeletonSpace:
             goals_fn=_goals_fn(tuple(stream_atoms)),
             effects_fn=_effects_fn(tuple(effects)),
         )
+
+    def _inlined(
+        self, atom: Atom, schema: ActionSchema, variables: list[str]
+    ) -> list[Condition] | None:
+        """The conjuncts of the body of a derived precondition atom whose body negates a
+        certified atom (its existential variables renamed apart, added to ``variables``), so
+        that its negated tests are planned like the action's own; None for other atoms."""
+        if atom.predicate not in self.derived_predicates:
+            return None
+        axioms = [ax for ax in self.problem.domain.axioms if ax.predicate == atom.predicate]
+        if not any(_negates_certified(ax.condition, self.certified_predicates) for ax in axioms):
+            return None
+        if len(axioms) != 1:
+            raise PDDLError(
+                f"action {schema.name}: {atom} is derived by {len(axioms)} axioms whose bodies "
+                "negate stream-certified atoms: one is supported (not yet a disjunction)",
+                atom.loc or schema.loc,
+            )
+        ax = axioms[0]
+        sub = {p.name: a for p, a in zip(ax.parameters, atom.args, strict=True)}
+        body = list(flatten_conjuncts(ax.condition, sub, variables, self._fresh))
+        for c in body:
+            if not isinstance(c, (Atom, Not)) and _predicates(c) & self.certified_predicates:
+                raise PDDLError(
+                    f"action {schema.name}: the body of derived predicate {ax.predicate} mentions "
+                    "stream-certified predicates outside positive and negated atoms of its "
+                    "conjunction (not supported yet)",
+                    ax.loc or schema.loc,
+                )
+        return body
+
+    def _negated_part(
+        self, part: Condition, schema: ActionSchema
+    ) -> GoalAtom | list[ForallPattern] | None:
+        """A precondition conjunct ``(not (P ...))`` over a certified P: the negated test's goal
+        ``~P``; ``(not (D ...))`` over a derived D whose body negates a certified atom: its
+        universal preconditions (``lazytamp.planner.lazy.negated``); None otherwise."""
+        if not (isinstance(part, Not) and isinstance(part.part, Atom)):
+            return None
+        atom = part.part
+        streams = self.problem.streams.streams
+        context = f"action {schema.name}"
+        where = atom.loc or part.loc or schema.loc
+        if atom.predicate in self.certified_predicates:
+            test = negated_test(streams, atom.predicate, where, context)
+            schema_ = self.negated_tests.setdefault(test.name, negated_schema(test))
+            pred = negated_stream(atom.predicate)
+            assert any(a.predicate == pred for a in schema_.certified)
+            return (pred, atom.args)
+        if atom.predicate not in self.derived_predicates:
+            return None
+        found = negated_derived(
+            atom,
+            self.problem.domain.axioms,
+            self.certified_predicates,
+            streams,
+            context,
+            self._fresh,
+        )
+        if found is None:
+            return None
+        return found[0]
 
     # ------------------------------------------------------------- SearchSpace
 
@@ -1226,6 +1339,39 @@ def _stream_forall(
         cond.body.antecedent,
         tuple((c.predicate, c.args) for c in atoms),
     )
+
+
+def _negates_certified(cond: Condition, certified: frozenset[str]) -> bool:
+    """Whether ``cond`` has a negated atom over a certified predicate (NNF aside: a ``Not``
+    directly over such an atom, the form PDDLStream's negated tests take)."""
+    if isinstance(cond, Not):
+        return isinstance(cond.part, Atom) and cond.part.predicate in certified
+    if isinstance(cond, (And, Or)):
+        return any(_negates_certified(p, certified) for p in cond.parts)
+    if isinstance(cond, Imply):
+        return _negates_certified(cond.antecedent, certified) or _negates_certified(
+            cond.consequent, certified
+        )
+    if isinstance(cond, (Exists, Forall)):
+        return _negates_certified(cond.body, certified)
+    return False
+
+
+def _assume_outer(ante: Condition, variables: tuple[str, ...], stream: set[str]) -> Condition:
+    """A rewritten ``(not (derived ...))``'s antecedent without the conjuncts that mention a
+    stream-only parameter and no quantified variable (``(Pose ?p)`` of the placed pose): they
+    are assumed to hold, so the tests are required whenever the rest matches (never fewer
+    than the derived predicate needs)."""
+    keep = [
+        c
+        for c in _conjuncts(ante)
+        if not (_variables(c) & stream and not _variables(c) & set(variables))
+    ]
+    return And(tuple(keep))
+
+
+def _variables(cond: Condition) -> set[str]:
+    return node_vars(compile_condition(cond))
 
 
 def _predicates(cond: Condition) -> set[str]:

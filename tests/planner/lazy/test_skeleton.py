@@ -153,7 +153,9 @@ def test_unsupported_use_of_a_certified_predicate_is_a_located_error():
         atom("holding", "b1", "g"),
     )
     with pytest.raises(
-        PDDLError, match=r"action pick: stream-certified predicate\(s\) grasp"
+        PDDLError,
+        match=r"action pick: \(not \(grasp \.\.\.\)\) is a negated test only when a test "
+        r"certifies grasp: stream sample-grasp has outputs",
     ) as err:
         SkeletonSpace(problem)
     assert str(err.value).startswith("bad.pddl:7:")

@@ -1,0 +1,229 @@
+"""Negated stream-certified atoms: PDDLStream's negated tests in LAZY's skeleton search.
+
+Paper, Section "Lazy Stream Instantiation in Skeleton Search" (a skeleton's stream instances
+are assumed to succeed during search and evaluated at refinement) and Section "Computation
+Graph Keys" (Φ counts attempts and successes per instance key).  PDDLStream reads a negated
+atom over a test's certified predicate, ``(not (CFree ?p1 ?p2))``, as a *negated test*: it
+holds iff the test, evaluated on the bound values, fails (returns no output).  The rule
+(``negated_test``): the predicate is certified by exactly one stream, a test (no outputs, no
+``:rule``, no ``:fluents``) whose certified facts mention all its inputs and feed no stream's
+``:domain``; anything else is a ``PDDLError`` at the atom's file:line:col (PDDLStream refuses
+a negated stream with outputs, "Negated streams cannot have outputs", or one that certifies
+another stream's domain, "can certify ... and thus cannot be negated", and negates only a
+predicate's sole certifier).
+
+Where the atom is used decides which test outcome a skeleton relies on:
+
+* ``(not (P ...))`` as a conjunct of an action's precondition needs the test to *fail*: the
+  skeleton plans the negated test ``~<test>`` (``negated_schema``: the test's inputs and
+  domain, no outputs, certifying ``~P``), an instance whose CG key ``~<test>(...)`` is distinct
+  from the test's, so Φ learns how often the negation held; refinement evaluates the test and
+  the instance succeeds iff the test failed.  A ``P`` fact already known (initial, or certified
+  earlier in the skeleton) makes the atom false at once.
+* ``(not (D ...))`` as a precondition conjunct, ``D`` a derived predicate whose body (a
+  conjunction, under ``exists``) has one conjunct ``(not (P ...))``, is PDDLStream's
+  ``Unsafe`` pattern: ``not D`` holds iff for every binding of the body's other conjuncts ``P``
+  holds, i.e. the test *succeeds*.  ``negated_derived`` rewrites it into the universal
+  precondition LAZY already plans (``(forall (vars) (imply (and rest) (P ...)))``): one
+  positive test per matching binding (per other block on the table), under the test's own key.
+
+h (``lazytamp.planner.lazy.optimistic``) ignores negative preconditions, so a negated
+certified atom costs nothing there: optimistic, as a positive test's certified fact is.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Sequence
+
+from lazytamp.planner.lazy.cg import negated_stream
+from lazytamp.planner.pddl.model import (
+    And,
+    Atom,
+    Axiom,
+    Condition,
+    Exists,
+    Forall,
+    Imply,
+    Location,
+    Not,
+    Or,
+    Parameter,
+    PDDLError,
+    StreamSchema,
+)
+
+GoalAtom = tuple[str, tuple[str, ...]]
+# (forall variables, antecedent, consequents): what ``SkeletonSpace`` plans as a universal
+# precondition whose consequents are stream-certified atoms
+ForallPattern = tuple[tuple[str, ...], Condition, tuple[GoalAtom, ...]]
+
+
+def negated_test(
+    streams: Sequence[StreamSchema], predicate: str, where: Location | None, context: str
+) -> StreamSchema:
+    """The test whose failure ``(not (predicate ...))`` asserts; a ``PDDLError`` at ``where``
+    naming PDDLStream's reason when the predicate's certifiers make no negated test."""
+    certifiers = [s for s in streams if any(a.predicate == predicate for a in s.certified)]
+    head = f"{context}: (not ({predicate} ...)) is a negated test"
+    if len(certifiers) != 1:
+        names = ", ".join(s.name for s in certifiers)
+        raise PDDLError(
+            f"{head} only when one stream certifies {predicate}; {names} do (PDDLStream negates "
+            "only a predicate's sole certifier)",
+            where,
+        )
+    s = certifiers[0]
+    if s.outputs:
+        raise PDDLError(
+            f"{head} only when a test certifies {predicate}: stream {s.name} has outputs "
+            f"({' '.join(s.outputs)}) (PDDLStream: negated streams cannot have outputs)",
+            where,
+        )
+    if s.rule:
+        raise PDDLError(
+            f"{head} only when a test certifies {predicate}: {s.name} is a :rule (it holds "
+            "wherever its domain does)",
+            where,
+        )
+    if s.fluents:
+        raise PDDLError(
+            f"{head}: stream {s.name} reads fluents; negated fluent tests are not supported yet",
+            where,
+        )
+    mine = {a.predicate for a in s.certified}
+    feeds = [o.name for o in streams if any(a.predicate in mine for a in o.domain)]
+    if feeds:
+        raise PDDLError(
+            f"{head}: stream {s.name} certifies the :domain of {', '.join(feeds)} (PDDLStream: a "
+            "stream that can certify another's domain cannot be negated)",
+            where,
+        )
+    for a in s.certified:
+        if not set(s.inputs) <= set(a.args):
+            raise PDDLError(
+                f"{head}: ({a.predicate} ...) of stream {s.name} does not mention all its inputs "
+                "(PDDLStream: negated streams must have certified facts including all inputs)",
+                where,
+            )
+    return s
+
+
+def negated_schema(test: StreamSchema) -> StreamSchema:
+    """The negated test ``~<test>``: the test's inputs and domain, certifying ``~P`` for each
+    of its certified ``P`` (what the stream planner plans for a negated atom)."""
+    return StreamSchema(
+        negated_stream(test.name),
+        test.inputs,
+        test.domain,
+        (),
+        tuple(Atom(negated_stream(a.predicate), a.args, a.loc) for a in test.certified),
+        test.loc,
+    )
+
+
+def negated_derived(
+    atom: Atom,
+    axioms: Sequence[Axiom],
+    certified: frozenset[str],
+    streams: Sequence[StreamSchema],
+    context: str,
+    fresh: Iterator[int],
+) -> tuple[list[ForallPattern], list[StreamSchema]] | None:
+    """``(not atom)`` for a derived ``atom`` whose axioms' bodies mention certified predicates,
+    as universal preconditions (module docstring) and the tests they rely on; None when no
+    body of ``atom``'s predicate mentions one (a plain negated derived precondition)."""
+    mine = [ax for ax in axioms if ax.predicate == atom.predicate]
+    if not any(predicates(ax.condition) & certified for ax in mine):
+        return None
+    patterns: list[ForallPattern] = []
+    tests: list[StreamSchema] = []
+    for ax in mine:
+        sub = {p.name: a for p, a in zip(ax.parameters, atom.args, strict=True)}
+        variables: list[str] = []
+        parts = list(flatten_conjuncts(ax.condition, sub, variables, fresh))
+        negs = [p for p in parts if _negated_certified(p, certified)]
+        rest = [p for p in parts if not _negated_certified(p, certified)]
+        where = ax.loc or atom.loc
+        misplaced = [p for p in rest if not isinstance(p, Atom) and predicates(p) & certified]
+        if len(negs) != 1 or misplaced:
+            raise PDDLError(
+                f"{context}: (not {atom}) with derived predicate {ax.predicate} whose body "
+                "mentions stream-certified predicates: supported as a conjunction (under "
+                "exists) with one conjunct (not (certified ...)) and the other certified "
+                "atoms positive",
+                where,
+            )
+        neg = negs[0]
+        assert isinstance(neg, Not) and isinstance(neg.part, Atom)
+        tests.append(negated_test(streams, neg.part.predicate, neg.loc or where, context))
+        patterns.append(
+            (tuple(variables), And(tuple(rest)), ((neg.part.predicate, neg.part.args),))
+        )
+    return patterns, tests
+
+
+def _negated_certified(cond: Condition, certified: frozenset[str]) -> bool:
+    return (
+        isinstance(cond, Not) and isinstance(cond.part, Atom) and cond.part.predicate in certified
+    )
+
+
+def flatten_conjuncts(
+    cond: Condition, sub: dict[str, str], variables: list[str], fresh: Iterator[int]
+) -> Iterator[Condition]:
+    """The conjuncts (of a derived predicate's body) of ``cond`` under ``sub``, existential variables renamed apart (added to
+    ``variables``)."""
+    if isinstance(cond, And):
+        for p in cond.parts:
+            yield from flatten_conjuncts(p, sub, variables, fresh)
+    elif isinstance(cond, Exists):
+        inner = dict(sub)
+        for p in cond.parameters:
+            name = f"?nd{next(fresh)}_{p.name[1:]}"
+            inner[p.name] = name
+            variables.append(name)
+        yield from flatten_conjuncts(cond.body, inner, variables, fresh)
+    else:
+        yield substitute_condition(cond, sub)
+
+
+def substitute_condition(cond: Condition, sub: dict[str, str]) -> Condition:
+    """``cond`` with its free variables replaced by ``sub`` (quantified ones kept)."""
+    if isinstance(cond, Atom):
+        return Atom(cond.predicate, tuple(sub.get(a, a) for a in cond.args), cond.loc)
+    if isinstance(cond, Not):
+        return Not(substitute_condition(cond.part, sub), cond.loc)
+    if isinstance(cond, (And, Or)):
+        parts = tuple(substitute_condition(p, sub) for p in cond.parts)
+        return And(parts, cond.loc) if isinstance(cond, And) else Or(parts, cond.loc)
+    if isinstance(cond, Imply):
+        return Imply(
+            substitute_condition(cond.antecedent, sub),
+            substitute_condition(cond.consequent, sub),
+            cond.loc,
+        )
+    bound = {p.name for p in cond.parameters}
+    inner = {k: v for k, v in sub.items() if k not in bound}
+    body = substitute_condition(cond.body, inner)
+    params: tuple[Parameter, ...] = cond.parameters
+    return (
+        Exists(params, body, cond.loc)
+        if isinstance(cond, Exists)
+        else Forall(params, body, cond.loc)
+    )
+
+
+def predicates(cond: Condition) -> set[str]:
+    """The predicates a condition mentions."""
+    if isinstance(cond, Atom):
+        return {cond.predicate}
+    if isinstance(cond, Not):
+        return predicates(cond.part)
+    if isinstance(cond, (And, Or)):
+        out: set[str] = set()
+        for p in cond.parts:
+            out |= predicates(p)
+        return out
+    if isinstance(cond, Imply):
+        return predicates(cond.antecedent) | predicates(cond.consequent)
+    return predicates(cond.body)
