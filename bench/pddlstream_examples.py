@@ -13,7 +13,8 @@ PDDLStream entry point (``lazytamp.planner.pddlstream.solve``, LAZY with A* and 
 binding on as for every PDDLStream problem): status, plan, cost, wall and CPU time and LAZY's
 message, unsolved ones included.  continuous_tamp's problems are the six of its README (``WORLDS``),
 and each solved plan is replayed on the line world's geometry (``replay``: ``valid``, else what
-fails).  ``--seeds N`` solves each problem with seeds 0 .. N-1 (its samplers and LAZY seeded alike)
+fails); discrete_tamp's (``DISCRETE``) on the grid (``discrete_replay``), one of them a place
+while another block is down (the domain's ``Unsafe`` axiom over a negated test).  ``--seeds N`` solves each problem with seeds 0 .. N-1 (its samplers and LAZY seeded alike)
 and reports how many were solved (and valid) and the median times.
 
     .venv/bin/python bench/pddlstream_examples.py --seeds 10 --json bench/results/pddlstream_examples.json
@@ -280,6 +281,53 @@ def discrete_tamp(
     )
 
 
+# discrete_tamp's problems: blocks' start cells, the goal, an extra pose in init (or None)
+DISCRETE: dict[str, tuple[dict[str, int], Any, int | None]] = {
+    "pick": ({"b0": 0, "b1": 1}, ("Holding", "b0"), None),
+    "move-one": ({"b0": 0}, ("AtPose", "b0", (3, 0)), 3),
+    # placed while b1 is down: the domain's (not (Unsafe ?p)), whose axiom negates the
+    # test-cfree stream's (CFree ?p ?p2), needs the test to succeed against b1's pose
+    "place-beside": ({"b0": 0, "b1": 1}, ("AtPose", "b0", (3, 0)), 3),
+}
+
+
+def discrete_replay(blocks: dict[str, int], goal: Any, plan: list[Any]) -> str | None:
+    """Check a discrete_tamp plan on the grid, independently of the planner: moves only after a
+    pick or a place (and from the robot's conf), picks and places from the conf one cell above
+    the pose, no place onto another block's cell, then the goal.  None: valid; else what fails."""
+    conf: tuple[int, int] = (0, 5)
+    can_move, held = True, None
+    poses: dict[str, tuple[int, int] | None] = {b: (x, 0) for b, x in blocks.items()}
+    for i, (name, args) in enumerate(plan):
+        where = f"step {i + 1} ({name})"
+        if name == "move":
+            q1, q2 = (tuple(q) for q in args)
+            if not can_move or q1 != conf:
+                return f"{where}: the robot cannot move from {q1} (it is at {conf})"
+            conf, can_move = q2, False
+            continue
+        b, p, q = args[0], tuple(args[1]), tuple(args[2])
+        if q != conf or q != (p[0], p[1] + 1):
+            return f"{where}: the robot at {conf} is not at the conf {q} above {p}"
+        if name == "pick":
+            if poses[b] != p or held is not None:
+                return f"{where}: {b} is not at {p} or the hand is full"
+            poses[b], held = None, b
+        elif name == "place":
+            if held != b:
+                return f"{where}: the robot does not hold {b}"
+            clash = [o for o, op in poses.items() if op == p]
+            if clash:
+                return f"{where}: {b} at {p} collides with {', '.join(clash)}"
+            poses[b], held = p, None
+        else:
+            return f"{where}: unknown action"
+        can_move = True
+    head = goal[0]
+    ok = held == goal[1] if head == "Holding" else poses.get(goal[1]) == tuple(goal[2])
+    return None if ok else f"the goal {goal} does not hold at the end"
+
+
 GREY, RED = (-10.0, 10.0), (5.0, 10.0)
 Q0, Q1 = (-5.0, 6.0), (5.0, 6.0)
 # continuous_tamp's problems (the examples' README), by name: the world of a seed
@@ -326,8 +374,7 @@ def _continuous(name: str) -> Callable[[Path, int], PDDLProblem]:
 PROBLEMS: dict[str, dict[str, Callable[[Path, int], PDDLProblem]]] = {
     "continuous_tamp": {name: _continuous(name) for name in WORLDS},
     "discrete_tamp": {
-        "pick": lambda f, seed: discrete_tamp(f, {"b0": 0, "b1": 1}, ("Holding", "b0"), None),
-        "move-one": lambda f, seed: discrete_tamp(f, {"b0": 0}, ("AtPose", "b0", (3, 0)), 3),
+        name: (lambda f, seed, g=g: discrete_tamp(f, *g)) for name, g in DISCRETE.items()
     },
 }
 # the replay of a solved problem's plan, where the script has one
@@ -335,6 +382,12 @@ REPLAYS: dict[str, Callable[[int, list[Any]], str | None]] = {
     f"continuous_tamp/{name}": (lambda seed, plan, name=name: replay(WORLDS[name](seed), plan))
     for name in WORLDS
 }
+REPLAYS.update(
+    {
+        f"discrete_tamp/{name}": (lambda seed, plan, g=g: discrete_replay(g[0], g[1], plan))
+        for name, g in DISCRETE.items()
+    }
+)
 
 
 def solve_problem(

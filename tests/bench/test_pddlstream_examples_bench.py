@@ -116,3 +116,34 @@ def test_the_replay_accepts_a_valid_plan_and_names_what_fails():
         ("place", ("r0", "a", (8.0, 0.0), bench.GRASP, (8.0, 5.0))),
     ]
     assert "collides with b" in bench.replay(blocked, plan)
+
+
+@pytest.mark.shared
+@pytest.mark.skipif(not EXAMPLES.is_dir(), reason=f"PDDLStream examples absent: {EXAMPLES}")
+@pytest.mark.parametrize("name", sorted(bench.DISCRETE))
+def test_discrete_tamp_problems_solve_from_the_unmodified_files_and_replay(name):
+    """discrete_tamp's problems, on the example files as they are, solve and pass the grid replay;
+    ``place-beside`` places a block while another is down: the place's (not (Unsafe ?p)), whose
+    axiom negates test-cfree's (CFree ?p ?p2), plans one collision test per other block."""
+    row = bench.solve_problem(
+        f"discrete_tamp/{name}",
+        bench.PROBLEMS["discrete_tamp"][name](EXAMPLES / "discrete_tamp", 0),
+        time_limit=20.0,
+    )
+    assert row["solved"], row["message"]
+    assert row["valid"], row.get("replay")
+    if name == "place-beside":
+        assert row["plan"][-1] == "place b0 (3, 0) (3, 1)"
+
+
+def test_the_discrete_replay_refuses_a_place_onto_another_block():
+    plan = [
+        ("move", ((0, 5), (0, 1))),
+        ("pick", ("b0", (0, 0), (0, 1))),
+        ("move", ((0, 1), (1, 1))),
+        ("place", ("b0", (1, 0), (1, 1))),
+    ]
+    blocks = {"b0": 0, "b1": 1}
+    failure = bench.discrete_replay(blocks, ("AtPose", "b0", (1, 0)), plan)
+    assert failure == "step 4 (place): b0 at (1, 0) collides with b1"
+    assert bench.discrete_replay(blocks, ("Holding", "b0"), plan[:2]) is None
