@@ -12,7 +12,9 @@ object's key is its name; a sampled object's key is
 instance that produced it.  So "a grasp of b1" is ``grasp(b1)[0]`` in every
 skeleton, whatever the optimistic object is called there, and the key is the same
 in every run.  A stream instance's key is ``stream(key(inputs)...)``; Φ counts
-attempts and successes per stream-instance key.
+attempts and successes per stream-instance key.  A negated test (PDDLStream's negated stream,
+``lazytamp.planner.lazy.negated``) is the stream ``~<test>``: its key ``~test-cfree(p1,p2)`` is
+distinct from the test's, and Φ counts under it how often the negation held.
 
 This module is the only definition of the key format (``INSTANCE_KEY_TEMPLATE``,
 ``INPUT_KEY_SEPARATOR``, ``OUTPUT_KEY_TEMPLATE``): keys are built by ``instance_key`` and

@@ -178,9 +178,9 @@ def flatten_conjuncts(
             yield from flatten_conjuncts(p, sub, variables, fresh)
     elif isinstance(cond, Exists):
         inner = dict(sub)
-        for p in cond.parameters:
-            name = f"?nd{next(fresh)}_{p.name[1:]}"
-            inner[p.name] = name
+        for param in cond.parameters:
+            name = f"?nd{next(fresh)}_{param.name[1:]}"
+            inner[param.name] = name
             variables.append(name)
         yield from flatten_conjuncts(cond.body, inner, variables, fresh)
     else:

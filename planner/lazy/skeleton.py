@@ -28,8 +28,12 @@ Limits: parameter types are not checked (a PDDLStreamProblem carries no object t
 parameters are bound by the atoms they occur in, as PDDLStream domains are written);
 stream-certified predicates may appear only as positive preconditions, as consequents
 of the universal pattern above or as positive atoms of its antecedent's conjunction (matched
-against the node's facts, as PDDLStream's ``(and (Pose ?b2 ?p2) (AtPose ?b2 ?p2))``; anything
-else is a ``PDDLError`` naming the action);
+against the node's facts, as PDDLStream's ``(and (Pose ?b2 ?p2) (AtPose ?b2 ?p2))``), and
+negated, as PDDLStream's negated tests (``lazytamp.planner.lazy.negated``): a ``(not (P ...))``
+precondition conjunct plans the negated test ``~<test>``; a derived precondition whose body
+negates a certified atom is inlined (its conjuncts planned as the action's), and its negation
+``(not (D ...))`` becomes the universal pattern over the body's other conjuncts; anything
+else is a ``PDDLError`` naming the action;
 action costs are ignored here (LAZY's A* uses c = 1/φ).
 
 Deadline: ``should_stop`` (given to the constructor or set as the attribute by LAZY) is polled
