@@ -145,3 +145,20 @@ def test_what_pddlstream_cannot_negate_is_a_located_error() -> None:
     problem.streams = sf
     with pytest.raises(PDDLError, match="certifies the :domain of use"):
         SkeletonSpace(problem)
+
+
+def test_the_parser_accepts_negated_certified_atoms_as_pddlstream_writes_them() -> None:
+    # discrete_tamp's form: :strips only, a negated derived precondition over an axiom that
+    # negates a certified atom, a negated certified precondition atom beside it
+    text = DOMAIN.replace(":negative-preconditions :derived-predicates", ":equality")
+    pre = "(and (Door ?d) (not (Blocked ?d)) (not (Locked ?d)))"
+    domain = parse_domain(text.replace("PRE", pre), "domain.pddl")
+    stream_file = parse_streams(STREAMS, "stream.pddl", domain)
+    problem, _ = gates(pre)
+    problem.domain, problem.streams = domain, stream_file
+    space = SkeletonSpace(problem)
+    keys = [sorted(k.stream_keys) for k in space.children(space.root())]
+    assert keys == [
+        ["test-clear(d1,o1)", "~test-locked(d1)"],
+        ["test-clear(d2,o1)", "~test-locked(d2)"],
+    ]
