@@ -129,11 +129,11 @@ def negated_derived(
     context: str,
     fresh: Iterator[int],
 ) -> tuple[list[ForallPattern], list[StreamSchema]] | None:
-    """``(not atom)`` for a derived ``atom`` whose axioms' bodies mention certified predicates,
-    as universal preconditions (module docstring) and the tests they rely on; None when no
-    body of ``atom``'s predicate mentions one (a plain negated derived precondition)."""
+    """``(not atom)`` for a derived ``atom`` whose axioms' bodies negate certified atoms, as
+    universal preconditions (module docstring) and the tests they rely on; None when no body
+    of ``atom``'s predicate negates one (a plain negated derived precondition)."""
     mine = [ax for ax in axioms if ax.predicate == atom.predicate]
-    if not any(predicates(ax.condition) & certified for ax in mine):
+    if not any(negates_certified(ax.condition, certified) for ax in mine):
         return None
     patterns: list[ForallPattern] = []
     tests: list[StreamSchema] = []
@@ -160,6 +160,22 @@ def negated_derived(
             (tuple(variables), And(tuple(rest)), ((neg.part.predicate, neg.part.args),))
         )
     return patterns, tests
+
+
+def negates_certified(cond: Condition, certified: frozenset[str]) -> bool:
+    """Whether ``cond`` has a negated atom over a certified predicate (a ``Not`` directly over
+    such an atom, the form PDDLStream's negated tests take)."""
+    if isinstance(cond, Not):
+        return isinstance(cond.part, Atom) and cond.part.predicate in certified
+    if isinstance(cond, (And, Or)):
+        return any(negates_certified(p, certified) for p in cond.parts)
+    if isinstance(cond, Imply):
+        return negates_certified(cond.antecedent, certified) or negates_certified(
+            cond.consequent, certified
+        )
+    if isinstance(cond, (Exists, Forall)):
+        return negates_certified(cond.body, certified)
+    return False
 
 
 def _negated_certified(cond: Condition, certified: frozenset[str]) -> bool:

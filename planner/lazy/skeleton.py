@@ -106,6 +106,7 @@ from lazytamp.planner.lazy.negated import (
     negated_derived,
     negated_schema,
     negated_test,
+    negates_certified,
 )
 from lazytamp.planner.lazy.optimistic import OptimisticHeuristic
 from lazytamp.planner.lazy.streams import GoalAtom, SlotPlan, StreamPlanner
@@ -427,16 +428,22 @@ class SkeletonSpace:
         # the negated tests (``lazytamp.planner.lazy.negated``) the actions' preconditions use
         self.negated_tests: dict[str, StreamSchema] = {}
         self._fresh = count()  # renames the variables of inlined derived predicates' bodies
+        # derived predicates whose bodies negate a certified atom: inlined or rewritten where a
+        # precondition conjunct uses them, a located error anywhere else
+        self._negating = frozenset(
+            ax.predicate
+            for ax in domain.axioms
+            if negates_certified(ax.condition, self.certified_predicates)
+        )
         self.actions = tuple(self._compile(a) for a in domain.actions)
-        for ax in domain.axioms:
-            if ax.predicate in _predicates(problem.goal) and _negates_certified(
-                ax.condition, self.certified_predicates
-            ):
-                raise PDDLError(
-                    f"the goal uses derived predicate {ax.predicate}, whose body negates a "
-                    "stream-certified atom: supported in action preconditions (not yet in goals)",
-                    ax.loc,
-                )
+        in_goal = _predicates(problem.goal) & self._negating
+        if in_goal:
+            raise PDDLError(
+                f"the goal uses derived predicate(s) {', '.join(sorted(in_goal))}, whose body "
+                "negates a stream-certified atom: supported in action preconditions (not yet in "
+                "goals)",
+                getattr(problem.goal, "loc", None),
+            )
         self.planner = StreamPlanner(
             problem.streams.streams + tuple(self.negated_tests.values()),
             known=problem.known_values,
@@ -518,7 +525,7 @@ class SkeletonSpace:
             if pattern is not None:
                 foralls.append(pattern)
                 continue
-            bad = _predicates(part) & certified
+            bad = _predicates(part) & (certified | self._negating)
             if bad:
                 raise PDDLError(
                     f"action {schema.name}: stream-certified predicate(s) {', '.join(sorted(bad))} "
@@ -615,9 +622,9 @@ class SkeletonSpace:
         that its negated tests are planned like the action's own; None for other atoms."""
         if atom.predicate not in self.derived_predicates:
             return None
-        axioms = [ax for ax in self.problem.domain.axioms if ax.predicate == atom.predicate]
-        if not any(_negates_certified(ax.condition, self.certified_predicates) for ax in axioms):
+        if atom.predicate not in self._negating:
             return None
+        axioms = [ax for ax in self.problem.domain.axioms if ax.predicate == atom.predicate]
         if len(axioms) != 1:
             raise PDDLError(
                 f"action {schema.name}: {atom} is derived by {len(axioms)} axioms whose bodies "
@@ -655,7 +662,7 @@ class SkeletonSpace:
             pred = negated_stream(atom.predicate)
             assert any(a.predicate == pred for a in schema_.certified)
             return (pred, atom.args)
-        if atom.predicate not in self.derived_predicates:
+        if atom.predicate not in self._negating:
             return None
         found = negated_derived(
             atom,
@@ -1343,22 +1350,6 @@ def _stream_forall(
         cond.body.antecedent,
         tuple((c.predicate, c.args) for c in atoms),
     )
-
-
-def _negates_certified(cond: Condition, certified: frozenset[str]) -> bool:
-    """Whether ``cond`` has a negated atom over a certified predicate (NNF aside: a ``Not``
-    directly over such an atom, the form PDDLStream's negated tests take)."""
-    if isinstance(cond, Not):
-        return isinstance(cond.part, Atom) and cond.part.predicate in certified
-    if isinstance(cond, (And, Or)):
-        return any(_negates_certified(p, certified) for p in cond.parts)
-    if isinstance(cond, Imply):
-        return _negates_certified(cond.antecedent, certified) or _negates_certified(
-            cond.consequent, certified
-        )
-    if isinstance(cond, (Exists, Forall)):
-        return _negates_certified(cond.body, certified)
-    return False
 
 
 def _assume_outer(ante: Condition, variables: tuple[str, ...], stream: set[str]) -> Condition:
