@@ -155,6 +155,14 @@ def negated_derived(
             )
         neg = negs[0]
         assert isinstance(neg, Not) and isinstance(neg.part, Atom)
+        matched = {t for p in rest if isinstance(p, Atom) for t in p.args}
+        loose = [t for t in neg.part.args if t in variables and t not in matched]
+        if loose:
+            raise PDDLError(
+                f"{context}: (not {atom}): the body of {ax.predicate} leaves {neg.part}'s "
+                "existential variable(s) to no positive atom",
+                neg.loc or where,
+            )
         tests.append(negated_test(streams, neg.part.predicate, neg.loc or where, context))
         patterns.append(
             (tuple(variables), And(tuple(rest)), ((neg.part.predicate, neg.part.args),))

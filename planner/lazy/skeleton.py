@@ -75,6 +75,7 @@ from lazytamp.planner.codegen import define, define_all, fact_src, function_src,
 from lazytamp.planner.deadline import Interrupted, Poll
 from lazytamp.planner.lazy.cg import (
     KEY_SCOPE,
+    NEGATED_PREFIX,
     ComputationGraph,
     StreamInstance,
     instance_key,
@@ -497,6 +498,7 @@ class SkeletonSpace:
         others: list[Condition] = []
         derived: list[int] = []  # indexes in ``foralls`` of rewritten (not (derived ...))
         inlined: list[str] = []  # existential variables of inlined derived bodies
+        negated_atoms: list[Not] = []  # the negated tests' atoms
         parts = list(_conjuncts(schema.precondition))
         while parts:
             part = parts.pop(0)
@@ -516,6 +518,7 @@ class SkeletonSpace:
             if negated is not None:
                 if isinstance(negated, tuple):  # a negated test: planned, and false where known
                     stream_atoms.append(negated)
+                    negated_atoms.append(part)
                     others.append(part)
                 else:
                     derived.extend(range(len(foralls), len(foralls) + len(negated)))
@@ -546,11 +549,21 @@ class SkeletonSpace:
                 schema.loc,
             )
         in_stream: set[str] = set()
-        for _, args in stream_atoms:
-            in_stream.update(t for t in args if t[:1] == "?")
+        for pred, args in stream_atoms:
+            if not pred.startswith(NEGATED_PREFIX):  # a negated test binds no variable
+                in_stream.update(t for t in args if t[:1] == "?")
         for variables, _ante, cons in foralls:
             for _, args in cons:
                 in_stream.update(t for t in args if t[:1] == "?" and t not in variables)
+        for n in negated_atoms:
+            assert isinstance(n.part, Atom)
+            free = [t for t in n.part.args if t[:1] == "?" and t not in bound | in_stream]
+            if free:
+                raise PDDLError(
+                    f"action {schema.name}: variable(s) {', '.join(free)} of the negated test "
+                    f"(not {n.part}) are bound by no positive precondition",
+                    n.part.loc or n.loc or schema.loc,
+                )
         stream_params = tuple(p for p in params if p in in_stream and p not in bound)
         unconstrained = tuple(p for p in params if p not in bound and p not in in_stream)
         sp = set(stream_params)

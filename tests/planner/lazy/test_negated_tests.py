@@ -162,3 +162,14 @@ def test_the_parser_accepts_negated_certified_atoms_as_pddlstream_writes_them() 
         ["test-clear(d1,o1)", "~test-locked(d1)"],
         ["test-clear(d2,o1)", "~test-locked(d2)"],
     ]
+
+
+def test_a_negated_test_over_a_variable_no_positive_atom_binds_is_a_located_error() -> None:
+    problem, _ = gates(PRE)
+    text = DOMAIN.replace("PRE", "(and (Door ?d) (not (Clear ?d ?o)))").replace(
+        ":parameters (?d)", ":parameters (?d ?o)"
+    )
+    problem.domain = parse_domain(text, "domain.pddl")
+    problem.streams = parse_streams(STREAMS, "stream.pddl", problem.domain)
+    with pytest.raises(PDDLError, match=r"domain.pddl:\d+:\d+: .*variable\(s\) \?o of the negated"):
+        SkeletonSpace(problem)
