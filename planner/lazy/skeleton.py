@@ -517,6 +517,7 @@ class SkeletonSpace:
             negated = self._negated_part(part, schema)
             if negated is not None:
                 if isinstance(negated, tuple):  # a negated test: planned, and false where known
+                    assert isinstance(part, Not)  # what _negated_part reads as a negated test
                     stream_atoms.append(negated)
                     negated_atoms.append(part)
                     others.append(part)
