@@ -19,7 +19,10 @@ Where the atom is used decides which test outcome a skeleton relies on:
   domain, no outputs, certifying ``~P``), an instance whose CG key ``~<test>(...)`` is distinct
   from the test's, so Φ learns how often the negation held; refinement evaluates the test and
   the instance succeeds iff the test failed.  A ``P`` fact already known (initial, or certified
-  earlier in the skeleton) makes the atom false at once.
+  earlier in the skeleton) makes the atom false at once.  So does ``(D ...)`` as a
+  precondition conjunct, ``D`` derived by one axiom whose body negates a certified atom: the
+  skeleton search inlines the body (``flatten_conjuncts``: existential variables renamed apart)
+  and plans its conjuncts as the action's own.
 * ``(not (D ...))`` as a precondition conjunct, ``D`` a derived predicate whose body (a
   conjunction, under ``exists``) has one conjunct ``(not (P ...))``, is PDDLStream's
   ``Unsafe`` pattern: ``not D`` holds iff for every binding of the body's other conjuncts ``P``
