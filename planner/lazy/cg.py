@@ -12,7 +12,9 @@ object's key is its name; a sampled object's key is
 instance that produced it.  So "a grasp of b1" is ``grasp(b1)[0]`` in every
 skeleton, whatever the optimistic object is called there, and the key is the same
 in every run.  A stream instance's key is ``stream(key(inputs)...)``; Φ counts
-attempts and successes per stream-instance key.
+attempts and successes per stream-instance key.  A negated test (PDDLStream's negated stream,
+``lazytamp.planner.lazy.negated``) is the stream ``~<test>``: its key ``~test-cfree(p1,p2)`` is
+distinct from the test's, and Φ counts under it how often the negation held.
 
 This module is the only definition of the key format (``INSTANCE_KEY_TEMPLATE``,
 ``INPUT_KEY_SEPARATOR``, ``OUTPUT_KEY_TEMPLATE``): keys are built by ``instance_key`` and
@@ -32,6 +34,19 @@ from string import Formatter
 from lazytamp.planner.codegen import tuple_src
 
 OPTIMISTIC_PREFIX = "#"
+# the name of a negated test (PDDLStream's negated stream): ``~test-cfree`` holds where
+# ``test-cfree`` fails; its instances' keys (``~test-cfree(p1,p2)``) are distinct from the test's
+NEGATED_PREFIX = "~"
+
+
+def negated_stream(name: str) -> str:
+    """The name of the negated test of stream ``name`` (also of its certified predicates)."""
+    return NEGATED_PREFIX + name
+
+
+def negated_base(name: str) -> str | None:
+    """The test a negated test's name negates; None for any other stream."""
+    return name[len(NEGATED_PREFIX) :] if name.startswith(NEGATED_PREFIX) else None
 
 
 def is_optimistic(obj: str) -> bool:
