@@ -8,11 +8,13 @@ streams parse (else the first error, with file:line:col), what they declare (act
 streams, rules, functions, fluent streams, optimizers), and what LAZY would refuse when planning.
 
 Then the problems this script poses on the examples it knows (samplers written from the facts
-in the examples' README: ``continuous_tamp``, ``discrete_tamp``) are solved through the
+in the examples' README: ``continuous_tamp``'s are its domain plugin's, ``discrete_tamp``'s are
+here) are solved through the
 PDDLStream entry point (``lazytamp.planner.pddlstream.solve``, LAZY with A* and h_add, known-value
 binding on as for every PDDLStream problem): status, plan, cost, wall and CPU time and LAZY's
-message, unsolved ones included.  continuous_tamp's problems are the six of its README (``WORLDS``),
-and each solved plan is replayed on the line world's geometry (``replay``: ``valid``, else what
+message, unsolved ones included.  continuous_tamp's problems are the six of its README (``WORLDS``:
+the domain plugin's named problems, posed here on the example's own files), and each solved
+plan is replayed on the line world's geometry (the plugin's ``replay``: ``valid``, else what
 fails); discrete_tamp's (``DISCRETE``) on the grid (``discrete_replay``), one of them a place
 while another block is down (the domain's ``Unsafe`` axiom over a negated test).  ``--seeds N`` solves each problem with seeds 0 .. N-1 (its samplers and LAZY seeded alike)
 and reports how many were solved (and valid) and the median times.
@@ -33,11 +35,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
+from lazytamp.domains.continuous_tamp import scene, world
+from lazytamp.domains.registry import get_domain
 from lazytamp.planner.pddl.model import PDDLError, StreamFile
 from lazytamp.planner.pddl.parser import load_domain, load_streams, merge_streams
-from lazytamp.planner.pddlstream import And, Or, PDDLProblem, from_fn, from_gen_fn, from_test
+from lazytamp.planner.pddlstream import PDDLProblem, from_fn, from_gen_fn, from_test
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_ROOT = (ROOT / ".." / "shared" / "benchmarks" / "pddlstream").resolve()
@@ -99,148 +101,21 @@ def coverage(pair: Pair, root: Path) -> dict[str, Any]:
 # ---------------------------------------------------------------------------
 # Problems on the examples (samplers from the examples' README facts)
 
-Interval = tuple[float, float]
-Point = tuple[float, float]
-GRASP: Point = (0.0, -2.5)  # the one grasp: gripper to block offset
-CARRY = 5.0  # IK puts the conf at (x, CARRY) above a block at (x, 0)
+# continuous_tamp's line world lives in its domain plugin (samplers, problems, replay)
+GRASP, CARRY, Q0 = world.GRASP, world.CARRY, world.Q0
+LineWorld = world.LineWorld
+replay = world.replay
 
 
-@dataclass(frozen=True)
-class LineWorld:
-    """One continuous_tamp problem: regions (x intervals), blocks' start x, robots' start
-    confs, the stove region (if any) and the goal, as plain data (the replay reads it)."""
-
-    regions: dict[str, Interval]
-    blocks: dict[str, float]
-    goal: tuple[Any, ...]
-    robots: dict[str, Point]
-    stove: str | None = None
-    poses: tuple[tuple[str, Point], ...] = ()  # goal poses, (Pose b p) in init
+def continuous_tamp(folder: Path, line: LineWorld, seed: int = 0) -> PDDLProblem:
+    """A line world over ``folder``'s domain and stream files, samplers seeded by ``seed``."""
+    return world.pddl_problem(folder / "domain.pddl", folder / "stream.pddl", line, seed)
 
 
-def continuous_tamp(folder: Path, world: LineWorld, seed: int = 0) -> PDDLProblem:
-    """A line world: 2 x 2 blocks at (x, 0), regions as x intervals, one grasp (0, -2.5), IK
-    (x, 5) above the block, straight-line motions costing 10 + the L1 distance."""
-    rng = np.random.default_rng(seed)
-    regions = world.regions
-
-    def s_region(b: str, r: str) -> Iterator[tuple[Point]]:
-        lo, hi = regions[r]
-        while hi - lo >= 2.0:
-            yield ((float(rng.uniform(lo + 1.0, hi - 1.0)), 0.0),)
-
-    def inside(b: str, p: Point, r: str) -> bool:
-        return regions[r][0] <= p[0] - 1.0 and p[0] + 1.0 <= regions[r][1]
-
-    stream_map = {
-        "s-region": from_gen_fn(s_region),
-        "s-grasp": from_fn(lambda b: (GRASP,)),
-        "s-ik": from_fn(lambda b, p, g: ((p[0], CARRY),)),
-        "s-motion": from_fn(lambda q1, q2: ((q1, q2),)),
-        "t-cfree": from_test(lambda b1, p1, b2, p2: b1 == b2 or abs(p1[0] - p2[0]) > 2.0),
-        "t-region": from_test(inside),
-        "Dist": lambda q1, q2: 10.0 + abs(q1[0] - q2[0]) + abs(q1[1] - q2[1]),
-    }
-    init: list[tuple[Any, ...]] = [("=", ("total-cost",), 0), ("=", ("Cost",), 1)]
-    for r, q in world.robots.items():
-        init += [("Robot", r), ("CanMove", r), ("Conf", q), ("AtConf", r, q), ("HandEmpty", r)]
-    for b, x in world.blocks.items():
-        init += [("Block", b), ("Pose", b, (x, 0.0)), ("AtPose", b, (x, 0.0))]
-        init += [("Placeable", b, r) for r in regions]
-    init += [("Pose", b, p) for b, p in world.poses]
-    init += [("Region", r) for r in regions]
-    if world.stove is not None:
-        init.append(("Stove", world.stove))
-    goal = And(world.goal, *(("AtConf", r, q) for r, q in world.robots.items()))
-    return PDDLProblem(folder / "domain.pddl", {}, folder / "stream.pddl", stream_map, init, goal)
-
-
-def replay(world: LineWorld, plan: list[Any]) -> str | None:
-    """Check a continuous_tamp plan on the line world's geometry, independently of the planner:
-    each action's values (motions end where they start and go where they say, picks and places
-    from the IK conf above the pose with the one grasp, no two blocks overlapping, a move only
-    after a pick or a place, cooking on the stove), then the goal.  None: valid; else what fails."""
-    conf = dict(world.robots)
-    can_move = dict.fromkeys(world.robots, True)
-    held: dict[str, tuple[str, Point] | None] = dict.fromkeys(world.robots)
-    poses: dict[str, Point | None] = {b: (x, 0.0) for b, x in world.blocks.items()}
-    cooked: set[str] = set()
-
-    def inside(x: float, r: str) -> bool:
-        lo, hi = world.regions[r]
-        return lo <= x - 1.0 and x + 1.0 <= hi
-
-    for i, (name, args) in enumerate(plan):
-        where = f"step {i + 1} ({name})"
-        if name == "move":
-            r, q1, t, q2 = args
-            if not can_move[r] or conf[r] != tuple(q1) or tuple(t) != (tuple(q1), tuple(q2)):
-                return f"{where}: robot {r} cannot move from {conf[r]} along {t}"
-            conf[r], can_move[r] = tuple(q2), False
-        elif name in ("pick", "place"):
-            r, b, p, g, q = args
-            if conf[r] != tuple(q) or tuple(q) != (p[0], CARRY) or tuple(g) != GRASP or p[1]:
-                return f"{where}: robot {r} at {conf[r]} is not at the IK conf {q} of {b} at {p}"
-            if name == "pick":
-                if poses[b] != tuple(p) or held[r] is not None:
-                    return f"{where}: {b} is not at {p} or robot {r}'s hand is full"
-                poses[b], held[r] = None, (b, tuple(g))
-            else:
-                if held[r] != (b, tuple(g)):
-                    return f"{where}: robot {r} does not hold {b}"
-                clash = [o for o, op in poses.items() if op is not None and abs(op[0] - p[0]) <= 2]
-                if clash:
-                    return f"{where}: {b} at {p} collides with {', '.join(clash)}"
-                poses[b], held[r] = tuple(p), None
-            can_move[r] = True
-        elif name == "cook":
-            b, st = args
-            at = poses[b]
-            if st != world.stove or at is None or not inside(at[0], st):
-                return f"{where}: {b} is not on the stove"
-            cooked.add(b)
-        else:
-            return f"{where}: unknown action"
-    return _goal_failure(world, conf, poses, cooked, inside)
-
-
-def _goal_failure(
-    world: LineWorld,
-    conf: dict[str, Point],
-    poses: dict[str, Point | None],
-    cooked: set[str],
-    inside: Callable[[float, str], bool],
-) -> str | None:
-    def holds(g: Any) -> bool:
-        head = g[0]
-        if head in ("and", "or"):
-            parts = [holds(x) for x in g[1:]]
-            return all(parts) if head == "and" else any(parts)
-        if head == "In":
-            at = poses[g[1]]
-            return at is not None and inside(at[0], g[2])
-        if head == "AtPose":
-            return poses[g[1]] == tuple(g[2])
-        if head == "Cooked":
-            return g[1] in cooked
-        if head == "AtConf":
-            return conf[g[1]] == tuple(g[2])
-        raise ValueError(f"replay: goal fact {g!r}")
-
-    goal = And(world.goal, *(("AtConf", r, q) for r, q in world.robots.items()))
-    return None if holds(goal) else f"the goal {goal} does not hold at the end"
-
-
-def cook_world(seed: int) -> LineWorld:
-    """cook: A on the shelf (grey), B on the table, at x sampled from the seed (no overlap)."""
-    rng = np.random.default_rng(1000 + seed)
-    return LineWorld(
-        {"grey": (-10.0, -5.0), "table": (-2.0, 2.0), "stove": (5.0, 10.0)},
-        {"a": float(rng.uniform(-9.0, -6.0)), "b": float(rng.uniform(-1.0, 1.0))},
-        And(("Cooked", "a"), ("In", "a", "table")),
-        {"r0": Q0},
-        stove="stove",
-    )
+def named_world(name: str, seed: int) -> LineWorld:
+    """The line world of the example's problem ``name`` (cook's blocks drawn from ``seed``)."""
+    plugin = get_domain(scene.DOMAIN)
+    return scene.world_of(plugin.check(scene.problem(name, seed)))
 
 
 def discrete_tamp(
@@ -328,42 +203,9 @@ def discrete_replay(blocks: dict[str, int], goal: Any, plan: list[Any]) -> str |
     return None if ok else f"the goal {goal} does not hold at the end"
 
 
-GREY, RED = (-10.0, 10.0), (5.0, 10.0)
-Q0, Q1 = (-5.0, 6.0), (5.0, 6.0)
 # continuous_tamp's problems (the examples' README), by name: the world of a seed
 WORLDS: dict[str, Callable[[int], LineWorld]] = {
-    "tight": lambda seed: LineWorld(
-        {"grey": GREY, "red": RED},
-        {"a": 0.0, "b": -3.0},
-        And(("In", "a", "red"), ("In", "b", "red")),
-        {"r0": Q0},
-    ),
-    "blocked": lambda seed: LineWorld(
-        {"grey": GREY, "red": RED}, {"a": 0.0, "b": 7.5, "c": -9.0}, ("In", "a", "red"), {"r0": Q0}
-    ),
-    "blocked_cost": lambda seed: LineWorld(
-        {"grey": GREY, "red": (2.0, 10.0)},
-        {"a": 0.0, "b": 5.0},
-        And(("In", "a", "red"), ("In", "b", "red")),
-        {"r0": Q0},
-    ),
-    "dual": lambda seed: LineWorld(
-        {"grey": GREY, "red": (-10.0, -8.5), "green": (5.0, 10.0)},
-        {"a": 0.0, "b": -3.0},
-        And(
-            Or(("In", "a", "red"), ("In", "a", "green")),
-            Or(("In", "b", "red"), ("In", "b", "green")),
-        ),
-        {"r0": Q0},
-    ),
-    "cook": cook_world,
-    "mirror": lambda seed: LineWorld(
-        {"grey": GREY, "red": RED},
-        {"a": -2.0},
-        ("AtPose", "a", (2.0, 0.0)),
-        {"r0": Q0, "r1": Q1},
-        poses=(("a", (2.0, 0.0)),),
-    ),
+    name: (lambda seed, name=name: named_world(name, seed)) for name in scene.FAMILIES
 }
 
 

@@ -388,6 +388,7 @@ _MODULES = {  # domain -> the module whose ``PLUGIN`` it is
     "pickplace2d": "lazytamp.domains.pickplace2d.plugin",
     "bottleneck": "lazytamp.domains.bottleneck.plugin",
     "rearrangement": "lazytamp.domains.rearrangement.plugin",
+    "continuous_tamp": "lazytamp.domains.continuous_tamp.plugin",
 }
 DOMAINS: Registry[DomainPlugin[Any]] = Registry("domain")
 for _name, _module in _MODULES.items():
