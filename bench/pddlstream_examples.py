@@ -7,17 +7,17 @@ files read together as PDDLStream's ``stream_pddl`` list.  Per pair: whether the
 streams parse (else the first error, with file:line:col), what they declare (actions, axioms,
 streams, rules, functions, fluent streams, optimizers), and what LAZY would refuse when planning.
 
-Then the problems this script poses on the examples it knows (samplers written from the facts
-in the examples' README: ``continuous_tamp``'s are its domain plugin's, ``discrete_tamp``'s are
-here) are solved through the
-PDDLStream entry point (``lazytamp.planner.pddlstream.solve``, LAZY with A* and h_add, known-value
-binding on as for every PDDLStream problem): status, plan, cost, wall and CPU time and LAZY's
-message, unsolved ones included.  continuous_tamp's problems are the six of its README (``WORLDS``:
-the domain plugin's named problems, posed here on the example's own files), and each solved
-plan is replayed on the line world's geometry (the plugin's ``replay``: ``valid``, else what
+Then the problems this script poses on the examples it knows (the problems and samplers of the
+``continuous_tamp`` and ``discrete_tamp`` domain plugins, written from the facts in the
+examples' README) are solved on the examples' own files through the PDDLStream entry point
+(``lazytamp.planner.pddlstream.solve``, LAZY with A* and h_add, known-value binding on as for
+every PDDLStream problem): status, plan, cost, wall and CPU time and LAZY's message, unsolved
+ones included.  continuous_tamp's problems are the six of its README (``WORLDS``), each solved
+plan replayed on the line world's geometry (the plugin's ``replay``: ``valid``, else what
 fails); discrete_tamp's (``DISCRETE``) on the grid (``discrete_replay``), one of them a place
-while another block is down (the domain's ``Unsafe`` axiom over a negated test).  ``--seeds N`` solves each problem with seeds 0 .. N-1 (its samplers and LAZY seeded alike)
-and reports how many were solved (and valid) and the median times.
+while another block is down (the domain's ``Unsafe`` axiom over a negated test).  ``--seeds N``
+solves each problem with seeds 0 .. N-1 (its samplers and LAZY seeded alike) and reports how
+many were solved (and valid) and the median times.
 
     .venv/bin/python bench/pddlstream_examples.py --seeds 10 --json bench/results/pddlstream_examples.json
 """
@@ -25,21 +25,22 @@ and reports how many were solved (and valid) and the median times.
 from __future__ import annotations
 
 import argparse
-import itertools
 import json
 import statistics
 import sys
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from lazytamp.domains.continuous_tamp import scene, world
+from lazytamp.domains.discrete_tamp import scene as discrete_scene
+from lazytamp.domains.discrete_tamp import world as discrete
 from lazytamp.domains.registry import get_domain
 from lazytamp.planner.pddl.model import PDDLError, StreamFile
 from lazytamp.planner.pddl.parser import load_domain, load_streams, merge_streams
-from lazytamp.planner.pddlstream import PDDLProblem, from_fn, from_gen_fn, from_test
+from lazytamp.planner.pddlstream import PDDLProblem
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_ROOT = (ROOT / ".." / "shared" / "benchmarks" / "pddlstream").resolve()
@@ -118,89 +119,23 @@ def named_world(name: str, seed: int) -> LineWorld:
     return scene.world_of(plugin.check(scene.problem(name, seed)))
 
 
-def discrete_tamp(
-    folder: Path, blocks: dict[str, int], goal: Any, extra: int | None
-) -> PDDLProblem:
-    """Grid poses (x, 0) for x = 0, 1, ...; IK puts the conf one cell above the pose; two poses
-    are collision-free when they differ; a move costs the L1 distance."""
-
-    def poses() -> Iterator[tuple[tuple[int, int]]]:
-        for x in itertools.count(len(blocks)):
-            yield ((x, 0),)
-
-    stream_map = {
-        "sample-pose": from_gen_fn(poses),
-        "inverse-kinematics": from_fn(lambda p: ((p[0], p[1] + 1),)),
-        "test-cfree": from_test(lambda p1, p2: p1 != p2),
-        "Distance": lambda q1, q2: abs(q1[0] - q2[0]) + abs(q1[1] - q2[1]),
-    }
-    q0 = (0, 5)
-    init: list[tuple[Any, ...]] = [
-        ("CanMove",),
-        ("Conf", q0),
-        ("AtConf", q0),
-        ("HandEmpty",),
-        ("=", ("total-cost",), 0),
-    ]
-    for b, x in blocks.items():
-        init += [("Block", b), ("Pose", (x, 0)), ("AtPose", b, (x, 0))]
-    if extra is not None:
-        init.append(("Pose", (extra, 0)))
-    return PDDLProblem(
-        folder / "domain.pddl",
-        {"q100": (100, 100)},
-        folder / "stream.pddl",
-        stream_map,
-        init,
-        goal,
-    )
+def discrete_tamp(folder: Path, grid: GridWorld) -> PDDLProblem:
+    """A grid over ``folder``'s domain and stream files."""
+    return discrete.pddl_problem(folder / "domain.pddl", folder / "stream.pddl", grid)
 
 
-# discrete_tamp's problems: blocks' start cells, the goal, an extra pose in init (or None)
-DISCRETE: dict[str, tuple[dict[str, int], Any, int | None]] = {
-    "pick": ({"b0": 0, "b1": 1}, ("Holding", "b0"), None),
-    "move-one": ({"b0": 0}, ("AtPose", "b0", (3, 0)), 3),
-    # placed while b1 is down: the domain's (not (Unsafe ?p)), whose axiom negates the
-    # test-cfree stream's (CFree ?p ?p2), needs the test to succeed against b1's pose
-    "place-beside": ({"b0": 0, "b1": 1}, ("AtPose", "b0", (3, 0)), 3),
-}
+def discrete_world(name: str) -> GridWorld:
+    """The grid of the discrete_tamp domain's problem ``name``."""
+    plugin = get_domain(discrete_scene.DOMAIN)
+    return discrete_scene.world_of(plugin.check(discrete_scene.problem(name)))
 
 
-def discrete_replay(blocks: dict[str, int], goal: Any, plan: list[Any]) -> str | None:
-    """Check a discrete_tamp plan on the grid, independently of the planner: moves only after a
-    pick or a place (and from the robot's conf), picks and places from the conf one cell above
-    the pose, no place onto another block's cell, then the goal.  None: valid; else what fails."""
-    conf: tuple[int, int] = (0, 5)
-    can_move, held = True, None
-    poses: dict[str, tuple[int, int] | None] = {b: (x, 0) for b, x in blocks.items()}
-    for i, (name, args) in enumerate(plan):
-        where = f"step {i + 1} ({name})"
-        if name == "move":
-            q1, q2 = (tuple(q) for q in args)
-            if not can_move or q1 != conf:
-                return f"{where}: the robot cannot move from {q1} (it is at {conf})"
-            conf, can_move = q2, False
-            continue
-        b, p, q = args[0], tuple(args[1]), tuple(args[2])
-        if q != conf or q != (p[0], p[1] + 1):
-            return f"{where}: the robot at {conf} is not at the conf {q} above {p}"
-        if name == "pick":
-            if poses[b] != p or held is not None:
-                return f"{where}: {b} is not at {p} or the hand is full"
-            poses[b], held = None, b
-        elif name == "place":
-            if held != b:
-                return f"{where}: the robot does not hold {b}"
-            clash = [o for o, op in poses.items() if op == p]
-            if clash:
-                return f"{where}: {b} at {p} collides with {', '.join(clash)}"
-            poses[b], held = p, None
-        else:
-            return f"{where}: unknown action"
-        can_move = True
-    head = goal[0]
-    ok = held == goal[1] if head == "Holding" else poses.get(goal[1]) == tuple(goal[2])
-    return None if ok else f"the goal {goal} does not hold at the end"
+GridWorld = discrete.GridWorld
+discrete_replay = discrete.replay
+# discrete_tamp's problems, by name (``place-beside``: placed while b1 is down, the domain's
+# (not (Unsafe ?p)), whose axiom negates the test-cfree stream's (CFree ?p ?p2), needs the
+# test to succeed against b1's pose)
+DISCRETE: dict[str, GridWorld] = {name: discrete_world(name) for name in discrete_scene.FAMILIES}
 
 
 # continuous_tamp's problems (the examples' README), by name: the world of a seed
@@ -216,7 +151,7 @@ def _continuous(name: str) -> Callable[[Path, int], PDDLProblem]:
 PROBLEMS: dict[str, dict[str, Callable[[Path, int], PDDLProblem]]] = {
     "continuous_tamp": {name: _continuous(name) for name in WORLDS},
     "discrete_tamp": {
-        name: (lambda f, seed, g=g: discrete_tamp(f, *g)) for name, g in DISCRETE.items()
+        name: (lambda f, seed, g=g: discrete_tamp(f, g)) for name, g in DISCRETE.items()
     },
 }
 # the replay of a solved problem's plan, where the script has one
@@ -226,7 +161,7 @@ REPLAYS: dict[str, Callable[[int, list[Any]], str | None]] = {
 }
 REPLAYS.update(
     {
-        f"discrete_tamp/{name}": (lambda seed, plan, g=g: discrete_replay(g[0], g[1], plan))
+        f"discrete_tamp/{name}": (lambda seed, plan, g=g: discrete_replay(g, plan))
         for name, g in DISCRETE.items()
     }
 )

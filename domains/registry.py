@@ -389,6 +389,7 @@ _MODULES = {  # domain -> the module whose ``PLUGIN`` it is
     "bottleneck": "lazytamp.domains.bottleneck.plugin",
     "rearrangement": "lazytamp.domains.rearrangement.plugin",
     "continuous_tamp": "lazytamp.domains.continuous_tamp.plugin",
+    "discrete_tamp": "lazytamp.domains.discrete_tamp.plugin",
 }
 DOMAINS: Registry[DomainPlugin[Any]] = Registry("domain")
 for _name, _module in _MODULES.items():

@@ -144,6 +144,6 @@ def test_the_discrete_replay_refuses_a_place_onto_another_block():
         ("place", ("b0", (1, 0), (1, 1))),
     ]
     blocks = {"b0": 0, "b1": 1}
-    failure = bench.discrete_replay(blocks, ("AtPose", "b0", (1, 0)), plan)
-    assert failure == "step 4 (place): b0 at (1, 0) collides with b1"
-    assert bench.discrete_replay(blocks, ("Holding", "b0"), plan[:2]) is None
+    failure = bench.discrete_replay(bench.GridWorld(blocks, ("AtPose", "b0", (1, 0))), plan)
+    assert failure == "step 3: place: b0 at (1, 0) collides with b1"
+    assert bench.discrete_replay(bench.GridWorld(blocks, ("Holding", "b0")), plan[:2]) is None

@@ -65,8 +65,14 @@ def _solved_example() -> tuple[CheckedDocument[Any], dict[str, Any]]:
 
 
 def test_registry_names_domains_and_refuses_unknown_ones() -> None:
-    assert domain_names() == ["bottleneck", "continuous_tamp", "pickplace2d", "rearrangement"]
-    assert "pickplace2d" in DOMAINS and len(domain_modules()) == 4
+    assert domain_names() == [
+        "bottleneck",
+        "continuous_tamp",
+        "discrete_tamp",
+        "pickplace2d",
+        "rearrangement",
+    ]
+    assert "pickplace2d" in DOMAINS and len(domain_modules()) == 5
     with pytest.raises(UnknownDomainError, match="unknown domain 'nowhere'; installed: bottleneck"):
         get_domain("nowhere")
 
