@@ -112,3 +112,14 @@ def test_the_drawing_and_the_hooks_it_lacks():
     assert [(g.body, g.target) for g in drawing.goals] == [("b0", "c3")]
     with pytest.raises(UnsupportedHook, match="'discrete_tamp' has no graph encoding"):
         PLUGIN.encode(checked)
+
+
+def test_the_example_document_solves_through_the_cli(tmp_path, capsys):
+    from lazytamp.server.cli import main
+
+    example = ROOT / "examples" / "discrete_tamp_place_beside.json"
+    out = tmp_path / "solution.json"
+    assert main(["solve", str(example), "--time-limit", "20", "--json", str(out)]) == 0
+    assert "status=solved" in capsys.readouterr().out
+    assert main(["validate", str(example), str(out)]) == 0
+    assert ProblemDocument.model_validate_json(example.read_text()) == problem("place-beside")
