@@ -257,11 +257,14 @@ def generate(family: str, split: str, count: int, seed: int) -> list[ProblemDocu
     for i in range(count):
         rng = problem_rng(seed, i, split)
         for _ in range(100):
-            scene = _cook(rng) if family == "cook" else dict(base.scene)
-            scene["blocks"] = [
-                {**b, "x": round(b["x"] + float(rng.uniform(-JITTER, JITTER)), 4)}
-                for b in scene["blocks"]
-            ]
+            if family == "cook":
+                scene = _cook(rng)
+            else:
+                scene = dict(base.scene)
+                scene["blocks"] = [
+                    {**b, "x": round(b["x"] + float(rng.uniform(-JITTER, JITTER)), 4)}
+                    for b in scene["blocks"]
+                ]
             try:
                 Scene.model_validate(scene)
                 break
