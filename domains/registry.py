@@ -44,6 +44,7 @@ from lazytamp.planner.pddl.model import Atom
 from lazytamp.planner.policy.graph import StateEncoder
 from lazytamp.planner.registry import Registry
 from lazytamp.planner.structs import LazyResult, PDDLStreamProblem
+from lazytamp.planner.values import ValueCodec, ValueHook
 
 Fact = list[str]
 S = TypeVar("S")  # a domain's parsed scene
@@ -323,6 +324,17 @@ class DomainPlugin(ABC, Generic[S]):
             return self.encode(checked, state)
 
         return encode_state
+
+    def value_hooks(self) -> tuple[ValueHook, ...]:
+        """How the domain's own value types (a pose, a grasp, a trajectory) are written as JSON,
+        one ``ValueHook`` per type, for Φ's samples (``lazytamp.planner.values``; a value of a
+        type without a hook is not kept).  Default: none (numbers, strings, tuples, lists and
+        numpy arrays need none)."""
+        return ()
+
+    def value_codec(self) -> ValueCodec:
+        """The codec of ``value_hooks`` (what ``PDDLStreamProblem.codec`` carries)."""
+        return ValueCodec(self.value_hooks())
 
     def check_document(self, doc: ProblemDocument) -> ProblemDocument:
         """The checked envelope alone (what a store keeps)."""

@@ -64,7 +64,11 @@ def solve_document(
     """Validate, build and solve one problem document; the result and the solution JSON."""
     started = time.perf_counter()  # building the problem counts against the time limit
     checked, plugin = load(data)
-    problem = replace(plugin.build(checked, seed=seed), encoder=plugin.encoder(checked))
+    problem = replace(
+        plugin.build(checked, seed=seed),
+        encoder=plugin.encoder(checked),
+        codec=plugin.value_codec(),
+    )
     result = lazy(
         problem,
         config,

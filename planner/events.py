@@ -72,6 +72,7 @@ class StreamEvaluated(Event):
     inputs: Sequence[Any]  # the concrete input values (to_dict() renders them JSON-safe)
     outputs: Sequence[Any] | None  # the concrete output values; None when it failed
     error: str | None = None
+    replayed: bool = False  # the outputs are a warm start's prior sample (lazy.replay)
 
 
 @dataclass(slots=True)

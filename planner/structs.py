@@ -31,6 +31,7 @@ from lazytamp.planner.samplers import StreamMap
 
 if TYPE_CHECKING:
     from lazytamp.planner.policy.graph import StateEncoder
+    from lazytamp.planner.values import ValueCodec
 
 
 @dataclass
@@ -47,6 +48,9 @@ class PDDLStreamProblem:
     functions: dict[str, Callable[..., Any]] = field(default_factory=dict)
     numeric: dict[tuple[str, tuple[str, ...]], float] = field(default_factory=dict)
     unit_costs: bool = False
+    # how the domain's values are written as JSON (Φ's samples, lazytamp.planner.lazy.replay);
+    # None: the codec without domain hooks (numbers, strings, tuples, arrays)
+    codec: ValueCodec | None = None
 
     def value(self, name: str) -> Any:
         return self.values.get(name, name)
@@ -80,6 +84,9 @@ class LazyConfig:
     # tolerated, each a failed evaluation, before the run stops with "sampler_error" naming the
     # first; 0: stop at the first; None: never stop for them (the message still names the first)
     max_sampler_errors: int | None = 0
+    # a warm start's refinement first replays the successful outputs its prior Φ kept for each
+    # stream instance, then samples (lazytamp.planner.lazy.replay); a cold run has none
+    replay: bool = True
 
 
 @dataclass(frozen=True)
@@ -100,6 +107,12 @@ class LazyStats:
     search_seconds: float = 0.0
     refine_seconds: float = 0.0
     total_seconds: float = 0.0
+    # Φ's samples (lazytamp.planner.lazy.replay): evaluations answered by a prior's sample
+    # (counted in stream_evaluations), successful outputs kept for later runs, and those not
+    # kept (no codec for a value, or too long)
+    samples_replayed: int = 0
+    samples_kept: int = 0
+    samples_refused: int = 0
 
 
 @dataclass

@@ -62,7 +62,13 @@ from lazytamp.domains.rearrangement.paper_results import PAPER
 from lazytamp.domains.rearrangement.placing import place_block, place_block_at
 from lazytamp.domains.rearrangement.plan_format import load_plan
 from lazytamp.domains.rearrangement.scene import Pose, World
-from lazytamp.domains.rearrangement.streams import Conf, Grasp, RearrangementStreams, Trajectory
+from lazytamp.domains.rearrangement.streams import (
+    VALUE_HOOKS,
+    Conf,
+    Grasp,
+    RearrangementStreams,
+    Trajectory,
+)
 from lazytamp.domains.rearrangement.validator import validate
 from lazytamp.domains.registry import (
     CheckedDocument,
@@ -79,6 +85,7 @@ from lazytamp.domains.view import Ghost, Move, PlanMotion
 from lazytamp.planner.pddl.model import And, Atom, Domain, StreamFile
 from lazytamp.planner.pddl.parser import parse_domain, parse_streams
 from lazytamp.planner.structs import BoundAction, LazyResult, PDDLStreamProblem
+from lazytamp.planner.values import ValueHook
 
 HERE = Path(__file__).resolve().parent
 INITIAL_CONF = "q_init"
@@ -297,6 +304,7 @@ class RearrangementPlugin(DomainPlugin[RearrangementScene]):
             goal=goal,
             values=values,
             name=checked.name,
+            codec=self.value_codec(),
         )
         return problem, streams
 
@@ -336,6 +344,10 @@ class RearrangementPlugin(DomainPlugin[RearrangementScene]):
         self, family: str, split: str, count: int, seed: int
     ) -> Iterator[ProblemDocument]:
         return generators.iter_problems(family, split, count, seed)
+
+    def value_hooks(self) -> tuple[ValueHook, ...]:
+        """Poses, grasps, confs and trajectories as JSON (``streams.VALUE_HOOKS``)."""
+        return VALUE_HOOKS
 
     def draw(self, checked: Checked) -> Drawing:
         """The Panda (its URDF at the origin, at the scene's start conf), the table tops and the

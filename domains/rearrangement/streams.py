@@ -45,6 +45,7 @@ from lazytamp.domains.rearrangement.kinematics import ik_attempt, solve_ik
 from lazytamp.domains.rearrangement.motion import plan_motion
 from lazytamp.domains.rearrangement.scene import Pose, World
 from lazytamp.planner.samplers import StreamMap, from_gen_fn, from_test
+from lazytamp.planner.values import ValueHook
 
 GRASP_DEPTH = 0.015  # grasp target this far below the block's top face (palm stays clear)
 GRASP_MARGIN = 0.002  # clearance of the open hand from the block being grasped
@@ -101,6 +102,28 @@ class Trajectory:
 
     def to_json(self) -> list[dict[str, Any]]:
         return [s.to_json() for s in self.segments]
+
+
+def _segment(data: tuple[Any, ...]) -> Segment:
+    kind, holding, gripper, path, held = data
+    return Segment(kind, holding, gripper, list(path), held)
+
+
+VALUE_HOOKS: tuple[ValueHook, ...] = (
+    ValueHook("pose", Pose, lambda p: (p.pos, p.quat), lambda d: Pose(*d)),
+    ValueHook("grasp", Grasp, lambda g: (g.pose, g.k), lambda d: Grasp(*d)),
+    ValueHook("conf", Conf, lambda c: c.q, Conf),
+    ValueHook("held", Held, lambda h: (h.block, h.grasp), lambda d: Held(*d)),
+    ValueHook(
+        "segment",
+        Segment,
+        lambda s: (s.kind, s.holding, s.gripper, list(s.path), s.held),
+        _segment,
+    ),
+    ValueHook("trajectory", Trajectory, lambda t: list(t.segments), Trajectory),
+)
+"""How the stream values are written as JSON (``lazytamp.planner.values``; Φ's samples): a
+segment's swept volumes are a cache, recomputed when a replayed trajectory is tested."""
 
 
 def top_grasp(size: tuple[float, float, float], k: int) -> Grasp:

@@ -98,6 +98,7 @@ from lazytamp.planner.lazy.optimistic import (
 )
 from lazytamp.planner.lazy.priority import LazyAStarPriority, LazyPriority, make_lazy_priority
 from lazytamp.planner.lazy.refine import RefinementResult, SamplerErrors, refine_detailed
+from lazytamp.planner.lazy.replay import SampleReplay
 from lazytamp.planner.lazy.skeleton import SkeletonSpace
 from lazytamp.planner.pddl.model import And, Atom, Condition, Exists, Forall, Imply, Not, Or
 from lazytamp.planner.policy import Policy, get_policy
@@ -601,6 +602,7 @@ def set_up(
         errors=SamplerErrors(limit=config.max_sampler_errors),
         costs=costs,
         fluents=fluents if fluents else None,
+        replay=SampleReplay(table, problem.codec, replay=config.replay),
     )
 
 
@@ -646,6 +648,8 @@ class Run:
     has_stop: bool = False  # whether the space polls should_stop within expansions
     costs: ActionCosts | None = None  # the actions' costs (None: one per action)
     fluents: FluentStreams | None = None  # the fluent streams (None: there are none)
+    # Φ's samples: a warm start's replayed, this run's kept (lazytamp.planner.lazy.replay)
+    replay: SampleReplay | None = None
 
     def attach(self) -> None:
         """Wire the run into the space: node_expanded events, and ``should_stop`` polled within
@@ -781,9 +785,16 @@ class Run:
             errors=self.errors,
             fluents=self.fluents,
             states=None if self.fluents is None else path_states(skeleton.node),
+            replay=self.replay,
         )
-        self.stats.refine_seconds += time.perf_counter() - t0
-        self.stats.stream_evaluations += rr.evaluations
+        stats = self.stats
+        stats.refine_seconds += time.perf_counter() - t0
+        stats.stream_evaluations += rr.evaluations
+        if self.replay is not None:
+            replay = self.replay
+            stats.samples_replayed = replay.replayed
+            stats.samples_kept = replay.kept
+            stats.samples_refused = replay.refused
         return rr
 
     def solved(self, skeleton: Skeleton, bindings: dict[str, Any]) -> LazyResult:

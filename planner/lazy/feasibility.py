@@ -62,12 +62,22 @@ The rule here (``phi_with_prior``), measured on held-out Clutter problems:
 The store keeps raw counts (per run and per scene, ``lazytamp.db``); the rule is applied when a
 run reads its starting Φ, so a prior can be recomputed under another rule without rerunning.
 The same holds for Φ shared by different problems (goals) of one scene.
+
+Samples beside the counts
+-------------------------
+
+Φ also keeps a few successful outputs per key (``keep_sample``, bounded, encoded: a
+``lazytamp.planner.lazy.replay.Sample``), and a warm start's prior brings the ones earlier runs
+kept (``prior_samples``), which refinement replays before it samples (``SampleReplay``).  They
+change no count and no φ.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable, Iterator, Sequence
 from typing import TYPE_CHECKING, Any, Protocol, cast, runtime_checkable
+
+from lazytamp.planner.lazy.replay import Sample, SampleShelf
 
 if TYPE_CHECKING:  # only the .key attribute of a stream instance is used
     from lazytamp.planner.lazy.cg import StreamInstance
@@ -107,6 +117,24 @@ class Feasibility(Protocol):
         table was made without an explicit ``prior_strength``."""
         ...
 
+    def prior_samples(self, key: str) -> Sequence[Sample]:
+        """The successful outputs of ``key`` a warm start's prior kept (plan samples first;
+        none for a cold run): what refinement replays (``SampleReplay``)."""
+        ...
+
+    def wants_sample(self, key: str) -> bool:
+        """Whether this run still keeps a sample of ``key`` that is not a plan's (bounded)."""
+        ...
+
+    def keep_sample(self, key: str, sample: Sample) -> None:
+        """Keep one of this run's successful outputs of ``key`` (bounded per key, a plan's
+        ahead of the others)."""
+        ...
+
+    def samples(self) -> Iterable[tuple[str, Sample]]:
+        """Every (key, sample) this run kept (not the prior's)."""
+        ...
+
 
 PRIOR_STRENGTH = 1.0
 """m: the most attempts a warm start's prior counts weigh per key (``phi_with_prior``) when h
@@ -128,7 +156,7 @@ class InMemoryFeasibility:
     from other runs (a warm start), read through ``phi_with_prior``.  ``attempts`` / ``successes``
     / ``items`` report prior and own together; ``own_items`` what this run recorded."""
 
-    __slots__ = ("_counts", "_explicit", "_prior", "_strength")
+    __slots__ = ("_counts", "_explicit", "_prior", "_prior_samples", "_samples", "_strength")
 
     def __init__(
         self,
@@ -136,9 +164,13 @@ class InMemoryFeasibility:
         *,
         prior: Iterable[tuple[str, int, int]] = (),
         prior_strength: float | None = None,
+        prior_samples: Iterable[tuple[str, Sample]] = (),
     ) -> None:
         """``prior_strength``: m of ``phi_with_prior``; None lets the run choose it
-        (``resolve_prior_strength``; ``PRIOR_STRENGTH`` until then)."""
+        (``resolve_prior_strength``; ``PRIOR_STRENGTH`` until then).  ``prior_samples``:
+        (key, sample) rows earlier runs kept, for refinement to replay."""
+        self._samples = SampleShelf()
+        self._prior_samples = SampleShelf(prior_samples)
         self._counts: dict[str, list[int]] = {}
         for key, (attempts, successes) in (counts or {}).items():
             _check_counts(key, attempts, successes)
@@ -168,6 +200,18 @@ class InMemoryFeasibility:
 
     def prior_proven(self) -> frozenset[str]:
         return prior_proven_of(self._prior)
+
+    def prior_samples(self, key: str) -> Sequence[Sample]:
+        return self._prior_samples.get(key)
+
+    def wants_sample(self, key: str) -> bool:
+        return self._samples.has_room(key)
+
+    def keep_sample(self, key: str, sample: Sample) -> None:
+        self._samples.add(key, sample)
+
+    def samples(self) -> Iterator[tuple[str, Sample]]:
+        return self._samples.items()
 
     def attempts(self, key: str) -> int:
         c = self._counts.get(key)

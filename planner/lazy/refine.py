@@ -34,6 +34,13 @@ were recorded, the one reused is drawn uniformly with the seeded ``rng``.  A flu
 sampler receives the facts of the state its action is applied in (``fluents=[...]``, on concrete
 values) and Φ counts its evaluations under the key that includes them
 (``lazytamp.planner.lazy.fluents``).
+
+**Sample replay (warm start).**  The line ō = next(σ) is ``next_output``: given a
+``SampleReplay`` whose Φ carries a prior's samples, a stream instance with outputs first gets
+the outputs that succeeded for its CG key and its concrete inputs in the prior, one per
+evaluation, then its sampler's (``lazytamp.planner.lazy.replay``); tests are always evaluated.
+Φ records either kind of evaluation alike, and every success is offered to Φ to keep for later
+runs, as are the outputs of the solution when the refinement grounds every action.
 """
 
 from __future__ import annotations
@@ -47,8 +54,9 @@ from lazytamp.planner.events import Emitter, FeasibilityUpdated, StreamEvaluated
 from lazytamp.planner.lazy.cg import is_optimistic
 from lazytamp.planner.lazy.feasibility import Feasibility
 from lazytamp.planner.lazy.fluents import FluentStreams
+from lazytamp.planner.lazy.replay import SampleReplay
 from lazytamp.planner.pddl.model import Atom
-from lazytamp.planner.samplers import SamplerPool, stop_scope
+from lazytamp.planner.samplers import Outcome, SamplerPool, stop_scope
 from lazytamp.planner.structs import PDDLStreamProblem
 
 
@@ -101,7 +109,7 @@ def sampler_error_message(
 class RefinementResult:
     bindings: dict[str, Any] | None  # optimistic object -> concrete value; None on failure
     failed_index: int | None  # deepest action index where a pass hit a dead end
-    evaluations: int  # stream evaluations performed
+    evaluations: int  # stream evaluations performed (replayed samples included)
     passes: int  # passes started
     stopped: bool = False  # interrupted by should_stop (deadline / cancel)
     sampler_error: str | None = None  # set when the run's sampler errors went over their limit
@@ -125,9 +133,11 @@ def refine_detailed(
     errors: SamplerErrors | None = None,
     fluents: FluentStreams | None = None,
     states: Sequence[frozenset[Atom]] | None = None,
+    replay: SampleReplay | None = None,
 ) -> RefinementResult:
     """Algorithm "Skeleton Refinement" on a list of GroundActions; see the module docstring.
-    With fluent streams, ``states[i]`` is the state action i is applied in (``fluents``)."""
+    With fluent streams, ``states[i]`` is the state action i is applied in (``fluents``);
+    ``replay`` replays a prior's samples and keeps this run's (``next_output``)."""
     if n_max < 1:
         raise ValueError(f"n_max must be at least 1, got {n_max}")
     pool = pool if pool is not None else SamplerPool(problem.stream_map)
@@ -169,8 +179,9 @@ def refine_detailed(
                         )
                         for f in facts
                     ]
-                with stop_scope(should_stop):
-                    outcome = pool.get(inst.stream, inputs, state_facts).next()
+                outcome, replayed = next_output(
+                    inst, key, inputs, state_facts, pool, replay, should_stop
+                )
                 evaluations += 1
                 if not outcome.outputs and should_stop is not None and should_stop():
                     # cut short by the deadline / cancel flag: not a refutation, keep Φ as is
@@ -189,6 +200,7 @@ def refine_detailed(
                             inputs=inputs,  # raw values: to_dict() renders them JSON-safe
                             outputs=out,
                             error=error,
+                            replayed=replayed,
                         )
                     )
                     em.emit(
@@ -205,6 +217,8 @@ def refine_detailed(
                 if out is None:
                     ok = False
                     break  # stream failed
+                if replay is not None and not replayed and inst.outputs:
+                    replay.keep(key, inputs, state_facts, out)
                 for obj, v in zip(inst.outputs, out, strict=True):
                     groundings[obj] = v
             if ok:
@@ -216,8 +230,59 @@ def refine_detailed(
                 grounded_all = False
                 break  # dead end: back to the first action
         if grounded_all:
+            if replay is not None:
+                keep_plan_samples(skeleton, groundings, problem, replay, fluents, states)
             return RefinementResult(groundings, deepest, evaluations, d + 1)
     return RefinementResult(None, deepest, evaluations, n_max)
+
+
+def next_output(
+    inst: Any,
+    key: str,
+    inputs: tuple[Any, ...],
+    state_facts: list[tuple[Any, ...]] | None,
+    pool: SamplerPool,
+    replay: SampleReplay | None,
+    should_stop: Callable[[], bool] | None,
+) -> tuple[Outcome, bool]:
+    """ō = next(σ): one evaluation of stream instance ``inst`` (CG key ``key``) on concrete
+    ``inputs``; True beside the outcome when it is a prior's sample replayed (``SampleReplay``:
+    a stream with outputs, under a warm start), else the sampler was evaluated."""
+    if replay is not None and inst.outputs:
+        out = replay.replayed_output(key, inputs, state_facts, len(inst.outputs))
+        if out is not None:
+            return Outcome([out]), True
+    with stop_scope(should_stop):
+        return pool.get(inst.stream, inputs, state_facts).next(), False
+
+
+def keep_plan_samples(
+    skeleton: Sequence[Any],
+    groundings: dict[str, Any],
+    problem: PDDLStreamProblem,
+    replay: SampleReplay,
+    fluents: FluentStreams | None,
+    states: Sequence[frozenset[Atom]] | None,
+) -> None:
+    """Offer Φ the outputs of every stream instance of a grounded skeleton (``in_plan``: kept
+    ahead of the other samples of their keys)."""
+    value = problem.value
+
+    def concrete(x: str) -> Any:
+        return groundings[x] if is_optimistic(x) else value(x)
+
+    for i, action in enumerate(skeleton):
+        for inst in action.streams:
+            if not inst.outputs:
+                continue
+            key, state_facts = inst.key, None
+            if fluents is not None and states is not None and inst.stream in fluents.fluents:
+                facts = fluents.facts(inst.stream, states[i])
+                key = fluents.key(inst, facts)
+                state_facts = [(f.predicate, *(concrete(x) for x in f.args)) for f in facts]
+            inputs = tuple(concrete(x) for x in inst.inputs)
+            outputs = tuple(groundings[o] for o in inst.outputs)
+            replay.keep(key, inputs, state_facts, outputs, in_plan=True)
 
 
 def refine(
