@@ -11,7 +11,11 @@ warm from the Φ its cold run left, once per ``--rules`` entry:
 - ``prior@M``: the same with strength M instead (e.g. ``prior@0.1,prior@1`` side by side);
 - ``prior-g``: the prior in g only, m = 1: the feedback-cost heuristic does not learn the
   prior's failures (``FeedbackCostHeuristic``), the ablation of h learning them;
-- ``raw``: the Φ as this run's own counts (the rule before the prior, for comparison).
+- ``raw``: the Φ as this run's own counts (the rule before the prior, for comparison);
+- ``RULE+replay`` (e.g. ``prior+replay``): RULE, and the warm refinement replays the samples the
+  cold run kept (``lazytamp.planner.lazy.replay``: per CG key, outputs that succeeded, tried
+  first when their inputs match); without ``+replay`` a warm run samples from scratch
+  (``LazyConfig(replay=False)``).
 
 Every run is one spawned process (pybullet worlds never share a process), one at a time, the
 cold and warm runs of a problem back to back.  Times are wall (``seconds``) and CPU
@@ -19,14 +23,15 @@ cold and warm runs of a problem back to back.  Times are wall (``seconds``) and 
 ``--repeat K`` runs every solved (problem, rule) K times, cold and warm interleaved, and
 takes the median time (a sub-second solve varies up to 2x between identical runs here).
 Per problem the JSON holds each run's status, skeletons, expansions, stream evaluations and
-times, and the warm prior's size (keys, keys with φ < 1 by the raw rule, the largest raw c);
+times (and samples replayed), and the warm prior's size (keys, keys with φ < 1 by the raw rule,
+the largest raw c, samples);
 the summary gives solved counts, medians and the warm / cold CPU ratio per problem solved by both.
 ``--goal-edit`` also solves each problem's scene with an edited goal (``edit_goal``: the last
 goal atom dropped, or a single atom's table moved to the next table), cold and warm from the
 *original* problem's Φ: Φ shared by different problems of one scene (``"edit"`` in the JSON).
 
     .venv/bin/python bench/warm_start.py --family clutter,stacking --count 20 --seed 7200 \
-        --time-limit 30 --rules prior,prior-g --goal-edit --repeat 3 --json OUT [--resume]
+        --time-limit 30 --rules prior,prior+replay --goal-edit --repeat 3 --json OUT [--resume]
 """
 
 from __future__ import annotations
@@ -53,7 +58,8 @@ def _g_only() -> type:
 
 
 def solve_one(doc_json: dict[str, Any], time_limit: float, prior: Any, rule: str, out: Any) -> None:
-    """Worker process: plan one problem cold (``prior`` None) or warm; put a result dict."""
+    """Worker process: plan one problem cold (``prior`` None) or warm from ``prior`` (the cold
+    run's ``{"phi": rows, "samples": rows}``); put a result dict."""
     from lazytamp.domains.rearrangement.plugin import PLUGIN
     from lazytamp.domains.registry import ProblemDocument
     from lazytamp.planner.lazy.algorithm import lazy
@@ -62,29 +68,38 @@ def solve_one(doc_json: dict[str, Any], time_limit: float, prior: Any, rule: str
         InMemoryFeasibility,
         phi_of_counts,
     )
+    from lazytamp.planner.lazy.replay import Sample
     from lazytamp.planner.structs import LazyConfig
 
     _GOnly = _g_only()
     doc = ProblemDocument.model_validate(doc_json)
     res: dict[str, Any] = {"name": doc.name, "rule": rule}
+    replay = rule.endswith("+replay")
+    base = rule.removesuffix("+replay")
     try:
         problem, _ = PLUGIN.build_streams(PLUGIN.check(doc), seed=0)
+        phi = prior["phi"] if prior is not None else []
+        samples = [(k, Sample(i, o, bool(p))) for k, i, o, p in prior["samples"]] if replay else []
         if prior is None:
             table = InMemoryFeasibility()
-        elif rule == "raw":
-            table = InMemoryFeasibility({k: (a, s) for k, a, s in prior})
+        elif base == "raw":
+            table = InMemoryFeasibility({k: (a, s) for k, a, s in phi}, prior_samples=samples)
         else:
             # "prior": m as the run chooses it; "prior@M": M; "prior-g": m = 1, h never told
-            given = rule.partition("@")[2]
-            strength = float(given) if given else (PRIOR_STRENGTH if rule == "prior-g" else None)
-            kind = _GOnly if rule == "prior-g" else InMemoryFeasibility
-            table = kind(prior=[tuple(r) for r in prior], prior_strength=strength)
-        if prior:
-            res["prior_keys"] = len(prior)
-            res["prior_failing"] = sum(1 for _, a, s in prior if s < a)
-            res["prior_max_raw_cost"] = max(1 / phi_of_counts(a, s) for _, a, s in prior)
+            given = base.partition("@")[2]
+            strength = float(given) if given else (PRIOR_STRENGTH if base == "prior-g" else None)
+            kind = _GOnly if base == "prior-g" else InMemoryFeasibility
+            table = kind(
+                prior=[tuple(r) for r in phi], prior_strength=strength, prior_samples=samples
+            )
+        if phi:
+            res["prior_keys"] = len(phi)
+            res["prior_failing"] = sum(1 for _, a, s in phi if s < a)
+            res["prior_max_raw_cost"] = max(1 / phi_of_counts(a, s) for _, a, s in phi)
+            res["prior_samples"] = len(samples)
+        config = LazyConfig(replay=replay)
         t, c = time.perf_counter(), time.process_time()
-        result = lazy(problem, LazyConfig(), time_limit=time_limit, seed=0, feasibility=table)
+        result = lazy(problem, config, time_limit=time_limit, seed=0, feasibility=table)
         res.update(
             seconds=time.perf_counter() - t,
             cpu_seconds=time.process_time() - c,
@@ -93,9 +108,11 @@ def solve_one(doc_json: dict[str, Any], time_limit: float, prior: Any, rule: str
             skeletons=result.stats.skeletons,
             expansions=result.stats.expansions,
             stream_evaluations=result.stats.stream_evaluations,
+            samples_replayed=result.stats.samples_replayed,
         )
         if prior is None:
             res["phi"] = [list(r) for r in table.items()]
+            res["samples"] = [[k, s.inputs, s.outputs, s.in_plan] for k, s in table.samples()]
     except Exception as exc:  # noqa: BLE001 - a crash is a result to report
         res.update(status="error", solved=False, message=f"{type(exc).__name__}: {exc}")
     out.put(res)
@@ -214,6 +231,7 @@ def summarize(rows: list[dict[str, Any]], rules: list[str]) -> dict[str, Any]:
             "stream_evaluations_warm_median": _quantile(
                 _runs(both, rule, "stream_evaluations"), 0.5
             ),
+            "samples_replayed_warm_median": _quantile(_runs(both, rule, "samples_replayed"), 0.5),
             "zero_skeleton_runs": sum(1 for r in rows if r[rule].get("skeletons", 0) == 0),
         }
     return out
@@ -251,7 +269,9 @@ def main() -> None:
     ap.add_argument("--count", type=int, default=10)
     ap.add_argument("--time-limit", type=float, default=30.0)
     ap.add_argument(
-        "--rules", default="prior", help="comma-separated: prior, prior@M, prior-g, raw"
+        "--rules",
+        default="prior",
+        help="comma-separated: prior, prior@M, prior-g, raw, each also as RULE+replay",
     )
     ap.add_argument("--goal-edit", action="store_true", help="also cold vs warm after a goal edit")
     ap.add_argument(
@@ -276,7 +296,7 @@ def main() -> None:
                 continue
             cold = run(doc, args.time_limit, None, "cold")
             row: dict[str, Any] = {"name": doc["name"], "family": family, "cold": cold}
-            prior = cold.pop("phi", [])
+            prior = {"phi": cold.pop("phi", []), "samples": cold.pop("samples", [])}
             for rule in rules:
                 row[rule] = run(doc, args.time_limit, prior, rule)
             repeat_solved(row, doc, args.time_limit, prior, rules, args.repeat)
@@ -286,6 +306,7 @@ def main() -> None:
                 edit: dict[str, Any] = {"name": edited["name"], "goal": edited["goal"]}
                 edit["cold"] = run(edited, args.time_limit, None, "cold")
                 edit["cold"].pop("phi", None)
+                edit["cold"].pop("samples", None)
                 for rule in rules:
                     edit[rule] = run(edited, args.time_limit, prior, rule)
                 repeat_solved(edit, edited, args.time_limit, prior, rules, args.repeat)
