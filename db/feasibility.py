@@ -12,6 +12,11 @@ planner's hot path -- and moves rows to and from SQLite:
   ``warm_start`` in the solver configuration); ``delta()`` is what this run itself added, merged
   into ``phi_scene`` when the run ends, so a later run on the same scene can start from it.
 
+Beside the counts, a run keeps a few successful outputs per key (``keep_sample``, bounded,
+tagged JSON: ``lazytamp.planner.lazy.replay``); they are merged into ``phi_scene_samples`` with
+the counts, and a warm start (``load``) brings the scene's back as ``prior_samples``, which its
+refinement replays before sampling.
+
 The starting rows are a *prior*: ``phi`` reads them through the planner's
 ``phi_with_prior`` (their weight bounded by ``prior_strength`` attempts per key, this run's own
 counts at full weight), not as this run's counts; see ``lazytamp.planner.lazy.feasibility`` for
@@ -22,7 +27,7 @@ prior can be recomputed under another rule without rerunning.
 from __future__ import annotations
 
 import sqlite3
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Sequence
 
 from lazytamp.db import queries
 from lazytamp.planner.lazy.feasibility import (
@@ -31,18 +36,23 @@ from lazytamp.planner.lazy.feasibility import (
     prior_failures_of,
     prior_proven_of,
 )
+from lazytamp.planner.lazy.replay import Sample, SampleShelf
 
 
 class SQLiteFeasibility:
-    """Attempts / successes per CG key, starting from ``base`` rows (key, attempts, successes)."""
+    """Attempts / successes per CG key, starting from ``base`` rows (key, attempts, successes),
+    and the samples kept per key, starting from ``base_samples`` (key, ``Sample``: the prior's)."""
 
     def __init__(
         self,
         base: Iterable[tuple[str, int, int]] = (),
         *,
         prior_strength: float | None = None,
+        base_samples: Iterable[tuple[str, Sample]] = (),
     ) -> None:
         """``prior_strength``: m of ``phi_with_prior``; None lets the run choose it."""
+        self._prior_samples = SampleShelf(base_samples)
+        self._samples = SampleShelf()
         self._attempts: dict[str, int] = {}
         self._successes: dict[str, int] = {}
         for key, attempts, successes in base:
@@ -89,6 +99,19 @@ class SQLiteFeasibility:
         if not self._explicit:
             self._strength = strength
 
+    def prior_samples(self, key: str) -> Sequence[Sample]:
+        return self._prior_samples.get(key)
+
+    def wants_sample(self, key: str) -> bool:
+        return self._samples.has_room(key)
+
+    def keep_sample(self, key: str, sample: Sample) -> None:
+        self._samples.add(key, sample)
+
+    def samples(self) -> Iterator[tuple[str, Sample]]:
+        """The samples this run kept (not the prior's)."""
+        return self._samples.items()
+
     def __len__(self) -> int:
         return len(self._attempts)
 
@@ -110,8 +133,11 @@ class SQLiteFeasibility:
 
     @classmethod
     def load(cls, conn: sqlite3.Connection, scene_key: str) -> SQLiteFeasibility:
-        """Start from a scene's aggregated Φ."""
-        return cls(queries.phi_scene_rows(conn, scene_key))
+        """Start from a scene's aggregated Φ and its kept samples."""
+        return cls(
+            queries.phi_scene_rows(conn, scene_key),
+            base_samples=queries.phi_scene_samples(conn, scene_key),
+        )
 
     @classmethod
     def load_run(cls, conn: sqlite3.Connection, run_id: int) -> SQLiteFeasibility:
@@ -124,5 +150,9 @@ class SQLiteFeasibility:
         queries.upsert_phi_run(conn, run_id, rows)
         return len(rows)
 
-    def merge_into_scene(self, conn: sqlite3.Connection, scene_key: str) -> None:
+    def merge_into_scene(
+        self, conn: sqlite3.Connection, scene_key: str, run_id: int | None = None
+    ) -> None:
+        """Add this run's own counts and its kept samples to the scene's."""
         queries.merge_phi_scene(conn, scene_key, self.delta())
+        queries.merge_phi_samples(conn, scene_key, self.samples(), run_id)

@@ -6,7 +6,8 @@ events (by count and by bytes), Φ rows.  ``prune_runs`` deletes finished runs -
 queued or running one -- with their events, search-tree nodes and per-run Φ rows (the
 schema's ``ON DELETE CASCADE``), and the batches left without runs; the scenes' Φ
 (``phi_scene``, the feasibility database of the paper's Section "Incorporating Feedback"
-that a warm start reads) is stored merged, apart from the runs, and is kept whole.
+that a warm start reads, and its kept samples, ``phi_scene_samples``) is stored merged, apart
+from the runs, and is kept whole.
 ``vacuum`` then gives the freed pages back to the file system.
 """
 
@@ -19,7 +20,17 @@ from typing import Any
 
 from lazytamp.db.schema import TERMINAL_STATUSES
 
-TABLES = ("problems", "batches", "runs", "nodes", "events", "phi_run", "phi_scene", "models")
+TABLES = (
+    "problems",
+    "batches",
+    "runs",
+    "nodes",
+    "events",
+    "phi_run",
+    "phi_scene",
+    "phi_scene_samples",
+    "models",
+)
 _FINISHED = ", ".join(f"'{s}'" for s in TERMINAL_STATUSES)
 _CHUNK = 500  # ids per statement
 
@@ -79,6 +90,7 @@ def store_stats(conn: sqlite3.Connection, path: str | Path, top: int = 10) -> di
             "run_rows": rows.get("phi_run", 0),
             "scene_rows": rows.get("phi_scene", 0),
             "scenes": scenes,
+            "sample_rows": rows.get("phi_scene_samples", 0),
         },
     }
 

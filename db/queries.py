@@ -22,6 +22,7 @@ from typing import Any, cast
 import pydantic_core
 
 from lazytamp.db.schema import TERMINAL_STATUSES
+from lazytamp.planner.lazy.replay import SAMPLES_PER_KEY, Sample, merge_samples
 
 # ---------------------------------------------------------------- helpers
 
@@ -1195,6 +1196,60 @@ def merge_phi_scene(
         " successes = successes + excluded.successes",
         [(scene, k, a, s) for k, a, s in deltas if a or s],
     )
+
+
+def phi_scene_samples(conn: sqlite3.Connection, scene: str) -> list[tuple[str, Sample]]:
+    """A scene's kept samples (key, ``Sample``), each key's in rank order (a plan's first)."""
+    return [
+        (str(r[0]), Sample(str(r[1]), str(r[2]), bool(r[3])))
+        for r in conn.execute(
+            "SELECT key, inputs, outputs, in_plan FROM phi_scene_samples WHERE scene_key = ?"
+            " ORDER BY key, rank",
+            (scene,),
+        )
+    ]
+
+
+def merge_phi_samples(
+    conn: sqlite3.Connection,
+    scene: str,
+    samples: Iterable[tuple[str, Sample]],
+    run_id: int | None = None,
+    limit: int = SAMPLES_PER_KEY,
+) -> None:
+    """Add a run's kept samples to its scene's: per key ``merge_samples`` (plan samples first,
+    the newer run's ahead, at most ``limit``), the key's rows rewritten in that order."""
+    by_key: dict[str, list[Sample]] = {}
+    for key, sample in samples:
+        by_key.setdefault(key, []).append(sample)
+    for key, newer in by_key.items():
+        rows = conn.execute(
+            "SELECT inputs, outputs, in_plan, run_id FROM phi_scene_samples"
+            " WHERE scene_key = ? AND key = ? ORDER BY rank",
+            (scene, key),
+        ).fetchall()
+        owner = {(str(r[0]), str(r[1])): r[3] for r in rows}
+        older = [Sample(str(r[0]), str(r[1]), bool(r[2])) for r in rows]
+        mine = {(s.inputs, s.outputs) for s in newer}
+        merged = merge_samples(newer, older, limit)
+        conn.execute("DELETE FROM phi_scene_samples WHERE scene_key = ? AND key = ?", (scene, key))
+        conn.executemany(
+            "INSERT INTO phi_scene_samples"
+            " (scene_key, key, rank, inputs, outputs, in_plan, run_id)"
+            " VALUES (?, ?, ?, ?, ?, ?, ?)",
+            [
+                (
+                    scene,
+                    key,
+                    rank,
+                    s.inputs,
+                    s.outputs,
+                    int(s.in_plan),
+                    run_id if (s.inputs, s.outputs) in mine else owner.get((s.inputs, s.outputs)),
+                )
+                for rank, s in enumerate(merged)
+            ],
+        )
 
 
 def run_scene_key(conn: sqlite3.Connection, run_id: int) -> str | None:

@@ -5,7 +5,8 @@ configuration, seed, time limit, status, timings, statistics, plan), nodes (the 
 tree of a run: the paper's tree over action skeletons, Section "Lazy Bi-Level Search"),
 events (the planner's typed events, planner/events.py), the feasibility database Φ of
 Section "Incorporating Feedback" (attempts / successes per CG key, per run and aggregated
-per scene), and trained models (metadata + file path, and a training job's state).
+per scene), a few successful stream outputs per CG key and scene (version 6, for a warm
+start to replay), and trained models (metadata + file path, and a training job's state).
 
 Migrations are a list of SQL scripts; ``PRAGMA user_version`` is the number applied.  Each
 runs in one transaction together with the version bump, so a crash never leaves a
@@ -195,7 +196,24 @@ ALTER TABLE phi_run ADD COLUMN prior_successes INTEGER NOT NULL DEFAULT 0
     CHECK (prior_successes >= 0 AND prior_successes <= prior_attempts);
 """
 
-MIGRATIONS: list[str] = [_V1, _V2, _V3, _V4, _V5]
+# Version 6: Φ's samples per scene: a few successful outputs per CG key (the input and output
+# values as tagged JSON, ``lazytamp.planner.values``; never pickle), those of a returned plan
+# first, that a warm run replays before it samples (``lazytamp.planner.lazy.replay``).  ``rank``
+# orders a key's samples (0 first); ``run_id`` is the run that kept one (NULL once it is gone).
+_V6 = """
+CREATE TABLE phi_scene_samples (
+    scene_key TEXT NOT NULL,
+    key       TEXT NOT NULL,
+    rank      INTEGER NOT NULL CHECK (rank >= 0),
+    inputs    TEXT NOT NULL,
+    outputs   TEXT NOT NULL,
+    in_plan   INTEGER NOT NULL DEFAULT 0 CHECK (in_plan IN (0, 1)),
+    run_id    INTEGER REFERENCES runs (id) ON DELETE SET NULL,
+    PRIMARY KEY (scene_key, key, rank)
+) WITHOUT ROWID;
+"""
+
+MIGRATIONS: list[str] = [_V1, _V2, _V3, _V4, _V5, _V6]
 SCHEMA_VERSION = len(MIGRATIONS)
 
 

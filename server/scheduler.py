@@ -43,6 +43,7 @@ from lazytamp.db import queries
 from lazytamp.db.connection import Database
 from lazytamp.db.event_budget import EventBudget
 from lazytamp.planner.events import row_to_dict
+from lazytamp.planner.lazy.replay import Sample
 from lazytamp.server.config import ServerConfig
 from lazytamp.server.lock import SchedulerLock
 from lazytamp.server.model_store import ModelStore, models_dir
@@ -352,6 +353,8 @@ class Scheduler:
             else:
                 warm = config.warm_start
                 phi_base = queries.phi_scene_rows(conn, claimed.scene_key) if warm else []
+                # and the scene's kept samples, which the warm refinement replays first
+                samples = queries.phi_scene_samples(conn, claimed.scene_key) if warm else []
                 # the run's prior beside its counts: its own evidence stays separable
                 queries.record_phi_prior(conn, claimed.id, phi_base)
         if config is None:
@@ -368,6 +371,7 @@ class Scheduler:
             time_limit=claimed.time_limit,
             document=claimed.document,
             phi_base=phi_base,
+            samples_base=[(k, s.inputs, s.outputs, s.in_plan) for k, s in samples],
         )
         proc.run_id = spec.id
         proc.scene_key = claimed.scene_key
@@ -507,6 +511,9 @@ class Scheduler:
                 if proc.scene_key is not None:
                     phi_delta = [tuple(r) for r in out["phi_delta"]]
                     queries.merge_phi_scene(conn, proc.scene_key, phi_delta)
+                    rows = out.get("samples", ())
+                    samples = [(k, Sample(i, o, p)) for k, i, o, p in rows]
+                    queries.merge_phi_samples(conn, proc.scene_key, samples, run_id)
                 queries.finish_run(
                     conn,
                     run_id,

@@ -44,6 +44,7 @@ from typing import TYPE_CHECKING, Any
 
 from lazytamp.db.feasibility import SQLiteFeasibility
 from lazytamp.planner.events import event_row, row_to_dict
+from lazytamp.planner.lazy.replay import Sample
 
 if TYPE_CHECKING:
     from lazytamp.server.models import SolverConfig
@@ -52,7 +53,8 @@ if TYPE_CHECKING:
 @dataclasses.dataclass(frozen=True)
 class RunSpec:
     """What the scheduler sends a worker for one run (pickled over the pipe): the solver
-    configuration as the validated model, and Φ to start from (the scene's, for a warm start)."""
+    configuration as the validated model, and Φ to start from (the scene's, for a warm start):
+    its counts and its kept samples (key, inputs, outputs, in_plan; tagged JSON)."""
 
     id: int
     config: SolverConfig
@@ -60,6 +62,7 @@ class RunSpec:
     time_limit: float
     document: dict[str, Any]
     phi_base: list[tuple[str, int, int]] = dataclasses.field(default_factory=list)
+    samples_base: list[tuple[str, str, str, bool]] = dataclasses.field(default_factory=list)
 
 
 # kinds the event bounds never drop: the search tree (queries.apply_tree_events) and the
@@ -345,7 +348,10 @@ class _Worker:
         cancel = threading.Event()
         self.current = (run_id, cancel)
         config = spec.config
-        table = SQLiteFeasibility(spec.phi_base)
+        table = SQLiteFeasibility(
+            spec.phi_base,
+            base_samples=[(k, Sample(i, o, p)) for k, i, o, p in spec.samples_base],
+        )
         batcher = None
         if config.record_events:
             batcher = EventBatcher(
@@ -406,6 +412,7 @@ class _Worker:
                 batcher.close()
         out["phi"] = list(table.items())
         out["phi_delta"] = table.delta()
+        out["samples"] = [(k, s.inputs, s.outputs, s.in_plan) for k, s in table.samples()]
         out["events_sent"] = batcher.sent if batcher is not None else 0
         if out.get("stats") is not None:
             # the planner thread's CPU time: its share of the machine, unlike planner_seconds

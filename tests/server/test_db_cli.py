@@ -71,7 +71,7 @@ def test_stats_names_sizes_rows_and_the_biggest_runs(tmp_path, capsys):
     assert stats["pages"] > 0 and stats["page_size"] > 0 and stats["file_bytes"] > 0
     assert [r["run"] for r in stats["top_runs_by_events"]] == [runs[1], runs[2]]
     assert stats["top_runs_by_bytes"][0]["bytes"] > 300 * 200
-    assert stats["phi"] == {"run_rows": 4, "scene_rows": 1, "scenes": 1}
+    assert stats["phi"] == {"run_rows": 4, "scene_rows": 1, "scenes": 1, "sample_rows": 0}
     assert stats["runs_by_status"] == {"failed": 1, "queued": 1, "solved": 2}
     assert main(["db", "stats", "--db", str(path)]) == 0
     text = capsys.readouterr().out
