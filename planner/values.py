@@ -94,7 +94,9 @@ class ValueCodec:
         if hook is not None:
             return ["x", hook.tag, self.encode(hook.encode(value))]
         if isinstance(value, (np.ndarray, np.generic)) and value.dtype.kind in _ARRAY_KINDS:
-            arr = np.ascontiguousarray(value)
+            arr = np.asarray(value)  # a scalar stays 0-d (np.ascontiguousarray makes it 1-d)
+            if not arr.flags.c_contiguous:
+                arr = arr.copy(order="C")
             data = base64.b64encode(arr.tobytes()).decode("ascii")
             return ["a", arr.dtype.str, list(arr.shape), data]
         raise UnsupportedValue(

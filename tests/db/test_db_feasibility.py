@@ -118,3 +118,39 @@ def test_a_warm_runs_own_evidence_is_kept_apart_from_its_prior(tmp_path):
         summed[key][1] += s
     assert sorted((k, a, s) for k, (a, s) in summed.items()) == q.phi_scene_rows(conn, scene)
     db.close()
+
+
+def test_the_store_keeps_a_run_s_samples_and_a_warm_start_reloads_them(tmp_path):
+    """Samples merged into the scene come back with ``load`` as the prior's, a plan's first and
+    at most ``SAMPLES_PER_KEY`` per key; the run that kept each is named."""
+    from lazytamp.planner.lazy.replay import SAMPLES_PER_KEY, Sample
+
+    db = Database(tmp_path / "s.db")
+    with db.write() as conn:
+        pid = q.insert_problem(conn, {"domain": "d", "scene": {}, "goal": []})
+        _, (first, second) = q.create_batch(conn, [(pid, "{}", 0), (pid, "{}", 1)], 1.0)
+    cold = SQLiteFeasibility()
+    for i in range(SAMPLES_PER_KEY + 2):
+        if cold.wants_sample("grasp(b1)"):
+            cold.keep_sample("grasp(b1)", Sample('["t",[]]', f'["t",[["i",{i}]]]'))
+    cold.keep_sample("ik(b1)", Sample("in", "plan", in_plan=True))
+    with db.write() as conn:
+        cold.merge_into_scene(conn, "scene", first)
+    warm = SQLiteFeasibility.load(db.read(), "scene")
+    assert len(warm.prior_samples("grasp(b1)")) == SAMPLES_PER_KEY
+    assert list(warm.prior_samples("ik(b1)")) == [Sample("in", "plan", True)]
+    assert list(warm.samples()) == []  # the prior's are not this run's
+    warm.keep_sample("grasp(b1)", Sample('["t",[]]', '["t",[["i",9]]]', in_plan=True))
+    with db.write() as conn:
+        warm.merge_into_scene(conn, "scene", second)
+    rows = q.phi_scene_samples(db.read(), "scene")
+    grasps = [s for k, s in rows if k == "grasp(b1)"]
+    assert len(grasps) == SAMPLES_PER_KEY and grasps[0] == Sample(
+        '["t",[]]', '["t",[["i",9]]]', True
+    )
+    owners = db.read().execute(
+        "SELECT rank, run_id FROM phi_scene_samples WHERE key = 'grasp(b1)' ORDER BY rank"
+    )
+    assert [tuple(r) for r in owners][:2] == [(0, second), (1, first)]
+    assert q.phi_scene_samples(db.read(), "other") == []
+    db.close()

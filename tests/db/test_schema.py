@@ -25,6 +25,7 @@ def test_fresh_file_is_migrated_with_wal_and_foreign_keys(tmp_path):
         "events",
         "phi_run",
         "phi_scene",
+        "phi_scene_samples",
         "models",
     } <= tables
     assert db.integrity_check() == "ok"
@@ -60,6 +61,39 @@ def test_version_1_file_migrates_keeping_its_runs(tmp_path):
     assert migrate(conn) == SCHEMA_VERSION >= 2
     row = conn.execute("SELECT status, worker_pid FROM runs").fetchone()
     assert tuple(row) == ("solved", None)
+    conn.close()
+
+
+def test_version_5_file_migrates_to_samples_keeping_its_phi(tmp_path):
+    """Version 6 adds Φ's samples per scene; the counts of a version-5 store stay as they were
+    and a warm start on it finds no samples."""
+    import lazytamp.db.schema as schema
+    from lazytamp.db import queries
+    from lazytamp.db.feasibility import SQLiteFeasibility
+
+    conn = connect(tmp_path / "v5.db")
+    for index in range(5):
+        schema._apply(conn, index)
+    assert user_version(conn) == 5
+    conn.execute(
+        "INSERT INTO phi_scene (scene_key, key, attempts, successes) VALUES ('s', 'g(b1)', 3, 1)"
+    )
+    assert "phi_scene_samples" not in {
+        r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type='table'")
+    }
+    assert migrate(conn) == SCHEMA_VERSION == 6
+    assert queries.phi_scene_rows(conn, "s") == [("g(b1)", 3, 1)]
+    warm = SQLiteFeasibility.load(conn, "s")
+    assert not warm.prior_samples("g(b1)") and warm.attempts("g(b1)") == 3
+    conn.execute(
+        "INSERT INTO phi_scene_samples (scene_key, key, rank, inputs, outputs)"
+        " VALUES ('s', 'g(b1)', 0, '[]', '[]')"
+    )
+    with pytest.raises(sqlite3.IntegrityError):  # one sample per rank
+        conn.execute(
+            "INSERT INTO phi_scene_samples (scene_key, key, rank, inputs, outputs)"
+            " VALUES ('s', 'g(b1)', 0, '[]', '[]')"
+        )
     conn.close()
 
 
