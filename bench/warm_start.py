@@ -12,10 +12,12 @@ warm from the Φ its cold run left, once per ``--rules`` entry:
 - ``prior-g``: the prior in g only, m = 1: the feedback-cost heuristic does not learn the
   prior's failures (``FeedbackCostHeuristic``), the ablation of h learning them;
 - ``raw``: the Φ as this run's own counts (the rule before the prior, for comparison);
-- ``RULE+replay`` (e.g. ``prior+replay``): RULE, and the warm refinement replays the samples the
-  cold run kept (``lazytamp.planner.lazy.replay``: per CG key, outputs that succeeded, tried
-  first when their inputs match); without ``+replay`` a warm run samples from scratch
-  (``LazyConfig(replay=False)``).
+- ``RULE+replay`` (e.g. ``prior+replay``): RULE, and the warm refinement replays the samples of
+  the cold run's plan (``lazytamp.planner.lazy.replay``: per CG key, outputs that succeeded in
+  the returned plan, tried first when their inputs match; none when the cold run found none);
+  without ``+replay`` a warm run samples from scratch (``LazyConfig(replay=False)``);
+- ``RULE+replay-all``: the same, replaying every success the cold run kept (each prior sample
+  taken as a plan's: the ablation of replaying only a plan's samples).
 
 Every run is one spawned process (pybullet worlds never share a process), one at a time, the
 cold and warm runs of a problem back to back.  Times are wall (``seconds``) and CPU
@@ -74,12 +76,16 @@ def solve_one(doc_json: dict[str, Any], time_limit: float, prior: Any, rule: str
     _GOnly = _g_only()
     doc = ProblemDocument.model_validate(doc_json)
     res: dict[str, Any] = {"name": doc.name, "rule": rule}
-    replay = rule.endswith("+replay")
-    base = rule.removesuffix("+replay")
+    base, _, variant = rule.partition("+")
+    replay = variant in ("replay", "replay-all")
     try:
         problem, _ = PLUGIN.build_streams(PLUGIN.check(doc), seed=0)
         phi = prior["phi"] if prior is not None else []
-        samples = [(k, Sample(i, o, bool(p))) for k, i, o, p in prior["samples"]] if replay else []
+        every = variant == "replay-all"  # each kept success replayed as if a plan's
+        samples = [
+            (k, Sample(i, o, bool(p) or every)) for k, i, o, p in (prior or {}).get("samples", [])
+        ]
+        samples = samples if replay else []
         if prior is None:
             table = InMemoryFeasibility()
         elif base == "raw":
@@ -271,7 +277,8 @@ def main() -> None:
     ap.add_argument(
         "--rules",
         default="prior",
-        help="comma-separated: prior, prior@M, prior-g, raw, each also as RULE+replay",
+        help="comma-separated: prior, prior@M, prior-g, raw, each also as RULE+replay or"
+        " RULE+replay-all",
     )
     ap.add_argument("--goal-edit", action="store_true", help="also cold vs warm after a goal edit")
     ap.add_argument(

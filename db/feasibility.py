@@ -14,8 +14,8 @@ planner's hot path -- and moves rows to and from SQLite:
 
 Beside the counts, a run keeps a few successful outputs per key (``keep_sample``, bounded,
 tagged JSON: ``lazytamp.planner.lazy.replay``); they are merged into ``phi_scene_samples`` with
-the counts, and a warm start (``load``) brings the scene's back as ``prior_samples``, which its
-refinement replays before sampling.
+the counts, and a warm start (``load``) brings the scene's back as ``prior_samples``; its
+refinement replays those of earlier plans before sampling.
 
 The starting rows are a *prior*: ``phi`` reads them through the planner's
 ``phi_with_prior`` (their weight bounded by ``prior_strength`` attempts per key, this run's own

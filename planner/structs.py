@@ -84,8 +84,8 @@ class LazyConfig:
     # tolerated, each a failed evaluation, before the run stops with "sampler_error" naming the
     # first; 0: stop at the first; None: never stop for them (the message still names the first)
     max_sampler_errors: int | None = 0
-    # a warm start's refinement first replays the successful outputs its prior Φ kept for each
-    # stream instance, then samples (lazytamp.planner.lazy.replay); a cold run has none
+    # a warm start's refinement first replays, per stream instance, the outputs its CG key had in
+    # the plans its prior Φ kept, then samples (lazytamp.planner.lazy.replay); a cold run has none
     replay: bool = True
 
 

@@ -67,8 +67,9 @@ _FIELD_DETAILS: dict[str, dict[str, Any]] = {
         "ge": 0,
     },
     "replay": {
-        "description": "with warm_start: refinement first replays the successful stream outputs"
-        " the scene's earlier runs kept (per CG key, when the inputs match), then samples"
+        "description": "with warm_start: refinement first replays the stream outputs of the"
+        " plans the scene's earlier runs returned (per CG key, when the inputs match), then"
+        " samples"
     },
     "heuristic_costs": {
         "description": "A*: feedback costs 1/φ in g only, h on unit costs (unit: the paper's"

@@ -68,7 +68,8 @@ Samples beside the counts
 
 Φ also keeps a few successful outputs per key (``keep_sample``, bounded, encoded: a
 ``lazytamp.planner.lazy.replay.Sample``), and a warm start's prior brings the ones earlier runs
-kept (``prior_samples``), which refinement replays before it samples (``SampleReplay``).  They
+kept (``prior_samples``), whose plan samples refinement replays before it samples
+(``SampleReplay``).  They
 change no count and no φ.
 """
 

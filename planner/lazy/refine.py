@@ -37,8 +37,8 @@ values) and Φ counts its evaluations under the key that includes them
 
 **Sample replay (warm start).**  The line ō = next(σ) is ``next_output``: given a
 ``SampleReplay`` whose Φ carries a prior's samples, a stream instance with outputs first gets
-the outputs that succeeded for its CG key and its concrete inputs in the prior, one per
-evaluation, then its sampler's (``lazytamp.planner.lazy.replay``); tests are always evaluated.
+the outputs its CG key had, on the same concrete inputs, in a plan an earlier run returned, one
+per evaluation, then its sampler's (``lazytamp.planner.lazy.replay``); tests are always evaluated.
 Φ records either kind of evaluation alike, and every success is offered to Φ to keep for later
 runs, as are the outputs of the solution when the refinement grounds every action.
 """

@@ -6,9 +6,10 @@ stream instance).  Φ counts attempts and successes; beside the counts it keeps,
 few outputs that succeeded (``Sample``: the input values, with a fluent stream's state facts,
 and the output values, both encoded by ``lazytamp.planner.values.ValueCodec``).  A warm run
 starts from the Φ other runs of the scene left (a *prior*); with ``LazyConfig.replay`` its
-``next(σ)`` first hands out the prior's samples of σ's key whose inputs equal σ's concrete
-inputs, one per evaluation, and then goes on with the sampler, as a cold run does
-(``SampleReplay.replayed``, the one place refinement reads them).
+``next(σ)`` first hands out the prior's *proven* samples of σ's key (outputs of a plan an earlier
+run returned, ``in_plan``) whose inputs equal σ's concrete inputs, one per evaluation, and then
+goes on with the sampler, as a cold run does (``SampleReplay.replayed_output``, the one place
+refinement reads them).
 
 Why that is sound:
 
@@ -22,6 +23,16 @@ Why that is sound:
   next ``next(σ)`` gives the next stored sample, then fresh ones); a plan is exact and passes
   the domain's validator like any other;
 * Φ records a replayed output as an attempt and a success of its key, like a sampled one.
+
+Why only a plan's samples: a stream's other successes (kept too, so the rule can change without
+rerunning) are the first samples its sampler drew, and a warm run's sampler, seeded alike on
+the same scene, likely draws much the same values again once the replayed ones are used up, so
+replaying them spends refinement passes twice on the same candidates.  Measured on held-out
+Clutter and Stacking problems whose cold run found no plan (only such samples to replay),
+replaying every success took more evaluations than not replaying on three of the four goal
+edits both solved (304 -> 501, 860 -> 1154) and lost one (clutter-test-7505 with an edited goal:
+solved in 1.5 s without replay, not in 30 s with it); where a plan was kept its samples come
+first either way.
 
 A cold run (no prior, or ``LazyConfig.replay`` off) never replays, so its samples and plans
 are unchanged.  Every run *keeps* samples for later runs (``Feasibility.keep_sample``): the
@@ -171,7 +182,7 @@ class SampleReplay:
         if encoded is None:
             return None
         used = self._cursor.get((key, encoded), 0)
-        matching = [s for s in samples if s.inputs == encoded]
+        matching = [s for s in samples if s.in_plan and s.inputs == encoded]
         if used >= len(matching):
             return None
         self._cursor[(key, encoded)] = used + 1

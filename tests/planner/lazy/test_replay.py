@@ -112,6 +112,16 @@ def test_without_replay_a_warm_run_samples_as_a_cold_one():
     assert [s.values for s in again.plan or []] == [s.values for s in cold.plan or []]
 
 
+def test_only_a_plan_s_samples_are_replayed():
+    """Successes outside a returned plan (all a run that found none has) are kept, not replayed:
+    the warm run samples as it would without them."""
+    cold, phi, samples = _cold()
+    unproven = [(k, Sample(s.inputs, s.outputs)) for k, s in samples]
+    warm = _solve(InMemoryFeasibility(prior=phi, prior_samples=unproven))
+    assert warm.stats.samples_replayed == 0
+    assert warm.stats.stream_evaluations == cold.stats.stream_evaluations
+
+
 def test_a_replayed_value_that_fails_a_downstream_test_falls_back_to_sampling():
     """b2 now stands where the prior's placement put the arm: the replayed place pose and its
     IK come out, the clearance test refutes them, and refinement samples a new placement."""
