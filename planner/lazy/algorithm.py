@@ -26,6 +26,9 @@ from the root over the cached tree and only the priorities (``lazytamp.planner.l
 recomputed from the updated Φ, differ.  With LevinTS the space is built without h (its
 priority d0/π̄ reads none, so the optimistic relaxed problem is not built; ``space_heuristic``).
 Refinement is ``lazytamp.planner.lazy.refine``; Φ is ``lazytamp.planner.lazy.feasibility``.
+Each run keeps a few successful stream outputs in Φ, and a warm start whose Φ carries a prior's
+replays the prior plans' outputs before sampling (``LazyConfig.replay``, ``SampleReplay`` of
+``lazytamp.planner.lazy.replay``; the stats count them as ``samples_replayed``).
 
 Beam_W is the appendix listing with its beam filled by open nodes only
 (``lazytamp.planner.search.beam``): a pass that ends without a goal (every child of the beam a
