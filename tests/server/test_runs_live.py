@@ -265,6 +265,11 @@ def test_warm_start_from_the_scenes_phi(server):
     assert all(rows.get(k, 0) >= a for k, (a, _) in own.items())  # started from the aggregate
     after = {r["key"]: r["attempts"] for r in c.get(f"/scenes/{scene}/feasibility").json()["rows"]}
     assert sum(after.values()) > sum(a for a, _ in own.values())
+    # the first run's plan samples went to the scene; the warm run replayed them first
+    cold_run, warm_run = c.get(f"/runs/{first}").json(), c.get(f"/runs/{warm}").json()
+    assert cold_run["status"] == "solved" and cold_run["stats"]["samples_kept"] > 0
+    assert cold_run["stats"]["samples_replayed"] == 0
+    assert warm_run["status"] == "solved" and warm_run["stats"]["samples_replayed"] > 0
 
 
 def test_delete_problem_refused_while_runs_are_active(server):
