@@ -34,6 +34,7 @@ from lazytamp.planner.samplers import StreamMap
 
 if TYPE_CHECKING:
     from lazytamp.planner.policy.graph import StateEncoder
+    from lazytamp.planner.values import ValueCodec
 
 
 @dataclass
@@ -62,6 +63,9 @@ class PDDLStreamProblem:
     # output and an input is a goal argument or bound by facts at hand: fewer children, and
     # stream plans memoised across nodes (known-value plans that matched facts are not).
     known_values: bool = False
+    # how the domain's values are written as JSON (Φ's samples, lazytamp.planner.lazy.replay);
+    # None: the codec without domain hooks (numbers, strings, tuples, arrays)
+    codec: ValueCodec | None = None
 
     def value(self, name: str) -> Any:
         return self.values.get(name, name)
@@ -95,6 +99,9 @@ class LazyConfig:
     # tolerated, each a failed evaluation, before the run stops with "sampler_error" naming the
     # first; 0: stop at the first; None: never stop for them (the message still names the first)
     max_sampler_errors: int | None = 0
+    # a warm start's refinement first replays, per stream instance, the outputs its CG key had in
+    # the plans its prior Φ kept, then samples (lazytamp.planner.lazy.replay); a cold run has none
+    replay: bool = True
 
 
 @dataclass(frozen=True)
@@ -115,6 +122,12 @@ class LazyStats:
     search_seconds: float = 0.0
     refine_seconds: float = 0.0
     total_seconds: float = 0.0
+    # Φ's samples (lazytamp.planner.lazy.replay): evaluations answered by a prior's sample
+    # (counted in stream_evaluations), successful outputs kept for later runs, and those not
+    # kept (no codec for a value, or too long)
+    samples_replayed: int = 0
+    samples_kept: int = 0
+    samples_refused: int = 0
 
 
 @dataclass

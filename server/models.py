@@ -66,6 +66,11 @@ _FIELD_DETAILS: dict[str, dict[str, Any]] = {
         " first; none: never stop for them)",
         "ge": 0,
     },
+    "replay": {
+        "description": "with warm_start: refinement first replays the stream outputs of the"
+        " plans the scene's earlier runs returned (per CG key, when the inputs match), then"
+        " samples"
+    },
     "heuristic_costs": {
         "description": "A*: feedback costs 1/φ in g only, h on unit costs (unit: the paper's"
         " rule), or in h's relaxed operators too (feedback)"
