@@ -62,8 +62,10 @@ def test_train_over_rest_then_run_with_the_stored_model(make_config) -> None:
         assert record["info"]["data"]["examples"] > 0 and record["info"]["seed"] == 1
         assert "mine" in [m["name"] for m in c.get("/models").json()["models"]]
         config = {"priority": "levints", "policy": "gat", "model": "mine"}
-        r = c.post("/runs", json={"problem": ids[0], "config": config, "time_limit": 20})
+        # a wall-clock limit well above the few seconds it takes: the assertion is about the
+        # stored model guiding a run, and a loaded CI machine must not turn it into a timeout
+        r = c.post("/runs", json={"problem": ids[0], "config": config, "time_limit": 90})
         assert r.status_code == 201, r.text
-        (run,) = wait_runs(c, r.json()["runs"], timeout=120)
+        (run,) = wait_runs(c, r.json()["runs"], timeout=180)
         assert run["status"] == "solved", run["message"]
         assert run["config"]["model"] == "mine" and run["config"]["policy"] == "gat"
