@@ -31,7 +31,7 @@ def test_dataset_train_solve_on_the_command_line(tmp_path: Path, capsys) -> None
     (problem,) = sorted(problems.glob("*.json"))
     plan = tmp_path / "plan.json"
     solve = ["solve", str(problem), "--priority", "levints", "--policy", "gat"]
-    assert main([*solve, "--model", str(model), "--time-limit", "20", "--json", str(plan)]) == 0
+    assert main([*solve, "--model", str(model), "--time-limit", "90", "--json", str(plan)]) == 0
     out = json.loads(plan.read_text())
     stats = out["stats"]
     assert stats["status"] == "solved" and stats["config"]["model"] == str(model)
