@@ -27,7 +27,7 @@ prior can be recomputed under another rule without rerunning.
 from __future__ import annotations
 
 import sqlite3
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Iterator
 
 from lazytamp.db import queries
 from lazytamp.planner.lazy.feasibility import (
@@ -36,10 +36,10 @@ from lazytamp.planner.lazy.feasibility import (
     prior_failures_of,
     prior_proven_of,
 )
-from lazytamp.planner.lazy.replay import Sample, SampleShelf
+from lazytamp.planner.lazy.replay import KeepsSamples, Sample, SampleShelf
 
 
-class SQLiteFeasibility:
+class SQLiteFeasibility(KeepsSamples):
     """Attempts / successes per CG key, starting from ``base`` rows (key, attempts, successes),
     and the samples kept per key, starting from ``base_samples`` (key, ``Sample``: the prior's)."""
 
@@ -98,19 +98,6 @@ class SQLiteFeasibility:
     def resolve_prior_strength(self, strength: float) -> None:
         if not self._explicit:
             self._strength = strength
-
-    def prior_samples(self, key: str) -> Sequence[Sample]:
-        return self._prior_samples.get(key)
-
-    def wants_sample(self, key: str) -> bool:
-        return self._samples.has_room(key)
-
-    def keep_sample(self, key: str, sample: Sample) -> None:
-        self._samples.add(key, sample)
-
-    def samples(self) -> Iterator[tuple[str, Sample]]:
-        """The samples this run kept (not the prior's)."""
-        return self._samples.items()
 
     def __len__(self) -> int:
         return len(self._attempts)

@@ -78,7 +78,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Iterator, Sequence
 from typing import TYPE_CHECKING, Any, Protocol, cast, runtime_checkable
 
-from lazytamp.planner.lazy.replay import Sample, SampleShelf
+from lazytamp.planner.lazy.replay import KeepsSamples, Sample, SampleShelf
 
 if TYPE_CHECKING:  # only the .key attribute of a stream instance is used
     from lazytamp.planner.lazy.cg import StreamInstance
@@ -150,7 +150,7 @@ def _check_counts(key: str, attempts: int, successes: int) -> None:
         raise ValueError(f"Φ[{key!r}]: need 0 <= successes <= attempts, got {successes}/{attempts}")
 
 
-class InMemoryFeasibility:
+class InMemoryFeasibility(KeepsSamples):
     """Φ in a dict: key -> [attempts, successes].
 
     ``counts`` are this run's own (the paper's Φ, used as they are); ``prior`` are counts carried
@@ -201,18 +201,6 @@ class InMemoryFeasibility:
 
     def prior_proven(self) -> frozenset[str]:
         return prior_proven_of(self._prior)
-
-    def prior_samples(self, key: str) -> Sequence[Sample]:
-        return self._prior_samples.get(key)
-
-    def wants_sample(self, key: str) -> bool:
-        return self._samples.has_room(key)
-
-    def keep_sample(self, key: str, sample: Sample) -> None:
-        self._samples.add(key, sample)
-
-    def samples(self) -> Iterator[tuple[str, Sample]]:
-        return self._samples.items()
 
     def attempts(self, key: str) -> int:
         c = self._counts.get(key)

@@ -140,6 +140,29 @@ class SampleShelf:
         return bool(self._by_key)
 
 
+class KeepsSamples:
+    """Φ's side of the sample replay (``Feasibility.prior_samples`` and the rest), one
+    implementation for every Φ that holds the prior's samples in ``_prior_samples`` and the
+    samples this run kept in ``_samples``."""
+
+    __slots__ = ()
+    _prior_samples: SampleShelf
+    _samples: SampleShelf
+
+    def prior_samples(self, key: str) -> Sequence[Sample]:
+        return self._prior_samples.get(key)
+
+    def wants_sample(self, key: str) -> bool:
+        return self._samples.has_room(key)
+
+    def keep_sample(self, key: str, sample: Sample) -> None:
+        self._samples.add(key, sample)
+
+    def samples(self) -> Iterator[tuple[str, Sample]]:
+        """The samples this run kept (not the prior's)."""
+        return self._samples.items()
+
+
 class SampleReplay:
     """What refinement does with Φ's samples in one run: replays the prior's (when ``replay``)
     and keeps its own successes (``Feasibility.keep_sample``).  Counters: ``replayed`` outputs
