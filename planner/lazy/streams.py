@@ -129,6 +129,23 @@ class _Achiever:
             self.inverse = tuple(pos.get(i, -1) for i in range(self.n_in + self.n_out))
 
 
+def _unify(cert_map: Template, args: tuple[str, ...], size: int) -> list[str | None] | None:
+    """An achiever's instance vector (inputs, then outputs) with the terms its certified atom
+    ``cert_map`` (a position in the vector, or a constant) takes from ``args``; None when a
+    constant differs or one position would take two terms."""
+    vec: list[str | None] = [None] * size
+    for k, t in zip(cert_map, args, strict=True):
+        if isinstance(k, int):
+            old = vec[k]
+            if old is None:
+                vec[k] = t
+            elif old != t:
+                return None
+        elif k != t:
+            return None
+    return vec
+
+
 def _filler(tpl: Template) -> Callable[[list[str]], tuple[str, ...]]:
     """A fast function vec -> the template's arguments (itemgetter when all are variables)."""
     ints = [x for x in tpl if isinstance(x, int)]
@@ -399,20 +416,10 @@ class _Search:
             if inv is not None:  # distinct variables only: unification is a permutation
                 vec: list[str | None] = [args[j] if j >= 0 else None for j in inv]
             else:
-                vec = [None] * (n_in + ach.n_out)
-                for k, t in zip(ach.cert_map, args, strict=True):
-                    if k.__class__ is int:
-                        old = vec[k]
-                        if old is None:
-                            vec[k] = t
-                        elif old != t:
-                            ok = False
-                            break
-                    elif k != t:
-                        ok = False
-                        break
-                if not ok:
+                unified = _unify(ach.cert_map, args, n_in + ach.n_out)
+                if unified is None:
                     continue
+                vec = unified
             for j in range(n_in, n_in + ach.n_out):
                 o = vec[j]
                 if o is None:
@@ -620,21 +627,11 @@ class _KnownSearch:
         produced = st.produced
         for ach in self.achievers.get(pred, ()):
             n_in = ach.n_in
-            vec: list[str | None] = [None] * (n_in + ach.n_out)
-            ok = True
-            for k, t in zip(ach.cert_map, args, strict=True):
-                if isinstance(k, int):
-                    old = vec[k]
-                    if old is None:
-                        vec[k] = t
-                    elif old != t:
-                        ok = False
-                        break
-                elif k != t:
-                    ok = False
-                    break
-            if not ok:
+            unified = _unify(ach.cert_map, args, n_in + ach.n_out)
+            if unified is None:
                 continue
+            vec = unified
+            ok = True
             for j in range(n_in, n_in + ach.n_out):
                 o = vec[j]
                 if o is None:
