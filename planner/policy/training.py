@@ -30,6 +30,7 @@ from lazytamp.planner.policy.checkpoint import (
     ValidationFigures,
     save_checkpoint,
 )
+from lazytamp.planner.policy.dataset import Dataset
 from lazytamp.planner.policy.examples import PolicyExample
 from lazytamp.planner.policy.graph import ENCODING_VERSION
 from lazytamp.planner.policy.model import NetworkShape, PolicyNetwork, best_actions, collate
@@ -213,6 +214,45 @@ def train(
     checkpoint = save_checkpoint(out_path, model, info)
     curve = plot_curve(history, best_epoch, checkpoint.with_suffix(".png"))
     return TrainingReport(checkpoint, curve, info, tuple(history), len(history) < epochs)
+
+
+def source_groups(sources: Sequence[dict[str, Any]], count: int) -> list[int] | None:
+    """The source index of each of ``count`` examples when the sources count their examples
+    exactly (one source per solved problem, as ``lazytamp policy dataset`` writes them), so a
+    validation split can take whole problems; None otherwise."""
+    counts: list[int] = []
+    for source in sources:
+        c = source.get("examples")
+        if not isinstance(c, int) or isinstance(c, bool) or c < 0:
+            return None
+        counts.append(c)
+    groups = [g for g, c in enumerate(counts) for _ in range(c)]
+    return groups if len(groups) == count else None
+
+
+def train_dataset(
+    data: Dataset,
+    *,
+    epochs: int,
+    seed: int,
+    out_path: str | Path,
+    datasets: Sequence[str] = (),
+    **options: Any,
+) -> TrainingReport:
+    """``train`` on a whole ``Dataset`` (its examples, operators and sources), the validation
+    split by problem when its sources count the examples (``source_groups``), else by example;
+    ``options`` are ``train``'s keyword arguments.  What ``lazytamp policy train`` runs."""
+    return train(
+        data.examples,
+        data.operators,
+        epochs=epochs,
+        seed=seed,
+        out_path=out_path,
+        datasets=datasets,
+        sources=data.sources,
+        groups=source_groups(data.sources, len(data.examples)),
+        **options,
+    )
 
 
 def _fit(

@@ -48,18 +48,6 @@ def train_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
-def _groups(sources: tuple[dict[str, object], ...], count: int) -> list[int] | None:
-    """The source index of each example when the sources count the examples exactly."""
-    counts: list[int] = []
-    for source in sources:
-        c = source.get("examples")
-        if not isinstance(c, int) or c < 0:
-            return None
-        counts.append(c)
-    groups = [g for g, c in enumerate(counts) for _ in range(c)]
-    return groups if len(groups) == count else None
-
-
 def run_train(args: argparse.Namespace) -> int:
     from lazytamp.planner.policy.dataset import DatasetError, load_datasets
 
@@ -82,17 +70,16 @@ def run_train(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    from lazytamp.planner.policy.training import train
+    from lazytamp.planner.policy.training import source_groups, train_dataset
 
-    groups = _groups(data.sources, len(data.examples))
+    groups = source_groups(data.sources, len(data.examples))
     print(
         f"{len(data.examples)} examples from {len(data.sources)} sources, operators "
         f"{', '.join(data.operators)}; validation split by {'problem' if groups else 'example'}"
     )
     try:
-        report = train(
-            data.examples,
-            data.operators,
+        report = train_dataset(
+            data,
             epochs=args.epochs,
             seed=args.seed,
             out_path=args.out,
@@ -102,9 +89,7 @@ def run_train(args: argparse.Namespace) -> int:
             patience=args.patience or None,
             progress=not args.quiet,
             datasets=tuple(str(p) for p in args.data),
-            sources=data.sources,
             threads=args.threads,
-            groups=groups,
         )
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
