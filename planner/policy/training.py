@@ -7,7 +7,9 @@ default lr 1e-4 and batches of 32 (goal, state, action) tuples) for up to ``epoc
 stops early once the validation loss has not improved for ``patience`` epochs and keeps the
 weights of the best epoch.  It writes the checkpoint (``lazytamp.planner.policy.checkpoint``,
 with the data it saw and its validation figures) and, beside it, a plot of the loss and top-1
-accuracy per epoch (``MODEL.png`` for ``MODEL.pt``).  On the CPU a seed gives the same weights
+accuracy per epoch (``MODEL.png`` for ``MODEL.pt``).  ``train_dataset`` trains on a whole
+``Dataset``, the validation split taking whole problems when its sources count their examples
+(``lazytamp policy train`` and the evaluation's training-set-size curve train so).  On the CPU a seed gives the same weights
 run after run (seeded split, shuffling and initialisation; deterministic algorithms).
 """
 

@@ -18,6 +18,13 @@ run), ``report.md`` with its plots (``lazytamp.server.evaluation.report``), the 
 solved runs under ``plans/`` and ``evaluation.json`` (the time limit, split, configurations
 and problems, which a rerun must agree with).  Exit codes: 0 done, 2 bad input, 130
 interrupted (the rows finished so far are kept and reported).
+
+With ``--training-sizes N... --training-data DATA`` the evaluation also draws the learned
+policy's training-set-size curve (the paper's figure of LAZY(beam_1) against the training set
+size; ``lazytamp.server.evaluation.training_size``): for each N a model trained on the first N
+training problems of each family in DATA, written to ``OUT/models/train-N.pt`` (used again on a
+rerun when trained on the same data), and every learned configuration run with it as
+``CONFIG@N`` in the same table; ``OUT/training_size.png`` and a section of the report.
 """
 
 from __future__ import annotations
@@ -36,6 +43,7 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from lazytamp.domains.registry import DomainPlugin
     from lazytamp.server.evaluation.runs import RunTask
+    from lazytamp.server.evaluation.training_size import CurveModel
     from lazytamp.server.models import SolverConfig
 
 HELP = "evaluate configurations on generated problem families (the paper's tables)"
@@ -86,6 +94,37 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="also do again the runs whose row is an error, killed or crashed (e.g. after"
         " training the checkpoint a configuration lacked)",
+    )
+    parser.add_argument(
+        "--training-sizes",
+        nargs="+",
+        type=int,
+        default=None,
+        metavar="N",
+        help="the training-set-size curve: for each N, a policy trained on the first N training"
+        " problems of each family in --training-data, each learned configuration evaluated with"
+        " it as CONFIG@N (e.g. 10 25 50 100)",
+    )
+    parser.add_argument(
+        "--training-data",
+        type=Path,
+        default=None,
+        metavar="DATA",
+        help="--training-sizes: the folder `lazytamp policy dataset` wrote the demonstrations to",
+    )
+    parser.add_argument(
+        "--training-epochs",
+        type=int,
+        default=100,
+        metavar="E",
+        help="--training-sizes: at most E epochs per model (default 100, as policy train)",
+    )
+    parser.add_argument(
+        "--training-seed",
+        type=int,
+        default=0,
+        metavar="S",
+        help="--training-sizes: the training's split, shuffling and weights seed (default 0)",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -219,8 +258,13 @@ def family_problems(
     return problems
 
 
-def _manifest(args: argparse.Namespace, configs: list[Configuration]) -> dict[str, Any]:
-    """``OUT/evaluation.json`` as a rerun finds it, checked against this evaluation."""
+def _manifest(
+    args: argparse.Namespace, configs: list[Configuration], models: list[CurveModel]
+) -> dict[str, Any]:
+    """``OUT/evaluation.json`` as a rerun finds it, checked against this evaluation (its
+    configurations, and what the training-set-size curve's models are trained on)."""
+    from lazytamp.server.evaluation.training_size import stored_record_differs
+
     path = args.out / "evaluation.json"
     manifest: dict[str, Any] = {}
     if path.is_file():
@@ -245,9 +289,88 @@ def _manifest(args: argparse.Namespace, configs: list[Configuration]) -> dict[st
                 f" ({stored[c.name]}); use another --out"
             )
         stored[c.name] = c.config_json
+    records = manifest.setdefault("training_sizes", {}) if models else {}
+    changed = stored_record_differs(records, models)
+    if changed is not None:
+        raise BadInput(
+            f"{args.out} was evaluated with a model of {changed.size} training problems per"
+            f" family trained otherwise ({json.dumps(records[str(changed.size)])}); now"
+            f" {json.dumps(changed.record())}: use another --out"
+        )
+    records.update({str(m.size): m.record() for m in models})
     manifest.update(time_limit=args.time_limit, split=args.split)
     manifest.setdefault("families", {})
     return manifest
+
+
+@dataclass(frozen=True)
+class Curve:
+    """The training-set-size curve of an evaluation: its models, the learned configurations
+    (by name) run with each, those configurations under each model (``CONFIG@N``) and the
+    configurations given (the curve's references)."""
+
+    models: list[CurveModel]
+    learned: list[str]
+    configs: list[Configuration]
+    references: list[str]
+
+
+def _learned(config: Configuration) -> bool:
+    """Whether the configuration's policy is a learned one (it loads a model)."""
+    from lazytamp.planner.policy import UniformPolicy
+
+    return config.solver.lazy_config().policy not in (None, UniformPolicy.name)
+
+
+def _curve(args: argparse.Namespace, configs: list[Configuration], families: list[str]) -> Curve:
+    """The curve ``--training-sizes`` asks for (none without it); BadInput naming the problem."""
+    from lazytamp.server.evaluation.training_size import (
+        CurveError,
+        TrainingSettings,
+        curve_label,
+        plan_models,
+    )
+
+    if args.training_sizes is None:
+        return Curve([], [], [], [])
+    learned = [c for c in configs if _learned(c)]
+    if not learned:
+        raise BadInput(
+            "--training-sizes trains a learned policy: --configs names none (a configuration"
+            ' with a learned policy: beam1, beam10, bfs, policy-only, or JSON with "policy":'
+            ' "gat")'
+        )
+    settings = TrainingSettings(epochs=args.training_epochs, seed=args.training_seed)
+    try:
+        models = plan_models(
+            args.training_data,
+            args.training_sizes,
+            settings,
+            families,
+            args.out.resolve() / "models",
+        )
+    except CurveError as exc:
+        raise BadInput(str(exc)) from None
+    extra = [
+        Configuration(
+            curve_label(c.name, m.size),
+            c.solver.model_copy(update={"model": str(m.path)}),
+            None,
+        )
+        for c in learned
+        for m in models
+    ]
+    return Curve(models, [c.name for c in learned], extra, [c.name for c in configs])
+
+
+def _train_curve(args: argparse.Namespace, curve: Curve) -> None:
+    """Train the curve's models that are not in ``OUT/models`` as planned."""
+    from lazytamp.server.evaluation.training_size import CurveError, prepare_models
+
+    try:
+        prepare_models(curve.models, progress=not args.quiet, say=print)
+    except CurveError as exc:
+        raise BadInput(str(exc)) from None
 
 
 def _preload(plugins: list[DomainPlugin[Any]], configs: list[Configuration]) -> list[str]:
@@ -284,6 +407,22 @@ def _check_args(args: argparse.Namespace) -> None:
         raise BadInput("--address names a Ray cluster: give it with --executor ray")
     if args.out.exists() and not args.out.is_dir():
         raise BadInput(f"--out {args.out} exists and is not a directory")
+    if args.training_sizes is not None:
+        if args.training_data is None:
+            raise BadInput(
+                "--training-sizes needs --training-data DATA (a `lazytamp policy dataset` folder)"
+            )
+        bad = [n for n in args.training_sizes if n < 1]
+        if bad:
+            raise BadInput(
+                f"--training-sizes must be >= 1 (training problems per family), got {bad[0]}"
+            )
+        if args.training_epochs < 1:
+            raise BadInput(f"--training-epochs must be >= 1, got {args.training_epochs}")
+        if args.training_seed < 0:
+            raise BadInput(f"--training-seed must be >= 0, got {args.training_seed}")
+    elif args.training_data is not None:
+        raise BadInput("--training-data is the training set of --training-sizes: give both")
 
 
 def _paper(
@@ -377,6 +516,17 @@ def _execute(
     return True
 
 
+def _curve_section(args: argparse.Namespace, curve: Curve, rows: list[Any]) -> list[str]:
+    """The report's section on the training-set-size curve (none without one)."""
+    from lazytamp.server.evaluation.training_size import curve_points, section_lines
+
+    if not curve.models:
+        return []
+    sizes = [m.size for m in curve.models]
+    points = curve_points(rows, curve.learned, sizes, curve.references, args.time_limit)
+    return section_lines(curve.models, points, curve.learned, args.time_limit, args.out)
+
+
 def _in_order(rows: list[Any], families: list[str], configs: list[str]) -> list[Any]:
     """The rows with the families and configurations in the order given (any others after)."""
     rank = {name: i for i, name in enumerate(families + configs)}
@@ -400,8 +550,10 @@ def run(args: argparse.Namespace) -> int:
         _check_args(args)
         configs = list({c.name: c for c in map(parse_configuration, args.configs)}.values())
         plugins = {f: plugin_for(f, args.domain) for f in dict.fromkeys(args.families)}
+        curve = _curve(args, configs, list(plugins))
+        configs += curve.configs
         args.out.mkdir(parents=True, exist_ok=True)
-        manifest = _manifest(args, configs)
+        manifest = _manifest(args, configs, curve.models)
         per_family = [
             family_problems(plugin, f, args, manifest["families"]) for f, plugin in plugins.items()
         ]
@@ -413,6 +565,7 @@ def run(args: argparse.Namespace) -> int:
             for ps in per_family
             if k < len(ps)
         ]
+        _train_curve(args, curve)
     except BadInput as exc:
         print(f"lazytamp evaluate: {exc}", file=sys.stderr)
         return 2
@@ -434,7 +587,7 @@ def run(args: argparse.Namespace) -> int:
         "configs": manifest["configs"],
         "command": "lazytamp " + shlex.join(sys.argv[1:]) if sys.argv[1:2] == ["evaluate"] else "",
     }
-    report = write_report(args.out, rows, paper, meta, sources)
+    report = write_report(args.out, rows, paper, meta, sources, _curve_section(args, curve, rows))
     for cell in summarize(rows):
         print(
             f"{cell.family:>14} {cell.config:>16}: {cell.solved}/{cell.runs} solved ({cell.percent:.1f} %)"

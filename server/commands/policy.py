@@ -154,14 +154,15 @@ def collect(args: argparse.Namespace) -> int:
     the store's solved runs (``args.from_db``) or the family's generated problems, solved;
     ValueError for input that cannot be used.  The training jobs of the REST API call it too."""
     args.out.mkdir(parents=True, exist_ok=True)
-    done = _read_index(args.out / INDEX)
+    done = read_index(args.out / INDEX)
     if args.from_db is not None:
         return _from_db(args, done)
     return _from_family(args, done)
 
 
-def _read_index(path: Path) -> dict[str, dict[str, Any]]:
-    """The problems an earlier run on this directory attempted, by name."""
+def read_index(path: Path) -> dict[str, dict[str, Any]]:
+    """The problems an earlier run on ``path`` (a dataset folder's ``index.jsonl``) attempted,
+    by name; ValueError naming the line that is not an index entry."""
     done: dict[str, dict[str, Any]] = {}
     if not path.exists():
         return done

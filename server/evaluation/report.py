@@ -221,9 +221,12 @@ def write_report(
     paper: Paper,
     meta: Mapping[str, Any],
     sources: Sequence[str] = (),
+    sections: Sequence[str] = (),
 ) -> Path:
     """``report.md`` and its plots in ``out_dir``; the report's path.  ``meta``: what the
-    evaluation was (``time_limit``, ``split``, ``seeds``, ``configs``: name -> JSON, ...)."""
+    evaluation was (``time_limit``, ``split``, ``seeds``, ``configs``: name -> JSON, ...);
+    ``sections``: more of the report's lines, before its plots (the training-set-size curve's,
+    ``lazytamp.server.evaluation.training_size``)."""
     time_limit = float(meta["time_limit"])
     cells = summarize(rows)
     families = list(dict.fromkeys(r.family for r in rows))
@@ -260,6 +263,7 @@ def write_report(
     errors = error_lines(rows)
     if errors:
         lines += ["## Runs that could not be done", "", *errors, ""]
+    lines += list(sections)
     lines += [
         "## Plots",
         "",
