@@ -126,6 +126,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="S",
         help="--training-sizes: the training's split, shuffling and weights seed (default 0)",
     )
+    parser.add_argument(
+        "--training-patience",
+        type=int,
+        default=10,
+        metavar="P",
+        help="--training-sizes: stop a model's training after P epochs without a better"
+        " validation loss (default 10, as policy train; 0: never)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -340,17 +348,16 @@ def _curve(args: argparse.Namespace, configs: list[Configuration], families: lis
             ' with a learned policy: beam1, beam10, bfs, policy-only, or JSON with "policy":'
             ' "gat")'
         )
-    settings = TrainingSettings(epochs=args.training_epochs, seed=args.training_seed)
+    settings = TrainingSettings(args.training_epochs, args.training_seed, args.training_patience)
     try:
         models = plan_models(
-            args.training_data,
-            args.training_sizes,
-            settings,
-            families,
-            args.out.resolve() / "models",
+            args.training_data, args.training_sizes, settings, args.out.resolve() / "models"
         )
     except CurveError as exc:
         raise BadInput(str(exc)) from None
+    held_out = [f for f in families if f not in models[0].per_family()]
+    if held_out:
+        print(f"held out from training (not in {args.training_data}): {', '.join(held_out)}")
     extra = [
         Configuration(
             curve_label(c.name, m.size),
@@ -419,6 +426,8 @@ def _check_args(args: argparse.Namespace) -> None:
             )
         if args.training_epochs < 1:
             raise BadInput(f"--training-epochs must be >= 1, got {args.training_epochs}")
+        if args.training_patience < 0:
+            raise BadInput(f"--training-patience must be >= 0, got {args.training_patience}")
         if args.training_seed < 0:
             raise BadInput(f"--training-seed must be >= 0, got {args.training_seed}")
     elif args.training_data is not None:

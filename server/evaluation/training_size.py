@@ -168,16 +168,13 @@ class CurveModel:
 
 
 def plan_models(
-    folder: Path,
-    sizes: Sequence[int],
-    settings: TrainingSettings,
-    families: Sequence[str],
-    models_dir: Path,
+    folder: Path, sizes: Sequence[int], settings: TrainingSettings, models_dir: Path
 ) -> list[CurveModel]:
     """The models of ``sizes`` (ascending, once each) from the dataset folder ``folder``, to be
-    stored in ``models_dir``; CurveError for a size below 1, a family of ``families`` (the
-    evaluated ones) without demonstrations in ``folder``, a family with fewer training
-    problems than a size, or a size whose subset has no demonstration."""
+    stored in ``models_dir``; CurveError for a size below 1, a folder without training
+    problems, a family there without a demonstration, a family with fewer training problems
+    than a size, or a size whose subset has no demonstration.  A family evaluated but absent
+    from the folder is held out from training (as the paper holds out Distractors)."""
     bad = [s for s in sizes if s < 1]
     if bad:
         raise CurveError(
@@ -187,14 +184,15 @@ def plan_models(
     held: dict[str, list[TrainingProblem]] = defaultdict(list)
     for p in problems:
         held[p.family].append(p)
-    for family in families:
-        if not any(p.demonstrated for p in held.get(family, [])):
-            listed = len(held.get(family, []))
+    if not held:
+        raise CurveError(f"--training-data {folder}: its index lists no training problem")
+    for family, listed in sorted(held.items()):
+        if not any(p.demonstrated for p in listed):
             raise CurveError(
                 f"--training-data {folder}: no demonstrations of family {family!r} (its index"
-                f" lists {listed} problem(s) of it{', none solved' if listed else ''}); collect"
-                f" them with `lazytamp policy dataset --family {family} --split train --out"
-                f" {folder}`"
+                f" lists {len(listed)} problem(s) of it, none solved); solve more of them with"
+                f" `lazytamp policy dataset --family {family} --split train --out {folder}`, or"
+                " leave the family out of the folder"
             )
     models = []
     for size in sorted(set(sizes)):
@@ -434,17 +432,29 @@ def section_lines(
         plot_training_size(points, time_limit, out_dir / PLOT)
     settings = models[0].settings if models else TrainingSettings()
     folder = models[0].folder if models else Path()
+    trained_on = set(models[0].per_family()) if models else set()
+    evaluated = dict.fromkeys(p.family for p in points if p.family != ALL_FAMILIES)
+    held_out = [f for f in evaluated if f not in trained_on]
     lines = [
         "## Training-set size",
         "",
         f"The learned configuration(s) {', '.join(learned)} with a policy trained on the first N"
         f" training problems of each family in `{folder}` (the N of lowest generator seed, so"
         " the sets are nested), labelled `CONFIG@N`. Each model is trained as `lazytamp policy"
-        f" train` trains (at most {settings.epochs} epochs, patience {settings.patience}, seed"
+        f" train` trains (at most {settings.epochs} epochs, patience {settings.patience or 'none'}, seed"
         f" {settings.seed}, the validation split by problem). A training problem that"
         " LAZY(h_add) did not solve counts among the N and gives no demonstration: the"
         " demonstrations and (goal, state, action) examples each model had are these.",
         "",
+        *(
+            [
+                f"Held out from training (no training problem of them in `{folder}`):"
+                f" {', '.join(held_out)}.",
+                "",
+            ]
+            if held_out
+            else []
+        ),
         "| N | training problems | demonstrations (per family, of N) | examples |"
         " training / validation | epochs (kept) | validation top-1 % | model |",
         "|" + "---|" * 8,

@@ -214,6 +214,9 @@ def test_bad_curve_input_exits_2_naming_the_problem(tmp_path: Path, capsys) -> N
     assert "--training-epochs must be >= 1" in refused(
         "--training-sizes", "1", "--training-epochs", "0"
     )
+    assert "--training-patience must be >= 0" in refused(
+        "--training-sizes", "1", "--training-patience", "-1"
+    )
     err = refused("--training-sizes", "1", "--configs", "lazy-hadd", "search-only")
     assert "--training-sizes trains a learned policy: --configs names none" in err
     assert "holds only 1 training problem(s)" in refused("--training-sizes", "2")
@@ -226,7 +229,7 @@ def test_bad_curve_input_exits_2_naming_the_problem(tmp_path: Path, capsys) -> N
         json.dumps({"problem": "q", "family": "bottleneck", "split": "train", "seed": 0}) + "\n"
     )
     err = refused("--training-sizes", "1", "--training-data", str(other))
-    assert f"no demonstrations of family {FAMILY!r}" in err
+    assert "no demonstrations of family 'bottleneck'" in err
     # --training-sizes without --training-data, and the data without sizes
     argv = ["evaluate", "--domain", DOMAIN, "--families", FAMILY, "--configs", "beam1"]
     argv += ["--out", str(out), "--quiet"]

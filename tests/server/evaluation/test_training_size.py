@@ -13,6 +13,7 @@ import pytest
 from lazytamp.server.evaluation.runs import RunRow
 from lazytamp.server.evaluation.training_size import (
     ALL_FAMILIES,
+    PLOT,
     CurveError,
     TrainingProblem,
     TrainingSettings,
@@ -20,6 +21,7 @@ from lazytamp.server.evaluation.training_size import (
     nested_subset,
     plan_models,
     read_training_problems,
+    section_lines,
 )
 
 
@@ -84,7 +86,7 @@ def test_the_index_is_read_and_the_models_planned(tmp_path: Path) -> None:
         ("b", 0, True),
         ("b", 1, True),
     }
-    models = plan_models(data, [2, 1, 2], TrainingSettings(3, 0), ["a"], tmp_path / "m")
+    models = plan_models(data, [2, 1, 2], TrainingSettings(3, 0), tmp_path / "m")
     assert [m.size for m in models] == [1, 2]
     one, two = models
     assert [(p.family, p.seed) for p in two.problems] == [("a", 0), ("a", 1), ("b", 0), ("b", 1)]
@@ -107,27 +109,30 @@ def test_the_index_is_read_and_the_models_planned(tmp_path: Path) -> None:
 def test_bad_training_data_is_refused_naming_the_problem(tmp_path: Path) -> None:
     settings = TrainingSettings(3, 0)
 
-    def refused(folder: Path, sizes: list[int], families: list[str]) -> str:
+    def refused(folder: Path, sizes: list[int]) -> str:
         with pytest.raises(CurveError) as info:
-            plan_models(folder, sizes, settings, families, tmp_path / "m")
+            plan_models(folder, sizes, settings, tmp_path / "m")
         return str(info.value)
 
-    assert "no such folder" in refused(tmp_path / "nowhere", [1], ["a"])
-    assert "no index.jsonl" in refused(_index(tmp_path / "empty", []).parent, [1], ["a"])
+    assert "no such folder" in refused(tmp_path / "nowhere", [1])
+    (tmp_path / "bare").mkdir()
+    assert "no index.jsonl" in refused(tmp_path / "bare", [1])
+    assert "lists no training problem" in refused(_index(tmp_path / "empty", []), [1])
     data = _index(tmp_path / "d1", [_entry("a", 0), _entry("a", 1, solved=False)])
-    assert "must be >= 1" in refused(data, [0], ["a"])
-    message = refused(data, [1], ["a", "b"])
+    assert "must be >= 1" in refused(data, [0])
+    assert "holds only 2 training problem(s) of family 'a'" in refused(data, [3])
+    none_of_b = _index(tmp_path / "d6", [_entry("a", 0), _entry("b", 0, solved=False)])
+    message = refused(none_of_b, [1])
     assert "no demonstrations of family 'b'" in message and "--family b" in message
-    assert "holds only 2 training problem(s) of family 'a'" in refused(data, [3], ["a"])
     unsolved = _index(tmp_path / "d2", [_entry("a", 0, solved=False), _entry("a", 1)])
-    assert "none of the first 1 training problem(s)" in refused(unsolved, [1], ["a"])
+    assert "none of the first 1 training problem(s)" in refused(unsolved, [1])
     test_split = _index(tmp_path / "d3", [_entry("a", 0, split="test")])
-    assert "of the test split" in refused(test_split, [1], ["a"])
+    assert "of the test split" in refused(test_split, [1])
     (tmp_path / "d4").mkdir()
     (tmp_path / "d4" / "index.jsonl").write_text('{"problem": "x"\n')
-    assert "index.jsonl:1: not an index entry" in refused(tmp_path / "d4", [1], ["a"])
+    assert "index.jsonl:1: not an index entry" in refused(tmp_path / "d4", [1])
     no_family = _index(tmp_path / "d5", [{**_entry("a", 0), "family": None}])
-    assert "names no family" in refused(no_family, [1], ["a"])
+    assert "names no family" in refused(no_family, [1])
 
 
 def _row(family: str, config: str, status: str, seconds: float) -> RunRow:
@@ -161,3 +166,17 @@ def test_the_figures_count_an_unsolved_run_as_the_time_limit() -> None:
         (ALL_FAMILIES, "beam1", 2): (2, 2, 100.0, 2.0),
         (ALL_FAMILIES, "lazy-hadd", None): (2, 1, 50.0, 7.0),
     }
+
+
+def test_the_section_names_the_families_held_out_from_training(tmp_path: Path) -> None:
+    data = _index(tmp_path / "data", [_entry("a", 0)])
+    (model,) = plan_models(data, [1], TrainingSettings(3, 0), tmp_path / "m")
+    rows = [_row("a", "beam1@1", "solved", 2.0), _row("b", "beam1@1", "deadline", 10.0)]
+    points = curve_points(rows, ["beam1"], [1], [], 10.0)
+    lines = section_lines([model], points, ["beam1"], 10.0, tmp_path)
+    assert f"Held out from training (no training problem of them in `{data}`): b." in lines
+    assert (tmp_path / PLOT).read_bytes()[:4] == b"\x89PNG"
+    only_a = curve_points(rows[:1], ["beam1"], [1], [], 10.0)
+    assert not any(
+        "Held out" in line for line in section_lines([model], only_a, ["beam1"], 10.0, tmp_path)
+    )
