@@ -7,8 +7,11 @@ default lr 1e-4 and batches of 32 (goal, state, action) tuples) for up to ``epoc
 stops early once the validation loss has not improved for ``patience`` epochs and keeps the
 weights of the best epoch.  It writes the checkpoint (``lazytamp.planner.policy.checkpoint``,
 with the data it saw and its validation figures) and, beside it, a plot of the loss and top-1
-accuracy per epoch (``MODEL.png`` for ``MODEL.pt``).  On the CPU a seed gives the same weights
-run after run (seeded split, shuffling and initialisation; deterministic algorithms).
+accuracy per epoch (``MODEL.png`` for ``MODEL.pt``).  ``train_dataset`` trains on a whole
+``Dataset``, the validation split taking whole problems when its sources count their examples
+(``lazytamp policy train`` and the evaluation's training-set-size curve train so).  On the CPU
+a seed gives the same weights run after run (seeded split, shuffling and initialisation;
+deterministic algorithms).
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ from lazytamp.planner.policy.checkpoint import (
     ValidationFigures,
     save_checkpoint,
 )
+from lazytamp.planner.policy.dataset import Dataset
 from lazytamp.planner.policy.examples import PolicyExample
 from lazytamp.planner.policy.graph import ENCODING_VERSION
 from lazytamp.planner.policy.model import NetworkShape, PolicyNetwork, best_actions, collate
@@ -213,6 +217,45 @@ def train(
     checkpoint = save_checkpoint(out_path, model, info)
     curve = plot_curve(history, best_epoch, checkpoint.with_suffix(".png"))
     return TrainingReport(checkpoint, curve, info, tuple(history), len(history) < epochs)
+
+
+def source_groups(sources: Sequence[dict[str, Any]], count: int) -> list[int] | None:
+    """The source index of each of ``count`` examples when the sources count their examples
+    exactly (one source per solved problem, as ``lazytamp policy dataset`` writes them), so a
+    validation split can take whole problems; None otherwise."""
+    counts: list[int] = []
+    for source in sources:
+        c = source.get("examples")
+        if not isinstance(c, int) or isinstance(c, bool) or c < 0:
+            return None
+        counts.append(c)
+    groups = [g for g, c in enumerate(counts) for _ in range(c)]
+    return groups if len(groups) == count else None
+
+
+def train_dataset(
+    data: Dataset,
+    *,
+    epochs: int,
+    seed: int,
+    out_path: str | Path,
+    datasets: Sequence[str] = (),
+    **options: Any,
+) -> TrainingReport:
+    """``train`` on a whole ``Dataset`` (its examples, operators and sources), the validation
+    split by problem when its sources count the examples (``source_groups``), else by example;
+    ``options`` are ``train``'s keyword arguments.  What ``lazytamp policy train`` runs."""
+    return train(
+        data.examples,
+        data.operators,
+        epochs=epochs,
+        seed=seed,
+        out_path=out_path,
+        datasets=datasets,
+        sources=data.sources,
+        groups=source_groups(data.sources, len(data.examples)),
+        **options,
+    )
 
 
 def _fit(
