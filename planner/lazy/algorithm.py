@@ -102,7 +102,7 @@ from lazytamp.planner.lazy.optimistic import (
 from lazytamp.planner.lazy.priority import LazyAStarPriority, LazyPriority, make_lazy_priority
 from lazytamp.planner.lazy.refine import RefinementResult, SamplerErrors, refine_detailed
 from lazytamp.planner.lazy.replay import SampleReplay
-from lazytamp.planner.lazy.skeleton import SkeletonSpace
+from lazytamp.planner.lazy.skeleton import GOAL_ACTION, SkeletonSpace
 from lazytamp.planner.pddl.model import And, Atom, Condition, Exists, Forall, Imply, Not, Or
 from lazytamp.planner.policy import Policy, get_policy
 from lazytamp.planner.samplers import RULE_SAMPLER, SamplerPool, StreamMap
@@ -801,8 +801,10 @@ class Run:
         return rr
 
     def solved(self, skeleton: Skeleton, bindings: dict[str, Any]) -> LazyResult:
-        """return π(x): the skeleton with its parameters bound."""
-        actions = skeleton.actions
+        """return π(x): the skeleton with its parameters bound (without the skeleton search's
+        goal action, ``lazytamp.planner.lazy.skeleton.GOAL_ACTION``, which a goal that negates
+        a certified atom ends it with)."""
+        actions = [a for a in skeleton.actions if a.name != GOAL_ACTION]
         plan = bind_plan(actions, bindings, self.problem)
         cost = float(len(plan)) if self.costs is None else self.costs.plan_cost(plan)
         if self.emitter.active:
@@ -817,7 +819,7 @@ class Run:
         )
         result.cost = cost
         result.bindings = dict(bindings)
-        result.certified = certified_facts(actions, self.problem)
+        result.certified = certified_facts(skeleton.actions, self.problem)
         return result
 
     def failed(self, skeleton: Skeleton, rr: RefinementResult) -> None:

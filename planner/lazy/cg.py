@@ -14,7 +14,8 @@ skeleton, whatever the optimistic object is called there, and the key is the sam
 in every run.  A stream instance's key is ``stream(key(inputs)...)``; Φ counts
 attempts and successes per stream-instance key.  A negated test (PDDLStream's negated stream,
 ``lazytamp.planner.lazy.negated``) is the stream ``~<test>``: its key ``~test-cfree(p1,p2)`` is
-distinct from the test's, and Φ counts under it how often the negation held.
+distinct from the test's, and Φ counts under it how often the negation held; a disjunction of tests
+(``lazytamp.planner.lazy.negated``) is the stream ``<test>|<test>``, its key as distinct.
 
 This module is the only definition of the key format (``INSTANCE_KEY_TEMPLATE``,
 ``INPUT_KEY_SEPARATOR``, ``OUTPUT_KEY_TEMPLATE``): keys are built by ``instance_key`` and
@@ -47,6 +48,22 @@ def negated_stream(name: str) -> str:
 def negated_base(name: str) -> str | None:
     """The test a negated test's name negates; None for any other stream."""
     return name[len(NEGATED_PREFIX) :] if name.startswith(NEGATED_PREFIX) else None
+
+
+# the name of a disjunction of tests (``test-cfree|test-cfreeb``, from a negated derived predicate
+# whose body negates several certified atoms): it holds where one of the tests succeeds; its
+# instances' keys (``test-cfree|test-cfreeb(p,p2,p,g)``) are distinct from each test's
+DISJUNCTION_SEPARATOR = "|"
+
+
+def disjunctive_stream(names: Sequence[str]) -> str:
+    """The name of the disjunction of the tests ``names`` (also of their certified predicates)."""
+    return DISJUNCTION_SEPARATOR.join(names)
+
+
+def disjunct_streams(name: str) -> tuple[str, ...] | None:
+    """The tests a disjunction's name joins; None for any other stream."""
+    return tuple(name.split(DISJUNCTION_SEPARATOR)) if DISJUNCTION_SEPARATOR in name else None
 
 
 def is_optimistic(obj: str) -> bool:

@@ -94,7 +94,10 @@ class ActionCosts:
         function term with the term's arguments named as in the action."""
         if self.unit:
             return 1.0
-        params, expr = self.schemas[name]
+        entry = self.schemas.get(name)
+        if entry is None:  # the skeleton search's goal action (``skeleton.GOAL_ACTION``)
+            return 0.0
+        params, expr = entry
         if expr is None:
             return 0.0
         if isinstance(expr, NumericConstant):

@@ -7,7 +7,9 @@ reads the state's facts on its ``:fluents`` predicates, so its instance key is t
 stream and inputs followed by those facts (each written as a key, ``atpose(b1,p0)``, objects by
 their CG keys; sorted), built with ``lazytamp.planner.lazy.cg.instance_key`` like every key:
 ``motion(q0,grasp(b1)[0],atpose(b1,p0),atpose(b2,p1))``.  Without such facts, or for a stream
-without ``:fluents``, the key is the plain one.
+without ``:fluents``, the key is the plain one.  A fluent test's negated test ``~<test>``
+(``lazytamp.planner.lazy.negated``) reads the same facts, under its own key
+``~test-covered(b1,atpose(b1,p0),atpose(b2,p1))``.
 
 The state of an action a_i of a skeleton is the one it is applied in (the skeleton's node
 before it); a ``:fluents`` predicate that no action changes is read from the initial facts.
@@ -23,7 +25,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from lazytamp.planner.lazy.cg import StreamInstance, instance_key
+from lazytamp.planner.lazy.cg import StreamInstance, instance_key, negated_stream
 from lazytamp.planner.pddl.model import Atom
 from lazytamp.planner.structs import PDDLStreamProblem
 
@@ -36,6 +38,10 @@ class FluentStreams:
         self.fluents: dict[str, frozenset[str]] = {
             s.name: frozenset(s.fluents) for s in problem.streams.streams if s.fluents
         }
+        # a fluent test's negated test ``~<test>`` reads the same facts (its key is its own)
+        for s in problem.streams.streams:
+            if s.fluents and s.is_test and not s.rule:
+                self.fluents[negated_stream(s.name)] = frozenset(s.fluents)
         changing = problem.domain.fluent_predicates
         wanted = {p for preds in self.fluents.values() for p in preds if p not in changing}
         # facts of :fluents predicates that no action changes: the initial ones, in every state

@@ -35,7 +35,9 @@ sampler receives the facts of the state its action is applied in (``fluents=[...
 values) and Φ counts its evaluations under the key that includes them
 (``lazytamp.planner.lazy.fluents``).  A negated test ``~<test>`` (``lazytamp.planner.lazy.negated``)
 evaluates ``<test>``'s sampler and succeeds iff it returns no output; Φ records that under the
-negated instance's own key, so a negation that turned out false steers the search away.
+negated instance's own key, so a negation that turned out false steers the search away (a
+negated fluent test's sampler, like its test's, receives the state's facts).  A disjunction of
+tests ``<test>|<test>`` evaluates the tests in order and succeeds at the first that succeeds.
 
 **Sample replay (warm start).**  The line ō = next(σ) is ``next_output``: given a
 ``SampleReplay`` whose Φ carries a prior's samples, a stream instance with outputs first gets
@@ -53,7 +55,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from lazytamp.planner.events import Emitter, FeasibilityUpdated, StreamEvaluated
-from lazytamp.planner.lazy.cg import is_optimistic, negated_base
+from lazytamp.planner.lazy.cg import disjunct_streams, is_optimistic, negated_base
 from lazytamp.planner.lazy.feasibility import Feasibility
 from lazytamp.planner.lazy.fluents import FluentStreams
 from lazytamp.planner.lazy.replay import SampleReplay
@@ -107,6 +109,21 @@ def sampler_error_message(
     return f"{where} {outcome.error}; expected a tuple of {len(inst.outputs)} value(s)"
 
 
+def disjunctive_outcome(tests: Sequence[Callable[[], Outcome]]) -> Outcome:
+    """The evaluation of a disjunction of tests (``lazytamp.planner.lazy.negated``) from its
+    tests' (evaluated in order, up to the first that succeeds): it succeeds, with no outputs,
+    iff one does; a sampler error stays an error."""
+    exhausted = True
+    for evaluate in tests:
+        outcome = evaluate()
+        if outcome.error is not None:
+            return outcome
+        if outcome.outputs:
+            return Outcome([()])
+        exhausted = exhausted and outcome.exhausted
+    return Outcome([], exhausted=exhausted)
+
+
 def negated_outcome(test: Outcome) -> Outcome:
     """The evaluation of a negated test (PDDLStream's negated stream) from one of its test: it
     succeeds, with no outputs, iff the test returned none; a sampler error stays an error."""
@@ -157,6 +174,10 @@ def refine_detailed(
     em = emitter if emitter is not None and emitter.active else None
     value = problem.value
     record = table.record
+
+    def arity(stream: str) -> int:
+        return len(problem.streams.stream(stream).inputs)
+
     partial: list[list[dict[str, Any]]] = [[] for _ in skeleton]
     deepest: int | None = None
     evaluations = 0
@@ -192,7 +213,7 @@ def refine_detailed(
                         for f in facts
                     ]
                 outcome, replayed = next_output(
-                    inst, key, inputs, state_facts, pool, replay, should_stop
+                    inst, key, inputs, state_facts, pool, replay, should_stop, arity
                 )
                 evaluations += 1
                 if not outcome.outputs and should_stop is not None and should_stop():
@@ -256,17 +277,30 @@ def next_output(
     pool: SamplerPool,
     replay: SampleReplay | None,
     should_stop: Callable[[], bool] | None,
+    arity: Callable[[str], int] | None = None,
 ) -> tuple[Outcome, bool]:
     """ō = next(σ): one evaluation of stream instance ``inst`` (CG key ``key``) on concrete
     ``inputs``; True beside the outcome when it is a prior's sample replayed (``SampleReplay``:
     a stream with outputs, under a warm start), else the sampler was evaluated (a negated
-    test's: its test's sampler, ``negated_outcome``)."""
+    test's: its test's sampler, ``negated_outcome``; a disjunction of tests': theirs, on the
+    inputs split by their ``arity``, ``disjunctive_outcome``)."""
     if replay is not None and inst.outputs:
         out = replay.replayed_output(key, inputs, state_facts, len(inst.outputs))
         if out is not None:
             return Outcome([out]), True
     base = negated_base(inst.stream)
+    tests = disjunct_streams(inst.stream) if base is None else None
     with stop_scope(should_stop):
+        if tests is not None:
+            assert arity is not None, "a disjunction of tests needs its tests' arities"
+            calls = []
+            start = 0
+            for test in tests:
+                n = arity(test)
+                part = inputs[start : start + n]
+                start += n
+                calls.append(lambda t=test, p=part: pool.get(t, p, None).next())
+            return disjunctive_outcome(calls), False
         if base is None:
             return pool.get(inst.stream, inputs, state_facts).next(), False
         # a negated test (no outputs, never replayed): succeeds iff the test fails

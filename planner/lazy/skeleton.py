@@ -31,9 +31,13 @@ of the universal pattern above or as positive atoms of its antecedent's conjunct
 against the node's facts, as PDDLStream's ``(and (Pose ?b2 ?p2) (AtPose ?b2 ?p2))``), and
 negated, as PDDLStream's negated tests (``lazytamp.planner.lazy.negated``): a ``(not (P ...))``
 precondition conjunct plans the negated test ``~<test>``; a derived precondition whose body
-negates a certified atom is inlined (its conjuncts planned as the action's), and its negation
-``(not (D ...))`` becomes the universal pattern over the body's other conjuncts; anything
-else is a ``PDDLError`` naming the action;
+negates a certified atom is inlined (its conjuncts planned as the action's; one variant of the
+action per axiom where several define it), and its negation ``(not (D ...))`` becomes the
+universal pattern over the body's other conjuncts (a disjunction of tests where the body
+negates several); a goal that negates a certified atom, directly or so, is the precondition of
+a last action ``GOAL_ACTION`` (the search's goal is then the fact it adds); anything else is a
+``PDDLError`` naming the action (or the goal); a fluent test's certified facts are not kept in
+the fact base (each action plans its own instance, evaluated in its state);
 action costs are ignored here (LAZY's A* uses c = 1/φ).
 
 Deadline: ``should_stop`` (given to the constructor or set as the attribute by LAZY) is polled
@@ -102,7 +106,7 @@ from lazytamp.planner.lazy.lifted import (
     substitute,
 )
 from lazytamp.planner.lazy.negated import (
-    ForallPattern,
+    NegatedDerived,
     flatten_conjuncts,
     negated_derived,
     negated_schema,
@@ -116,15 +120,22 @@ from lazytamp.planner.pddl.model import (
     And,
     Atom,
     Condition,
+    EffectLiteral,
     Exists,
     Forall,
     Imply,
     Not,
     Or,
+    Parameter,
     PDDLError,
     StreamSchema,
 )
 from lazytamp.planner.structs import PDDLStreamProblem
+
+# the last action of a skeleton whose goal negates a certified atom (``SkeletonSpace.goal_action``;
+# not a PDDL name, so no domain's action has it) and the fact it adds, the search's goal then
+GOAL_ACTION = "#goal"
+REACHED = "#reached"
 
 Fact = tuple[str, tuple[str, ...]]  # (predicate, args)
 Binding = dict[str, str]  # action parameter -> object
@@ -369,6 +380,8 @@ class _CompiledAction:
     join_fn: JoinFn | None = None  # compiled join; None: solve
     early_fns: tuple[CheckFn | None, ...] = ()
     effects_fn: _EffectsFn | None = None  # None: _effects
+    variant: str = ""  # the recipes' memo key: the name, ``name#i`` for the i-th other variant
+    transient: frozenset[str] = frozenset()  # certified predicates not kept (``_Recipe``)
 
 
 class SkeletonSpace:
@@ -436,15 +449,26 @@ class SkeletonSpace:
             for ax in domain.axioms
             if negates_certified(ax.condition, self.certified_predicates)
         )
-        self.actions = tuple(self._compile(a) for a in domain.actions)
-        in_goal = _predicates(problem.goal) & self._negating
-        if in_goal:
-            raise PDDLError(
-                f"the goal uses derived predicate(s) {', '.join(sorted(in_goal))}, whose body "
-                "negates a stream-certified atom: supported in action preconditions (not yet in "
-                "goals)",
-                getattr(problem.goal, "loc", None),
-            )
+        # the facts of a fluent test (``:fluents``), positive or negated, hold in the state it is
+        # evaluated in only: not kept in the fact base, so every action plans its own instance
+        # (evaluated in that action's state), never closed by an earlier action's
+        self._transient = frozenset(
+            p
+            for s in problem.streams.streams
+            if s.fluents and s.is_test and not s.rule
+            for a in s.certified
+            for p in (a.predicate, negated_stream(a.predicate))
+        )
+        schemas = list(domain.actions)
+        # a goal that negates a certified atom, directly or through a derived predicate, is
+        # the precondition of a last action (GOAL_ACTION), whose streams refinement evaluates
+        self.goal_action = negates_certified(problem.goal, self.certified_predicates) or bool(
+            _predicates(problem.goal) & self._negating
+        )
+        if self.goal_action:
+            schemas.append(_goal_schema(problem.goal, self._fresh))
+            self.goal = compile_condition(Atom(REACHED, ()))
+        self.actions = tuple(v for a in schemas for v in self._compile(a))
         self.planner = StreamPlanner(
             problem.streams.streams + tuple(self.negated_tests.values()),
             known=problem.known_values,
@@ -489,24 +513,35 @@ class SkeletonSpace:
 
     # ------------------------------------------------------------------ compile
 
-    def _compile(self, schema: ActionSchema) -> _CompiledAction:
+    def _compile(self, schema: ActionSchema) -> list[_CompiledAction]:
+        """The action's compiled variants: one per choice of an axiom for each derived
+        precondition atom defined by several axioms whose bodies negate certified atoms
+        (``_variants``), a single one otherwise."""
+        variants = self._variants(schema)
+        return [
+            self._compile_variant(
+                schema, parts, inlined, schema.name if i == 0 else f"{schema.name}#{i}"
+            )
+            for i, (parts, inlined) in enumerate(variants)
+        ]
+
+    def _compile_variant(
+        self, schema: ActionSchema, parts: list[Condition], inlined: list[str], variant: str
+    ) -> _CompiledAction:
+        """One variant of an action: ``parts`` its precondition's conjuncts with the derived
+        bodies inlined, ``inlined`` their existential variables, ``variant`` its name for the
+        recipes' memo (``_make_child``)."""
         certified = self.certified_predicates
+        context = _context(schema)
         params = tuple(p.name for p in schema.parameters)
         join_atoms: list[CNode] = []
         stream_atoms: list[GoalAtom] = []
         foralls: list[tuple[tuple[str, ...], Condition, tuple[GoalAtom, ...]]] = []
         others: list[Condition] = []
         derived: list[int] = []  # indexes in ``foralls`` of rewritten (not (derived ...))
-        inlined: list[str] = []  # existential variables of inlined derived bodies
         negated_atoms: list[Not] = []  # the negated tests' atoms
-        parts = list(_conjuncts(schema.precondition))
-        while parts:
-            part = parts.pop(0)
+        for part in parts:
             if isinstance(part, Atom):
-                body = self._inlined(part, schema, inlined)
-                if body is not None:
-                    parts[:0] = body
-                    continue
                 if part.predicate in certified:
                     stream_atoms.append((part.predicate, part.args))
                 elif part.predicate == "=":
@@ -520,10 +555,14 @@ class SkeletonSpace:
                     assert isinstance(part, Not)  # what _negated_part reads as a negated test
                     stream_atoms.append(negated)
                     negated_atoms.append(part)
-                    others.append(part)
+                    if negated[0] not in self._transient:
+                        # false where P is known; a fluent test's P known in another state of
+                        # the skeleton says nothing of this one
+                        others.append(part)
                 else:
-                    derived.extend(range(len(foralls), len(foralls) + len(negated)))
-                    foralls.extend(negated)
+                    derived.extend(range(len(foralls), len(foralls) + len(negated.patterns)))
+                    foralls.extend(negated.patterns)
+                    others.extend(negated.conditions)
                 continue
             pattern = _stream_forall(part, certified)
             if pattern is not None:
@@ -532,7 +571,7 @@ class SkeletonSpace:
             bad = _predicates(part) & (certified | self._negating)
             if bad:
                 raise PDDLError(
-                    f"action {schema.name}: stream-certified predicate(s) {', '.join(sorted(bad))} "
+                    f"{context}: stream-certified predicate(s) {', '.join(sorted(bad))} "
                     "may appear only as positive preconditions, as negated precondition atoms "
                     "(negated tests) or as consequents of "
                     "(forall (...) (imply (and ...) (certified ...)))",
@@ -545,7 +584,7 @@ class SkeletonSpace:
         loose = [v for v in inlined if v not in bound]
         if loose:
             raise PDDLError(
-                f"action {schema.name}: variable(s) {', '.join(loose)} of an inlined derived "
+                f"{context}: variable(s) {', '.join(loose)} of an inlined derived "
                 "predicate's body are bound by no positive atom (not supported yet)",
                 schema.loc,
             )
@@ -561,7 +600,7 @@ class SkeletonSpace:
             free = [t for t in n.part.args if t[:1] == "?" and t not in bound | in_stream]
             if free:
                 raise PDDLError(
-                    f"action {schema.name}: variable(s) {', '.join(free)} of the negated test "
+                    f"{context}: variable(s) {', '.join(free)} of the negated test "
                     f"(not {n.part}) are bound by no positive precondition",
                     n.part.loc or n.loc or schema.loc,
                 )
@@ -580,7 +619,7 @@ class SkeletonSpace:
             ante_node = compile_condition(ante)
             if node_vars(ante_node) & sp:
                 raise PDDLError(
-                    f"action {schema.name}: the antecedent of a universal precondition mentions "
+                    f"{context}: the antecedent of a universal precondition mentions "
                     f"stream-only parameter(s) {', '.join(sorted(node_vars(ante_node) & sp))}",
                     schema.loc,
                 )
@@ -626,49 +665,78 @@ class SkeletonSpace:
             early_fns=tuple(compile_check(c, tuple(sorted(node_vars(c)))) for c in early),
             goals_fn=_goals_fn(tuple(stream_atoms)),
             effects_fn=_effects_fn(tuple(effects)),
+            variant=variant,
+            transient=self._transient,
         )
 
-    def _inlined(
-        self, atom: Atom, schema: ActionSchema, variables: list[str]
-    ) -> list[Condition] | None:
-        """The conjuncts of the body of a derived precondition atom whose body negates a
-        certified atom (its existential variables renamed apart, added to ``variables``), so
-        that its negated tests are planned like the action's own; None for other atoms."""
-        if atom.predicate not in self.derived_predicates:
-            return None
-        if atom.predicate not in self._negating:
-            return None
+    def _variants(self, schema: ActionSchema) -> list[tuple[list[Condition], list[str]]]:
+        """The action's precondition conjuncts with each derived atom whose body negates a
+        certified atom inlined (its body's conjuncts, existential variables renamed apart), so
+        that its negated tests are planned like the action's own, with those variables; one
+        list per choice of an axiom where such an atom is defined by several (a disjunction:
+        each variant plans one disjunct, the search chooses among them)."""
+        out: list[tuple[list[Condition], list[str]]] = []
+        # (conjuncts done, conjuncts to do, existential variables): depth-first, in order
+        todo: list[tuple[list[Condition], list[Condition], list[str]]] = [
+            ([], list(_conjuncts(schema.precondition)), [])
+        ]
+        steps = 0
+        while todo:
+            done, rest, variables = todo.pop()
+            while rest:
+                part = rest.pop(0)
+                if not (isinstance(part, Atom) and part.predicate in self._negating):
+                    done.append(part)
+                    continue
+                steps += 1
+                if steps > _MAX_INLINED:
+                    raise PDDLError(
+                        f"{_context(schema)}: inlining {part.predicate}, whose body negates a "
+                        f"stream-certified atom, went past {_MAX_INLINED} bodies (a recursive "
+                        "derived predicate, or too many disjuncts)",
+                        part.loc or schema.loc,
+                    )
+                bodies = self._inlined(part, schema)
+                for body, names in reversed(bodies[1:]):
+                    todo.append((list(done), body + rest, variables + names))
+                body, names = bodies[0]
+                rest = body + rest
+                variables = variables + names
+            out.append((done, variables))
+        return out
+
+    def _inlined(self, atom: Atom, schema: ActionSchema) -> list[tuple[list[Condition], list[str]]]:
+        """Per axiom of the derived ``atom`` (whose bodies negate certified atoms), its body's
+        conjuncts under ``atom``'s arguments and their renamed existential variables."""
         axioms = [ax for ax in self.problem.domain.axioms if ax.predicate == atom.predicate]
-        if len(axioms) != 1:
-            raise PDDLError(
-                f"action {schema.name}: {atom} is derived by {len(axioms)} axioms whose bodies "
-                "negate stream-certified atoms: one is supported (not yet a disjunction)",
-                atom.loc or schema.loc,
-            )
-        ax = axioms[0]
-        sub = {p.name: a for p, a in zip(ax.parameters, atom.args, strict=True)}
-        body = list(flatten_conjuncts(ax.condition, sub, variables, self._fresh))
-        for c in body:
-            if not isinstance(c, (Atom, Not)) and _predicates(c) & self.certified_predicates:
-                raise PDDLError(
-                    f"action {schema.name}: the body of derived predicate {ax.predicate} mentions "
-                    "stream-certified predicates outside positive and negated atoms of its "
-                    "conjunction (not supported yet)",
-                    ax.loc or schema.loc,
-                )
-        return body
+        out: list[tuple[list[Condition], list[str]]] = []
+        for ax in axioms:
+            sub = {p.name: a for p, a in zip(ax.parameters, atom.args, strict=True)}
+            variables: list[str] = []
+            body = list(flatten_conjuncts(ax.condition, sub, variables, self._fresh))
+            for c in body:
+                if not isinstance(c, (Atom, Not)) and _predicates(c) & self.certified_predicates:
+                    raise PDDLError(
+                        f"{_context(schema)}: the body of derived predicate {ax.predicate} "
+                        "mentions stream-certified predicates outside positive and negated atoms "
+                        "of its conjunction (not supported yet)",
+                        ax.loc or schema.loc,
+                    )
+            out.append((body, variables))
+        return out
 
     def _negated_part(
         self, part: Condition, schema: ActionSchema
-    ) -> GoalAtom | list[ForallPattern] | None:
+    ) -> GoalAtom | NegatedDerived | None:
         """A precondition conjunct ``(not (P ...))`` over a certified P: the negated test's goal
         ``~P``; ``(not (D ...))`` over a derived D whose body negates a certified atom: its
-        universal preconditions (``lazytamp.planner.lazy.negated``); None otherwise."""
+        universal preconditions and plain conditions (``lazytamp.planner.lazy.negated``; the
+        disjunctions of tests they plan are entered in ``negated_tests``); None otherwise."""
         if not (isinstance(part, Not) and isinstance(part.part, Atom)):
             return None
         atom = part.part
         streams = self.problem.streams.streams
-        context = f"action {schema.name}"
+        context = _context(schema)
         where = atom.loc or part.loc or schema.loc
         if atom.predicate in self.certified_predicates:
             test = negated_test(streams, atom.predicate, where, context)
@@ -686,9 +754,10 @@ class SkeletonSpace:
             context,
             self._fresh,
         )
-        if found is None:
-            return None
-        return found[0]
+        if found is not None:
+            for s in found.streams:
+                self.negated_tests.setdefault(s.name, s)
+        return found
 
     # ------------------------------------------------------------- SearchSpace
 
@@ -839,6 +908,8 @@ class SkeletonSpace:
         return node._universe
 
     def _expand(self, node: SkeletonNode) -> list[SkeletonNode]:
+        if self.goal_action and (REACHED, ()) in node.facts:
+            return []  # the goal action ends a skeleton
         kb = self._kb(node)
         universe = self._universe_of(node)
         keys = self.object_keys
@@ -945,9 +1016,9 @@ class SkeletonSpace:
         seen: dict[Hashable, list[_Sibling]],
         path_keys: dict[str, int] | None = None,
     ) -> SkeletonNode | None:
-        recipe = plan.recipes.get(ac.name)
+        recipe = plan.recipes.get(ac.variant)
         if recipe is None:
-            recipe = plan.recipes[ac.name] = _recipe(ac, plan)
+            recipe = plan.recipes[ac.variant] = _recipe(ac, plan)
         if recipe.__class__ is not _Recipe:
             return None  # _NO_CHILD: a stream-only parameter no instance produces
         # Structural CG keys of the plan's outputs, before any name is given.  A sibling with the
@@ -1225,7 +1296,8 @@ class _Recipe:
             self.outputs.extend((j, idx) for idx in range(k))
             first += k
             for pred, args in inst.certified:
-                certs.append((pred, tuple(pos(t) for t in args)))
+                if pred not in ac.transient:
+                    certs.append((pred, tuple(pos(t) for t in args)))
         self.insts = tuple(insts)
         self.certs = tuple(certs)
         self.uses = 0
@@ -1333,6 +1405,30 @@ def _effects_fn(
         (dels if e.negated else adds).append(fact_src(e.predicate, _substituted_srcs(e.args)))
     src = function_src("def effects(b):", [f"    return {list_src(adds)}, {list_src(dels)}"])
     return define(src, "effects")
+
+
+_MAX_INLINED = 1024  # derived bodies inlined into one action's variants (``_variants``)
+
+
+def _goal_schema(goal: Condition, fresh: Iterator[int]) -> ActionSchema:
+    """The last action of a skeleton whose goal negates a certified atom: the goal is its
+    precondition (its top-level existential variables, renamed apart, are the action's
+    parameters), planned like any action's, and it adds ``REACHED`` (the search's goal)."""
+    variables: list[str] = []
+    parts = tuple(flatten_conjuncts(goal, {}, variables, fresh))
+    return ActionSchema(
+        GOAL_ACTION,
+        tuple(Parameter(v) for v in variables),
+        And(parts),
+        (EffectLiteral(Atom(REACHED, ())),),
+        None,
+        getattr(goal, "loc", None),
+    )
+
+
+def _context(schema: ActionSchema) -> str:
+    """How an error names where a precondition stands: the action, or the goal."""
+    return "the goal" if schema.name == GOAL_ACTION else f"action {schema.name}"
 
 
 def _conjuncts(cond: Condition) -> Iterator[Condition]:
