@@ -574,7 +574,9 @@ def set_up(
     # a warm start's prior weighs more where h learns it (``phi_with_prior``)
     table.resolve_prior_strength(PRIOR_STRENGTH_SEEN if costed_h is not None else PRIOR_STRENGTH)
     costs = ActionCosts.of(problem)
-    fluents = FluentStreams(problem, getattr(space, "key_of", str))
+    fluents = FluentStreams(
+        problem, getattr(space, "key_of", str), getattr(space, "negated_tests", {}).values()
+    )
     priority = make_lazy_priority(
         config.priority,
         space,

@@ -22,18 +22,25 @@ costs in the relaxed h, ``lazytamp.planner.lazy.optimistic``, read the plain key
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 from lazytamp.planner.lazy.cg import StreamInstance, instance_key, negated_stream
-from lazytamp.planner.pddl.model import Atom
+from lazytamp.planner.pddl.model import Atom, StreamSchema
 from lazytamp.planner.structs import PDDLStreamProblem
 
 
 class FluentStreams:
     """The fluent streams of a problem, and their facts and keys in a state."""
 
-    def __init__(self, problem: PDDLStreamProblem, key_of: Callable[[str], str]) -> None:
+    def __init__(
+        self,
+        problem: PDDLStreamProblem,
+        key_of: Callable[[str], str],
+        derived: Iterable[StreamSchema] = (),
+    ) -> None:
+        """``derived``: the streams a search space made of the problem's (the disjunctions of
+        tests, ``SkeletonSpace.negated_tests``): those with ``:fluents`` read them too."""
         self.key_of = key_of
         self.fluents: dict[str, frozenset[str]] = {
             s.name: frozenset(s.fluents) for s in problem.streams.streams if s.fluents
@@ -42,6 +49,9 @@ class FluentStreams:
         for s in problem.streams.streams:
             if s.fluents and s.is_test and not s.rule:
                 self.fluents[negated_stream(s.name)] = frozenset(s.fluents)
+        for s in derived:
+            if s.fluents:
+                self.fluents[s.name] = frozenset(s.fluents)
         changing = problem.domain.fluent_predicates
         wanted = {p for preds in self.fluents.values() for p in preds if p not in changing}
         # facts of :fluents predicates that no action changes: the initial ones, in every state

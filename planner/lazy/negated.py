@@ -44,8 +44,8 @@ Where the atom is used decides which test outcome a skeleton relies on:
 * A fluent test's facts hold in the state it is evaluated in only: its negated test is planned
   anew for each action (never closed by an earlier action's instance, nor made false by a fact
   certified in another state), its sampler receives the state's facts and Φ counts it under the
-  key with them (``lazytamp.planner.lazy.fluents``); the same holds for the fluent test itself.
-  A disjunction of fluent tests is refused (not supported yet).
+  key with them (``lazytamp.planner.lazy.fluents``); the same holds for the fluent test itself
+  and for a disjunction of tests of which one is a fluent test.
 
 h (``lazytamp.planner.lazy.optimistic``) ignores negative preconditions, so a negated
 certified atom costs nothing there: optimistic, as a positive test's certified fact is.
@@ -208,14 +208,6 @@ def negated_derived(
         if len(atoms) == 1:
             goal: GoalAtom = (atoms[0].predicate, atoms[0].args)
         else:
-            fluent = [t.name for t in tests if t.fluents]
-            if fluent:
-                raise PDDLError(
-                    f"{context}: (not {atom}): the body of {ax.predicate} negates several "
-                    f"certified atoms, and test(s) {', '.join(fluent)} read fluents: a "
-                    "disjunction of fluent tests is not supported yet",
-                    where,
-                )
             schema = disjunctive_schema(tests, [a.predicate for a in atoms])
             made.append(schema)
             goal = (schema.certified[0].predicate, tuple(t for a in atoms for t in a.args))
@@ -226,9 +218,10 @@ def negated_derived(
 def disjunctive_schema(tests: Sequence[StreamSchema], predicates: Sequence[str]) -> StreamSchema:
     """The disjunction ``<test>|<test>...`` of ``tests`` (each certifying its ``predicates``
     entry): the tests' inputs and domains side by side (each test's variables renamed apart),
-    certifying ``P|Q(args of P's atom..., args of Q's atom...)``.  Refinement evaluates the tests
-    in order on their inputs (the instance's, split by the tests' arities) and succeeds at the
-    first that succeeds; it fails when none does."""
+    certifying ``P|Q(args of P's atom..., args of Q's atom...)``, reading the tests' ``:fluents``
+    together.  Refinement evaluates the tests in order on their inputs (the instance's, split by
+    the tests' arities; a fluent test gets the state's facts on its own ``:fluents``) and
+    succeeds at the first that succeeds; it fails when none does."""
     inputs: list[str] = []
     domain: list[Atom] = []
     args: list[str] = []
@@ -240,6 +233,7 @@ def disjunctive_schema(tests: Sequence[StreamSchema], predicates: Sequence[str])
         )
         cert = next(a for a in test.certified if a.predicate == pred)
         args.extend(ren.get(t, t) for t in cert.args)
+    fluents = dict.fromkeys(p for t in tests for p in t.fluents)
     return StreamSchema(
         disjunctive_stream([t.name for t in tests]),
         tuple(inputs),
@@ -247,6 +241,7 @@ def disjunctive_schema(tests: Sequence[StreamSchema], predicates: Sequence[str])
         (),
         (Atom(disjunctive_stream(predicates), tuple(args)),),
         tests[0].loc,
+        fluents=tuple(fluents),
     )
 
 

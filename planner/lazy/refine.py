@@ -59,7 +59,7 @@ from lazytamp.planner.lazy.cg import disjunct_streams, is_optimistic, negated_ba
 from lazytamp.planner.lazy.feasibility import Feasibility
 from lazytamp.planner.lazy.fluents import FluentStreams
 from lazytamp.planner.lazy.replay import SampleReplay
-from lazytamp.planner.pddl.model import Atom
+from lazytamp.planner.pddl.model import Atom, StreamSchema
 from lazytamp.planner.samplers import Outcome, SamplerPool, stop_scope
 from lazytamp.planner.structs import PDDLStreamProblem
 
@@ -175,9 +175,6 @@ def refine_detailed(
     value = problem.value
     record = table.record
 
-    def arity(stream: str) -> int:
-        return len(problem.streams.stream(stream).inputs)
-
     partial: list[list[dict[str, Any]]] = [[] for _ in skeleton]
     deepest: int | None = None
     evaluations = 0
@@ -213,7 +210,14 @@ def refine_detailed(
                         for f in facts
                     ]
                 outcome, replayed = next_output(
-                    inst, key, inputs, state_facts, pool, replay, should_stop, arity
+                    inst,
+                    key,
+                    inputs,
+                    state_facts,
+                    pool,
+                    replay,
+                    should_stop,
+                    problem.streams.stream,
                 )
                 evaluations += 1
                 if not outcome.outputs and should_stop is not None and should_stop():
@@ -277,13 +281,14 @@ def next_output(
     pool: SamplerPool,
     replay: SampleReplay | None,
     should_stop: Callable[[], bool] | None,
-    arity: Callable[[str], int] | None = None,
+    schema_of: Callable[[str], StreamSchema] | None = None,
 ) -> tuple[Outcome, bool]:
     """ō = next(σ): one evaluation of stream instance ``inst`` (CG key ``key``) on concrete
     ``inputs``; True beside the outcome when it is a prior's sample replayed (``SampleReplay``:
     a stream with outputs, under a warm start), else the sampler was evaluated (a negated
     test's: its test's sampler, ``negated_outcome``; a disjunction of tests': theirs, on the
-    inputs split by their ``arity``, ``disjunctive_outcome``)."""
+    inputs split by their arities and the state's facts on their own ``:fluents``, read from
+    ``schema_of``, ``disjunctive_outcome``)."""
     if replay is not None and inst.outputs:
         out = replay.replayed_output(key, inputs, state_facts, len(inst.outputs))
         if out is not None:
@@ -292,14 +297,18 @@ def next_output(
     tests = disjunct_streams(inst.stream) if base is None else None
     with stop_scope(should_stop):
         if tests is not None:
-            assert arity is not None, "a disjunction of tests needs its tests' arities"
+            assert schema_of is not None, "a disjunction of tests needs its tests' schemas"
             calls = []
             start = 0
             for test in tests:
-                n = arity(test)
-                part = inputs[start : start + n]
-                start += n
-                calls.append(lambda t=test, p=part: pool.get(t, p, None).next())
+                schema = schema_of(test)
+                part = inputs[start : start + len(schema.inputs)]
+                start += len(schema.inputs)
+                facts = None
+                if schema.fluents:
+                    mine = set(schema.fluents)
+                    facts = [f for f in state_facts or () if f[0] in mine]
+                calls.append(lambda t=test, p=part, f=facts: pool.get(t, p, f).next())
             return disjunctive_outcome(calls), False
         if base is None:
             return pool.get(inst.stream, inputs, state_facts).next(), False

@@ -72,6 +72,7 @@ the remaining time is the relaxed-planning kernel (bench/skeleton_expansion.py).
 from __future__ import annotations
 
 from collections.abc import Callable, Hashable, Iterator
+from collections.abc import Set as AbstractSet
 from dataclasses import dataclass
 from itertools import count, product
 
@@ -381,7 +382,8 @@ class _CompiledAction:
     early_fns: tuple[CheckFn | None, ...] = ()
     effects_fn: _EffectsFn | None = None  # None: _effects
     variant: str = ""  # the recipes' memo key: the name, ``name#i`` for the i-th other variant
-    transient: frozenset[str] = frozenset()  # certified predicates not kept (``_Recipe``)
+    # certified predicates not kept (``_Recipe``): the space's set, complete once all are compiled
+    transient: AbstractSet[str] = frozenset()
 
 
 class SkeletonSpace:
@@ -452,7 +454,7 @@ class SkeletonSpace:
         # the facts of a fluent test (``:fluents``), positive or negated, hold in the state it is
         # evaluated in only: not kept in the fact base, so every action plans its own instance
         # (evaluated in that action's state), never closed by an earlier action's
-        self._transient = frozenset(
+        self._transient: set[str] = set(
             p
             for s in problem.streams.streams
             if s.fluents and s.is_test and not s.rule
@@ -757,6 +759,8 @@ class SkeletonSpace:
         if found is not None:
             for s in found.streams:
                 self.negated_tests.setdefault(s.name, s)
+                if s.fluents:  # a disjunction over a fluent test: its facts are as transient
+                    self._transient.update(a.predicate for a in s.certified)
         return found
 
     # ------------------------------------------------------------- SearchSpace

@@ -330,14 +330,34 @@ def test_two_negated_atoms_in_one_unsafe_body_plan_a_disjunction_of_tests() -> N
     assert ("test-wide", "d2", "w2") not in calls
 
 
-def test_a_disjunction_of_fluent_tests_is_a_located_error() -> None:
-    problem, _ = doors(UNSAFE, "(and (Door ?d) (not (Unsafe ?d)))", {}, [])
+def test_a_disjunction_with_a_fluent_test_reads_the_state_of_its_action() -> None:
+    # test-wide reads (Through): d3 is wide on w1 only while no door has been passed; d2 is
+    # clear of o1.  Passing d2 first (the join's order) leaves d3 unsafe: the plan must pass
+    # d3 first.
+    pairs = [Atom("pair", ("o1", "w1"))]
+    problem, _ = doors(UNSAFE, "(and (Door ?d) (not (Unsafe ?d)))", {}, pairs)
+    problem.goal = And((Atom("through", ("d2",)), Atom("through", ("d3",))))
     fluent = DOOR_STREAMS.replace(
         ":certified (Wide ?d ?w)", ":fluents (Through) :certified (Wide ?d ?w)"
     )
     problem.streams = parse_streams(fluent, "stream.pddl", problem.domain)
-    with pytest.raises(PDDLError, match=r"domain.pddl:\d+:\d+: .*disjunction of fluent tests"):
-        SkeletonSpace(problem)
+    seen: list[tuple[str, tuple[tuple[str, ...], ...]]] = []
+
+    def wide(d: str, w: str, fluents: list[tuple[str, ...]]) -> bool:
+        seen.append((d, tuple(sorted(fluents))))
+        return (d, w) == ("d3", "w1") and not fluents
+
+    problem.stream_map["test-wide"] = from_test(wide)
+    problem.stream_map["test-clear"] = from_test(lambda d, o: d == "d2")
+    res, phi = _solve(problem)
+    assert res.solved, res.message
+    assert [a.args for a in res.plan] == [("d3",), ("d2",)]
+    # test-wide got each action's state; d3's disjunction after d2 failed under the key with
+    # that state's fact, and held in the initial state
+    assert ("d3", (("through", "d2"),)) in seen and ("d3", ()) in seen
+    after = "test-clear|test-wide(d3,o1,d3,w1,through(d2))"
+    assert phi.attempts(after) >= 1 and phi.successes(after) == 0
+    assert phi.successes("test-clear|test-wide(d3,o1,d3,w1)") == 1
 
 
 EXPOSED = """(:derived (Exposed) (exists (?d) (and (Through ?d) (not (Locked ?d)))))"""
