@@ -174,7 +174,6 @@ def refine_detailed(
     em = emitter if emitter is not None and emitter.active else None
     value = problem.value
     record = table.record
-
     partial: list[list[dict[str, Any]]] = [[] for _ in skeleton]
     deepest: int | None = None
     evaluations = 0
