@@ -35,7 +35,9 @@ sampler receives the facts of the state its action is applied in (``fluents=[...
 values) and Φ counts its evaluations under the key that includes them
 (``lazytamp.planner.lazy.fluents``).  A negated test ``~<test>`` (``lazytamp.planner.lazy.negated``)
 evaluates ``<test>``'s sampler and succeeds iff it returns no output; Φ records that under the
-negated instance's own key, so a negation that turned out false steers the search away.
+negated instance's own key, so a negation that turned out false steers the search away (a
+negated fluent test's sampler, like its test's, receives the state's facts).  A disjunction of
+tests ``<test>|<test>`` evaluates the tests in order and succeeds at the first that succeeds.
 
 **Sample replay (warm start).**  The line ō = next(σ) is ``next_output``: given a
 ``SampleReplay`` whose Φ carries a prior's samples, a stream instance with outputs first gets
@@ -53,11 +55,11 @@ from dataclasses import dataclass
 from typing import Any
 
 from lazytamp.planner.events import Emitter, FeasibilityUpdated, StreamEvaluated
-from lazytamp.planner.lazy.cg import is_optimistic, negated_base
+from lazytamp.planner.lazy.cg import disjunct_streams, is_optimistic, negated_base
 from lazytamp.planner.lazy.feasibility import Feasibility
 from lazytamp.planner.lazy.fluents import FluentStreams
 from lazytamp.planner.lazy.replay import SampleReplay
-from lazytamp.planner.pddl.model import Atom
+from lazytamp.planner.pddl.model import Atom, StreamSchema
 from lazytamp.planner.samplers import Outcome, SamplerPool, stop_scope
 from lazytamp.planner.structs import PDDLStreamProblem
 
@@ -105,6 +107,21 @@ def sampler_error_message(
             hint = " (a stream with :fluents: its sampler is called with fluents=[...], PDDLStream's keyword)"
         return f"{where} raised {outcome.error}{hint}"
     return f"{where} {outcome.error}; expected a tuple of {len(inst.outputs)} value(s)"
+
+
+def disjunctive_outcome(tests: Sequence[Callable[[], Outcome]]) -> Outcome:
+    """The evaluation of a disjunction of tests (``lazytamp.planner.lazy.negated``) from its
+    tests' (evaluated in order, up to the first that succeeds): it succeeds, with no outputs,
+    iff one does; a sampler error stays an error."""
+    exhausted = True
+    for evaluate in tests:
+        outcome = evaluate()
+        if outcome.error is not None:
+            return outcome
+        if outcome.outputs:
+            return Outcome([()])
+        exhausted = exhausted and outcome.exhausted
+    return Outcome([], exhausted=exhausted)
 
 
 def negated_outcome(test: Outcome) -> Outcome:
@@ -192,7 +209,14 @@ def refine_detailed(
                         for f in facts
                     ]
                 outcome, replayed = next_output(
-                    inst, key, inputs, state_facts, pool, replay, should_stop
+                    inst,
+                    key,
+                    inputs,
+                    state_facts,
+                    pool,
+                    replay,
+                    should_stop,
+                    problem.streams.stream,
                 )
                 evaluations += 1
                 if not outcome.outputs and should_stop is not None and should_stop():
@@ -256,17 +280,35 @@ def next_output(
     pool: SamplerPool,
     replay: SampleReplay | None,
     should_stop: Callable[[], bool] | None,
+    schema_of: Callable[[str], StreamSchema] | None = None,
 ) -> tuple[Outcome, bool]:
     """ō = next(σ): one evaluation of stream instance ``inst`` (CG key ``key``) on concrete
     ``inputs``; True beside the outcome when it is a prior's sample replayed (``SampleReplay``:
     a stream with outputs, under a warm start), else the sampler was evaluated (a negated
-    test's: its test's sampler, ``negated_outcome``)."""
+    test's: its test's sampler, ``negated_outcome``; a disjunction of tests': theirs, on the
+    inputs split by their arities and the state's facts on their own ``:fluents``, read from
+    ``schema_of``, ``disjunctive_outcome``)."""
     if replay is not None and inst.outputs:
         out = replay.replayed_output(key, inputs, state_facts, len(inst.outputs))
         if out is not None:
             return Outcome([out]), True
     base = negated_base(inst.stream)
+    tests = disjunct_streams(inst.stream) if base is None else None
     with stop_scope(should_stop):
+        if tests is not None:
+            assert schema_of is not None, "a disjunction of tests needs its tests' schemas"
+            calls = []
+            start = 0
+            for test in tests:
+                schema = schema_of(test)
+                part = inputs[start : start + len(schema.inputs)]
+                start += len(schema.inputs)
+                facts = None
+                if schema.fluents:
+                    mine = set(schema.fluents)
+                    facts = [f for f in state_facts or () if f[0] in mine]
+                calls.append(lambda t=test, p=part, f=facts: pool.get(t, p, f).next())
+            return disjunctive_outcome(calls), False
         if base is None:
             return pool.get(inst.stream, inputs, state_facts).next(), False
         # a negated test (no outputs, never replayed): succeeds iff the test fails
