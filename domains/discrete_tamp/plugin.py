@@ -17,24 +17,11 @@ from types import MappingProxyType
 
 from lazytamp.domains.discrete_tamp import scene as problems
 from lazytamp.domains.discrete_tamp.scene import Scene, check_goal, world_of
-from lazytamp.domains.discrete_tamp.world import START, pddl_problem, replay
+from lazytamp.domains.discrete_tamp.world import START, GridWorld, pddl_problem, replay
 from lazytamp.domains.hooks import Drawing
-from lazytamp.domains.registry import (
-    CheckedDocument,
-    GoalParameter,
-    GoalPredicate,
-    ObjectSource,
-    ProblemDocument,
-)
-from lazytamp.domains.toy2d import (
-    BLOCK_COLOUR,
-    PlanValues,
-    Toy2DPlugin,
-    draw_box,
-    draw_interval,
-    goal_marker,
-    validate_model,
-)
+from lazytamp.domains.pddlstream_port import PDDLStreamPort, PortFunctions
+from lazytamp.domains.registry import CheckedDocument, GoalParameter, GoalPredicate, ObjectSource
+from lazytamp.domains.toy2d import BLOCK_COLOUR, draw_box, draw_interval, goal_marker
 from lazytamp.planner.pddlstream import to_problem
 from lazytamp.planner.structs import PDDLStreamProblem
 
@@ -44,11 +31,12 @@ BLOCK_SIZE = 0.8  # drawn width and height of a block in its unit cell
 ROBOT_COLOUR = (0.3, 0.3, 0.3)
 
 
-class DiscreteTamp(Toy2DPlugin[Scene]):
+class DiscreteTamp(PDDLStreamPort[Scene, GridWorld]):
     name = problems.DOMAIN
     families = problems.FAMILIES
     folder = HERE
     scene_model = Scene
+    functions = PortFunctions(check_goal, world_of, replay, problems.generate)
     goal_predicates = (
         GoalPredicate("holding", (GoalParameter("block", ("block",)),), "holding {0}"),
         GoalPredicate(
@@ -61,15 +49,6 @@ class DiscreteTamp(Toy2DPlugin[Scene]):
         {"block": (ObjectSource("blocks"),), "cell": (ObjectSource("cells"),)}
     )
 
-    def check(self, doc: ProblemDocument) -> Checked:
-        scene = validate_model(Scene, doc.scene)
-        if doc.init:
-            raise ValueError(
-                f"init.0: {self.name} takes no extra initial facts (the scene implies them all)"
-            )
-        check_goal(scene, doc.goal)
-        return CheckedDocument(doc, scene)
-
     def build(self, checked: Checked, seed: int = 0) -> PDDLStreamProblem:
         """The problem over this domain's own PDDL files (its samplers draw nothing at random:
         ``seed`` seeds only the search)."""
@@ -80,13 +59,6 @@ class DiscreteTamp(Toy2DPlugin[Scene]):
         world = world_of(checked)
         built = to_problem(pddl_problem(folder / "domain.pddl", folder / "stream.pddl", world))
         return dataclasses.replace(built, name=checked.name)
-
-    def check_plan(self, checked: Checked, plan: PlanValues) -> list[str]:
-        failure = replay(world_of(checked), [(name, list(v.values())) for name, v in plan])
-        return [] if failure is None else [failure]
-
-    def generate(self, family: str, split: str, count: int, seed: int) -> list[ProblemDocument]:
-        return problems.generate(family, split, count, seed)
 
     def draw(self, checked: Checked) -> Drawing:
         """Named cells as flat boxes on the floor, blocks as boxes in their cells, the robot's
