@@ -6,7 +6,9 @@ Both domains live on a line seen from the side.  A block is a rectangle standing
 of a block's centre, a grasp the depth g of the fingertips below the block's top, so the
 kinematics give the configuration q = (x, height - g) that holds a block at pose x; two blocks
 collide iff their intervals overlap.  The same functions serve the samplers (the streams), the
-document checks and the replay of a plan's bound values.
+document checks and the replay of a plan's bound values.  The ports of PDDLStream's examples
+(continuous_tamp, discrete_tamp: ``lazytamp.domains.pddlstream_port``) build on the scene
+pieces (a region, names, seeded splits) and the plugin hooks too.
 
 The hooks both implement alike (``Toy2DPlugin``): the solution JSON (per action its name,
 arguments and bound values, plus the violations the replay finds) and the plan validator over
@@ -24,7 +26,14 @@ from pathlib import Path
 from typing import Any, Literal, TypeVar, cast
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from lazytamp.domains.hooks import RGB, Body, GoalMarker
 from lazytamp.domains.registry import CheckedDocument, DomainPlugin, PlanError, Verdict
@@ -57,6 +66,21 @@ class BlockModel(BaseModel):
     height: float = Field(gt=0)
 
     _check_name = field_validator("name")(pddl_name)
+
+
+class RegionModel(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    name: str
+    lo: float
+    hi: float
+
+    _check_name = field_validator("name")(pddl_name)
+
+    @model_validator(mode="after")
+    def _interval(self) -> RegionModel:
+        if not self.lo < self.hi:
+            raise ValueError(f"region {self.name}: lo ({self.lo}) must be below hi ({self.hi})")
+        return self
 
 
 def validate_model(model: type[M], data: dict[str, Any]) -> M:

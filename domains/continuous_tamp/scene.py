@@ -18,25 +18,10 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 
 from lazytamp.domains.continuous_tamp.world import Q0, Q1, LineWorld
 from lazytamp.domains.registry import CheckedDocument, ProblemDocument
-from lazytamp.domains.toy2d import check_split, pddl_name, problem_rng
+from lazytamp.domains.toy2d import RegionModel, check_split, pddl_name, problem_rng
 from lazytamp.planner.pddlstream import And, Or
 
 DOMAIN = "continuous_tamp"
-
-
-class RegionModel(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-    name: str
-    lo: float
-    hi: float
-
-    _check_name = field_validator("name")(pddl_name)
-
-    @model_validator(mode="after")
-    def _interval(self) -> RegionModel:
-        if not self.lo < self.hi:
-            raise ValueError(f"region {self.name}: lo ({self.lo}) must be below hi ({self.hi})")
-        return self
 
 
 class BlockModel(BaseModel):

@@ -25,13 +25,7 @@ from lazytamp.domains.hooks import (
 )
 from lazytamp.domains.pickplace2d import generator
 from lazytamp.domains.pickplace2d.samplers import stream_map
-from lazytamp.domains.pickplace2d.scene import (
-    RegionModel,
-    Scene,
-    check_plan,
-    region_of,
-    validate_scene,
-)
+from lazytamp.domains.pickplace2d.scene import Scene, check_plan, region_of, validate_scene
 from lazytamp.domains.registry import (
     CheckedDocument,
     GoalParameter,
@@ -43,6 +37,7 @@ from lazytamp.domains.toy2d import (
     DEPTH,
     BlockModel,
     PlanValues,
+    RegionModel,
     Toy2DPlugin,
     contained,
     draw_block,

@@ -17,37 +17,22 @@ from __future__ import annotations
 
 from typing import Any, cast
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from lazytamp.domains.toy2d import (
     EPS,
     BlockModel,
     Conf2,
     PlanValues,
+    RegionModel,
     close,
     contained,
     first_overlap,
     grasp_conf,
     in_grasp_range,
     overlaps,
-    pddl_name,
     validate_model,
 )
-
-
-class RegionModel(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-    name: str
-    lo: float
-    hi: float
-
-    _check_name = field_validator("name")(pddl_name)
-
-    @model_validator(mode="after")
-    def _interval(self) -> RegionModel:
-        if not self.lo < self.hi:
-            raise ValueError(f"region {self.name}: lo ({self.lo}) must be below hi ({self.hi})")
-        return self
 
 
 class GripperModel(BaseModel):
