@@ -5,12 +5,12 @@ PDDLStream" on one of PDDLStream's own example domains: a scene document checked
 (``check``: the scene model, no extra initial facts, the goal facts), the plan's bound values
 replayed on the example's world (``check_plan``) and seeded problem variations (``generate``).
 ``PDDLStreamPort`` implements those hooks once over the functions of a port's scene and world
-modules (``PortFunctions``).
+modules (``PortFunctions``); ``goal_facts`` is the opening of both scenes' goal checks.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any, Generic, TypeVar
 
@@ -58,3 +58,17 @@ class PDDLStreamPort(Toy2DPlugin[S], Generic[S, W]):
 
     def generate(self, family: str, split: str, count: int, seed: int) -> list[ProblemDocument]:
         return self.functions.generate(family, split, count, seed)
+
+
+def goal_facts(blocks: Iterable[str], goal: list[Fact]) -> Iterator[tuple[int, Fact, str, Fact]]:
+    """Each goal fact as (index, fact, its predicate lower-cased, its arguments) once it names
+    one of ``blocks`` first; a ``ValueError`` for an empty goal or a fact that does not (naming
+    ``goal.I``)."""
+    if not goal:
+        raise ValueError("goal: at least one goal fact is needed")
+    names = set(blocks)
+    for i, fact in enumerate(goal):
+        head, args = (fact[0].lower(), fact[1:]) if fact else ("", [])
+        if not args or args[0] not in names:
+            raise ValueError(f"goal.{i}: {fact} does not name a block of the scene first")
+        yield i, fact, head, args

@@ -17,6 +17,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from lazytamp.domains.continuous_tamp.world import Q0, Q1, LineWorld
+from lazytamp.domains.pddlstream_port import goal_facts
 from lazytamp.domains.registry import CheckedDocument, ProblemDocument
 from lazytamp.domains.toy2d import RegionModel, check_split, pddl_name, problem_rng
 from lazytamp.planner.pddlstream import And, Or
@@ -99,14 +100,8 @@ class Scene(BaseModel):
 
 def check_goal(scene: Scene, goal: list[list[str]]) -> None:
     """Each goal fact against the scene; ``ValueError`` naming ``goal.I``."""
-    if not goal:
-        raise ValueError("goal: at least one goal fact is needed")
-    blocks = {b.name for b in scene.blocks}
     regions = {r.name for r in scene.regions}
-    for i, fact in enumerate(goal):
-        head, args = (fact[0].lower(), fact[1:]) if fact else ("", [])
-        if not args or args[0] not in blocks:
-            raise ValueError(f"goal.{i}: {fact} does not name a block of the scene first")
+    for i, fact, head, args in goal_facts((b.name for b in scene.blocks), goal):
         if head == "in":
             if len(args) < 2 or any(r not in regions for r in args[1:]):
                 raise ValueError(f"goal.{i}: expected ['in', BLOCK, REGION, ...], got {fact}")

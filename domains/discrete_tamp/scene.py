@@ -16,6 +16,7 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from lazytamp.domains.discrete_tamp.world import GridWorld
+from lazytamp.domains.pddlstream_port import goal_facts
 from lazytamp.domains.registry import CheckedDocument, ProblemDocument
 from lazytamp.domains.toy2d import check_split, pddl_name, problem_rng
 from lazytamp.planner.pddlstream import And
@@ -60,13 +61,7 @@ class Scene(BaseModel):
 
 def check_goal(scene: Scene, goal: list[list[str]]) -> None:
     """Each goal fact against the scene; ``ValueError`` naming ``goal.I``."""
-    if not goal:
-        raise ValueError("goal: at least one goal fact is needed")
-    blocks = {b.name for b in scene.blocks}
-    for i, fact in enumerate(goal):
-        head = fact[0].lower() if fact else ""
-        if len(fact) < 2 or fact[1] not in blocks:
-            raise ValueError(f"goal.{i}: {fact} does not name a block of the scene first")
+    for i, fact, head, _ in goal_facts((b.name for b in scene.blocks), goal):
         if head == "holding":
             if len(fact) != 2:
                 raise ValueError(f"goal.{i}: expected ['holding', BLOCK], got {fact}")
