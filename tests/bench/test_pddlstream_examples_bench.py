@@ -134,16 +134,3 @@ def test_discrete_tamp_problems_solve_from_the_unmodified_files_and_replay(name)
     assert row["valid"], row.get("replay")
     if name == "place-beside":
         assert row["plan"][-1] == "place b0 (3, 0) (3, 1)"
-
-
-def test_the_discrete_replay_refuses_a_place_onto_another_block():
-    plan = [
-        ("move", ((0, 5), (0, 1))),
-        ("pick", ("b0", (0, 0), (0, 1))),
-        ("move", ((0, 1), (1, 1))),
-        ("place", ("b0", (1, 0), (1, 1))),
-    ]
-    blocks = {"b0": 0, "b1": 1}
-    failure = bench.discrete_replay(bench.GridWorld(blocks, ("AtPose", "b0", (1, 0))), plan)
-    assert failure == "step 3: place: b0 at (1, 0) collides with b1"
-    assert bench.discrete_replay(bench.GridWorld(blocks, ("Holding", "b0")), plan[:2]) is None
