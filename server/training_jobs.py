@@ -4,8 +4,9 @@ Policy") in a worker process of its own, so the server keeps serving while it tr
 
 A job first collects demonstrations, the solutions LAZY(h_add) found: every solved run of the
 store, or the problems of the requested families, generated and solved in the job (the same
-code as ``lazytamp policy dataset``), then trains (``lazytamp.planner.policy.training.train``,
-as ``lazytamp policy train`` does) and writes the checkpoint where the model's row says.  Its
+code as ``lazytamp policy dataset``), then trains on them as ``lazytamp policy train`` does
+(``lazytamp.planner.policy.training.train_dataset``: the validation split takes whole problems
+when the sources count their examples) and writes the checkpoint where the model's row says.  Its
 progress (phase, examples, epoch, loss, top-1) is kept in the row's metadata, which
 ``GET /models/{id}/events`` streams; the row ends "ready" or "failed" with the reason.  A job
 still training when the server stops is ended with it and marked failed when the server
@@ -149,7 +150,7 @@ def _train(
     request: dict[str, Any],
 ) -> Any:
     from lazytamp.planner.policy.dataset import load_datasets
-    from lazytamp.planner.policy.training import train
+    from lazytamp.planner.policy.training import train_dataset
 
     files = sorted(data.glob("*.npz"))
     if not files:
@@ -175,14 +176,12 @@ def _train(
             validation_top1=figures.validation_top1,
         )
 
-    return train(
-        dataset.examples,
-        dataset.operators,
+    return train_dataset(
+        dataset,
         epochs=request["epochs"],
         seed=request["seed"],
         out_path=checkpoint,
-        progress=False,
         datasets=[str(f) for f in files],
-        sources=dataset.sources,
+        progress=False,
         on_epoch=on_epoch,
     )

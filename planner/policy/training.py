@@ -9,9 +9,9 @@ weights of the best epoch.  It writes the checkpoint (``lazytamp.planner.policy.
 with the data it saw and its validation figures) and, beside it, a plot of the loss and top-1
 accuracy per epoch (``MODEL.png`` for ``MODEL.pt``).  ``train_dataset`` trains on a whole
 ``Dataset``, the validation split taking whole problems when its sources count their examples
-(``lazytamp policy train`` and the evaluation's training-set-size curve train so).  On the CPU
-a seed gives the same weights run after run (seeded split, shuffling and initialisation;
-deterministic algorithms).
+(``lazytamp policy train``, the REST API's training jobs and the evaluation's training-set-size
+curve train so).  On the CPU a seed gives the same weights run after run (seeded split,
+shuffling and initialisation; deterministic algorithms).
 """
 
 from __future__ import annotations
@@ -244,7 +244,8 @@ def train_dataset(
 ) -> TrainingReport:
     """``train`` on a whole ``Dataset`` (its examples, operators and sources), the validation
     split by problem when its sources count the examples (``source_groups``), else by example;
-    ``options`` are ``train``'s keyword arguments.  What ``lazytamp policy train`` runs."""
+    ``options`` are ``train``'s keyword arguments.  What ``lazytamp policy train`` and a REST
+    training job run."""
     return train(
         data.examples,
         data.operators,
