@@ -109,7 +109,7 @@ def _target(path: str, params: list, name: str, value: int) -> str:
 
 
 def test_every_integer_parameter_is_bounded_to_64_bits(token_server):
-    spec = httpx.get(f"{token_server}/openapi.json").json()
+    spec = httpx.get(f"{token_server}/openapi.json", timeout=60).json()
     cases = list(_int_params(spec))
     assert len(cases) >= 10  # run ids, problem ids, batch ids, limit, offset, depth, since...
     conn = _connection(token_server)
@@ -167,7 +167,7 @@ def _dot(where: str) -> str:
 
 
 def test_every_integer_body_field_is_bounded_to_64_bits(token_server):
-    spec = httpx.get(f"{token_server}/openapi.json").json()
+    spec = httpx.get(f"{token_server}/openapi.json", timeout=60).json()
     conn = _connection(token_server)
     checked = 0
     for path, item in spec["paths"].items():

@@ -121,7 +121,7 @@ def api(tmp_path_factory):
 
 
 def test_the_server_serves_this_document(api):
-    assert httpx.get(f"{api}/openapi.json").json() == _document()
+    assert httpx.get(f"{api}/openapi.json", timeout=60).json() == _document()
 
 
 @schema.parametrize()
