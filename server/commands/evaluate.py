@@ -146,10 +146,17 @@ class Configuration:
     name: str  # as the table names it
     solver: SolverConfig
     row: str | None  # the paper's row it reproduces (a named configuration's)
+    # as OUT/evaluation.json records it, where that differs: a model inside OUT is named
+    # relative to OUT, so the folder resumes wherever it is moved or cloned to
+    recorded: SolverConfig | None = None
 
     @property
     def config_json(self) -> str:
         return self.solver.model_dump_json()
+
+    @property
+    def recorded_json(self) -> str:
+        return (self.recorded or self.solver).model_dump_json()
 
 
 def parse_configuration(text: str) -> Configuration:
@@ -291,12 +298,12 @@ def _manifest(
         raise BadInput(f"{args.out} holds an evaluation of the {split} split; use another --out")
     stored = manifest.setdefault("configs", {})
     for c in configs:
-        if stored.get(c.name, c.config_json) != c.config_json:
+        if stored.get(c.name, c.recorded_json) != c.recorded_json:
             raise BadInput(
                 f"configuration {c.name!r} differs from the one {args.out} was evaluated with"
                 f" ({stored[c.name]}); use another --out"
             )
-        stored[c.name] = c.config_json
+        stored[c.name] = c.recorded_json
     records = manifest.setdefault("training_sizes", {}) if models else {}
     changed = stored_record_differs(records, models)
     if changed is not None:
@@ -363,6 +370,7 @@ def _curve(args: argparse.Namespace, configs: list[Configuration], families: lis
             curve_label(c.name, m.size),
             c.solver.model_copy(update={"model": str(m.path)}),
             None,
+            c.solver.model_copy(update={"model": f"models/{m.path.name}"}),
         )
         for c in learned
         for m in models

@@ -140,7 +140,15 @@ class CurveModel:
 
     @property
     def files(self) -> tuple[str, ...]:
-        return tuple(str((self.folder / str(p.file)).resolve()) for p in self.demonstrations)
+        """The demonstrations' dataset files, as named in the folder's index (relative to it:
+        what the checkpoint and the manifest record, so that a results folder and its data
+        may move to another machine and still resume)."""
+        return tuple(str(p.file) for p in self.demonstrations)
+
+    @property
+    def paths(self) -> tuple[Path, ...]:
+        """The demonstrations' dataset files on this machine (to load them)."""
+        return tuple(self.folder / name for name in self.files)
 
     @property
     def examples(self) -> int:
@@ -242,7 +250,7 @@ def train_model(model: CurveModel, progress: bool) -> None:
     from lazytamp.planner.policy.training import train_dataset
 
     try:
-        data = load_datasets(model.files)
+        data = load_datasets(model.paths)
     except (DatasetError, OSError) as exc:
         raise CurveError(f"--training-data: {exc}") from None
     try:

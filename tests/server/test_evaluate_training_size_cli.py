@@ -122,15 +122,16 @@ def test_the_curve_end_to_end_and_resumed(tmp_path: Path, capsys) -> None:
     assert all(m.is_file() for m in models.values())
     info = [_info(m) for m in models.values()]
     assert [list(i["data"]["datasets"]) for i in info] == [
-        [str((data / "pickplace2d-growing-train-0-0.npz").resolve())],
-        [str((data / f"pickplace2d-growing-train-0-{k}.npz").resolve()) for k in (0, 1)],
+        ["pickplace2d-growing-train-0-0.npz"],
+        [f"pickplace2d-growing-train-0-{k}.npz" for k in (0, 1)],
     ]
     rows = _rows(out)
     assert sorted({r["config"] for r in rows}) == ["beam1", "beam1@1", "beam1@2", "lazy-hadd"]
     assert all(sum(r["config"] == c for r in rows) == 2 for c in ("beam1@1", "beam1@2"))
     assert all(r["status"] != "error" for r in rows), [r["message"] for r in rows]
     manifest = json.loads((out / "evaluation.json").read_text())
-    assert json.loads(manifest["configs"]["beam1@2"])["model"] == str(models[2].resolve())
+    assert json.loads(manifest["configs"]["beam1@2"])["model"] == "models/train-2.pt"
+    assert str(tmp_path) not in (out / "evaluation.json").read_text()
 
     report = (out / "report.md").read_text()
     model_table, figures = _tables(_section(report))
@@ -166,6 +167,16 @@ def test_the_curve_end_to_end_and_resumed(tmp_path: Path, capsys) -> None:
     assert again.keys() == weights.keys()
     assert all(bool((again[k] == weights[k]).all()) for k in weights)
     assert (out / "results.csv").read_text() == before
+
+    # moved elsewhere with its data (a clone of committed results), it still resumes
+    moved, moved_data = tmp_path / "moved" / "eval", tmp_path / "moved" / "data"
+    moved.parent.mkdir()
+    out.rename(moved)
+    data.rename(moved_data)
+    assert _evaluate(moved, moved_data, "--training-sizes", "1", "2") == 0
+    printed = capsys.readouterr().out
+    assert "8 runs: 8 done already, 0 to do" in printed and "training " not in printed
+    out, data = moved, moved_data
 
     # the same folder with other training settings is refused (its rows came from other models)
     assert _evaluate(out, data, "--training-sizes", "1", "--training-seed", "1") == 2

@@ -93,9 +93,9 @@ def test_the_index_is_read_and_the_models_planned(tmp_path: Path) -> None:
     assert len(two.demonstrations) == 3 and two.examples == 9  # a-1 was not solved
     assert two.per_family() == {"a": (2, 1, 3), "b": (2, 2, 6)}
     assert two.path == tmp_path / "m" / "train-2.pt"
-    assert two.files == tuple(
-        str((data / f"{n}-train-{s:04d}.npz").resolve()) for n, s in (("a", 0), ("b", 0), ("b", 1))
-    )
+    names = tuple(f"{n}-train-{s:04d}.npz" for n, s in (("a", 0), ("b", 0), ("b", 1)))
+    assert two.files == names  # relative to the folder: what checkpoints and manifests record
+    assert two.paths == tuple(data / n for n in names)
     assert one.record() == {
         "size": 1,
         "datasets": list(one.files),
