@@ -27,6 +27,29 @@ def use_packages_of(checkout: Path, folders: Sequence[str] = ("planner",)) -> No
     sys.path.insert(0, str(links.parent))
 
 
+def script_command(
+    tree: Path, script: str, argv: Sequence[str], folders: Sequence[str]
+) -> list[str]:
+    """The command that runs ``tree``'s own copy of ``script`` (a path relative to a checkout's
+    root) with ``argv``, in a fresh interpreter that imports ``lazytamp.<folder>`` for each of
+    ``folders`` from ``tree`` (``use_packages_of``) and ``tree``'s ``bench`` first on its path."""
+    path = str(Path(tree) / script)
+    code = "\n".join(
+        [
+            "import runpy, sys",
+            "from pathlib import Path",
+            f"sys.path.insert(0, {str(ROOT / 'bench')!r})",
+            "from checkouts import use_packages_of",
+            f"use_packages_of(Path({str(tree)!r}), {tuple(folders)!r})",
+            "sys.path.remove(" + repr(str(ROOT / "bench")) + ")",
+            f"sys.path.insert(0, {str(Path(path).parent)!r})",
+            f"sys.argv = [{path!r}, *{list(argv)!r}]",
+            f"runpy.run_path({path!r}, run_name='__main__')",
+        ]
+    )
+    return [sys.executable, "-c", code]
+
+
 def baseline_tree(ref: str, marker: str) -> Path:
     """The checkout ``ref`` names: a path holding ``marker`` (a file relative to a checkout's
     root) as it is, else a git revision checked out as a detached worktree (once) under the

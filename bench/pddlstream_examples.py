@@ -20,6 +20,15 @@ solves each problem with seeds 0 .. N-1 (its samplers and LAZY seeded alike) and
 many were solved (and valid) and the median times.
 
     .venv/bin/python bench/pddlstream_examples.py --seeds 10 --json bench/results/pddlstream_examples.json
+    .venv/bin/python bench/pddlstream_examples.py --seeds 5 --baseline 81d5944 --repeat 3 --json OUT
+
+``--baseline REF`` (a git revision, checked out once as a detached worktree under the system temp
+folder, or the path of a checkout) runs that checkout's own copy of this script on its own
+planner and domain plugins, in fresh processes alternating with this tree's ``--repeat`` times,
+and adds a ``baseline`` section: per posed problem the median over the repeats of each side's
+median CPU time over the seeds, their ratio (new / baseline) and whether both sides gave the same
+results (status, plan cost and replay verdict of every seed).  CPU time, not wall time: the cores are
+shared.
 """
 
 from __future__ import annotations
@@ -27,7 +36,9 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -277,14 +288,81 @@ def report(root: Path, time_limit: float, seeds: int = 1) -> dict[str, Any]:
     }
 
 
+def _outcomes(problem: dict[str, Any]) -> list[tuple[Any, ...]]:
+    """What must agree between two planners: per seed, the status, plan cost and validity."""
+    return [
+        (r.get("status"), r.get("cost"), r.get("valid")) for r in problem.get("runs") or [problem]
+    ]
+
+
+def against_baseline(
+    ref: str, root: Path, time_limit: float, seeds: int, repeat: int
+) -> dict[str, Any]:
+    """This tree's report beside ``ref``'s (``--baseline``), each in ``repeat`` fresh processes
+    (alternating), as the section ``baseline`` of the report; ``figures`` is this tree's last."""
+    if __package__:
+        from bench.checkouts import baseline_tree, script_command
+    else:
+        from checkouts import baseline_tree, script_command
+
+    marker = "bench/pddlstream_examples.py"
+    sides = {"baseline": baseline_tree(ref, marker), "new": ROOT}
+    argv = [str(root.resolve()), "--seeds", str(seeds), "--time-limit", str(time_limit)]
+    cpu: dict[str, dict[str, list[float]]] = {"baseline": {}, "new": {}}
+    outcomes: dict[str, dict[str, list[Any]]] = {"baseline": {}, "new": {}}
+    figures: dict[str, Any] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for k in range(repeat):
+            for side, tree in sides.items():
+                out = Path(tmp) / f"{side}-{k}.json"
+                cmd = script_command(
+                    tree, marker, [*argv, "--json", str(out)], ("planner", "domains")
+                )
+                subprocess.run(cmd, cwd=tree, check=True, capture_output=True)
+                got = json.loads(out.read_text())
+                if "skipped" in got:
+                    raise SystemExit(f"--baseline: {side} skipped: {got['skipped']}")
+                for p in got["problems"]:
+                    cpu[side].setdefault(p["problem"], []).append(p["median_cpu_seconds"])
+                    outcomes[side].setdefault(p["problem"], []).append(_outcomes(p))
+                if side == "new":
+                    figures = got
+    rows = []
+    for name, new in cpu["new"].items():
+        base = cpu["baseline"].get(name)
+        b = statistics.median(base) if base else None
+        n = statistics.median(new)
+        rows.append(
+            {
+                "problem": name,
+                "baseline_median_cpu_s": b,
+                "new_median_cpu_s": n,
+                "ratio": round(n / b, 2) if b else None,
+                "same_results": outcomes["baseline"].get(name) == outcomes["new"][name],
+            }
+        )
+    sha = subprocess.run(
+        ["git", "rev-parse", "HEAD"], cwd=sides["baseline"], capture_output=True, text=True
+    ).stdout.strip()
+    figures["baseline"] = {"ref": ref, "commit": sha or None, "repeat": repeat, "rows": rows}
+    return figures
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("root", nargs="?", type=Path, default=DEFAULT_ROOT)
     parser.add_argument("--json", type=Path, help="write the report here")
     parser.add_argument("--time-limit", type=float, default=20.0, help="per problem (s)")
     parser.add_argument("--seeds", type=int, default=1, help="seeds 0 .. N-1 per problem")
+    parser.add_argument("--baseline", help="git revision or checkout to compare CPU times with")
+    parser.add_argument("--repeat", type=int, default=3, help="runs of each side with --baseline")
     args = parser.parse_args(argv)
-    figures = report(args.root, args.time_limit, args.seeds)
+    if args.baseline is not None and args.root.is_dir():
+        figures = against_baseline(
+            args.baseline, args.root, args.time_limit, args.seeds, args.repeat
+        )
+    else:
+        figures = report(args.root, args.time_limit, args.seeds)
     if "skipped" in figures:
         print(f"skipped: {figures['skipped']}")
     else:
@@ -308,6 +386,12 @@ def main(argv: list[str] | None = None) -> int:
                 )
             else:
                 print()
+        for row in figures.get("baseline", {}).get("rows", []):
+            same = "same results" if row["same_results"] else "RESULTS DIFFER"
+            print(
+                f"  {row['problem']}: {row['new_median_cpu_s']} s CPU against"
+                f" {row['baseline_median_cpu_s']} s ({row['ratio']}x), {same}"
+            )
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(figures, indent=2, default=str) + "\n")

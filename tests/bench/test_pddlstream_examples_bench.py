@@ -134,3 +134,18 @@ def test_discrete_tamp_problems_solve_from_the_unmodified_files_and_replay(name)
     assert row["valid"], row.get("replay")
     if name == "place-beside":
         assert row["plan"][-1] == "place b0 (3, 0) (3, 1)"
+
+
+@pytest.mark.shared
+@pytest.mark.skipif(not EXAMPLES.is_dir(), reason=f"PDDLStream examples absent: {EXAMPLES}")
+def test_baseline_runs_both_checkouts_side_by_side(tmp_path, capsys):
+    out = tmp_path / "r.json"
+    tree = Path(__file__).resolve().parents[2]  # this checkout as its own baseline
+    argv = [str(EXAMPLES), "--json", str(out), "--time-limit", "5", "--seeds", "1"]
+    assert bench.main([*argv, "--baseline", str(tree), "--repeat", "1"]) == 0
+    figures = json.loads(out.read_text())
+    rows = figures["baseline"]["rows"]
+    assert [r["problem"] for r in rows] == [p["problem"] for p in figures["problems"]]
+    assert len(rows) >= 9 and all(r["same_results"] for r in rows)
+    assert all(r["ratio"] > 0 and r["baseline_median_cpu_s"] > 0 for r in rows)
+    assert "x), same results" in capsys.readouterr().out
