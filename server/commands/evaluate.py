@@ -71,14 +71,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--executor",
         default="local",
-        help="where runs are done: local (processes on this machine, the default) or ray (tasks"
-        " on the Ray cluster at --address)",
+        help="where runs are done: local (processes on this machine, the default), ray (tasks"
+        " on the Ray cluster at --address) or server (runs queued on the lazytamp server at"
+        " --address, default $LAZYTAMP_SERVER or http://127.0.0.1:8000)",
     )
     parser.add_argument(
         "--address",
         default=None,
-        metavar="HOST:PORT",
-        help="--executor ray: the Ray cluster's head (default: the cluster this machine joined)",
+        metavar="HOST:PORT|URL",
+        help="--executor ray: the Ray cluster's head (default: the cluster this machine joined);"
+        " --executor server: the server's URL",
     )
     parser.add_argument(
         "--domain",
@@ -419,7 +421,9 @@ def _check_args(args: argparse.Namespace) -> None:
             f"--executor: unknown executor {args.executor!r}; known: {', '.join(EXECUTORS)}"
         )
     if args.address is not None and args.executor == "local":
-        raise BadInput("--address names a Ray cluster: give it with --executor ray")
+        raise BadInput(
+            "--address names a Ray cluster or a server: give it with --executor ray or server"
+        )
     if args.out.exists() and not args.out.is_dir():
         raise BadInput(f"--out {args.out} exists and is not a directory")
     if args.training_sizes is not None:

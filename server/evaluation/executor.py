@@ -9,7 +9,9 @@ imported the planner, the evaluation's domains and (when a configuration needs i
 once, so a run starts in milliseconds; torch is held to one thread per run.  A run still
 going ``grace`` seconds past its time limit (a stream evaluation that does not return) is
 killed and recorded as ``killed``; a process that dies without a result as ``crashed``.
-``ray`` sends each run to a Ray cluster as a task (``lazytamp.server.evaluation.ray_executor``).
+``ray`` sends each run to a Ray cluster as a task (``lazytamp.server.evaluation.ray_executor``);
+``server`` queues each run on a running lazytamp server over its REST API
+(``lazytamp.server.evaluation.server_executor``).
 """
 
 from __future__ import annotations
@@ -145,3 +147,5 @@ class LocalExecutor:
 EXECUTORS.add("local", LocalExecutor)
 # each run a Ray task on a cluster (the optional ``ray`` extra; imported when chosen)
 EXECUTORS.add_path("ray", "lazytamp.server.evaluation.ray_executor:RayExecutor")
+# each run queued on a lazytamp server (its store, page and workers)
+EXECUTORS.add_path("server", "lazytamp.server.evaluation.server_executor:ServerExecutor")
