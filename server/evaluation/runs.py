@@ -134,6 +134,44 @@ def _replay(data: dict[str, Any], solution: dict[str, Any]) -> tuple[bool | None
     return verdict.valid, "" if verdict.valid else f"validation: {verdict.violation}"
 
 
+def planner_row(
+    task: RunTask,
+    data: Any,
+    status: str,
+    message: str,
+    seconds: float,
+    counts: tuple[int, int, int],
+    solution: dict[str, Any] | None,
+    wall: float,
+) -> RunRow:
+    """The row of a run the planner ended (wherever it ran): its status, message, planner time
+    (0 when not finite), ``counts`` (expansions, skeletons, stream evaluations); a solved plan
+    ``solution`` is replayed on the problem document ``data`` (its violation replaces the
+    message)."""
+    validated: bool | None = None
+    if solution is not None:
+        validated, violation = _replay(data, solution)
+        message = violation or message
+    expansions, skeletons, stream_evaluations = counts
+    return RunRow(
+        task.family,
+        task.problem,
+        task.size,
+        task.config,
+        task.seed,
+        status,
+        planner_seconds=seconds if math.isfinite(seconds) else 0.0,
+        expansions=expansions,
+        skeletons=skeletons,
+        stream_evaluations=stream_evaluations,
+        validated=validated,
+        time_limit=task.time_limit,
+        message=message,
+        wall_seconds=wall,
+        finished=now_iso(),
+    )
+
+
 def execute_document(task: RunTask, data: Any) -> tuple[RunRow, dict[str, Any] | None]:
     """Run ``task`` on its problem document ``data`` in this process: solve, replay a solved
     plan; the row and the solution JSON (None unless solved).  Reads and writes no file, so a
@@ -146,28 +184,15 @@ def execute_document(task: RunTask, data: Any) -> tuple[RunRow, dict[str, Any] |
         config = SolverConfig.model_validate_json(task.config_json).lazy_config()
         result, solution = solve_document(data, config, seed=task.seed, time_limit=task.time_limit)
         stats = result.stats
-        validated: bool | None = None
-        message = result.message
-        if solution is not None:
-            validated, violation = _replay(data, solution)
-            message = violation or message
-        seconds = stats.total_seconds if math.isfinite(stats.total_seconds) else 0.0
-        row = RunRow(
-            task.family,
-            task.problem,
-            task.size,
-            task.config,
-            task.seed,
+        row = planner_row(
+            task,
+            data,
             result.status,
-            planner_seconds=seconds,
-            expansions=stats.expansions,
-            skeletons=stats.skeletons,
-            stream_evaluations=stats.stream_evaluations,
-            validated=validated,
-            time_limit=task.time_limit,
-            message=message,
-            wall_seconds=time.perf_counter() - t0,
-            finished=now_iso(),
+            result.message,
+            stats.total_seconds,
+            (stats.expansions, stats.skeletons, stats.stream_evaluations),
+            solution,
+            time.perf_counter() - t0,
         )
         return row, solution
     except Exception as exc:

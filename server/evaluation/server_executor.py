@@ -16,27 +16,25 @@ well past its limit is cancelled and recorded as ``killed``; a run the server ga
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
-import math
 import time
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
+from lazytamp.db.schema import TERMINAL_STATUSES
 from lazytamp.server.client import DEFAULT_SERVER, Client, ClientError
 from lazytamp.server.evaluation.executor import _grace
 from lazytamp.server.evaluation.runs import (
     RunRow,
     RunTask,
-    _replay,
     failed_row,
-    now_iso,
+    planner_row,
     read_document,
     write_plan,
 )
-
-TERMINAL = ("solved", "failed", "cancelled", "interrupted")
 
 
 class ServerExecutor:
@@ -62,7 +60,8 @@ class ServerExecutor:
             self.client.get("/health")
         except ClientError as exc:
             raise RuntimeError(str(exc)) from None
-        self._problems: dict[str, int] = {}  # document path -> problem id on the server
+        # document path -> (the document, its problem id on the server): each read and sent once
+        self._problems: dict[str, tuple[Any, int]] = {}
         self._models: dict[str, str] = {}  # checkpoint path -> stored model name
 
     def run(self, tasks: Sequence[RunTask]) -> Iterator[RunRow]:
@@ -95,10 +94,14 @@ class ServerExecutor:
 
     def _submit(self, task: RunTask) -> tuple[Any, int]:
         """Queue ``task`` on the server: its document (uploaded once), its run id."""
-        data = read_document(task)
-        problem = self._problems.get(task.document)
-        if problem is None:
-            problem = self._problems[task.document] = int(self.client.post("/problems", data)["id"])
+        known = self._problems.get(task.document)
+        if known is None:
+            data = read_document(task)
+            known = self._problems[task.document] = (
+                data,
+                int(self.client.post("/problems", data)["id"]),
+            )
+        data, problem = known
         config = json.loads(task.config_json)
         model = config.get("model")
         if isinstance(model, str) and Path(model).is_file():
@@ -123,9 +126,10 @@ class ServerExecutor:
         name = "eval-" + hashlib.sha256(blob).hexdigest()[:16]
         stored = {m["name"] for m in self.client.get("/models")["models"]}
         if name not in stored:
-            r = self.client.http.post("/models", params={"name": name}, content=blob)
-            if r.status_code >= 400:
-                raise ClientError(f"POST /models (for {path}): HTTP {r.status_code}: {r.text}")
+            try:
+                self.client.request("POST", "/models", params={"name": name}, content=blob)
+            except ClientError as exc:
+                raise ClientError(f"{path}: {exc}") from None
         self._models[path] = name
         return name
 
@@ -136,7 +140,7 @@ class ServerExecutor:
             run = self.client.get(f"/runs/{run_id}")
         except ClientError as exc:
             return failed_row(task, "error", f"run {run_id}: {exc}", wall)
-        if run["status"] not in TERMINAL:
+        if run["status"] not in TERMINAL_STATUSES:
             grace = _grace(task.time_limit) if self.grace is None else self.grace
             if wall <= task.time_limit + grace:
                 return None
@@ -159,33 +163,20 @@ class ServerExecutor:
         status = run["status"]
         if status == "failed":
             status = run.get("result_status") or "error"
-        message = run.get("message") or ""
         solution = run.get("plan") if status == "solved" else None
-        validated: bool | None = None
-        if solution is not None:
-            validated, violation = _replay(data, solution)
-            message = violation or message
-            try:
-                write_plan(task, solution)
-            except OSError as exc:
-                message = f"the plan could not be written: {exc}"
         seconds = stats.get("total_seconds")
         if seconds is None:  # not finite (an error before the planner's clock), or no stats
             seconds = run.get("planner_seconds") or 0.0
-        return RunRow(
-            task.family,
-            task.problem,
-            task.size,
-            task.config,
-            task.seed,
-            status,
-            planner_seconds=float(seconds) if math.isfinite(seconds) else 0.0,
-            expansions=int(stats.get("expansions", 0)),
-            skeletons=int(stats.get("skeletons", 0)),
-            stream_evaluations=int(stats.get("stream_evaluations", 0)),
-            validated=validated,
-            time_limit=task.time_limit,
-            message=message,
-            wall_seconds=wall,
-            finished=now_iso(),
+        counts = (
+            int(stats.get("expansions", 0)),
+            int(stats.get("skeletons", 0)),
+            int(stats.get("stream_evaluations", 0)),
         )
+        row = planner_row(
+            task, data, status, run.get("message") or "", float(seconds), counts, solution, wall
+        )
+        try:
+            write_plan(task, solution)
+        except OSError as exc:
+            return dataclasses.replace(row, message=f"the plan could not be written: {exc}")
+        return row
