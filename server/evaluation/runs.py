@@ -99,24 +99,8 @@ def now_iso() -> str:
 
 
 def failed_row(task: RunTask, status: str, message: str, wall: float) -> RunRow:
-    """The row of a run that produced no planner result."""
-    return RunRow(
-        task.family,
-        task.problem,
-        task.size,
-        task.config,
-        task.seed,
-        status,
-        planner_seconds=wall,
-        expansions=0,
-        skeletons=0,
-        stream_evaluations=0,
-        validated=None,
-        time_limit=task.time_limit,
-        message=message,
-        wall_seconds=wall,
-        finished=now_iso(),
-    )
+    """The row of a run that produced no planner result (its planner time: the wall time)."""
+    return planner_row(task, None, status, message, wall, (0, 0, 0), None, wall)
 
 
 def _replay(data: dict[str, Any], solution: dict[str, Any]) -> tuple[bool | None, str]:
