@@ -97,6 +97,10 @@ COLOURS: dict[str, RGB] = {
     "purple": (0.55, 0.3, 0.7),
 }
 KIND_COLOURS: dict[str, RGB] = {"block": (0.9, 0.6, 0.2), "blocker": (0.45, 0.45, 0.45)}
+# the motion planners: deferred in refinement (a pass plans motions, and tests them against
+# every object, only once the grasps, IK and the per-object kin / pose tests of the whole
+# skeleton have succeeded; ``lazytamp.planner.lazy.refine.refinement_steps``)
+MOTION_STREAMS = frozenset({"plan-pick-motion", "plan-place-motion"})
 
 
 @functools.cache
@@ -305,6 +309,7 @@ class RearrangementPlugin(DomainPlugin[RearrangementScene]):
             values=values,
             name=checked.name,
             codec=self.value_codec(),
+            deferred=MOTION_STREAMS,
         )
         return problem, streams
 

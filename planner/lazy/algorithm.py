@@ -177,6 +177,13 @@ def check_stream_map(problem: PDDLStreamProblem) -> None:
         raise ValueError(
             f"stream map of {problem.name!r} has no sampler for stream(s): {', '.join(missing)}"
         )
+    declared = {s.name for s in streams}
+    unknown = sorted(problem.deferred - declared)
+    if unknown:
+        raise ValueError(
+            f"deferred stream(s) of {problem.name!r} not declared in its stream file: "
+            f"{', '.join(unknown)}"
+        )
 
 
 def run_stream_map(problem: PDDLStreamProblem) -> StreamMap:

@@ -16,7 +16,8 @@ Paper, Section "Skeleton Refinement (Inner Search)":
       return x if all actions grounded else null
 
 Here: ``n_max`` passes; within a pass the stream instances of each action are
-evaluated in CG order on *concrete* inputs (an initial object's value from
+evaluated in CG order (a problem's *deferred* streams, and what reads their outputs, after every
+action's other instances: ``refinement_steps``) on *concrete* inputs (an initial object's value from
 ``problem.value``; an optimistic object's value sampled earlier in this pass or
 taken from the reused partial grounding).  Φ is updated on every attempt under the
 instance's CG key.  Sampler instances come from a ``SamplerPool`` that the caller
@@ -174,15 +175,16 @@ def refine_detailed(
     em = emitter if emitter is not None and emitter.active else None
     value = problem.value
     record = table.record
-    partial: list[list[dict[str, Any]]] = [[] for _ in skeleton]
+    steps = refinement_steps(skeleton, problem.deferred)
+    partial: list[list[dict[str, Any]]] = [[] for _ in steps]
     deepest: int | None = None
     evaluations = 0
     for d in range(n_max):
         groundings: dict[str, Any] = {}
         grounded_all = True
-        for i, action in enumerate(skeleton):
+        for k, (i, instances) in enumerate(steps):
             ok = True
-            for inst in action.streams:
+            for inst in instances:
                 if should_stop is not None and should_stop():
                     return RefinementResult(None, deepest, evaluations, d + 1, stopped=True)
                 try:
@@ -191,7 +193,7 @@ def refine_detailed(
                     )
                 except KeyError as exc:
                     raise ValueError(
-                        f"stream instance {inst} of action {action} uses {exc.args[0]} before "
+                        f"stream instance {inst} of action {skeleton[i]} uses {exc.args[0]} before "
                         "any earlier instance in CG order produces it"
                     ) from None
                 key = inst.key
@@ -258,9 +260,9 @@ def refine_detailed(
                 for obj, v in zip(inst.outputs, out, strict=True):
                     groundings[obj] = v
             if ok:
-                partial[i].append(dict(groundings))  # partial grounding of action i
-            elif partial[i]:
-                groundings = dict(partial[i][rng.randrange(len(partial[i]))])
+                partial[k].append(dict(groundings))  # partial grounding up to step k
+            elif partial[k]:
+                groundings = dict(partial[k][rng.randrange(len(partial[k]))])
             else:
                 deepest = i if deepest is None else max(deepest, i)
                 grounded_all = False
@@ -270,6 +272,36 @@ def refine_detailed(
                 keep_plan_samples(skeleton, groundings, problem, replay, fluents, states)
             return RefinementResult(groundings, deepest, evaluations, d + 1)
     return RefinementResult(None, deepest, evaluations, n_max)
+
+
+def refinement_steps(
+    skeleton: Sequence[Any], deferred: frozenset[str] = frozenset()
+) -> list[tuple[int, tuple[Any, ...]]]:
+    """The steps of one refinement pass: (action index, its stream instances in CG order).
+
+    Without deferred streams, one step per action: the paper's order.  With them, every action's
+    instances that neither are of a deferred stream nor read an output of a deferred instance
+    come first, action by action; then, action by action, the deferred instances and those that
+    read their outputs (PDDLStream's deferred evaluation: an expensive stream that rarely fails,
+    a motion planner, runs only once the skeleton's cheaper streams have succeeded in the
+    pass).  Every instance still follows the instances whose outputs it reads."""
+    if not deferred:
+        return [(i, tuple(action.streams)) for i, action in enumerate(skeleton)]
+    late: set[str] = set()  # outputs of deferred instances (and of those reading them)
+    first: list[tuple[int, tuple[Any, ...]]] = []
+    second: list[tuple[int, tuple[Any, ...]]] = []
+    for i, action in enumerate(skeleton):
+        now, later = [], []
+        for inst in action.streams:
+            if inst.stream in deferred or any(x in late for x in inst.inputs):
+                later.append(inst)
+                late.update(inst.outputs)
+            else:
+                now.append(inst)
+        first.append((i, tuple(now)))
+        if later:
+            second.append((i, tuple(later)))
+    return first + second
 
 
 def next_output(

@@ -73,6 +73,11 @@ def test_build_initial_state() -> None:
     assert problem.value("p_b2").yaw == pytest.approx(0.5)
     assert isinstance(problem.value("q_init"), Conf)
     assert set(problem.stream_map) == {s.name for s in problem.streams.streams}
+    # refinement defers exactly the streams that plan a trajectory (motion planning)
+    planners = {
+        s.name for s in problem.streams.streams if any(a.predicate == "traj" for a in s.certified)
+    }
+    assert problem.deferred == planners == {"plan-pick-motion", "plan-place-motion"}
 
 
 def test_bad_document_names_the_field() -> None:

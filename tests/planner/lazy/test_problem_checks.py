@@ -47,6 +47,13 @@ def test_stream_certified_predicates_in_the_init_are_accepted():
     assert lazy(problem, time_limit=10.0).solved
 
 
+def test_a_deferred_stream_the_stream_file_does_not_declare_is_refused_by_name():
+    problem = make_problem(1, locked=())
+    problem.deferred = frozenset({"plan-motoin"})
+    with pytest.raises(ValueError, match=r"deferred stream\(s\) of .* stream file: plan-motoin"):
+        lazy(problem, time_limit=5.0)
+
+
 @pytest.mark.parametrize("search", ["bfs", "beam"])
 def test_no_skeleton_names_the_goal_fact_nothing_achieves(search):
     # welding needs a weld spot, which only the stream weld-spot certifies, for weldable blocks:

@@ -9,17 +9,23 @@ import pytest
 from lazytamp.planner.events import Emitter
 from lazytamp.planner.lazy.cg import ComputationGraph
 from lazytamp.planner.lazy.feasibility import InMemoryFeasibility
-from lazytamp.planner.lazy.refine import refine, refine_detailed
+from lazytamp.planner.lazy.refine import refine, refine_detailed, refinement_steps
 from lazytamp.planner.pddl.model import And, Domain, StreamFile
 from lazytamp.planner.samplers import SamplerPool, from_fn, from_gen_fn, from_test
 from lazytamp.planner.structs import PDDLStreamProblem
 from tests.planner.lazy_fake_space import FakeGroundAction
 
 
-def _problem(stream_map, values=None):
+def _problem(stream_map, values=None, deferred=frozenset()):
     domain = Domain("d", frozenset(), {"object": None}, {}, {}, {}, ())
     return PDDLStreamProblem(
-        domain, StreamFile("s", ()), stream_map, frozenset(), And(()), values or {}
+        domain,
+        StreamFile("s", ()),
+        stream_map,
+        frozenset(),
+        And(()),
+        values or {},
+        deferred=frozenset(deferred),
     )
 
 
@@ -184,3 +190,74 @@ def test_pool_keeps_generators_across_refinements_and_rng_picks_partial():
     assert (r1, r2) == ({"#o0": 1}, {"#o0": 2})  # same instance: new samples, not a restart
     with pytest.raises(ValueError, match="n_max"):
         refine(sk, 0, table, problem)
+
+
+def _motion_skeleton():
+    # a0: grasp() -> g; motion(g) -> t (deferred); traj-ok(t) reads t
+    # a1: place() -> p; kin-ok(g, p), a cheap test
+    return _skeleton(
+        [
+            ("a0", [("grasp", (), 1), ("motion", ("$0.0",), 1), ("traj-ok", ("$1.0",), 0)]),
+            ("a1", [("place", (), 1), ("kin-ok", ("$0.0", "$3.0"), 0)]),
+        ]
+    )
+
+
+def test_deferred_streams_and_their_readers_come_after_every_action_s_other_streams():
+    sk = _motion_skeleton()
+    steps = refinement_steps(sk, frozenset({"motion"}))
+    assert [(i, [inst.stream for inst in insts]) for i, insts in steps] == [
+        (0, ["grasp"]),
+        (1, ["place", "kin-ok"]),
+        (0, ["motion", "traj-ok"]),
+    ]
+    # without deferred streams: one step per action, the paper's order
+    assert [(i, [inst.stream for inst in insts]) for i, insts in refinement_steps(sk)] == [
+        (0, ["grasp", "motion", "traj-ok"]),
+        (1, ["place", "kin-ok"]),
+    ]
+
+
+def _motion_problem(kin_ok, deferred):
+    planned = []
+
+    def motion(g):  # a new trajectory each call
+        while True:
+            planned.append(g)
+            yield (f"t{g}",)
+
+    problem = _problem(
+        {
+            "grasp": from_fn(lambda: (1,)),
+            "motion": from_gen_fn(motion),
+            "traj-ok": from_test(lambda t: True),
+            "place": from_fn(lambda: (2,)),
+            "kin-ok": from_test(kin_ok),
+        },
+        deferred=deferred,
+    )
+    return problem, planned
+
+
+def test_a_deferred_motion_is_not_planned_when_a_later_action_s_cheap_test_fails():
+    sk = _motion_skeleton()
+    problem, planned = _motion_problem(lambda g, p: False, {"motion"})
+    table = InMemoryFeasibility()
+    res = refine_detailed(sk, 3, table, problem)
+    assert res.bindings is None and res.failed_index == 1 and res.passes == 3
+    assert planned == [] and table.attempts("motion(grasp()[0])") == 0
+    assert table.attempts("kin-ok(grasp()[0],place()[0])") == 3
+    # the paper's order plans the motion of a0 in every pass before reaching a1's test
+    problem, planned = _motion_problem(lambda g, p: False, frozenset())
+    assert refine_detailed(sk, 3, InMemoryFeasibility(), problem).bindings is None
+    assert planned == [1, 1, 1]
+
+
+def test_deferred_evaluation_binds_the_same_values():
+    sk = _motion_skeleton()
+    problem, planned = _motion_problem(lambda g, p: True, {"motion"})
+    deferred = refine_detailed(sk, 2, InMemoryFeasibility(), problem)
+    problem, _ = _motion_problem(lambda g, p: True, frozenset())
+    plain = refine_detailed(sk, 2, InMemoryFeasibility(), problem)
+    assert deferred.bindings == plain.bindings == {"#o0": 1, "#o1": "t1", "#o2": 2}
+    assert planned == [1] and deferred.evaluations == plain.evaluations == 5
