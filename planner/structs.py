@@ -95,6 +95,9 @@ class LazyConfig:
     max_skeletons: int | None = None
     policy: str | None = None  # LevinTS policy: None = uniform
     model: str | None = None  # a learned policy's checkpoint: a name ("default") or a file path
+    # LevinTS: ε of the policy's mix with the uniform policy, (1 - ε) π + ε / |children|
+    # (lazytamp.planner.policy.MixedPolicy); 0: the policy as it is
+    policy_mix: float = 0.0
     # A*: where the feedback costs c = 1/φ go: "unit" = in g only, h on unit costs (the paper's
     # rule); "feedback" = in g and in h's relaxed operators (lazytamp.planner.lazy.optimistic.
     # FeedbackCostHeuristic; with h_add / h_max / h_ff on the optimistic problem, else as unit)

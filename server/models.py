@@ -60,6 +60,13 @@ _FIELD_DETAILS: dict[str, dict[str, Any]] = {
         " also when none is given) or a stored model's name (GET /models); on the command line"
         " also a file path"
     },
+    "policy_mix": {
+        "description": "LevinTS: ε of the policy's mix with the uniform policy, (1 - ε) π +"
+        " ε / |children|: no action below ε / |children|, so feedback moves π̄ off an action"
+        " the policy is sure of (0: the policy as it is)",
+        "ge": 0.0,
+        "le": 1.0,
+    },
     "max_sampler_errors": {
         "description": "sampler errors (a sampler raised or returned a bare value / the wrong"
         " number of outputs) tolerated before the run stops naming the first (0: stop at the"

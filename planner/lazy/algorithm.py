@@ -452,9 +452,9 @@ class Clock:
 
 def policy_for(config: LazyConfig, problem: PDDLStreamProblem) -> Policy | None:
     """LevinTS's policy π (``POLICIES``, by ``config.policy``); None for A*."""
-    return (
-        get_policy(config.policy, problem, config.model) if config.priority == "levints" else None
-    )
+    if config.priority != "levints":
+        return None
+    return get_policy(config.policy, problem, config.model, config.policy_mix)
 
 
 def feedback_cost_heuristic(

@@ -6,7 +6,10 @@ A policy maps a search node (its logical state and partial skeleton, the goal be
 problem's) and the node's children (one per applicable ground action) to a probability
 distribution over those children.  LevinTS (``lazytamp.planner.lazy.priority``) multiplies
 these by φ and renormalises (Section "Feedback in LevinTS Priority").  ``UniformPolicy`` is the
-uninformed policy.  ``POLICIES`` is the registry of policies chosen by name: each entry is a
+uninformed policy; ``MixedPolicy`` mixes a policy with it, (1 - ε) π + ε / |children|, so that
+no action's probability falls below ε / |children| (LevinTS's bound on the search effort,
+d0 / π(n), then holds for any policy, and feedback's factor φ moves π̄ off an action the policy
+is sure of after about |children| / ε failures instead of 1 / π of its alternatives).  ``POLICIES`` is the registry of policies chosen by name: each entry is a
 factory that takes the problem being solved (a learned policy encodes its states with the
 problem's ``encoder``) and the model to load (``LazyConfig.model``: a checkpoint's name or
 path; None for a policy without one) and returns the policy; a learned policy is registered
@@ -42,6 +45,24 @@ class UniformPolicy:
         return [1.0 / n] * n if n else []
 
 
+class MixedPolicy:
+    """π_ε(a|s, G) = (1 - ε) π(a|s, G) + ε / |children|: ``policy`` mixed with the uniform one."""
+
+    def __init__(self, policy: Policy, epsilon: float) -> None:
+        if not 0.0 <= epsilon <= 1.0:
+            raise ValueError(f"policy_mix ε must be in [0, 1], got {epsilon}")
+        self.policy = policy
+        self.epsilon = epsilon
+
+    def probabilities(self, node: Any, children: Sequence[Any]) -> list[float]:
+        n = len(children)
+        if not n:
+            return []
+        e = self.epsilon
+        floor = e / n
+        return [(1.0 - e) * p + floor for p in self.policy.probabilities(node, children)]
+
+
 PolicyFactory = Callable[["PDDLStreamProblem | None", "str | None"], Policy]
 """Builds the policy for one problem (None: no problem at hand) from a model (None: none)."""
 
@@ -59,8 +80,15 @@ POLICIES.add_path("gat", "lazytamp.planner.policy.learned:gat_policy")
 
 
 def get_policy(
-    name: str | None, problem: PDDLStreamProblem | None = None, model: str | None = None
+    name: str | None,
+    problem: PDDLStreamProblem | None = None,
+    model: str | None = None,
+    mix: float = 0.0,
 ) -> Policy:
     """The policy registered under ``name`` for ``problem`` with ``model`` (``None`` means
-    uniform); ValueError listing the registered names for an unknown one."""
-    return POLICIES.get("uniform" if name is None else name)(problem, model)
+    uniform), mixed with the uniform policy by ``mix`` (ε of ``MixedPolicy``; 0: as it is);
+    ValueError listing the registered names for an unknown one."""
+    if not 0.0 <= mix <= 1.0:
+        raise ValueError(f"policy_mix ε must be in [0, 1], got {mix}")
+    policy = POLICIES.get("uniform" if name is None else name)(problem, model)
+    return MixedPolicy(policy, mix) if mix > 0.0 and name not in (None, "uniform") else policy

@@ -14,7 +14,7 @@ from lazytamp.planner.lazy.feasibility import InMemoryFeasibility
 from lazytamp.planner.lazy.priority import LevinTSPriority
 from lazytamp.planner.lazy.skeleton import SkeletonSpace
 from lazytamp.planner.pddl.model import And, Atom
-from lazytamp.planner.policy import UniformPolicy
+from lazytamp.planner.policy import MixedPolicy, UniformPolicy, get_policy
 from lazytamp.planner.structs import LazyConfig
 from tests.planner.lazy.test_lazy import GRAPH, _problem
 from tests.planner.lazy_fake_space import FakeSpace
@@ -235,3 +235,40 @@ def test_a_beam_pass_without_a_goal_is_pi_null_and_ends_the_run(monkeypatch):
     bfs = LazyConfig(priority="levints", policy="test-policy")
     res, _, _ = _fake_run(bfs, policy, monkeypatch=monkeypatch)
     assert res.status == "solved"
+
+
+# ---------------------------------------------------------------------------
+# the policy mixed with the uniform one: (1 - ε) π + ε / |children|
+
+
+def test_the_mixed_policy_keeps_every_action_at_least_epsilon_over_n():
+    children = [type("C", (), {"action": type("A", (), {"name": n})()})() for n in "abcd"]
+    mixed = MixedPolicy(FixedPolicy({"a": 1e9}), 0.2)
+    p = mixed.probabilities(None, children)
+    assert math.isclose(math.fsum(p), 1.0) and min(p) >= 0.2 / 4
+    assert p[0] == pytest.approx(0.8 + 0.05, abs=1e-8)
+    assert mixed.probabilities(None, []) == []
+    with pytest.raises(ValueError, match="policy_mix"):
+        MixedPolicy(UniformPolicy(), 1.5)
+
+
+def test_get_policy_mixes_a_policy_but_not_the_uniform_one(monkeypatch):
+    register_policies(monkeypatch, sure=lambda problem, model: FixedPolicy({"direct": 9.0}))
+    assert isinstance(get_policy("sure", None, None, 0.1), MixedPolicy)
+    assert isinstance(get_policy("sure", None, None, 0.0), FixedPolicy)
+    assert isinstance(get_policy(None, None, None, 0.3), UniformPolicy)  # mixing changes nothing
+    cfg = LazyConfig(priority="levints", policy="sure", policy_mix=0.25)
+    assert policy_for(cfg, _problem()).epsilon == 0.25
+
+
+def test_feedback_moves_beam1_off_a_sure_policy_s_failing_action_only_when_mixed(monkeypatch):
+    # π(direct) / π(up) = 1e6: φ(direct) = 1 / (k + 1) after k failures of its stream (it never
+    # refines) does not move π̄ off it within 30 skeletons; mixed with ε = 0.5 it does in a few
+    policy = FixedPolicy({"direct": 1e6})
+    sure = LazyConfig(**{**BEAM1.__dict__, "max_skeletons": 30})
+    res, _, found = _fake_run(sure, policy, monkeypatch=monkeypatch)
+    assert res.status == "max_skeletons" and set(found) == {("(direct x #o0)",)}
+    mixed = LazyConfig(**{**sure.__dict__, "policy_mix": 0.5})
+    res, _, found = _fake_run(mixed, policy, monkeypatch=monkeypatch)
+    assert res.status == "solved" and [a.name for a in res.plan] == ["up", "down"]
+    assert len(found) <= 5
