@@ -101,6 +101,10 @@ KIND_COLOURS: dict[str, RGB] = {"block": (0.9, 0.6, 0.2), "blocker": (0.45, 0.45
 # every object, only once the grasps, IK and the per-object kin / pose tests of the whole
 # skeleton have succeeded; ``lazytamp.planner.lazy.refine.refinement_steps``)
 MOTION_STREAMS = frozenset({"plan-pick-motion", "plan-place-motion"})
+# the policy's graph relates two blocks (or blockers) whose centres are at most this far apart
+# in x, y: the open hand's footprint about a top grasp (fingers 0.08 m apart plus their pads,
+# the hand 0.2 m long at any of the four yaws), so an object that can block a grasp is near
+NEAR_RADIUS = 0.15
 
 
 @functools.cache
@@ -446,7 +450,7 @@ class RearrangementPlugin(DomainPlugin[RearrangementScene]):
             for b in scene.blocks
         ]
         goal = {(f[1], f[2]) for f in checked.goal}
-        return encode_graph(objects, view.above, goal)
+        return encode_graph(objects, view.above, goal, NEAR_RADIUS)
 
 
 PLUGIN = RearrangementPlugin()

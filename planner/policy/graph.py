@@ -2,10 +2,14 @@
 "Architecture and Training of the Skeleton Search Policy", "State and Goal Representation").
 
 A node per object (block or table) and an edge between two objects related by a fact of the
-state or of the goal.  Node features (``NODE_FEATURES``) are the object's position (3, when
-unchanged from the initial scene; zeros otherwise), size (3), held flag (1) and type one-hot
-(table, block); edge features (``EDGE_FEATURES``) are is-above, is-below, goal-above,
-goal-below and the relative position of the target node from the source node (3).
+state or of the goal, or *near* each other: two blocks whose known positions are within the
+domain's ``near_radius`` of each other in the horizontal plane (an object beside a block can
+block its grasp; without these edges such a pair is related only through their table, two hops
+apart, and the network cannot tell which block stands in the way).  Node features
+(``NODE_FEATURES``) are the object's position (3, when unchanged from the initial scene; zeros
+otherwise), size (3), held flag (1) and type one-hot (table, block); edge features
+(``EDGE_FEATURES``) are is-above, is-below, goal-above, goal-below, is-near and the relative
+position of the target node from the source node (3).
 
 A domain builds the encoding (its plugin's ``encode`` hook, which ``PDDLStreamProblem.encoder``
 carries into the planner); the model that reads it (``lazytamp.planner.policy``) knows no
@@ -26,10 +30,19 @@ from lazytamp.planner.pddl.model import Atom
 
 Vec3 = tuple[float, float, float]
 
-ENCODING_VERSION = 1
+ENCODING_VERSION = 2  # 2: the is-near edges
 
 NODE_FEATURES = ("x", "y", "z", "size_x", "size_y", "size_z", "held", "is_table", "is_block")
-EDGE_FEATURES = ("is_above", "is_below", "goal_above", "goal_below", "dx", "dy", "dz")
+EDGE_FEATURES = (
+    "is_above",
+    "is_below",
+    "goal_above",
+    "goal_below",
+    "is_near",
+    "dx",
+    "dy",
+    "dz",
+)
 
 
 @dataclass(frozen=True)
@@ -60,13 +73,34 @@ class GraphObject:
     held: bool = False
 
 
+def near_pairs(objects: list[GraphObject], radius: float | None) -> set[tuple[str, str]]:
+    """The (a, b) pairs of blocks, both ways, whose known positions are at most ``radius``
+    apart in x and y (none without a radius)."""
+    if radius is None:
+        return set()
+    placed = [
+        (o.name, o.position[0], o.position[1])
+        for o in objects
+        if o.kind == "block" and o.position is not None
+    ]
+    out: set[tuple[str, str]] = set()
+    for k, (a, ax, ay) in enumerate(placed):
+        for b, bx, by in placed[k + 1 :]:
+            if (ax - bx) ** 2 + (ay - by) ** 2 <= radius * radius:
+                out.add((a, b))
+                out.add((b, a))
+    return out
+
+
 def encode_graph(
     objects: list[GraphObject],
     above: set[tuple[str, str]],
     goal_above: set[tuple[str, str]],
+    near_radius: float | None = None,
 ) -> GraphEncoding:
     """The graph of ``objects`` with the "a rests on b" pairs of the state (``above``) and of
-    the goal (``goal_above``): an edge each way between every related pair, in a fixed order."""
+    the goal (``goal_above``), and the blocks within ``near_radius`` of each other
+    (``near_pairs``): an edge each way between every related pair, in a fixed order."""
     names = tuple(o.name for o in objects)
     index = {n: i for i, n in enumerate(names)}
     nodes = np.zeros((len(objects), len(NODE_FEATURES)), dtype=np.float32)
@@ -75,23 +109,26 @@ def encode_graph(
         nodes[i, 3:6] = o.size
         nodes[i, 6] = float(o.held)
         nodes[i, 7 if o.kind == "table" else 8] = 1.0
+    near = near_pairs(objects, near_radius)
+    related = above | goal_above | near
     pairs = sorted(
-        {(index[a], index[b]) for a, b in above | goal_above if a in index and b in index}
-        | {(index[b], index[a]) for a, b in above | goal_above if a in index and b in index}
+        {(index[a], index[b]) for a, b in related if a in index and b in index}
+        | {(index[b], index[a]) for a, b in related if a in index and b in index}
     )
     edges = np.array(pairs, dtype=np.int64).reshape(-1, 2)
     feats = np.zeros((len(pairs), len(EDGE_FEATURES)), dtype=np.float32)
     for k, (i, j) in enumerate(pairs):
         a, b = names[i], names[j]
-        feats[k, 0:4] = (
+        feats[k, 0:5] = (
             (a, b) in above,
             (b, a) in above,
             (a, b) in goal_above,
             (b, a) in goal_above,
+            (a, b) in near,
         )
         pi, pj = objects[i].position, objects[j].position
         if pi is not None and pj is not None:
-            feats[k, 4:7] = np.subtract(pj, pi)
+            feats[k, 5:8] = np.subtract(pj, pi)
     return GraphEncoding(names, nodes, edges, feats)
 
 

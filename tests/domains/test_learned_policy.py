@@ -57,14 +57,15 @@ def test_the_exact_encoding_of_a_two_block_tower() -> None:
     rows += [[*pos["b1"], 0.045, 0.045, 0.045, 0, 0, 1], [*pos["b2"], 0.045, 0.045, 0.045, 0, 0, 1]]
     rows += [[*pos["x1"], *x1.dims, 0, 0, 1]]
     np.testing.assert_allclose(enc.nodes, np.array(rows, dtype=np.float32), atol=1e-6)
-    # (is_above, is_below, goal_above, goal_below) per directed edge; then the offset to the target
+    # (is_above, is_below, goal_above, goal_below, is_near) per directed edge; then the offset to
+    # the target (b2 stands on b1: near)
     relations = {
-        ("b1", "red"): (1, 0, 0, 0),
-        ("red", "b1"): (0, 1, 0, 0),
-        ("b2", "b1"): (1, 0, 0, 1),
-        ("b1", "b2"): (0, 1, 1, 0),
-        ("x1", "green"): (1, 0, 0, 0),
-        ("green", "x1"): (0, 1, 0, 0),
+        ("b1", "red"): (1, 0, 0, 0, 0),
+        ("red", "b1"): (0, 1, 0, 0, 0),
+        ("b2", "b1"): (1, 0, 0, 1, 1),
+        ("b1", "b2"): (0, 1, 1, 0, 1),
+        ("x1", "green"): (1, 0, 0, 0, 0),
+        ("green", "x1"): (0, 1, 0, 0, 0),
     }
     edges = {
         (enc.names[i], enc.names[j]): enc.edge_features[k] for k, (i, j) in enumerate(enc.edges)

@@ -169,9 +169,10 @@ def test_encoding_of_the_initial_state_and_of_a_later_one() -> None:
         ("x1", "green"),
         ("green", "x1"),
     }
-    assert list(feats[("b2", "b1")][:4]) == [1.0, 0.0, 0.0, 1.0]  # b2 on b1; goal: b1 on b2
-    assert list(feats[("b1", "b2")][:4]) == [0.0, 1.0, 1.0, 0.0]
-    assert list(feats[("b1", "b2")][4:]) == pytest.approx([0.0, 0.0, 0.045])
+    # b2 on b1; goal: b1 on b2; near (one above the other); x1 is 0.78 m from both
+    assert list(feats[("b2", "b1")][:5]) == [1.0, 0.0, 0.0, 1.0, 1.0]
+    assert list(feats[("b1", "b2")][:5]) == [0.0, 1.0, 1.0, 0.0, 1.0]
+    assert list(feats[("b1", "b2")][5:]) == pytest.approx([0.0, 0.0, 0.045])
     # after unstacking b2: held, its position unknown, b1 related to b2 by the goal only
     problem = PLUGIN.build(checked)
     state = {a for a in problem.init if not (a.args and a.args[0] == "b2")}
@@ -183,7 +184,30 @@ def test_encoding_of_the_initial_state_and_of_a_later_one() -> None:
         (later.names[i], later.names[j]): later.edge_features[k]
         for k, (i, j) in enumerate(later.edges)
     }
-    assert list(feats[("b1", "b2")]) == [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0]
+    # b2's position is unknown: no longer near b1
+    assert list(feats[("b1", "b2")]) == [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+
+
+def test_a_blocker_beside_a_block_is_near_it_and_one_farther_away_is_not() -> None:
+    scene = {
+        "blocks": [
+            {"name": "b1", "pose": [0.55, 0.0, CUBE_Z, 0.0]},
+            {"name": "x1", "kind": "blocker", "pose": [0.55, 0.10, 0.375, 0.0]},
+            {"name": "x2", "kind": "blocker", "pose": [0.55, -0.16, 0.375, 0.0]},
+        ]
+    }
+    checked = PLUGIN.check(
+        ProblemDocument(domain="rearrangement", name="near", scene=scene, goal=[["on", "b1", "blue"]])
+    )
+    enc = PLUGIN.encode(checked)
+    near = enc.edge_feature_names.index("is_near")
+    pairs = {
+        (enc.names[i], enc.names[j]): enc.edge_features[k] for k, (i, j) in enumerate(enc.edges)
+    }
+    assert pairs[("b1", "x1")][near] == 1.0 and pairs[("x1", "b1")][near] == 1.0
+    assert list(pairs[("b1", "x1")][-3:]) == pytest.approx([0.0, 0.10, 0.375 - CUBE_Z])
+    assert ("b1", "x2") not in pairs and ("x1", "x2") not in pairs  # 0.16 m and 0.26 m apart
+    assert pairs[("b1", "red")][near] == 0.0  # a table is never near
 
 
 def test_a_solve_checks_the_document_once(monkeypatch: pytest.MonkeyPatch) -> None:
