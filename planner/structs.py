@@ -66,9 +66,9 @@ class PDDLStreamProblem:
     # how the domain's values are written as JSON (Φ's samples, lazytamp.planner.lazy.replay);
     # None: the codec without domain hooks (numbers, strings, tuples, arrays)
     codec: ValueCodec | None = None
-    # streams whose instances a refinement pass evaluates only after every other instance of
-    # the skeleton succeeded (PDDLStream's deferred evaluation, for expensive streams that
-    # rarely fail such as motion planners; ``lazytamp.planner.lazy.refine.refinement_steps``)
+    # streams whose instances a refinement pass evaluates only after their action's other
+    # instances succeeded (PDDLStream's deferred evaluation, for expensive streams that rarely
+    # fail such as motion planners; ``lazytamp.planner.lazy.refine.refinement_steps``)
     deferred: frozenset[str] = frozenset()
 
     def value(self, name: str) -> Any:

@@ -97,9 +97,9 @@ COLOURS: dict[str, RGB] = {
     "purple": (0.55, 0.3, 0.7),
 }
 KIND_COLOURS: dict[str, RGB] = {"block": (0.9, 0.6, 0.2), "blocker": (0.45, 0.45, 0.45)}
-# the motion planners: deferred in refinement (a pass plans motions, and tests them against
-# every object, only once the grasps, IK and the per-object kin / pose tests of the whole
-# skeleton have succeeded; ``lazytamp.planner.lazy.refine.refinement_steps``)
+# the motion planners: deferred in refinement (a pass plans an action's motion, and tests it
+# against every object, only once the action's grasp, IK and per-object kin / pose tests have
+# succeeded; ``lazytamp.planner.lazy.refine.refinement_steps``)
 MOTION_STREAMS = frozenset({"plan-pick-motion", "plan-place-motion"})
 # the policy's graph relates two blocks (or blockers) whose centres are at most this far apart
 # in x, y: the open hand's footprint about a top grasp (fingers 0.08 m apart plus their pads,

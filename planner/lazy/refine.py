@@ -16,7 +16,7 @@ Paper, Section "Skeleton Refinement (Inner Search)":
       return x if all actions grounded else null
 
 Here: ``n_max`` passes; within a pass the stream instances of each action are
-evaluated in CG order (a problem's *deferred* streams, and what reads their outputs, after every
+evaluated in CG order (a problem's *deferred* streams, and what reads their outputs, after the
 action's other instances: ``refinement_steps``) on *concrete* inputs (an initial object's value from
 ``problem.value``; an optimistic object's value sampled earlier in this pass or
 taken from the reused partial grounding).  Φ is updated on every attempt under the
@@ -277,20 +277,22 @@ def refine_detailed(
 def refinement_steps(
     skeleton: Sequence[Any], deferred: frozenset[str] = frozenset()
 ) -> list[tuple[int, tuple[Any, ...]]]:
-    """The steps of one refinement pass: (action index, its stream instances in CG order).
+    """The steps of one refinement pass: (action index, stream instances in CG order).
 
-    Without deferred streams, one step per action: the paper's order.  With them, every action's
-    instances that neither are of a deferred stream nor read an output of a deferred instance
-    come first, action by action; then, action by action, the deferred instances and those that
-    read their outputs (PDDLStream's deferred evaluation: an expensive stream that rarely fails,
-    a motion planner, runs only once the skeleton's cheaper streams have succeeded in the
-    pass).  Every instance still follows the instances whose outputs it reads."""
+    Without deferred streams, one step per action: the paper's order.  With them, each action
+    has two steps, in action order: first its instances that neither are of a deferred stream
+    nor read an output of one of its deferred instances, then those (PDDLStream's deferred
+    evaluation: an expensive stream that rarely fails, a motion planner, runs only once its
+    action's cheaper streams have succeeded in the pass).  Every instance still follows the
+    instances whose outputs it reads.  Deferral stays within an action: a later action's
+    failure does not skip an earlier action's motion, whose tests are feedback Φ would
+    otherwise not get (deferring every motion to the end of the pass made LAZY(h_add) solve
+    fewer Clutter problems: its feedback missed the trajectories' collisions)."""
     if not deferred:
         return [(i, tuple(action.streams)) for i, action in enumerate(skeleton)]
-    late: set[str] = set()  # outputs of deferred instances (and of those reading them)
-    first: list[tuple[int, tuple[Any, ...]]] = []
-    second: list[tuple[int, tuple[Any, ...]]] = []
+    steps: list[tuple[int, tuple[Any, ...]]] = []
     for i, action in enumerate(skeleton):
+        late: set[str] = set()  # outputs of this action's deferred instances (and readers')
         now, later = [], []
         for inst in action.streams:
             if inst.stream in deferred or any(x in late for x in inst.inputs):
@@ -298,10 +300,10 @@ def refinement_steps(
                 late.update(inst.outputs)
             else:
                 now.append(inst)
-        first.append((i, tuple(now)))
+        steps.append((i, tuple(now)))
         if later:
-            second.append((i, tuple(later)))
-    return first + second
+            steps.append((i, tuple(later)))
+    return steps
 
 
 def next_output(

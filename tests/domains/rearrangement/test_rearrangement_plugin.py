@@ -197,7 +197,9 @@ def test_a_blocker_beside_a_block_is_near_it_and_one_farther_away_is_not() -> No
         ]
     }
     checked = PLUGIN.check(
-        ProblemDocument(domain="rearrangement", name="near", scene=scene, goal=[["on", "b1", "blue"]])
+        ProblemDocument(
+            domain="rearrangement", name="near", scene=scene, goal=[["on", "b1", "blue"]]
+        )
     )
     enc = PLUGIN.encode(checked)
     near = enc.edge_feature_names.index("is_near")

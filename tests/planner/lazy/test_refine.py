@@ -193,44 +193,54 @@ def test_pool_keeps_generators_across_refinements_and_rng_picks_partial():
 
 
 def _motion_skeleton():
-    # a0: grasp() -> g; motion(g) -> t (deferred); traj-ok(t) reads t
-    # a1: place() -> p; kin-ok(g, p), a cheap test
+    # a0: grasp() -> g; kin0(g), a cheap test; motion(g) -> t (deferred); traj-ok(t) reads t
+    # a1: place() -> p; motion(p) -> u (deferred); kin-ok(g, p), a cheap test after it in CG order
     return _skeleton(
         [
-            ("a0", [("grasp", (), 1), ("motion", ("$0.0",), 1), ("traj-ok", ("$1.0",), 0)]),
-            ("a1", [("place", (), 1), ("kin-ok", ("$0.0", "$3.0"), 0)]),
+            (
+                "a0",
+                [
+                    ("grasp", (), 1),
+                    ("motion", ("$0.0",), 1),
+                    ("traj-ok", ("$1.0",), 0),
+                    ("kin0", ("$0.0",), 0),
+                ],
+            ),
+            ("a1", [("place", (), 1), ("motion", ("$4.0",), 1), ("kin-ok", ("$0.0", "$4.0"), 0)]),
         ]
     )
 
 
-def test_deferred_streams_and_their_readers_come_after_every_action_s_other_streams():
+def test_deferred_streams_and_their_readers_come_after_their_action_s_other_streams():
     sk = _motion_skeleton()
     steps = refinement_steps(sk, frozenset({"motion"}))
     assert [(i, [inst.stream for inst in insts]) for i, insts in steps] == [
-        (0, ["grasp"]),
-        (1, ["place", "kin-ok"]),
+        (0, ["grasp", "kin0"]),
         (0, ["motion", "traj-ok"]),
+        (1, ["place", "kin-ok"]),
+        (1, ["motion"]),
     ]
     # without deferred streams: one step per action, the paper's order
     assert [(i, [inst.stream for inst in insts]) for i, insts in refinement_steps(sk)] == [
-        (0, ["grasp", "motion", "traj-ok"]),
-        (1, ["place", "kin-ok"]),
+        (0, ["grasp", "motion", "traj-ok", "kin0"]),
+        (1, ["place", "motion", "kin-ok"]),
     ]
 
 
 def _motion_problem(kin_ok, deferred):
     planned = []
 
-    def motion(g):  # a new trajectory each call
+    def motion(x):  # a new trajectory each call
         while True:
-            planned.append(g)
-            yield (f"t{g}",)
+            planned.append(x)
+            yield (f"t{x}",)
 
     problem = _problem(
         {
             "grasp": from_fn(lambda: (1,)),
             "motion": from_gen_fn(motion),
             "traj-ok": from_test(lambda t: True),
+            "kin0": from_test(lambda g: True),
             "place": from_fn(lambda: (2,)),
             "kin-ok": from_test(kin_ok),
         },
@@ -239,18 +249,19 @@ def _motion_problem(kin_ok, deferred):
     return problem, planned
 
 
-def test_a_deferred_motion_is_not_planned_when_a_later_action_s_cheap_test_fails():
+def test_a_deferred_motion_is_not_planned_when_its_action_s_cheap_test_fails():
     sk = _motion_skeleton()
     problem, planned = _motion_problem(lambda g, p: False, {"motion"})
     table = InMemoryFeasibility()
     res = refine_detailed(sk, 3, table, problem)
     assert res.bindings is None and res.failed_index == 1 and res.passes == 3
-    assert planned == [] and table.attempts("motion(grasp()[0])") == 0
+    # a0's motion is planned in every pass (its tests are feedback), a1's never
+    assert planned == [1, 1, 1] and table.attempts("motion(place()[0])") == 0
     assert table.attempts("kin-ok(grasp()[0],place()[0])") == 3
-    # the paper's order plans the motion of a0 in every pass before reaching a1's test
+    # the paper's order also plans a1's motion in every pass before reaching its test
     problem, planned = _motion_problem(lambda g, p: False, frozenset())
     assert refine_detailed(sk, 3, InMemoryFeasibility(), problem).bindings is None
-    assert planned == [1, 1, 1]
+    assert planned == [1, 2, 1, 2, 1, 2]
 
 
 def test_deferred_evaluation_binds_the_same_values():
@@ -259,5 +270,5 @@ def test_deferred_evaluation_binds_the_same_values():
     deferred = refine_detailed(sk, 2, InMemoryFeasibility(), problem)
     problem, _ = _motion_problem(lambda g, p: True, frozenset())
     plain = refine_detailed(sk, 2, InMemoryFeasibility(), problem)
-    assert deferred.bindings == plain.bindings == {"#o0": 1, "#o1": "t1", "#o2": 2}
-    assert planned == [1] and deferred.evaluations == plain.evaluations == 5
+    assert deferred.bindings == plain.bindings == {"#o0": 1, "#o1": "t1", "#o2": 2, "#o3": "t2"}
+    assert planned == [1, 2] and deferred.evaluations == plain.evaluations == 7
