@@ -9,8 +9,8 @@ these by φ and renormalises (Section "Feedback in LevinTS Priority").  ``Unifor
 uninformed policy; ``MixedPolicy`` mixes a policy with it, (1 - ε) π + ε / |children|, so that
 no action's probability falls below ε / |children| (LevinTS's bound on the search effort,
 d0 / π(n), then holds for any policy, and feedback's factor φ moves π̄ off an action the policy
-is sure of after about |children| / ε failures instead of 1 / π of its alternatives).  ``POLICIES`` is the registry of policies chosen by name: each entry is a
-factory that takes the problem being solved (a learned policy encodes its states with the
+is sure of after about |children| / ε failures instead of 1 / π of its alternatives).
+``POLICIES`` is the registry of policies chosen by name: each entry is a factory that takes the problem being solved (a learned policy encodes its states with the
 problem's ``encoder``) and the model to load (``LazyConfig.model``: a checkpoint's name or
 path; None for a policy without one) and returns the policy; a learned policy is registered
 there beside the uniform one: "gat" (``lazytamp.planner.policy.learned``), by import path so
@@ -45,12 +45,17 @@ class UniformPolicy:
         return [1.0 / n] * n if n else []
 
 
+def check_mix(epsilon: float) -> None:
+    """ValueError unless the mix ε (``LazyConfig.policy_mix``) is in [0, 1]."""
+    if not 0.0 <= epsilon <= 1.0:
+        raise ValueError(f"policy_mix ε must be in [0, 1], got {epsilon}")
+
+
 class MixedPolicy:
     """π_ε(a|s, G) = (1 - ε) π(a|s, G) + ε / |children|: ``policy`` mixed with the uniform one."""
 
     def __init__(self, policy: Policy, epsilon: float) -> None:
-        if not 0.0 <= epsilon <= 1.0:
-            raise ValueError(f"policy_mix ε must be in [0, 1], got {epsilon}")
+        check_mix(epsilon)
         self.policy = policy
         self.epsilon = epsilon
 
@@ -88,7 +93,6 @@ def get_policy(
     """The policy registered under ``name`` for ``problem`` with ``model`` (``None`` means
     uniform), mixed with the uniform policy by ``mix`` (ε of ``MixedPolicy``; 0: as it is);
     ValueError listing the registered names for an unknown one."""
-    if not 0.0 <= mix <= 1.0:
-        raise ValueError(f"policy_mix ε must be in [0, 1], got {mix}")
+    check_mix(mix)  # before a model is loaded
     policy = POLICIES.get("uniform" if name is None else name)(problem, model)
     return MixedPolicy(policy, mix) if mix > 0.0 and name not in (None, "uniform") else policy
