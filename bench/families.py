@@ -1,11 +1,12 @@
 """Benchmark: LAZY(A*, h_add) on the five rearrangement families (paper Sec. VI, Table I).
 
 For each family the first ``--count`` test problems (generator seed ``--seed``, default 0 and 20)
-are solved by ``lazy(problem, LazyConfig(search="bfs", priority="astar", heuristic="hadd",
-heuristic_costs=C))`` for each A* variant C of ``--heuristic-costs`` (default both, run
-interleaved problem by problem so that both see the same machine load): "unit" is the paper's
-rule (the feedback costs 1/φ in g only, h_add on unit costs), "feedback" also charges them in
-h's relaxed operators (``lazytamp.planner.lazy.optimistic.FeedbackCostHeuristic``).  Each problem gets
+are solved by ``lazy(problem, LazyConfig(search="bfs", priority="astar", heuristic=H,
+heuristic_costs=C))`` for each A* variant "H/C", H of ``--heuristics`` (default h_add only) and
+C of ``--heuristic-costs`` (default both), run interleaved problem by problem so that all see
+the same machine load: "unit" is the paper's rule (the feedback costs 1/φ in g only, h on unit
+costs), "feedback" also charges them in h's relaxed operators
+(``lazytamp.planner.lazy.optimistic.FeedbackCostHeuristic``).  Each problem gets
 ``--time-limit`` seconds (default 90), ``--workers`` problems at a time (default 2, one process
 per problem so pybullet worlds never share a process), and every solution is replayed by the
 independent validator (``lazytamp.domains.rearrangement.validator.validate``).  Planning time is the wall
@@ -47,7 +48,9 @@ PAPER_LAZY_HADD = {
 FAMILY_ORDER = ("random", "clutter", "stacking", "sorting", "distractors")
 
 
-def solve_one(doc_json: dict[str, Any], time_limit: float, seed: int, costs: str, out: Any) -> None:
+def solve_one(
+    doc_json: dict[str, Any], time_limit: float, seed: int, variant: str, out: Any
+) -> None:
     """Worker process: build, plan, validate one problem; put a result dict on ``out``."""
     from lazytamp.domains.rearrangement.plan_format import load_plan
     from lazytamp.domains.rearrangement.plugin import PLUGIN
@@ -57,11 +60,17 @@ def solve_one(doc_json: dict[str, Any], time_limit: float, seed: int, costs: str
     from lazytamp.planner.structs import LazyConfig
 
     doc = ProblemDocument.model_validate(doc_json)
-    res: dict[str, Any] = {"name": doc.name, "family": doc.family, "variant": costs}
+    res: dict[str, Any] = {"name": doc.name, "family": doc.family, "variant": variant}
+    heuristic, costs = variant.split("/")
     try:
         checked = PLUGIN.check(doc)
         problem, streams = PLUGIN.build_streams(checked, seed=seed)
-        config = LazyConfig(search="bfs", priority="astar", heuristic="hadd", heuristic_costs=costs)
+        config = LazyConfig(
+            search="bfs",
+            priority="astar",
+            heuristic=heuristic,
+            heuristic_costs=costs,
+        )
         t = time.perf_counter()
         result = lazy(problem, config, time_limit=time_limit, seed=seed)
         elapsed = time.perf_counter() - t
@@ -98,7 +107,7 @@ def run_all(
     grace: float,
     seed: int,
 ) -> list[dict[str, Any]]:
-    """Solve every (problem document, heuristic costs) job, ``workers`` at a time."""
+    """Solve every (problem document, variant "H/C") job, ``workers`` at a time."""
     ctx = mp.get_context("spawn")
     out = ctx.Queue()
     pending = list(enumerate(jobs))
@@ -108,13 +117,13 @@ def run_all(
     by_name: dict[tuple[str, str], int] = {}
     while pending or running:
         while pending and len(running) < workers:
-            i, (d, costs) = pending.pop(0)
+            i, (d, variant) = pending.pop(0)
             proc = ctx.Process(
-                target=solve_one, args=(d, time_limit, seed, costs, out), daemon=True
+                target=solve_one, args=(d, time_limit, seed, variant, out), daemon=True
             )
             proc.start()
-            running[i] = (proc, time.perf_counter(), (d, costs))
-            by_name[d["name"], costs] = i
+            running[i] = (proc, time.perf_counter(), (d, variant))
+            by_name[d["name"], variant] = i
         try:
             res = out.get(timeout=0.5)
             i = by_name[res["name"], res["variant"]]
@@ -126,7 +135,7 @@ def run_all(
         except queue.Empty:
             pass
         now = time.perf_counter()
-        for i, (proc, started, (d, costs)) in list(running.items()):
+        for i, (proc, started, (d, variant)) in list(running.items()):
             if i in results:
                 continue
             if not proc.is_alive() or now - started > time_limit + grace:
@@ -143,7 +152,7 @@ def run_all(
                     results[i] = {
                         "name": d["name"],
                         "family": d.get("family"),
-                        "variant": costs,
+                        "variant": variant,
                         "status": "killed" if now - started > time_limit + grace else "crashed",
                         "solved": False,
                         "seconds": now - started,
@@ -199,10 +208,14 @@ def fmt(x: float | None, spec: str = ".1f") -> str:
     return "-" if x is None else format(x, spec)
 
 
-VARIANT_LABEL = {
-    "unit": "LAZY(A*, h_add), h unit costs",
-    "feedback": "LAZY(A*, h_add), h feedback costs",
-}
+HEURISTIC_LABEL = {"hadd": "h_add", "hff": "h_ff", "hmax": "h_max"}
+COSTS_LABEL = {"unit": "h unit costs", "feedback": "h feedback costs"}
+
+
+def variant_label(variant: str) -> str:
+    """'hadd/feedback' -> 'LAZY(A*, h_add), h feedback costs'."""
+    heuristic, costs = variant.split("/")
+    return f"LAZY(A*, {HEURISTIC_LABEL[heuristic]}), {COSTS_LABEL[costs]}"
 
 
 def print_table(variants: dict[str, dict[str, Any]], count: int, time_limit: float) -> None:
@@ -218,7 +231,7 @@ def print_table(variants: dict[str, dict[str, Any]], count: int, time_limit: flo
     )
     for variant, summary in variants.items():
         print(
-            f"{VARIANT_LABEL[variant]:<34}"
+            f"{variant_label(variant):<34}"
             + "".join(f"{fmt(summary[f]['percent_solved']):>12}" for f in fams)
         )
         print(
@@ -230,7 +243,7 @@ def print_table(variants: dict[str, dict[str, Any]], count: int, time_limit: flo
         )
     for variant, summary in variants.items():
         print()
-        print(VARIANT_LABEL[variant])
+        print(variant_label(variant))
         print(
             f"{'family':<12}{'solved':>9}{'median s':>10}{'p90 s':>8}{'evals':>8}{'skel':>6}{'valid':>9}"
         )
@@ -261,9 +274,16 @@ def main(argv: list[str] | None = None) -> int:
         "--heuristic-costs",
         nargs="+",
         default=["feedback", "unit"],
-        choices=list(VARIANT_LABEL),
+        choices=list(COSTS_LABEL),
         help="A* variants, run interleaved problem by problem (default both): feedback costs in "
         "h's relaxed operators too, or in g only (unit: the paper's); the first fills 'families'",
+    )
+    ap.add_argument(
+        "--heuristics",
+        nargs="+",
+        default=["hadd"],
+        choices=list(HEURISTIC_LABEL),
+        help="h of the A* variants (default hadd; each with every --heuristic-costs)",
     )
     ap.add_argument("--json", type=Path, default=None, help="write the figures to this JSON file")
     args = ap.parse_args(argv)
@@ -272,7 +292,11 @@ def main(argv: list[str] | None = None) -> int:
 
     from lazytamp.domains.rearrangement.plugin import PLUGIN
 
-    variants = list(dict.fromkeys(args.heuristic_costs))
+    variants = [
+        f"{h}/{c}"
+        for h in dict.fromkeys(args.heuristics)
+        for c in dict.fromkeys(args.heuristic_costs)
+    ]
     jobs: list[tuple[dict[str, Any], str]] = []
     for f in args.families:
         for d in PLUGIN.generate(f, "test", args.count, args.seed):
@@ -296,8 +320,8 @@ def main(argv: list[str] | None = None) -> int:
                 "time_limit": args.time_limit,
                 "workers": args.workers,
                 "seed": args.seed,
-                "solver": "LAZY(bfs, astar, hadd)",
-                "heuristic_costs": variants,
+                "solver": "LAZY(bfs, astar)",
+                "variants": variants,
                 "wall_seconds": wall,
             },
             "problems": results,
