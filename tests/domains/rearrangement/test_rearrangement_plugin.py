@@ -194,6 +194,7 @@ def test_a_blocker_beside_a_block_is_near_it_and_one_farther_away_is_not() -> No
             {"name": "b1", "pose": [0.55, 0.0, CUBE_Z, 0.0]},
             {"name": "x1", "kind": "blocker", "pose": [0.55, 0.10, 0.375, 0.0]},
             {"name": "x2", "kind": "blocker", "pose": [0.55, -0.16, 0.375, 0.0]},
+            {"name": "x3", "kind": "blocker", "pose": [0.55, 0.22, 0.375, 0.0]},
         ]
     }
     checked = PLUGIN.check(
@@ -210,6 +211,8 @@ def test_a_blocker_beside_a_block_is_near_it_and_one_farther_away_is_not() -> No
     assert list(pairs[("b1", "x1")][-3:]) == pytest.approx([0.0, 0.10, 0.375 - CUBE_Z])
     assert ("b1", "x2") not in pairs and ("x1", "x2") not in pairs  # 0.16 m and 0.26 m apart
     assert pairs[("b1", "red")][near] == 0.0  # a table is never near
+    # x3 is 0.12 m from x1 and 0.22 m from b1: neither blocker is a goal object
+    assert ("x1", "x3") not in pairs and ("b1", "x3") not in pairs
 
 
 def test_a_solve_checks_the_document_once(monkeypatch: pytest.MonkeyPatch) -> None:
