@@ -275,15 +275,16 @@ def main(argv: list[str] | None = None) -> int:
         nargs="+",
         default=["feedback", "unit"],
         choices=list(COSTS_LABEL),
-        help="A* variants, run interleaved problem by problem (default both): feedback costs in "
-        "h's relaxed operators too, or in g only (unit: the paper's); the first fills 'families'",
+        help="h's operator costs of the A* variants (default both): feedback costs in h's relaxed "
+        "operators too, or in g only (unit: the paper's)",
     )
     ap.add_argument(
         "--heuristics",
         nargs="+",
         default=["hadd"],
         choices=list(HEURISTIC_LABEL),
-        help="h of the A* variants (default hadd; each with every --heuristic-costs)",
+        help="h of the A* variants (default hadd), each with every --heuristic-costs; the "
+        "variants run interleaved problem by problem and the first fills 'families'",
     )
     ap.add_argument("--json", type=Path, default=None, help="write the figures to this JSON file")
     args = ap.parse_args(argv)

@@ -10,11 +10,12 @@ uninformed policy; ``MixedPolicy`` mixes a policy with it, (1 - ε) π + ε / |c
 no action's probability falls below ε / |children| (LevinTS's bound on the search effort,
 d0 / π(n), then holds for any policy, and feedback's factor φ moves π̄ off an action the policy
 is sure of after about |children| / ε failures instead of 1 / π of its alternatives).
-``POLICIES`` is the registry of policies chosen by name: each entry is a factory that takes the problem being solved (a learned policy encodes its states with the
-problem's ``encoder``) and the model to load (``LazyConfig.model``: a checkpoint's name or
-path; None for a policy without one) and returns the policy; a learned policy is registered
-there beside the uniform one: "gat" (``lazytamp.planner.policy.learned``), by import path so
-that torch is loaded only when it is chosen.
+``POLICIES`` is the registry of policies chosen by name: each entry is a factory that takes
+the problem being solved (a learned policy encodes its states with the problem's ``encoder``)
+and the model to load (``LazyConfig.model``: a checkpoint's name or path; None for a policy
+without one) and returns the policy; a learned policy is registered there beside the uniform
+one: "gat" (``lazytamp.planner.policy.learned``), by import path so that torch is loaded only
+when it is chosen.
 """
 
 from __future__ import annotations
