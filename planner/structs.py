@@ -109,6 +109,9 @@ class LazyConfig:
     # a warm start's refinement first replays, per stream instance, the outputs its CG key had in
     # the plans its prior Φ kept, then samples (lazytamp.planner.lazy.replay); a cold run has none
     replay: bool = True
+    # refinement keeps its partial groundings of skeleton prefixes from one refinement to the
+    # next (lazytamp.planner.lazy.refine.PartialGroundings); False: each refinement's only
+    keep_groundings: bool = True
 
 
 @dataclass(frozen=True)

@@ -78,6 +78,11 @@ _FIELD_DETAILS: dict[str, dict[str, Any]] = {
         " plans the scene's earlier runs returned (per CG key, when the inputs match), then"
         " samples"
     },
+    "keep_groundings": {
+        "description": "refinement keeps the partial groundings of skeleton prefixes from one"
+        " refinement to the next, so a skeleton found again (or one sharing a prefix) goes on"
+        " from them where fresh samples fail (off: each refinement's own only, the paper's)"
+    },
     "heuristic_costs": {
         "description": "A*: feedback costs 1/φ in g only, h on unit costs (unit: the paper's"
         " rule), or in h's relaxed operators too (feedback)"

@@ -100,7 +100,12 @@ from lazytamp.planner.lazy.optimistic import (
     unreachable_goals,
 )
 from lazytamp.planner.lazy.priority import LazyAStarPriority, LazyPriority, make_lazy_priority
-from lazytamp.planner.lazy.refine import RefinementResult, SamplerErrors, refine_detailed
+from lazytamp.planner.lazy.refine import (
+    PartialGroundings,
+    RefinementResult,
+    SamplerErrors,
+    refine_detailed,
+)
 from lazytamp.planner.lazy.replay import SampleReplay
 from lazytamp.planner.lazy.skeleton import GOAL_ACTION, SkeletonSpace
 from lazytamp.planner.pddl.model import And, Atom, Condition, Exists, Forall, Imply, Not, Or
@@ -615,6 +620,7 @@ def set_up(
         costs=costs,
         fluents=fluents if fluents else None,
         replay=SampleReplay(table, problem.codec, replay=config.replay),
+        partials=PartialGroundings() if config.keep_groundings else None,
     )
 
 
@@ -662,6 +668,8 @@ class Run:
     fluents: FluentStreams | None = None  # the fluent streams (None: there are none)
     # Φ's samples: a warm start's replayed, this run's kept (lazytamp.planner.lazy.replay)
     replay: SampleReplay | None = None
+    # the partial groundings kept across refinements (None: LazyConfig.keep_groundings off)
+    partials: PartialGroundings | None = None
 
     def attach(self) -> None:
         """Wire the run into the space: node_expanded events, and ``should_stop`` polled within
@@ -798,6 +806,7 @@ class Run:
             fluents=self.fluents,
             states=None if self.fluents is None else path_states(skeleton.node),
             replay=self.replay,
+            partials=self.partials,
         )
         stats = self.stats
         stats.refine_seconds += time.perf_counter() - t0

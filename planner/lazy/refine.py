@@ -31,7 +31,10 @@ cancel) is checked between evaluations and is what ``lazytamp.planner.samplers.s
 answers during one, so that a long sampler (a motion planner) can give up early; a failed
 evaluation after which ``should_stop`` holds is not recorded in Φ (it was cut short, not
 refuted) and refinement returns ``stopped``.  When several partial groundings of an action
-were recorded, the one reused is drawn uniformly with the seeded ``rng``.  A fluent stream's
+were recorded, the one reused is drawn uniformly with the seeded ``rng``; with
+``PartialGroundings`` (LAZY's default, ``LazyConfig.keep_groundings``) the recorded groundings of
+a skeleton prefix outlive the refinement, so a skeleton found again, or one that shares a prefix
+of tree actions with an earlier one, goes on from them where its fresh samples fail.  A fluent stream's
 sampler receives the facts of the state its action is applied in (``fluents=[...]``, on concrete
 values) and Φ counts its evaluations under the key that includes them
 (``lazytamp.planner.lazy.fluents``).  A negated test ``~<test>`` (``lazytamp.planner.lazy.negated``)
@@ -52,7 +55,7 @@ from __future__ import annotations
 
 import random
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from lazytamp.planner.events import Emitter, FeasibilityUpdated, StreamEvaluated
@@ -135,6 +138,73 @@ def negated_outcome(test: Outcome) -> Outcome:
     return Outcome([()])
 
 
+@dataclass(frozen=True, slots=True)
+class PartialGrounding:
+    """A partial grounding of a skeleton prefix: its parent's (the prefix one step shorter)
+    and the outputs the last step's stream instances bound (so kept groundings share their
+    common prefixes instead of copying them)."""
+
+    parent: PartialGrounding | None
+    outputs: tuple[tuple[str, Any], ...]
+
+    def bindings(self) -> dict[str, Any]:
+        """Optimistic object -> concrete value, for every step of the prefix."""
+        chain: list[tuple[tuple[str, Any], ...]] = []
+        at: PartialGrounding | None = self
+        while at is not None:
+            chain.append(at.outputs)
+            at = at.parent
+        out: dict[str, Any] = {}
+        for outputs in reversed(chain):
+            out.update(outputs)
+        return out
+
+
+@dataclass
+class PartialGroundings:
+    """Partial groundings of skeleton prefixes kept across the refinements of one run.
+
+    The paper's refinement records, per action of the skeleton, the partial groundings of the
+    passes that grounded it, and a later pass whose action fails continues from one of them.
+    LAZY's search tree is kept across iterations, so a skeleton found again (Beam_1 finds the
+    same one until feedback turns the policy away) or one that shares a prefix with an earlier
+    skeleton refines the same tree actions: this table keeps their partial groundings from
+    refinement to refinement, keyed by the prefix (the actions and their stream instances, so
+    the same optimistic objects made the same way).  A pass still samples every action first
+    and falls back on a kept grounding only where that fails, so each refinement reaches the
+    later actions, whose streams are then the ones tried and recorded in Φ.  At most ``limit``
+    groundings are kept per prefix (one chosen at random is replaced when it is full)."""
+
+    limit: int = 16
+    prefixes: dict[tuple[int, tuple[Any, ...]], int] = field(default_factory=dict)
+    kept: list[list[PartialGrounding]] = field(default_factory=list)
+
+    def lists(
+        self, steps: Sequence[tuple[int, tuple[Any, ...]]], skeleton: Sequence[Any]
+    ) -> list[list[PartialGrounding]]:
+        """The kept groundings of each prefix of ``steps`` (lists this table owns)."""
+        out: list[list[PartialGrounding]] = []
+        parent = -1
+        for i, instances in steps:
+            sig = (str(skeleton[i]), tuple((x.stream, x.inputs, x.outputs) for x in instances))
+            at = self.prefixes.get((parent, sig))
+            if at is None:
+                at = self.prefixes[(parent, sig)] = len(self.kept)
+                self.kept.append([])
+            out.append(self.kept[at])
+            parent = at
+        return out
+
+    def keep(
+        self, kept: list[PartialGrounding], grounding: PartialGrounding, rng: random.Random
+    ) -> None:
+        """Add ``grounding`` to a prefix's ``kept`` list (replacing one at random when full)."""
+        if len(kept) < self.limit:
+            kept.append(grounding)
+        else:
+            kept[rng.randrange(len(kept))] = grounding
+
+
 @dataclass
 class RefinementResult:
     bindings: dict[str, Any] | None  # optimistic object -> concrete value; None on failure
@@ -164,10 +234,13 @@ def refine_detailed(
     fluents: FluentStreams | None = None,
     states: Sequence[frozenset[Atom]] | None = None,
     replay: SampleReplay | None = None,
+    partials: PartialGroundings | None = None,
 ) -> RefinementResult:
     """Algorithm "Skeleton Refinement" on a list of GroundActions; see the module docstring.
     With fluent streams, ``states[i]`` is the state action i is applied in (``fluents``);
-    ``replay`` replays a prior's samples and keeps this run's (``next_output``)."""
+    ``replay`` replays a prior's samples and keeps this run's (``next_output``); ``partials``
+    keeps the partial groundings across refinements (``PartialGroundings``; None: this
+    refinement's only)."""
     if n_max < 1:
         raise ValueError(f"n_max must be at least 1, got {n_max}")
     pool = pool if pool is not None else SamplerPool(problem.stream_map)
@@ -176,14 +249,18 @@ def refine_detailed(
     value = problem.value
     record = table.record
     steps = refinement_steps(skeleton, problem.deferred)
-    partial: list[list[dict[str, Any]]] = [[] for _ in steps]
+    partial: list[list[PartialGrounding]] = (
+        [[] for _ in steps] if partials is None else partials.lists(steps, skeleton)
+    )
     deepest: int | None = None
     evaluations = 0
     for d in range(n_max):
         groundings: dict[str, Any] = {}
+        base: PartialGrounding | None = None  # the partial grounding the step extends
         grounded_all = True
         for k, (i, instances) in enumerate(steps):
             ok = True
+            bound: list[tuple[str, Any]] = []
             for inst in instances:
                 if should_stop is not None and should_stop():
                     return RefinementResult(None, deepest, evaluations, d + 1, stopped=True)
@@ -259,10 +336,16 @@ def refine_detailed(
                     replay.keep(key, inputs, state_facts, out)
                 for obj, v in zip(inst.outputs, out, strict=True):
                     groundings[obj] = v
-            if ok:
-                partial[k].append(dict(groundings))  # partial grounding up to step k
+                    bound.append((obj, v))
+            if ok:  # a partial grounding up to step k
+                base = PartialGrounding(base, tuple(bound))
+                if partials is None:
+                    partial[k].append(base)
+                else:
+                    partials.keep(partial[k], base, rng)
             elif partial[k]:
-                groundings = dict(partial[k][rng.randrange(len(partial[k]))])
+                base = partial[k][rng.randrange(len(partial[k]))]
+                groundings = base.bindings()
             else:
                 deepest = i if deepest is None else max(deepest, i)
                 grounded_all = False

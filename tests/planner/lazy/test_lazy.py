@@ -172,3 +172,37 @@ def test_levints_and_beam_also_switch_with_feedback():
         res, _ = _run(cfg)
         assert res.status == "solved", (cfg, res.message)
         assert [a.name for a in res.plan] == ["up", "down"]
+
+
+def test_a_skeleton_found_again_goes_on_from_its_kept_prefix():
+    # s0 --a(once)--> m --b(late(^0))--> goal: "once" gives one sample and then none, "late"
+    # fails on its first call per input.  Without feedback the search finds [a, b] every time;
+    # its second refinement can only succeed from the first one's grounding of a.
+    def once():
+        yield (1,)
+        while True:
+            yield None
+
+    def late(x):
+        yield None
+        while True:
+            yield (x + 1,)
+
+    graph = {
+        "s0": [("a", ("x",), [("once", (), 1)], "m")],
+        "m": [("b", ("x",), [("late", ("^0",), 1)], "goal")],
+    }
+    domain = Domain("d", frozenset(), {"object": None}, {}, {}, {}, ())
+    streams = {"once": from_gen_fn(once), "late": from_gen_fn(late)}
+    problem = PDDLStreamProblem(domain, StreamFile("s", ()), streams, frozenset(), And(()), {})
+
+    def run(keep):
+        space = FakeSpace(graph, "s0", {"goal"})
+        config = LazyConfig(n_max=1, feedback=False, max_skeletons=5, keep_groundings=keep)
+        return lazy_on_space(space, problem, config, time_limit=2.0)
+
+    res = run(True)
+    assert res.status == "solved" and res.stats.skeletons == 2, res.message
+    assert [a.values["?p1"] for a in res.plan] == [1, 2]
+    res = run(False)
+    assert res.status == "max_skeletons", res.message

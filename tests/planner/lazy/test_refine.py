@@ -9,7 +9,12 @@ import pytest
 from lazytamp.planner.events import Emitter
 from lazytamp.planner.lazy.cg import ComputationGraph
 from lazytamp.planner.lazy.feasibility import InMemoryFeasibility
-from lazytamp.planner.lazy.refine import refine, refine_detailed, refinement_steps
+from lazytamp.planner.lazy.refine import (
+    PartialGroundings,
+    refine,
+    refine_detailed,
+    refinement_steps,
+)
 from lazytamp.planner.pddl.model import And, Domain, StreamFile
 from lazytamp.planner.samplers import SamplerPool, from_fn, from_gen_fn, from_test
 from lazytamp.planner.structs import PDDLStreamProblem
@@ -272,3 +277,84 @@ def test_deferred_evaluation_binds_the_same_values():
     plain = refine_detailed(sk, 2, InMemoryFeasibility(), problem)
     assert deferred.bindings == plain.bindings == {"#o0": 1, "#o1": "t1", "#o2": 2, "#o3": "t2"}
     assert planned == [1, 2] and deferred.evaluations == plain.evaluations == 7
+
+
+def _once_then_never():
+    yield (1,)
+    while True:
+        yield None
+
+
+def _fails_first_per_input(x):
+    yield None
+    while True:
+        yield (x * 10,)
+
+
+def test_kept_partial_groundings_carry_a_prefix_to_the_next_refinement():
+    # a0: g() -> x gives 1 once, then nothing; a1: k(x) -> y fails on its first call per x.
+    # Refinement 1 grounds a0 with x = 1 and fails at a1; refinement 2 gets no new x: alone it
+    # is a dead end at a0, with the kept grounding it goes on from x = 1 and k(1) succeeds.
+    def run(partials):
+        problem = _problem(
+            {"g": from_gen_fn(_once_then_never), "k": from_gen_fn(_fails_first_per_input)}
+        )
+        sk = _skeleton([("a0", [("g", (), 1)]), ("a1", [("k", ("$0.0",), 1)])])
+        pool = SamplerPool(problem.stream_map)
+        table = InMemoryFeasibility()
+        kw = {"pool": pool, "rng": random.Random(0), "partials": partials}
+        first = refine_detailed(sk, 1, table, problem, **kw)
+        second = refine_detailed(sk, 1, table, problem, **kw)
+        return first, second, table
+
+    first, second, table = run(PartialGroundings())
+    assert first.bindings is None and first.failed_index == 1
+    assert second.bindings == {"#o0": 1, "#o1": 10}
+    assert (table.attempts("g()"), table.successes("g()")) == (2, 1)
+    first, second, _ = run(None)
+    assert first.bindings is None and second.bindings is None and second.failed_index == 0
+
+
+def test_kept_groundings_serve_only_the_same_prefix():
+    problem = _problem(
+        {
+            "g": from_gen_fn(_once_then_never),
+            "h": from_test(lambda: False),
+            "k": from_gen_fn(_fails_first_per_input),
+            "m": from_fn(lambda x: (x + 1,)),
+        }
+    )
+    kept = PartialGroundings()
+    pool = SamplerPool(problem.stream_map)
+    kw = {"pool": pool, "rng": random.Random(0), "partials": kept}
+    table = InMemoryFeasibility()
+    sk = _skeleton([("a0", [("g", (), 1)]), ("a1", [("k", ("$0.0",), 1)])])
+    assert refine_detailed(sk, 1, table, problem, **kw).bindings is None
+    # another skeleton through the same first action (same instance, same output) reuses x = 1
+    other = _skeleton([("a0", [("g", (), 1)]), ("a2", [("m", ("$0.0",), 1)])])
+    assert refine_detailed(other, 1, table, problem, **kw).bindings == {"#o0": 1, "#o1": 2}
+    # the same action name with another first instance (a failing test h before g) is another
+    # prefix: nothing kept for it, so its pass ends at a0
+    third = _skeleton([("a0", [("h", (), 0), ("g", (), 1)]), ("a1", [("k", ("$1.0",), 1)])])
+    res = refine_detailed(third, 1, table, problem, **kw)
+    assert res.bindings is None and res.failed_index == 0
+
+
+def test_kept_groundings_are_at_most_the_limit_per_prefix():
+    problem = _problem({"g": from_gen_fn(_counter_gen), "bad": from_test(lambda x: False)})
+    sk = _skeleton([("a0", [("g", (), 1)]), ("a1", [("bad", ("$0.0",), 0)])])
+    kept = PartialGroundings(limit=3)
+    pool = SamplerPool(problem.stream_map)
+    for _ in range(4):
+        refine_detailed(sk, 2, InMemoryFeasibility(), problem, pool=pool, partials=kept)
+    first, second = kept.lists(refinement_steps(sk), sk)
+    assert len(first) == 3 and second == []
+    values = {g.bindings()["#o0"] for g in first}
+    assert values <= set(range(1, 9)) and len(values) == 3
+
+
+def _counter_gen():
+    n = 0
+    while True:
+        n += 1
+        yield (n,)
