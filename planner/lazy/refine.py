@@ -34,9 +34,9 @@ refuted) and refinement returns ``stopped``.  When several partial groundings of
 were recorded, the one reused is drawn uniformly with the seeded ``rng``; with
 ``PartialGroundings`` (LAZY's default, ``LazyConfig.keep_groundings``) the recorded groundings of
 a skeleton prefix outlive the refinement, so a skeleton found again, or one that shares a prefix
-of tree actions with an earlier one, goes on from them where its fresh samples fail.  A fluent stream's
-sampler receives the facts of the state its action is applied in (``fluents=[...]``, on concrete
-values) and Φ counts its evaluations under the key that includes them
+of tree actions with an earlier one, goes on from them where its fresh samples fail.  A fluent
+stream's sampler receives the facts of the state its action is applied in (``fluents=[...]``,
+on concrete values) and Φ counts its evaluations under the key that includes them
 (``lazytamp.planner.lazy.fluents``).  A negated test ``~<test>`` (``lazytamp.planner.lazy.negated``)
 evaluates ``<test>``'s sampler and succeeds iff it returns no output; Φ records that under the
 negated instance's own key, so a negation that turned out false steers the search away (a
