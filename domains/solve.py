@@ -20,6 +20,7 @@ from pydantic import ValidationError
 from lazytamp.domains.registry import CheckedDocument, DomainPlugin, load_document
 from lazytamp.planner.events import EventCallback
 from lazytamp.planner.lazy.algorithm import lazy
+from lazytamp.planner.policy import import_policy
 from lazytamp.planner.structs import LazyConfig, LazyResult
 
 
@@ -61,7 +62,12 @@ def solve_document(
     on_event: EventCallback | None = None,
     feasibility: Any | None = None,
 ) -> tuple[LazyResult, dict[str, Any] | None]:
-    """Validate, build and solve one problem document; the result and the solution JSON."""
+    """Validate, build and solve one problem document; the result and the solution JSON.
+
+    The time limit runs from the start of building the problem; the code of a learned policy
+    (torch) is imported before it, once per process."""
+    if config.priority == "levints":
+        import_policy(config.policy)
     started = time.perf_counter()  # building the problem counts against the time limit
     checked, plugin = load(data)
     problem = replace(

@@ -85,6 +85,14 @@ def uniform_policy(problem: PDDLStreamProblem | None = None, model: str | None =
 POLICIES.add_path("gat", "lazytamp.planner.policy.learned:gat_policy")
 
 
+def import_policy(name: str | None) -> None:
+    """Import the code of the policy registered under ``name`` (torch and PyTorch Geometric for
+    "gat", several seconds in a fresh process) without building it: a caller does this before a
+    run's time limit starts, so that the limit is spent on planning, not on loading libraries.
+    ValueError listing the registered names for an unknown one."""
+    POLICIES.get("uniform" if name is None else name)
+
+
 def get_policy(
     name: str | None,
     problem: PDDLStreamProblem | None = None,
