@@ -23,7 +23,7 @@ from collections.abc import Callable
 from typing import Protocol
 
 from lazytamp.planner.registry import Registry
-from lazytamp.planner.search.beam import beam_search
+from lazytamp.planner.search.beam import beam_search, widening_beam_search
 from lazytamp.planner.search.best_first import best_first_search
 from lazytamp.planner.search.space import N, Priority, SearchResult, SearchSpace, SearchStatus
 
@@ -78,4 +78,5 @@ __all__ = [
     "SearchStatus",
     "beam_search",
     "best_first_search",
+    "widening_beam_search",
 ]

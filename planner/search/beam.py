@@ -9,6 +9,13 @@ closed (a goal node always qualifies, as the listing tests the goal first), so a
 only when every child of the beam is closed or a dead end.  Where no beam place goes to a
 closed state, the search is the listing's.  Its ``Q_W := Q ∪ {n}`` is read as the evident
 ``Q_W := Q_W ∪ {n}``.  Ties in priority are broken first-in first-out.
+
+``widening_beam_search`` (an extension of the paper, LAZY's default for Beam_W) runs a pass of
+Beam_W and, when it ends without a goal after dropping open nodes, the passes of Beam_2W,
+Beam_4W, ... from the root, until one finds a goal or drops nothing (then no goal is reachable
+over open states: that pass was a breadth-first search).  A Beam_1 pass that a learned policy
+leads into a corner (every child of its node a dead end or an expanded state) then no longer
+ends the run with time left; LAZY's tree persists, so the wider passes expand only new nodes.
 """
 
 from __future__ import annotations
@@ -41,6 +48,7 @@ def beam_search(
     if f0 != math.inf:
         fringe.append((f0, tie, root))
     expansions = generated = 0
+    pruned = False
     state_key, is_goal, children = space.state_key, space.is_goal, space.children
     while fringe:
         heapq.heapify(fringe)
@@ -50,6 +58,9 @@ def beam_search(
             node = entry[2]
             if state_key(node) not in closed or is_goal(node):
                 beam.append(entry)
+        if not pruned and fringe:  # did an open state have no place in the beam?
+            kept = {state_key(e[2]) for e in beam}
+            pruned = any((k := state_key(e[2])) not in closed and k not in kept for e in fringe)
         fringe = []
         for _, _, node in beam:
             if should_stop is not None and should_stop():
@@ -72,4 +83,31 @@ def beam_search(
                 tie += 1
                 fringe.append((f, tie, child))
             closed.add(key)
-    return SearchResult(None, "exhausted", expansions, generated, time.perf_counter() - start)
+    return SearchResult(
+        None, "exhausted", expansions, generated, time.perf_counter() - start, pruned
+    )
+
+
+def widening_beam_search(
+    space: SearchSpace[N],
+    priority: Priority,
+    width: int,
+    *,
+    should_stop: Callable[[], bool] | None = None,
+) -> SearchResult[N]:
+    """Beam_W, then Beam_2W, Beam_4W, ... while a pass ends without a goal having dropped open
+    nodes (module docstring); the counts are those of all the passes together, and the result
+    is ``pruned`` only if the last pass was (never: that pass ends the loop)."""
+    if width < 1:
+        raise ValueError(f"beam width must be at least 1, got {width}")
+    start = time.perf_counter()
+    expansions = generated = 0
+    while True:
+        res = beam_search(space, priority, width, should_stop=should_stop)
+        expansions += res.expansions
+        generated += res.generated
+        if res.status != "exhausted" or not res.pruned:
+            res.expansions, res.generated = expansions, generated
+            res.seconds = time.perf_counter() - start
+            return res
+        width *= 2

@@ -33,3 +33,6 @@ class SearchResult(Generic[N]):
     expansions: int  # nodes whose children were generated
     generated: int  # children generated
     seconds: float
+    # Beam_W: the search dropped an open node for want of a place in the beam (so "exhausted"
+    # does not mean that no goal is reachable); best-first search never does
+    pruned: bool = False

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 from lazytamp.planner.classical.grounding import ground
 from lazytamp.planner.classical.planning import ClassicalSpace, search_task
-from lazytamp.planner.search import beam_search, best_first_search
+from lazytamp.planner.search import beam_search, best_first_search, widening_beam_search
 from tests.planner.hand_domains import BRIEFCASE_DOMAIN, BRIEFCASE_PROBLEM, load
 
 
@@ -62,6 +62,31 @@ def test_beam_1_follows_the_best_child_and_fails_on_a_closed_dead_end():
     assert result.status == "exhausted" and result.node is None
     # layer 1: r; layer 2: the best child a; layer 3: a's only child r is closed
     assert dict(space.expanded) == {"r": 1, "a": 1}
+
+
+def test_a_pass_that_drops_open_nodes_says_so():
+    space = GraphSpace(DEAD_END, {"g"})
+    assert beam_search(space, f_of(H), 1).pruned  # b had no place in the beam
+    assert not best_first_search(GraphSpace(DEAD_END, {"g"}), f_of(H)).pruned
+
+
+def test_widening_beam_doubles_the_width_until_a_pass_finds_the_goal():
+    space = GraphSpace(DEAD_END, {"g"})
+    result = widening_beam_search(space, f_of(H), 1)
+    assert result.status == "solved" and result.node.path() == ["r", "b", "g"]
+    # Beam_1 expanded r, a and died at the closed root; Beam_2 expanded r, a, b
+    assert result.expansions == 5 and dict(space.expanded) == {"r": 2, "a": 2, "b": 1}
+
+
+def test_widening_beam_is_exhausted_when_a_pass_drops_no_open_node():
+    edges = {"r": ["a", "b", "c"], "a": ["r"], "b": [], "c": ["d"], "d": []}
+    h = {"r": 3, "a": 1, "b": 2, "c": 2, "d": 0}
+    space = GraphSpace(edges, {"g"})
+    result = widening_beam_search(space, f_of(h), 1)
+    assert result.status == "exhausted" and result.node is None and not result.pruned
+    # Beam_1: r, a; Beam_2: r, a, b (c dropped); Beam_4: r, a, b, c, d
+    assert result.expansions == 2 + 3 + 5
+    assert beam_search(GraphSpace(edges, {"g"}), f_of(h), 4).pruned is False
 
 
 def test_beam_1_passes_over_a_closed_child_to_an_open_sibling():
