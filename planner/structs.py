@@ -112,6 +112,10 @@ class LazyConfig:
     # refinement keeps its partial groundings of skeleton prefixes from one refinement to the
     # next (lazytamp.planner.lazy.refine.PartialGroundings); False: each refinement's only
     keep_groundings: bool = True
+    # Beam_W: a pass that ends without a goal after dropping open nodes is followed by passes of
+    # Beam_2W, Beam_4W, ... (lazytamp.planner.search.beam.widening_beam_search); False: the run
+    # ends "no_skeleton" when the Beam_W pass does (the paper's)
+    beam_widening: bool = True
 
 
 @dataclass(frozen=True)

@@ -83,6 +83,11 @@ _FIELD_DETAILS: dict[str, dict[str, Any]] = {
         " refinement to the next, so a skeleton found again (or one sharing a prefix) goes on"
         " from them where fresh samples fail (off: each refinement's own only, the paper's)"
     },
+    "beam_widening": {
+        "description": "Beam_W: a pass that ends without a goal after dropping open nodes is"
+        " followed by passes of Beam_2W, Beam_4W, ... until one finds a goal or drops nothing"
+        " (off: the run ends no_skeleton when the Beam_W pass does, the paper's)"
+    },
     "heuristic_costs": {
         "description": "A*: feedback costs 1/φ in g only, h on unit costs (unit: the paper's"
         " rule), or in h's relaxed operators too (feedback)"

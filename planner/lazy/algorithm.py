@@ -111,7 +111,12 @@ from lazytamp.planner.lazy.skeleton import GOAL_ACTION, SkeletonSpace
 from lazytamp.planner.pddl.model import And, Atom, Condition, Exists, Forall, Imply, Not, Or
 from lazytamp.planner.policy import Policy, get_policy
 from lazytamp.planner.samplers import RULE_SAMPLER, SamplerPool, StreamMap
-from lazytamp.planner.search import SearchResult, beam_search, best_first_search
+from lazytamp.planner.search import (
+    SearchResult,
+    beam_search,
+    best_first_search,
+    widening_beam_search,
+)
 from lazytamp.planner.structs import (
     BoundAction,
     LazyConfig,
@@ -501,7 +506,8 @@ class PolicyOnlySearch:
                 return res
             self.rollout = res
             return res
-        return SearchResult(self.rollout.node, self.rollout.status, 0, 0, 0.0)
+        r = self.rollout
+        return SearchResult(r.node, r.status, 0, 0, 0.0, r.pruned)
 
 
 def search_routine(config: LazyConfig, space: Any, priority: LazyPriority) -> SearchRoutine:
@@ -516,9 +522,10 @@ def search_routine(config: LazyConfig, space: Any, priority: LazyPriority) -> Se
         return PolicyOnlySearch(space, priority)
     if config.search == "beam":
         width = config.beam_width
+        beam = widening_beam_search if config.beam_widening else beam_search
 
         def search(should_stop: Callable[[], bool]) -> SearchResult[Any]:
-            return beam_search(space, priority, width, should_stop=should_stop)
+            return beam(space, priority, width, should_stop=should_stop)
 
     elif config.search == "bfs":
         tie_break = None  # a warm start's prior orders ties in f (LazyAStarPriority.tie_break)
@@ -739,12 +746,14 @@ class Run:
             return self.stopped("search")
         if res.node is None:
             where = "the search space is exhausted"
-            if self.config.search != "bfs":  # Beam_W prunes: its pass died, the tree may not be
+            if res.pruned:  # Beam_W prunes: its pass died, the tree may not be exhausted
                 width = 1 if self.config.search == "policy_only" else self.config.beam_width
                 where = (
                     f"the Beam_{width} pass ended without a goal (at a dead end or at states"
                     " it had expanded)"
                 )
+            elif self.config.search == "beam" and self.config.beam_widening:
+                where = "the search space is exhausted (a widened Beam pass dropped no open node)"
             return self.finish(
                 "no_skeleton",
                 None,

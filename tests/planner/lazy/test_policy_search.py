@@ -24,11 +24,11 @@ from tests.planner.registered_policy import FixedPolicy, register_policies
 BEAM1 = LazyConfig(search="beam", beam_width=1, priority="levints", policy="test-policy")
 
 
-def _fake_run(config, policy, *, monkeypatch, table=None, time_limit=2.0):
+def _fake_run(config, policy, *, monkeypatch, table=None, time_limit=2.0, graph=GRAPH):
     """LAZY on the hand-built space of test_lazy (direct: never refines; up, down: refine)
     with ``policy`` registered as "test-policy"; the result, the space and the skeletons."""
     register_policies(monkeypatch, **{"test-policy": lambda problem, model: policy})
-    space = FakeSpace(GRAPH, "s0", {"goal"}, h={"s0": 1.0, "m": 1.0})
+    space = FakeSpace(graph, "s0", {"goal"}, h={"s0": 1.0, "m": 1.0})
     found = []
 
     def on_event(e):
@@ -227,7 +227,8 @@ def test_a_beam_pass_without_a_goal_is_pi_null_and_ends_the_run(monkeypatch):
     # the policy's favourite, loop, leads to a dead end (s1 -> s2 -> s3); Beam_1 does not
     # backtrack, so the pass returns null (appendix listing) and Algorithm 1 stops
     policy = FixedPolicy({"loop": 8.0})
-    res, space, found = _fake_run(BEAM1, policy, monkeypatch=monkeypatch)
+    paper = LazyConfig(**{**BEAM1.__dict__, "beam_widening": False})
+    res, space, found = _fake_run(paper, policy, monkeypatch=monkeypatch)
     assert res.status == "no_skeleton" and found == []
     assert "the Beam_1 pass ended without a goal" in res.message
     assert space.expansions == 4  # root, s1, s2, s3
@@ -272,3 +273,25 @@ def test_feedback_moves_beam1_off_a_sure_policy_s_failing_action_only_when_mixed
     res, _, found = _fake_run(mixed, policy, monkeypatch=monkeypatch)
     assert res.status == "solved" and [a.name for a in res.plan] == ["up", "down"]
     assert len(found) <= 5
+
+
+def test_a_widened_beam_goes_on_where_the_beam_1_pass_dies(monkeypatch):
+    # LAZY's default: the dead Beam_1 pass (root, s1, s2, s3) is followed by a Beam_2 pass,
+    # which keeps direct (tied with up, first in) beside loop and returns it; direct fails to
+    # refine, its φ falls, and the next Beam_2 pass keeps up instead, which refines
+    policy = FixedPolicy({"loop": 8.0})
+    res, space, found = _fake_run(BEAM1, policy, monkeypatch=monkeypatch)
+    assert res.status == "solved" and [a.name for a in res.plan] == ["up", "down"]
+    assert [a[0].split()[0] for a in found] == ["(direct", "(up"]
+    assert space.expansions == 5  # root, s1, s2, s3 (Beam_1), m (Beam_2): the tree is kept
+
+
+def test_a_widened_beam_that_drops_nothing_has_exhausted_the_space(monkeypatch):
+    # only loop is applicable: every pass is the same single path to the dead end s3
+    policy = FixedPolicy({"loop": 8.0})
+    graph = {k: [e for e in v if e[0] not in ("direct", "up")] for k, v in GRAPH.items()}
+    res, space, found = _fake_run(BEAM1, policy, monkeypatch=monkeypatch, graph=graph)
+    assert res.status == "no_skeleton" and found == []
+    assert "the search space is exhausted (a widened Beam pass dropped no open node)" in (
+        res.message
+    )
