@@ -470,6 +470,12 @@ class SkeletonSpace:
         if self.goal_action:
             schemas.append(_goal_schema(problem.goal, self._fresh))
             self.goal = compile_condition(Atom(REACHED, ()))
+        # the ground fluent atoms of the goal's conjunction: a state that lacks one is no goal,
+        # told without building its fact base (``is_goal``; most goal tests are of generated
+        # nodes that are never expanded)
+        self._goal_facts: frozenset[Fact] = frozenset(
+            () if self.goal_action else _required_facts(problem.goal, self.fluent_predicates)
+        )
         self.actions = tuple(v for a in schemas for v in self._compile(a))
         self.planner = StreamPlanner(
             problem.streams.streams + tuple(self.negated_tests.values()),
@@ -782,8 +788,22 @@ class SkeletonSpace:
 
     def is_goal(self, node: SkeletonNode) -> bool:
         if node._goal is None:
-            node._goal = holds(self.goal, {}, self._kb(node), self._universe_of(node))
+            if self._goal_facts and not self._has_goal_facts(node):
+                node._goal = False
+            else:
+                node._goal = holds(self.goal, {}, self._kb(node), self._universe_of(node))
         return node._goal
+
+    def _has_goal_facts(self, node: SkeletonNode) -> bool:
+        """Whether the node's fluent facts include the goal's ground atoms; a node whose facts
+        were dropped is read through its parent's facts and its delta, not rebuilt."""
+        need, facts = self._goal_facts, node._facts
+        if facts is not None:
+            return need <= facts
+        assert node._delta is not None and node.parent is not None
+        adds, dels = node._delta
+        parent = node.parent.facts
+        return all(g in adds or (g in parent and g not in dels) for g in need)
 
     def state_key(self, node: SkeletonNode) -> Hashable:
         """Fluent facts with optimistic objects replaced by their CG keys (canonical across skeletons)."""
@@ -1498,6 +1518,17 @@ def _predicates(cond: Condition) -> set[str]:
     if isinstance(cond, (Exists, Forall)):
         return _predicates(cond.body)
     return set()
+
+
+def _required_facts(cond: Condition, fluent: AbstractSet[str]) -> Iterator[Fact]:
+    """The ground atoms of fluent predicates that ``cond`` requires through conjunctions alone
+    (an atom under a negation, disjunction, implication or quantifier is not required)."""
+    if isinstance(cond, Atom):
+        if cond.predicate in fluent and all(a[:1] != "?" for a in cond.args):
+            yield (cond.predicate, cond.args)
+    elif isinstance(cond, And):
+        for p in cond.parts:
+            yield from _required_facts(p, fluent)
 
 
 def _constants(cond: Condition) -> Iterator[str]:

@@ -19,9 +19,10 @@ from lazytamp.planner.lazy.feasibility import (
     phi,
     phi_of_keys,
 )
-from lazytamp.planner.lazy.lifted import substitute
+from lazytamp.planner.lazy.lifted import holds, substitute
 from lazytamp.planner.lazy.priority import LazyAStarPriority
 from lazytamp.planner.lazy.skeleton import SkeletonNode, SkeletonSpace
+from lazytamp.planner.search import best_first_search
 from tests.planner.lazy.test_skeleton_golden import _problems
 
 
@@ -109,3 +110,35 @@ def test_sibling_signatures_from_heads_equal_the_full_ones(name: str) -> None:
             sig = (base, tuple(sorted(keys)), marks)
             assert sig not in sigs
             sigs.add(sig)
+
+
+@pytest.mark.parametrize("name", sorted(_problems()))
+def test_the_goal_test_equals_the_full_fact_base_s(name: str) -> None:
+    # a state lacking one of the goal's ground fluent atoms is told without its fact base
+    # being built; every answer is that of the goal formula on the node's whole fact base
+    problem = _problems()[name]
+    space = SkeletonSpace(problem)
+    tested: list[SkeletonNode] = []
+    unbuilt: list[SkeletonNode] = []  # goal tests answered without the node's fact base
+
+    def f(node: SkeletonNode) -> float:
+        return node.depth + space.heuristic(node)
+
+    class Tested:
+        def __getattr__(self, attr: str) -> object:
+            return getattr(space, attr)
+
+        def is_goal(self, node: SkeletonNode) -> bool:
+            tested.append(node)
+            goal = space.is_goal(node)
+            if node._kb is None:
+                unbuilt.append(node)
+            return goal
+
+    result = best_first_search(Tested(), f)  # type: ignore[arg-type]
+    assert result.status == "solved" and result.node is not None
+    for node in tested:
+        assert node._goal == holds(space.goal, {}, space._kb(node), space._universe_of(node))
+    assert result.node._goal is True
+    # the golden problems whose goals name fluent facts (not derived or quantified ones)
+    assert bool(unbuilt) == (name in ("pickplace-3", "stacking-4"))
