@@ -85,12 +85,18 @@ def uniform_policy(problem: PDDLStreamProblem | None = None, model: str | None =
 POLICIES.add_path("gat", "lazytamp.planner.policy.learned:gat_policy")
 
 
+def _factory(name: str | None) -> PolicyFactory:
+    """The factory registered under ``name`` (``None``: uniform), its module imported; ValueError
+    listing the registered names for an unknown one."""
+    return POLICIES.get("uniform" if name is None else name)
+
+
 def import_policy(name: str | None) -> None:
     """Import the code of the policy registered under ``name`` (torch and PyTorch Geometric for
     "gat", several seconds in a fresh process) without building it: a caller does this before a
     run's time limit starts, so that the limit is spent on planning, not on loading libraries.
     ValueError listing the registered names for an unknown one."""
-    POLICIES.get("uniform" if name is None else name)
+    _factory(name)
 
 
 def get_policy(
@@ -103,5 +109,5 @@ def get_policy(
     uniform), mixed with the uniform policy by ``mix`` (ε of ``MixedPolicy``; 0: as it is);
     ValueError listing the registered names for an unknown one."""
     check_mix(mix)  # before a model is loaded
-    policy = POLICIES.get("uniform" if name is None else name)(problem, model)
+    policy = _factory(name)(problem, model)
     return MixedPolicy(policy, mix) if mix > 0.0 and name not in (None, "uniform") else policy

@@ -96,10 +96,8 @@ def widening_beam_search(
     should_stop: Callable[[], bool] | None = None,
 ) -> SearchResult[N]:
     """Beam_W, then Beam_2W, Beam_4W, ... while a pass ends without a goal having dropped open
-    nodes (module docstring); the counts are those of all the passes together, and the result
-    is ``pruned`` only if the last pass was (never: that pass ends the loop)."""
-    if width < 1:
-        raise ValueError(f"beam width must be at least 1, got {width}")
+    nodes (module docstring); the last pass's result with the counts and time of all passes
+    together (a width below 1 is refused by the first pass, ``beam_search``)."""
     start = time.perf_counter()
     expansions = generated = 0
     while True:
